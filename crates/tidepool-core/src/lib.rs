@@ -8,3 +8,5 @@ pub mod rng;
 
 pub use error::{Error, Result};
 pub use grid::{Cell, CoordFrame, Field, Grid, Sample};
+pub mod metrics;
+pub mod path;

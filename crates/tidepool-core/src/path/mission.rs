@@ -1,0 +1,290 @@
+//! The Mission: one budgeted sampling run over a true field, driven by ask/tell.
+
+use serde::{Deserialize, Serialize};
+
+use super::segment;
+use crate::{Cell, Error, Field, Grid, Result, Sample};
+
+/// The rules of a mission: budget of revealed cells, waypoint limit and start cell.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MissionConfig {
+    /// Cells that may be revealed in total (the paper: 190).
+    pub budget: usize,
+    /// Waypoints that may be set (the paper's robot: 40).
+    pub max_waypoints: usize,
+    /// Where the vehicle starts; `None` = the grid's top-left cell (the paper).
+    pub start: Option<Cell>,
+}
+
+impl Default for MissionConfig {
+    fn default() -> Self {
+        MissionConfig {
+            budget: 190,
+            max_waypoints: 40,
+            start: None,
+        }
+    }
+}
+
+/// What one `tell` revealed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Reveal {
+    /// Newly revealed cells with their true values, in travel order.
+    pub samples: Vec<Sample>,
+    /// True when the budget ran out before the end of the segment.
+    pub truncated: bool,
+}
+
+/// A mission in progress: position, what has been seen, and what is left.
+#[derive(Debug, Clone)]
+pub struct Mission {
+    truth: Field,
+    config: MissionConfig,
+    start: Cell,
+    position: Cell,
+    revealed: Vec<bool>,
+    samples: Vec<Sample>,
+    waypoints: Vec<Cell>,
+    finished: bool,
+}
+
+/// What a planner (or a person) may look at before choosing the next waypoint: never the truth.
+#[derive(Debug, Clone, Copy)]
+pub struct MissionView<'a> {
+    /// The grid.
+    pub grid: &'a Grid,
+    /// The start cell.
+    pub start: Cell,
+    /// The current position (the last waypoint, or the start).
+    pub position: Cell,
+    /// Samples so far in collection order.
+    pub samples: &'a [Sample],
+    /// Revealed flag per cell, in flat-index order.
+    pub revealed: &'a [bool],
+    /// Waypoints set so far.
+    pub waypoints: &'a [Cell],
+    /// Cells that may still be revealed.
+    pub budget_left: usize,
+    /// Waypoints that may still be set.
+    pub waypoints_left: usize,
+}
+
+impl Mission {
+    /// A new mission over `truth`; checks the configuration against its grid.
+    pub fn new(truth: Field, config: MissionConfig) -> Result<Self> {
+        let grid = truth.grid;
+        let start = config.start.unwrap_or_else(|| grid.top_left());
+        if !grid.contains(start) {
+            return Err(Error::invalid("start", format!("{start} is off the grid")));
+        }
+        if config.budget == 0 || config.budget > grid.len() {
+            return Err(Error::invalid(
+                "budget",
+                format!("{} is not in 1..={}", config.budget, grid.len()),
+            ));
+        }
+        if config.max_waypoints == 0 {
+            return Err(Error::invalid("max_waypoints", "must be at least 1"));
+        }
+        Ok(Mission {
+            revealed: vec![false; grid.len()],
+            truth,
+            config,
+            start,
+            position: start,
+            samples: Vec::with_capacity(config.budget),
+            waypoints: Vec::new(),
+            finished: false,
+        })
+    }
+
+    /// The mission's rules.
+    pub fn config(&self) -> &MissionConfig {
+        &self.config
+    }
+
+    /// The grid of the field being sampled.
+    pub fn grid(&self) -> &Grid {
+        &self.truth.grid
+    }
+
+    /// What may be seen now.
+    pub fn view(&self) -> MissionView<'_> {
+        MissionView {
+            grid: &self.truth.grid,
+            start: self.start,
+            position: self.position,
+            samples: &self.samples,
+            revealed: &self.revealed,
+            waypoints: &self.waypoints,
+            budget_left: self.budget_left(),
+            waypoints_left: self.config.max_waypoints - self.waypoints.len(),
+        }
+    }
+
+    /// Cells that may still be revealed.
+    pub fn budget_left(&self) -> usize {
+        self.config.budget - self.samples.len()
+    }
+
+    /// Samples so far, in collection order.
+    pub fn samples(&self) -> &[Sample] {
+        &self.samples
+    }
+
+    /// Waypoints set so far.
+    pub fn waypoints(&self) -> &[Cell] {
+        &self.waypoints
+    }
+
+    /// The current position.
+    pub fn position(&self) -> Cell {
+        self.position
+    }
+
+    /// The start cell.
+    pub fn start(&self) -> Cell {
+        self.start
+    }
+
+    /// True once the budget or the waypoint limit is used up, or [`Mission::finish`] was called.
+    pub fn is_done(&self) -> bool {
+        self.finished
+            || self.budget_left() == 0
+            || self.waypoints.len() >= self.config.max_waypoints
+    }
+
+    /// Ends the mission early (a participant pressing "finish").
+    pub fn finish(&mut self) {
+        self.finished = true;
+    }
+
+    /// Travels to `waypoint`, revealing the segment's cells not seen before, until the
+    /// budget runs out. Errors (and changes nothing) for a cell off the grid or a mission
+    /// that is done.
+    pub fn tell(&mut self, waypoint: Cell) -> Result<Reveal> {
+        if !self.truth.grid.contains(waypoint) {
+            return Err(Error::invalid(
+                "waypoint",
+                format!("{waypoint} is off the grid"),
+            ));
+        }
+        if self.is_done() {
+            return Err(Error::invalid("waypoint", "the mission is finished"));
+        }
+        let mut revealed = Vec::new();
+        let mut truncated = false;
+        for cell in segment(self.position, waypoint) {
+            let i = self.truth.grid.index(cell);
+            if self.revealed[i] {
+                continue;
+            }
+            if self.samples.len() == self.config.budget {
+                truncated = true;
+                break;
+            }
+            self.revealed[i] = true;
+            let s = Sample {
+                cell,
+                value: self.truth.values[i],
+            };
+            self.samples.push(s);
+            revealed.push(s);
+        }
+        self.position = waypoint;
+        self.waypoints.push(waypoint);
+        Ok(Reveal {
+            samples: revealed,
+            truncated,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn ramp() -> Field {
+        let g = Grid::paper();
+        Field::new(g, (0..g.len()).map(|i| i as f64).collect()).unwrap()
+    }
+
+    #[test]
+    fn first_segment_reveals_start_and_vertical_segments_spend_budget() {
+        let mut m = Mission::new(ramp(), MissionConfig::default()).unwrap();
+        let r = m.tell(Cell::new(0, 10)).unwrap();
+        assert_eq!(r.samples.len(), 11);
+        assert_eq!(r.samples[0].cell, Cell::new(0, 20));
+        assert_eq!(m.budget_left(), 179);
+        // Going back over seen cells costs nothing.
+        let r = m.tell(Cell::new(0, 20)).unwrap();
+        assert!(r.samples.is_empty());
+        assert_eq!(m.budget_left(), 179);
+        // Horizontal and diagonal segments spend too.
+        assert_eq!(m.tell(Cell::new(5, 20)).unwrap().samples.len(), 5);
+        assert_eq!(m.tell(Cell::new(10, 15)).unwrap().samples.len(), 5);
+        assert_eq!(m.samples()[11].value, ramp().at(Cell::new(1, 20)));
+    }
+
+    #[test]
+    fn budget_stops_mid_segment_and_then_refuses() {
+        let cfg = MissionConfig {
+            budget: 30,
+            ..MissionConfig::default()
+        };
+        let mut m = Mission::new(ramp(), cfg).unwrap();
+        let r = m.tell(Cell::new(40, 20)).unwrap();
+        assert_eq!(r.samples.len(), 30);
+        assert!(r.truncated);
+        assert!(m.is_done());
+        assert!(m.tell(Cell::new(0, 0)).is_err());
+        assert_eq!(m.samples().len(), 30);
+    }
+
+    #[test]
+    fn off_grid_waypoint_is_an_error_and_changes_nothing() {
+        let mut m = Mission::new(ramp(), MissionConfig::default()).unwrap();
+        let e = m.tell(Cell::new(41, 0)).unwrap_err();
+        assert!(e.to_string().contains("off the grid"), "{e}");
+        assert!(m.waypoints().is_empty());
+        assert_eq!(m.budget_left(), 190);
+    }
+
+    #[test]
+    fn waypoint_limit_ends_the_mission() {
+        let cfg = MissionConfig {
+            max_waypoints: 2,
+            ..MissionConfig::default()
+        };
+        let mut m = Mission::new(ramp(), cfg).unwrap();
+        m.tell(Cell::new(1, 20)).unwrap();
+        m.tell(Cell::new(2, 20)).unwrap();
+        assert!(m.is_done());
+        assert!(m.tell(Cell::new(3, 20)).is_err());
+    }
+
+    proptest! {
+        #[test]
+        fn budget_never_exceeded_and_no_cell_twice(
+            wps in proptest::collection::vec((0usize..41, 0usize..21), 1..60),
+            budget in 1usize..300,
+        ) {
+            let cfg = MissionConfig { budget, max_waypoints: 40, start: None };
+            let mut m = Mission::new(ramp(), cfg).unwrap();
+            for (c, r) in wps {
+                if m.is_done() { break; }
+                let before = m.samples().len();
+                let rev = m.tell(Cell::new(c, r)).unwrap();
+                prop_assert_eq!(m.samples().len(), before + rev.samples.len());
+            }
+            prop_assert!(m.samples().len() <= budget);
+            let mut cells: Vec<_> = m.samples().iter().map(|s| s.cell).collect();
+            cells.sort();
+            cells.dedup();
+            prop_assert_eq!(cells.len(), m.samples().len());
+            let flagged = m.view().revealed.iter().filter(|&&b| b).count();
+            prop_assert_eq!(flagged, m.samples().len());
+        }
+    }
+}

@@ -1,0 +1,8 @@
+//! The path rule (segment rasterisation) and the Mission state machine that people
+//! and planners both drive, so that the budget and the records never differ between them.
+
+mod mission;
+mod segment;
+
+pub use mission::{Mission, MissionConfig, MissionView, Reveal};
+pub use segment::segment;
