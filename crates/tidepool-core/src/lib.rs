@@ -4,6 +4,7 @@
 
 pub mod error;
 pub mod grid;
+pub mod io;
 pub mod rng;
 
 pub use error::{Error, Result};

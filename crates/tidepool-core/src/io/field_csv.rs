@@ -1,0 +1,571 @@
+//! The original field file: a CSV with 3 header lines, then `longitude,latitude,value` per
+//! cell, longitude varying fastest and latitude increasing (SPEC.md, "The world").
+//!
+//! Written header (the reader accepts any 3 header lines that are not data rows):
+//! ```text
+//! Tidepool field
+//! cols=41,rows=21,spacing_m=10,lon0=-118.5,lat0=34.086
+//! Longitude,Latitude,Value
+//! ```
+//! The grid is inferred from the coordinates alone, so files of the original study read too;
+//! when line 2 has the `cols=...` form written here, the shape it declares is checked as well
+//! (that catches a file cut short at the end of a latitude row).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::check::field_problem;
+use super::text::{
+    looks_like_data, numbered_lines, parse_row, quote, read_text, source_name, write_text,
+};
+use crate::grid::{LAT_DEG_M, LON_DEG_M};
+use crate::{Error, Field, Grid, Result};
+
+/// Line 1 of a written field file.
+pub const FIELD_TITLE: &str = "Tidepool field";
+/// Line 1 of a written estimate file (a field with its variance).
+pub const ESTIMATE_TITLE: &str = "Tidepool estimate";
+/// Line 3 of a written field file.
+pub const FIELD_COLUMNS: &str = "Longitude,Latitude,Value";
+/// Line 3 of a written estimate file.
+pub const ESTIMATE_COLUMNS: &str = "Longitude,Latitude,Mean,Variance";
+/// Number of header lines before the first data row.
+pub const FIELD_HEADER_LINES: usize = 3;
+
+const FIELD_NAMES: [&str; 3] = ["longitude", "latitude", "value"];
+const ESTIMATE_NAMES: [&str; 4] = ["longitude", "latitude", "mean", "variance"];
+
+/// A field from the text of a field file; errors name `source_name` and the 1-based line.
+pub fn parse_field_csv(text: &str, source_name: &str) -> Result<Field> {
+    let (grid, rows) = parse_layout(text, source_name, FIELD_NAMES)?;
+    let values = rows.iter().map(|r| r[2]).collect();
+    Ok(Field { grid, values })
+}
+
+/// The text of a field file for `field` (values and coordinates round-trip exactly).
+pub fn field_csv(field: &Field) -> String {
+    let mut out = header(FIELD_TITLE, &field.grid, FIELD_COLUMNS);
+    for (cell, v) in field.grid.cells().zip(&field.values) {
+        let [lon, lat] = field.grid.lonlat(cell);
+        // Writing to a String cannot fail.
+        let _ = writeln!(out, "{lon},{lat},{v}");
+    }
+    out
+}
+
+/// Reads a field file.
+pub fn read_field_csv(path: &Path) -> Result<Field> {
+    parse_field_csv(&read_text(path)?, &source_name(path))
+}
+
+/// Writes a field file; refuses a field that could not be read back (wrong count, NaN).
+pub fn write_field_csv(path: &Path, field: &Field) -> Result<()> {
+    if let Some(p) = field_problem(field) {
+        return Err(Error::invalid("field", p));
+    }
+    write_text(path, &field_csv(field))
+}
+
+/// An estimate (mean field and per-cell variance) from the text of an estimate file.
+pub fn parse_field_csv_with_variance(text: &str, source_name: &str) -> Result<(Field, Vec<f64>)> {
+    let (grid, rows) = parse_layout(text, source_name, ESTIMATE_NAMES)?;
+    if let Some(i) = rows.iter().position(|r| r[3] < 0.0) {
+        return Err(Error::parse(
+            source_name,
+            line_of(i),
+            format!(
+                "column 4 (variance): expected a number >= 0, found {}",
+                rows[i][3]
+            ),
+        ));
+    }
+    let values = rows.iter().map(|r| r[2]).collect();
+    let var = rows.iter().map(|r| r[3]).collect();
+    Ok((Field { grid, values }, var))
+}
+
+/// The text of an estimate file: the field file layout with a fourth column, the variance
+/// (`tidepool reconstruct --method gp` writes it); errors when `var` has the wrong length.
+pub fn field_csv_with_variance(field: &Field, var: &[f64]) -> Result<String> {
+    if var.len() != field.values.len() {
+        return Err(Error::invalid(
+            "variance",
+            format!("{} variances for {} values", var.len(), field.values.len()),
+        ));
+    }
+    let mut out = header(ESTIMATE_TITLE, &field.grid, ESTIMATE_COLUMNS);
+    for ((cell, v), s2) in field.grid.cells().zip(&field.values).zip(var) {
+        let [lon, lat] = field.grid.lonlat(cell);
+        // Writing to a String cannot fail.
+        let _ = writeln!(out, "{lon},{lat},{v},{s2}");
+    }
+    Ok(out)
+}
+
+/// Reads an estimate file.
+pub fn read_field_csv_with_variance(path: &Path) -> Result<(Field, Vec<f64>)> {
+    parse_field_csv_with_variance(&read_text(path)?, &source_name(path))
+}
+
+/// Writes an estimate file; refuses values that could not be read back.
+pub fn write_field_csv_with_variance(path: &Path, field: &Field, var: &[f64]) -> Result<()> {
+    if let Some(p) = field_problem(field) {
+        return Err(Error::invalid("field", p));
+    }
+    if let Some(i) = var.iter().position(|s2| !(s2.is_finite() && *s2 >= 0.0)) {
+        return Err(Error::invalid(
+            "variance",
+            format!("variance {i} is {}: expected a finite number >= 0", var[i]),
+        ));
+    }
+    write_text(path, &field_csv_with_variance(field, var)?)
+}
+
+/// The three header lines.
+fn header(title: &str, grid: &Grid, columns: &str) -> String {
+    format!(
+        "{title}\ncols={},rows={},spacing_m={},lon0={},lat0={}\n{columns}\n",
+        grid.cols, grid.rows, grid.spacing_m, grid.lon0, grid.lat0
+    )
+}
+
+/// The 1-based line of data row `i`: data rows cannot be blank, so none are skipped.
+fn line_of(i: usize) -> usize {
+    FIELD_HEADER_LINES + 1 + i
+}
+
+/// The grid shape a `cols=...` line 2 declares; all `None` for any other line 2.
+#[derive(Debug, Default, PartialEq)]
+struct Declared {
+    cols: Option<usize>,
+    rows: Option<usize>,
+    spacing_m: Option<f64>,
+}
+
+fn parse_declared(source: &str, line_no: usize, line: &str) -> Result<Declared> {
+    let mut d = Declared::default();
+    // A header in another style says nothing this reader can check.
+    if !line.trim_start().starts_with("cols=") {
+        return Ok(d);
+    }
+    for part in line.split(',') {
+        let Some((key, value)) = part.split_once('=') else {
+            continue;
+        };
+        let (key, value) = (key.trim(), value.trim());
+        let bad = |what: &str| {
+            Error::parse(
+                source,
+                line_no,
+                format!("{key}: expected {what}, found {}", quote(value)),
+            )
+        };
+        match key {
+            "cols" => d.cols = Some(value.parse().map_err(|_| bad("a whole number"))?),
+            "rows" => d.rows = Some(value.parse().map_err(|_| bad("a whole number"))?),
+            "spacing_m" => d.spacing_m = Some(value.parse().map_err(|_| bad("a number"))?),
+            _ => {}
+        }
+    }
+    Ok(d)
+}
+
+/// The grid and the data rows of a field-layout file with `N` columns called `names`.
+fn parse_layout<const N: usize>(
+    text: &str,
+    source: &str,
+    names: [&str; N],
+) -> Result<(Grid, Vec<[f64; N]>)> {
+    let lines = numbered_lines(text);
+    if lines.is_empty() {
+        return Err(Error::parse(
+            source,
+            1,
+            "empty file: expected 3 header lines, then one row per cell",
+        ));
+    }
+    for &(no, line) in lines.iter().take(FIELD_HEADER_LINES) {
+        if looks_like_data(line) {
+            return Err(Error::parse(
+                source,
+                no,
+                format!("expected 3 header lines, but line {no} is a data row"),
+            ));
+        }
+    }
+    if lines.len() <= FIELD_HEADER_LINES {
+        return Err(Error::parse(
+            source,
+            lines.len() + 1,
+            format!(
+                "file ends after {} lines: expected 3 header lines, then one row per cell",
+                lines.len()
+            ),
+        ));
+    }
+    let declared = parse_declared(source, lines[1].0, lines[1].1)?;
+    let rows = lines[FIELD_HEADER_LINES..]
+        .iter()
+        .map(|&(no, line)| parse_row(source, no, line, names))
+        .collect::<Result<Vec<_>>>()?;
+    let grid = infer_grid(source, &rows, declared.spacing_m)?;
+    let n = rows.len();
+
+    if let Some(cols) = declared.cols.filter(|&c| c != grid.cols) {
+        return Err(Error::parse(
+            source,
+            line_of(cols.min(grid.cols).min(n)),
+            format!(
+                "line 2 says cols={cols}, but latitude changes after {} longitudes",
+                grid.cols
+            ),
+        ));
+    }
+    for (i, r) in rows.iter().enumerate() {
+        let want = grid.cell(i);
+        let got = grid.cell_at_lonlat(r[0], r[1]);
+        if got != Some(want) {
+            let [lon, lat] = grid.lonlat(want);
+            let found = match got {
+                Some(c) => format!("the point of cell {c}"),
+                None => "a point off the grid".to_string(),
+            };
+            return Err(Error::parse(
+                source,
+                line_of(i),
+                format!(
+                    "expected cell {want} at longitude {lon}, latitude {lat} (longitude \
+                     varying fastest, latitude increasing), found {found} \
+                     (longitude {}, latitude {})",
+                    r[0], r[1]
+                ),
+            ));
+        }
+    }
+    let partial = n % grid.cols;
+    if partial != 0 {
+        return Err(Error::parse(
+            source,
+            line_of(n),
+            format!(
+                "file ends part-way through latitude row {} ({partial} of {} cells): \
+                 expected {} more rows",
+                grid.rows - 1,
+                grid.cols,
+                grid.cols - partial
+            ),
+        ));
+    }
+    if let Some(want) = declared.rows.filter(|&r| r != grid.rows) {
+        return Err(Error::parse(
+            source,
+            line_of(want.min(grid.rows) * grid.cols),
+            format!(
+                "line 2 says rows={want}, found {} latitude rows of {} cells",
+                grid.rows, grid.cols
+            ),
+        ));
+    }
+    if let Some(s) = declared.spacing_m {
+        if !((s - grid.spacing_m).abs() <= 1e-6) {
+            return Err(Error::parse(
+                source,
+                lines[1].0,
+                format!(
+                    "line 2 says spacing_m={s}, but the cells are {} m apart",
+                    grid.spacing_m
+                ),
+            ));
+        }
+    }
+    Ok((grid, rows))
+}
+
+/// The grid the coordinates describe: origin from the first row, columns from where the
+/// latitude first changes, spacing (rounded to 1e-6 m) from the longitude steps.
+fn infer_grid<const N: usize>(
+    source: &str,
+    rows: &[[f64; N]],
+    declared_spacing: Option<f64>,
+) -> Result<Grid> {
+    let (lon0, lat0) = (rows[0][0], rows[0][1]);
+    let (raw, cols) = match rows.get(1) {
+        None => {
+            let s = declared_spacing.ok_or_else(|| {
+                Error::parse(
+                    source,
+                    line_of(1),
+                    "only one data row: the grid spacing needs a second cell \
+                     (or spacing_m= on line 2)",
+                )
+            })?;
+            (s, 1)
+        }
+        Some(second) => {
+            let east = (second[0] - lon0) * LON_DEG_M;
+            let north = (second[1] - lat0) * LAT_DEG_M;
+            let step = if east.abs() >= north.abs() {
+                east
+            } else {
+                north
+            };
+            if !(step.is_finite() && step > 0.0) {
+                return Err(Error::parse(
+                    source,
+                    line_of(1),
+                    "expected the second cell east of the first (longitude increasing \
+                     along a latitude row) or, on a one-column grid, north of it",
+                ));
+            }
+            let cols = count_first_row(rows, step);
+            // The span of many cells averages away the rounding of printed coordinates
+            // (10 decimals in the original files), unless a bad row makes it disagree.
+            let span = if cols >= 2 {
+                (rows[cols - 1][0] - lon0) * LON_DEG_M / (cols - 1) as f64
+            } else {
+                (rows[rows.len() - 1][1] - lat0) * LAT_DEG_M / (rows.len() - 1) as f64
+            };
+            let raw = if (span - step).abs() <= step * 1e-3 {
+                span
+            } else {
+                step
+            };
+            (raw, cols)
+        }
+    };
+    let spacing_m = (raw * 1e6).round() / 1e6;
+    if !(spacing_m.is_finite() && spacing_m > 0.0) {
+        return Err(Error::parse(
+            source,
+            line_of(1),
+            format!("grid spacing {raw} m: expected a finite number above 0 at 1e-6 m"),
+        ));
+    }
+    Ok(Grid {
+        cols,
+        rows: rows.len().div_ceil(cols),
+        spacing_m,
+        lon0,
+        lat0,
+    })
+}
+
+/// How many leading rows share the first latitude (within half a cell of `step` metres).
+fn count_first_row<const N: usize>(rows: &[[f64; N]], step: f64) -> usize {
+    let lat0 = rows[0][1];
+    rows.iter()
+        .take_while(|r| ((r[1] - lat0) * LAT_DEG_M).abs() < step / 2.0)
+        .count()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::stream;
+    use rand::Rng as _;
+
+    fn random_field(grid: Grid, seed: u64) -> Field {
+        let mut rng = stream(seed, "io-test", 0);
+        let values = (0..grid.len())
+            .map(|_| rng.random_range(-5.0..25.0))
+            .collect();
+        Field::new(grid, values).unwrap()
+    }
+
+    fn err(text: &str) -> String {
+        parse_field_csv(text, "f.csv").unwrap_err().to_string()
+    }
+
+    /// A 3 x 2 field file in the original style: a foreign header, 10-decimal coordinates.
+    const ORIGINAL_STYLE: &str = "Scenario 1\nsynthetic, 3 x 2\nLongitude,Latitude,Value\n\
+        -118.5000000000,34.0860000000,1\n-118.4998916426,34.0860000000,2\n\
+        -118.4997832852,34.0860000000,3\n-118.5000000000,34.0860901518,4\n\
+        -118.4998916426,34.0860901518,5\n-118.4997832852,34.0860901518,6\n";
+
+    #[test]
+    fn paper_field_round_trips_bit_exactly_with_the_documented_header() {
+        let f = random_field(Grid::paper(), 1);
+        let text = field_csv(&f);
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("Tidepool field"));
+        assert_eq!(
+            lines.next(),
+            Some("cols=41,rows=21,spacing_m=10,lon0=-118.5,lat0=34.086")
+        );
+        assert_eq!(lines.next(), Some("Longitude,Latitude,Value"));
+        assert_eq!(text.lines().count(), 3 + 861);
+        let back = parse_field_csv(&text, "f.csv").unwrap();
+        assert_eq!(back.grid, Grid::paper());
+        let bits = |f: &Field| f.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&back), bits(&f));
+    }
+
+    #[test]
+    fn original_style_files_read_and_a_wide_one_gets_the_exact_spacing() {
+        let f = parse_field_csv(ORIGINAL_STYLE, "o.csv").unwrap();
+        assert_eq!(
+            (f.grid.cols, f.grid.rows, f.grid.lon0, f.grid.lat0),
+            (3, 2, -118.5, 34.086)
+        );
+        // Three 10-decimal longitudes only pin the spacing to a few micrometres.
+        assert!(
+            (f.grid.spacing_m - 10.0).abs() < 5e-6,
+            "{}",
+            f.grid.spacing_m
+        );
+        assert_eq!(f.values, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        let spaced = ORIGINAL_STYLE.replace(',', " , ").replace('\n', " \r\n") + "\n\n";
+        assert_eq!(parse_field_csv(&spaced, "o.csv").unwrap(), f);
+        // Across the paper grid's 41 columns the rounding averages out below 1e-6 m.
+        let g = Grid::paper();
+        let mut text = String::from("Scenario 1\n41 x 21\nLongitude,Latitude,Value\n");
+        for c in g.cells() {
+            let [lon, lat] = g.lonlat(c);
+            text += &format!("{lon:.10},{lat:.10},{}\n", g.index(c));
+        }
+        let f = parse_field_csv(&text, "o.csv").unwrap();
+        assert_eq!(f.grid, g);
+        assert_eq!(f.values[860], 860.0);
+    }
+
+    #[test]
+    fn one_column_and_one_cell_grids_read() {
+        let g = Grid {
+            cols: 1,
+            rows: 4,
+            spacing_m: 2.5,
+            ..Grid::paper()
+        };
+        let f = random_field(g, 2);
+        assert_eq!(parse_field_csv(&field_csv(&f), "f").unwrap(), f);
+        let one = Field::new(
+            Grid {
+                cols: 1,
+                rows: 1,
+                ..g
+            },
+            vec![7.0],
+        )
+        .unwrap();
+        assert_eq!(parse_field_csv(&field_csv(&one), "f").unwrap(), one);
+        let no_spacing = field_csv(&one).replace("cols=1,rows=1,spacing_m=2.5,", "");
+        assert!(err_of(&no_spacing).starts_with("f:5: only one data row"));
+    }
+
+    fn err_of(text: &str) -> String {
+        parse_field_csv(text, "f").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn headers_must_be_three_non_data_lines() {
+        assert!(err("").starts_with("f.csv:1: empty file"));
+        assert!(err("\n \n").starts_with("f.csv:1: empty file"));
+        let two = ORIGINAL_STYLE.split_once('\n').unwrap().1;
+        assert_eq!(
+            err(two),
+            "f.csv:3: expected 3 header lines, but line 3 is a data row"
+        );
+        assert!(err("a\nb\n").starts_with("f.csv:3: file ends after 2 lines"));
+        assert!(err("a\nb\nc\n").starts_with("f.csv:4: file ends after 3 lines"));
+    }
+
+    #[test]
+    fn bad_rows_name_their_line() {
+        let lines: Vec<&str> = ORIGINAL_STYLE.lines().collect();
+        let with = |i: usize, row: &str| {
+            let mut l = lines.clone();
+            l[i] = row;
+            l.join("\n")
+        };
+        assert!(
+            err(&with(6, "-118.5000000000,34.0860901518,abc"))
+                .starts_with("f.csv:7: column 3 (value): expected a number, found \"abc\"")
+        );
+        assert!(
+            err(&with(4, "-118.4998916426,34.0860000000,NaN"))
+                .starts_with("f.csv:5: column 3 (value): expected a finite")
+        );
+        assert!(
+            err(&with(4, "-118.4998916426,34.0860000000,2,9"))
+                .starts_with("f.csv:5: expected 3 columns")
+        );
+        assert!(
+            err(&with(5, "-118.4997,34.0860000000,3"))
+                .starts_with("f.csv:6: expected cell (col 2, row 0)")
+        );
+        assert!(err(&with(5, "")).starts_with("f.csv:6: empty line"));
+        let mut out_of_order = lines.clone();
+        out_of_order.swap(7, 8);
+        assert!(err(&out_of_order.join("\n")).starts_with("f.csv:8: expected cell (col 1, row 1)"));
+        let mut missing = lines.clone();
+        missing.remove(7);
+        assert!(err(&missing.join("\n")).starts_with("f.csv:8: expected cell (col 1, row 1)"));
+        let truncated = lines[..8].join("\n");
+        assert!(err(&truncated).starts_with("f.csv:9: file ends part-way through latitude row 1 (2 of 3 cells): expected 1 more rows"));
+        let mut extra = lines.clone();
+        extra.push(lines[8]);
+        assert!(err(&extra.join("\n")).starts_with("f.csv:10: expected cell (col 0, row 2)"));
+        assert!(
+            err(&with(4, "-118.5000000000,34.0860000000,2"))
+                .starts_with("f.csv:5: expected the second cell east")
+        );
+    }
+
+    #[test]
+    fn a_declared_shape_is_checked() {
+        let f = random_field(
+            Grid {
+                cols: 3,
+                rows: 3,
+                ..Grid::paper()
+            },
+            3,
+        );
+        let text = field_csv(&f);
+        let lines: Vec<&str> = text.lines().collect();
+        let cut = lines[..9].join("\n");
+        assert_eq!(
+            err(&cut),
+            "f.csv:10: line 2 says rows=3, found 2 latitude rows of 3 cells"
+        );
+        let wide = text.replace("cols=3", "cols=4");
+        assert!(
+            err(&wide).starts_with("f.csv:7: line 2 says cols=4, but latitude changes after 3")
+        );
+        let spaced = text.replace("spacing_m=10", "spacing_m=5");
+        assert!(err(&spaced).starts_with("f.csv:2: line 2 says spacing_m=5"));
+        let junk = text.replace("rows=3", "rows=three");
+        assert!(err(&junk).starts_with("f.csv:2: rows: expected a whole number, found \"three\""));
+    }
+
+    #[test]
+    fn estimates_carry_a_variance_column() {
+        let g = Grid {
+            cols: 4,
+            rows: 2,
+            ..Grid::paper()
+        };
+        let f = random_field(g, 4);
+        let var: Vec<f64> = (0..g.len()).map(|i| i as f64 * 0.125).collect();
+        let text = field_csv_with_variance(&f, &var).unwrap();
+        assert!(text.starts_with("Tidepool estimate\ncols=4,rows=2,"));
+        assert_eq!(
+            text.lines().nth(2),
+            Some("Longitude,Latitude,Mean,Variance")
+        );
+        assert_eq!(
+            parse_field_csv_with_variance(&text, "e").unwrap(),
+            (f.clone(), var.clone())
+        );
+        assert!(err(&text).starts_with("f.csv:4: expected 3 columns"));
+        let neg = text.replace(",0.25\n", ",-0.25\n");
+        let e = parse_field_csv_with_variance(&neg, "e")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("e:6: column 4 (variance): expected a number >= 0"),
+            "{e}"
+        );
+        assert!(field_csv_with_variance(&f, &var[1..]).is_err());
+    }
+}

@@ -1,0 +1,22 @@
+//! Reading and writing the study's original file layouts (field and sample CSV files) and a
+//! JSON form of fields and samples. Text in, text out; `read_*`/`write_*` add the file.
+
+mod check;
+mod field_csv;
+mod json;
+mod samples_csv;
+mod text;
+
+pub use field_csv::{
+    ESTIMATE_COLUMNS, ESTIMATE_TITLE, FIELD_COLUMNS, FIELD_HEADER_LINES, FIELD_TITLE, field_csv,
+    field_csv_with_variance, parse_field_csv, parse_field_csv_with_variance, read_field_csv,
+    read_field_csv_with_variance, write_field_csv, write_field_csv_with_variance,
+};
+pub use json::{
+    field_json, parse_field_json, parse_samples_json, read_field_json, read_samples_json,
+    samples_json, write_field_json, write_samples_json,
+};
+pub use samples_csv::{
+    SAMPLES_HEADER, duplicate_cells, parse_samples_csv, read_samples_csv, samples_csv,
+    write_samples_csv,
+};
