@@ -10,6 +10,11 @@
 //! The grid is inferred from the coordinates alone, so files of the original study read too;
 //! when line 2 has the `cols=...` form written here, the shape it declares is checked as well
 //! (that catches a file cut short at the end of a latitude row).
+//!
+//! Coordinates and values are written with `{}` (shortest exact f64), so a field reads back
+//! bit-exactly whenever its spacing is a whole number of micrometres (the reader rounds the
+//! inferred spacing to 1e-6 m, which also absorbs the 10-decimal rounding of original files).
+//! A one-cell file has no step to infer a spacing from and needs `spacing_m=` on line 2.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -266,17 +271,16 @@ fn parse_layout<const N: usize>(
             ),
         ));
     }
-    if let Some(s) = declared.spacing_m {
-        if !((s - grid.spacing_m).abs() <= 1e-6) {
-            return Err(Error::parse(
-                source,
-                lines[1].0,
-                format!(
-                    "line 2 says spacing_m={s}, but the cells are {} m apart",
-                    grid.spacing_m
-                ),
-            ));
-        }
+    let off = |s: &f64| !s.is_finite() || (s - grid.spacing_m).abs() > 1e-6;
+    if let Some(s) = declared.spacing_m.filter(off) {
+        return Err(Error::parse(
+            source,
+            lines[1].0,
+            format!(
+                "line 2 says spacing_m={s}, but the cells are {} m apart",
+                grid.spacing_m
+            ),
+        ));
     }
     Ok((grid, rows))
 }

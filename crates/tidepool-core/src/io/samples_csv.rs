@@ -165,12 +165,7 @@ mod tests {
         );
         assert!(err(&format!("{head}-118.5,34.086\n")).starts_with("s.csv:3: expected 3 columns"));
         assert!(
-            parse_samples_csv(
-                &format!(" Longitude , Latitude,Total Water Column (m) \r\n"),
-                &g,
-                "s"
-            )
-            .is_ok()
+            parse_samples_csv(" Longitude , Latitude,Total Water Column (m) \r\n", &g, "s").is_ok()
         );
     }
 
