@@ -4,6 +4,7 @@
 
 pub mod error;
 pub mod grid;
+pub mod interp;
 pub mod rng;
 
 pub use error::{Error, Result};

@@ -1,0 +1,5 @@
+//! Scattered-data interpolation used to reconstruct fields from samples.
+
+pub mod v4;
+
+pub use v4::{V4, v4};
