@@ -72,11 +72,13 @@ fn merge_duplicates(points: &[[f64; 2]], values: &[f64]) -> (Vec<f64>, Vec<f64>,
     // leader[i]: smallest original index of i's cluster; clusters grow from their
     // x-sorted first member so the sweep only looks ahead within tol_x.
     let mut leader = vec![usize::MAX; n];
+    let mut members = Vec::new();
     for (k, &i) in order.iter().enumerate() {
         if leader[i] != usize::MAX {
             continue;
         }
-        let mut members = vec![i];
+        members.clear();
+        members.push(i);
         for &j in &order[k + 1..] {
             if points[j][0] - points[i][0] > tol_x {
                 break;
@@ -209,13 +211,20 @@ impl V4 {
                  MATLAB returns NaN/Inf here)"
             )));
         }
+        // ln dominates: compute the strict lower triangle once, column by column (contiguous
+        // in faer's column-major storage), then mirror it.
         let mut g = Mat::<f64>::zeros(n, n);
         for j in 0..n {
+            let (xj, yj) = (xs[j], ys[j]);
+            let col = &mut g.col_as_slice_mut(j)[j + 1..];
+            for ((c, &xi), &yi) in col.iter_mut().zip(&xs[j + 1..]).zip(&ys[j + 1..]) {
+                let (dx, dy) = (xi - xj, yi - yj);
+                *c = green_sq(dx * dx + dy * dy);
+            }
+        }
+        for j in 0..n {
             for i in j + 1..n {
-                let (dx, dy) = (xs[i] - xs[j], ys[i] - ys[j]);
-                let gij = green_sq(dx * dx + dy * dy);
-                g[(i, j)] = gij;
-                g[(j, i)] = gij;
+                g[(j, i)] = g[(i, j)];
             }
         }
         let norm1 = (0..n)
@@ -242,7 +251,7 @@ impl V4 {
             ));
         }
         let rcond = 1.0 / (norm1 * inv_norm1_estimate(&g, perm, stack));
-        if !(rcond >= MIN_RCOND) {
+        if rcond.is_nan() || rcond < MIN_RCOND {
             return Err(Error::Numerical(format!(
                 "V4 system G w = v is singular to working precision (rcond estimate {rcond:e})"
             )));
@@ -268,12 +277,21 @@ impl V4 {
         if !(q[0].is_finite() && q[1].is_finite()) {
             return f64::NAN;
         }
-        let mut acc = 0.0;
-        for ((&x, &y), &w) in self.xs.iter().zip(&self.ys).zip(&self.weights) {
-            let (dx, dy) = (q[0] - x, q[1] - y);
-            acc += w * green_sq(dx * dx + dy * dy);
+        // Four independent partial sums break the floating-point add dependency chain.
+        let mut acc = [0.0; 4];
+        let (xs, ys, ws) = (&self.xs, &self.ys, &self.weights);
+        let n4 = xs.len() / 4 * 4;
+        for j in (0..n4).step_by(4) {
+            for l in 0..4 {
+                let (dx, dy) = (q[0] - xs[j + l], q[1] - ys[j + l]);
+                acc[l] += ws[j + l] * green_sq(dx * dx + dy * dy);
+            }
         }
-        acc
+        for j in n4..xs.len() {
+            let (dx, dy) = (q[0] - xs[j], q[1] - ys[j]);
+            acc[0] += ws[j] * green_sq(dx * dx + dy * dy);
+        }
+        (acc[0] + acc[1]) + (acc[2] + acc[3])
     }
 
     /// The spline at every query point, in order.
@@ -488,6 +506,28 @@ mod tests {
         assert!(fit.evaluate_into(&q, &mut b[1..]).is_err());
         assert!(fit.evaluate_one([f64::NAN, 0.0]).is_nan());
         assert!(fit.rcond() > MIN_RCOND && fit.rcond() <= 1.0);
+    }
+
+    #[test]
+    fn rcond_estimate_is_close_to_the_true_one() {
+        use faer::linalg::solvers::DenseSolveCore;
+        for (n, seed, frame) in [(10, 11, CoordFrame::M), (60, 12, CoordFrame::Deg)] {
+            let (pts, vals) = grid_samples(n, seed, frame);
+            let fit = V4::fit(&pts, &vals).unwrap();
+            let g = Mat::<f64>::from_fn(n, n, |i, j| {
+                let (dx, dy) = (pts[i][0] - pts[j][0], pts[i][1] - pts[j][1]);
+                green_sq(dx * dx + dy * dy)
+            });
+            let norm1 = |m: &Mat<f64>| {
+                (0..n)
+                    .map(|j| (0..n).map(|i| m[(i, j)].abs()).sum::<f64>())
+                    .fold(0.0, f64::max)
+            };
+            let exact = 1.0 / (norm1(&g) * norm1(&g.partial_piv_lu().inverse()));
+            // The estimate bounds ||G^-1|| from below, so rcond from above, within a factor 3.
+            let ratio = fit.rcond() / exact;
+            assert!((1.0 - 1e-9..=3.0).contains(&ratio), "n={n}: ratio {ratio}");
+        }
     }
 
     #[test]
