@@ -4,10 +4,9 @@
 
 pub mod error;
 pub mod grid;
+pub mod interp;
 pub mod io;
 pub mod rng;
 
 pub use error::{Error, Result};
 pub use grid::{Cell, CoordFrame, Field, Grid, Sample};
-pub mod metrics;
-pub mod path;
