@@ -5,6 +5,7 @@
 pub mod error;
 pub mod grid;
 pub mod rng;
+pub mod scenario;
 
 pub use error::{Error, Result};
 pub use grid::{Cell, CoordFrame, Field, Grid, Sample};
