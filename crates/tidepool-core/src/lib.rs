@@ -7,6 +7,7 @@ pub mod grid;
 pub mod interp;
 pub mod io;
 pub mod rng;
+pub mod scenario;
 
 pub use error::{Error, Result};
 pub use grid::{Cell, CoordFrame, Field, Grid, Sample};
