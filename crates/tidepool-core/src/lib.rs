@@ -3,6 +3,7 @@
 //! of its own types.
 
 pub mod error;
+pub mod gp;
 pub mod grid;
 pub mod rng;
 

@@ -1,0 +1,426 @@
+//! Model configuration (the paper's two GPs), fitting, and the fit report.
+
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+
+use super::kernel::Hyper;
+use super::lml::Workspace;
+use super::optimize::optimise;
+use crate::{Error, Result};
+
+/// How hyperparameters are chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Tuning {
+    /// Use `GpConfig::init` as given.
+    Fixed,
+    /// Maximise the marginal likelihood from `init`, then from `restarts` fixed offsets
+    /// of it; `max_evals` bounds the likelihood evaluations per start.
+    Optimize {
+        /// Likelihood evaluations allowed per start (GPML's `minimize(-N)`).
+        max_evals: usize,
+        /// Extra deterministic starts to check the optimum against.
+        restarts: usize,
+    },
+}
+
+/// Everything that defines a GP model before it sees data.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GpConfig {
+    /// Initial (or, with `Tuning::Fixed`, final) hyperparameters.
+    pub init: Hyper,
+    /// Fixed or maximum-likelihood hyperparameters.
+    pub tuning: Tuning,
+    /// GPML covNoise semantics at query points (see the module doc); `false` = scikit-learn.
+    pub coincident_noise: bool,
+    /// Lower bound on sn2 / sf2 while optimising, so noise cannot collapse on clean data.
+    pub noise_floor: f64,
+}
+
+/// Default lower bound on sn2 / sf2: noise sd at least 0.1% of the signal sd.
+pub const DEFAULT_NOISE_FLOOR: f64 = 1e-6;
+
+/// Likelihood evaluations per start by default (GPML `minimize` with 500, as in the paper).
+pub const DEFAULT_MAX_EVALS: usize = 500;
+
+impl GpConfig {
+    /// The paper's planner GP in metres: ell 55 m, sf2 = e^1, sn2 = e^2 (covNoise) + e^-2 (likGauss).
+    pub fn planner() -> Self {
+        GpConfig {
+            init: Hyper {
+                ell: 55.0,
+                sf2: (2.0f64 * 0.5).exp(),
+                sn2: (2.0f64 * 1.0).exp() + (2.0f64 * -1.0).exp(),
+            },
+            tuning: Tuning::Optimize {
+                max_evals: DEFAULT_MAX_EVALS,
+                restarts: 0,
+            },
+            coincident_noise: false,
+            noise_floor: DEFAULT_NOISE_FLOOR,
+        }
+    }
+
+    /// The paper's evaluation GP in metres: ell 55 m, sf2 = e^3, sn2 = e^-2.
+    pub fn evaluation() -> Self {
+        GpConfig {
+            init: Hyper {
+                ell: 55.0,
+                sf2: (2.0f64 * 1.5).exp(),
+                sn2: (2.0f64 * -1.0).exp(),
+            },
+            tuning: Tuning::Optimize {
+                max_evals: DEFAULT_MAX_EVALS,
+                restarts: 2,
+            },
+            coincident_noise: false,
+            noise_floor: DEFAULT_NOISE_FLOOR,
+        }
+    }
+
+    /// The same model with fixed hyperparameters `h` (no optimisation).
+    pub fn fixed(h: Hyper) -> Self {
+        GpConfig {
+            init: h,
+            tuning: Tuning::Fixed,
+            ..GpConfig::evaluation()
+        }
+    }
+
+    /// Checks every field; all validation of a configuration happens here.
+    pub fn check(&self) -> Result<()> {
+        self.init.check()?;
+        if !(self.noise_floor > 0.0 && self.noise_floor < 1.0) {
+            return Err(Error::invalid(
+                "noise_floor",
+                format!("must lie in (0, 1), got {}", self.noise_floor),
+            ));
+        }
+        if let Tuning::Optimize { max_evals, .. } = self.tuning
+            && max_evals == 0
+        {
+            return Err(Error::invalid("max_evals", "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// What a fit did: final hyperparameters, likelihood, effort, and every fallback taken.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitReport {
+    /// Hyperparameters of the fitted model.
+    pub hyper: Hyper,
+    /// Log marginal likelihood at `hyper` (with `jitter`, if any, on the diagonal).
+    pub lml: f64,
+    /// Likelihood evaluations spent by the optimiser (0 for `Tuning::Fixed`).
+    pub evaluations: usize,
+    /// Whether the optimiser ended at a stationary point (`true` for `Tuning::Fixed`).
+    pub converged: bool,
+    /// Extra variance added to the training diagonal of K to make it factorable.
+    pub jitter: f64,
+    /// Restarts run after the first start.
+    pub restarts: usize,
+    /// Visible record of fallbacks taken and noteworthy conditions.
+    pub notes: Vec<String>,
+}
+
+/// A fitted GP: the Cholesky factor of R + r I and the weights for prediction.
+#[derive(Debug, Clone)]
+pub struct Gp {
+    pub(crate) x: Vec<[f64; 2]>,
+    /// Lower Cholesky factor of R + (r + jitter / sf2) I.
+    pub(crate) chol: Mat<f64>,
+    /// (R + (r + jitter / sf2) I)^-1 y.
+    pub(crate) alpha: Vec<f64>,
+    pub(crate) coincident_noise: bool,
+    pub(crate) report: FitReport,
+}
+
+/// Relative jitters tried on the diagonal of R + r I, in order.
+const JITTERS: [f64; 5] = [0.0, 1e-10, 1e-8, 1e-6, 1e-4];
+
+impl Gp {
+    /// Fits the model to targets `y` at points `x` (hyperparameters as `cfg.tuning` says).
+    pub fn fit(x: &[[f64; 2]], y: &[f64], cfg: &GpConfig) -> Result<Gp> {
+        cfg.check()?;
+        let mut ws = Workspace::new(x, y)?;
+        let n = ws.n();
+        let mut notes = Vec::new();
+        let mut hyper = cfg.init;
+        let (mut evaluations, mut converged, mut restarts) = (0, true, 0);
+        if let Tuning::Optimize {
+            max_evals,
+            restarts: want,
+        } = cfg.tuning
+        {
+            if y.iter().all(|&v| v == 0.0) {
+                notes.push("all targets are zero: hyperparameters left at init".to_string());
+            } else {
+                let r0 = cfg.init.sn2 / cfg.init.sf2;
+                match optimise(&mut ws, cfg.init.ell, r0, cfg.noise_floor, max_evals, want) {
+                    Some(opt) => {
+                        let r = opt.ratio();
+                        hyper = Hyper {
+                            ell: opt.ell(),
+                            sf2: opt.best.sf2,
+                            sn2: r * opt.best.sf2,
+                        };
+                        evaluations = opt.evaluations;
+                        converged = opt.converged;
+                        restarts = opt.restarts;
+                        notes.extend(opt.notes);
+                    }
+                    None => {
+                        converged = false;
+                        notes.push(
+                            "optimisation failed from every start: hyperparameters left at init"
+                                .to_string(),
+                        );
+                    }
+                }
+            }
+        }
+        let r = hyper.sn2 / hyper.sf2;
+        let mut used = None;
+        for j in JITTERS {
+            match ws.factor(hyper.ell, r, j) {
+                Ok(()) => {
+                    used = Some(j);
+                    break;
+                }
+                Err(e) => notes.push(format!("jitter {j:.0e} (relative) not enough: {e}")),
+            }
+        }
+        let Some(j) = used else {
+            return Err(Error::Numerical(format!(
+                "K is not positive definite even with relative jitter {:.0e}",
+                JITTERS[JITTERS.len() - 1]
+            )));
+        };
+        let t = ws.terms();
+        let (lml, _) = t.full(n, hyper.ell, hyper.sf2, r + j);
+        let jitter = j * hyper.sf2;
+        if j > 0.0 {
+            notes.push(format!("used jitter {jitter:.3e} on the diagonal of K"));
+        }
+        let alpha = (0..n).map(|i| ws.alpha[(i, 0)]).collect();
+        Ok(Gp {
+            x: ws.x,
+            chol: ws.chol,
+            alpha,
+            coincident_noise: cfg.coincident_noise,
+            report: FitReport {
+                hyper,
+                lml,
+                evaluations,
+                converged,
+                jitter,
+                restarts,
+                notes,
+            },
+        })
+    }
+
+    /// The report of the fit that made this model.
+    pub fn report(&self) -> &FitReport {
+        &self.report
+    }
+
+    /// The fitted hyperparameters.
+    pub fn hyper(&self) -> Hyper {
+        self.report.hyper
+    }
+
+    /// Number of training points.
+    pub fn n_train(&self) -> usize {
+        self.x.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gp::kernel::{se, sq_dist};
+    use crate::rng::stream;
+    use faer::linalg::cholesky::llt;
+    use rand::Rng as _;
+    use rand_distr::StandardNormal;
+
+    /// A draw from a zero-mean GP with (ell, sf2, sn2) at `n` distinct random grid cells.
+    fn gp_draw(n: usize, h: Hyper, seed: u64) -> (Vec<[f64; 2]>, Vec<f64>) {
+        let mut rng = stream(seed, "gp-draw", 0);
+        let mut cells: Vec<usize> = (0..861).collect();
+        for i in 0..n {
+            let j = rng.random_range(i..861);
+            cells.swap(i, j);
+        }
+        let x: Vec<[f64; 2]> = cells[..n]
+            .iter()
+            .map(|&c| [(c % 41) as f64 * 10.0, (c / 41) as f64 * 10.0])
+            .collect();
+        let mut k = Mat::from_fn(n, n, |i, j| h.sf2 * se(sq_dist(x[i], x[j]), h.ell));
+        for i in 0..n {
+            k[(i, i)] += 1e-9 * h.sf2;
+        }
+        let mut buf = faer::dyn_stack::MemBuffer::new(
+            llt::factor::cholesky_in_place_scratch::<f64>(n, faer::Par::Seq, Default::default()),
+        );
+        llt::factor::cholesky_in_place(
+            k.as_mut(),
+            Default::default(),
+            faer::Par::Seq,
+            faer::dyn_stack::MemStack::new(&mut buf),
+            Default::default(),
+        )
+        .unwrap();
+        let z: Vec<f64> = (0..n).map(|_| rng.sample(StandardNormal)).collect();
+        let y = (0..n)
+            .map(|i| {
+                let f: f64 = (0..=i).map(|j| k[(i, j)] * z[j]).sum();
+                let e: f64 = rng.sample(StandardNormal);
+                f + h.sn2.sqrt() * e
+            })
+            .collect();
+        (x, y)
+    }
+
+    #[test]
+    fn fit_recovers_a_sensible_length_scale() {
+        let truth = Hyper {
+            ell: 40.0,
+            sf2: 4.0,
+            sn2: 0.04,
+        };
+        for seed in 1..=3 {
+            let (x, y) = gp_draw(150, truth, seed);
+            let gp = Gp::fit(&x, &y, &GpConfig::evaluation()).unwrap();
+            let r = gp.report();
+            assert!(r.converged, "{r:?}");
+            assert!(
+                r.hyper.ell > 28.0 && r.hyper.ell < 56.0,
+                "seed {seed}: {r:?}"
+            );
+            assert!(
+                r.hyper.sn2 > 0.01 && r.hyper.sn2 < 0.16,
+                "seed {seed}: {r:?}"
+            );
+            assert_eq!(r.restarts, 2);
+            // The fit is a stationary point: the full gradient vanishes.
+            let (lml, g) = super::super::log_marginal_likelihood(&x, &y, &r.hyper).unwrap();
+            assert!((lml - r.lml).abs() < 1e-9 * lml.abs());
+            assert!(g.iter().all(|v| v.abs() < 1e-3), "{g:?}");
+        }
+    }
+
+    #[test]
+    fn fits_reproduce_exactly() {
+        let (x, y) = gp_draw(
+            60,
+            Hyper {
+                ell: 30.0,
+                sf2: 2.0,
+                sn2: 0.1,
+            },
+            9,
+        );
+        let a = Gp::fit(&x, &y, &GpConfig::planner()).unwrap();
+        let b = Gp::fit(&x, &y, &GpConfig::planner()).unwrap();
+        assert_eq!(a.report(), b.report());
+    }
+
+    #[test]
+    fn noise_free_data_stops_at_the_floor_with_a_note() {
+        let x: Vec<[f64; 2]> = (0..60)
+            .map(|i| [((i * 7) % 41) as f64 * 10.0, ((i * 11) % 21) as f64 * 10.0])
+            .collect();
+        let y: Vec<f64> = x
+            .iter()
+            .map(|p| (p[0] / 90.0).sin() + (p[1] / 70.0).cos())
+            .collect();
+        let gp = Gp::fit(&x, &y, &GpConfig::evaluation()).unwrap();
+        let r = gp.report();
+        let ratio = r.hyper.sn2 / r.hyper.sf2;
+        assert!(
+            ratio >= DEFAULT_NOISE_FLOOR && ratio < 1.01 * DEFAULT_NOISE_FLOOR,
+            "{r:?}"
+        );
+        assert!(
+            r.notes.iter().any(|n| n.contains("noise floor active")),
+            "{r:?}"
+        );
+    }
+
+    #[test]
+    fn near_singular_fixed_model_gets_visible_jitter() {
+        // Two coincident points with different values and almost no noise.
+        let x = [[0.0, 0.0], [0.0, 0.0], [10.0, 0.0]];
+        let y = [1.0, 1.5, 2.0];
+        let h = Hyper {
+            ell: 1e4,
+            sf2: 1.0,
+            sn2: 1e-300,
+        };
+        let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
+        let r = gp.report();
+        assert!(r.jitter > 0.0, "{r:?}");
+        assert!(r.notes.iter().any(|n| n.contains("jitter")));
+        assert!(gp.predict(&[[5.0, 0.0]]).mean[0].is_finite());
+    }
+
+    #[test]
+    fn degenerate_targets_are_handled() {
+        let x = [[0.0, 0.0], [10.0, 0.0]];
+        let gp = Gp::fit(&x, &[0.0, 0.0], &GpConfig::planner()).unwrap();
+        assert!(gp.report().notes[0].contains("all targets are zero"));
+        assert_eq!(gp.predict_mean(&[[5.0, 5.0]]), vec![0.0]);
+        // One sample: still fits (the likelihood is flat in ell) and predicts.
+        let gp = Gp::fit(&[[30.0, 40.0]], &[7.0], &GpConfig::planner()).unwrap();
+        let p = gp.predict(&[[30.0, 40.0]]);
+        assert!(p.mean[0].is_finite() && p.var[0].is_finite());
+    }
+
+    #[test]
+    fn bad_input_is_an_error_not_a_panic() {
+        let cfg = GpConfig::planner();
+        let x = [[0.0, 0.0], [10.0, 0.0]];
+        assert!(Gp::fit(&[], &[], &cfg).is_err());
+        assert!(Gp::fit(&x, &[1.0], &cfg).is_err());
+        assert!(Gp::fit(&x, &[1.0, f64::NAN], &cfg).is_err());
+        assert!(Gp::fit(&[[0.0, f64::NAN], [1.0, 1.0]], &[1.0, 2.0], &cfg).is_err());
+        for h in [
+            Hyper {
+                ell: -1.0,
+                ..cfg.init
+            },
+            Hyper {
+                sf2: 0.0,
+                ..cfg.init
+            },
+            Hyper {
+                sn2: -0.1,
+                ..cfg.init
+            },
+        ] {
+            assert!(Gp::fit(&x, &[1.0, 2.0], &GpConfig { init: h, ..cfg }).is_err());
+            assert!(Gp::fit(&x, &[1.0, 2.0], &GpConfig::fixed(h)).is_err());
+        }
+        let zero_evals = GpConfig {
+            tuning: Tuning::Optimize {
+                max_evals: 0,
+                restarts: 0,
+            },
+            ..cfg
+        };
+        assert!(Gp::fit(&x, &[1.0, 2.0], &zero_evals).is_err());
+        assert!(
+            Gp::fit(
+                &x,
+                &[1.0, 2.0],
+                &GpConfig {
+                    noise_floor: 0.0,
+                    ..cfg
+                }
+            )
+            .is_err()
+        );
+    }
+}

@@ -1,0 +1,358 @@
+//! The log marginal likelihood and its analytic gradient (Rasmussen & Williams 2006,
+//! eqs. 2.30 and 5.9), computed in a reusable workspace so that the optimiser's
+//! evaluation loop does not allocate.
+//!
+//! Everything is computed for the correlation form K = sf2 (R + r I) with r = sn2 / sf2:
+//! one Cholesky of R + r I serves both the full three-parameter likelihood and the
+//! profile likelihood in which sf2 takes its closed-form optimum y^T (R + r I)^-1 y / n.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt;
+use faer::{Mat, Par};
+
+use super::kernel::{Hyper, Lattice, SeTables, check_data, se, sq_dist};
+use crate::{Error, Result};
+
+const LN_2PI: f64 = 1.837_877_066_409_345_3;
+
+/// Sums over the data that the likelihood and its gradient are built from.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Terms {
+    /// log det(R + r I).
+    pub logdet: f64,
+    /// q = y^T a with a = (R + r I)^-1 y.
+    pub q: f64,
+    /// a^T a.
+    pub a2: f64,
+    /// tr((R + r I)^-1).
+    pub t0: f64,
+    /// tr((R + r I)^-1 B) with B = R o D, D the squared distances.
+    pub tb: f64,
+    /// a^T B a.
+    pub aba: f64,
+}
+
+impl Terms {
+    /// The full LML at (ell, sf2, sn2 = r sf2) and its gradient w.r.t. (ln sf2, ln ell, ln sn2).
+    pub fn full(&self, n: usize, ell: f64, sf2: f64, r: f64) -> (f64, [f64; 3]) {
+        let nf = n as f64;
+        let lml = -0.5 * self.q / sf2 - 0.5 * (nf * sf2.ln() + self.logdet) - 0.5 * nf * LN_2PI;
+        let l2 = ell * ell;
+        let g_sf2 = 0.5 * ((self.q - r * self.a2) / sf2 - (nf - r * self.t0));
+        let g_ell = 0.5 * (self.aba / (sf2 * l2) - self.tb / l2);
+        let g_sn2 = 0.5 * r * (self.a2 / sf2 - self.t0);
+        (lml, [g_sf2, g_ell, g_sn2])
+    }
+
+    /// The closed-form optimal signal variance for this (ell, r).
+    pub fn sf2_hat(&self, n: usize) -> f64 {
+        self.q / n as f64
+    }
+
+    /// The profile LML (sf2 at its optimum) and its gradient w.r.t. (ln ell, ln r).
+    pub fn profile(&self, n: usize, ell: f64, r: f64) -> (f64, [f64; 2]) {
+        let (lml, g) = self.full(n, ell, self.sf2_hat(n), r);
+        (lml, [g[1], g[2]])
+    }
+}
+
+/// Training data, precomputed pair geometry, and the buffers one evaluation needs.
+pub(crate) struct Workspace {
+    /// Training points.
+    pub x: Vec<[f64; 2]>,
+    /// Training targets.
+    pub y: Vec<f64>,
+    lattice: Option<Lattice>,
+    tables: SeTables,
+    /// Squared distances (lower triangle used).
+    d2: Mat<f64>,
+    /// R + r I, then its Cholesky factor L (lower triangle).
+    pub chol: Mat<f64>,
+    /// B = R o D (lower triangle).
+    b: Mat<f64>,
+    /// (R + r I)^-1 (lower triangle).
+    inv: Mat<f64>,
+    /// a = (R + r I)^-1 y.
+    pub alpha: Mat<f64>,
+    buf: MemBuffer,
+}
+
+impl Workspace {
+    /// Validates the data and sets up the buffers for `n = x.len()` points.
+    pub fn new(x: &[[f64; 2]], y: &[f64]) -> Result<Workspace> {
+        check_data(x, y)?;
+        let n = x.len();
+        let d2 = Mat::from_fn(n, n, |i, j| if i >= j { sq_dist(x[i], x[j]) } else { 0.0 });
+        let req = llt::factor::cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default())
+            .or(llt::inverse::inverse_scratch::<f64>(n, Par::Seq))
+            .or(llt::solve::solve_in_place_scratch::<f64>(n, 1, Par::Seq));
+        Ok(Workspace {
+            x: x.to_vec(),
+            y: y.to_vec(),
+            lattice: Lattice::detect(x),
+            tables: SeTables::default(),
+            d2,
+            chol: Mat::zeros(n, n),
+            b: Mat::zeros(n, n),
+            inv: Mat::zeros(n, n),
+            alpha: Mat::zeros(n, 1),
+            buf: MemBuffer::new(req),
+        })
+    }
+
+    /// Number of training points.
+    pub fn n(&self) -> usize {
+        self.x.len()
+    }
+
+    /// True when the lattice fast path is in use.
+    #[cfg(test)]
+    pub fn on_lattice(&self) -> bool {
+        self.lattice.is_some()
+    }
+
+    /// Forms R + (r + jitter) I and B, and factors the former. `Err` if not positive definite.
+    pub fn factor(&mut self, ell: f64, r: f64, jitter: f64) -> Result<()> {
+        let n = self.n();
+        let diag = 1.0 + r + jitter;
+        if let Some(lat) = &self.lattice {
+            self.tables.fill(lat, ell);
+            for j in 0..n {
+                self.chol[(j, j)] = diag;
+                self.b[(j, j)] = 0.0;
+                let pj = lat.idx[j];
+                for i in j + 1..n {
+                    let k = self.tables.corr(lat.idx[i], pj);
+                    self.chol[(i, j)] = k;
+                    self.b[(i, j)] = k * self.d2[(i, j)];
+                }
+            }
+        } else {
+            for j in 0..n {
+                self.chol[(j, j)] = diag;
+                self.b[(j, j)] = 0.0;
+                for i in j + 1..n {
+                    let d = self.d2[(i, j)];
+                    let k = se(d, ell);
+                    self.chol[(i, j)] = k;
+                    self.b[(i, j)] = k * d;
+                }
+            }
+        }
+        let stack = MemStack::new(&mut self.buf);
+        llt::factor::cholesky_in_place(
+            self.chol.as_mut(),
+            Default::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        )
+        .map_err(|e| Error::Numerical(format!("Cholesky of K failed: {e}")))?;
+        for i in 0..n {
+            self.alpha[(i, 0)] = self.y[i];
+        }
+        let stack = MemStack::new(&mut self.buf);
+        llt::solve::solve_in_place(self.chol.as_ref(), self.alpha.as_mut(), Par::Seq, stack);
+        Ok(())
+    }
+
+    /// After [`factor`](Self::factor): the sums the likelihood and gradient need.
+    pub fn terms(&mut self) -> Terms {
+        let n = self.n();
+        let logdet: f64 = 2.0 * (0..n).map(|i| self.chol[(i, i)].ln()).sum::<f64>();
+        let a = self.alpha.col(0);
+        let q: f64 = (0..n).map(|i| self.y[i] * a[i]).sum();
+        let a2: f64 = (0..n).map(|i| a[i] * a[i]).sum();
+        let stack = MemStack::new(&mut self.buf);
+        llt::inverse::inverse(self.inv.as_mut(), self.chol.as_ref(), Par::Seq, stack);
+        let mut t0 = 0.0;
+        let mut tb = 0.0;
+        let mut aba = 0.0;
+        for j in 0..n {
+            t0 += self.inv[(j, j)];
+            let inv_col = self.inv.col(j);
+            let b_col = self.b.col(j);
+            let mut s_inv = 0.0;
+            let mut s_a = 0.0;
+            for i in j + 1..n {
+                let bij = b_col[i];
+                s_inv += inv_col[i] * bij;
+                s_a += a[i] * bij;
+            }
+            tb += 2.0 * s_inv;
+            aba += 2.0 * a[j] * s_a;
+        }
+        Terms {
+            logdet,
+            q,
+            a2,
+            t0,
+            tb,
+            aba,
+        }
+    }
+}
+
+/// The log marginal likelihood of `y` at `x` under hyperparameters `h`, and its gradient
+/// w.r.t. (ln sf2, ln ell, ln sn2) — scikit-learn's theta order for
+/// `ConstantKernel * RBF + WhiteKernel`.
+pub fn log_marginal_likelihood(x: &[[f64; 2]], y: &[f64], h: &Hyper) -> Result<(f64, [f64; 3])> {
+    h.check()?;
+    let mut ws = Workspace::new(x, y)?;
+    let r = h.sn2 / h.sf2;
+    ws.factor(h.ell, r, 0.0)?;
+    let t = ws.terms();
+    Ok(t.full(ws.n(), h.ell, h.sf2, r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn data(n: usize, jiggle: bool) -> (Vec<[f64; 2]>, Vec<f64>) {
+        let x: Vec<[f64; 2]> = (0..n)
+            .map(|i| {
+                let c = (i * 7) % 41;
+                let r = (i * 3) % 21;
+                let off = if jiggle { 0.37 * i as f64 } else { 0.0 };
+                [c as f64 * 10.0 + off, r as f64 * 10.0]
+            })
+            .collect();
+        let y = x
+            .iter()
+            .map(|p| 3.0 + (p[0] / 60.0).sin() * 4.0 + (p[1] / 45.0).cos() * 2.0)
+            .collect();
+        (x, y)
+    }
+
+    fn check_fd(x: &[[f64; 2]], y: &[f64], h: Hyper) {
+        let (_, g) = log_marginal_likelihood(x, y, &h).unwrap();
+        let theta = [h.sf2.ln(), h.ell.ln(), h.sn2.ln()];
+        let at = |t: [f64; 3]| {
+            let h = Hyper {
+                sf2: t[0].exp(),
+                ell: t[1].exp(),
+                sn2: t[2].exp(),
+            };
+            log_marginal_likelihood(x, y, &h).unwrap().0
+        };
+        for k in 0..3 {
+            let e = 1e-5;
+            let mut tp = theta;
+            let mut tm = theta;
+            tp[k] += e;
+            tm[k] -= e;
+            let fd = (at(tp) - at(tm)) / (2.0 * e);
+            let tol = 1e-6 * (1.0 + g[k].abs());
+            assert!(
+                (fd - g[k]).abs() < tol,
+                "component {k}: analytic {} fd {fd}",
+                g[k]
+            );
+        }
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        for jiggle in [false, true] {
+            let (x, y) = data(40, jiggle);
+            check_fd(
+                &x,
+                &y,
+                Hyper {
+                    ell: 55.0,
+                    sf2: 20.0,
+                    sn2: 0.135,
+                },
+            );
+            check_fd(
+                &x,
+                &y,
+                Hyper {
+                    ell: 23.0,
+                    sf2: 2.7,
+                    sn2: 7.5,
+                },
+            );
+        }
+    }
+
+    #[test]
+    fn profile_gradient_matches_finite_differences() {
+        let (x, y) = data(30, false);
+        let mut ws = Workspace::new(&x, &y).unwrap();
+        let at = |ws: &mut Workspace, le: f64, lr: f64| {
+            ws.factor(le.exp(), lr.exp(), 0.0).unwrap();
+            ws.terms().profile(30, le.exp(), lr.exp())
+        };
+        let (le, lr) = (60f64.ln(), 0.01f64.ln());
+        let (_, g) = at(&mut ws, le, lr);
+        let e = 1e-5;
+        let fd0 = (at(&mut ws, le + e, lr).0 - at(&mut ws, le - e, lr).0) / (2.0 * e);
+        let fd1 = (at(&mut ws, le, lr + e).0 - at(&mut ws, le, lr - e).0) / (2.0 * e);
+        assert!(
+            (fd0 - g[0]).abs() < 1e-6 * (1.0 + g[0].abs()),
+            "{fd0} vs {}",
+            g[0]
+        );
+        assert!(
+            (fd1 - g[1]).abs() < 1e-6 * (1.0 + g[1].abs()),
+            "{fd1} vs {}",
+            g[1]
+        );
+    }
+
+    #[test]
+    fn profile_equals_full_at_optimal_signal_variance() {
+        let (x, y) = data(25, true);
+        let mut ws = Workspace::new(&x, &y).unwrap();
+        ws.factor(40.0, 0.05, 0.0).unwrap();
+        let t = ws.terms();
+        let s = t.sf2_hat(25);
+        let (lp, _) = t.profile(25, 40.0, 0.05);
+        let h = Hyper {
+            ell: 40.0,
+            sf2: s,
+            sn2: 0.05 * s,
+        };
+        let (lf, g) = log_marginal_likelihood(&x, &y, &h).unwrap();
+        assert!((lp - lf).abs() < 1e-10 * lf.abs());
+        // At the optimal scale the derivative along ln sf2 with r fixed vanishes.
+        assert!((g[0] + g[2]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn lattice_and_direct_paths_agree() {
+        let (x, y) = data(50, false);
+        let mut lat = Workspace::new(&x, &y).unwrap();
+        assert!(lat.on_lattice());
+        let mut direct = Workspace::new(&x, &y).unwrap();
+        direct.lattice = None;
+        lat.factor(37.0, 0.02, 0.0).unwrap();
+        direct.factor(37.0, 0.02, 0.0).unwrap();
+        let (a, b) = (lat.terms(), direct.terms());
+        for (u, v) in [
+            (a.logdet, b.logdet),
+            (a.q, b.q),
+            (a.tb, b.tb),
+            (a.aba, b.aba),
+        ] {
+            assert!((u - v).abs() <= 1e-10 * v.abs().max(1.0), "{u} vs {v}");
+        }
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let h = Hyper {
+            ell: 1.0,
+            sf2: 1.0,
+            sn2: 0.1,
+        };
+        assert!(log_marginal_likelihood(&[], &[], &h).is_err());
+        assert!(log_marginal_likelihood(&[[0.0, 0.0]], &[1.0, 2.0], &h).is_err());
+        assert!(log_marginal_likelihood(&[[f64::NAN, 0.0]], &[1.0], &h).is_err());
+        assert!(log_marginal_likelihood(&[[0.0, 0.0]], &[f64::INFINITY], &h).is_err());
+        let bad = Hyper { sn2: -1.0, ..h };
+        assert!(log_marginal_likelihood(&[[0.0, 0.0]], &[1.0], &bad).is_err());
+    }
+}

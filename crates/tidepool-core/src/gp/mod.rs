@@ -1,0 +1,44 @@
+//! Exact Gaussian-process regression: zero prior mean, isotropic squared-exponential
+//! kernel k(x, x') = sf2 exp(-|x - x'|^2 / (2 ell^2)) plus white noise sn2 on the training
+//! diagonal, Gaussian likelihood (Rasmussen & Williams 2006, ch. 2 and 5).
+//!
+//! Coordinates are `[f64; 2]` in the caller's units (the planner: metres on the grid).
+//!
+//! * **Fitting.** [`Gp::fit`] uses the hyperparameters of [`GpConfig::init`]
+//!   ([`Tuning::Fixed`]) or maximises the log marginal likelihood ([`Tuning::Optimize`]):
+//!   L-BFGS with a More-Thuente line search (argmin) on the profile likelihood in
+//!   (ln ell, u), where the noise ratio is sn2 / sf2 = `noise_floor` + e^u and sf2 takes its
+//!   closed form y^T (R + r I)^-1 y / n. The optimum is the full likelihood's optimum.
+//!   Deterministic restarts from fixed offsets of the start check it.
+//! * **Noise collapse.** On noise-free data the likelihood keeps rising as sn2 -> 0. The
+//!   reparametrisation r = floor + e^u keeps sn2 / sf2 above `noise_floor` (default 1e-6:
+//!   noise sd >= 0.1% of the signal sd) smoothly, with no box for L-BFGS to hit; a fit that
+//!   ends on the floor says so in [`FitReport::notes`]. The floor is relative, so it means
+//!   the same in metres and in degrees (scikit-learn's default bound is an absolute 1e-5).
+//! * **Fallbacks.** A line-search stop is accepted only if the gradient is small there;
+//!   otherwise L-BFGS is resumed from its best point. A Cholesky that fails at the final
+//!   hyperparameters gets escalating jitter. Every such step is written to the notes; an
+//!   error is returned only when nothing works.
+//! * **`coincident_noise`.** `false` (default for both paper models): scikit-learn's
+//!   `WhiteKernel` semantics — noise only on the training diagonal; [`Prediction::var`] is
+//!   the latent posterior variance and [`Prediction::var_with_noise`] adds sn2. `true`:
+//!   GPML's `covNoise` semantics that the paper's planner inherited — sn2 is also added to
+//!   the cross-covariance between a query and a training point that coincide (distance <
+//!   machine epsilon) and to the prior variance at every query point, so `var` is GPML's
+//!   `fs2` with the noise inside and `Prediction::sn2` is 0. GPML splits the planner's noise
+//!   into covNoise and likGauss parts that the likelihood cannot tell apart; we attribute all
+//!   of sn2 to covNoise (98% of it at the paper's start).
+//! * **Speed.** Points on an axis-aligned lattice (grid cells) use per-axis exp tables
+//!   for the kernel (equal to the direct formula to ~1e-13 of sf2); others the direct
+//!   formula. All linear algebra is faer in sequential mode.
+
+mod fit;
+mod kernel;
+mod lml;
+mod optimize;
+mod predict;
+
+pub use fit::{DEFAULT_MAX_EVALS, DEFAULT_NOISE_FLOOR, FitReport, Gp, GpConfig, Tuning};
+pub use kernel::Hyper;
+pub use lml::log_marginal_likelihood;
+pub use predict::Prediction;

@@ -1,0 +1,235 @@
+//! Posterior mean and variance at query points (Rasmussen & Williams 2006, Algorithm 2.1).
+
+use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+use faer::{Mat, Par};
+
+use super::fit::Gp;
+use super::kernel::{Lattice, SeTables, se, sq_dist};
+
+/// Points closer than this (squared distance) coincide, as in GPML's covNoise (`tol = eps`).
+const COINCIDE_D2: f64 = f64::EPSILON * f64::EPSILON;
+
+/// Posterior at query points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Prediction {
+    /// Posterior mean.
+    pub mean: Vec<f64>,
+    /// Posterior variance of the latent function (GPML's fs2 when `coincident_noise`).
+    pub var: Vec<f64>,
+    /// Noise variance that [`var_with_noise`](Self::var_with_noise) adds (0 when
+    /// `coincident_noise` already put it into `var`).
+    pub sn2: f64,
+}
+
+impl Prediction {
+    /// Predictive variance of a new observation: `var + sn2`.
+    pub fn var_with_noise(&self) -> Vec<f64> {
+        self.var.iter().map(|v| v + self.sn2).collect()
+    }
+
+    /// Posterior standard deviation of the latent function.
+    pub fn std(&self) -> Vec<f64> {
+        self.var.iter().map(|v| v.sqrt()).collect()
+    }
+}
+
+impl Gp {
+    /// The cross-correlation matrix C (n x m): R(x_i, xq_j), plus r where they coincide
+    /// when `coincident_noise` is on. K* = sf2 C.
+    fn cross(&self, xq: &[[f64; 2]]) -> Mat<f64> {
+        let n = self.x.len();
+        let h = self.report.hyper;
+        let mut c = Mat::<f64>::zeros(n, xq.len());
+        let mut all = Vec::with_capacity(n + xq.len());
+        all.extend_from_slice(&self.x);
+        all.extend_from_slice(xq);
+        if let Some(lat) = Lattice::detect(&all) {
+            let mut t = SeTables::default();
+            t.fill(&lat, h.ell);
+            let (tr, qu) = lat.idx.split_at(n);
+            for (j, qj) in qu.iter().enumerate() {
+                let col = c.col_mut(j);
+                for (ci, ti) in col.iter_mut().zip(tr) {
+                    *ci = t.corr(*ti, *qj);
+                }
+            }
+        } else {
+            for (j, q) in xq.iter().enumerate() {
+                let col = c.col_mut(j);
+                for (ci, p) in col.iter_mut().zip(&self.x) {
+                    *ci = se(sq_dist(*p, *q), h.ell);
+                }
+            }
+        }
+        if self.coincident_noise {
+            let r = h.sn2 / h.sf2;
+            for (j, q) in xq.iter().enumerate() {
+                for (i, p) in self.x.iter().enumerate() {
+                    if sq_dist(*p, *q) < COINCIDE_D2 {
+                        c[(i, j)] += r;
+                    }
+                }
+            }
+        }
+        c
+    }
+
+    /// Posterior mean and latent variance at every query point.
+    pub fn predict(&self, xq: &[[f64; 2]]) -> Prediction {
+        let h = self.report.hyper;
+        let mut c = self.cross(xq);
+        let mean = mean_from(&c, &self.alpha);
+        solve_lower_triangular_in_place(self.chol.as_ref(), c.as_mut(), Par::Seq);
+        let prior = if self.coincident_noise {
+            h.sf2 + h.sn2
+        } else {
+            h.sf2
+        };
+        let var = (0..xq.len())
+            .map(|j| {
+                let v: f64 = c.col(j).iter().map(|a| a * a).sum();
+                (prior - h.sf2 * v).max(0.0)
+            })
+            .collect();
+        Prediction {
+            mean,
+            var,
+            sn2: if self.coincident_noise { 0.0 } else { h.sn2 },
+        }
+    }
+
+    /// Posterior mean only: skips the triangular solve that the variance needs.
+    pub fn predict_mean(&self, xq: &[[f64; 2]]) -> Vec<f64> {
+        mean_from(&self.cross(xq), &self.alpha)
+    }
+}
+
+/// C^T alpha: the posterior mean (K* = sf2 C and K^-1 y = alpha / sf2 cancel the sf2).
+fn mean_from(c: &Mat<f64>, alpha: &[f64]) -> Vec<f64> {
+    (0..c.ncols())
+        .map(|j| c.col(j).iter().zip(alpha).map(|(a, b)| a * b).sum())
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gp::{GpConfig, Hyper};
+
+    fn train() -> (Vec<[f64; 2]>, Vec<f64>) {
+        let x: Vec<[f64; 2]> = (0..30)
+            .map(|i| [((i * 13) % 41) as f64 * 10.0, ((i * 5) % 21) as f64 * 10.0])
+            .collect();
+        let y = x
+            .iter()
+            .map(|p| 5.0 + 3.0 * (p[0] / 70.0).sin() - 2.0 * (p[1] / 50.0).cos())
+            .collect();
+        (x, y)
+    }
+
+    #[test]
+    fn interpolates_with_tiny_noise() {
+        let (x, y) = train();
+        let h = Hyper {
+            ell: 30.0,
+            sf2: 10.0,
+            sn2: 1e-9,
+        };
+        let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
+        let p = gp.predict(&x);
+        for i in 0..x.len() {
+            assert!((p.mean[i] - y[i]).abs() < 1e-6, "{} vs {}", p.mean[i], y[i]);
+            assert!(p.var[i] < 1e-6 * h.sf2, "var {}", p.var[i]);
+        }
+        assert_eq!(gp.predict_mean(&x), p.mean);
+    }
+
+    #[test]
+    fn far_from_data_reverts_to_prior() {
+        let (x, y) = train();
+        let h = Hyper {
+            ell: 30.0,
+            sf2: 4.0,
+            sn2: 0.1,
+        };
+        let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
+        let p = gp.predict(&[[1e5, -1e5], [-3e4, 2e4]]);
+        for k in 0..2 {
+            assert!(p.mean[k].abs() < 1e-12);
+            assert!((p.var[k] - h.sf2).abs() < 1e-12);
+        }
+        assert_eq!(p.var_with_noise()[0], p.var[0] + h.sn2);
+    }
+
+    #[test]
+    fn symmetric_in_training_order_and_kernel() {
+        let (x, y) = train();
+        let h = Hyper {
+            ell: 40.0,
+            sf2: 4.0,
+            sn2: 0.2,
+        };
+        let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
+        let (xr, yr): (Vec<_>, Vec<_>) = x.iter().rev().zip(y.iter().rev()).unzip();
+        let gr = Gp::fit(&xr, &yr, &GpConfig::fixed(h)).unwrap();
+        let q = [[13.0, 17.0], [200.0, 100.0], [55.5, 190.0]];
+        let (a, b) = (gp.predict(&q), gr.predict(&q));
+        for k in 0..q.len() {
+            assert!((a.mean[k] - b.mean[k]).abs() < 1e-10);
+            assert!((a.var[k] - b.var[k]).abs() < 1e-10);
+        }
+        // A single point: mean and variance depend only on the distance to it.
+        let one = Gp::fit(&[[100.0, 100.0]], &[2.0], &GpConfig::fixed(h)).unwrap();
+        let p = one.predict(&[[130.0, 140.0], [70.0, 60.0], [140.0, 130.0]]);
+        assert!((p.mean[0] - p.mean[1]).abs() < 1e-14 && (p.mean[0] - p.mean[2]).abs() < 1e-14);
+        assert!((p.var[0] - p.var[1]).abs() < 1e-14);
+    }
+
+    #[test]
+    fn lattice_and_off_lattice_queries_agree() {
+        let (x, y) = train();
+        let h = Hyper {
+            ell: 40.0,
+            sf2: 4.0,
+            sn2: 0.2,
+        };
+        let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
+        let grid: Vec<[f64; 2]> = (0..861)
+            .map(|i| [(i % 41) as f64 * 10.0, (i / 41) as f64 * 10.0])
+            .collect();
+        let on = gp.predict(&grid);
+        // Appending one off-lattice point forces the direct formula for all of them.
+        let mut off = grid.clone();
+        off.push([1.234, 5.678]);
+        let direct = gp.predict(&off);
+        for k in 0..grid.len() {
+            assert!((on.mean[k] - direct.mean[k]).abs() < 1e-11);
+            assert!((on.var[k] - direct.var[k]).abs() < 1e-11);
+        }
+    }
+
+    #[test]
+    fn coincident_noise_follows_gpml() {
+        let (x, y) = train();
+        let h = Hyper {
+            ell: 40.0,
+            sf2: 4.0,
+            sn2: 0.5,
+        };
+        let mut cfg = GpConfig::fixed(h);
+        let plain = Gp::fit(&x, &y, &cfg).unwrap();
+        cfg.coincident_noise = true;
+        let gpml = Gp::fit(&x, &y, &cfg).unwrap();
+        let q = [x[3], [1.0, 2.0]];
+        let (a, b) = (plain.predict(&q), gpml.predict(&q));
+        // Away from data only the prior variance changes, by sn2.
+        assert!((a.mean[1] - b.mean[1]).abs() < 1e-12);
+        assert!((b.var[1] - (a.var[1] + h.sn2)).abs() < 1e-12);
+        assert_eq!(b.sn2, 0.0);
+        // At a training point with covNoise the mean moves towards the observation.
+        assert!((b.mean[0] - y[3]).abs() < (a.mean[0] - y[3]).abs());
+        // GPML: k* = K row, so fmu = y exactly there and fs2 = 0 when K is the full covariance.
+        assert!((b.mean[0] - y[3]).abs() < 1e-9);
+        assert!(b.var[0] < 1e-9);
+    }
+}
