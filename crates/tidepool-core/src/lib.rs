@@ -7,8 +7,14 @@ pub mod gp;
 pub mod grid;
 pub mod interp;
 pub mod io;
+pub mod metrics;
+pub mod path;
+pub mod planner;
+pub mod reconstruct;
+pub mod record;
 pub mod rng;
 pub mod scenario;
+pub mod simulate;
 
 pub use error::{Error, Result};
 pub use grid::{Cell, CoordFrame, Field, Grid, Sample};

@@ -105,7 +105,7 @@ impl GpConfig {
 }
 
 /// What a fit did: final hyperparameters, likelihood, effort, and every fallback taken.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
     /// Hyperparameters of the fitted model.
     pub hyper: Hyper,

@@ -1,0 +1,83 @@
+//! Waypoint selectors behind one trait: random, GP maximum entropy, entropy + mean,
+//! and a lawnmower baseline. Each sees only a [`MissionView`], never the truth.
+
+mod entropy;
+mod lawnmower;
+mod random;
+
+pub use entropy::{Acquisition, EntropyPlanner, MeanScale};
+pub use lawnmower::Lawnmower;
+pub use random::RandomPlanner;
+
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+
+use crate::gp::FitReport;
+use crate::path::MissionView;
+use crate::rng::Rng;
+use crate::{Cell, Result};
+
+/// A planner's choice, with the diagnostics of the model behind it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Decision {
+    /// The next waypoint.
+    pub waypoint: Cell,
+    /// The GP fit behind the choice, for model-based planners.
+    pub fit: Option<FitReport>,
+    /// Anything unusual (a fallback taken), for the step record.
+    pub note: Option<String>,
+}
+
+impl Decision {
+    /// A choice with no model behind it.
+    pub fn plain(waypoint: Cell) -> Self {
+        Decision {
+            waypoint,
+            fit: None,
+            note: None,
+        }
+    }
+}
+
+/// Chooses the next waypoint of a mission.
+pub trait Planner: Send {
+    /// A short stable name used in records and tables (e.g. `entropy`).
+    fn name(&self) -> &str;
+    /// The next waypoint given what has been seen so far.
+    fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision>;
+}
+
+/// A uniformly random cell other than the current position: the random planner's rule
+/// and every model-based planner's first waypoint (no data yet).
+pub fn random_cell(view: &MissionView<'_>, rng: &mut Rng) -> Cell {
+    let n = view.grid.len();
+    let here = view.grid.index(view.position);
+    // Draw among the n - 1 other cells, then skip over the current one.
+    let mut i = rng.random_range(0..n - 1);
+    if i >= here {
+        i += 1;
+    }
+    view.grid.cell(i)
+}
+
+/// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`, `lawnmower`.
+pub fn by_name(name: &str, alpha: f64) -> Result<Box<dyn Planner>> {
+    Ok(match name {
+        "random" => Box::new(RandomPlanner),
+        "entropy" => Box::new(EntropyPlanner::new(Acquisition::Entropy)),
+        "entropy_mean" => Box::new(EntropyPlanner::new(Acquisition::EntropyMean {
+            alpha,
+            scale: MeanScale::MaxAbs,
+        })),
+        "lawnmower" => Box::new(Lawnmower::default()),
+        other => {
+            return Err(crate::Error::invalid(
+                "planner",
+                format!("unknown planner {other:?} (random, entropy, entropy_mean, lawnmower)"),
+            ));
+        }
+    })
+}
+
+/// The planner names of the paper's robot study, in table order.
+pub const PAPER_PLANNERS: [&str; 3] = ["entropy", "entropy_mean", "random"];
