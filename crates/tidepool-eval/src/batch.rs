@@ -1,0 +1,69 @@
+//! Running every planner on every scenario, in parallel over missions. Each mission has
+//! its own seeded stream, so results are identical at any thread count.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use tidepool_core::Result;
+use tidepool_core::path::MissionConfig;
+use tidepool_core::planner;
+use tidepool_core::record::RunRecord;
+use tidepool_core::simulate::run_planner;
+
+use crate::evaluation::Truth;
+use crate::progress::Observer;
+
+/// What a batch of robot missions runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BatchConfig {
+    /// Master seed of the missions' random streams.
+    pub seed: u64,
+    /// Planner names (see `tidepool_core::planner::by_name`).
+    pub planners: Vec<String>,
+    /// Weight of the mean term of `entropy_mean`.
+    pub alpha: f64,
+    /// Budget, waypoint limit and start.
+    pub mission: MissionConfig,
+}
+
+impl BatchConfig {
+    /// The paper's robot study plus the lawnmower baseline.
+    pub fn paper(seed: u64) -> Self {
+        let mut planners: Vec<String> = planner::PAPER_PLANNERS
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        planners.push("lawnmower".into());
+        BatchConfig {
+            seed,
+            planners,
+            alpha: 0.25,
+            mission: MissionConfig::default(),
+        }
+    }
+}
+
+/// Runs every configured planner on every scenario; records come back ordered by
+/// scenario, then planner, whatever the scheduling.
+pub fn run_missions(
+    truths: &[Truth<'_>],
+    cfg: &BatchConfig,
+    progress: &dyn Observer,
+) -> Result<Vec<RunRecord>> {
+    // Validate the planner names before any work starts.
+    for name in &cfg.planners {
+        planner::by_name(name, cfg.alpha)?;
+    }
+    let jobs: Vec<(&Truth<'_>, &str)> = truths
+        .iter()
+        .flat_map(|s| cfg.planners.iter().map(move |p| (s, p.as_str())))
+        .collect();
+    progress.phase("missions", jobs.len());
+    jobs.par_iter()
+        .map(|(s, name)| {
+            let mut p = planner::by_name(name, cfg.alpha)?;
+            let run = run_planner(s.field, s.id, p.as_mut(), cfg.mission, cfg.seed);
+            progress.tick();
+            run
+        })
+        .collect()
+}
