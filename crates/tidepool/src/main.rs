@@ -1,1 +1,62 @@
-fn main() {}
+//! The `tidepool` command: a thin layer over the library crates that parses arguments,
+//! reads and writes files and shows progress.
+
+mod cmd;
+mod figures;
+mod output;
+mod progress;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+/// Adaptive-sampling studies: scenarios, robot missions, reconstructions and the paper's tables.
+#[derive(Parser)]
+#[command(name = "tidepool", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Write the 12 scenario fields (original CSV layout), a manifest and a picture of each.
+    Scenarios(cmd::scenarios::Args),
+    /// Run planners on scenarios; write sample files, waypoints and per-step records.
+    Simulate(cmd::simulate::Args),
+    /// Score sample files or run records against fields with both reconstructions.
+    Evaluate(cmd::evaluate::Args),
+    /// Reconstruct a field from one sample file (V4 or GP) on a field file's grid.
+    Reconstruct(cmd::reconstruct::Args),
+    /// The whole robot study: scenarios, every planner, both reconstructions, Table 1, figures.
+    Reproduce(cmd::reproduce::Args),
+}
+
+/// Options shared by commands that run many missions.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunOpts {
+    /// Master seed: the same seed gives the same results at any thread count.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Output folder.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Scenarios(a) => cmd::scenarios::run(a),
+        Command::Simulate(a) => cmd::simulate::run(a),
+        Command::Evaluate(a) => cmd::evaluate::run(a),
+        Command::Reconstruct(a) => cmd::reconstruct::run(a),
+        Command::Reproduce(a) => cmd::reproduce::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

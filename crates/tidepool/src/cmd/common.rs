@@ -1,0 +1,287 @@
+//! What the subcommands share: scenario sets on disk, run files, thread pools.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use tidepool_core::io::{read_field_csv, read_samples_csv, write_field_csv, write_samples_csv};
+use tidepool_core::record::{RunKind, RunRecord};
+use tidepool_core::scenario::{Family, ScenarioSpec, paper_scenarios};
+use tidepool_core::{Field, Grid};
+use tidepool_eval::evaluation::Truth;
+
+use crate::output::{ensure_dir, write_json};
+
+/// The version written into every manifest.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// A scenario as loaded: truth plus what is known of how it was made.
+#[derive(Debug, Clone)]
+pub struct LoadedScenario {
+    pub id: usize,
+    pub family: Family,
+    pub field: Field,
+    pub file: String,
+    pub seed: Option<u64>,
+    pub spec: Option<ScenarioSpec>,
+}
+
+impl LoadedScenario {
+    pub fn truth(&self) -> Truth<'_> {
+        Truth {
+            id: self.id,
+            family: self.family,
+            field: &self.field,
+        }
+    }
+}
+
+/// One entry of a scenario manifest.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ManifestEntry {
+    pub id: usize,
+    pub family: Family,
+    pub file: String,
+    pub seed: Option<u64>,
+    pub spec: Option<ScenarioSpec>,
+}
+
+/// `manifest.json` of a scenario folder.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Manifest {
+    pub tool: String,
+    pub version: String,
+    pub master_seed: Option<u64>,
+    pub grid: Grid,
+    pub scenarios: Vec<ManifestEntry>,
+}
+
+/// The paper's 12 scenarios generated from `seed`.
+pub fn generate_scenarios(seed: u64) -> Result<Vec<LoadedScenario>> {
+    let grid = Grid::paper();
+    Ok(paper_scenarios(seed, &grid)?
+        .into_iter()
+        .map(|s| LoadedScenario {
+            id: s.id,
+            family: s.spec.family(),
+            file: format!("scenario_{:02}.csv", s.id),
+            seed: Some(s.seed),
+            spec: Some(s.spec),
+            field: s.field,
+        })
+        .collect())
+}
+
+/// Writes the scenario fields in the original layout plus `manifest.json`.
+pub fn write_scenarios(dir: &Path, scenarios: &[LoadedScenario], seed: Option<u64>) -> Result<()> {
+    ensure_dir(dir)?;
+    for s in scenarios {
+        write_field_csv(&dir.join(&s.file), &s.field)?;
+    }
+    let manifest = Manifest {
+        tool: "tidepool".into(),
+        version: VERSION.into(),
+        master_seed: seed,
+        grid: scenarios
+            .first()
+            .map(|s| s.field.grid)
+            .unwrap_or_else(Grid::paper),
+        scenarios: scenarios
+            .iter()
+            .map(|s| ManifestEntry {
+                id: s.id,
+                family: s.family,
+                file: s.file.clone(),
+                seed: s.seed,
+                spec: s.spec.clone(),
+            })
+            .collect(),
+    };
+    write_json(&dir.join("manifest.json"), &manifest)
+}
+
+/// Loads a scenario folder: from its `manifest.json`, or else every `*.csv` in name
+/// order numbered from 1 (families by the paper's convention: 1-6 GP, 7-12 GMM).
+pub fn load_scenarios(dir: &Path) -> Result<Vec<LoadedScenario>> {
+    let mpath = dir.join("manifest.json");
+    if mpath.exists() {
+        let text =
+            fs::read_to_string(&mpath).with_context(|| format!("reading {}", mpath.display()))?;
+        let m: Manifest =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", mpath.display()))?;
+        return m
+            .scenarios
+            .into_iter()
+            .map(|e| {
+                let field = read_field_csv(&dir.join(&e.file))?;
+                Ok(LoadedScenario {
+                    id: e.id,
+                    family: e.family,
+                    field,
+                    file: e.file,
+                    seed: e.seed,
+                    spec: e.spec,
+                })
+            })
+            .collect();
+    }
+    let mut files: Vec<PathBuf> = fs::read_dir(dir)
+        .with_context(|| format!("reading folder {}", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        bail!(
+            "{}: no manifest.json and no .csv field files",
+            dir.display()
+        );
+    }
+    files
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            Ok(LoadedScenario {
+                id: i + 1,
+                family: if i < 6 { Family::Gp } else { Family::Mixture },
+                field: read_field_csv(p)?,
+                file: p
+                    .file_name()
+                    .unwrap_or_default()
+                    .to_string_lossy()
+                    .into_owned(),
+                seed: None,
+                spec: None,
+            })
+        })
+        .collect()
+}
+
+/// Scenarios from `dir` if given, else generated from `seed`.
+pub fn scenarios_from(dir: Option<&Path>, seed: u64) -> Result<Vec<LoadedScenario>> {
+    match dir {
+        Some(d) => load_scenarios(d),
+        None => generate_scenarios(seed),
+    }
+}
+
+/// Writes a run: samples in the original layout, waypoints CSV and the full record JSON.
+pub fn write_run(dir: &Path, run: &RunRecord, grid: &Grid) -> Result<()> {
+    ensure_dir(dir)?;
+    let stem = format!("scenario_{:02}", run.scenario);
+    write_samples_csv(&dir.join(format!("{stem}_samples.csv")), grid, &run.samples)?;
+    let mut wp = String::from("step,col,row,longitude,latitude\n");
+    for (i, c) in run.waypoints.iter().enumerate() {
+        let [lon, lat] = grid.lonlat(*c);
+        wp += &format!("{},{},{},{lon:.10},{lat:.10}\n", i + 1, c.col, c.row);
+    }
+    crate::output::write_text(&dir.join(format!("{stem}_waypoints.csv")), &wp)?;
+    write_json(&dir.join(format!("{stem}_run.json")), run)
+}
+
+/// The scenario number in a file name such as `scenario_07_samples.csv`.
+fn scenario_number(path: &Path) -> Option<usize> {
+    let name = path.file_name()?.to_str()?;
+    let rest = name.strip_prefix("scenario_")?;
+    rest.split(|c: char| !c.is_ascii_digit())
+        .next()?
+        .parse()
+        .ok()
+}
+
+/// Reads runs from paths: `*_run.json` records, `scenario_NN*_samples.csv` sample files
+/// (who = the folder's name), or folders searched recursively for either.
+pub fn load_runs(paths: &[PathBuf], scenarios: &[LoadedScenario]) -> Result<Vec<RunRecord>> {
+    let mut files = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            collect_run_files(p, &mut files)?;
+        } else if p.exists() {
+            files.push(p.clone());
+        } else {
+            bail!("{}: no such file or folder", p.display());
+        }
+    }
+    files.sort();
+    let mut runs = Vec::new();
+    for f in files {
+        let name = f
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned();
+        if name.ends_with("_run.json") {
+            let text =
+                fs::read_to_string(&f).with_context(|| format!("reading {}", f.display()))?;
+            let run: RunRecord =
+                serde_json::from_str(&text).with_context(|| format!("parsing {}", f.display()))?;
+            runs.push(run);
+        } else {
+            let id = scenario_number(&f).with_context(|| {
+                format!(
+                    "{}: cannot tell the scenario: name sample files scenario_NN_samples.csv",
+                    f.display()
+                )
+            })?;
+            let sc = scenarios.iter().find(|s| s.id == id).with_context(|| {
+                format!("{}: scenario {id} is not among the fields", f.display())
+            })?;
+            let samples = read_samples_csv(&f, &sc.field.grid)?;
+            let who = f
+                .parent()
+                .and_then(|p| p.file_name())
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "samples".into());
+            runs.push(RunRecord {
+                scenario: id,
+                who,
+                kind: RunKind::Human,
+                seed: 0,
+                start: samples
+                    .first()
+                    .map(|s| s.cell)
+                    .unwrap_or_else(|| sc.field.grid.top_left()),
+                waypoints: Vec::new(),
+                samples,
+                steps: Vec::new(),
+            });
+        }
+    }
+    if runs.is_empty() {
+        bail!("no runs found (looked for *_run.json and scenario_NN_samples.csv)");
+    }
+    Ok(runs)
+}
+
+/// Run files below a folder; a `_samples.csv` whose `_run.json` twin is there is skipped.
+fn collect_run_files(p: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
+    if p.is_dir() {
+        for e in fs::read_dir(p).with_context(|| format!("reading folder {}", p.display()))? {
+            collect_run_files(&e?.path(), out)?;
+        }
+    } else if p.exists() {
+        let name = p.file_name().unwrap_or_default().to_string_lossy();
+        // A run folder holds both forms of a run: take the JSON record, skip its CSV twin.
+        let twin = name
+            .strip_suffix("_samples.csv")
+            .map(|stem| p.with_file_name(format!("{stem}_run.json")));
+        if name.ends_with("_run.json")
+            || (name.ends_with("_samples.csv") && !twin.is_some_and(|t| t.exists()))
+        {
+            out.push(p.to_path_buf());
+        }
+    } else {
+        bail!("{}: no such file or folder", p.display());
+    }
+    Ok(())
+}
+
+/// Runs `f` on a rayon pool of `threads` workers (all cores when `None`).
+pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .context("starting the thread pool")?;
+    Ok(pool.install(f))
+}

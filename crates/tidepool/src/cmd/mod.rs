@@ -1,0 +1,8 @@
+//! One module per subcommand, plus what they share.
+
+pub mod common;
+pub mod evaluate;
+pub mod reconstruct;
+pub mod reproduce;
+pub mod scenarios;
+pub mod simulate;

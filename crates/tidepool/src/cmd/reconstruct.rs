@@ -1,0 +1,130 @@
+//! `tidepool reconstruct`: one sample file to an estimate on a field file's grid.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use serde_json::json;
+use tidepool_core::CoordFrame;
+use tidepool_core::gp::{Hyper, Tuning};
+use tidepool_core::io::{
+    read_field_csv, read_samples_csv, write_field_csv, write_field_csv_with_variance,
+};
+use tidepool_core::reconstruct::{GpMethod, Reconstructor, V4Method};
+
+use crate::output::write_json;
+
+/// Arguments of `tidepool reconstruct`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// v4 or gp.
+    #[arg(long)]
+    method: String,
+    /// Sample file (original layout: Longitude,Latitude,Total Water Column (m)).
+    #[arg(long)]
+    samples: PathBuf,
+    /// A field file whose grid the estimate is made on.
+    #[arg(long)]
+    grid: PathBuf,
+    /// Fix the GP hyperparameters instead of fitting: ell=METRES,sf2=VAR,sn2=VAR.
+    #[arg(long)]
+    hyper: Option<String>,
+    /// Coordinates for V4: deg (the paper's, default) or m. GP always works in metres.
+    #[arg(long, default_value = "deg")]
+    coords: CoordFrame,
+    /// Output CSV (field layout); FILE.json is written beside it.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Parses `ell=..,sf2=..,sn2=..` (all three required).
+pub fn parse_hyper(text: &str) -> Result<Hyper> {
+    let (mut ell, mut sf2, mut sn2) = (None, None, None);
+    for part in text.split(',') {
+        let (k, v) = part
+            .split_once('=')
+            .with_context(|| format!("--hyper: expected key=value, got {part:?}"))?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .with_context(|| format!("--hyper: {k} is not a number: {v:?}"))?;
+        if !(v.is_finite() && v > 0.0) {
+            bail!("--hyper: {k} must be a positive number, got {v}");
+        }
+        match k.trim() {
+            "ell" => ell = Some(v),
+            "sf2" => sf2 = Some(v),
+            "sn2" => sn2 = Some(v),
+            other => bail!("--hyper: unknown key {other:?} (ell, sf2, sn2)"),
+        }
+    }
+    Ok(Hyper {
+        ell: ell.context("--hyper: ell missing")?,
+        sf2: sf2.context("--hyper: sf2 missing")?,
+        sn2: sn2.context("--hyper: sn2 missing")?,
+    })
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let field = read_field_csv(&a.grid)?;
+    let grid = field.grid;
+    let samples = read_samples_csv(&a.samples, &grid)?;
+    let json_path = PathBuf::from(format!("{}.json", a.out.display()));
+    match a.method.as_str() {
+        "v4" => {
+            if a.hyper.is_some() {
+                bail!("--hyper applies to --method gp only");
+            }
+            let est = V4Method { coords: a.coords }.reconstruct(&samples, &grid)?;
+            write_field_csv(&a.out, &est.field)?;
+            write_json(
+                &json_path,
+                &json!({"method": "v4", "coords": a.coords, "samples": samples.len()}),
+            )?;
+        }
+        "gp" => {
+            let mut m = GpMethod {
+                with_variance: true,
+                ..GpMethod::default()
+            };
+            if let Some(h) = &a.hyper {
+                m.config.init = parse_hyper(h)?;
+                m.config.tuning = Tuning::Fixed;
+            }
+            let est = m.reconstruct(&samples, &grid)?;
+            let var = est.var.as_deref().context("GP gave no variance")?;
+            write_field_csv_with_variance(&a.out, &est.field, var)?;
+            let fit = est.fit.context("GP gave no fit report")?;
+            write_json(
+                &json_path,
+                &json!({
+                    "method": "gp", "coords": "m", "samples": samples.len(),
+                    "ell": fit.hyper.ell, "sf2": fit.hyper.sf2, "sn2": fit.hyper.sn2,
+                    "lml": fit.lml, "fixed": a.hyper.is_some(), "diagnostics": fit,
+                }),
+            )?;
+        }
+        other => bail!("--method: expected v4 or gp, got {other:?}"),
+    }
+    eprintln!("wrote {} and {}", a.out.display(), json_path.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hyper_parsing() {
+        let h = parse_hyper("ell=55,sf2=2.5,sn2=0.1").unwrap();
+        assert_eq!((h.ell, h.sf2, h.sn2), (55.0, 2.5, 0.1));
+        assert!(parse_hyper("ell=55,sf2=2.5").is_err());
+        assert!(parse_hyper("ell=-1,sf2=2.5,sn2=0.1").is_err());
+        assert!(
+            parse_hyper("ell=x,sf2=2.5,sn2=0.1")
+                .unwrap_err()
+                .to_string()
+                .contains("ell")
+        );
+        assert!(parse_hyper("foo=1,ell=55,sf2=2.5,sn2=0.1").is_err());
+    }
+}

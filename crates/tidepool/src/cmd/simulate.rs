@@ -1,0 +1,77 @@
+//! `tidepool simulate`: planners on one or all scenarios, written as run files.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use tidepool_core::path::MissionConfig;
+use tidepool_eval::batch::{BatchConfig, run_missions};
+use tidepool_eval::evaluation::Truth;
+
+use super::common::{scenarios_from, with_threads, write_run};
+use crate::RunOpts;
+use crate::progress::Bars;
+
+/// Arguments of `tidepool simulate`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Planner: random, entropy, entropy_mean, lawnmower, or all.
+    #[arg(long, default_value = "all")]
+    planner: String,
+    /// Scenario folder (from `tidepool scenarios`); default: generate from --seed.
+    #[arg(long)]
+    scenarios: Option<PathBuf>,
+    /// Only this scenario number.
+    #[arg(long)]
+    scenario: Option<usize>,
+    /// Weight of the mean term of entropy_mean.
+    #[arg(long, default_value_t = 0.25)]
+    alpha: f64,
+    /// Budget of revealed cells.
+    #[arg(long, default_value_t = 190)]
+    budget: usize,
+    /// Waypoint limit.
+    #[arg(long, default_value_t = 40)]
+    max_waypoints: usize,
+    #[command(flatten)]
+    run: RunOpts,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let out = a
+        .run
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out/runs"));
+    let scenarios = scenarios_from(a.scenarios.as_deref(), a.run.seed)?;
+    let chosen: Vec<_> = scenarios
+        .iter()
+        .filter(|s| a.scenario.is_none_or(|k| k == s.id))
+        .collect();
+    if chosen.is_empty() {
+        bail!("no scenario numbered {:?}", a.scenario);
+    }
+    let truths: Vec<Truth<'_>> = chosen.iter().map(|s| s.truth()).collect();
+    let mut cfg = BatchConfig::paper(a.run.seed);
+    if a.planner != "all" {
+        cfg.planners = vec![a.planner.clone()];
+    }
+    cfg.alpha = a.alpha;
+    cfg.mission = MissionConfig {
+        budget: a.budget,
+        max_waypoints: a.max_waypoints,
+        start: None,
+    };
+    let bars = Bars::new();
+    let runs = with_threads(a.run.threads, || run_missions(&truths, &cfg, &bars))??;
+    bars.finish();
+    for r in &runs {
+        let grid = truths
+            .iter()
+            .find(|t| t.id == r.scenario)
+            .map(|t| t.field.grid)
+            .unwrap_or_default();
+        write_run(&out.join(&r.who), r, &grid)?;
+    }
+    eprintln!("wrote {} runs to {}", runs.len(), out.display());
+    Ok(())
+}

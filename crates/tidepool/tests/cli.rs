@@ -1,0 +1,212 @@
+//! End-to-end tests of the `tidepool` binary: files in, files out, errors on bad input.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tidepool(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args(args)
+        .output()
+        .expect("the tidepool binary runs")
+}
+
+fn ok(args: &[&str]) -> Output {
+    let out = tidepool(args);
+    assert!(
+        out.status.success(),
+        "tidepool {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tidepool-cli-{}-{name}", std::process::id()));
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn scenarios_writes_twelve_fields_manifest_and_pictures() {
+    let d = tmp("scen");
+    ok(&["scenarios", "--seed", "3", "--out", s(&d)]);
+    for i in 1..=12 {
+        for ext in ["csv", "svg", "png"] {
+            let f = d.join(format!("scenario_{i:02}.{ext}"));
+            assert!(
+                fs::metadata(&f).map(|m| m.len() > 0).unwrap_or(false),
+                "{f:?}"
+            );
+        }
+    }
+    let m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(d.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["master_seed"], 3);
+    assert_eq!(m["scenarios"].as_array().unwrap().len(), 12);
+    // Same seed, same bytes.
+    let d2 = tmp("scen2");
+    ok(&["scenarios", "--seed", "3", "--out", s(&d2)]);
+    assert_eq!(
+        fs::read(d.join("scenario_07.csv")).unwrap(),
+        fs::read(d2.join("scenario_07.csv")).unwrap()
+    );
+}
+
+#[test]
+fn reconstruct_bad_input_names_file_and_line() {
+    let d = tmp("bad");
+    ok(&["scenarios", "--seed", "1", "--out", s(&d)]);
+    let bad = d.join("bad_samples.csv");
+    fs::write(
+        &bad,
+        "Longitude,Latitude,Total Water Column (m)\n-118.5,34.086,1.0\n-118.5,34.086,abc\n",
+    )
+    .unwrap();
+    let out_csv = d.join("est.csv");
+    let grid = d.join("scenario_01.csv");
+    let args = [
+        "reconstruct",
+        "--method",
+        "v4",
+        "--samples",
+        s(&bad),
+        "--grid",
+        s(&grid),
+        "--out",
+        s(&out_csv),
+    ];
+    let out = tidepool(&args);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad_samples.csv:3"), "{err}");
+    let out = tidepool(&[
+        "reconstruct",
+        "--method",
+        "nope",
+        "--samples",
+        s(&bad),
+        "--grid",
+        s(&d.join("scenario_01.csv")),
+        "--out",
+        s(&out_csv),
+    ]);
+    assert!(!out.status.success());
+}
+
+#[test]
+fn simulate_then_reconstruct_and_evaluate() {
+    let d = tmp("sim");
+    let scen = d.join("scenarios");
+    ok(&["scenarios", "--seed", "1", "--out", s(&scen)]);
+    let runs = d.join("runs");
+    ok(&[
+        "simulate",
+        "--planner",
+        "random",
+        "--scenarios",
+        s(&scen),
+        "--scenario",
+        "2",
+        "--out",
+        s(&runs),
+    ]);
+    let samples = runs.join("random/scenario_02_samples.csv");
+    let text = fs::read_to_string(&samples).unwrap();
+    assert_eq!(
+        text.lines().next().unwrap(),
+        "Longitude,Latitude,Total Water Column (m)"
+    );
+    assert_eq!(text.lines().count(), 191);
+    let est = d.join("est.csv");
+    ok(&[
+        "reconstruct",
+        "--method",
+        "gp",
+        "--samples",
+        s(&samples),
+        "--grid",
+        s(&scen.join("scenario_02.csv")),
+        "--hyper",
+        "ell=50,sf2=20,sn2=0.01",
+        "--out",
+        s(&est),
+    ]);
+    let j: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(d.join("est.csv.json")).unwrap()).unwrap();
+    assert_eq!(j["ell"], 50.0);
+    assert!(j["lml"].as_f64().unwrap().is_finite());
+    let est_text = fs::read_to_string(&est).unwrap();
+    assert_eq!(est_text.lines().count(), 3 + 861);
+    assert_eq!(est_text.lines().nth(3).unwrap().split(',').count(), 4);
+    // The sample file and the run record give the same scores.
+    let out = ok(&[
+        "evaluate",
+        "--scenarios",
+        s(&scen),
+        "--runs",
+        s(&samples),
+        "--out",
+        s(&d.join("e1")),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("Table 1"));
+    ok(&[
+        "evaluate",
+        "--scenarios",
+        s(&scen),
+        "--runs",
+        s(&runs.join("random/scenario_02_run.json")),
+        "--out",
+        s(&d.join("e2")),
+    ]);
+    let rm = |p: &str| -> Vec<f64> {
+        let v: serde_json::Value =
+            serde_json::from_str(&fs::read_to_string(d.join(p).join("scores.json")).unwrap())
+                .unwrap();
+        v[0]["scores"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["rmse"].as_f64().unwrap())
+            .collect()
+    };
+    assert_eq!(rm("e1"), rm("e2"));
+}
+
+#[test]
+fn reproduce_is_identical_at_any_thread_count() {
+    let a = tmp("rep1");
+    let b = tmp("rep2");
+    let common = [
+        "reproduce",
+        "--seed",
+        "5",
+        "--no-figures",
+        "--planners",
+        "entropy,random",
+    ];
+    let run = |d: &Path, threads: &str| {
+        let mut args = common.to_vec();
+        args.extend(["--threads", threads, "--out", s(d)]);
+        ok(&args)
+    };
+    let out = run(&a, "1");
+    run(&b, "2");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("GMM fields"));
+    for f in [
+        "results/scores.json",
+        "results/table1.csv",
+        "runs/entropy/scenario_03_samples.csv",
+    ] {
+        assert_eq!(
+            fs::read(a.join(f)).unwrap(),
+            fs::read(b.join(f)).unwrap(),
+            "{f} differs"
+        );
+    }
+}
