@@ -84,6 +84,8 @@ pub struct TimePoint {
 pub struct RunScores {
     /// Scenario number.
     pub scenario: usize,
+    /// Seed of the run (robots: the study's master seed), so repeated studies stay apart.
+    pub seed: u64,
     /// Field family.
     pub family: Family,
     /// Planner name or participant code.
@@ -158,6 +160,7 @@ pub fn evaluate_run(run: &RunRecord, truths: &[Truth<'_>], cfg: &EvalConfig) -> 
     let (scores, over_time) = evaluate_samples(&run.samples, truth.field, cfg)?;
     Ok(RunScores {
         scenario: run.scenario,
+        seed: run.seed,
         family: truth.family,
         who: run.who.clone(),
         kind: run.kind,

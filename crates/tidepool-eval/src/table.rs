@@ -188,6 +188,107 @@ pub fn over_time(scores: &[RunScores]) -> Vec<OverTimeRow> {
         .collect()
 }
 
+/// Mean error of one method on one family in one seed's study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeedRow {
+    /// The study's master seed.
+    pub seed: u64,
+    /// `gp`, `v4_deg` or `v4_m`.
+    pub reconstruction: String,
+    /// Planner name, `human` or `agent:<name>`.
+    pub method: String,
+    /// `GP` or `GMM`.
+    pub family: String,
+    /// Runs averaged.
+    pub n: usize,
+    /// Mean true RMSE.
+    pub rmse: f64,
+}
+
+/// Per-seed means of every reconstruction, method and family.
+pub fn per_seed(scores: &[RunScores]) -> Vec<SeedRow> {
+    let mut acc: BTreeMap<(u64, String, (usize, String), String), (f64, usize)> = BTreeMap::new();
+    for s in scores {
+        for sc in &s.scores {
+            let e = acc
+                .entry((
+                    s.seed,
+                    sc.key(),
+                    method_rank(&method_of(s)),
+                    s.family.to_string(),
+                ))
+                .or_default();
+            e.0 += sc.rmse;
+            e.1 += 1;
+        }
+    }
+    acc.into_iter()
+        .map(
+            |((seed, reconstruction, (_, method), family), (r, n))| SeedRow {
+                seed,
+                reconstruction,
+                method,
+                family,
+                n,
+                rmse: r / n as f64,
+            },
+        )
+        .collect()
+}
+
+/// For each reconstruction and family: in how many seeds each method's mean RMSE is
+/// below random's, and the mean and standard deviation over seeds of those means.
+pub fn per_seed_text(rows: &[SeedRow]) -> String {
+    let mut out = String::new();
+    let seeds: Vec<u64> = {
+        let mut v: Vec<u64> = rows.iter().map(|r| r.seed).collect();
+        v.sort();
+        v.dedup();
+        v
+    };
+    let _ = writeln!(
+        out,
+        "Over {} seeds: mean (sd) over seeds of each study's mean RMSE; 'below random' counts seeds",
+        seeds.len()
+    );
+    let mut groups: Vec<(String, String, String)> = Vec::new();
+    for r in rows {
+        let k = (r.reconstruction.clone(), r.family.clone(), r.method.clone());
+        if !groups.contains(&k) {
+            groups.push(k);
+        }
+    }
+    for (rec, fam, m) in &groups {
+        let vals: Vec<(u64, f64)> = rows
+            .iter()
+            .filter(|r| &r.reconstruction == rec && &r.family == fam && &r.method == m)
+            .map(|r| (r.seed, r.rmse))
+            .collect();
+        let n = vals.len() as f64;
+        let mean = vals.iter().map(|v| v.1).sum::<f64>() / n;
+        let sd =
+            (vals.iter().map(|v| (v.1 - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+        let below = vals
+            .iter()
+            .filter(|(seed, v)| {
+                rows.iter().any(|r| {
+                    r.seed == *seed
+                        && &r.reconstruction == rec
+                        && &r.family == fam
+                        && r.method == "random"
+                        && *v < r.rmse
+                })
+            })
+            .count();
+        let _ = writeln!(
+            out,
+            "{rec:<8} {fam:<4} {m:<14} {mean:.3} ({sd:.3})  below random in {below}/{} seeds",
+            vals.len()
+        );
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -212,6 +313,7 @@ mod tests {
         };
         RunScores {
             scenario,
+            seed: 1,
             family,
             who: who.into(),
             kind,

@@ -83,8 +83,11 @@ pub const MAX_COMPONENTS: usize = 1000;
 pub struct MixtureSpec {
     /// Number of components (default 3-8).
     pub components: CountRange,
-    /// Geometric-mean standard deviation of a component, metres (default 15-60 m,
-    /// i.e. bumps between 1.5 and 6 cells, on a 400 m x 200 m area).
+    /// Geometric-mean standard deviation of a component, metres. Default 8-30 m (0.8 to
+    /// 3 cells), narrower than the planners' GP length scale: the paper found every
+    /// method near random on its mixtures, and blobs this narrow reproduce that
+    /// (entropy/random GP-model RMSE 1.79/2.25 over seeds 1-5), while 20-80 m blobs
+    /// let entropy win clearly (1.01/1.59). Set it with `--mixture-sd` to study both.
     pub sd_m: Interval,
     /// Ratio of major to minor standard deviation (default 1-3; 1 is round).
     pub elongation: Interval,
@@ -100,7 +103,7 @@ impl Default for MixtureSpec {
     fn default() -> Self {
         MixtureSpec {
             components: CountRange { min: 3, max: 8 },
-            sd_m: Interval::new(15.0, 60.0),
+            sd_m: Interval::new(8.0, 30.0),
             elongation: Interval::new(1.0, 3.0),
             amplitude: Interval::new(0.3, 1.0),
             noise_frac: super::gp_draw::PAPER_NOISE_FRAC,
@@ -272,7 +275,7 @@ mod tests {
                 assert!((0.0..std::f64::consts::PI).contains(&c.angle));
                 let s = (c.sd_major * c.sd_minor).sqrt();
                 let e = c.sd_major / c.sd_minor;
-                assert!((15.0 - 1e-9..=60.0 + 1e-9).contains(&s), "{s}");
+                assert!((8.0 - 1e-9..=30.0 + 1e-9).contains(&s), "{s}");
                 assert!((1.0 - 1e-12..=3.0 + 1e-9).contains(&e), "{e}");
                 assert!((0.3..=1.0).contains(&c.amplitude));
             }

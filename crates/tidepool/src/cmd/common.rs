@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use tidepool_core::io::{read_field_csv, read_samples_csv, write_field_csv, write_samples_csv};
 use tidepool_core::record::{RunKind, RunRecord};
-use tidepool_core::scenario::{Family, ScenarioSpec, paper_scenarios};
+use tidepool_core::scenario::{self, CountRange, Family, Interval, ScenarioSpec, paper_specs};
 use tidepool_core::{Field, Grid};
 use tidepool_eval::evaluation::Truth;
 
@@ -57,10 +57,64 @@ pub struct Manifest {
     pub scenarios: Vec<ManifestEntry>,
 }
 
-/// The paper's 12 scenarios generated from `seed`.
-pub fn generate_scenarios(seed: u64) -> Result<Vec<LoadedScenario>> {
+/// Parameters of the mixture scenarios (7-12) that the paper left open.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct MixtureOpts {
+    /// Blob size range (geometric-mean standard deviation), metres: MIN,MAX.
+    #[arg(long, value_delimiter = ',', value_name = "MIN,MAX")]
+    pub mixture_sd: Option<Vec<f64>>,
+    /// Number of blobs per mixture: MIN,MAX.
+    #[arg(long, value_delimiter = ',', value_name = "MIN,MAX")]
+    pub mixture_components: Option<Vec<usize>>,
+    /// Blob elongation (major/minor sd) range: MIN,MAX.
+    #[arg(long, value_delimiter = ',', value_name = "MIN,MAX")]
+    pub mixture_elongation: Option<Vec<f64>>,
+}
+
+impl MixtureOpts {
+    /// The paper's 12 specs with these mixture parameters, validated.
+    pub fn specs(&self) -> Result<Vec<ScenarioSpec>> {
+        for (name, len) in [
+            ("--mixture-sd", self.mixture_sd.as_ref().map(Vec::len)),
+            (
+                "--mixture-components",
+                self.mixture_components.as_ref().map(Vec::len),
+            ),
+            (
+                "--mixture-elongation",
+                self.mixture_elongation.as_ref().map(Vec::len),
+            ),
+        ] {
+            if len.is_some_and(|n| n != 2) {
+                bail!("{name} takes two numbers, MIN,MAX");
+            }
+        }
+        let mut specs = paper_specs();
+        for spec in &mut specs {
+            if let ScenarioSpec::Mixture(m) = spec {
+                if let Some(v) = &self.mixture_sd {
+                    m.sd_m = Interval::new(v[0], v[1]);
+                }
+                if let Some(v) = &self.mixture_components {
+                    m.components = CountRange {
+                        min: v[0],
+                        max: v[1],
+                    };
+                }
+                if let Some(v) = &self.mixture_elongation {
+                    m.elongation = Interval::new(v[0], v[1]);
+                }
+            }
+            spec.validate()?;
+        }
+        Ok(specs)
+    }
+}
+
+/// The paper's 12 scenarios generated from `seed`, with `mix`'s mixture parameters.
+pub fn generate_scenarios(seed: u64, mix: &MixtureOpts) -> Result<Vec<LoadedScenario>> {
     let grid = Grid::paper();
-    Ok(paper_scenarios(seed, &grid)?
+    Ok(scenario::generate_scenarios(&mix.specs()?, seed, &grid)?
         .into_iter()
         .map(|s| LoadedScenario {
             id: s.id,
@@ -159,10 +213,14 @@ pub fn load_scenarios(dir: &Path) -> Result<Vec<LoadedScenario>> {
 }
 
 /// Scenarios from `dir` if given, else generated from `seed`.
-pub fn scenarios_from(dir: Option<&Path>, seed: u64) -> Result<Vec<LoadedScenario>> {
+pub fn scenarios_from(
+    dir: Option<&Path>,
+    seed: u64,
+    mix: &MixtureOpts,
+) -> Result<Vec<LoadedScenario>> {
     match dir {
         Some(d) => load_scenarios(d),
-        None => generate_scenarios(seed),
+        None => generate_scenarios(seed, mix),
     }
 }
 

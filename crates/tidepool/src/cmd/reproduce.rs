@@ -1,19 +1,25 @@
-//! `tidepool reproduce`: the robot half of the paper from scratch.
+//! `tidepool reproduce`: the robot half of the paper from scratch, once or over many seeds.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use serde_json::json;
 use tidepool_core::CoordFrame;
+use tidepool_core::record::RunRecord;
 use tidepool_eval::batch::{BatchConfig, run_missions};
-use tidepool_eval::evaluation::{EvalConfig, Truth, evaluate_runs};
+use tidepool_eval::evaluation::{EvalConfig, RunScores, Truth, evaluate_runs};
+use tidepool_eval::progress::Observer;
+use tidepool_eval::table::{SeedRow, per_seed, per_seed_text};
 
-use super::common::{VERSION, generate_scenarios, with_threads, write_run, write_scenarios};
+use super::common::{
+    LoadedScenario, MixtureOpts, VERSION, generate_scenarios, with_threads, write_run,
+    write_scenarios,
+};
 use super::evaluate::write_results;
 use crate::RunOpts;
 use crate::figures;
-use crate::output::write_json;
+use crate::output::{write_csv, write_json, write_text};
 use crate::progress::Bars;
 
 /// Arguments of `tidepool reproduce`.
@@ -21,6 +27,10 @@ use crate::progress::Bars;
 pub struct Args {
     #[command(flatten)]
     run: RunOpts,
+    /// Run the whole study for seeds S, S+1, ..., S+K-1 and pool the tables (numbers
+    /// only: run files and figures are written for a single seed).
+    #[arg(long, default_value_t = 1)]
+    repeats: u64,
     /// Planners, comma-separated (default: entropy, entropy_mean, random, lawnmower).
     #[arg(long, value_delimiter = ',')]
     planners: Option<Vec<String>>,
@@ -33,9 +43,51 @@ pub struct Args {
     /// Skip the SVG/PNG figures (numbers only).
     #[arg(long)]
     no_figures: bool,
+    #[command(flatten)]
+    mixture: MixtureOpts,
+}
+
+/// One study: its scenarios, runs, scores and the seconds of each phase.
+struct Study {
+    scenarios: Vec<LoadedScenario>,
+    runs: Vec<RunRecord>,
+    scores: Vec<RunScores>,
+    seconds: [f64; 3],
+}
+
+fn study(
+    seed: u64,
+    mix: &MixtureOpts,
+    cfg: &BatchConfig,
+    eval: &EvalConfig,
+    progress: &dyn Observer,
+) -> Result<Study> {
+    let t = Instant::now();
+    let scenarios = generate_scenarios(seed, mix)?;
+    let t_scen = t.elapsed().as_secs_f64();
+    let truths: Vec<Truth<'_>> = scenarios.iter().map(|s| s.truth()).collect();
+    let cfg = BatchConfig {
+        seed,
+        ..cfg.clone()
+    };
+    let t = Instant::now();
+    let runs = run_missions(&truths, &cfg, progress)?;
+    let t_miss = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let scores = evaluate_runs(&runs, &truths, eval, progress)?;
+    let t_eval = t.elapsed().as_secs_f64();
+    Ok(Study {
+        scenarios,
+        runs,
+        scores,
+        seconds: [t_scen, t_miss, t_eval],
+    })
 }
 
 pub fn run(a: Args) -> Result<()> {
+    if a.repeats == 0 {
+        bail!("--repeats must be at least 1");
+    }
     let out = a
         .run
         .out
@@ -52,61 +104,80 @@ pub fn run(a: Args) -> Result<()> {
     };
     let bars = Bars::new();
     let t0 = Instant::now();
-    let (scenarios, runs, scores, times) = with_threads(a.run.threads, || -> Result<_> {
-        let t = Instant::now();
-        let scenarios = generate_scenarios(a.run.seed)?;
-        let t_scen = t.elapsed().as_secs_f64();
-        let truths: Vec<Truth<'_>> = scenarios.iter().map(|s| s.truth()).collect();
-        let t = Instant::now();
-        let runs = run_missions(&truths, &cfg, &bars)?;
-        let t_miss = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let scores = evaluate_runs(&runs, &truths, &eval, &bars)?;
-        let t_eval = t.elapsed().as_secs_f64();
-        Ok((scenarios, runs, scores, [t_scen, t_miss, t_eval]))
+    let seeds: Vec<u64> = (a.run.seed..a.run.seed + a.repeats).collect();
+    let studies = with_threads(a.run.threads, || -> Result<Vec<Study>> {
+        seeds
+            .iter()
+            .map(|&s| study(s, &a.mixture, &cfg, &eval, &bars))
+            .collect()
     })??;
     bars.finish();
     let compute = t0.elapsed().as_secs_f64();
+    let seconds: Vec<[f64; 3]> = studies.iter().map(|s| s.seconds).collect();
 
     let t = Instant::now();
-    write_scenarios(&out.join("scenarios"), &scenarios, Some(a.run.seed))?;
-    for r in &runs {
-        write_run(&out.join("runs").join(&r.who), r, &scenarios[0].field.grid)?;
+    let first = &studies[0];
+    if a.repeats == 1 {
+        write_scenarios(&out.join("scenarios"), &first.scenarios, Some(a.run.seed))?;
+        for r in &first.runs {
+            write_run(
+                &out.join("runs").join(&r.who),
+                r,
+                &first.scenarios[0].field.grid,
+            )?;
+        }
     }
-    let text = write_results(&out.join("results"), &scores)?;
-    if !a.no_figures {
-        figures::reproduce_figures(&out.join("figures"), &scenarios, &runs, &scores)?;
+    let all_scores: Vec<RunScores> = studies
+        .iter()
+        .flat_map(|s| s.scores.iter().cloned())
+        .collect();
+    let text = write_results(&out.join("results"), &all_scores)?;
+    let seed_rows: Vec<SeedRow> = per_seed(&all_scores);
+    let seed_text = per_seed_text(&seed_rows);
+    if a.repeats > 1 {
+        write_csv(&out.join("results/per_seed.csv"), &seed_rows)?;
+        write_text(&out.join("results/per_seed.txt"), &seed_text)?;
+    }
+    if !a.no_figures && a.repeats == 1 {
+        figures::reproduce_figures(
+            &out.join("figures"),
+            &first.scenarios,
+            &first.runs,
+            &first.scores,
+        )?;
     }
     let t_write = t.elapsed().as_secs_f64();
-    let fits: usize = runs
-        .iter()
-        .flat_map(|r| &r.steps)
-        .filter(|s| s.fit.is_some())
-        .count();
-    let evals: usize = runs
-        .iter()
-        .flat_map(|r| &r.steps)
+    let steps = || studies.iter().flat_map(|s| &s.runs).flat_map(|r| &r.steps);
+    let fits = steps().filter(|s| s.fit.is_some()).count();
+    let evals: usize = steps()
         .filter_map(|s| s.fit.as_ref().map(|f| f.evaluations))
         .sum();
     write_json(
         &out.join("manifest.json"),
         &json!({
             "tool": "tidepool", "version": VERSION, "command": std::env::args().collect::<Vec<_>>(),
-            "seed": a.run.seed, "planners": cfg.planners, "alpha": cfg.alpha,
+            "seeds": seeds, "scenario_specs": a.mixture.specs()?, "planners": cfg.planners, "alpha": cfg.alpha,
             "mission": cfg.mission, "evaluation": eval,
-            "seconds": {"scenarios": times[0], "missions": times[1], "evaluation": times[2],
+            "seconds": {"per_seed_scenarios_missions_evaluation": seconds,
                         "compute_total": compute, "writing": t_write},
             "planner_gp_fits": fits, "planner_lml_evaluations": evals,
         }),
     )?;
     print!("{text}");
+    if a.repeats > 1 {
+        print!("{seed_text}");
+    }
     eprintln!(
-        "reproduce: {} scenarios x {} planners in {compute:.3} s (scenarios {:.3} s, missions {:.3} s, evaluation {:.3} s); files {t_write:.2} s; results in {}",
-        scenarios.len(),
+        "reproduce: {} seed(s) x {} scenarios x {} planners in {compute:.3} s compute \
+         (seed {}: scenarios {:.3} s, missions {:.3} s, evaluation {:.3} s); {fits} planner GP fits; \
+         files {t_write:.2} s; results in {}",
+        seeds.len(),
+        first.scenarios.len(),
         cfg.planners.len(),
-        times[0],
-        times[1],
-        times[2],
+        seeds[0],
+        seconds[0][0],
+        seconds[0][1],
+        seconds[0][2],
         out.display()
     );
     Ok(())

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use super::common::{generate_scenarios, write_scenarios};
+use super::common::{MixtureOpts, generate_scenarios, write_scenarios};
 use crate::figures;
 
 /// Arguments of `tidepool scenarios`.
@@ -16,10 +16,12 @@ pub struct Args {
     /// Output folder.
     #[arg(long, default_value = "out/scenarios")]
     out: PathBuf,
+    #[command(flatten)]
+    mixture: MixtureOpts,
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let scenarios = generate_scenarios(a.seed)?;
+    let scenarios = generate_scenarios(a.seed, &a.mixture)?;
     write_scenarios(&a.out, &scenarios, Some(a.seed))?;
     for s in &scenarios {
         figures::scenario_picture(&a.out, s, &[])?;

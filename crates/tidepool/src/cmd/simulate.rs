@@ -7,7 +7,7 @@ use tidepool_core::path::MissionConfig;
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
 
-use super::common::{scenarios_from, with_threads, write_run};
+use super::common::{MixtureOpts, scenarios_from, with_threads, write_run};
 use crate::RunOpts;
 use crate::progress::Bars;
 
@@ -34,6 +34,8 @@ pub struct Args {
     max_waypoints: usize,
     #[command(flatten)]
     run: RunOpts,
+    #[command(flatten)]
+    mixture: MixtureOpts,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -42,7 +44,7 @@ pub fn run(a: Args) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/runs"));
-    let scenarios = scenarios_from(a.scenarios.as_deref(), a.run.seed)?;
+    let scenarios = scenarios_from(a.scenarios.as_deref(), a.run.seed, &a.mixture)?;
     let chosen: Vec<_> = scenarios
         .iter()
         .filter(|s| a.scenario.is_none_or(|k| k == s.id))
