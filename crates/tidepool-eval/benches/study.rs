@@ -5,7 +5,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use tidepool_core::Grid;
 use tidepool_core::path::MissionConfig;
-use tidepool_core::planner;
+use tidepool_core::planner::{self, PlannerOpts};
 use tidepool_core::scenario::paper_scenarios;
 use tidepool_core::simulate::run_planner;
 use tidepool_eval::batch::{BatchConfig, run_missions};
@@ -25,14 +25,14 @@ fn missions(c: &mut Criterion) {
         let field = &scenarios[id - 1].field;
         g.bench_function(format!("{name}_scenario{id}"), |b| {
             b.iter(|| {
-                let mut p = planner::by_name(name, 0.25).unwrap();
+                let mut p = planner::by_name(name, &PlannerOpts::default()).unwrap();
                 black_box(run_planner(field, id, p.as_mut(), MissionConfig::default(), 1).unwrap())
             })
         });
     }
     // Scoring one finished run: V4 (deg and m) and the GP at 20, 40, ..., 190 samples.
     let field = &scenarios[0].field;
-    let mut p = planner::by_name("random", 0.25).unwrap();
+    let mut p = planner::by_name("random", &PlannerOpts::default()).unwrap();
     let run = run_planner(field, 1, p.as_mut(), MissionConfig::default(), 1).unwrap();
     g.bench_function("evaluate_one_run", |b| {
         b.iter(|| black_box(evaluate_samples(&run.samples, field, &EvalConfig::default()).unwrap()))

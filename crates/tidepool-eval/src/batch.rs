@@ -5,7 +5,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tidepool_core::Result;
 use tidepool_core::path::MissionConfig;
-use tidepool_core::planner;
+use tidepool_core::planner::{self, PlannerOpts};
 use tidepool_core::record::RunRecord;
 use tidepool_core::simulate::run_planner;
 
@@ -19,8 +19,8 @@ pub struct BatchConfig {
     pub seed: u64,
     /// Planner names (see `tidepool_core::planner::by_name`).
     pub planners: Vec<String>,
-    /// Weight of the mean term of `entropy_mean`.
-    pub alpha: f64,
+    /// Settings of the named planners (alpha, mean scale, GP).
+    pub planner: PlannerOpts,
     /// Budget, waypoint limit and start.
     pub mission: MissionConfig,
 }
@@ -36,7 +36,7 @@ impl BatchConfig {
         BatchConfig {
             seed,
             planners,
-            alpha: 0.25,
+            planner: PlannerOpts::default(),
             mission: MissionConfig::default(),
         }
     }
@@ -51,7 +51,7 @@ pub fn run_missions(
 ) -> Result<Vec<RunRecord>> {
     // Validate the planner names before any work starts.
     for name in &cfg.planners {
-        planner::by_name(name, cfg.alpha)?;
+        planner::by_name(name, &cfg.planner)?;
     }
     let jobs: Vec<(&Truth<'_>, &str)> = truths
         .iter()
@@ -60,7 +60,7 @@ pub fn run_missions(
     progress.phase("missions", jobs.len());
     jobs.par_iter()
         .map(|(s, name)| {
-            let mut p = planner::by_name(name, cfg.alpha)?;
+            let mut p = planner::by_name(name, &cfg.planner)?;
             let run = run_planner(s.field, s.id, p.as_mut(), cfg.mission, cfg.seed);
             progress.tick();
             run

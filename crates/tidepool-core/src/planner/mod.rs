@@ -12,7 +12,7 @@ pub use random::RandomPlanner;
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
-use crate::gp::FitReport;
+use crate::gp::{FitReport, GpConfig};
 use crate::path::MissionView;
 use crate::rng::Rng;
 use crate::{Cell, Result};
@@ -60,15 +60,39 @@ pub fn random_cell(view: &MissionView<'_>, rng: &mut Rng) -> Cell {
     view.grid.cell(i)
 }
 
+/// Settings shared by the named planners.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannerOpts {
+    /// Weight of the mean term of `entropy_mean` (the paper: 0.25).
+    pub alpha: f64,
+    /// Normalisation of the mean term of `entropy_mean`.
+    pub mean_scale: MeanScale,
+    /// The GP of the model-based planners.
+    pub gp: GpConfig,
+}
+
+impl Default for PlannerOpts {
+    fn default() -> Self {
+        PlannerOpts {
+            alpha: 0.25,
+            mean_scale: MeanScale::MaxAbs,
+            gp: GpConfig::planner(),
+        }
+    }
+}
+
 /// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`, `lawnmower`.
-pub fn by_name(name: &str, alpha: f64) -> Result<Box<dyn Planner>> {
+pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
     Ok(match name {
         "random" => Box::new(RandomPlanner),
-        "entropy" => Box::new(EntropyPlanner::new(Acquisition::Entropy)),
-        "entropy_mean" => Box::new(EntropyPlanner::new(Acquisition::EntropyMean {
-            alpha,
-            scale: MeanScale::MaxAbs,
-        })),
+        "entropy" => Box::new(EntropyPlanner::with_gp(Acquisition::Entropy, opts.gp)),
+        "entropy_mean" => Box::new(EntropyPlanner::with_gp(
+            Acquisition::EntropyMean {
+                alpha: opts.alpha,
+                scale: opts.mean_scale,
+            },
+            opts.gp,
+        )),
         "lawnmower" => Box::new(Lawnmower::default()),
         other => {
             return Err(crate::Error::invalid(

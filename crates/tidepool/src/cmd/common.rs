@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
+use tidepool_core::gp::GpConfig;
 use tidepool_core::io::{read_field_csv, read_samples_csv, write_field_csv, write_samples_csv};
+use tidepool_core::planner::{MeanScale, PlannerOpts};
 use tidepool_core::record::{RunKind, RunRecord};
 use tidepool_core::scenario::{self, CountRange, Family, Interval, ScenarioSpec, paper_specs};
 use tidepool_core::{Field, Grid};
@@ -342,4 +344,41 @@ pub fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Sen
         .build()
         .context("starting the thread pool")?;
     Ok(pool.install(f))
+}
+
+/// Options of the model-based planners.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PlannerArgs {
+    /// Weight of the mean term of entropy_mean.
+    #[arg(long, default_value_t = 0.25)]
+    pub alpha: f64,
+    /// Mean normalisation of entropy_mean: maxabs (mu/max|mu|, keeps its sign when every
+    /// predicted mean is negative) or paper (mu/max(mu), which then flips).
+    #[arg(long, default_value = "maxabs")]
+    pub mean_scale: String,
+    /// Planner GP with GPML's covNoise semantics: noise also at query points that
+    /// coincide with samples (the paper's planner); default: scikit-learn's latent posterior.
+    #[arg(long)]
+    pub coincident_noise: bool,
+}
+
+impl PlannerArgs {
+    /// The library's planner settings, validated.
+    pub fn opts(&self) -> Result<PlannerOpts> {
+        if !self.alpha.is_finite() {
+            bail!("--alpha must be a finite number, got {}", self.alpha);
+        }
+        let mean_scale = match self.mean_scale.as_str() {
+            "maxabs" => MeanScale::MaxAbs,
+            "paper" => MeanScale::PaperMax,
+            other => bail!("--mean-scale: expected maxabs or paper, got {other:?}"),
+        };
+        let mut gp = GpConfig::planner();
+        gp.coincident_noise = self.coincident_noise;
+        Ok(PlannerOpts {
+            alpha: self.alpha,
+            mean_scale,
+            gp,
+        })
+    }
 }

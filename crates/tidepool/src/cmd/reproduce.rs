@@ -13,7 +13,7 @@ use tidepool_eval::progress::Observer;
 use tidepool_eval::table::{SeedRow, per_seed, per_seed_text};
 
 use super::common::{
-    LoadedScenario, MixtureOpts, VERSION, generate_scenarios, with_threads, write_run,
+    LoadedScenario, MixtureOpts, PlannerArgs, VERSION, generate_scenarios, with_threads, write_run,
     write_scenarios,
 };
 use super::evaluate::write_results;
@@ -34,9 +34,8 @@ pub struct Args {
     /// Planners, comma-separated (default: entropy, entropy_mean, random, lawnmower).
     #[arg(long, value_delimiter = ',')]
     planners: Option<Vec<String>>,
-    /// Weight of the mean term of entropy_mean.
-    #[arg(long, default_value_t = 0.25)]
-    alpha: f64,
+    #[command(flatten)]
+    planner_args: PlannerArgs,
     /// Coordinates for V4, comma-separated; the first is the headline (paper: deg).
     #[arg(long, default_value = "deg,m", value_delimiter = ',')]
     coords: Vec<CoordFrame>,
@@ -97,7 +96,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(p) = &a.planners {
         cfg.planners = p.clone();
     }
-    cfg.alpha = a.alpha;
+    cfg.planner = a.planner_args.opts()?;
     let eval = EvalConfig {
         v4_coords: a.coords.clone(),
         ..EvalConfig::default()
@@ -156,7 +155,7 @@ pub fn run(a: Args) -> Result<()> {
         &out.join("manifest.json"),
         &json!({
             "tool": "tidepool", "version": VERSION, "command": std::env::args().collect::<Vec<_>>(),
-            "seeds": seeds, "scenario_specs": a.mixture.specs()?, "planners": cfg.planners, "alpha": cfg.alpha,
+            "seeds": seeds, "scenario_specs": a.mixture.specs()?, "planners": cfg.planners, "planner": cfg.planner,
             "mission": cfg.mission, "evaluation": eval,
             "seconds": {"per_seed_scenarios_missions_evaluation": seconds,
                         "compute_total": compute, "writing": t_write},

@@ -7,7 +7,7 @@ use tidepool_core::path::MissionConfig;
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
 
-use super::common::{MixtureOpts, scenarios_from, with_threads, write_run};
+use super::common::{MixtureOpts, PlannerArgs, scenarios_from, with_threads, write_run};
 use crate::RunOpts;
 use crate::progress::Bars;
 
@@ -23,9 +23,8 @@ pub struct Args {
     /// Only this scenario number.
     #[arg(long)]
     scenario: Option<usize>,
-    /// Weight of the mean term of entropy_mean.
-    #[arg(long, default_value_t = 0.25)]
-    alpha: f64,
+    #[command(flatten)]
+    planner_args: PlannerArgs,
     /// Budget of revealed cells.
     #[arg(long, default_value_t = 190)]
     budget: usize,
@@ -57,7 +56,7 @@ pub fn run(a: Args) -> Result<()> {
     if a.planner != "all" {
         cfg.planners = vec![a.planner.clone()];
     }
-    cfg.alpha = a.alpha;
+    cfg.planner = a.planner_args.opts()?;
     cfg.mission = MissionConfig {
         budget: a.budget,
         max_waypoints: a.max_waypoints,
