@@ -48,8 +48,8 @@ impl GpConfig {
         GpConfig {
             init: Hyper {
                 ell: 55.0,
-                sf2: (2.0f64 * 0.5).exp(),
-                sn2: (2.0f64 * 1.0).exp() + (2.0f64 * -1.0).exp(),
+                sf2: 1.0f64.exp(),
+                sn2: 2.0f64.exp() + (-2.0f64).exp(),
             },
             tuning: Tuning::Optimize {
                 max_evals: DEFAULT_MAX_EVALS,
@@ -65,8 +65,8 @@ impl GpConfig {
         GpConfig {
             init: Hyper {
                 ell: 55.0,
-                sf2: (2.0f64 * 1.5).exp(),
-                sn2: (2.0f64 * -1.0).exp(),
+                sf2: 3.0f64.exp(),
+                sn2: (-2.0f64).exp(),
             },
             tuning: Tuning::Optimize {
                 max_evals: DEFAULT_MAX_EVALS,
@@ -127,6 +127,11 @@ pub struct FitReport {
 #[derive(Debug, Clone)]
 pub struct Gp {
     pub(crate) x: Vec<[f64; 2]>,
+    pub(crate) y: Vec<f64>,
+    /// r + jitter / sf2: the diagonal of R + r I beyond 1.
+    pub(crate) ratio: f64,
+    /// diag (R + r I)^-1, for the variance at training points.
+    pub(crate) inv_diag: Vec<f64>,
     /// Lower Cholesky factor of R + (r + jitter / sf2) I.
     pub(crate) chol: Mat<f64>,
     /// (R + (r + jitter / sf2) I)^-1 y.
@@ -147,6 +152,9 @@ impl Gp {
         let mut notes = Vec::new();
         let mut hyper = cfg.init;
         let (mut evaluations, mut converged, mut restarts) = (0, true, 0);
+        // Set when the optimiser's last evaluation was its best point: its factor,
+        // inverse and LML are still in the workspace.
+        let mut ready: Option<(f64, f64)> = None;
         if let Tuning::Optimize {
             max_evals,
             restarts: want,
@@ -168,6 +176,9 @@ impl Gp {
                         converged = opt.converged;
                         restarts = opt.restarts;
                         notes.extend(opt.notes);
+                        if opt.factored_best {
+                            ready = Some((-opt.best.f * n as f64, r));
+                        }
                     }
                     None => {
                         converged = false;
@@ -179,31 +190,40 @@ impl Gp {
                 }
             }
         }
-        let r = hyper.sn2 / hyper.sf2;
-        let mut used = None;
-        for j in JITTERS {
-            match ws.factor(hyper.ell, r, j) {
-                Ok(()) => {
-                    used = Some(j);
-                    break;
+        let r = ready.map_or(hyper.sn2 / hyper.sf2, |(_, r)| r);
+        let (lml, j) = match ready {
+            Some((lml, _)) => (lml, 0.0),
+            None => {
+                let mut used = None;
+                for j in JITTERS {
+                    match ws.factor(hyper.ell, r, j) {
+                        Ok(()) => {
+                            used = Some(j);
+                            break;
+                        }
+                        Err(e) => notes.push(format!("jitter {j:.0e} (relative) not enough: {e}")),
+                    }
                 }
-                Err(e) => notes.push(format!("jitter {j:.0e} (relative) not enough: {e}")),
+                let Some(j) = used else {
+                    return Err(Error::Numerical(format!(
+                        "K is not positive definite even with relative jitter {:.0e}",
+                        JITTERS[JITTERS.len() - 1]
+                    )));
+                };
+                let t = ws.terms();
+                (t.full(n, hyper.ell, hyper.sf2, r + j).0, j)
             }
-        }
-        let Some(j) = used else {
-            return Err(Error::Numerical(format!(
-                "K is not positive definite even with relative jitter {:.0e}",
-                JITTERS[JITTERS.len() - 1]
-            )));
         };
-        let t = ws.terms();
-        let (lml, _) = t.full(n, hyper.ell, hyper.sf2, r + j);
         let jitter = j * hyper.sf2;
         if j > 0.0 {
             notes.push(format!("used jitter {jitter:.3e} on the diagonal of K"));
         }
         let alpha = (0..n).map(|i| ws.alpha[(i, 0)]).collect();
+        let inv_diag = ws.inv_diag();
         Ok(Gp {
+            ratio: r + j,
+            inv_diag,
+            y: ws.y,
             x: ws.x,
             chol: ws.chol,
             alpha,
@@ -304,10 +324,11 @@ mod tests {
                 "seed {seed}: {r:?}"
             );
             assert_eq!(r.restarts, 2);
-            // The fit is a stationary point: the full gradient vanishes.
+            // The fit is a stationary point: the full gradient per point is within the
+            // optimiser's acceptance threshold (1e-4).
             let (lml, g) = super::super::log_marginal_likelihood(&x, &y, &r.hyper).unwrap();
             assert!((lml - r.lml).abs() < 1e-9 * lml.abs());
-            assert!(g.iter().all(|v| v.abs() < 1e-3), "{g:?}");
+            assert!(g.iter().all(|v| v.abs() < 1e-4 * 150.0), "{g:?}");
         }
     }
 
@@ -340,7 +361,7 @@ mod tests {
         let r = gp.report();
         let ratio = r.hyper.sn2 / r.hyper.sf2;
         assert!(
-            ratio >= DEFAULT_NOISE_FLOOR && ratio < 1.01 * DEFAULT_NOISE_FLOOR,
+            (DEFAULT_NOISE_FLOOR..1.01 * DEFAULT_NOISE_FLOOR).contains(&ratio),
             "{r:?}"
         );
         assert!(

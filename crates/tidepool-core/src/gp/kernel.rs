@@ -5,6 +5,7 @@
 //! so a whole kernel matrix needs one `exp` per distinct offset along each axis (a few
 //! dozen on the 41 x 21 grid) instead of one per pair.
 
+use faer::Mat;
 use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
@@ -154,9 +155,60 @@ impl SeTables {
     }
 
     /// The SE correlation between lattice points `a` and `b`.
-    #[inline]
+    #[cfg(test)]
     pub fn corr(&self, a: [u32; 2], b: [u32; 2]) -> f64 {
         self.tx[a[0].abs_diff(b[0]) as usize] * self.ty[a[1].abs_diff(b[1]) as usize]
+    }
+}
+
+/// For a set of base points on a lattice: px[(i, a)] = exp(-((ix_i - a) hx)^2 / (2 ell^2))
+/// and likewise py, so that the correlations of all base points with lattice point (a, b)
+/// are the elementwise product of two contiguous columns.
+#[derive(Debug, Clone)]
+pub(crate) struct PointTables {
+    t: SeTables,
+    px: Mat<f64>,
+    py: Mat<f64>,
+}
+
+impl PointTables {
+    /// Empty tables; [`fill`](Self::fill) sizes them.
+    pub fn new() -> Self {
+        PointTables {
+            t: SeTables::default(),
+            px: Mat::zeros(0, 0),
+            py: Mat::zeros(0, 0),
+        }
+    }
+
+    /// Fills the tables for base points `base` (lattice indices) and length scale `ell`.
+    pub fn fill(&mut self, lat: &Lattice, base: &[[u32; 2]], ell: f64) {
+        self.t.fill(lat, ell);
+        let n = base.len();
+        for (axis, (m, table)) in [(&mut self.px, &self.t.tx), (&mut self.py, &self.t.ty)]
+            .into_iter()
+            .enumerate()
+        {
+            let cols = lat.span[axis] + 1;
+            if m.nrows() != n || m.ncols() != cols {
+                *m = Mat::zeros(n, cols);
+            }
+            for a in 0..cols {
+                for (v, p) in m.col_as_slice_mut(a).iter_mut().zip(base) {
+                    *v = table[p[axis].abs_diff(a as u32) as usize];
+                }
+            }
+        }
+    }
+
+    /// `out[k] = R(base[from + k], q)` for the lattice point `q`.
+    #[inline]
+    pub fn column(&self, q: [u32; 2], from: usize, out: &mut [f64]) {
+        let cx = &self.px.col_as_slice(q[0] as usize)[from..];
+        let cy = &self.py.col_as_slice(q[1] as usize)[from..];
+        for ((o, a), b) in out.iter_mut().zip(cx).zip(cy) {
+            *o = a * b;
+        }
     }
 }
 
@@ -224,6 +276,23 @@ mod tests {
             }
         }
         worst
+    }
+
+    #[test]
+    fn point_tables_match_direct_formula() {
+        let pts = grid(1.0, [5.0, -20.0]);
+        let lat = Lattice::detect(&pts).unwrap();
+        let mut t = PointTables::new();
+        t.fill(&lat, &lat.idx[..100], 47.0);
+        let mut col = vec![0.0; 100];
+        for (j, q) in lat.idx.iter().enumerate() {
+            t.column(*q, 0, &mut col);
+            for (i, c) in col.iter().enumerate() {
+                assert!((c - se(sq_dist(pts[i], pts[j]), 47.0)).abs() < 1e-12);
+            }
+            t.column(*q, 40, &mut col[..60]);
+            assert!((col[0] - se(sq_dist(pts[40], pts[j]), 47.0)).abs() < 1e-12);
+        }
     }
 
     #[test]

@@ -10,7 +10,7 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt;
 use faer::{Mat, Par};
 
-use super::kernel::{Hyper, Lattice, SeTables, check_data, se, sq_dist};
+use super::kernel::{Hyper, Lattice, PointTables, check_data, se, sq_dist};
 use crate::{Error, Result};
 
 const LN_2PI: f64 = 1.837_877_066_409_345_3;
@@ -63,7 +63,7 @@ pub(crate) struct Workspace {
     /// Training targets.
     pub y: Vec<f64>,
     lattice: Option<Lattice>,
-    tables: SeTables,
+    tables: PointTables,
     /// Squared distances (lower triangle used).
     d2: Mat<f64>,
     /// R + r I, then its Cholesky factor L (lower triangle).
@@ -90,7 +90,7 @@ impl Workspace {
             x: x.to_vec(),
             y: y.to_vec(),
             lattice: Lattice::detect(x),
-            tables: SeTables::default(),
+            tables: PointTables::new(),
             d2,
             chol: Mat::zeros(n, n),
             b: Mat::zeros(n, n),
@@ -116,15 +116,16 @@ impl Workspace {
         let n = self.n();
         let diag = 1.0 + r + jitter;
         if let Some(lat) = &self.lattice {
-            self.tables.fill(lat, ell);
+            self.tables.fill(lat, &lat.idx, ell);
             for j in 0..n {
-                self.chol[(j, j)] = diag;
-                self.b[(j, j)] = 0.0;
-                let pj = lat.idx[j];
-                for i in j + 1..n {
-                    let k = self.tables.corr(lat.idx[i], pj);
-                    self.chol[(i, j)] = k;
-                    self.b[(i, j)] = k * self.d2[(i, j)];
+                let col = &mut self.chol.col_as_slice_mut(j)[j..];
+                col[0] = diag;
+                self.tables.column(lat.idx[j], j + 1, &mut col[1..]);
+                let rcol = &col[1..];
+                let bcol = &mut self.b.col_as_slice_mut(j)[j + 1..];
+                let dcol = &self.d2.col_as_slice(j)[j + 1..];
+                for ((b, r), d) in bcol.iter_mut().zip(rcol).zip(dcol) {
+                    *b = r * d;
                 }
             }
         } else {
@@ -154,6 +155,11 @@ impl Workspace {
         let stack = MemStack::new(&mut self.buf);
         llt::solve::solve_in_place(self.chol.as_ref(), self.alpha.as_mut(), Par::Seq, stack);
         Ok(())
+    }
+
+    /// After [`terms`](Self::terms): the diagonal of (R + r I)^-1.
+    pub fn inv_diag(&self) -> Vec<f64> {
+        (0..self.n()).map(|i| self.inv[(i, i)]).collect()
     }
 
     /// After [`factor`](Self::factor): the sums the likelihood and gradient need.

@@ -7,6 +7,7 @@
 //! box: the map u -> r is smooth and unbounded, and L-BFGS just sees a flat direction.
 
 use std::cell::RefCell;
+use std::f64::consts::LN_10;
 
 use argmin::core::{
     CostFunction, Error as ArgminError, Executor, Gradient, State, TerminationReason,
@@ -17,11 +18,11 @@ use argmin::solver::quasinewton::LBFGS;
 use super::lml::Workspace;
 
 /// Stop when the gradient of -LML / n (w.r.t. the log variables) is below this norm.
-const TOL_GRAD: f64 = 1e-7;
+const TOL_GRAD: f64 = 3e-5;
 /// Stop when -LML / n changes by less than this between iterations.
-const TOL_COST: f64 = 1e-12;
+const TOL_COST: f64 = 1e-10;
 /// A stop for another reason (line search failure) counts as converged below this norm.
-const TOL_ACCEPT: f64 = 1e-5;
+const TOL_ACCEPT: f64 = 1e-4;
 /// How far the log length scale may move from its start before we call the run diverged.
 const MAX_LOG_MOVE: f64 = 30.0;
 /// L-BFGS memory.
@@ -30,14 +31,16 @@ const MEMORY: usize = 7;
 const RESUMES: usize = 2;
 /// Fixed restart offsets in (ln ell, u); restart k uses offset k mod len, scaled by
 /// 1 + k / len, so restarts never come from entropy.
+/// The offsets: length scale x3 or /3 (ln 3), noise ratio x10 or /10 (ln 10).
 const OFFSETS: [[f64; 2]; 6] = [
-    [1.0986, 0.0],
-    [-1.0986, 0.0],
-    [0.0, 2.3026],
-    [0.0, -2.3026],
-    [1.0986, 2.3026],
-    [-1.0986, -2.3026],
+    [LN_3, 0.0],
+    [-LN_3, 0.0],
+    [0.0, LN_10],
+    [0.0, -LN_10],
+    [LN_3, LN_10],
+    [-LN_3, -LN_10],
 ];
+const LN_3: f64 = 1.098_612_288_668_109_8;
 
 /// One evaluated point of the objective f = -LML_profile / n.
 #[derive(Debug, Clone, Copy)]
@@ -67,15 +70,24 @@ struct Evaluator<'w> {
     evals: usize,
     budget: usize,
     cache: Option<Point>,
+    /// Whether the workspace holds the factorisation at `cache` (not a failed later try).
+    valid: bool,
     best: Option<Point>,
 }
 
 impl Evaluator<'_> {
+    fn remember(&mut self, pt: Point) {
+        if self.best.is_none_or(|b| pt.f < b.f) {
+            self.best = Some(pt);
+        }
+    }
+
     fn eval(&mut self, p: &[f64]) -> Result<Point, ArgminError> {
         let p = [p[0], p[1]];
         if let Some(c) = self.cache
             && c.p == p
         {
+            self.remember(c);
             return Ok(c);
         }
         if !(p[0].is_finite() && p[1].is_finite())
@@ -88,6 +100,7 @@ impl Evaluator<'_> {
             return Err(ArgminError::msg("evaluation budget exhausted"));
         }
         self.evals += 1;
+        self.valid = false;
         let n = self.ws.n();
         let ell = p[0].exp();
         let eu = p[1].exp();
@@ -111,9 +124,8 @@ impl Evaluator<'_> {
             return Err(ArgminError::msg("non-finite likelihood"));
         }
         self.cache = Some(pt);
-        if self.best.is_none_or(|b| pt.f < b.f) {
-            self.best = Some(pt);
-        }
+        self.valid = true;
+        self.remember(pt);
         Ok(pt)
     }
 }
@@ -154,6 +166,8 @@ pub(crate) struct Optimum {
     pub restarts: usize,
     /// Fallbacks and observations, in order.
     pub notes: Vec<String>,
+    /// Whether the workspace still holds the factorisation and inverse at `best`.
+    pub factored_best: bool,
 }
 
 impl Optimum {
@@ -176,11 +190,7 @@ fn local(
     label: &str,
     notes: &mut Vec<String>,
 ) -> (Option<Point>, bool) {
-    {
-        let mut e = ev.borrow_mut();
-        e.best = None;
-        e.cache = None;
-    }
+    ev.borrow_mut().best = None;
     let mut from = start;
     let mut attempt = 0;
     loop {
@@ -190,7 +200,7 @@ fn local(
             notes.push(format!("{label}: no successful evaluation ({reason})"));
             return (None, false);
         };
-        if reason == "converged" && best.gnorm() <= TOL_ACCEPT.max(10.0 * TOL_GRAD) {
+        if reason == "converged" && best.gnorm() <= TOL_ACCEPT {
             return (Some(best), true);
         }
         if best.gnorm() <= TOL_ACCEPT {
@@ -268,8 +278,9 @@ pub(crate) fn optimise(
         floor,
         ln_ell0: base[0],
         evals: 0,
-        budget: 0,
+        budget: max_evals,
         cache: None,
+        valid: false,
         best: None,
     });
     let mut total = 0usize;
@@ -282,11 +293,7 @@ pub(crate) fn optimise(
             let s = 1.0 + ((k - 1) / OFFSETS.len()) as f64;
             [base[0] + s * o[0], base[1] + s * o[1]]
         };
-        {
-            let mut e = ev.borrow_mut();
-            e.evals = 0;
-            e.budget = max_evals;
-        }
+        ev.borrow_mut().evals = 0;
         let label = if k == 0 {
             "start".to_string()
         } else {
@@ -311,6 +318,10 @@ pub(crate) fn optimise(
         }
     }
     let (best, converged) = best?;
+    let factored_best = {
+        let e = ev.borrow();
+        e.valid && e.cache.is_some_and(|c| c.p == best.p)
+    };
     if best.p[1].exp() < 1e-3 * floor {
         notes.push(format!(
             "noise floor active: sn2/sf2 = {:.3e} (floor {floor:.1e})",
@@ -324,5 +335,6 @@ pub(crate) fn optimise(
         converged,
         restarts,
         notes,
+        factored_best,
     })
 }

@@ -1,10 +1,12 @@
 //! Posterior mean and variance at query points (Rasmussen & Williams 2006, Algorithm 2.1).
 
+use std::collections::HashMap;
+
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Mat, Par};
 
 use super::fit::Gp;
-use super::kernel::{Lattice, SeTables, se, sq_dist};
+use super::kernel::{Lattice, PointTables, se, sq_dist};
 
 /// Points closer than this (squared distance) coincide, as in GPML's covNoise (`tol = eps`).
 const COINCIDE_D2: f64 = f64::EPSILON * f64::EPSILON;
@@ -33,64 +35,113 @@ impl Prediction {
     }
 }
 
+/// Queries per block: keeps the cross-correlation block (n x BLOCK) in cache and avoids
+/// one large allocation per call.
+const BLOCK: usize = 128;
+
+/// How cross-correlations are computed for one call.
+enum CrossPlan {
+    /// Training and query points share a lattice: per-axis tables and query indices.
+    Lattice(PointTables, Vec<[u32; 2]>),
+    /// Direct formula.
+    Direct,
+}
+
 impl Gp {
-    /// The cross-correlation matrix C (n x m): R(x_i, xq_j), plus r where they coincide
-    /// when `coincident_noise` is on. K* = sf2 C.
-    fn cross(&self, xq: &[[f64; 2]]) -> Mat<f64> {
+    fn plan(&self, xq: &[[f64; 2]]) -> CrossPlan {
         let n = self.x.len();
-        let h = self.report.hyper;
-        let mut c = Mat::<f64>::zeros(n, xq.len());
         let mut all = Vec::with_capacity(n + xq.len());
         all.extend_from_slice(&self.x);
         all.extend_from_slice(xq);
-        if let Some(lat) = Lattice::detect(&all) {
-            let mut t = SeTables::default();
-            t.fill(&lat, h.ell);
-            let (tr, qu) = lat.idx.split_at(n);
-            for (j, qj) in qu.iter().enumerate() {
-                let col = c.col_mut(j);
-                for (ci, ti) in col.iter_mut().zip(tr) {
-                    *ci = t.corr(*ti, *qj);
-                }
+        match Lattice::detect(&all) {
+            Some(mut lat) => {
+                let q = lat.idx.split_off(n);
+                let mut t = PointTables::new();
+                t.fill(&lat, &lat.idx, self.report.hyper.ell);
+                CrossPlan::Lattice(t, q)
             }
-        } else {
-            for (j, q) in xq.iter().enumerate() {
-                let col = c.col_mut(j);
-                for (ci, p) in col.iter_mut().zip(&self.x) {
-                    *ci = se(sq_dist(*p, *q), h.ell);
+            None => CrossPlan::Direct,
+        }
+    }
+
+    /// Column of C for query `j`: R(x_i, xq_j), plus r where they coincide when
+    /// `coincident_noise` is on. K* = sf2 C.
+    fn cross_column(&self, plan: &CrossPlan, xq: &[[f64; 2]], j: usize, out: &mut [f64]) {
+        match plan {
+            CrossPlan::Lattice(t, q) => t.column(q[j], 0, out),
+            CrossPlan::Direct => {
+                let ell = self.report.hyper.ell;
+                for (o, p) in out.iter_mut().zip(&self.x) {
+                    *o = se(sq_dist(*p, xq[j]), ell);
                 }
             }
         }
         if self.coincident_noise {
-            let r = h.sn2 / h.sf2;
-            for (j, q) in xq.iter().enumerate() {
-                for (i, p) in self.x.iter().enumerate() {
-                    if sq_dist(*p, *q) < COINCIDE_D2 {
-                        c[(i, j)] += r;
-                    }
+            for (o, p) in out.iter_mut().zip(&self.x) {
+                if sq_dist(*p, xq[j]) < COINCIDE_D2 {
+                    *o += self.ratio;
                 }
             }
         }
-        c
+    }
+
+    /// For each query, a training point at exactly the same place (if any).
+    fn training_twins(&self, xq: &[[f64; 2]]) -> Vec<Option<usize>> {
+        let key = |p: &[f64; 2]| ((p[0] + 0.0).to_bits(), (p[1] + 0.0).to_bits());
+        let at: HashMap<_, usize> = self
+            .x
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (key(p), i))
+            .collect();
+        xq.iter().map(|q| at.get(&key(q)).copied()).collect()
     }
 
     /// Posterior mean and latent variance at every query point.
+    ///
+    /// A query that coincides with a training point i needs no solve: with
+    /// C = R e_i, mean = y_i - r a_i and var = sf2 r (1 - r [(R + r I)^-1]_ii).
     pub fn predict(&self, xq: &[[f64; 2]]) -> Prediction {
         let h = self.report.hyper;
-        let mut c = self.cross(xq);
-        let mean = mean_from(&c, &self.alpha);
-        solve_lower_triangular_in_place(self.chol.as_ref(), c.as_mut(), Par::Seq);
+        let r = self.ratio;
+        let n = self.x.len();
         let prior = if self.coincident_noise {
             h.sf2 + h.sn2
         } else {
             h.sf2
         };
-        let var = (0..xq.len())
-            .map(|j| {
-                let v: f64 = c.col(j).iter().map(|a| a * a).sum();
-                (prior - h.sf2 * v).max(0.0)
-            })
-            .collect();
+        let mut mean = vec![0.0; xq.len()];
+        let mut var = vec![0.0; xq.len()];
+        let twins = if self.coincident_noise {
+            vec![None; xq.len()]
+        } else {
+            self.training_twins(xq)
+        };
+        let mut rest = Vec::with_capacity(xq.len());
+        for (j, t) in twins.iter().enumerate() {
+            match *t {
+                Some(i) => {
+                    mean[j] = self.y[i] - r * self.alpha[i];
+                    var[j] = (h.sf2 * r * (1.0 - r * self.inv_diag[i])).max(0.0);
+                }
+                None => rest.push(j),
+            }
+        }
+        let plan = self.plan(xq);
+        let mut c = Mat::<f64>::zeros(n, BLOCK.min(rest.len()));
+        for block in rest.chunks(BLOCK) {
+            for (k, &j) in block.iter().enumerate() {
+                let col = c.col_as_slice_mut(k);
+                self.cross_column(&plan, xq, j, col);
+                mean[j] = dot(col, &self.alpha);
+            }
+            let cb = c.as_mut().subcols_mut(0, block.len());
+            solve_lower_triangular_in_place(self.chol.as_ref(), cb, Par::Seq);
+            for (k, &j) in block.iter().enumerate() {
+                let v: f64 = c.col_as_slice(k).iter().map(|a| a * a).sum();
+                var[j] = (prior - h.sf2 * v).max(0.0);
+            }
+        }
         Prediction {
             mean,
             var,
@@ -100,15 +151,19 @@ impl Gp {
 
     /// Posterior mean only: skips the triangular solve that the variance needs.
     pub fn predict_mean(&self, xq: &[[f64; 2]]) -> Vec<f64> {
-        mean_from(&self.cross(xq), &self.alpha)
+        let plan = self.plan(xq);
+        let mut col = vec![0.0; self.x.len()];
+        (0..xq.len())
+            .map(|j| {
+                self.cross_column(&plan, xq, j, &mut col);
+                dot(&col, &self.alpha)
+            })
+            .collect()
     }
 }
 
-/// C^T alpha: the posterior mean (K* = sf2 C and K^-1 y = alpha / sf2 cancel the sf2).
-fn mean_from(c: &Mat<f64>, alpha: &[f64]) -> Vec<f64> {
-    (0..c.ncols())
-        .map(|j| c.col(j).iter().zip(alpha).map(|(a, b)| a * b).sum())
-        .collect()
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 #[cfg(test)]
@@ -137,11 +192,15 @@ mod tests {
         };
         let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
         let p = gp.predict(&x);
-        for i in 0..x.len() {
-            assert!((p.mean[i] - y[i]).abs() < 1e-6, "{} vs {}", p.mean[i], y[i]);
-            assert!(p.var[i] < 1e-6 * h.sf2, "var {}", p.var[i]);
+        for ((m, v), t) in p.mean.iter().zip(&p.var).zip(&y) {
+            assert!((m - t).abs() < 1e-6, "{m} vs {t}");
+            assert!(*v < 1e-6 * h.sf2, "var {v}");
         }
-        assert_eq!(gp.predict_mean(&x), p.mean);
+        // predict_mean uses the general formula everywhere; predict takes the
+        // training-point shortcut: both must agree.
+        for (a, b) in gp.predict_mean(&x).iter().zip(&p.mean) {
+            assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+        }
     }
 
     #[test]
