@@ -9,7 +9,10 @@
 //!   L-BFGS with a More-Thuente line search (argmin) on the profile likelihood in
 //!   (ln ell, u), where the noise ratio is sn2 / sf2 = `noise_floor` + e^u and sf2 takes its
 //!   closed form y^T (R + r I)^-1 y / n. The optimum is the full likelihood's optimum.
-//!   Deterministic restarts from fixed offsets of the start check it.
+//!   The objective is -LML / n; L-BFGS stops at a gradient norm of 3e-5 (per point,
+//!   w.r.t. the log variables), and any stop is accepted as converged only at a gradient
+//!   norm <= 1e-4. Deterministic restarts from fixed offsets of the start (ell x3, /3,
+//!   noise ratio x10, /10, ...) check the optimum; `max_evals` applies per start.
 //! * **Noise collapse.** On noise-free data the likelihood keeps rising as sn2 -> 0. The
 //!   reparametrisation r = floor + e^u keeps sn2 / sf2 above `noise_floor` (default 1e-6:
 //!   noise sd >= 0.1% of the signal sd) smoothly, with no box for L-BFGS to hit; a fit that
@@ -30,7 +33,11 @@
 //!   of sn2 to covNoise (98% of it at the paper's start).
 //! * **Speed.** Points on an axis-aligned lattice (grid cells) use per-axis exp tables
 //!   for the kernel (equal to the direct formula to ~1e-13 of sf2); others the direct
-//!   formula. All linear algebra is faer in sequential mode.
+//!   formula. One evaluation = Cholesky + triangular inverse + K^-1 (reused for both
+//!   gradient traces); the factor from the optimiser's last evaluation is reused for
+//!   prediction when it was the best; queries that coincide with training points need no
+//!   triangular solve. All linear algebra is faer in sequential mode (parallelise across
+//!   fits, not inside one).
 
 mod fit;
 mod kernel;

@@ -200,9 +200,6 @@ fn local(
             notes.push(format!("{label}: no successful evaluation ({reason})"));
             return (None, false);
         };
-        if reason == "converged" && best.gnorm() <= TOL_ACCEPT {
-            return (Some(best), true);
-        }
         if best.gnorm() <= TOL_ACCEPT {
             if reason != "converged" {
                 notes.push(format!(

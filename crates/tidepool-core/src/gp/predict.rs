@@ -97,7 +97,7 @@ impl Gp {
         xq.iter().map(|q| at.get(&key(q)).copied()).collect()
     }
 
-    /// Posterior mean and latent variance at every query point.
+    /// Posterior mean and latent variance at every query point (NaN for non-finite ones).
     ///
     /// A query that coincides with a training point i needs no solve: with
     /// C = R e_i, mean = y_i - r a_i and var = sf2 r (1 - r [(R + r I)^-1]_ii).
@@ -218,6 +218,10 @@ mod tests {
             assert!((p.var[k] - h.sf2).abs() < 1e-12);
         }
         assert_eq!(p.var_with_noise()[0], p.var[0] + h.sn2);
+        // No queries: empty answers, not a panic.
+        let empty = gp.predict(&[]);
+        assert!(empty.mean.is_empty() && empty.var.is_empty());
+        assert!(gp.predict_mean(&[]).is_empty());
     }
 
     #[test]
