@@ -302,12 +302,15 @@ pub(crate) fn optimise(
             match best {
                 Some((b, _)) if pt.f >= b.f => {}
                 Some((b, _)) => {
-                    let n = ev.borrow().ws.n() as f64;
-                    notes.push(format!(
-                        "{label} improved the LML from {:.6} to {:.6}",
-                        -b.f * n,
-                        -pt.f * n
-                    ));
+                    // Only a real improvement is news; ties at the stopping tolerance are not.
+                    if b.f - pt.f > 1e-6 * b.f.abs().max(1.0) {
+                        let n = ev.borrow().ws.n() as f64;
+                        notes.push(format!(
+                            "{label} improved the LML from {:.6} to {:.6}",
+                            -b.f * n,
+                            -pt.f * n
+                        ));
+                    }
                     best = Some((pt, conv));
                 }
                 None => best = Some((pt, conv)),
