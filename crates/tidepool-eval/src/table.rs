@@ -57,7 +57,10 @@ pub struct Table1Row {
     pub paper: Option<f64>,
 }
 
-fn method_rank(m: &str) -> (usize, String) {
+/// A method's sort key: its place in the paper's table order, then its name.
+type MethodKey = (usize, String);
+
+fn method_rank(m: &str) -> MethodKey {
     let order = ["human", "entropy", "entropy_mean", "random", "lawnmower"];
     (
         order.iter().position(|o| *o == m).unwrap_or(order.len()),
@@ -68,7 +71,7 @@ fn method_rank(m: &str) -> (usize, String) {
 /// Table 1 from scored runs: means per reconstruction, method and family.
 pub fn table1(scores: &[RunScores]) -> Vec<Table1Row> {
     // (reconstruction, method rank, family) -> (sum rmse, sum paper unit, n)
-    let mut acc: BTreeMap<(String, (usize, String), usize), (f64, f64, usize)> = BTreeMap::new();
+    let mut acc: BTreeMap<(String, MethodKey, usize), (f64, f64, usize)> = BTreeMap::new();
     for s in scores {
         let fam = match s.family.to_string().as_str() {
             "GP" => 1,
@@ -167,7 +170,7 @@ pub struct OverTimeRow {
 
 /// The over-time summary from scored runs.
 pub fn over_time(scores: &[RunScores]) -> Vec<OverTimeRow> {
-    let mut acc: BTreeMap<((usize, String), String, usize), Vec<f64>> = BTreeMap::new();
+    let mut acc: BTreeMap<(MethodKey, String, usize), Vec<f64>> = BTreeMap::new();
     for s in scores {
         for tp in &s.over_time {
             acc.entry((method_rank(&method_of(s)), s.family.to_string(), tp.samples))
@@ -207,7 +210,7 @@ pub struct SeedRow {
 
 /// Per-seed means of every reconstruction, method and family.
 pub fn per_seed(scores: &[RunScores]) -> Vec<SeedRow> {
-    let mut acc: BTreeMap<(u64, String, (usize, String), String), (f64, usize)> = BTreeMap::new();
+    let mut acc: BTreeMap<(u64, String, MethodKey, String), (f64, usize)> = BTreeMap::new();
     for s in scores {
         for sc in &s.scores {
             let e = acc

@@ -5,13 +5,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
-use tidepool_core::gp::GpConfig;
+use tidepool_core::CoordFrame;
+use tidepool_core::gp::{GpConfig, Tuning};
 use tidepool_core::io::{read_field_csv, read_samples_csv, write_field_csv, write_samples_csv};
 use tidepool_core::planner::{MeanScale, PlannerOpts};
 use tidepool_core::record::{RunKind, RunRecord};
 use tidepool_core::scenario::{self, CountRange, Family, Interval, ScenarioSpec, paper_specs};
 use tidepool_core::{Field, Grid};
-use tidepool_eval::evaluation::Truth;
+use tidepool_eval::evaluation::{EvalConfig, Truth};
 
 use crate::output::{ensure_dir, write_json};
 
@@ -380,5 +381,40 @@ impl PlannerArgs {
             mean_scale,
             gp,
         })
+    }
+}
+
+/// Options of the scoring of runs.
+#[derive(clap::Args, Debug, Clone)]
+pub struct EvalArgs {
+    /// Coordinates for V4, comma-separated; the first is the headline (paper: deg).
+    #[arg(long, default_value = "deg,m", value_delimiter = ',')]
+    pub coords: Vec<CoordFrame>,
+    /// Extra deterministic starts of every evaluation-GP fit, to guard against a poor
+    /// local optimum (default: the evaluation GP's own setting).
+    #[arg(long)]
+    pub eval_restarts: Option<usize>,
+    /// Skip the GP refits after 20, 40, ..., 190 samples.
+    #[arg(long)]
+    pub no_over_time: bool,
+}
+
+impl EvalArgs {
+    /// The library's scoring settings.
+    pub fn config(&self) -> EvalConfig {
+        let mut cfg = EvalConfig {
+            v4_coords: self.coords.clone(),
+            over_time: !self.no_over_time,
+            ..EvalConfig::default()
+        };
+        if let (Some(r), Tuning::Optimize { max_evals, .. }) =
+            (self.eval_restarts, cfg.gp.config.tuning)
+        {
+            cfg.gp.config.tuning = Tuning::Optimize {
+                max_evals,
+                restarts: r,
+            };
+        }
+        cfg
     }
 }

@@ -3,11 +3,10 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
-use tidepool_core::CoordFrame;
-use tidepool_eval::evaluation::{EvalConfig, RunScores, Truth, evaluate_runs};
+use tidepool_eval::evaluation::{RunScores, Truth, evaluate_runs};
 use tidepool_eval::table::{over_time, table1, table1_text};
 
-use super::common::{LoadedScenario, load_runs, load_scenarios, with_threads};
+use super::common::{EvalArgs, LoadedScenario, load_runs, load_scenarios, with_threads};
 use crate::output::{ensure_dir, write_csv, write_json, write_text};
 use crate::progress::Bars;
 
@@ -20,12 +19,8 @@ pub struct Args {
     /// Run files or folders: `*_run.json` records or `scenario_NN_samples.csv` files.
     #[arg(long, num_args = 1.., required = true)]
     runs: Vec<PathBuf>,
-    /// Coordinates for V4, comma-separated; the first is the headline (paper: deg).
-    #[arg(long, default_value = "deg,m", value_delimiter = ',')]
-    coords: Vec<CoordFrame>,
-    /// Skip the GP refits after 20, 40, ..., 190 samples.
-    #[arg(long)]
-    no_over_time: bool,
+    #[command(flatten)]
+    eval: EvalArgs,
     /// Worker threads.
     #[arg(long)]
     threads: Option<usize>,
@@ -86,11 +81,7 @@ pub fn run(a: Args) -> Result<()> {
     let scenarios: Vec<LoadedScenario> = load_scenarios(&a.scenarios)?;
     let runs = load_runs(&a.runs, &scenarios)?;
     let truths: Vec<Truth<'_>> = scenarios.iter().map(|s| s.truth()).collect();
-    let cfg = EvalConfig {
-        v4_coords: a.coords.clone(),
-        over_time: !a.no_over_time,
-        ..EvalConfig::default()
-    };
+    let cfg = a.eval.config();
     let bars = Bars::new();
     let scores = with_threads(a.threads, || evaluate_runs(&runs, &truths, &cfg, &bars))??;
     bars.finish();

@@ -5,7 +5,6 @@ use std::time::Instant;
 
 use anyhow::{Result, bail};
 use serde_json::json;
-use tidepool_core::CoordFrame;
 use tidepool_core::record::RunRecord;
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::{EvalConfig, RunScores, Truth, evaluate_runs};
@@ -13,8 +12,8 @@ use tidepool_eval::progress::Observer;
 use tidepool_eval::table::{SeedRow, per_seed, per_seed_text};
 
 use super::common::{
-    LoadedScenario, MixtureOpts, PlannerArgs, VERSION, generate_scenarios, with_threads, write_run,
-    write_scenarios,
+    EvalArgs, LoadedScenario, MixtureOpts, PlannerArgs, VERSION, generate_scenarios, with_threads,
+    write_run, write_scenarios,
 };
 use super::evaluate::write_results;
 use crate::RunOpts;
@@ -36,9 +35,8 @@ pub struct Args {
     planners: Option<Vec<String>>,
     #[command(flatten)]
     planner_args: PlannerArgs,
-    /// Coordinates for V4, comma-separated; the first is the headline (paper: deg).
-    #[arg(long, default_value = "deg,m", value_delimiter = ',')]
-    coords: Vec<CoordFrame>,
+    #[command(flatten)]
+    eval: EvalArgs,
     /// Skip the SVG/PNG figures (numbers only).
     #[arg(long)]
     no_figures: bool,
@@ -97,10 +95,7 @@ pub fn run(a: Args) -> Result<()> {
         cfg.planners = p.clone();
     }
     cfg.planner = a.planner_args.opts()?;
-    let eval = EvalConfig {
-        v4_coords: a.coords.clone(),
-        ..EvalConfig::default()
-    };
+    let eval = a.eval.config();
     let bars = Bars::new();
     let t0 = Instant::now();
     let seeds: Vec<u64> = (a.run.seed..a.run.seed + a.repeats).collect();

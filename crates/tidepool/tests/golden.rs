@@ -1,0 +1,61 @@
+//! Seeded end-to-end run against committed expected output: `reproduce --seed 1` with the
+//! planners whose paths do not depend on floating-point detail (random, lawnmower), so
+//! the per-field scores must match: V4 (a direct solve) to 1e-9 relative, the GP (an
+//! optimiser that stops at a gradient tolerance, so the last digits may move with the
+//! CPU's rounding) to 1e-5. Regenerate with `TIDEPOOL_BLESS=1 cargo test --release --test golden` and
+//! say why in the commit message.
+
+use std::fs;
+use std::path::PathBuf;
+use std::process::Command;
+
+const GOLDEN: &str = "tests/data/reproduce_seed1_random_lawnmower_per_field.csv";
+
+#[test]
+fn reproduce_seed1_matches_golden_per_field_scores() {
+    let out = std::env::temp_dir().join(format!("tidepool-golden-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&out);
+    let status = Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args([
+            "reproduce",
+            "--seed",
+            "1",
+            "--planners",
+            "random,lawnmower",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("tidepool runs");
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let got = fs::read_to_string(out.join("results/per_field.csv")).unwrap();
+    let golden_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(GOLDEN);
+    if std::env::var_os("TIDEPOOL_BLESS").is_some() {
+        fs::write(&golden_path, &got).unwrap();
+    }
+    let want = fs::read_to_string(&golden_path).expect("golden file exists");
+    let (g, w): (Vec<&str>, Vec<&str>) = (got.lines().collect(), want.lines().collect());
+    assert_eq!(g.len(), w.len(), "row count");
+    assert_eq!(g[0], w[0], "header");
+    let header: Vec<&str> = w[0].split(',').collect();
+    for (gl, wl) in g.iter().zip(&w).skip(1) {
+        let rel = if wl.contains(",gp,") { 1e-5 } else { 1e-9 };
+        for ((gv, wv), name) in gl.split(',').zip(wl.split(',')).zip(&header) {
+            match (gv.parse::<f64>(), wv.parse::<f64>()) {
+                (Ok(a), Ok(b)) => {
+                    let tol = rel * b.abs().max(1e-12);
+                    assert!(
+                        (a - b).abs() <= tol,
+                        "{name}: got {a}, golden {b}\n got: {gl}\nwant: {wl}"
+                    );
+                }
+                _ => assert_eq!(gv, wv, "{name}"),
+            }
+        }
+    }
+}
