@@ -139,3 +139,28 @@ fn estimates_depend_on_the_units_but_both_are_exact_at_the_samples() {
         assert!(gap > 1e-2, "n = {n}: frames agree to {gap:e}");
     }
 }
+
+#[test]
+fn lattice_and_off_lattice_batches_both_match_octave() {
+    let grid = Grid::paper();
+    for c in &golden().cases {
+        let fit = V4::fit(&c.points, &c.values).unwrap();
+        let mut q = grid.all_coords(c.frame);
+        assert!(fit.evaluates_on_lattice(&q), "{}", c.name);
+        // A query an irrational fraction of a cell off the grid (a third would only make a
+        // finer lattice) sends the whole batch down the direct path.
+        let off = (q[1][0] - q[0][0]) / std::f64::consts::SQRT_2;
+        q.push([q[0][0] + off, q[0][1]]);
+        assert!(!fit.evaluates_on_lattice(&q), "{}", c.name);
+        let est = fit.evaluate(&q);
+        let scale = span(&c.expected).max(1.0);
+        let err = max_abs_diff(&est[..c.expected.len()], &c.expected) / scale;
+        assert!(err <= TOL, "{} (direct path): {err:e}", c.name);
+        let gap = max_abs_diff(&est[..861], &fit.evaluate(&q[..861])) / scale;
+        println!("{}: |direct - lattice| / scale = {gap:.2e}", c.name);
+        match c.frame {
+            CoordFrame::M => assert_eq!(gap, 0.0, "{}", c.name),
+            CoordFrame::Deg => assert!(gap <= 1e-11, "{}: {gap:e}", c.name),
+        }
+    }
+}

@@ -12,6 +12,10 @@
 //! about 3e-5 m in metres and 8e-7 degrees (0.07 m) in lon/lat, far below the 10 m cell
 //! spacing, so in practice only identical cells merge.
 //!
+//! Points on a common rectangular lattice (grid cells, in either frame) take a fast path
+//! ([`super::lattice`]): G and the estimates come from a table over integer offsets, with a
+//! first-order correction that keeps them equal to the direct formula to rounding.
+//!
 //! One distinct point is an error: G = [0] is singular, and MATLAB and Octave 7.3 both return
 //! NaN at the sample and +-Inf elsewhere (0 \ v = Inf) rather than a constant.
 
@@ -19,6 +23,7 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
 use faer::{Mat, MatMut, Par};
 
+use super::lattice::{self, Plan};
 use crate::{Error, Result};
 
 /// Smallest accepted reciprocal condition number (1-norm estimate) of G. MATLAB warns
@@ -33,6 +38,7 @@ pub struct V4 {
     ys: Vec<f64>,
     weights: Vec<f64>,
     rcond: f64,
+    lattice: bool,
 }
 
 /// Green's function of the biharmonic operator from the squared distance `d2`:
@@ -142,6 +148,33 @@ fn check_inputs(points: &[[f64; 2]], values: &[f64]) -> Result<()> {
     Ok(())
 }
 
+/// Copies the strict lower triangle of square `g` onto its upper triangle, in tiles so that
+/// both the reads and the writes stay in cache (a plain strided mirror costs as much as
+/// building the lower triangle).
+fn mirror_lower(g: &mut Mat<f64>) {
+    const T: usize = 16;
+    let n = g.nrows();
+    let mut tile = [0.0; T * T];
+    for jb in (0..n).step_by(T) {
+        let je = (jb + T).min(n);
+        for ib in (jb..n).step_by(T) {
+            let ie = (ib + T).min(n);
+            // tile[(i - ib) * T + (j - jb)] = g[(i, j)], read column by column.
+            for j in jb..je {
+                let col = &g.col_as_slice(j)[ib..ie];
+                for (i, &v) in col.iter().enumerate() {
+                    tile[i * T + (j - jb)] = v;
+                }
+            }
+            for i in ib..ie {
+                let (lo, hi) = if ib == jb { (jb, i) } else { (jb, je) };
+                let dst = &mut g.col_as_slice_mut(i)[lo..hi];
+                dst.copy_from_slice(&tile[(i - ib) * T + (lo - jb)..(i - ib) * T + (hi - jb)]);
+            }
+        }
+    }
+}
+
 /// Solves `lu x = b` in place (packed LU from `factor::lu_in_place`, row permutation `perm`).
 fn lu_solve(
     lu: &Mat<f64>,
@@ -152,19 +185,25 @@ fn lu_solve(
     solve::solve_in_place(lu.as_ref(), lu.as_ref(), perm, b, Par::Seq, stack);
 }
 
-/// Hager-Higham estimate of ||G^-1||_1 from the LU factors. G is symmetric, so the
+/// Hager-Higham estimate of ||G^-1||_1 from the LU factors, given the first two solves
+/// already done (batched with the weights): `x0` = G^-1 (1/n, ..., 1/n) and `alt` = G^-1 b
+/// for Higham's alternating test vector b ([`higham_alt`]). G is symmetric, so the
 /// transposed solve the method needs is the plain solve.
 fn inv_norm1_estimate(
     lu: &Mat<f64>,
     perm: faer::perm::PermRef<'_, usize>,
     stack: &mut MemStack,
+    x0: &[f64],
+    alt: &[f64],
 ) -> f64 {
     let n = lu.nrows();
-    let mut x = Mat::<f64>::from_fn(n, 1, |_, _| 1.0 / n as f64);
+    let mut x = Mat::<f64>::from_fn(n, 1, |i, _| x0[i]);
     let mut est = 0.0;
     for iter in 0..5 {
-        lu_solve(lu, perm, x.as_mut(), stack);
-        let norm: f64 = (0..n).map(|i| x[(i, 0)].abs()).sum();
+        if iter > 0 {
+            lu_solve(lu, perm, x.as_mut(), stack);
+        }
+        let norm: f64 = x.col_as_slice(0).iter().map(|v| v.abs()).sum();
         if !norm.is_finite() {
             return f64::INFINITY;
         }
@@ -172,14 +211,16 @@ fn inv_norm1_estimate(
             break;
         }
         est = norm;
-        let y = x.clone();
-        for i in 0..n {
-            x[(i, 0)] = if y[(i, 0)] >= 0.0 { 1.0 } else { -1.0 };
+        for v in x.col_as_slice_mut(0) {
+            *v = if *v >= 0.0 { 1.0 } else { -1.0 };
         }
         let xi = x.clone();
         lu_solve(lu, perm, x.as_mut(), stack);
-        let (j, zj) = (0..n)
-            .map(|i| (i, x[(i, 0)].abs()))
+        let (j, zj) = x
+            .col_as_slice(0)
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (i, v.abs()))
             .fold((0, -1.0), |a, b| if b.1 > a.1 { b } else { a });
         let ztx: f64 = (0..n).map(|i| x[(i, 0)] * xi[(i, 0)]).sum();
         if iter > 0 && zj <= ztx {
@@ -189,19 +230,25 @@ fn inv_norm1_estimate(
         x[(j, 0)] = 1.0;
     }
     // Higham's extra test vector guards against the estimate missing alternating growth.
-    let mut alt = Mat::<f64>::from_fn(n, 1, |i, _| {
-        let s = if i % 2 == 0 { 1.0 } else { -1.0 };
-        s * (1.0 + i as f64 / (n.max(2) - 1) as f64)
-    });
-    lu_solve(lu, perm, alt.as_mut(), stack);
-    let alt_est = 2.0 * (0..n).map(|i| alt[(i, 0)].abs()).sum::<f64>() / (3.0 * n as f64);
+    let alt_est = 2.0 * alt.iter().map(|v| v.abs()).sum::<f64>() / (3.0 * n as f64);
     est.max(alt_est)
+}
+
+/// Higham's alternating test vector: (-1)^i (1 + i / (n - 1)).
+fn higham_alt(i: usize, n: usize) -> f64 {
+    let s = if i.is_multiple_of(2) { 1.0 } else { -1.0 };
+    s * (1.0 + i as f64 / (n.max(2) - 1) as f64)
 }
 
 impl V4 {
     /// Fits the spline: merges duplicate points (mean value), then solves G w = v by dense
     /// LU with partial pivoting (the LAPACK route Octave's `\` takes for this matrix).
     pub fn fit(points: &[[f64; 2]], values: &[f64]) -> Result<V4> {
+        V4::fit_with(points, values, true)
+    }
+
+    /// [`V4::fit`], with the lattice table for G allowed or not (tests compare both).
+    pub(crate) fn fit_with(points: &[[f64; 2]], values: &[f64], allow_lattice: bool) -> Result<V4> {
         check_inputs(points, values)?;
         let (xs, ys, v) = merge_duplicates(points, values);
         let n = xs.len();
@@ -214,7 +261,8 @@ impl V4 {
         // ln dominates: compute the strict lower triangle once, column by column (contiguous
         // in faer's column-major storage), then mirror it.
         let mut g = Mat::<f64>::zeros(n, n);
-        for j in 0..n {
+        let on_lattice = allow_lattice && lattice::fill_lower(&xs, &ys, &mut g);
+        for j in (0..n).filter(|_| !on_lattice) {
             let (xj, yj) = (xs[j], ys[j]);
             let col = &mut g.col_as_slice_mut(j)[j + 1..];
             for ((c, &xi), &yi) in col.iter_mut().zip(&xs[j + 1..]).zip(&ys[j + 1..]) {
@@ -222,19 +270,15 @@ impl V4 {
                 *c = green_sq(dx * dx + dy * dy);
             }
         }
-        for j in 0..n {
-            for i in j + 1..n {
-                g[(j, i)] = g[(i, j)];
-            }
-        }
+        mirror_lower(&mut g);
         let norm1 = (0..n)
-            .map(|j| (0..n).map(|i| g[(i, j)].abs()).sum::<f64>())
+            .map(|j| g.col_as_slice(j).iter().map(|v| v.abs()).sum::<f64>())
             .fold(0.0, f64::max);
 
         let mut perm_fwd = vec![0usize; n];
         let mut perm_inv = vec![0usize; n];
         let scratch = factor::lu_in_place_scratch::<usize, f64>(n, n, Par::Seq, Default::default())
-            .or(solve::solve_in_place_scratch::<usize, f64>(n, 1, Par::Seq));
+            .or(solve::solve_in_place_scratch::<usize, f64>(n, 3, Par::Seq));
         let mut buf = MemBuffer::new(scratch);
         let stack = MemStack::new(&mut buf);
         let (_, perm) = factor::lu_in_place(
@@ -250,15 +294,21 @@ impl V4 {
                 "V4 system G w = v is singular (zero pivot)".into(),
             ));
         }
-        let rcond = 1.0 / (norm1 * inv_norm1_estimate(&g, perm, stack));
+        // One three-column solve: the weights and the estimator's first two vectors.
+        let mut b = Mat::<f64>::from_fn(n, 3, |i, k| match k {
+            0 => v[i],
+            1 => 1.0 / n as f64,
+            _ => higham_alt(i, n),
+        });
+        lu_solve(&g, perm, b.as_mut(), stack);
+        let inv_norm = inv_norm1_estimate(&g, perm, stack, b.col_as_slice(1), b.col_as_slice(2));
+        let rcond = 1.0 / (norm1 * inv_norm);
         if rcond.is_nan() || rcond < MIN_RCOND {
             return Err(Error::Numerical(format!(
                 "V4 system G w = v is singular to working precision (rcond estimate {rcond:e})"
             )));
         }
-        let mut w = Mat::<f64>::from_fn(n, 1, |i, _| v[i]);
-        lu_solve(&g, perm, w.as_mut(), stack);
-        let weights: Vec<f64> = (0..n).map(|i| w[(i, 0)]).collect();
+        let weights = b.col_as_slice(0).to_vec();
         if weights.iter().any(|w| !w.is_finite()) {
             return Err(Error::Numerical("V4 weights are not finite".into()));
         }
@@ -267,6 +317,7 @@ impl V4 {
             ys,
             weights,
             rcond,
+            lattice: on_lattice,
         })
     }
 
@@ -296,7 +347,35 @@ impl V4 {
 
     /// The spline at every query point, in order.
     pub fn evaluate(&self, queries: &[[f64; 2]]) -> Vec<f64> {
-        queries.iter().map(|&q| self.evaluate_one(q)).collect()
+        let mut out = vec![0.0; queries.len()];
+        self.fill(queries, &mut out, true);
+        out
+    }
+
+    /// Evaluates into `out` (same length as `queries`) by the lattice plan when allowed and
+    /// possible, else point by point.
+    pub(crate) fn fill(&self, queries: &[[f64; 2]], out: &mut [f64], allow_lattice: bool) {
+        let plan = allow_lattice
+            .then(|| Plan::new(&self.xs, &self.ys, queries))
+            .flatten();
+        match plan {
+            Some(p) => p.evaluate(&self.weights, out),
+            None => {
+                for (o, &q) in out.iter_mut().zip(queries) {
+                    *o = self.evaluate_one(q);
+                }
+            }
+        }
+    }
+
+    /// Whether [`V4::evaluate`] takes the lattice fast path for `queries` (diagnostics).
+    pub fn evaluates_on_lattice(&self, queries: &[[f64; 2]]) -> bool {
+        Plan::new(&self.xs, &self.ys, queries).is_some()
+    }
+
+    /// Whether G was built from the lattice table (diagnostics).
+    pub fn fitted_on_lattice(&self) -> bool {
+        self.lattice
     }
 
     /// The spline at every query point, written into `out` (no allocation); errors when the
@@ -308,9 +387,7 @@ impl V4 {
                 format!("{} slots for {} queries", out.len(), queries.len()),
             ));
         }
-        for (o, &q) in out.iter_mut().zip(queries) {
-            *o = self.evaluate_one(q);
-        }
+        self.fill(queries, out, true);
         Ok(())
     }
 
