@@ -8,8 +8,9 @@ use crate::record::{RunKind, RunRecord, StepRecord};
 use crate::rng::{self, Rng};
 use crate::{Field, Result};
 
-/// Runs `planner` over `truth` until the mission is done; the planner's stream is
-/// `rng::stream(seed, "mission", scenario)` so a run is repeatable on its own.
+/// Runs `planner` over `truth` until the mission is done. The planner's stream is
+/// `rng::stream(seed, "mission", scenario)`: a run is repeatable on its own, and every
+/// planner's random first waypoint on a scenario is the same cell (paired comparisons).
 pub fn run_planner(
     truth: &Field,
     scenario: usize,
@@ -17,7 +18,7 @@ pub fn run_planner(
     config: MissionConfig,
     seed: u64,
 ) -> Result<RunRecord> {
-    let mut r: Rng = rng::stream(seed, planner.name(), scenario as u64);
+    let mut r: Rng = rng::stream(seed, "mission", scenario as u64);
     let mut mission = Mission::new(truth.clone(), config)?;
     let mut steps = Vec::new();
     while !mission.is_done() {
@@ -45,4 +46,77 @@ pub fn run_planner(
         samples: mission.samples().to_vec(),
         steps,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Grid;
+    use crate::planner::{PlannerOpts, by_name};
+
+    fn smooth() -> Field {
+        let g = Grid::paper();
+        let v = g
+            .cells()
+            .map(|c| {
+                let [x, y] = g.xy_m(c);
+                10.0 + 5.0 * (x / 60.0).sin() * (y / 45.0).cos()
+            })
+            .collect();
+        Field::new(g, v).unwrap()
+    }
+
+    #[test]
+    fn gp_planner_mission_follows_the_paper_rules() {
+        let truth = smooth();
+        let opts = PlannerOpts::default();
+        let mut p = by_name("entropy", &opts).unwrap();
+        let run = run_planner(&truth, 3, p.as_mut(), MissionConfig::default(), 9).unwrap();
+        assert_eq!(run.samples.len(), 190);
+        assert!(run.steps.len() <= 40);
+        assert_eq!(run.start, truth.grid.top_left());
+        assert_eq!(run.samples[0].cell, run.start);
+        // First waypoint: no data, so random and no fit; every later one from a fit.
+        assert!(run.steps[0].fit.is_none());
+        assert!(
+            run.steps[1..]
+                .iter()
+                .all(|s| s.fit.as_ref().is_some_and(|f| f.evaluations > 0))
+        );
+        let last = run.steps.last().unwrap();
+        assert_eq!(last.samples_after, 190);
+        let total: usize = run.steps.iter().map(|s| s.revealed).sum();
+        assert_eq!(total, 190);
+        for s in &run.samples {
+            assert_eq!(s.value, truth.at(s.cell));
+        }
+        // Paired first waypoint across planners, and a repeatable run.
+        let mut r = by_name("random", &opts).unwrap();
+        let rr = run_planner(&truth, 3, r.as_mut(), MissionConfig::default(), 9).unwrap();
+        assert_eq!(rr.waypoints[0], run.waypoints[0]);
+        let mut p2 = by_name("entropy", &opts).unwrap();
+        let again = run_planner(&truth, 3, p2.as_mut(), MissionConfig::default(), 9).unwrap();
+        assert_eq!(again.waypoints, run.waypoints);
+        let other = run_planner(
+            &truth,
+            4,
+            by_name("random", &opts).unwrap().as_mut(),
+            MissionConfig::default(),
+            9,
+        )
+        .unwrap();
+        assert_ne!(other.waypoints, rr.waypoints);
+    }
+
+    #[test]
+    fn waypoint_limit_caps_missions() {
+        let truth = smooth();
+        let cfg = MissionConfig {
+            max_waypoints: 3,
+            ..MissionConfig::default()
+        };
+        let mut p = by_name("entropy_mean", &PlannerOpts::default()).unwrap();
+        let run = run_planner(&truth, 1, p.as_mut(), cfg, 1).unwrap();
+        assert_eq!(run.waypoints.len(), 3);
+    }
 }

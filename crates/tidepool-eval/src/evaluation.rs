@@ -143,21 +143,50 @@ pub fn evaluate_samples(
     Ok((scores, over_time))
 }
 
-/// Scores one run; errors if the run's scenario has no truth.
+/// Checks that a run was taken on `truth`: every sampled cell lies on its grid and
+/// carries the field's value there. Catches a run scored against another seed's field.
+pub fn check_run_against(samples: &[Sample], truth: &Field) -> Result<()> {
+    for (i, s) in samples.iter().enumerate() {
+        if !truth.grid.contains(s.cell) {
+            return Err(Error::invalid(
+                "samples",
+                format!("sample {} at {} is off the field's grid", i + 1, s.cell),
+            ));
+        }
+        let t = truth.at(s.cell);
+        if (s.value - t).abs() > 1e-9 * t.abs().max(1.0) {
+            return Err(Error::invalid(
+                "samples",
+                format!(
+                    "sample {} at {} has value {} but the field has {t}: the run was not taken \
+                     on this field (another seed or other scenario options?)",
+                    i + 1,
+                    s.cell,
+                    s.value
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Scores one run after checking it against its truth; errors name the run.
 pub fn evaluate_run(run: &RunRecord, truths: &[Truth<'_>], cfg: &EvalConfig) -> Result<RunScores> {
+    let context = |e: Error| {
+        Error::invalid(
+            "run",
+            format!(
+                "{} ({:?}) on scenario {}: {e}",
+                run.who, run.kind, run.scenario
+            ),
+        )
+    };
     let truth = truths
         .iter()
         .find(|t| t.id == run.scenario)
-        .ok_or_else(|| {
-            Error::invalid(
-                "scenario",
-                format!(
-                    "run of {} names scenario {} which has no field",
-                    run.who, run.scenario
-                ),
-            )
-        })?;
-    let (scores, over_time) = evaluate_samples(&run.samples, truth.field, cfg)?;
+        .ok_or_else(|| context(Error::invalid("scenario", "no field has this number")))?;
+    check_run_against(&run.samples, truth.field).map_err(context)?;
+    let (scores, over_time) = evaluate_samples(&run.samples, truth.field, cfg).map_err(context)?;
     Ok(RunScores {
         scenario: run.scenario,
         seed: run.seed,
@@ -185,4 +214,82 @@ pub fn evaluate_runs(
             s
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tidepool_core::path::MissionConfig;
+    use tidepool_core::planner::{PlannerOpts, by_name};
+    use tidepool_core::simulate::run_planner;
+    use tidepool_core::{Cell, Grid};
+
+    fn field(shift: f64) -> Field {
+        let g = Grid::paper();
+        let v = g
+            .cells()
+            .map(|c| {
+                let [x, y] = g.xy_m(c);
+                10.0 + 5.0 * ((x + shift) / 70.0).sin() * (y / 50.0).cos()
+            })
+            .collect();
+        Field::new(g, v).unwrap()
+    }
+
+    fn run_on(f: &Field) -> RunRecord {
+        let mut p = by_name("random", &PlannerOpts::default()).unwrap();
+        run_planner(f, 1, p.as_mut(), MissionConfig::default(), 2).unwrap()
+    }
+
+    #[test]
+    fn over_time_uses_prefixes_in_collection_order_and_ends_at_the_final_score() {
+        let f = field(0.0);
+        let run = run_on(&f);
+        let cfg = EvalConfig::default();
+        let (scores, ot) = evaluate_samples(&run.samples, &f, &cfg).unwrap();
+        let keys: Vec<String> = scores.iter().map(|s| s.key()).collect();
+        assert_eq!(keys, ["v4_deg", "v4_m", "gp"]);
+        let ks: Vec<usize> = ot.iter().map(|t| t.samples).collect();
+        assert_eq!(ks, tidepool_core::metrics::OVER_TIME_CHECKPOINTS.to_vec());
+        assert_eq!(ot.last().unwrap().rmse, scores[2].rmse);
+        // The 40-sample point is the GP on exactly the first 40 samples.
+        let first40 = score(&cfg.gp, &run.samples[..40], &f).unwrap();
+        assert_eq!(ot[1].rmse, first40.rmse);
+        // Error falls as samples accumulate on this smooth field.
+        assert!(ot.last().unwrap().rmse < ot[0].rmse);
+    }
+
+    #[test]
+    fn a_run_from_another_field_is_refused_with_its_name() {
+        let (a, b) = (field(0.0), field(30.0));
+        let run = run_on(&a);
+        let truths = [Truth {
+            id: 1,
+            family: Family::Gp,
+            field: &b,
+        }];
+        let cfg = EvalConfig {
+            over_time: false,
+            ..EvalConfig::default()
+        };
+        let e = evaluate_run(&run, &truths, &cfg).unwrap_err().to_string();
+        assert!(
+            e.contains("random") && e.contains("scenario 1") && e.contains("not taken"),
+            "{e}"
+        );
+        let ok = [Truth {
+            id: 1,
+            family: Family::Gp,
+            field: &a,
+        }];
+        assert!(evaluate_run(&run, &ok, &cfg).is_ok());
+        let mut off = run.clone();
+        off.samples[5].cell = Cell::new(99, 0);
+        assert!(
+            evaluate_run(&off, &ok, &cfg)
+                .unwrap_err()
+                .to_string()
+                .contains("off the field")
+        );
+    }
 }

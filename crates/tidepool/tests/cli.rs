@@ -164,18 +164,138 @@ fn simulate_then_reconstruct_and_evaluate() {
         "--out",
         s(&d.join("e2")),
     ]);
-    let rm = |p: &str| -> Vec<f64> {
-        let v: serde_json::Value =
-            serde_json::from_str(&fs::read_to_string(d.join(p).join("scores.json")).unwrap())
-                .unwrap();
-        v[0]["scores"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|s| s["rmse"].as_f64().unwrap())
-            .collect()
+    let scores = |p: &str| -> serde_json::Value {
+        serde_json::from_str(&fs::read_to_string(d.join(p).join("scores.json")).unwrap()).unwrap()
     };
-    assert_eq!(rm("e1"), rm("e2"));
+    // Same run, same scores, same who and kind (the sample file is read via its record).
+    assert_eq!(scores("e1"), scores("e2"));
+    assert_eq!(scores("e1")[0]["kind"], "robot");
+    assert_eq!(scores("e1")[0]["who"], "random");
+    // Naming the same run twice counts it once.
+    ok(&[
+        "evaluate",
+        "--scenarios",
+        s(&scen),
+        "--runs",
+        s(&runs),
+        s(&runs.join("random")),
+        "--out",
+        s(&d.join("e3")),
+    ]);
+    assert_eq!(scores("e3").as_array().unwrap().len(), 1);
+    // A bare sample file (no record beside it) is a human run named after its folder.
+    let bare = d.join("p07");
+    fs::create_dir_all(&bare).unwrap();
+    fs::copy(&samples, bare.join("scenario_02_samples.csv")).unwrap();
+    ok(&[
+        "evaluate",
+        "--scenarios",
+        s(&scen),
+        "--runs",
+        s(&bare),
+        "--out",
+        s(&d.join("e4")),
+    ]);
+    assert_eq!(scores("e4")[0]["kind"], "human");
+    assert_eq!(scores("e4")[0]["who"], "p07");
+    // The same run scored against another seed's fields is refused, naming the run.
+    let other = d.join("other");
+    ok(&["scenarios", "--seed", "2", "--out", s(&other)]);
+    let out = tidepool(&[
+        "evaluate",
+        "--scenarios",
+        s(&other),
+        "--runs",
+        s(&runs),
+        "--out",
+        s(&d.join("e5")),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("random") && err.contains("not taken on this field"),
+        "{err}"
+    );
+}
+
+#[test]
+fn field_folder_without_manifest_is_numbered_by_file_name() {
+    let d = tmp("nomanifest");
+    let scen = d.join("scen");
+    ok(&["scenarios", "--seed", "1", "--out", s(&scen)]);
+    let plain = d.join("plain");
+    fs::create_dir_all(&plain).unwrap();
+    for i in [2usize, 11] {
+        fs::copy(
+            scen.join(format!("scenario_{i:02}.csv")),
+            plain.join(format!("field{i}.csv")),
+        )
+        .unwrap();
+    }
+    let runs = d.join("runs");
+    ok(&[
+        "simulate",
+        "--planner",
+        "random",
+        "--scenarios",
+        s(&scen),
+        "--scenario",
+        "11",
+        "--out",
+        s(&runs),
+    ]);
+    ok(&[
+        "evaluate",
+        "--scenarios",
+        s(&plain),
+        "--runs",
+        s(&runs),
+        "--no-over-time",
+        "--out",
+        s(&d.join("e")),
+    ]);
+    let v: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(d.join("e/scores.json")).unwrap()).unwrap();
+    assert_eq!(v[0]["scenario"], 11);
+    assert_eq!(v[0]["family"], "mixture");
+    fs::write(plain.join("notes.csv"), "x").unwrap();
+    let out = tidepool(&[
+        "evaluate",
+        "--scenarios",
+        s(&plain),
+        "--runs",
+        s(&runs),
+        "--out",
+        s(&d.join("e2")),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no scenario number"));
+}
+
+#[test]
+fn bad_arguments_are_errors_not_panics() {
+    for args in [
+        &[
+            "reproduce",
+            "--seed",
+            "18446744073709551615",
+            "--repeats",
+            "2",
+            "--no-figures",
+        ][..],
+        &["reproduce", "--planners", "entropy,entropy", "--no-figures"],
+        &["reproduce", "--planners", "nope", "--no-figures"],
+        &["reproduce", "--coords", "deg,deg", "--no-figures"],
+        &["reproduce", "--mixture-sd", "30,8", "--no-figures"],
+        &["reproduce", "--mixture-sd", "8", "--no-figures"],
+        &["simulate", "--mean-scale", "weird"],
+    ] {
+        let out = tidepool(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        assert!(err.contains("error"), "{args:?}: {err}");
+    }
 }
 
 #[test]

@@ -57,7 +57,7 @@ pub(super) fn field_problem(field: &Field) -> Option<String> {
 }
 
 /// Why `samples` do not fit `grid`: a bad grid, a cell off it or a non-finite value.
-pub(super) fn samples_problem(grid: &Grid, samples: &[Sample]) -> Option<String> {
+pub fn samples_problem(grid: &Grid, samples: &[Sample]) -> Option<String> {
     if let Some(p) = grid_problem(grid) {
         return Some(p);
     }

@@ -7,6 +7,7 @@ mod json;
 mod samples_csv;
 mod text;
 
+pub use check::samples_problem;
 pub use field_csv::{
     ESTIMATE_COLUMNS, ESTIMATE_TITLE, FIELD_COLUMNS, FIELD_HEADER_LINES, FIELD_TITLE, field_csv,
     field_csv_with_variance, parse_field_csv, parse_field_csv_with_variance, read_field_csv,

@@ -74,6 +74,9 @@ impl Mission {
     pub fn new(truth: Field, config: MissionConfig) -> Result<Self> {
         let grid = truth.grid;
         let start = config.start.unwrap_or_else(|| grid.top_left());
+        if grid.len() < 2 {
+            return Err(Error::invalid("grid", "a mission needs at least 2 cells"));
+        }
         if !grid.contains(start) {
             return Err(Error::invalid("start", format!("{start} is off the grid")));
         }

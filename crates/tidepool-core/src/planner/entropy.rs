@@ -13,10 +13,11 @@ use crate::rng::Rng;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MeanScale {
-    /// mu / max|mu|: keeps "higher mean is better" when every predicted mean is negative
-    /// (a zero-mean GP can predict that). Equal to the paper's form whenever max(mu) > 0
-    /// and max(mu) = max|mu|. If every mean is zero the mean term is dropped.
-    MaxAbs,
+    /// mu / max(mu) as the paper whenever max(mu) > 0; when every predicted mean is
+    /// negative (a zero-mean GP can predict that) mu / max|mu| instead, which keeps
+    /// "higher mean is better" where the paper's form flips. If every mean is zero the
+    /// mean term is dropped.
+    SignSafe,
     /// mu / max(mu), the paper's form: flips the sign of the term when every mean is
     /// negative, then favours the lowest predicted values. Kept for comparison.
     PaperMax,
@@ -94,9 +95,11 @@ pub fn scores(acquisition: Acquisition, mean: &[f64], var: &[f64]) -> Vec<f64> {
         Acquisition::Entropy => h,
         Acquisition::EntropyMean { alpha, scale } => {
             let hmax = h.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+            let mmax = mean.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
             let mscale = match scale {
-                MeanScale::MaxAbs => mean.iter().fold(0.0f64, |a, &b| a.max(b.abs())),
-                MeanScale::PaperMax => mean.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b)),
+                MeanScale::SignSafe if mmax > 0.0 => mmax,
+                MeanScale::SignSafe => mean.iter().fold(0.0f64, |a, &b| a.max(b.abs())),
+                MeanScale::PaperMax => mmax,
             };
             let mterm = |m: f64| {
                 if mscale == 0.0 {
@@ -165,19 +168,19 @@ mod tests {
     }
 
     #[test]
-    fn negative_means_keep_preferring_high_values_with_max_abs() {
+    fn negative_means_keep_preferring_high_values_with_sign_safe() {
         let var = vec![1.0, 1.0, 1.0];
         let mean = vec![-3.0, -1.0, -2.0];
         let a = |scale| Acquisition::EntropyMean { alpha: 0.25, scale };
-        let s = scores(a(MeanScale::MaxAbs), &mean, &var);
+        let s = scores(a(MeanScale::SignSafe), &mean, &var);
         assert_eq!(argmax_except(&s, usize::MAX), 1);
         // The paper's normalisation flips: it now prefers the lowest mean.
         let p = scores(a(MeanScale::PaperMax), &mean, &var);
         assert_eq!(argmax_except(&p, usize::MAX), 0);
-        // With a positive maximum both agree.
-        let mean = vec![3.0, 1.0, 2.0];
+        // With a positive maximum both agree, even when some mean is more negative.
+        let mean = vec![3.0, 1.0, -5.0];
         assert_eq!(
-            scores(a(MeanScale::MaxAbs), &mean, &var),
+            scores(a(MeanScale::SignSafe), &mean, &var),
             scores(a(MeanScale::PaperMax), &mean, &var)
         );
     }

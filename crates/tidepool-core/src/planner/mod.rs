@@ -75,7 +75,7 @@ impl Default for PlannerOpts {
     fn default() -> Self {
         PlannerOpts {
             alpha: 0.25,
-            mean_scale: MeanScale::MaxAbs,
+            mean_scale: MeanScale::SignSafe,
             gp: GpConfig::planner(),
         }
     }

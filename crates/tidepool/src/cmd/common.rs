@@ -183,11 +183,28 @@ pub fn load_scenarios(dir: &Path) -> Result<Vec<LoadedScenario>> {
             })
             .collect();
     }
-    let mut files: Vec<PathBuf> = fs::read_dir(dir)
-        .with_context(|| format!("reading folder {}", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
-        .collect();
+    let mut files: Vec<(usize, PathBuf)> = Vec::new();
+    for e in fs::read_dir(dir).with_context(|| format!("reading folder {}", dir.display()))? {
+        let p = e?.path();
+        if p.extension().is_none_or(|x| x != "csv") {
+            continue;
+        }
+        let id = trailing_number(&p).with_context(|| {
+            format!(
+                "{}: no manifest.json, and the field file name carries no scenario number \
+                 (name them e.g. scenario_01.csv)",
+                p.display()
+            )
+        })?;
+        if let Some((_, q)) = files.iter().find(|(k, _)| *k == id) {
+            bail!(
+                "{} and {} both claim scenario {id}",
+                q.display(),
+                p.display()
+            );
+        }
+        files.push((id, p));
+    }
     files.sort();
     if files.is_empty() {
         bail!(
@@ -195,13 +212,21 @@ pub fn load_scenarios(dir: &Path) -> Result<Vec<LoadedScenario>> {
             dir.display()
         );
     }
+    eprintln!(
+        "{}: no manifest.json; numbering fields by file name, families by the paper's \
+         convention (1-6 GP, 7-12 GMM)",
+        dir.display()
+    );
     files
         .iter()
-        .enumerate()
-        .map(|(i, p)| {
+        .map(|(id, p)| {
             Ok(LoadedScenario {
-                id: i + 1,
-                family: if i < 6 { Family::Gp } else { Family::Mixture },
+                id: *id,
+                family: if *id <= 6 {
+                    Family::Gp
+                } else {
+                    Family::Mixture
+                },
                 field: read_field_csv(p)?,
                 file: p
                     .file_name()
@@ -213,6 +238,16 @@ pub fn load_scenarios(dir: &Path) -> Result<Vec<LoadedScenario>> {
             })
         })
         .collect()
+}
+
+/// The last run of digits in a file's stem (`field12.csv` -> 12).
+fn trailing_number(path: &Path) -> Option<usize> {
+    let stem = path.file_stem()?.to_str()?;
+    let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
+    let start = stem[..end]
+        .rfind(|c: char| !c.is_ascii_digit())
+        .map_or(0, |i| i + 1);
+    stem[start..end].parse().ok()
 }
 
 /// Scenarios from `dir` if given, else generated from `seed`.
@@ -252,32 +287,52 @@ fn scenario_number(path: &Path) -> Option<usize> {
 }
 
 /// Reads runs from paths: `*_run.json` records, `scenario_NN*_samples.csv` sample files
-/// (who = the folder's name), or folders searched recursively for either.
-pub fn load_runs(paths: &[PathBuf], scenarios: &[LoadedScenario]) -> Result<Vec<RunRecord>> {
+/// (who = the folder's name, kind = `samples_kind`), or folders searched recursively for
+/// either. A sample file whose `_run.json` twin exists is read from the twin; the same
+/// file named twice is read once. Every run is checked against its scenario's grid.
+pub fn load_runs(
+    paths: &[PathBuf],
+    scenarios: &[LoadedScenario],
+    samples_kind: RunKind,
+) -> Result<Vec<RunRecord>> {
     let mut files = Vec::new();
     for p in paths {
         if p.is_dir() {
             collect_run_files(p, &mut files)?;
         } else if p.exists() {
-            files.push(p.clone());
+            files.push(twin_or_self(p));
         } else {
             bail!("{}: no such file or folder", p.display());
         }
     }
-    files.sort();
+    let mut canon: Vec<(PathBuf, PathBuf)> = files
+        .into_iter()
+        .map(|f| {
+            Ok((
+                fs::canonicalize(&f).with_context(|| format!("{}", f.display()))?,
+                f,
+            ))
+        })
+        .collect::<Result<_>>()?;
+    canon.sort();
+    canon.dedup_by(|a, b| a.0 == b.0);
     let mut runs = Vec::new();
-    for f in files {
+    for (_, f) in canon {
         let name = f
             .file_name()
             .unwrap_or_default()
             .to_string_lossy()
             .into_owned();
-        if name.ends_with("_run.json") {
+        let run = if name.ends_with("_run.json") {
             let text =
                 fs::read_to_string(&f).with_context(|| format!("reading {}", f.display()))?;
             let run: RunRecord =
                 serde_json::from_str(&text).with_context(|| format!("parsing {}", f.display()))?;
-            runs.push(run);
+            let sc = scenario_of(scenarios, run.scenario, &f)?;
+            if let Some(msg) = tidepool_core::io::samples_problem(&sc.field.grid, &run.samples) {
+                bail!("{}: {msg}", f.display());
+            }
+            run
         } else {
             let id = scenario_number(&f).with_context(|| {
                 format!(
@@ -285,19 +340,17 @@ pub fn load_runs(paths: &[PathBuf], scenarios: &[LoadedScenario]) -> Result<Vec<
                     f.display()
                 )
             })?;
-            let sc = scenarios.iter().find(|s| s.id == id).with_context(|| {
-                format!("{}: scenario {id} is not among the fields", f.display())
-            })?;
+            let sc = scenario_of(scenarios, id, &f)?;
             let samples = read_samples_csv(&f, &sc.field.grid)?;
             let who = f
                 .parent()
                 .and_then(|p| p.file_name())
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "samples".into());
-            runs.push(RunRecord {
+            RunRecord {
                 scenario: id,
                 who,
-                kind: RunKind::Human,
+                kind: samples_kind,
                 seed: 0,
                 start: samples
                     .first()
@@ -306,13 +359,45 @@ pub fn load_runs(paths: &[PathBuf], scenarios: &[LoadedScenario]) -> Result<Vec<
                 waypoints: Vec::new(),
                 samples,
                 steps: Vec::new(),
-            });
+            }
+        };
+        let dups = tidepool_core::io::duplicate_cells(&run.samples);
+        if !dups.is_empty() {
+            eprintln!(
+                "warning: {}: {} cells sampled more than once (V4 averages them; the GP keeps all)",
+                f.display(),
+                dups.len()
+            );
         }
+        runs.push(run);
     }
     if runs.is_empty() {
         bail!("no runs found (looked for *_run.json and scenario_NN_samples.csv)");
     }
     Ok(runs)
+}
+
+fn scenario_of<'a>(
+    scenarios: &'a [LoadedScenario],
+    id: usize,
+    file: &Path,
+) -> Result<&'a LoadedScenario> {
+    scenarios
+        .iter()
+        .find(|s| s.id == id)
+        .with_context(|| format!("{}: scenario {id} is not among the fields", file.display()))
+}
+
+/// The `_run.json` twin of a `_samples.csv` file when it exists (it says who and what
+/// kind made the run), else the file itself.
+fn twin_or_self(p: &Path) -> PathBuf {
+    let name = p.file_name().unwrap_or_default().to_string_lossy();
+    match name.strip_suffix("_samples.csv") {
+        Some(stem) if p.with_file_name(format!("{stem}_run.json")).exists() => {
+            p.with_file_name(format!("{stem}_run.json"))
+        }
+        _ => p.to_path_buf(),
+    }
 }
 
 /// Run files below a folder; a `_samples.csv` whose `_run.json` twin is there is skipped.
@@ -353,9 +438,10 @@ pub struct PlannerArgs {
     /// Weight of the mean term of entropy_mean.
     #[arg(long, default_value_t = 0.25)]
     pub alpha: f64,
-    /// Mean normalisation of entropy_mean: maxabs (mu/max|mu|, keeps its sign when every
-    /// predicted mean is negative) or paper (mu/max(mu), which then flips).
-    #[arg(long, default_value = "maxabs")]
+    /// Mean normalisation of entropy_mean: sign-safe (the paper's mu/max(mu), but
+    /// mu/max|mu| when every predicted mean is negative) or paper (mu/max(mu) always,
+    /// which then favours the lowest means).
+    #[arg(long, default_value = "sign-safe")]
     pub mean_scale: String,
     /// Planner GP with GPML's covNoise semantics: noise also at query points that
     /// coincide with samples (the paper's planner); default: scikit-learn's latent posterior.
@@ -370,9 +456,9 @@ impl PlannerArgs {
             bail!("--alpha must be a finite number, got {}", self.alpha);
         }
         let mean_scale = match self.mean_scale.as_str() {
-            "maxabs" => MeanScale::MaxAbs,
+            "sign-safe" => MeanScale::SignSafe,
             "paper" => MeanScale::PaperMax,
-            other => bail!("--mean-scale: expected maxabs or paper, got {other:?}"),
+            other => bail!("--mean-scale: expected sign-safe or paper, got {other:?}"),
         };
         let mut gp = GpConfig::planner();
         gp.coincident_noise = self.coincident_noise;
@@ -397,15 +483,32 @@ pub struct EvalArgs {
     /// Skip the GP refits after 20, 40, ..., 190 samples.
     #[arg(long)]
     pub no_over_time: bool,
+    /// The reconstruction GP: evaluation (the paper's: SE with starting values ell 55 m,
+    /// sf2 e^3, sn2 e^-2) or planner (the planner's starting values, ell 55 m, sf2 e,
+    /// sn2 e^2 + e^-2).
+    #[arg(long, default_value = "evaluation")]
+    pub eval_gp: String,
 }
 
 impl EvalArgs {
-    /// The library's scoring settings.
-    pub fn config(&self) -> EvalConfig {
+    /// The library's scoring settings, validated.
+    pub fn config(&self) -> Result<EvalConfig> {
+        let mut seen = Vec::new();
+        for c in &self.coords {
+            if seen.contains(c) {
+                bail!("--coords names {} twice", c.name());
+            }
+            seen.push(*c);
+        }
         let mut cfg = EvalConfig {
             v4_coords: self.coords.clone(),
             over_time: !self.no_over_time,
             ..EvalConfig::default()
+        };
+        cfg.gp.config = match self.eval_gp.as_str() {
+            "evaluation" => GpConfig::evaluation(),
+            "planner" => GpConfig::planner(),
+            other => bail!("--eval-gp: expected evaluation or planner, got {other:?}"),
         };
         if let (Some(r), Tuning::Optimize { max_evals, .. }) =
             (self.eval_restarts, cfg.gp.config.tuning)
@@ -415,6 +518,6 @@ impl EvalArgs {
                 restarts: r,
             };
         }
-        cfg
+        Ok(cfg)
     }
 }

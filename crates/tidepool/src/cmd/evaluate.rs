@@ -2,7 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Result;
+use anyhow::{Result, bail};
+use tidepool_core::record::RunKind;
 use tidepool_eval::evaluation::{RunScores, Truth, evaluate_runs};
 use tidepool_eval::table::{over_time, table1, table1_text};
 
@@ -21,6 +22,9 @@ pub struct Args {
     runs: Vec<PathBuf>,
     #[command(flatten)]
     eval: EvalArgs,
+    /// Who made runs read from bare sample files: human, robot or agent.
+    #[arg(long, default_value = "human")]
+    samples_kind: String,
     /// Worker threads.
     #[arg(long)]
     threads: Option<usize>,
@@ -79,9 +83,15 @@ pub fn write_results(dir: &Path, scores: &[RunScores]) -> Result<String> {
 
 pub fn run(a: Args) -> Result<()> {
     let scenarios: Vec<LoadedScenario> = load_scenarios(&a.scenarios)?;
-    let runs = load_runs(&a.runs, &scenarios)?;
+    let kind = match a.samples_kind.as_str() {
+        "human" => RunKind::Human,
+        "robot" => RunKind::Robot,
+        "agent" => RunKind::Agent,
+        other => bail!("--samples-kind: expected human, robot or agent, got {other:?}"),
+    };
+    let runs = load_runs(&a.runs, &scenarios, kind)?;
     let truths: Vec<Truth<'_>> = scenarios.iter().map(|s| s.truth()).collect();
-    let cfg = a.eval.config();
+    let cfg = a.eval.config()?;
     let bars = Bars::new();
     let scores = with_threads(a.threads, || evaluate_runs(&runs, &truths, &cfg, &bars))??;
     bars.finish();

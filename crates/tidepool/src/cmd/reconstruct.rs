@@ -68,6 +68,14 @@ pub fn run(a: Args) -> Result<()> {
     let field = read_field_csv(&a.grid)?;
     let grid = field.grid;
     let samples = read_samples_csv(&a.samples, &grid)?;
+    let dups = tidepool_core::io::duplicate_cells(&samples);
+    if !dups.is_empty() {
+        eprintln!(
+            "warning: {}: {} cells sampled more than once (V4 averages them; the GP keeps all)",
+            a.samples.display(),
+            dups.len()
+        );
+    }
     let json_path = PathBuf::from(format!("{}.json", a.out.display()));
     match a.method.as_str() {
         "v4" => {

@@ -94,11 +94,23 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(p) = &a.planners {
         cfg.planners = p.clone();
     }
+    for (i, p) in cfg.planners.iter().enumerate() {
+        if cfg.planners[..i].contains(p) {
+            bail!("--planners names {p} twice");
+        }
+    }
     cfg.planner = a.planner_args.opts()?;
-    let eval = a.eval.config();
+    let eval = a.eval.config()?;
     let bars = Bars::new();
     let t0 = Instant::now();
-    let seeds: Vec<u64> = (a.run.seed..a.run.seed + a.repeats).collect();
+    let Some(end) = a.run.seed.checked_add(a.repeats) else {
+        bail!(
+            "--seed {} with --repeats {} runs past the largest seed",
+            a.run.seed,
+            a.repeats
+        );
+    };
+    let seeds: Vec<u64> = (a.run.seed..end).collect();
     let studies = with_threads(a.run.threads, || -> Result<Vec<Study>> {
         seeds
             .iter()
