@@ -59,3 +59,43 @@ fn reproduce_seed1_matches_golden_per_field_scores() {
         }
     }
 }
+
+/// The paper's first finding on seed 1: on GP fields the entropy planner's GP-model RMSE
+/// is well below random sampling's (about 0.4x here; the paper's Table 1: 0.029 vs 0.056
+/// over all fields). A ranking, not digits, so it holds wherever paths differ in detail.
+#[test]
+fn entropy_beats_random_on_gp_fields_seed1() {
+    let out = std::env::temp_dir().join(format!("tidepool-rank-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&out);
+    let run = Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args([
+            "reproduce",
+            "--seed",
+            "1",
+            "--planners",
+            "entropy,random",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("tidepool runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let rows: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("results/table1.json")).unwrap())
+            .unwrap();
+    let get = |m: &str| {
+        rows.as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["reconstruction"] == "gp" && r["method"] == m && r["family"] == "GP")
+            .map(|r| r["rmse"].as_f64().unwrap())
+            .unwrap()
+    };
+    let (e, r) = (get("entropy"), get("random"));
+    assert!(e < 0.6 * r, "entropy {e} vs random {r}");
+}
