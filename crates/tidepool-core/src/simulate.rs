@@ -119,4 +119,21 @@ mod tests {
         let run = run_planner(&truth, 1, p.as_mut(), cfg, 1).unwrap();
         assert_eq!(run.waypoints.len(), 3);
     }
+
+    /// Caught: on seed 18's mixture field 12 the first samples were all background, the
+    /// fitted length scale was 13 km, every predictive variance fell below 1/(2 pi e) so
+    /// every entropy was negative, and H/max(H) flipped: entropy+mean spent 39 of its 40
+    /// waypoints between two sampled cells (7 samples in all).
+    #[test]
+    fn entropy_mean_keeps_exploring_when_every_entropy_is_negative_seed18_field12() {
+        let s = &crate::scenario::paper_scenarios(18, &Grid::paper()).unwrap()[11];
+        let mut p = by_name("entropy_mean", &PlannerOpts::default()).unwrap();
+        let run = run_planner(&s.field, 12, p.as_mut(), MissionConfig::default(), 18).unwrap();
+        assert!(
+            run.steps.iter().all(|st| st.revealed > 0),
+            "{:?}",
+            run.waypoints
+        );
+        assert_eq!(run.samples.len(), 190);
+    }
 }

@@ -9,17 +9,19 @@ use crate::gp::{Gp, GpConfig};
 use crate::path::MissionView;
 use crate::rng::Rng;
 
-/// How the entropy+mean score normalises the predicted mean.
+/// How the entropy+mean score normalises its two terms, H/max(H) and mu/max(mu).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MeanScale {
-    /// mu / max(mu) as the paper whenever max(mu) > 0; when every predicted mean is
-    /// negative (a zero-mean GP can predict that) mu / max|mu| instead, which keeps
-    /// "higher mean is better" where the paper's form flips. If every mean is zero the
-    /// mean term is dropped.
+    /// The paper's x/max(x) for each term whenever max(x) > 0; otherwise x/max|x|.
+    /// Both terms can have a non-positive maximum: every predicted mean negative (a
+    /// zero-mean GP can predict that), or every predictive variance below 1/(2 pi e)
+    /// so that every entropy is negative (seen on mixture fields whose first samples
+    /// are all background). Dividing by a negative maximum flips the term: the paper's
+    /// form then prefers the lowest means, or the best-known cells, and can spend every
+    /// remaining waypoint on cells already sampled. A zero maximum drops the mean term.
     SignSafe,
-    /// mu / max(mu), the paper's form: flips the sign of the term when every mean is
-    /// negative, then favours the lowest predicted values. Kept for comparison.
+    /// x/max(x) always, the paper's form, flips included. Kept for comparison.
     PaperMax,
 }
 
@@ -46,6 +48,8 @@ pub struct EntropyPlanner {
     pub acquisition: Acquisition,
     /// The planner's GP (the paper's: SE + white noise, refitted each time).
     pub gp: GpConfig,
+    /// Cells it may choose.
+    pub candidates: Candidates,
     name: &'static str,
     cells_xy: Vec<[f64; 2]>,
 }
@@ -65,6 +69,7 @@ impl EntropyPlanner {
         EntropyPlanner {
             acquisition,
             gp,
+            candidates: Candidates::All,
             name,
             cells_xy: Vec::new(),
         }
@@ -77,15 +82,28 @@ pub fn entropy(var: f64) -> f64 {
     0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E * var.max(f64::MIN_POSITIVE)).ln()
 }
 
-/// Index of the largest score, skipping `skip`; the first one on ties.
-fn argmax_except(scores: &[f64], skip: usize) -> usize {
-    let mut best = if skip == 0 { 1 } else { 0 };
+/// Index of the largest score among the allowed cells; the first one on ties.
+fn argmax_where(scores: &[f64], allowed: impl Fn(usize) -> bool) -> Option<usize> {
+    let mut best: Option<usize> = None;
     for (i, &s) in scores.iter().enumerate() {
-        if i != skip && s > scores[best] {
-            best = i;
+        if allowed(i) && best.is_none_or(|b| s > scores[b]) {
+            best = Some(i);
         }
     }
     best
+}
+
+/// Which cells a GP planner may choose as its next waypoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Candidates {
+    /// Only cells not yet revealed, so every waypoint reveals at least one new cell.
+    Unrevealed,
+    /// Any cell but the current one, as the paper's planner (the default). With the
+    /// sign-safe normalisation a waypoint that reveals nothing is rare (1 in 1618 over
+    /// seeds 1-5 and 18); with the paper's, a flipped entropy term can spend every
+    /// waypoint on sampled cells.
+    All,
 }
 
 /// The acquisition scores of every cell from predicted means and latent variances.
@@ -94,13 +112,16 @@ pub fn scores(acquisition: Acquisition, mean: &[f64], var: &[f64]) -> Vec<f64> {
     match acquisition {
         Acquisition::Entropy => h,
         Acquisition::EntropyMean { alpha, scale } => {
-            let hmax = h.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
-            let mmax = mean.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
-            let mscale = match scale {
-                MeanScale::SignSafe if mmax > 0.0 => mmax,
-                MeanScale::SignSafe => mean.iter().fold(0.0f64, |a, &b| a.max(b.abs())),
-                MeanScale::PaperMax => mmax,
+            let norm = |x: &[f64]| {
+                let max = x.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
+                match scale {
+                    MeanScale::SignSafe if max > 0.0 => max,
+                    MeanScale::SignSafe => x.iter().fold(0.0f64, |a, &b| a.max(b.abs())),
+                    MeanScale::PaperMax => max,
+                }
             };
+            let (hscale, mscale) = (norm(&h), norm(mean));
+            let hterm = |e: f64| if hscale == 0.0 { e } else { e / hscale };
             let mterm = |m: f64| {
                 if mscale == 0.0 {
                     0.0
@@ -108,11 +129,9 @@ pub fn scores(acquisition: Acquisition, mean: &[f64], var: &[f64]) -> Vec<f64> {
                     alpha * m / mscale
                 }
             };
-            // H/max(H) as the paper writes it; max(H) > 0 whenever some variance exceeds
-            // 1/(2 pi e) ~ 0.059, true on any field scaled to 0..20 far from the samples.
             h.iter()
                 .zip(mean)
-                .map(|(&hi, &m)| hi / hmax + mterm(m))
+                .map(|(&e, &m)| hterm(e) + mterm(m))
                 .collect()
         }
     }
@@ -147,7 +166,14 @@ impl Planner for EntropyPlanner {
         let pred = gp.predict(&self.cells_xy);
         let s = scores(self.acquisition, &pred.mean, &pred.var);
         let here = view.grid.index(view.position);
-        let best = argmax_except(&s, here);
+        let best = match self.candidates {
+            Candidates::Unrevealed => argmax_where(&s, |i| !view.revealed[i]),
+            Candidates::All => None,
+        };
+        // With every cell revealed (a budget as large as the grid) fall back to any cell.
+        let best = best
+            .or_else(|| argmax_where(&s, |i| i != here))
+            .unwrap_or(here);
         Ok(Decision {
             waypoint: view.grid.cell(best),
             fit: Some(gp.report().clone()),
@@ -173,10 +199,10 @@ mod tests {
         let mean = vec![-3.0, -1.0, -2.0];
         let a = |scale| Acquisition::EntropyMean { alpha: 0.25, scale };
         let s = scores(a(MeanScale::SignSafe), &mean, &var);
-        assert_eq!(argmax_except(&s, usize::MAX), 1);
+        assert_eq!(argmax_where(&s, |_| true).unwrap(), 1);
         // The paper's normalisation flips: it now prefers the lowest mean.
         let p = scores(a(MeanScale::PaperMax), &mean, &var);
-        assert_eq!(argmax_except(&p, usize::MAX), 0);
+        assert_eq!(argmax_where(&p, |_| true).unwrap(), 0);
         // With a positive maximum both agree, even when some mean is more negative.
         let mean = vec![3.0, 1.0, -5.0];
         assert_eq!(
@@ -186,8 +212,22 @@ mod tests {
     }
 
     #[test]
+    fn all_negative_entropies_keep_preferring_uncertain_cells_with_sign_safe() {
+        // Every variance below 1/(2 pi e): every entropy is negative.
+        let var = vec![0.01, 0.001, 0.02];
+        let mean = vec![1.0, 1.0, 1.0];
+        let a = |scale| Acquisition::EntropyMean { alpha: 0.25, scale };
+        let s = scores(a(MeanScale::SignSafe), &mean, &var);
+        assert_eq!(argmax_where(&s, |_| true).unwrap(), 2);
+        // The paper's form flips and goes for the best-known cell.
+        let p = scores(a(MeanScale::PaperMax), &mean, &var);
+        assert_eq!(argmax_where(&p, |_| true).unwrap(), 1);
+    }
+
+    #[test]
     fn argmax_skips_the_current_cell() {
-        assert_eq!(argmax_except(&[5.0, 1.0, 3.0], 0), 2);
-        assert_eq!(argmax_except(&[5.0, 1.0, 5.0], 1), 0);
+        assert_eq!(argmax_where(&[5.0, 1.0, 3.0], |i| i != 0), Some(2));
+        assert_eq!(argmax_where(&[5.0, 1.0, 5.0], |i| i != 1), Some(0));
+        assert_eq!(argmax_where(&[5.0], |i| i != 0), None);
     }
 }

@@ -5,7 +5,7 @@ mod entropy;
 mod lawnmower;
 mod random;
 
-pub use entropy::{Acquisition, EntropyPlanner, MeanScale};
+pub use entropy::{Acquisition, Candidates, EntropyPlanner, MeanScale};
 pub use lawnmower::Lawnmower;
 pub use random::RandomPlanner;
 
@@ -69,6 +69,8 @@ pub struct PlannerOpts {
     pub mean_scale: MeanScale,
     /// The GP of the model-based planners.
     pub gp: GpConfig,
+    /// Cells the GP planners may choose.
+    pub candidates: Candidates,
 }
 
 impl Default for PlannerOpts {
@@ -77,22 +79,25 @@ impl Default for PlannerOpts {
             alpha: 0.25,
             mean_scale: MeanScale::SignSafe,
             gp: GpConfig::planner(),
+            candidates: Candidates::All,
         }
     }
 }
 
 /// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`, `lawnmower`.
 pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
+    let gp_planner = |acquisition| {
+        let mut p = EntropyPlanner::with_gp(acquisition, opts.gp);
+        p.candidates = opts.candidates;
+        Box::new(p)
+    };
     Ok(match name {
         "random" => Box::new(RandomPlanner),
-        "entropy" => Box::new(EntropyPlanner::with_gp(Acquisition::Entropy, opts.gp)),
-        "entropy_mean" => Box::new(EntropyPlanner::with_gp(
-            Acquisition::EntropyMean {
-                alpha: opts.alpha,
-                scale: opts.mean_scale,
-            },
-            opts.gp,
-        )),
+        "entropy" => gp_planner(Acquisition::Entropy),
+        "entropy_mean" => gp_planner(Acquisition::EntropyMean {
+            alpha: opts.alpha,
+            scale: opts.mean_scale,
+        }),
         "lawnmower" => Box::new(Lawnmower::default()),
         other => {
             return Err(crate::Error::invalid(

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use tidepool_core::CoordFrame;
 use tidepool_core::gp::{GpConfig, Tuning};
 use tidepool_core::io::{read_field_csv, read_samples_csv, write_field_csv, write_samples_csv};
-use tidepool_core::planner::{MeanScale, PlannerOpts};
+use tidepool_core::planner::{Candidates, MeanScale, PlannerOpts};
 use tidepool_core::record::{RunKind, RunRecord};
 use tidepool_core::scenario::{self, CountRange, Family, Interval, ScenarioSpec, paper_specs};
 use tidepool_core::{Field, Grid};
@@ -447,6 +447,10 @@ pub struct PlannerArgs {
     /// coincide with samples (the paper's planner); default: scikit-learn's latent posterior.
     #[arg(long)]
     pub coincident_noise: bool,
+    /// Cells a GP planner may choose: all (any cell but the current one, as the paper's
+    /// planner) or unrevealed (every waypoint reveals something new).
+    #[arg(long, default_value = "all")]
+    pub candidates: String,
 }
 
 impl PlannerArgs {
@@ -460,12 +464,18 @@ impl PlannerArgs {
             "paper" => MeanScale::PaperMax,
             other => bail!("--mean-scale: expected sign-safe or paper, got {other:?}"),
         };
+        let candidates = match self.candidates.as_str() {
+            "unrevealed" => Candidates::Unrevealed,
+            "all" => Candidates::All,
+            other => bail!("--candidates: expected unrevealed or all, got {other:?}"),
+        };
         let mut gp = GpConfig::planner();
         gp.coincident_noise = self.coincident_noise;
         Ok(PlannerOpts {
             alpha: self.alpha,
             mean_scale,
             gp,
+            candidates,
         })
     }
 }
