@@ -9,19 +9,17 @@ use std::fs;
 use std::path::PathBuf;
 use std::process::Command;
 
-const GOLDEN: &str = "tests/data/reproduce_seed1_random_lawnmower_per_field.csv";
-
-#[test]
-fn reproduce_seed1_matches_golden_per_field_scores() {
-    let out = std::env::temp_dir().join(format!("tidepool-golden-{}", std::process::id()));
+/// Runs `reproduce --seed 1` for `planners` (numbers only) into a fresh temp folder.
+fn reproduce_seed1(tag: &str, planners: &str) -> PathBuf {
+    let out = std::env::temp_dir().join(format!("tidepool-{tag}-{}", std::process::id()));
     let _ = fs::remove_dir_all(&out);
-    let status = Command::new(env!("CARGO_BIN_EXE_tidepool"))
+    let run = Command::new(env!("CARGO_BIN_EXE_tidepool"))
         .args([
             "reproduce",
             "--seed",
             "1",
             "--planners",
-            "random,lawnmower",
+            planners,
             "--no-figures",
             "--out",
         ])
@@ -29,10 +27,18 @@ fn reproduce_seed1_matches_golden_per_field_scores() {
         .output()
         .expect("tidepool runs");
     assert!(
-        status.status.success(),
+        run.status.success(),
         "{}",
-        String::from_utf8_lossy(&status.stderr)
+        String::from_utf8_lossy(&run.stderr)
     );
+    out
+}
+
+const GOLDEN: &str = "tests/data/reproduce_seed1_random_lawnmower_per_field.csv";
+
+#[test]
+fn reproduce_seed1_matches_golden_per_field_scores() {
+    let out = reproduce_seed1("golden", "random,lawnmower");
     let got = fs::read_to_string(out.join("results/per_field.csv")).unwrap();
     let golden_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(GOLDEN);
     if std::env::var_os("TIDEPOOL_BLESS").is_some() {
@@ -65,26 +71,7 @@ fn reproduce_seed1_matches_golden_per_field_scores() {
 /// over all fields). A ranking, not digits, so it holds wherever paths differ in detail.
 #[test]
 fn entropy_beats_random_on_gp_fields_seed1() {
-    let out = std::env::temp_dir().join(format!("tidepool-rank-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&out);
-    let run = Command::new(env!("CARGO_BIN_EXE_tidepool"))
-        .args([
-            "reproduce",
-            "--seed",
-            "1",
-            "--planners",
-            "entropy,random",
-            "--no-figures",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .expect("tidepool runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let out = reproduce_seed1("rank", "entropy,random");
     let rows: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("results/table1.json")).unwrap())
             .unwrap();
