@@ -1,0 +1,270 @@
+//! What a study runs: its scenarios, their order per participant, the optional practice
+//! field, the mission rules and the admin token.
+
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+use tidepool_core::path::MissionConfig;
+use tidepool_core::rng::stream;
+use tidepool_core::{Field, Grid};
+
+use crate::error::{Result, StudyError};
+
+/// Scenario id of the practice field (real scenarios are numbered from 1).
+pub const PRACTICE_ID: usize = 0;
+
+/// One scenario of the study: its number (1-based, as in file names) and true field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyScenario {
+    /// Scenario number, 1-based (`scenario_NN`).
+    pub id: usize,
+    /// The true field the participant samples.
+    pub field: Field,
+}
+
+/// How the scenarios are ordered for each participant (the order is stored per participant).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Order {
+    /// The configured order for everyone (the paper).
+    #[default]
+    Fixed,
+    /// A shuffle per participant, seeded by the study seed and the participant's ordinal.
+    Random,
+    /// Rows of a Williams Latin square by participant ordinal: every scenario appears in every
+    /// position, and (for an even count) follows every other scenario, equally often.
+    Counterbalanced,
+}
+
+impl Order {
+    /// The name stored in the database and shown to the admin.
+    pub fn name(self) -> &'static str {
+        match self {
+            Order::Fixed => "fixed",
+            Order::Random => "random",
+            Order::Counterbalanced => "counterbalanced",
+        }
+    }
+}
+
+/// The whole study configuration, checked by [`StudyConfig::check`] before the server starts.
+#[derive(Debug, Clone)]
+pub struct StudyConfig {
+    /// The scenarios in their configured order.
+    pub scenarios: Vec<StudyScenario>,
+    /// How each participant's order is made.
+    pub order: Order,
+    /// Seed of the random orders.
+    pub order_seed: u64,
+    /// An optional practice field shown before the scenarios (off by default, as in the paper).
+    pub practice: Option<Field>,
+    /// Token required by the admin pages and API.
+    pub admin_token: String,
+    /// Cells a participant may reveal per scenario (the paper: 190).
+    pub budget: usize,
+    /// Waypoints a participant may set per scenario. The paper's humans had no limit but the
+    /// budget; clicks on seen cells cost nothing, so this only bounds what one person can store.
+    pub max_waypoints: usize,
+}
+
+impl StudyConfig {
+    /// A study of `scenarios` with the paper's rules: fixed order, no practice, budget 190,
+    /// and a waypoint limit (1000) high enough never to bind a real participant.
+    pub fn new(scenarios: Vec<StudyScenario>, admin_token: impl Into<String>) -> Self {
+        StudyConfig {
+            scenarios,
+            order: Order::Fixed,
+            order_seed: 0,
+            practice: None,
+            admin_token: admin_token.into(),
+            budget: 190,
+            max_waypoints: 1000,
+        }
+    }
+
+    /// Checks everything a participant could later trip over: ids, grids, budget, token.
+    pub fn check(&self) -> Result<()> {
+        let bad = |m: String| Err(StudyError::Config(m));
+        if self.scenarios.is_empty() {
+            return bad("a study needs at least one scenario".into());
+        }
+        if self.admin_token.chars().count() < 8 {
+            return bad("the admin token must have at least 8 characters".into());
+        }
+        let mut ids: Vec<usize> = self.scenarios.iter().map(|s| s.id).collect();
+        ids.sort_unstable();
+        if ids.windows(2).any(|w| w[0] == w[1]) {
+            return bad("scenario ids must be distinct".into());
+        }
+        if ids[0] == PRACTICE_ID {
+            return bad("scenario ids start at 1 (0 is the practice field)".into());
+        }
+        let fields = self
+            .scenarios
+            .iter()
+            .map(|s| &s.field)
+            .chain(self.practice.as_ref());
+        for f in fields {
+            if f.grid.len() < 2 || f.values.len() != f.grid.len() {
+                return bad("every field needs at least 2 cells and one value per cell".into());
+            }
+            if self.budget == 0 || self.budget > f.grid.len() {
+                return bad(format!(
+                    "budget {} is not in 1..={}",
+                    self.budget,
+                    f.grid.len()
+                ));
+            }
+        }
+        if self.max_waypoints == 0 {
+            return bad("max_waypoints must be at least 1".into());
+        }
+        Ok(())
+    }
+
+    /// The mission rules every participant scenario runs under (start: top-left).
+    pub fn mission(&self) -> MissionConfig {
+        MissionConfig {
+            budget: self.budget,
+            max_waypoints: self.max_waypoints,
+            start: None,
+        }
+    }
+
+    /// The field of scenario `id` (the practice field for [`PRACTICE_ID`]).
+    pub fn field(&self, id: usize) -> Option<&Field> {
+        if id == PRACTICE_ID {
+            return self.practice.as_ref();
+        }
+        self.scenarios.iter().find(|s| s.id == id).map(|s| &s.field)
+    }
+
+    /// The grid shown for scenario `id`.
+    pub fn grid(&self, id: usize) -> Option<Grid> {
+        self.field(id).map(|f| f.grid)
+    }
+
+    /// The scenario ids in the order the participant with 0-based `ordinal` sees them.
+    pub fn order_for(&self, ordinal: u64) -> Vec<usize> {
+        let ids: Vec<usize> = self.scenarios.iter().map(|s| s.id).collect();
+        match self.order {
+            Order::Fixed => ids,
+            Order::Random => {
+                let mut rng = stream(self.order_seed, "study-order", ordinal);
+                let mut out = ids;
+                // Fisher-Yates: every permutation equally likely.
+                for i in (1..out.len()).rev() {
+                    out.swap(i, rng.random_range(0..=i));
+                }
+                out
+            }
+            Order::Counterbalanced => williams_row(ids.len(), ordinal)
+                .into_iter()
+                .map(|i| ids[i])
+                .collect(),
+        }
+    }
+}
+
+/// Row `k` of a Williams design for `n` treatments (Williams 1949): 0, 1, n-1, 2, n-2, ...
+/// shifted by the row number; for odd `n` the rows n..2n are the first n reversed.
+fn williams_row(n: usize, k: u64) -> Vec<usize> {
+    let rows = if n % 2 == 0 { n } else { 2 * n } as u64;
+    let k = (k % rows) as usize;
+    let (shift, reverse) = (k % n, k >= n);
+    let mut base = Vec::with_capacity(n);
+    let (mut lo, mut hi) = (1usize, n);
+    for j in 0..n {
+        if j == 0 {
+            base.push(0);
+        } else if j % 2 == 1 {
+            base.push(lo);
+            lo += 1;
+        } else {
+            hi -= 1;
+            base.push(hi);
+        }
+    }
+    let mut row: Vec<usize> = base.into_iter().map(|x| (x + shift) % n).collect();
+    if reverse {
+        row.reverse();
+    }
+    row
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(n: usize, order: Order) -> StudyConfig {
+        let g = Grid::paper();
+        let scenarios = (1..=n)
+            .map(|id| StudyScenario {
+                id,
+                field: Field::new(g, vec![0.0; g.len()]).unwrap(),
+            })
+            .collect();
+        StudyConfig {
+            order,
+            ..StudyConfig::new(scenarios, "token-123")
+        }
+    }
+
+    #[test]
+    fn williams_square_balances_positions_and_successors() {
+        for n in [2usize, 4, 12, 3, 5] {
+            let rows = if n % 2 == 0 { n } else { 2 * n };
+            let mut at_position = vec![vec![0; n]; n];
+            let mut follows = vec![vec![0; n]; n];
+            for k in 0..rows as u64 {
+                let r = williams_row(n, k);
+                let mut sorted = r.clone();
+                sorted.sort_unstable();
+                assert_eq!(sorted, (0..n).collect::<Vec<_>>(), "n {n} row {k}");
+                for (p, &t) in r.iter().enumerate() {
+                    at_position[t][p] += 1;
+                }
+                for w in r.windows(2) {
+                    follows[w[0]][w[1]] += 1;
+                }
+            }
+            let per = rows / n;
+            assert!(at_position.iter().flatten().all(|&c| c == per), "n {n}");
+            for (a, row) in follows.iter().enumerate() {
+                for (b, &c) in row.iter().enumerate() {
+                    let want = if a == b { 0 } else { rows / n };
+                    assert_eq!(c, want, "n {n}: {a}->{b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn orders_are_permutations_and_recorded_choices_repeat() {
+        let fixed = config(12, Order::Fixed);
+        assert_eq!(fixed.order_for(5), (1..=12).collect::<Vec<_>>());
+        let random = config(12, Order::Random);
+        let a = random.order_for(3);
+        assert_eq!(a, random.order_for(3));
+        assert_ne!(a, random.order_for(4));
+        let mut s = a.clone();
+        s.sort_unstable();
+        assert_eq!(s, (1..=12).collect::<Vec<_>>());
+        let cb = config(12, Order::Counterbalanced);
+        assert_eq!(cb.order_for(0), vec![1, 2, 12, 3, 11, 4, 10, 5, 9, 6, 8, 7]);
+        assert_eq!(cb.order_for(12), cb.order_for(0));
+    }
+
+    #[test]
+    fn check_rejects_what_would_break_a_session() {
+        assert!(config(12, Order::Fixed).check().is_ok());
+        let mut c = config(2, Order::Fixed);
+        c.scenarios[1].id = 1;
+        assert!(c.check().unwrap_err().to_string().contains("distinct"));
+        let mut c = config(2, Order::Fixed);
+        c.admin_token = "short".into();
+        assert!(c.check().is_err());
+        let mut c = config(2, Order::Fixed);
+        c.budget = 862;
+        assert!(c.check().unwrap_err().to_string().contains("budget 862"));
+    }
+}

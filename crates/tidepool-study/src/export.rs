@@ -1,0 +1,334 @@
+//! Export: per participant and scenario a sample file in the original layout and a
+//! [`RunRecord`] (so `tidepool evaluate --runs DIR` scores humans like robots), plus every
+//! click with its time and the survey answers, as CSV and JSON.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use tidepool_core::io::write_samples_csv;
+use tidepool_core::record::{RunKind, RunRecord, StepRecord};
+use tidepool_core::{Field, Sample};
+
+use crate::config::{PRACTICE_ID, StudyScenario};
+use crate::error::{Result, StudyError};
+use crate::session::replay;
+use crate::store::{ClickRow, ParticipantRow, Store, SurveyRow};
+
+/// What an export wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct ExportSummary {
+    /// Participants exported.
+    pub participants: usize,
+    /// Runs (participant x scenario with at least one click or a finish) written.
+    pub runs: usize,
+    /// Clicks written (practice included).
+    pub clicks: usize,
+    /// Survey answers written.
+    pub surveys: usize,
+}
+
+/// One participant's data, gathered once for all the export formats.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParticipantExport {
+    /// The participant as stored.
+    pub participant: ParticipantRow,
+    /// Their folder name in a file export (the code made safe for a file system).
+    pub folder: String,
+    /// Their clicks, by scenario and seq.
+    pub clicks: Vec<ClickRow>,
+    /// (scenario, ms) of each finish.
+    pub finishes: Vec<(usize, i64)>,
+    /// Their survey answers.
+    pub survey: Option<SurveyRow>,
+    /// One run per scenario they started (practice excluded), in their order.
+    pub runs: Vec<RunRecord>,
+}
+
+/// A folder name for `code`: the code itself when it is plainly safe, else a cleaned form
+/// with the row id appended (so codes such as `../x` or `a/b` cannot leave the export folder).
+fn folder_name(code: &str, id: i64) -> String {
+    let plain = !code.is_empty()
+        && !code.starts_with('.')
+        && code
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if plain {
+        return code.to_string();
+    }
+    let clean: String = code
+        .chars()
+        .take(32)
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    format!("{clean}-p{id}")
+}
+
+/// Gathers every participant's clicks, finishes, survey and runs. Each run is replayed
+/// through a Mission over `scenarios`: a field that differs from the one the participant saw
+/// is an error, not a silently different score.
+pub fn gather(store: &Store, scenarios: &[StudyScenario]) -> Result<Vec<ParticipantExport>> {
+    let mut out: Vec<ParticipantExport> = Vec::new();
+    for p in store.participants()? {
+        let clicks = store.clicks(p.id)?;
+        let finishes = store.finishes(p.id)?;
+        let survey = store.survey(p.id)?;
+        let mut runs = Vec::new();
+        for (at, &id) in p.order.iter().enumerate() {
+            let mine: Vec<ClickRow> = clicks
+                .iter()
+                .filter(|c| c.scenario == id)
+                .cloned()
+                .collect();
+            let finished = finishes.iter().any(|f| f.0 == id);
+            if mine.is_empty() && !finished {
+                continue;
+            }
+            let field = scenarios
+                .iter()
+                .find(|s| s.id == id)
+                .map(|s| &s.field)
+                .ok_or_else(|| {
+                    StudyError::Integrity(format!(
+                        "participant {:?} ran scenario {id}, which is not among the given scenarios",
+                        p.code
+                    ))
+                })?;
+            // The scenario opened when the previous one in the flow was finished (or at joining).
+            let flow = p.flow();
+            let flow_at = at + usize::from(p.practice);
+            let opened = flow_at
+                .checked_sub(1)
+                .and_then(|i| finishes.iter().find(|f| f.0 == flow[i]))
+                .map_or(p.created_ms, |f| f.1);
+            runs.push(run_record(&p, id, field, &mine, opened)?);
+        }
+        let mut folder = folder_name(&p.code, p.id);
+        if out.iter().any(|o| o.folder.eq_ignore_ascii_case(&folder)) {
+            folder = format!("{folder}-p{}", p.id);
+        }
+        out.push(ParticipantExport {
+            participant: p,
+            folder,
+            clicks,
+            finishes,
+            survey,
+            runs,
+        });
+    }
+    Ok(out)
+}
+
+fn run_record(
+    p: &ParticipantRow,
+    id: usize,
+    field: &Field,
+    clicks: &[ClickRow],
+    opened_ms: i64,
+) -> Result<RunRecord> {
+    let mut steps = Vec::with_capacity(clicks.len());
+    let mut last = opened_ms;
+    let m = replay(field, p, id, clicks, |c, r| {
+        steps.push(StepRecord {
+            waypoint: c.cell,
+            revealed: r.samples.len(),
+            samples_after: steps.last().map_or(0, |s: &StepRecord| s.samples_after)
+                + r.samples.len(),
+            truncated: r.truncated,
+            fit: None,
+            note: None,
+            // A person's decision time: since the previous click, or since the scenario opened.
+            seconds: (c.t_ms - last).max(0) as f64 / 1000.0,
+        });
+        last = c.t_ms;
+    })?;
+    Ok(RunRecord {
+        scenario: id,
+        who: p.code.clone(),
+        kind: RunKind::Human,
+        seed: 0,
+        start: m.start(),
+        waypoints: m.waypoints().to_vec(),
+        samples: m.samples().to_vec(),
+        steps,
+    })
+}
+
+#[derive(Serialize)]
+struct ClickOut<'a> {
+    participant: &'a str,
+    scenario: usize,
+    practice: bool,
+    seq: usize,
+    col: usize,
+    row: usize,
+    t_ms: i64,
+    revealed_count: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    revealed: Option<&'a [crate::store::CellValue]>,
+}
+
+fn click_rows(all: &[ParticipantExport], with_cells: bool) -> Vec<ClickOut<'_>> {
+    all.iter()
+        .flat_map(|p| {
+            p.clicks.iter().map(move |c| ClickOut {
+                participant: &p.participant.code,
+                scenario: c.scenario,
+                practice: c.scenario == PRACTICE_ID,
+                seq: c.seq,
+                col: c.cell.col,
+                row: c.cell.row,
+                t_ms: c.t_ms,
+                revealed_count: c.revealed.len(),
+                revealed: with_cells.then_some(c.revealed.as_slice()),
+            })
+        })
+        .collect()
+}
+
+#[derive(Serialize)]
+struct SurveyOut<'a> {
+    participant: &'a str,
+    name: &'a str,
+    strategy: &'a str,
+    changed: &'a str,
+    strategies: String,
+    other: &'a str,
+    t_ms: i64,
+}
+
+fn survey_rows(all: &[ParticipantExport]) -> Vec<SurveyOut<'_>> {
+    all.iter()
+        .filter_map(|p| {
+            p.survey.as_ref().map(|s| SurveyOut {
+                participant: &p.participant.code,
+                name: p.participant.name.as_deref().unwrap_or(""),
+                strategy: &s.strategy,
+                changed: &s.changed,
+                strategies: s.strategies.join(";"),
+                other: &s.other,
+                t_ms: s.t_ms,
+            })
+        })
+        .collect()
+}
+
+fn to_csv<T: Serialize>(rows: &[T], header: &[&str]) -> Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    if rows.is_empty() {
+        w.write_record(header).map_err(csv_error)?;
+    }
+    for r in rows {
+        w.serialize(r).map_err(csv_error)?;
+    }
+    let bytes = w
+        .into_inner()
+        .map_err(|e| StudyError::Integrity(e.to_string()))?;
+    String::from_utf8(bytes).map_err(|e| StudyError::Integrity(e.to_string()))
+}
+
+fn csv_error(e: csv::Error) -> StudyError {
+    StudyError::Integrity(format!("writing CSV: {e}"))
+}
+
+const CLICK_HEADER: [&str; 8] = [
+    "participant",
+    "scenario",
+    "practice",
+    "seq",
+    "col",
+    "row",
+    "t_ms",
+    "revealed_count",
+];
+const SURVEY_HEADER: [&str; 7] = [
+    "participant",
+    "name",
+    "strategy",
+    "changed",
+    "strategies",
+    "other",
+    "t_ms",
+];
+
+/// Every click as CSV (one row per click, times in ms since the Unix epoch).
+pub fn clicks_csv(all: &[ParticipantExport]) -> Result<String> {
+    to_csv(&click_rows(all, false), &CLICK_HEADER)
+}
+
+/// Every survey answer as CSV (ticked strategies joined with `;`).
+pub fn survey_csv(all: &[ParticipantExport]) -> Result<String> {
+    to_csv(&survey_rows(all), &SURVEY_HEADER)
+}
+
+fn json<T: Serialize + ?Sized>(v: &T) -> Result<String> {
+    serde_json::to_string_pretty(v).map_err(|e| StudyError::Integrity(e.to_string()))
+}
+
+/// Everything as one JSON document (the admin download).
+pub fn export_json(all: &[ParticipantExport]) -> Result<String> {
+    json(&serde_json::json!({
+        "participants": all.iter().map(|p| &p.participant).collect::<Vec<_>>(),
+        "clicks": click_rows(all, true),
+        "surveys": survey_rows(all),
+        "runs": all.iter().flat_map(|p| &p.runs).collect::<Vec<_>>(),
+    }))
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|source| StudyError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn mkdir(path: &Path) -> Result<PathBuf> {
+    std::fs::create_dir_all(path).map_err(|source| StudyError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(path.to_path_buf())
+}
+
+/// Writes the export into `out_dir`: `<code>/scenario_NN_samples.csv` and
+/// `<code>/scenario_NN_run.json` per run, and `clicks.csv`, `clicks.json`, `survey.csv`,
+/// `survey.json` and `participants.json` at the top.
+pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Result<ExportSummary> {
+    let all = gather(store, scenarios)?;
+    mkdir(out_dir)?;
+    let mut runs = 0;
+    for p in &all {
+        if p.runs.is_empty() {
+            continue;
+        }
+        let dir = mkdir(&out_dir.join(&p.folder))?;
+        for r in &p.runs {
+            let grid = scenarios
+                .iter()
+                .find(|s| s.id == r.scenario)
+                .map(|s| s.field.grid)
+                .ok_or_else(|| {
+                    StudyError::Integrity(format!("scenario {} vanished", r.scenario))
+                })?;
+            let stem = format!("scenario_{:02}", r.scenario);
+            let samples: &[Sample] = &r.samples;
+            write_samples_csv(&dir.join(format!("{stem}_samples.csv")), &grid, samples)?;
+            write(&dir.join(format!("{stem}_run.json")), &json(r)?)?;
+            runs += 1;
+        }
+    }
+    write(&out_dir.join("clicks.csv"), &clicks_csv(&all)?)?;
+    write(
+        &out_dir.join("clicks.json"),
+        &json(&click_rows(&all, true))?,
+    )?;
+    write(&out_dir.join("survey.csv"), &survey_csv(&all)?)?;
+    write(&out_dir.join("survey.json"), &json(&survey_rows(&all))?)?;
+    let participants: Vec<_> = all.iter().map(|p| (&p.participant, &p.folder)).collect();
+    write(&out_dir.join("participants.json"), &json(&participants)?)?;
+    Ok(ExportSummary {
+        participants: all.len(),
+        runs,
+        clicks: all.iter().map(|p| p.clicks.len()).sum(),
+        surveys: all.iter().filter(|p| p.survey.is_some()).count(),
+    })
+}

@@ -1,0 +1,521 @@
+//! A participant's way through the study: join or resume, click, finish, survey. The server
+//! is the authority: each scenario's state is rebuilt by replaying the stored clicks through
+//! the same [`Mission`] the robots use, and a click is stored in the transaction that checks it.
+
+use rusqlite::{Connection, TransactionBehavior};
+use serde::{Deserialize, Serialize};
+use tidepool_core::path::{Mission, MissionConfig, Reveal};
+use tidepool_core::{Cell, Field};
+
+use crate::config::{PRACTICE_ID, StudyConfig};
+use crate::error::{Result, StudyError, bad, conflict};
+use crate::store::{self, CellValue, ClickRow, ParticipantRow, SurveyRow};
+
+/// Longest participant code, in characters.
+pub const MAX_CODE_CHARS: usize = 64;
+/// Longest name, in characters.
+pub const MAX_NAME_CHARS: usize = 200;
+/// Longest free-text survey answer, in characters.
+pub const MAX_TEXT_CHARS: usize = 4000;
+/// The strategies a participant may tick in the survey.
+pub const STRATEGIES: [&str; 4] = ["coverage", "maxima", "boundaries", "other"];
+
+/// A cell on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CellRef {
+    /// Column, 0 = west.
+    pub col: usize,
+    /// Row, 0 = south.
+    pub row: usize,
+}
+
+impl From<Cell> for CellRef {
+    fn from(c: Cell) -> Self {
+        CellRef {
+            col: c.col,
+            row: c.row,
+        }
+    }
+}
+
+/// Where a participant is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage {
+    /// On a scenario (or the practice field).
+    Scenario,
+    /// All scenarios finished; the survey is next.
+    Survey,
+    /// Survey submitted.
+    Done,
+}
+
+/// What a participant sees of their current scenario: only what they revealed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioState {
+    /// Scenario id (0 = practice).
+    pub id: usize,
+    /// Grid columns.
+    pub cols: usize,
+    /// Grid rows.
+    pub rows: usize,
+    /// Cell spacing, metres.
+    pub spacing_m: f64,
+    /// Cells that may be revealed in total.
+    pub budget: usize,
+    /// Start cell.
+    pub start: CellRef,
+    /// Revealed cells in collection order.
+    pub samples: Vec<CellValue>,
+    /// Waypoints in order.
+    pub waypoints: Vec<CellRef>,
+    /// Cells that may still be revealed.
+    pub budget_left: usize,
+    /// The seq the next click must carry.
+    pub next_seq: usize,
+    /// True when no further click is accepted (budget or waypoint limit used up).
+    pub done: bool,
+}
+
+/// A participant's state: the answer to joining, resuming, finishing and the survey.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    /// The participant code as entered.
+    pub code: String,
+    /// Where they are.
+    pub stage: Stage,
+    /// Which of their scenarios (1-based); 0 on the practice field, `count` after the last.
+    pub position: usize,
+    /// How many scenarios they have (practice excluded).
+    pub count: usize,
+    /// True while on the practice field.
+    pub practice: bool,
+    /// The current scenario, when on one.
+    pub scenario: Option<ScenarioState>,
+}
+
+/// `POST /api/participants`.
+#[derive(Debug, Clone, Deserialize)]
+pub struct JoinRequest {
+    /// Participant code, 1..=64 characters.
+    pub code: String,
+    /// Optional name.
+    #[serde(default)]
+    pub name: Option<String>,
+}
+
+/// `POST /api/participants/{code}/clicks`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+pub struct ClickRequest {
+    /// Scenario id.
+    pub scenario: usize,
+    /// 1-based click number within the scenario.
+    pub seq: usize,
+    /// Column (signed, so that an off-grid click gets a clear message).
+    pub col: i64,
+    /// Row.
+    pub row: i64,
+}
+
+/// The answer to a click: what it revealed and what is left.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClickAnswer {
+    /// The click's seq.
+    pub seq: usize,
+    /// Newly revealed cells with values, in travel order.
+    pub revealed: Vec<CellValue>,
+    /// Samples so far.
+    pub samples: usize,
+    /// Cells that may still be revealed.
+    pub budget_left: usize,
+    /// Position after the click.
+    pub position: CellRef,
+    /// True when no further click is accepted.
+    pub done: bool,
+}
+
+/// `POST /api/participants/{code}/finish`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+pub struct FinishRequest {
+    /// The scenario being finished.
+    pub scenario: usize,
+}
+
+/// `POST /api/participants/{code}/survey`.
+#[derive(Debug, Clone, Deserialize)]
+pub struct SurveyRequest {
+    /// "What was your strategy?"
+    #[serde(default)]
+    pub strategy: String,
+    /// "Did it change, and how?"
+    #[serde(default)]
+    pub changed: String,
+    /// Ticked strategies.
+    #[serde(default)]
+    pub strategies: Vec<String>,
+    /// Text for "other".
+    #[serde(default)]
+    pub other: String,
+}
+
+fn check_text(what: &str, text: &str, max: usize) -> Result<()> {
+    let n = text.chars().count();
+    if n > max {
+        return Err(bad(format!(
+            "{what} is {n} characters long; at most {max} are allowed"
+        )));
+    }
+    Ok(())
+}
+
+/// Checks a participant code: 1..=64 characters, no control characters, not blank.
+pub fn check_code(code: &str) -> Result<()> {
+    if code.trim().is_empty() {
+        return Err(bad("the participant code is empty"));
+    }
+    check_text("the participant code", code, MAX_CODE_CHARS)?;
+    if code.chars().any(char::is_control) {
+        return Err(bad("the participant code contains control characters"));
+    }
+    Ok(())
+}
+
+fn participant(conn: &Connection, code: &str) -> Result<ParticipantRow> {
+    store::participant_by_code(conn, code)?
+        .ok_or_else(|| StudyError::NotFound(format!("no participant with code {code:?}")))
+}
+
+/// The field of `scenario`, which the participant's row says they run.
+fn field_of<'a>(cfg: &'a StudyConfig, p: &ParticipantRow, scenario: usize) -> Result<&'a Field> {
+    cfg.field(scenario).ok_or_else(|| {
+        StudyError::Integrity(format!(
+            "scenario {scenario} of {:?} is not configured",
+            p.code
+        ))
+    })
+}
+
+/// The mission of `scenario` over `field` for `p`, rebuilt from `clicks` (`each` sees every
+/// replayed reveal); each replayed reveal must equal the stored one, so a changed field or a
+/// damaged row is caught instead of silently re-scored.
+pub fn replay(
+    field: &Field,
+    p: &ParticipantRow,
+    scenario: usize,
+    clicks: &[ClickRow],
+    mut each: impl FnMut(&ClickRow, &Reveal),
+) -> Result<Mission> {
+    let rules = MissionConfig {
+        budget: p.budget,
+        max_waypoints: p.max_waypoints,
+        start: None,
+    };
+    let mut m = Mission::new(field.clone(), rules)?;
+    for c in clicks {
+        let r = m.tell(c.cell).map_err(|e| {
+            StudyError::Integrity(format!(
+                "replaying click {} of scenario {scenario}: {e}",
+                c.seq
+            ))
+        })?;
+        let same = r.samples.len() == c.revealed.len()
+            && r.samples.iter().zip(&c.revealed).all(|(s, v)| {
+                s.cell == Cell::new(v.col, v.row) && s.value.to_bits() == v.value.to_bits()
+            });
+        if !same {
+            return Err(StudyError::Integrity(format!(
+                "click {} of scenario {scenario} of {:?} revealed other cells than stored \
+                 (were the scenario fields changed?)",
+                c.seq, p.code
+            )));
+        }
+        each(c, &r);
+    }
+    Ok(m)
+}
+
+fn replay_current(
+    cfg: &StudyConfig,
+    p: &ParticipantRow,
+    scenario: usize,
+    clicks: &[ClickRow],
+) -> Result<Mission> {
+    replay(field_of(cfg, p, scenario)?, p, scenario, clicks, |_, _| {})
+}
+
+/// The participant's current state.
+pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result<State> {
+    let flow = p.flow();
+    let count = p.order.len();
+    let base = State {
+        code: p.code.clone(),
+        stage: Stage::Done,
+        position: count,
+        count,
+        practice: false,
+        scenario: None,
+    };
+    if p.done_ms.is_some() {
+        return Ok(base);
+    }
+    let Some(&id) = flow.get(p.step) else {
+        return Ok(State {
+            stage: Stage::Survey,
+            ..base
+        });
+    };
+    let clicks = store::clicks_of(conn, p.id, Some(id))?;
+    let m = replay_current(cfg, p, id, &clicks)?;
+    let grid = m.grid();
+    let practice = id == PRACTICE_ID;
+    Ok(State {
+        stage: Stage::Scenario,
+        position: if practice {
+            0
+        } else {
+            p.step + 1 - usize::from(p.practice)
+        },
+        practice,
+        scenario: Some(ScenarioState {
+            id,
+            cols: grid.cols,
+            rows: grid.rows,
+            spacing_m: grid.spacing_m,
+            budget: p.budget,
+            start: m.start().into(),
+            samples: m.samples().iter().map(|&s| s.into()).collect(),
+            waypoints: m.waypoints().iter().map(|&c| c.into()).collect(),
+            budget_left: m.budget_left(),
+            next_seq: clicks.len() + 1,
+            done: m.is_done(),
+        }),
+        ..base
+    })
+}
+
+/// Creates the participant `req.code`, or resumes them (their stored name is kept).
+pub fn join(
+    cfg: &StudyConfig,
+    conn: &mut Connection,
+    req: &JoinRequest,
+    now: i64,
+) -> Result<State> {
+    check_code(&req.code)?;
+    let name = req.name.as_deref().map(str::trim).filter(|n| !n.is_empty());
+    if let Some(n) = name {
+        check_text("the name", n, MAX_NAME_CHARS)?;
+    }
+    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+    let p = match store::participant_by_code(&tx, &req.code)? {
+        Some(p) => p,
+        None => {
+            let ordinal = store::participant_count(&tx)?;
+            let row = ParticipantRow {
+                id: 0,
+                code: req.code.clone(),
+                name: name.map(str::to_string),
+                created_ms: now,
+                order_kind: cfg.order.name().to_string(),
+                order: cfg.order_for(ordinal),
+                practice: cfg.practice.is_some(),
+                budget: cfg.budget,
+                max_waypoints: cfg.max_waypoints,
+                step: 0,
+                done_ms: None,
+            };
+            store::insert_participant(&tx, &row)?
+        }
+    };
+    let s = state(cfg, &tx, &p)?;
+    tx.commit()?;
+    Ok(s)
+}
+
+/// The state of participant `code`.
+pub fn get(cfg: &StudyConfig, conn: &Connection, code: &str) -> Result<State> {
+    let p = participant(conn, code)?;
+    state(cfg, conn, &p)
+}
+
+fn answer(seq: usize, revealed: Vec<CellValue>, m: &Mission) -> ClickAnswer {
+    ClickAnswer {
+        seq,
+        revealed,
+        samples: m.samples().len(),
+        budget_left: m.budget_left(),
+        position: m.position().into(),
+        done: m.is_done(),
+    }
+}
+
+/// Why `scenario` is not open for clicks or finishing, given the participant's progress.
+fn not_open(p: &ParticipantRow, flow: &[usize], scenario: usize) -> StudyError {
+    let at = flow.iter().position(|&s| s == scenario);
+    match (at, flow.get(p.step)) {
+        (Some(i), _) if i < p.step => conflict(format!("scenario {scenario} is already finished")),
+        (_, Some(cur)) => conflict(format!(
+            "scenario {scenario} is not open: the current scenario is {cur}"
+        )),
+        (_, None) => conflict("all scenarios are finished; the survey is next"),
+    }
+}
+
+/// Applies a click (once: a retried identical click gets the stored answer).
+pub fn click(
+    cfg: &StudyConfig,
+    conn: &mut Connection,
+    code: &str,
+    req: &ClickRequest,
+    now: i64,
+) -> Result<ClickAnswer> {
+    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+    let p = participant(&tx, code)?;
+    let flow = p.flow();
+    if !flow.contains(&req.scenario) {
+        return Err(StudyError::NotFound(format!(
+            "scenario {} is not one of this participant's scenarios",
+            req.scenario
+        )));
+    }
+    let clicks = store::clicks_of(&tx, p.id, Some(req.scenario))?;
+    if req.seq >= 1 && req.seq <= clicks.len() {
+        let stored = &clicks[req.seq - 1];
+        let same = i64::try_from(stored.cell.col) == Ok(req.col)
+            && i64::try_from(stored.cell.row) == Ok(req.row);
+        if !same {
+            return Err(conflict(format!(
+                "click {} of scenario {} was already made at (col {}, row {}); the next click is {}",
+                req.seq,
+                req.scenario,
+                stored.cell.col,
+                stored.cell.row,
+                clicks.len() + 1
+            )));
+        }
+        let m = replay_current(cfg, &p, req.scenario, &clicks[..req.seq])?;
+        return Ok(answer(req.seq, stored.revealed.clone(), &m));
+    }
+    if p.done_ms.is_some() || flow.get(p.step) != Some(&req.scenario) {
+        return Err(not_open(&p, &flow, req.scenario));
+    }
+    if req.seq != clicks.len() + 1 {
+        return Err(conflict(format!(
+            "click number {} is out of order: the next click of scenario {} is {}",
+            req.seq,
+            req.scenario,
+            clicks.len() + 1
+        )));
+    }
+    let mut m = replay_current(cfg, &p, req.scenario, &clicks)?;
+    let grid = *m.grid();
+    let cell = grid.checked_cell(req.col, req.row).ok_or_else(|| {
+        bad(format!(
+            "(col {}, row {}) is off the {} x {} grid",
+            req.col, req.row, grid.cols, grid.rows
+        ))
+    })?;
+    if m.budget_left() == 0 {
+        return Err(conflict("no samples are left in this scenario; finish it"));
+    }
+    if m.is_done() {
+        return Err(conflict(
+            "the waypoint limit of this scenario is reached; finish it",
+        ));
+    }
+    let r = m.tell(cell).map_err(|e| conflict(e.to_string()))?;
+    let revealed: Vec<CellValue> = r.samples.iter().map(|&s| s.into()).collect();
+    let row = ClickRow {
+        scenario: req.scenario,
+        seq: req.seq,
+        cell,
+        t_ms: now,
+        revealed: revealed.clone(),
+    };
+    store::insert_click(&tx, p.id, &row)?;
+    tx.commit()?;
+    Ok(answer(req.seq, revealed, &m))
+}
+
+/// Ends the current scenario (allowed at any time) and moves on; finishing one already
+/// finished answers the current state, so a retried request is harmless.
+pub fn finish(
+    cfg: &StudyConfig,
+    conn: &mut Connection,
+    code: &str,
+    req: &FinishRequest,
+    now: i64,
+) -> Result<State> {
+    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+    let mut p = participant(&tx, code)?;
+    let flow = p.flow();
+    let Some(at) = flow.iter().position(|&s| s == req.scenario) else {
+        return Err(StudyError::NotFound(format!(
+            "scenario {} is not one of this participant's scenarios",
+            req.scenario
+        )));
+    };
+    if at < p.step {
+        return state(cfg, &tx, &p);
+    }
+    if at > p.step {
+        return Err(not_open(&p, &flow, req.scenario));
+    }
+    store::insert_finish(&tx, p.id, req.scenario, now)?;
+    p.step += 1;
+    store::set_step(&tx, p.id, p.step)?;
+    let s = state(cfg, &tx, &p)?;
+    tx.commit()?;
+    Ok(s)
+}
+
+/// Stores the survey answers (once; the same answers again answer the final state).
+pub fn survey(
+    cfg: &StudyConfig,
+    conn: &mut Connection,
+    code: &str,
+    req: &SurveyRequest,
+    now: i64,
+) -> Result<State> {
+    check_text("the strategy answer", &req.strategy, MAX_TEXT_CHARS)?;
+    check_text("the change answer", &req.changed, MAX_TEXT_CHARS)?;
+    check_text("the other-strategy answer", &req.other, MAX_TEXT_CHARS)?;
+    let mut strategies: Vec<String> = Vec::new();
+    for s in &req.strategies {
+        if !STRATEGIES.contains(&s.as_str()) {
+            return Err(bad(format!(
+                "unknown strategy {s:?}: choose from {}",
+                STRATEGIES.join(", ")
+            )));
+        }
+        if !strategies.contains(s) {
+            strategies.push(s.clone());
+        }
+    }
+    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+    let p = participant(&tx, code)?;
+    if let Some(old) = store::survey_of(&tx, p.id)? {
+        let same = old.strategy == req.strategy
+            && old.changed == req.changed
+            && old.strategies == strategies
+            && old.other == req.other;
+        if same {
+            return state(cfg, &tx, &p);
+        }
+        return Err(conflict("the survey was already submitted"));
+    }
+    if p.step < p.flow().len() {
+        return Err(conflict("the survey comes after the last scenario"));
+    }
+    let row = SurveyRow {
+        strategy: req.strategy.clone(),
+        changed: req.changed.clone(),
+        strategies,
+        other: req.other.clone(),
+        t_ms: now,
+    };
+    store::insert_survey(&tx, p.id, &row)?;
+    let p = participant(&tx, code)?;
+    let s = state(cfg, &tx, &p)?;
+    tx.commit()?;
+    Ok(s)
+}

@@ -1,0 +1,478 @@
+//! The SQLite store: participants, every click with its time and what it revealed, scenario
+//! ends and survey answers. Parameterised SQL only; one connection behind a mutex, because a
+//! click is a few microseconds of work and serialising them keeps every transaction simple.
+
+use std::path::Path;
+use std::sync::{Mutex, MutexGuard};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use rusqlite::{Connection, OptionalExtension, params};
+use serde::{Deserialize, Serialize};
+use tidepool_core::{Cell, Sample};
+
+use crate::error::{Result, StudyError};
+
+/// The schema version this code writes; older databases are migrated on open.
+pub const SCHEMA_VERSION: i64 = 1;
+
+const SCHEMA_V1: &str = "
+CREATE TABLE participants (
+    id            INTEGER PRIMARY KEY,
+    code          TEXT NOT NULL UNIQUE,
+    name          TEXT,
+    created_ms    INTEGER NOT NULL,
+    order_kind    TEXT NOT NULL,
+    scenario_order TEXT NOT NULL,
+    practice      INTEGER NOT NULL,
+    budget        INTEGER NOT NULL,
+    max_waypoints INTEGER NOT NULL,
+    step          INTEGER NOT NULL DEFAULT 0,
+    done_ms       INTEGER
+);
+CREATE TABLE clicks (
+    participant_id INTEGER NOT NULL REFERENCES participants(id),
+    scenario      INTEGER NOT NULL,
+    seq           INTEGER NOT NULL,
+    col           INTEGER NOT NULL,
+    row           INTEGER NOT NULL,
+    t_ms          INTEGER NOT NULL,
+    revealed      TEXT NOT NULL,
+    PRIMARY KEY (participant_id, scenario, seq)
+) WITHOUT ROWID;
+CREATE TABLE finishes (
+    participant_id INTEGER NOT NULL REFERENCES participants(id),
+    scenario      INTEGER NOT NULL,
+    t_ms          INTEGER NOT NULL,
+    PRIMARY KEY (participant_id, scenario)
+) WITHOUT ROWID;
+CREATE TABLE surveys (
+    participant_id INTEGER PRIMARY KEY REFERENCES participants(id),
+    strategy      TEXT NOT NULL,
+    changed       TEXT NOT NULL,
+    strategies    TEXT NOT NULL,
+    other         TEXT NOT NULL,
+    t_ms          INTEGER NOT NULL
+);
+";
+
+/// A cell with its value, as sent to the browser and stored with each click.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CellValue {
+    /// Column, 0 = west.
+    pub col: usize,
+    /// Row, 0 = south.
+    pub row: usize,
+    /// The revealed value.
+    pub value: f64,
+}
+
+impl From<Sample> for CellValue {
+    fn from(s: Sample) -> Self {
+        CellValue {
+            col: s.cell.col,
+            row: s.cell.row,
+            value: s.value,
+        }
+    }
+}
+
+impl From<CellValue> for Sample {
+    fn from(c: CellValue) -> Self {
+        Sample {
+            cell: Cell::new(c.col, c.row),
+            value: c.value,
+        }
+    }
+}
+
+/// One participant as stored, with the order and rules fixed when they joined.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ParticipantRow {
+    /// Row id; also 1 + the participant's ordinal (counterbalancing).
+    pub id: i64,
+    /// The code as entered.
+    pub code: String,
+    /// The optional name as entered.
+    pub name: Option<String>,
+    /// When they joined, ms since the Unix epoch.
+    pub created_ms: i64,
+    /// The order kind in force when they joined.
+    pub order_kind: String,
+    /// Their scenario ids in order (practice excluded).
+    pub order: Vec<usize>,
+    /// True when their flow begins with the practice field.
+    pub practice: bool,
+    /// Budget per scenario when they joined.
+    pub budget: usize,
+    /// Waypoint limit per scenario when they joined.
+    pub max_waypoints: usize,
+    /// Index into their flow (practice, then the order); the flow's length = at the survey.
+    pub step: usize,
+    /// When they submitted the survey.
+    pub done_ms: Option<i64>,
+}
+
+impl ParticipantRow {
+    /// The scenario ids they go through, the practice field (id 0) first when they have it.
+    pub fn flow(&self) -> Vec<usize> {
+        let practice = self.practice.then_some(crate::config::PRACTICE_ID);
+        practice
+            .into_iter()
+            .chain(self.order.iter().copied())
+            .collect()
+    }
+}
+
+/// One stored click.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ClickRow {
+    /// Scenario id (0 = practice).
+    pub scenario: usize,
+    /// 1-based click number within the scenario.
+    pub seq: usize,
+    /// The waypoint.
+    pub cell: Cell,
+    /// Server time of the click, ms since the Unix epoch.
+    pub t_ms: i64,
+    /// The cells it revealed, with values, in travel order.
+    pub revealed: Vec<CellValue>,
+}
+
+/// A participant's survey answers as stored.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SurveyRow {
+    /// "What was your strategy?"
+    pub strategy: String,
+    /// "Did your strategy change over the scenarios, and how?"
+    pub changed: String,
+    /// Chosen strategies from the fixed list.
+    pub strategies: Vec<String>,
+    /// Free text for "other".
+    pub other: String,
+    /// When it was submitted, ms since the Unix epoch.
+    pub t_ms: i64,
+}
+
+/// The study database.
+pub struct Store {
+    conn: Mutex<Connection>,
+}
+
+impl std::fmt::Debug for Store {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Store")
+    }
+}
+
+impl Store {
+    /// Opens (creating and migrating) the database at `path`, in WAL mode with
+    /// `synchronous = FULL`: a click is answered only after its commit reached the disk, so
+    /// neither a killed server nor a power cut loses an acknowledged click.
+    pub fn open(path: &Path) -> Result<Store> {
+        let conn = Connection::open(path)?;
+        let mode: String = conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))?;
+        if !mode.eq_ignore_ascii_case("wal") {
+            return Err(StudyError::Config(format!(
+                "{}: could not switch to WAL mode (got {mode})",
+                path.display()
+            )));
+        }
+        Store::setup(conn)
+    }
+
+    /// A private in-memory database (tests, dry runs).
+    pub fn open_in_memory() -> Result<Store> {
+        Store::setup(Connection::open_in_memory()?)
+    }
+
+    fn setup(mut conn: Connection) -> Result<Store> {
+        conn.execute_batch(
+            "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 5000;",
+        )?;
+        migrate(&mut conn)?;
+        Ok(Store {
+            conn: Mutex::new(conn),
+        })
+    }
+
+    /// The connection, for one unit of work; a panic elsewhere does not lock the study out,
+    /// because an unfinished transaction is rolled back when it is dropped.
+    pub(crate) fn lock(&self) -> MutexGuard<'_, Connection> {
+        self.conn.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Every participant, in joining order.
+    pub fn participants(&self) -> Result<Vec<ParticipantRow>> {
+        all_participants(&self.lock())
+    }
+
+    /// Every click of participant `id`, by scenario then sequence number.
+    pub fn clicks(&self, participant: i64) -> Result<Vec<ClickRow>> {
+        clicks_of(&self.lock(), participant, None)
+    }
+
+    /// When participant `id` finished each scenario: (scenario, ms).
+    pub fn finishes(&self, participant: i64) -> Result<Vec<(usize, i64)>> {
+        finishes_of(&self.lock(), participant)
+    }
+
+    /// The survey answers of participant `id`, if submitted.
+    pub fn survey(&self, participant: i64) -> Result<Option<SurveyRow>> {
+        survey_of(&self.lock(), participant)
+    }
+
+    /// The schema version of the open database.
+    pub fn schema_version(&self) -> Result<i64> {
+        Ok(self
+            .lock()
+            .query_row("SELECT version FROM schema_version", [], |r| r.get(0))?)
+    }
+}
+
+fn migrate(conn: &mut Connection) -> Result<()> {
+    let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
+    tx.execute_batch("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)")?;
+    let version: Option<i64> = tx
+        .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
+        .optional()?;
+    match version {
+        None => {
+            tx.execute_batch(SCHEMA_V1)?;
+            tx.execute("INSERT INTO schema_version (version) VALUES (?1)", [1])?;
+        }
+        Some(v) if v == SCHEMA_VERSION => {}
+        Some(v) => {
+            return Err(StudyError::Config(format!(
+                "the database has schema version {v}; this program knows 1..={SCHEMA_VERSION}"
+            )));
+        }
+    }
+    tx.commit()?;
+    Ok(())
+}
+
+/// Milliseconds since the Unix epoch, now.
+pub fn now_ms() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_millis() as i64)
+        .unwrap_or(0)
+}
+
+fn usize_col(r: &rusqlite::Row<'_>, i: usize) -> rusqlite::Result<usize> {
+    let v: i64 = r.get(i)?;
+    usize::try_from(v).map_err(|_| rusqlite::Error::IntegralValueOutOfRange(i, v))
+}
+
+fn json_col<T: serde::de::DeserializeOwned>(
+    r: &rusqlite::Row<'_>,
+    i: usize,
+) -> rusqlite::Result<T> {
+    let text: String = r.get(i)?;
+    serde_json::from_str(&text).map_err(|e| {
+        rusqlite::Error::FromSqlConversionFailure(i, rusqlite::types::Type::Text, Box::new(e))
+    })
+}
+
+const PARTICIPANT_COLUMNS: &str = "id, code, name, created_ms, order_kind, scenario_order, \
+     practice, budget, max_waypoints, step, done_ms";
+
+fn participant_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ParticipantRow> {
+    Ok(ParticipantRow {
+        id: r.get(0)?,
+        code: r.get(1)?,
+        name: r.get(2)?,
+        created_ms: r.get(3)?,
+        order_kind: r.get(4)?,
+        order: json_col(r, 5)?,
+        practice: r.get(6)?,
+        budget: usize_col(r, 7)?,
+        max_waypoints: usize_col(r, 8)?,
+        step: usize_col(r, 9)?,
+        done_ms: r.get(10)?,
+    })
+}
+
+/// The participant with `code`, if any.
+pub(crate) fn participant_by_code(conn: &Connection, code: &str) -> Result<Option<ParticipantRow>> {
+    let sql = format!("SELECT {PARTICIPANT_COLUMNS} FROM participants WHERE code = ?1");
+    Ok(conn.query_row(&sql, [code], participant_row).optional()?)
+}
+
+pub(crate) fn all_participants(conn: &Connection) -> Result<Vec<ParticipantRow>> {
+    let sql = format!("SELECT {PARTICIPANT_COLUMNS} FROM participants ORDER BY id");
+    let mut st = conn.prepare(&sql)?;
+    let rows = st.query_map([], participant_row)?;
+    Ok(rows.collect::<rusqlite::Result<_>>()?)
+}
+
+/// Inserts a new participant and returns it as stored.
+pub(crate) fn insert_participant(conn: &Connection, p: &ParticipantRow) -> Result<ParticipantRow> {
+    let order =
+        serde_json::to_string(&p.order).map_err(|e| StudyError::Integrity(e.to_string()))?;
+    conn.execute(
+        "INSERT INTO participants (code, name, created_ms, order_kind, scenario_order, practice, \
+         budget, max_waypoints, step) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, 0)",
+        params![
+            p.code,
+            p.name,
+            p.created_ms,
+            p.order_kind,
+            order,
+            p.practice,
+            p.budget as i64,
+            p.max_waypoints as i64
+        ],
+    )?;
+    participant_by_code(conn, &p.code)?
+        .ok_or_else(|| StudyError::Integrity("a participant vanished after insert".into()))
+}
+
+/// Number of participants so far (the next one's ordinal).
+pub(crate) fn participant_count(conn: &Connection) -> Result<u64> {
+    let n: i64 = conn.query_row("SELECT COUNT(*) FROM participants", [], |r| r.get(0))?;
+    Ok(n as u64)
+}
+
+pub(crate) fn set_step(conn: &Connection, participant: i64, step: usize) -> Result<()> {
+    conn.execute(
+        "UPDATE participants SET step = ?2 WHERE id = ?1",
+        params![participant, step as i64],
+    )?;
+    Ok(())
+}
+
+/// Clicks of a participant, of one scenario or all, ordered by scenario and seq.
+pub(crate) fn clicks_of(
+    conn: &Connection,
+    participant: i64,
+    scenario: Option<usize>,
+) -> Result<Vec<ClickRow>> {
+    let mut st = conn.prepare(
+        "SELECT scenario, seq, col, row, t_ms, revealed FROM clicks \
+         WHERE participant_id = ?1 AND (?2 IS NULL OR scenario = ?2) ORDER BY scenario, seq",
+    )?;
+    let rows = st.query_map(params![participant, scenario.map(|s| s as i64)], |r| {
+        Ok(ClickRow {
+            scenario: usize_col(r, 0)?,
+            seq: usize_col(r, 1)?,
+            cell: Cell::new(usize_col(r, 2)?, usize_col(r, 3)?),
+            t_ms: r.get(4)?,
+            revealed: json_col(r, 5)?,
+        })
+    })?;
+    Ok(rows.collect::<rusqlite::Result<_>>()?)
+}
+
+pub(crate) fn insert_click(conn: &Connection, participant: i64, c: &ClickRow) -> Result<()> {
+    let revealed =
+        serde_json::to_string(&c.revealed).map_err(|e| StudyError::Integrity(e.to_string()))?;
+    conn.execute(
+        "INSERT INTO clicks (participant_id, scenario, seq, col, row, t_ms, revealed) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+        params![
+            participant,
+            c.scenario as i64,
+            c.seq as i64,
+            c.cell.col as i64,
+            c.cell.row as i64,
+            c.t_ms,
+            revealed
+        ],
+    )?;
+    Ok(())
+}
+
+pub(crate) fn insert_finish(
+    conn: &Connection,
+    participant: i64,
+    scenario: usize,
+    t_ms: i64,
+) -> Result<()> {
+    conn.execute(
+        "INSERT INTO finishes (participant_id, scenario, t_ms) VALUES (?1, ?2, ?3)",
+        params![participant, scenario as i64, t_ms],
+    )?;
+    Ok(())
+}
+
+pub(crate) fn finishes_of(conn: &Connection, participant: i64) -> Result<Vec<(usize, i64)>> {
+    let mut st = conn.prepare(
+        "SELECT scenario, t_ms FROM finishes WHERE participant_id = ?1 ORDER BY t_ms, scenario",
+    )?;
+    let rows = st.query_map([participant], |r| Ok((usize_col(r, 0)?, r.get(1)?)))?;
+    Ok(rows.collect::<rusqlite::Result<_>>()?)
+}
+
+pub(crate) fn insert_survey(conn: &Connection, participant: i64, s: &SurveyRow) -> Result<()> {
+    let strategies =
+        serde_json::to_string(&s.strategies).map_err(|e| StudyError::Integrity(e.to_string()))?;
+    conn.execute(
+        "INSERT INTO surveys (participant_id, strategy, changed, strategies, other, t_ms) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+        params![
+            participant,
+            s.strategy,
+            s.changed,
+            strategies,
+            s.other,
+            s.t_ms
+        ],
+    )?;
+    conn.execute(
+        "UPDATE participants SET done_ms = ?2 WHERE id = ?1",
+        params![participant, s.t_ms],
+    )?;
+    Ok(())
+}
+
+pub(crate) fn survey_of(conn: &Connection, participant: i64) -> Result<Option<SurveyRow>> {
+    Ok(conn
+        .query_row(
+            "SELECT strategy, changed, strategies, other, t_ms FROM surveys WHERE participant_id = ?1",
+            [participant],
+            |r| {
+                Ok(SurveyRow {
+                    strategy: r.get(0)?,
+                    changed: r.get(1)?,
+                    strategies: json_col(r, 2)?,
+                    other: r.get(3)?,
+                    t_ms: r.get(4)?,
+                })
+            },
+        )
+        .optional()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn open_creates_migrates_and_reopens_in_wal_mode() {
+        let dir = std::env::temp_dir().join(format!("tidepool-store-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("s.sqlite");
+        let _ = std::fs::remove_file(&path);
+        {
+            let s = Store::open(&path).unwrap();
+            assert_eq!(s.schema_version().unwrap(), SCHEMA_VERSION);
+            let c = s.lock();
+            let mode: String = c
+                .query_row("PRAGMA journal_mode", [], |r| r.get(0))
+                .unwrap();
+            assert_eq!(mode, "wal");
+            let sync: i64 = c.query_row("PRAGMA synchronous", [], |r| r.get(0)).unwrap();
+            assert_eq!(sync, 2, "FULL");
+        }
+        let s = Store::open(&path).unwrap();
+        assert_eq!(s.schema_version().unwrap(), SCHEMA_VERSION);
+        s.lock()
+            .execute("UPDATE schema_version SET version = 99", [])
+            .unwrap();
+        drop(s);
+        let e = Store::open(&path).unwrap_err().to_string();
+        assert!(e.contains("schema version 99"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
