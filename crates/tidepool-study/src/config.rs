@@ -168,7 +168,7 @@ impl StudyConfig {
 /// Row `k` of a Williams design for `n` treatments (Williams 1949): 0, 1, n-1, 2, n-2, ...
 /// shifted by the row number; for odd `n` the rows n..2n are the first n reversed.
 fn williams_row(n: usize, k: u64) -> Vec<usize> {
-    let rows = if n % 2 == 0 { n } else { 2 * n } as u64;
+    let rows = if n.is_multiple_of(2) { n } else { 2 * n } as u64;
     let k = (k % rows) as usize;
     let (shift, reverse) = (k % n, k >= n);
     let mut base = Vec::with_capacity(n);
@@ -176,7 +176,7 @@ fn williams_row(n: usize, k: u64) -> Vec<usize> {
     for j in 0..n {
         if j == 0 {
             base.push(0);
-        } else if j % 2 == 1 {
+        } else if !j.is_multiple_of(2) {
             base.push(lo);
             lo += 1;
         } else {
@@ -212,7 +212,7 @@ mod tests {
     #[test]
     fn williams_square_balances_positions_and_successors() {
         for n in [2usize, 4, 12, 3, 5] {
-            let rows = if n % 2 == 0 { n } else { 2 * n };
+            let rows = if n.is_multiple_of(2) { n } else { 2 * n };
             let mut at_position = vec![vec![0; n]; n];
             let mut follows = vec![vec![0; n]; n];
             for k in 0..rows as u64 {

@@ -332,3 +332,160 @@ pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Res
         surveys: all.iter().filter(|p| p.survey.is_some()).count(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::session::{self, ClickRequest, FinishRequest, JoinRequest, SurveyRequest};
+    use tidepool_core::io::samples_csv;
+    use tidepool_core::path::{Mission, MissionConfig};
+    use tidepool_core::{Cell, Grid};
+
+    fn scenarios() -> Vec<StudyScenario> {
+        let g = Grid::paper();
+        (1..=2)
+            .map(|id| StudyScenario {
+                id,
+                field: Field::new(
+                    g,
+                    (0..g.len())
+                        .map(|i| (id * 1000 + i) as f64 / 64.0)
+                        .collect(),
+                )
+                .unwrap(),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn export_writes_runs_clicks_and_survey_of_a_known_session() {
+        let cfg = crate::StudyConfig::new(scenarios(), "export-test-token");
+        let store = Store::open_in_memory().unwrap();
+        {
+            let mut c = store.lock();
+            let join = JoinRequest {
+                code: "../P7".into(),
+                name: Some("Eve".into()),
+            };
+            session::join(&cfg, &mut c, &join, 1_000).unwrap();
+            let click = |c: &mut rusqlite::Connection, scenario, seq, col, row, t| {
+                let r = ClickRequest {
+                    scenario,
+                    seq,
+                    col,
+                    row,
+                };
+                session::click(&cfg, c, "../P7", &r, t).unwrap();
+            };
+            click(&mut c, 1, 1, 0, 10, 2_500);
+            click(&mut c, 1, 2, 5, 10, 6_000);
+            session::finish(&cfg, &mut c, "../P7", &FinishRequest { scenario: 1 }, 7_000).unwrap();
+            click(&mut c, 2, 1, 40, 20, 7_250);
+            session::finish(&cfg, &mut c, "../P7", &FinishRequest { scenario: 2 }, 8_000).unwrap();
+            let sv = SurveyRequest {
+                strategy: "a, \"quoted\" line".into(),
+                changed: "no".into(),
+                strategies: vec!["maxima".into(), "coverage".into(), "maxima".into()],
+                other: String::new(),
+            };
+            session::survey(&cfg, &mut c, "../P7", &sv, 9_000).unwrap();
+        }
+        let out = std::env::temp_dir().join(format!("tidepool-export-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let sum = export(&store, &cfg.scenarios, &out).unwrap();
+        assert_eq!(
+            sum,
+            ExportSummary {
+                participants: 1,
+                runs: 2,
+                clicks: 3,
+                surveys: 1
+            }
+        );
+        let dir = out.join("___P7-p1");
+        let grid = Grid::paper();
+        let mut m = Mission::new(cfg.scenarios[0].field.clone(), cfg.mission()).unwrap();
+        let r1 = m.tell(Cell::new(0, 10)).unwrap();
+        let r2 = m.tell(Cell::new(5, 10)).unwrap();
+        assert_eq!((r1.samples.len(), r2.samples.len()), (11, 5));
+        let text = std::fs::read_to_string(dir.join("scenario_01_samples.csv")).unwrap();
+        assert_eq!(text, samples_csv(&grid, m.samples()));
+        let run: RunRecord = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("scenario_01_run.json")).unwrap(),
+        )
+        .unwrap();
+        let step = |cell, revealed, samples_after, seconds| StepRecord {
+            waypoint: cell,
+            revealed,
+            samples_after,
+            truncated: false,
+            fit: None,
+            note: None,
+            seconds,
+        };
+        let want = RunRecord {
+            scenario: 1,
+            who: "../P7".into(),
+            kind: RunKind::Human,
+            seed: 0,
+            start: Cell::new(0, 20),
+            waypoints: vec![Cell::new(0, 10), Cell::new(5, 10)],
+            samples: m.samples().to_vec(),
+            steps: vec![
+                step(Cell::new(0, 10), 11, 11, 1.5),
+                step(Cell::new(5, 10), 5, 16, 3.5),
+            ],
+        };
+        assert_eq!(run, want);
+        let run2: RunRecord = serde_json::from_str(
+            &std::fs::read_to_string(dir.join("scenario_02_run.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(run2.samples.len(), 41);
+        assert_eq!(
+            run2.steps[0].seconds, 0.25,
+            "timed from the finish of scenario 1"
+        );
+        let mut m2 =
+            Mission::new(cfg.scenarios[1].field.clone(), MissionConfig::default()).unwrap();
+        m2.tell(Cell::new(40, 20)).unwrap();
+        assert_eq!(run2.samples, m2.samples());
+        let clicks = std::fs::read_to_string(out.join("clicks.csv")).unwrap();
+        assert_eq!(
+            clicks,
+            "participant,scenario,practice,seq,col,row,t_ms,revealed_count\n\
+             ../P7,1,false,1,0,10,2500,11\n../P7,1,false,2,5,10,6000,5\n../P7,2,false,1,40,20,7250,41\n"
+        );
+        let survey = std::fs::read_to_string(out.join("survey.csv")).unwrap();
+        assert_eq!(
+            survey,
+            "participant,name,strategy,changed,strategies,other,t_ms\n\
+             ../P7,Eve,\"a, \"\"quoted\"\" line\",no,maxima;coverage,,9000\n"
+        );
+        let cj: Vec<serde_json::Value> =
+            serde_json::from_str(&std::fs::read_to_string(out.join("clicks.json")).unwrap())
+                .unwrap();
+        assert_eq!(cj.len(), 3);
+        assert_eq!(cj[2]["revealed"].as_array().unwrap().len(), 41);
+        let sj: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("survey.json")).unwrap())
+                .unwrap();
+        assert_eq!(sj[0]["strategies"], "maxima;coverage");
+        // Fields other than those the participant saw are refused, not silently re-scored.
+        let mut other = cfg.scenarios.clone();
+        other.swap(0, 1);
+        (other[0].id, other[1].id) = (1, 2);
+        let e = export(&store, &other, &out).unwrap_err().to_string();
+        assert!(e.contains("revealed other cells than stored"), "{e}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    #[test]
+    fn folder_names_stay_inside_the_export() {
+        assert_eq!(folder_name("P01", 3), "P01");
+        assert_eq!(folder_name("a.b-c_d", 3), "a.b-c_d");
+        assert_eq!(folder_name("..", 4), "__-p4");
+        assert_eq!(folder_name("a/b", 5), "a_b-p5");
+        assert_eq!(folder_name(".hidden", 6), "_hidden-p6");
+    }
+}

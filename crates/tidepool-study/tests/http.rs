@@ -268,7 +268,7 @@ async fn full_session_through_twelve_scenarios_never_leaks_a_value() {
             while !m.is_done() {
                 seq += 1;
                 row = (row + 7) % 21;
-                let col = if seq % 2 == 0 { 0 } else { 40 };
+                let col = if seq.is_multiple_of(2) { 0 } else { 40 };
                 click_ok(&mut h, &mut m, code, id, seq, Cell::new(col, row)).await;
             }
             assert_eq!(m.budget_left(), 0);
