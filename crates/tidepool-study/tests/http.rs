@@ -48,7 +48,11 @@ struct Harness {
 impl Harness {
     fn new(cfg: StudyConfig) -> Harness {
         let mut owner = HashMap::new();
-        for s in &cfg.scenarios {
+        let practice = cfg.practice.iter().map(|f| StudyScenario {
+            id: 0,
+            field: f.clone(),
+        });
+        for s in cfg.scenarios.iter().cloned().chain(practice) {
             for c in s.field.grid.cells() {
                 owner.insert(s.field.at(c).to_bits(), (s.id, c));
             }
@@ -602,4 +606,49 @@ async fn sql_and_html_are_stored_inertly_and_shown_escaped() {
     let row = r.records().next().unwrap().unwrap();
     assert_eq!(&row[0], code);
     assert_eq!(&row[2], text);
+}
+
+#[tokio::test]
+async fn practice_comes_first_and_counterbalanced_orders_are_recorded() {
+    let mut cfg = config(4);
+    cfg.practice = Some(field(9));
+    cfg.order = tidepool_study::Order::Counterbalanced;
+    let mut h = Harness::new(cfg);
+    let (_, s) = h
+        .call("POST", "/api/participants", Some(json!({"code": "A"})))
+        .await;
+    assert_eq!(
+        (&s["practice"], &s["position"], &s["scenario"]["id"]),
+        (&json!(true), &json!(0), &json!(0))
+    );
+    let rules = MissionConfig {
+        max_waypoints: 1000,
+        ..MissionConfig::default()
+    };
+    let mut m = Mission::new(field(9), rules).unwrap();
+    click_ok(&mut h, &mut m, "A", 0, 1, Cell::new(3, 20)).await;
+    let (_, s) = h
+        .call(
+            "POST",
+            "/api/participants/A/finish",
+            Some(json!({"scenario": 0})),
+        )
+        .await;
+    assert_eq!(
+        (&s["practice"], &s["position"], &s["scenario"]["id"]),
+        (&json!(false), &json!(1), &json!(1))
+    );
+    let (_, s) = h
+        .call("POST", "/api/participants", Some(json!({"code": "B"})))
+        .await;
+    assert_eq!(s["scenario"]["id"], 0);
+    let orders: Vec<Vec<usize>> = h
+        .state
+        .store()
+        .participants()
+        .unwrap()
+        .into_iter()
+        .map(|p| p.order)
+        .collect();
+    assert_eq!(orders, vec![vec![1, 2, 4, 3], vec![2, 3, 1, 4]]);
 }
