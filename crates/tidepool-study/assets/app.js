@@ -1,0 +1,575 @@
+// Tidepool study: participant page. Plain script, no framework, no network access other
+// than the study server's /api. The server is the authority on everything (path rule,
+// budget, which scenario comes next); this page only draws what the server sent.
+// Text from the server or the participant is only ever put into the DOM with textContent.
+(function () {
+  "use strict";
+
+  var STORAGE_KEY = "tidepool.participant";
+  var VALUE_MAX = 20; // fixed colour scale 0..20 (chlorophyll, ug/L), the same in every scenario
+
+  // Viridis at 11 evenly spaced stops (matplotlib), interpolated linearly in between.
+  var VIRIDIS = [
+    [68, 1, 84], [72, 36, 117], [65, 68, 135], [53, 95, 141], [42, 120, 142],
+    [33, 145, 140], [34, 168, 132], [68, 191, 112], [122, 209, 81], [189, 223, 38],
+    [253, 231, 37]
+  ];
+
+  function colour(value) {
+    var t = Number(value) / VALUE_MAX;
+    if (!isFinite(t)) t = 0;
+    t = Math.min(1, Math.max(0, t));
+    var x = t * (VIRIDIS.length - 1);
+    var i = Math.min(VIRIDIS.length - 2, Math.floor(x));
+    var f = x - i;
+    var a = VIRIDIS[i], b = VIRIDIS[i + 1];
+    return "rgb(" + Math.round(a[0] + f * (b[0] - a[0])) + "," +
+      Math.round(a[1] + f * (b[1] - a[1])) + "," +
+      Math.round(a[2] + f * (b[2] - a[2])) + ")";
+  }
+
+  function $(id) { return document.getElementById(id); }
+
+  // ---------------------------------------------------------------- state
+  var code = null;          // participant code (also in localStorage)
+  var state = null;         // last State from the server
+  var sc = null;            // local view of the current scenario (see loadScenario)
+  var clickChain = Promise.resolve(); // clicks are sent one after another, in order
+  var queued = [];          // cells clicked but not yet answered by the server
+  var finishing = false;
+  var hover = null;         // {col,row} under the mouse, or null
+  var cellPx = 20;          // CSS pixels per square
+  var resumeHint = false;
+
+  function storeCode(c) {
+    try { if (c) localStorage.setItem(STORAGE_KEY, c); else localStorage.removeItem(STORAGE_KEY); } catch (e) { /* private mode */ }
+  }
+  function storedCode() {
+    try { return localStorage.getItem(STORAGE_KEY); } catch (e) { return null; }
+  }
+
+  // ---------------------------------------------------------------- HTTP
+  function sleep(ms) { return new Promise(function (r) { setTimeout(r, ms); }); }
+
+  // One request. Resolves {status, data}; rejects only on a network failure or timeout.
+  function request(method, path, body) {
+    var ctrl = typeof AbortController === "function" ? new AbortController() : null;
+    var timer = ctrl ? setTimeout(function () { ctrl.abort(); }, 15000) : null;
+    var opts = { method: method, headers: { "Accept": "application/json" }, cache: "no-store" };
+    if (ctrl) opts.signal = ctrl.signal;
+    if (body !== undefined) {
+      opts.headers["Content-Type"] = "application/json";
+      opts.body = JSON.stringify(body);
+    }
+    return fetch(path, opts).then(function (res) {
+      return res.text().then(function (text) {
+        var data = null;
+        try { data = text ? JSON.parse(text) : null; } catch (e) { data = null; }
+        return { status: res.status, data: data };
+      });
+    }).finally(function () { if (timer) clearTimeout(timer); });
+  }
+
+  // The same request again and again (same body, so the same seq) until the server gives
+  // an answer that is not a network failure or a 5xx. The server applies a retried click
+  // once, so this is safe. Resolves {status, data} with status < 500.
+  function requestWithRetry(method, path, body, onTrouble) {
+    var delay = 500;
+    function attempt() {
+      return request(method, path, body).then(function (r) {
+        if (r.status >= 500) throw new Error("server error " + r.status);
+        return r;
+      }).catch(function () {
+        if (onTrouble) onTrouble(true);
+        return sleep(delay).then(function () {
+          delay = Math.min(delay * 2, 5000);
+          return attempt();
+        });
+      });
+    }
+    return attempt().then(function (r) {
+      if (onTrouble) onTrouble(false);
+      return r;
+    });
+  }
+
+  function errorText(r, fallback) {
+    if (r && r.data && typeof r.data.error === "string" && r.data.error) return r.data.error;
+    return fallback + (r ? " (HTTP " + r.status + ")" : "");
+  }
+
+  function participantPath(suffix) {
+    return "/api/participants/" + encodeURIComponent(code) + (suffix || "");
+  }
+
+  function connectionTrouble(on) {
+    var el = $("status");
+    if (on) {
+      el.textContent = "Connection problem, retrying\u2026 (nothing you did is lost)";
+      el.classList.add("visible");
+    } else {
+      el.textContent = "";
+      el.classList.remove("visible");
+    }
+  }
+
+  // ---------------------------------------------------------------- stages
+  var PAGES = { welcome: "welcome-page", scenario: "scenario-page", survey: "survey-page", done: "done-page" };
+
+  function showStage(stage) {
+    document.body.setAttribute("data-stage", stage);
+    Object.keys(PAGES).forEach(function (k) { $(PAGES[k]).hidden = (k !== stage); });
+    window.scrollTo(0, 0);
+  }
+
+  function applyState(s) {
+    if (!s || typeof s !== "object") return;
+    state = s;
+    if (s.stage === "scenario" && s.scenario) {
+      loadScenario(s);
+      showStage("scenario");
+      layout();
+    } else if (s.stage === "survey") {
+      sc = null;
+      showStage("survey");
+    } else if (s.stage === "done") {
+      sc = null;
+      showStage("done");
+    } else {
+      showStage("welcome");
+    }
+  }
+
+  function resync() {
+    if (!code) return Promise.resolve();
+    return requestWithRetry("GET", participantPath(), undefined, connectionTrouble).then(function (r) {
+      if (r.status === 200 && r.data) applyState(r.data);
+    });
+  }
+
+  // ---------------------------------------------------------------- welcome
+  function startSession(ev) {
+    ev.preventDefault();
+    var err = $("welcome-error");
+    err.textContent = "";
+    var c = $("code").value.trim();
+    var n = $("name").value.trim();
+    if (!c) { err.textContent = "Please enter your participant code."; $("code").focus({ preventScroll: true }); return; }
+    var body = { code: c };
+    if (n) body.name = n;
+    $("start").disabled = true;
+    requestWithRetry("POST", "/api/participants", body, connectionTrouble).then(function (r) {
+      $("start").disabled = false;
+      if (r.status === 200 && r.data) {
+        code = (typeof r.data.code === "string" && r.data.code) ? r.data.code : c;
+        storeCode(code);
+        resumeHint = true;
+        applyState(r.data);
+      } else {
+        err.textContent = errorText(r, "This code was not accepted.");
+      }
+    });
+  }
+
+  // ---------------------------------------------------------------- scenario
+  function key(col, row) { return col + "," + row; }
+
+  function loadScenario(s) {
+    var scn = s.scenario;
+    var sameScenario = sc && sc.id === scn.id;
+    sc = {
+      id: scn.id,
+      cols: scn.cols | 0 || 41,
+      rows: scn.rows | 0 || 21,
+      spacing: Number(scn.spacing_m) || 10,
+      budget: Number(scn.budget) || 0,
+      start: scn.start,
+      values: new Map(),
+      waypoints: (scn.waypoints || []).map(function (w) { return { col: w.col, row: w.row }; }),
+      samples: 0,
+      budgetLeft: Number(scn.budget_left) || 0,
+      nextSeq: Number(scn.next_seq) || 1,
+      done: false
+    };
+    (scn.samples || []).forEach(function (p) { sc.values.set(key(p.col, p.row), p.value); });
+    sc.samples = sc.values.size;
+    if (!sameScenario) { queued = []; hover = null; }
+
+    var title = s.practice ? "Practice scenario (not counted)" :
+      "Scenario " + s.position + " of " + s.count;
+    $("scenario-title").textContent = title;
+    document.title = title + " \u2013 Tidepool study";
+    $("grid").setAttribute("data-cols", String(sc.cols));
+    $("grid").setAttribute("data-rows", String(sc.rows));
+    $("scale-label").textContent = (10 * sc.spacing) + " m";
+    if (!sameScenario) setMessage(resumeHint && sc.nextSeq > 1 ? "Welcome back: you continue where you left off." : "");
+    resumeHint = false;
+    updateCounters();
+  }
+
+  function isExhausted() { return !sc || sc.done || sc.budgetLeft <= 0; }
+
+  function setMessage(text, kind) {
+    var m = $("message");
+    m.textContent = text || "";
+    m.className = "message" + (kind ? " " + kind : "");
+  }
+
+  function updateCounters() {
+    if (!sc) return;
+    $("recorded").textContent = String(sc.samples);
+    $("remaining").textContent = String(sc.budgetLeft);
+    var low = sc.budgetLeft < 50;
+    $("remaining").classList.toggle("low", low);
+    $("remaining-line").classList.toggle("low", low);
+    $("grid").setAttribute("data-revealed", String(sc.samples));
+    $("grid").setAttribute("data-next-seq", String(sc.nextSeq));
+    $("grid").classList.toggle("exhausted", isExhausted());
+    if (isExhausted()) {
+      setMessage("No samples left. Press \u201cFinish this scenario\u201d to go on.", "empty");
+    }
+  }
+
+  // Size the canvas: as wide as its box allows, low enough to fit the window; squares square.
+  function layout() {
+    if (!sc || $("scenario-page").hidden) return;
+    var wrap = $("grid-wrap");
+    var canvas = $("grid");
+    var main = wrap.parentNode;
+    var side = main.querySelector(".side");
+    var cs = window.getComputedStyle(main);
+    var availW = main.clientWidth;
+    if (cs.flexDirection !== "column") {
+      availW -= side.offsetWidth + (parseFloat(cs.columnGap) || 0);
+    }
+    var top = wrap.getBoundingClientRect().top + window.scrollY;
+    var belowH = 70; // scale bar and message line
+    var availH = window.innerHeight - top - belowH;
+    var byW = Math.floor(availW / sc.cols);
+    var byH = Math.floor(availH / sc.rows);
+    // fit the width; also fit the height unless the window is very low (then scroll)
+    cellPx = Math.max(6, Math.min(byW, Math.max(byH, 12)));
+    var cssW = cellPx * sc.cols, cssH = cellPx * sc.rows;
+    var dpr = window.devicePixelRatio || 1;
+    wrap.style.width = cssW + "px";
+    canvas.style.width = cssW + "px";
+    canvas.style.height = cssH + "px";
+    canvas.width = Math.round(cssW * dpr);
+    canvas.height = Math.round(cssH * dpr);
+    $("scale-bar").style.width = (10 * cellPx) + "px";
+    draw();
+    drawColourbar();
+  }
+
+  function cellX(col) { return col * cellPx; }
+  function cellY(row) { return (sc.rows - 1 - row) * cellPx; } // row 0 at the bottom
+
+  function draw() {
+    if (!sc) return;
+    var canvas = $("grid");
+    var ctx = canvas.getContext("2d");
+    var dpr = canvas.width / (cellPx * sc.cols);
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    var W = cellPx * sc.cols, H = cellPx * sc.rows;
+    ctx.fillStyle = "#000";
+    ctx.fillRect(0, 0, W, H);
+
+    // revealed squares
+    sc.values.forEach(function (v, k) {
+      var p = k.split(",");
+      ctx.fillStyle = colour(v);
+      ctx.fillRect(cellX(+p[0]), cellY(+p[1]), cellPx, cellPx);
+    });
+
+    // faint grid lines so that the squares can be aimed at
+    ctx.strokeStyle = "rgba(255,255,255,0.09)";
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    for (var c = 1; c < sc.cols; c++) { ctx.moveTo(c * cellPx + 0.5, 0); ctx.lineTo(c * cellPx + 0.5, H); }
+    for (var r = 1; r < sc.rows; r++) { ctx.moveTo(0, r * cellPx + 0.5); ctx.lineTo(W, r * cellPx + 0.5); }
+    ctx.stroke();
+
+    // path: start, then the waypoints
+    var half = cellPx / 2;
+    if (sc.start && sc.waypoints.length) {
+      ctx.lineJoin = "round";
+      ctx.lineCap = "round";
+      [["rgba(0,0,0,0.8)", Math.max(3, cellPx * 0.22)], ["#fff", Math.max(1.5, cellPx * 0.09)]].forEach(function (st) {
+        ctx.strokeStyle = st[0];
+        ctx.lineWidth = st[1];
+        ctx.beginPath();
+        ctx.moveTo(cellX(sc.start.col) + half, cellY(sc.start.row) + half);
+        sc.waypoints.forEach(function (w) { ctx.lineTo(cellX(w.col) + half, cellY(w.row) + half); });
+        ctx.stroke();
+      });
+      sc.waypoints.forEach(function (w) {
+        ctx.fillStyle = "#fff";
+        ctx.beginPath();
+        ctx.arc(cellX(w.col) + half, cellY(w.row) + half, Math.max(2, cellPx * 0.14), 0, 2 * Math.PI);
+        ctx.fill();
+      });
+      // where the robot is now
+      var last = sc.waypoints[sc.waypoints.length - 1];
+      ctx.strokeStyle = "#fff";
+      ctx.lineWidth = 2;
+      ctx.beginPath();
+      ctx.arc(cellX(last.col) + half, cellY(last.row) + half, Math.max(4, cellPx * 0.36), 0, 2 * Math.PI);
+      ctx.stroke();
+    }
+
+    // start cell: a white frame with an inner dark frame, visible on any colour
+    if (sc.start) {
+      var sx = cellX(sc.start.col), sy = cellY(sc.start.row);
+      ctx.lineWidth = 2;
+      ctx.strokeStyle = "#fff";
+      ctx.strokeRect(sx + 1, sy + 1, cellPx - 2, cellPx - 2);
+      ctx.strokeStyle = "#e4572e";
+      ctx.strokeRect(sx + 3.5, sy + 3.5, cellPx - 7, cellPx - 7);
+    }
+
+    // clicks on their way to the server
+    queued.forEach(function (q) {
+      ctx.strokeStyle = "#ffd84d";
+      ctx.setLineDash([3, 3]);
+      ctx.lineWidth = 2;
+      ctx.strokeRect(cellX(q.col) + 2, cellY(q.row) + 2, cellPx - 4, cellPx - 4);
+      ctx.setLineDash([]);
+    });
+
+    // square under the mouse
+    if (hover && !isExhausted()) {
+      ctx.strokeStyle = "#ffd84d";
+      ctx.lineWidth = 3;
+      ctx.strokeRect(cellX(hover.col) + 1.5, cellY(hover.row) + 1.5, cellPx - 3, cellPx - 3);
+    }
+  }
+
+  function drawColourbar() {
+    var cb = $("colorbar");
+    var cssH = Math.max(120, Math.min(260, cellPx * sc.rows - 80));
+    var cssW = 24;
+    var dpr = window.devicePixelRatio || 1;
+    cb.style.width = cssW + "px";
+    cb.style.height = cssH + "px";
+    cb.width = Math.round(cssW * dpr);
+    cb.height = Math.round(cssH * dpr);
+    var ctx = cb.getContext("2d");
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    for (var y = 0; y < cssH; y++) {
+      ctx.fillStyle = colour(VALUE_MAX * (1 - y / (cssH - 1))); // high at the top
+      ctx.fillRect(0, y, cssW, 1);
+    }
+    ctx.strokeStyle = "#666";
+    ctx.lineWidth = 1;
+    ctx.strokeRect(0.5, 0.5, cssW - 1, cssH - 1);
+  }
+
+  function cellAt(ev) {
+    var rect = $("grid").getBoundingClientRect();
+    if (!sc || rect.width <= 0 || rect.height <= 0) return null;
+    var x = (ev.clientX - rect.left) / rect.width * sc.cols;
+    var y = (ev.clientY - rect.top) / rect.height * sc.rows;
+    var col = Math.floor(x), rowFromTop = Math.floor(y);
+    if (col < 0 || col >= sc.cols || rowFromTop < 0 || rowFromTop >= sc.rows) return null;
+    return { col: col, row: sc.rows - 1 - rowFromTop };
+  }
+
+  var down = null; // cell where the current press began
+
+  function onPointerMove(ev) {
+    if (ev.pointerType === "touch") return; // no hover on touch screens
+    var c = cellAt(ev);
+    if ((c && hover && c.col === hover.col && c.row === hover.row) || (!c && !hover)) return;
+    hover = c;
+    draw();
+  }
+  function onPointerLeave() { if (hover) { hover = null; draw(); } }
+  function onPointerDown(ev) {
+    if (ev.button !== undefined && ev.button > 0) return; // left button / touch / pen only
+    down = cellAt(ev);
+  }
+  function onPointerUp(ev) {
+    var c = cellAt(ev);
+    var d = down;
+    down = null;
+    if (!c || !d || c.col !== d.col || c.row !== d.row) return; // a drag, not a click
+    if (ev.pointerType !== "touch") { hover = c; }
+    clickCell(c);
+  }
+  function onPointerCancel() { down = null; }
+
+  function clickCell(c) {
+    if (!sc || finishing) return;
+    if (isExhausted()) {
+      setMessage("No samples left. Press \u201cFinish this scenario\u201d to go on.", "empty");
+      return;
+    }
+    if (queued.length >= 5) return; // the server is slow; do not pile up clicks
+    var scenarioId = sc.id;
+    var item = { col: c.col, row: c.row };
+    queued.push(item);
+    draw();
+    clickChain = clickChain.then(function () { return sendClick(scenarioId, item); })
+      .catch(function (e) { dropQueued(); if (window.console) console.error(e); });
+  }
+
+  // Send one click. The seq is fixed when the request is first built (the next one the
+  // server expects) and the identical request is repeated on network failure, so the
+  // server applies it at most once.
+  function sendClick(scenarioId, item) {
+    if (!sc || sc.id !== scenarioId || queued.indexOf(item) < 0) return Promise.resolve();
+    if (isExhausted()) { dropQueued(); draw(); return Promise.resolve(); }
+    var body = { scenario: scenarioId, seq: sc.nextSeq, col: item.col, row: item.row };
+    return requestWithRetry("POST", participantPath("/clicks"), body, connectionTrouble).then(function (r) {
+      if (!sc || sc.id !== scenarioId) return;
+      if (r.status === 200 && r.data) {
+        var i = queued.indexOf(item);
+        if (i >= 0) queued.splice(i, 1);
+        applyClick(r.data, body.seq);
+      } else {
+        // Refused: say why, drop what is still queued, and make sure we agree with the server.
+        dropQueued();
+        setMessage(errorText(r, "This waypoint was not accepted."), "error");
+        draw();
+        var msg = $("message").textContent;
+        return resync().then(function () {
+          if (sc && !isExhausted()) setMessage(msg, "error");
+        });
+      }
+    });
+  }
+
+  function dropQueued() { queued = []; }
+
+  function applyClick(d, seq) {
+    var answeredSeq = Number(d.seq) || seq;
+    if (answeredSeq < sc.nextSeq) return; // already applied
+    (d.revealed || []).forEach(function (p) { sc.values.set(key(p.col, p.row), p.value); });
+    sc.samples = typeof d.samples === "number" ? d.samples : sc.values.size;
+    if (typeof d.budget_left === "number") sc.budgetLeft = d.budget_left;
+    if (d.position) sc.waypoints.push({ col: d.position.col, row: d.position.row });
+    sc.nextSeq = answeredSeq + 1;
+    if (d.done) sc.done = true;
+    if (!isExhausted()) setMessage("");
+    updateCounters();
+    draw();
+  }
+
+  function confirmFinish() {
+    if (sc.budgetLeft <= 0 || sc.done) return true;
+    return window.confirm("You still have " + sc.budgetLeft +
+      " samples left. Finish this scenario anyway?");
+  }
+
+  function finishScenario() {
+    if (!sc || finishing) return;
+    var scenarioId = sc.id;
+    // Nothing on its way: ask at once (inside the click). Otherwise let the pending clicks
+    // arrive first, so that the count in the question is the final one.
+    var asked = queued.length === 0;
+    if (asked && !confirmFinish()) return;
+    finishing = true;
+    $("finish").disabled = true;
+    clickChain.then(function () {
+      if (!sc || sc.id !== scenarioId) return null;
+      if (!asked && !confirmFinish()) return null;
+      setMessage("Saving\u2026");
+      return requestWithRetry("POST", participantPath("/finish"), { scenario: scenarioId }, connectionTrouble).then(function (r) {
+        if (r.status === 200 && r.data) {
+          setMessage("");
+          applyState(r.data);
+          return null;
+        }
+        // e.g. the scenario was already finished by an earlier attempt: follow the server
+        var msg = errorText(r, "Could not finish this scenario.");
+        return resync().then(function () {
+          if (sc && sc.id === scenarioId) setMessage(msg, "error");
+        });
+      });
+    }).finally(function () {
+      finishing = false;
+      $("finish").disabled = false;
+    });
+  }
+
+  // ---------------------------------------------------------------- survey
+  function submitSurvey(ev) {
+    ev.preventDefault();
+    var err = $("survey-error");
+    err.textContent = "";
+    var strategies = [];
+    Array.prototype.forEach.call(document.querySelectorAll('#survey-form input[name="strategies"]'), function (b) {
+      if (b.checked) strategies.push(b.value);
+    });
+    var body = {
+      strategy: $("survey-strategy").value,
+      changed: $("survey-changed").value,
+      strategies: strategies,
+      other: $("strategy-other").checked ? $("survey-other").value : ""
+    };
+    $("survey-submit").disabled = true;
+    requestWithRetry("POST", participantPath("/survey"), body, connectionTrouble).then(function (r) {
+      $("survey-submit").disabled = false;
+      if (r.status === 200 && r.data) { applyState(r.data); return null; }
+      var msg = errorText(r, "Your answers could not be saved.");
+      return resync().then(function () {
+        if (state && state.stage === "survey") err.textContent = msg;
+      });
+    });
+  }
+
+  // ---------------------------------------------------------------- start-up
+  function init() {
+    $("welcome-form").addEventListener("submit", startSession);
+    $("survey-form").addEventListener("submit", submitSurvey);
+    $("finish").addEventListener("click", finishScenario);
+    $("strategy-other").addEventListener("change", function () {
+      $("survey-other").disabled = !this.checked;
+      if (this.checked) $("survey-other").focus();
+    });
+    $("new-participant").addEventListener("click", function () {
+      storeCode(null);
+      code = null; state = null; sc = null;
+      $("welcome-form").reset();
+      $("survey-form").reset();
+      $("survey-other").disabled = true;
+      showStage("welcome");
+      $("code").focus({ preventScroll: true });
+    });
+
+    var g = $("grid");
+    g.addEventListener("pointermove", onPointerMove);
+    g.addEventListener("pointerleave", onPointerLeave);
+    g.addEventListener("pointerdown", onPointerDown);
+    g.addEventListener("pointerup", onPointerUp);
+    g.addEventListener("pointercancel", onPointerCancel);
+    g.addEventListener("contextmenu", function (e) { e.preventDefault(); });
+
+    var relayout = function () { if (sc) layout(); };
+    window.addEventListener("resize", relayout);
+    if (typeof ResizeObserver === "function") new ResizeObserver(relayout).observe(document.querySelector(".scenario-main"));
+    if (window.matchMedia) {
+      // a move to a screen with another pixel ratio
+      try { window.matchMedia("(resolution: " + (window.devicePixelRatio || 1) + "dppx)").addEventListener("change", relayout); } catch (e) { /* old browser */ }
+    }
+
+    var saved = storedCode();
+    if (!saved) { showStage("welcome"); $("code").focus({ preventScroll: true }); return; }
+    code = saved;
+    resumeHint = true;
+    requestWithRetry("GET", participantPath(), undefined, connectionTrouble).then(function (r) {
+      if (r.status === 200 && r.data) {
+        applyState(r.data);
+      } else {
+        // unknown code (e.g. a fresh database): start over on the welcome page
+        storeCode(null);
+        code = null;
+        showStage("welcome");
+        $("code").value = saved;
+      }
+    });
+  }
+
+  if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", init);
+  else init();
+})();
