@@ -30,6 +30,10 @@ enum Command {
     Reconstruct(cmd::reconstruct::Args),
     /// The whole robot study: scenarios, every planner, both reconstructions, Table 1, figures.
     Reproduce(cmd::reproduce::Args),
+    /// The human study in the browser, on an embedded SQLite store.
+    Serve(cmd::serve::Args),
+    /// Export a study database: sample files, run records, clicks and survey answers.
+    Export(cmd::export::Args),
 }
 
 /// Options shared by commands that run many missions.
@@ -54,6 +58,8 @@ fn main() {
         Command::Evaluate(a) => cmd::evaluate::run(a),
         Command::Reconstruct(a) => cmd::reconstruct::run(a),
         Command::Reproduce(a) => cmd::reproduce::run(a),
+        Command::Serve(a) => cmd::serve::run(a),
+        Command::Export(a) => cmd::export::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -2,7 +2,9 @@
 
 pub mod common;
 pub mod evaluate;
+pub mod export;
 pub mod reconstruct;
 pub mod reproduce;
 pub mod scenarios;
+pub mod serve;
 pub mod simulate;

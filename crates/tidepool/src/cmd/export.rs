@@ -1,0 +1,34 @@
+//! `tidepool export`: everything a study recorded, as files `tidepool evaluate` reads.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use tidepool_study::Store;
+
+use super::serve::{study_scenarios, to_study};
+
+/// Arguments of `tidepool export`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The study database.
+    #[arg(long, default_value = "study.sqlite")]
+    db: PathBuf,
+    /// The scenario folder the study ran with.
+    #[arg(long, default_value = "study-scenarios")]
+    scenarios: PathBuf,
+    /// Output folder: <code>/scenario_NN_samples.csv and _run.json per participant and
+    /// field, clicks and survey answers as CSV and JSON.
+    #[arg(long, default_value = "out/export")]
+    out: PathBuf,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    if !a.db.exists() {
+        anyhow::bail!("{}: no such study database", a.db.display());
+    }
+    let scenarios = study_scenarios(&a.scenarios)?;
+    let store = Store::open(&a.db).with_context(|| format!("opening {}", a.db.display()))?;
+    let summary = tidepool_study::export(&store, &to_study(&scenarios), &a.out)?;
+    eprintln!("exported {summary:?} to {}", a.out.display());
+    Ok(())
+}
