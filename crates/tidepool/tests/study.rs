@@ -1,0 +1,200 @@
+//! End-to-end tests of `tidepool serve` as a real process: a participant's clicks survive
+//! SIGKILL (nothing lost, nothing doubled), and exported runs score with `evaluate`.
+
+use std::fs;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tidepool-study-{}-{name}", std::process::id()));
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Starts `tidepool serve` on a free port; returns the child and `host:port`.
+fn serve(db: &Path, scenarios: &Path) -> (Child, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args([
+            "serve",
+            "--bind",
+            "127.0.0.1:0",
+            "--admin-token",
+            "test-token-123",
+            "--db",
+        ])
+        .arg(db)
+        .arg("--scenarios")
+        .arg(scenarios)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("tidepool serve starts");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("listening on http://")
+        .and_then(|s| s.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_string();
+    (child, addr)
+}
+
+/// One HTTP/1.1 request with `Connection: close`; returns status and body.
+fn http(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
+    let mut s = TcpStream::connect(addr).unwrap();
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\n\
+         Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    )
+    .unwrap();
+    let mut resp = String::new();
+    s.read_to_string(&mut resp).unwrap();
+    let status = resp
+        .split(' ')
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let body = resp
+        .split_once("\r\n\r\n")
+        .map(|x| x.1.to_string())
+        .unwrap_or_default();
+    (status, body)
+}
+
+fn json(text: &str) -> serde_json::Value {
+    serde_json::from_str(text).unwrap_or_else(|e| panic!("{e}: {text}"))
+}
+
+fn click(addr: &str, scenario: usize, seq: usize, col: usize, row: usize) -> (u16, String) {
+    let body = format!(r#"{{"scenario":{scenario},"seq":{seq},"col":{col},"row":{row}}}"#);
+    http(addr, "POST", "/api/participants/P01/clicks", &body)
+}
+
+fn ok_run(args: &[&str]) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+#[test]
+fn clicks_survive_sigkill_and_exported_runs_score_like_robot_runs() {
+    let d = tmp("crash");
+    let (db, scen) = (d.join("study.sqlite"), d.join("scenarios"));
+    let (mut server, addr) = serve(&db, &scen);
+    let (st, _) = http(&addr, "POST", "/api/participants", r#"{"code":"P01"}"#);
+    assert_eq!(st, 200);
+    // Half a session: scenario 1 to the end of its budget, scenario 2 a few clicks.
+    let zigzag = [
+        (40, 20),
+        (40, 15),
+        (0, 15),
+        (0, 10),
+        (40, 10),
+        (40, 5),
+        (0, 5),
+        (0, 0),
+        (40, 0),
+    ];
+    let mut seq = 0;
+    for &(c, r) in &zigzag {
+        seq += 1;
+        let (st, body) = click(&addr, 1, seq, c, r);
+        if st != 200 {
+            assert!(
+                json(&body)["error"].as_str().unwrap().contains("budget"),
+                "{body}"
+            );
+            break;
+        }
+    }
+    let (st, _) = http(
+        &addr,
+        "POST",
+        "/api/participants/P01/finish",
+        r#"{"scenario":1}"#,
+    );
+    assert_eq!(st, 200);
+    assert_eq!(click(&addr, 2, 1, 20, 20).0, 200);
+    let answered = click(&addr, 2, 2, 20, 0);
+    assert_eq!(answered.0, 200);
+    let before = json(&http(&addr, "GET", "/api/participants/P01", "").1);
+
+    server.kill().unwrap(); // SIGKILL: no shutdown, no flush.
+    server.wait().unwrap();
+    let (mut server, addr) = serve(&db, &scen);
+    let after = json(&http(&addr, "GET", "/api/participants/P01", "").1);
+    assert_eq!(before, after, "state after restart differs");
+    assert_eq!(after["position"], 2);
+    // The last click retried after the crash is answered from the store, not applied again.
+    assert_eq!(click(&addr, 2, 2, 20, 0), answered);
+    let again = json(&http(&addr, "GET", "/api/participants/P01", "").1);
+    assert_eq!(again["scenario"]["samples"], after["scenario"]["samples"]);
+    server.kill().unwrap();
+    server.wait().unwrap();
+
+    // Export, then score the human's runs next to a robot's with `evaluate`.
+    let export = d.join("export");
+    ok_run(&[
+        "export",
+        "--db",
+        db.to_str().unwrap(),
+        "--scenarios",
+        scen.to_str().unwrap(),
+        "--out",
+        export.to_str().unwrap(),
+    ]);
+    let samples = fs::read_to_string(export.join("P01/scenario_01_samples.csv")).unwrap();
+    assert_eq!(samples.lines().count(), 191, "190 samples and the header");
+    let runs = d.join("runs");
+    ok_run(&[
+        "simulate",
+        "--planner",
+        "random",
+        "--scenarios",
+        scen.to_str().unwrap(),
+        "--scenario",
+        "1",
+        "--out",
+        runs.to_str().unwrap(),
+    ]);
+    let out = ok_run(&[
+        "evaluate",
+        "--scenarios",
+        scen.to_str().unwrap(),
+        "--runs",
+        export.to_str().unwrap(),
+        runs.to_str().unwrap(),
+        "--no-over-time",
+        "--out",
+        d.join("eval").to_str().unwrap(),
+    ]);
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        table.contains("human") && table.contains("random"),
+        "{table}"
+    );
+    let scores = json(&fs::read_to_string(d.join("eval/scores.json")).unwrap());
+    let human: Vec<_> = scores
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["kind"] == "human")
+        .collect();
+    assert_eq!(human.len(), 2, "scenarios 1 and 2 of P01");
+    assert!(human.iter().all(|s| s["who"] == "P01"));
+}
