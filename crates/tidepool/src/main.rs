@@ -34,6 +34,8 @@ enum Command {
     Serve(cmd::serve::Args),
     /// Export a study database: sample files, run records, clicks and survey answers.
     Export(cmd::export::Args),
+    /// Simulated participants clicking against a running server (loopback); latency, lost clicks.
+    Loadtest(cmd::loadtest::Args),
 }
 
 /// Options shared by commands that run many missions.
@@ -60,6 +62,7 @@ fn main() {
         Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Serve(a) => cmd::serve::run(a),
         Command::Export(a) => cmd::export::run(a),
+        Command::Loadtest(a) => cmd::loadtest::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

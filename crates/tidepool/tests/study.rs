@@ -198,3 +198,30 @@ fn clicks_survive_sigkill_and_exported_runs_score_like_robot_runs() {
     assert_eq!(human.len(), 2, "scenarios 1 and 2 of P01");
     assert!(human.iter().all(|s| s["who"] == "P01"));
 }
+
+#[test]
+fn loadtest_counts_no_lost_or_doubled_clicks() {
+    let d = tmp("load");
+    let (db, scen) = (d.join("study.sqlite"), d.join("scenarios"));
+    let (mut server, addr) = serve(&db, &scen);
+    let out = ok_run(&[
+        "loadtest",
+        "--addr",
+        &addr,
+        "--db",
+        db.to_str().unwrap(),
+        "--participants",
+        "8",
+        "--scenarios",
+        "1",
+    ]);
+    server.kill().unwrap();
+    server.wait().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("0 lost, 0 doubled"), "{text}");
+    let refused = Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args(["loadtest", "--addr", "10.1.2.3:80"])
+        .output()
+        .unwrap();
+    assert!(!refused.status.success());
+}

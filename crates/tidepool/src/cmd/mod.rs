@@ -3,6 +3,7 @@
 pub mod common;
 pub mod evaluate;
 pub mod export;
+pub mod loadtest;
 pub mod reconstruct;
 pub mod reproduce;
 pub mod scenarios;
