@@ -1,0 +1,407 @@
+//! End-to-end tests of the participant page in a real headless Chromium (issue 3, item 6):
+//! `tidepool serve` on a free port, chromedriver on another, fantoccini driving the page
+//! with real pointer events on the canvas, and the server asked over plain HTTP whether
+//! the page shows what it stored.
+//!
+//! Needs Debian's `chromium` and `chromium-driver`. Without them the tests print a line and
+//! pass, unless TIDEPOOL_REQUIRE_BROWSER is set (scripts/test sets it): then they fail.
+
+use std::fs::{self, File};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdout, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use fantoccini::actions::{InputSource, MOUSE_BUTTON_LEFT, MouseActions, PointerAction};
+use fantoccini::elements::Element;
+use fantoccini::{Client, ClientBuilder, Locator};
+use serde_json::{Value, json};
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
+// Without the background-networking flags Chromium keeps calling hosts this network refuses.
+const CHROMIUM_ARGS: &str = "--headless --no-sandbox --disable-gpu --disable-quic --no-first-run \
+    --disable-background-networking --disable-component-update --disable-sync \
+    --window-size=1280,800";
+const TIMEOUT: Duration = Duration::from_secs(10);
+const BUDGET: i64 = 190;
+
+/// False (after saying so) when the browser is missing and not required; panics when required.
+fn browser_available() -> bool {
+    let missing: Vec<&str> = [CHROMIUM, CHROMEDRIVER]
+        .into_iter()
+        .filter(|p| !Path::new(p).exists())
+        .collect();
+    if missing.is_empty() {
+        return true;
+    }
+    assert!(
+        std::env::var_os("TIDEPOOL_REQUIRE_BROWSER").is_none(),
+        "TIDEPOOL_REQUIRE_BROWSER is set but {missing:?} is missing (install chromium chromium-driver)"
+    );
+    println!("skipping the browser test: {missing:?} not installed");
+    false
+}
+
+/// What the page shows: stage, title, counters, message and the grid's data attributes.
+#[derive(serde::Deserialize, Debug, Clone, PartialEq)]
+struct Page {
+    stage: String,
+    title: String,
+    recorded: i64,
+    remaining: i64,
+    low: bool,
+    message: String,
+    cols: i64,
+    rows: i64,
+    revealed: i64,
+    next_seq: i64,
+}
+
+impl Page {
+    /// Samples recorded, samples remaining, next click number: what the server must agree on.
+    fn counts(&self) -> (i64, i64, i64) {
+        (self.recorded, self.remaining, self.next_seq)
+    }
+}
+
+const READ_PAGE: &str = r#"
+    const $ = (id) => document.getElementById(id), g = $('grid');
+    return {stage: document.body.dataset.stage, title: $('scenario-title').textContent,
+        recorded: +$('recorded').textContent, remaining: +$('remaining').textContent,
+        low: $('remaining').classList.contains('low'), message: $('message').textContent,
+        cols: +g.dataset.cols || 0, rows: +g.dataset.rows || 0,
+        revealed: +g.dataset.revealed || 0, next_seq: +g.dataset.nextSeq || 0};"#;
+
+/// A child in its own process group, killed with the whole group on drop, so that no
+/// server, driver or browser outlives a failed test.
+struct Proc(Child);
+
+impl Proc {
+    fn spawn(cmd: &mut Command) -> Proc {
+        let child = cmd.process_group(0).spawn();
+        Proc(child.unwrap_or_else(|e| panic!("spawning {cmd:?}: {e}")))
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        // killpg, not `kill -KILL -PGID`: procps-ng 4.0.2's kill reads that as kill(-1, SIGKILL),
+        // which ends every process on the machine (seen here).
+        if let Ok(pgid) = i32::try_from(self.0.id())
+            && pgid > 1
+        {
+            // SAFETY: a plain system call on a process group this test created.
+            unsafe { libc::killpg(pgid, libc::SIGKILL) };
+        }
+        let _ = self.0.wait();
+    }
+}
+
+/// One test's world: a server on its own database, a chromedriver, a browser session.
+struct World {
+    c: Client,
+    base: String,
+    dir: PathBuf,
+    _server: (Proc, BufReader<ChildStdout>),
+    _driver: Proc,
+}
+
+impl World {
+    async fn new(name: &str) -> World {
+        let dir =
+            std::env::temp_dir().join(format!("tidepool-browser-{}-{name}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        let (server, base) = start_server(&dir);
+        let (driver, port) = start_driver(&dir);
+        let mut args: Vec<String> = CHROMIUM_ARGS.split_whitespace().map(String::from).collect();
+        let profile = dir.join("chromium");
+        args.push(format!("--user-data-dir={}", profile.display()));
+        // "ignore": a confirm dialog waits for the test, never dismissed behind its back.
+        let caps = json!({
+            "goog:chromeOptions": {"binary": CHROMIUM, "args": args},
+            "unhandledPromptBehavior": "ignore",
+        });
+        let connector = hyper_util::client::legacy::connect::HttpConnector::new();
+        let c = ClientBuilder::new(connector)
+            .capabilities(caps.as_object().unwrap().clone())
+            .connect(&format!("http://127.0.0.1:{port}"))
+            .await
+            .expect("a chromedriver session");
+        World {
+            c,
+            base,
+            dir,
+            _server: server,
+            _driver: driver,
+        }
+    }
+
+    /// Ends the browser session, stops the processes and removes the test's files.
+    async fn close(self) {
+        self.c.clone().close().await.expect("closing the session");
+        let dir = self.dir.clone();
+        drop(self);
+        let _ = fs::remove_dir_all(dir);
+    }
+
+    async fn el(&self, id: &str) -> Element {
+        self.c.find(Locator::Id(id)).await.expect(id)
+    }
+
+    async fn page(&self) -> Page {
+        let v = self.c.execute(READ_PAGE, vec![]).await;
+        serde_json::from_value(v.expect("reading the page")).expect("the page's state")
+    }
+
+    /// Polls the page until `ok` holds, failing after TIMEOUT with the last state seen.
+    async fn wait(&self, what: &str, ok: impl Fn(&Page) -> bool) -> Page {
+        let t0 = Instant::now();
+        loop {
+            let p = self.page().await;
+            if ok(&p) {
+                return p;
+            }
+            assert!(t0.elapsed() < TIMEOUT, "no {what} in time; page: {p:?}");
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+
+    /// Welcome page, a code typed in, Start: the scenario screen.
+    async fn enter(&self, code: &str) -> Page {
+        self.c.goto(&self.base).await.unwrap();
+        self.wait("welcome page", |p| p.stage == "welcome").await;
+        for (id, text) in [("code", code), ("name", "Browser Test")] {
+            self.el(id).await.send_keys(text).await.unwrap();
+        }
+        self.el("start").await.click().await.unwrap();
+        self.wait("scenario screen", |p| p.stage == "scenario")
+            .await
+    }
+
+    /// A real pointer press and release on the centre of a square; waits for the answer.
+    async fn click_cell(&self, col: i64, row: i64) -> Page {
+        let before = self.page().await;
+        let grid = self.el("grid").await;
+        let (_, _, w, h) = grid.rectangle().await.unwrap();
+        let (cw, ch) = (w / before.cols as f64, h / before.rows as f64);
+        // Offsets from the element's centre; row 0 is drawn at the bottom.
+        let x = (col as f64 + 0.5) * cw - w / 2.0;
+        let y = ((before.rows - 1 - row) as f64 + 0.5) * ch - h / 2.0;
+        let mouse = MouseActions::new("mouse".into())
+            .then(PointerAction::MoveToElement {
+                element: grid,
+                duration: None,
+                x,
+                y,
+            })
+            .then(PointerAction::Down {
+                button: MOUSE_BUTTON_LEFT,
+            })
+            .then(PointerAction::Up {
+                button: MOUSE_BUTTON_LEFT,
+            });
+        self.c.perform_actions(mouse).await.unwrap();
+        let seq = before.next_seq;
+        let what = format!("click {seq} on ({col}, {row})");
+        let p = self.wait(&what, |p| p.next_seq == seq + 1).await;
+        assert!(p.recorded > before.recorded, "{before:?} -> {p:?}");
+        assert_eq!(p.recorded + p.remaining, BUDGET, "{p:?}");
+        assert_eq!((p.revealed, p.low), (p.recorded, p.remaining < 50), "{p:?}");
+        p
+    }
+
+    /// Presses Finish; when the page asks for confirmation, checks the question and accepts.
+    async fn finish(&self, expect_confirm: bool) {
+        self.el("finish").await.click().await.unwrap();
+        if !expect_confirm {
+            return;
+        }
+        let t0 = Instant::now();
+        let text = loop {
+            match self.c.get_alert_text().await {
+                Ok(t) => break t,
+                Err(e) => assert!(t0.elapsed() < TIMEOUT, "no confirm dialog: {e}"),
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        };
+        assert!(text.contains("samples left"), "{text}");
+        self.c.accept_alert().await.unwrap();
+    }
+
+    /// Waits for the scenario screen with this title.
+    async fn reach(&self, title: &str) -> Page {
+        self.wait(title, |p| p.stage == "scenario" && p.title == title)
+            .await
+    }
+
+    /// The server's samples, budget left and next seq on the participant's current scenario.
+    fn server_counts(&self, code: &str) -> (i64, i64, i64) {
+        let sc = &self.server_state(code)["scenario"];
+        let n = sc["samples"].as_array().map_or(-1, |a| a.len() as i64);
+        let num = |k: &str| sc[k].as_i64().unwrap_or(-1);
+        (n, num("budget_left"), num("next_seq"))
+    }
+
+    /// The participant's State as the server has it, over a bare HTTP/1.1 request.
+    fn server_state(&self, code: &str) -> Value {
+        let addr = &self.base["http://".len()..self.base.len() - 1];
+        let mut s = TcpStream::connect(addr).unwrap();
+        let req = format!(
+            "GET /api/participants/{code} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+        );
+        s.write_all(req.as_bytes()).unwrap();
+        let mut resp = String::new();
+        s.read_to_string(&mut resp).unwrap();
+        let (head, body) = resp.split_once("\r\n\r\n").expect("an HTTP response");
+        assert!(head.starts_with("HTTP/1.1 200"), "{head}\n{body}");
+        serde_json::from_str(body).unwrap_or_else(|e| panic!("{e}: {body}"))
+    }
+}
+
+/// `tidepool serve` on a fresh database and scenario folder; its address from the first line.
+fn start_server(dir: &Path) -> ((Proc, BufReader<ChildStdout>), String) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_tidepool"));
+    cmd.args("serve --bind 127.0.0.1:0 --admin-token browser-test --db".split(' '))
+        .args([dir.join("study.sqlite").as_os_str(), "--scenarios".as_ref()])
+        .arg(dir.join("scenarios"))
+        .stdout(Stdio::piped())
+        .stderr(File::create(dir.join("server.log")).unwrap());
+    let mut proc = Proc::spawn(&mut cmd);
+    // Kept open: the server must never write into a closed pipe.
+    let mut out = BufReader::new(proc.0.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    let Some(base) = line.strip_prefix("listening on ") else {
+        let log = fs::read_to_string(dir.join("server.log")).unwrap_or_default();
+        panic!("unexpected first line {line:?}; server log:\n{log}");
+    };
+    let base = base.trim().to_string();
+    ((proc, out), base)
+}
+
+/// chromedriver on a free port, polled until it accepts connections.
+fn start_driver(dir: &Path) -> (Proc, u16) {
+    let port = TcpListener::bind("127.0.0.1:0").and_then(|l| l.local_addr());
+    let port = port.unwrap().port();
+    let proc = Proc::spawn(
+        Command::new(CHROMEDRIVER)
+            .arg(format!("--port={port}"))
+            .stdout(Stdio::null())
+            .stderr(File::create(dir.join("chromedriver.log")).unwrap()),
+    );
+    let t0 = Instant::now();
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(t0.elapsed() < TIMEOUT, "no chromedriver on {port}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    (proc, port)
+}
+
+#[tokio::test]
+async fn welcome_then_three_clicks_on_the_canvas_match_the_server() {
+    if !browser_available() {
+        return;
+    }
+    let w = World::new("clicks").await;
+    let p = w.enter("E2E-CLICKS").await;
+    assert_eq!(
+        (p.title.as_str(), p.cols, p.rows),
+        ("Scenario 1 of 12", 41, 21)
+    );
+    assert_eq!(p.recorded + p.remaining, BUDGET, "{p:?}");
+    let cells = [(10, 20), (10, 10), (30, 5)];
+    for (col, row) in cells {
+        w.click_cell(col, row).await;
+    }
+    let p = w.page().await;
+    assert_eq!(w.server_counts("E2E-CLICKS"), p.counts());
+    let sc = &w.server_state("E2E-CLICKS")["scenario"];
+    // The server got exactly the squares under the pointer: the canvas maps rows bottom-up.
+    let to_cell = |c: &Value| (c["col"].as_i64().unwrap(), c["row"].as_i64().unwrap());
+    let wps: Vec<_> = sc["waypoints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(to_cell)
+        .collect();
+    assert_eq!(wps, cells);
+    w.close().await;
+}
+
+#[tokio::test]
+async fn spending_the_budget_or_confirming_finish_moves_to_the_next_scenario() {
+    if !browser_available() {
+        return;
+    }
+    let w = World::new("finish").await;
+    let mut p = w.enter("E2E-FINISH").await;
+    // Sweeps across the lake reveal about 40 squares each: the budget runs out.
+    let sweeps = [
+        (40, 20),
+        (40, 16),
+        (0, 16),
+        (0, 12),
+        (40, 12),
+        (40, 8),
+        (0, 8),
+        (0, 4),
+        (40, 4),
+    ];
+    for (col, row) in sweeps {
+        if p.remaining > 0 {
+            p = w.click_cell(col, row).await;
+        }
+    }
+    assert_eq!((p.recorded, p.remaining, p.low), (BUDGET, 0, true), "{p:?}");
+    assert!(p.message.contains("No samples left"), "{p:?}");
+    w.finish(false).await; // nothing left: no question asked
+    let p = w.reach("Scenario 2 of 12").await;
+    assert_eq!((p.recorded, p.remaining, p.next_seq), (0, BUDGET, 1));
+    // Budget left: the page asks first.
+    w.click_cell(5, 15).await;
+    w.finish(true).await;
+    w.reach("Scenario 3 of 12").await;
+    let st = w.server_state("E2E-FINISH");
+    assert_eq!(
+        (&st["stage"], &st["position"]),
+        (&json!("scenario"), &json!(3))
+    );
+    w.close().await;
+}
+
+#[tokio::test]
+async fn a_reload_or_the_same_code_again_resumes_the_same_scenario() {
+    if !browser_available() {
+        return;
+    }
+    let w = World::new("resume").await;
+    w.enter("E2E-RESUME").await;
+    w.click_cell(8, 14).await;
+    w.finish(true).await;
+    w.reach("Scenario 2 of 12").await;
+    w.click_cell(20, 20).await;
+    let before = w.click_cell(20, 3).await;
+    // Everything but the message, which greets the returning participant.
+    let same = |p: &Page| {
+        Page {
+            message: before.message.clone(),
+            ..p.clone()
+        } == before
+    };
+    w.c.refresh().await.unwrap();
+    let p = w.wait("the same scenario after a reload", same).await;
+    assert!(p.message.contains("Welcome back"), "{p:?}");
+    // A participant back on a browser that forgot them types the code again.
+    w.c.execute("localStorage.clear();", vec![]).await.unwrap();
+    w.enter("E2E-RESUME").await;
+    w.wait("the same scenario for the same code", same).await;
+    // The sequence goes on where it was: the server accepts the next click as click 3.
+    let after = w.click_cell(0, 0).await;
+    assert_eq!(after.next_seq, 4);
+    assert_eq!(w.server_counts("E2E-RESUME"), after.counts());
+    w.close().await;
+}
