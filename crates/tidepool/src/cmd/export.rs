@@ -5,17 +5,13 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use tidepool_study::Store;
 
-use super::serve::{study_scenarios, to_study};
+use super::serve::{StudyFiles, study_scenarios, to_study};
 
 /// Arguments of `tidepool export`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The study database.
-    #[arg(long, default_value = "study.sqlite")]
-    db: PathBuf,
-    /// The scenario folder the study ran with.
-    #[arg(long, default_value = "study-scenarios")]
-    scenarios: PathBuf,
+    #[command(flatten)]
+    files: StudyFiles,
     /// Output folder: <code>/scenario_NN_samples.csv and _run.json per participant and
     /// field, clicks and survey answers as CSV and JSON.
     #[arg(long, default_value = "out/export")]
@@ -23,11 +19,12 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    if !a.db.exists() {
-        anyhow::bail!("{}: no such study database", a.db.display());
+    let StudyFiles { db, scenarios } = &a.files;
+    if !db.exists() {
+        anyhow::bail!("{}: no such study database", db.display());
     }
-    let scenarios = study_scenarios(&a.scenarios)?;
-    let store = Store::open(&a.db).with_context(|| format!("opening {}", a.db.display()))?;
+    let scenarios = study_scenarios(scenarios)?;
+    let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
     let summary = tidepool_study::export(&store, &to_study(&scenarios), &a.out)?;
     eprintln!("exported {summary:?} to {}", a.out.display());
     Ok(())

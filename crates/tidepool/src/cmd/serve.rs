@@ -10,15 +10,22 @@ use super::common::{
     LoadedScenario, MixtureOpts, generate_scenarios, load_scenarios, write_scenarios,
 };
 
+/// Where a study keeps its data: shared by `serve` and `export`.
+#[derive(clap::Args, Debug)]
+pub struct StudyFiles {
+    /// The study database (created and migrated on first start; WAL mode).
+    #[arg(long, default_value = "study.sqlite")]
+    pub db: PathBuf,
+    /// Scenario folder the study runs with; created with the paper set (seed 1) when absent.
+    #[arg(long, default_value = "study-scenarios")]
+    pub scenarios: PathBuf,
+}
+
 /// Arguments of `tidepool serve`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The study database (created and migrated on first start; WAL mode).
-    #[arg(long, default_value = "study.sqlite")]
-    db: PathBuf,
-    /// Scenario folder; created with the paper set (seed 1) when absent.
-    #[arg(long, default_value = "study-scenarios")]
-    scenarios: PathBuf,
+    #[command(flatten)]
+    files: StudyFiles,
     /// Address to listen on (port 0: any free port).
     #[arg(long, default_value = "127.0.0.1:8080")]
     bind: String,
@@ -57,7 +64,7 @@ pub fn to_study(s: &[LoadedScenario]) -> Vec<StudyScenario> {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let scenarios = study_scenarios(&a.scenarios)?;
+    let scenarios = study_scenarios(&a.files.scenarios)?;
     let (token, generated) = match a.admin_token {
         Some(t) => (t, false),
         None => {
@@ -82,7 +89,8 @@ pub fn run(a: Args) -> Result<()> {
         let practice = generate_scenarios(0xBAD5EED, &MixtureOpts::default())?;
         cfg.practice = Some(practice[0].field.clone());
     }
-    let store = Store::open(&a.db).with_context(|| format!("opening {}", a.db.display()))?;
+    let db = &a.files.db;
+    let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
     let state = AppState::new(cfg, store)?;
     let rt = tokio::runtime::Runtime::new().context("starting the async runtime")?;
     rt.block_on(async move {
@@ -96,8 +104,8 @@ pub fn run(a: Args) -> Result<()> {
         }
         eprintln!(
             "database {}; scenarios {}; Ctrl-C stops",
-            a.db.display(),
-            a.scenarios.display()
+            a.files.db.display(),
+            a.files.scenarios.display()
         );
         tidepool_study::serve(listener, state).await?;
         Ok(())
