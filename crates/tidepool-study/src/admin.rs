@@ -290,19 +290,28 @@ fn download(content_type: &'static str, file: &'static str, body: String) -> Res
         .into_response()
 }
 
+/// One export, authorised, gathered and sent as a download named `file`.
+async fn export_download(
+    state: &AppState,
+    q: &TokenQuery,
+    headers: &HeaderMap,
+    content_type: &'static str,
+    file: &'static str,
+    render: fn(&[ParticipantExport]) -> Result<String>,
+) -> Result<Response> {
+    authorize(state, q, headers)?;
+    let body = render(&gathered(state).await?)?;
+    Ok(download(content_type, file, body))
+}
+
 /// `GET /api/admin/export`: everything (participants, clicks with cells, surveys, runs) as JSON.
 pub async fn export_json(
     State(state): State<AppState>,
     Query(q): Query<TokenQuery>,
     headers: HeaderMap,
 ) -> Result<Response> {
-    authorize(&state, &q, &headers)?;
-    let body = export::export_json(&gathered(&state).await?)?;
-    Ok(download(
-        "application/json",
-        "attachment; filename=\"study.json\"",
-        body,
-    ))
+    let (ct, file) = ("application/json", "attachment; filename=\"study.json\"");
+    export_download(&state, &q, &headers, ct, file, export::export_json).await
 }
 
 /// `GET /api/admin/export/clicks.csv`.
@@ -311,13 +320,11 @@ pub async fn clicks_csv(
     Query(q): Query<TokenQuery>,
     headers: HeaderMap,
 ) -> Result<Response> {
-    authorize(&state, &q, &headers)?;
-    let body = export::clicks_csv(&gathered(&state).await?)?;
-    Ok(download(
+    let (ct, file) = (
         "text/csv; charset=utf-8",
         "attachment; filename=\"clicks.csv\"",
-        body,
-    ))
+    );
+    export_download(&state, &q, &headers, ct, file, export::clicks_csv).await
 }
 
 /// `GET /api/admin/export/survey.csv`.
@@ -326,13 +333,11 @@ pub async fn survey_csv(
     Query(q): Query<TokenQuery>,
     headers: HeaderMap,
 ) -> Result<Response> {
-    authorize(&state, &q, &headers)?;
-    let body = export::survey_csv(&gathered(&state).await?)?;
-    Ok(download(
+    let (ct, file) = (
         "text/csv; charset=utf-8",
         "attachment; filename=\"survey.csv\"",
-        body,
-    ))
+    );
+    export_download(&state, &q, &headers, ct, file, export::survey_csv).await
 }
 
 #[cfg(test)]

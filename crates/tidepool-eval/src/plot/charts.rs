@@ -113,6 +113,19 @@ fn draw_legend<DB: DrawingBackend>(
     Ok(())
 }
 
+/// A drawing area of backend `DB`.
+type Area<DB> = DrawingArea<DB, Shift>;
+/// The plot and legend areas of a framed chart, or the backend's error.
+type Framed<DB> =
+    Result<(Area<DB>, Area<DB>), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// The common layout of a chart: the title strip on top, the plot, the legend strip right.
+fn frame<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title_text: &str) -> Framed<DB> {
+    let (title, body) = root.split_vertically(TITLE_H);
+    title.titled(title_text, ("sans-serif", 22))?;
+    Ok(body.split_horizontally(SIZE.0 - LEGEND_W))
+}
+
 struct PointsPlot<'a> {
     methods: &'a [FieldPoints],
     labels: &'a ChartLabels,
@@ -124,9 +137,7 @@ impl Figure for PointsPlot<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let (title, body) = root.split_vertically(TITLE_H);
-        title.titled(&self.labels.title, ("sans-serif", 22))?;
-        let (plot, legend) = body.split_horizontally(SIZE.0 - LEGEND_W);
+        let (plot, legend) = frame(root, &self.labels.title)?;
         let all = || self.methods.iter().flat_map(|m| m.points.iter());
         let last_field = all().map(|p| p.0).max().unwrap_or(1).max(1);
         let top = y_top(all().map(|p| p.1).fold(0.0, f64::max));
@@ -197,9 +208,7 @@ impl Figure for SeriesPlot<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let (title, body) = root.split_vertically(TITLE_H);
-        title.titled(&self.labels.title, ("sans-serif", 22))?;
-        let (plot, legend) = body.split_horizontally(SIZE.0 - LEGEND_W);
+        let (plot, legend) = frame(root, &self.labels.title)?;
         let all = || self.series.iter().flat_map(|s| s.steps.iter());
         let last = all().map(|s| s.samples).max().unwrap_or(1).max(1);
         let top = y_top(all().map(|s| s.max).fold(0.0, f64::max));
