@@ -1,5 +1,5 @@
 //! The participant API handlers: thin wrappers that parse, hand the work to
-//! [`crate::session`] on a blocking thread, and answer JSON.
+//! [`crate::session`] on the database writer thread, and answer JSON.
 
 use axum::Json;
 use axum::body::Bytes;
@@ -44,7 +44,7 @@ pub async fn join(
     let now = now_ms();
     Ok(Json(
         state
-            .db(move |cfg, c| session::join(cfg, c, &req, now))
+            .db(move |u| session::join(u.config, u.conn, &req, now))
             .await?,
     ))
 }
@@ -56,7 +56,9 @@ pub async fn get_state(
 ) -> Result<Json<session::State>> {
     let code = path_param(code)?;
     Ok(Json(
-        state.db(move |cfg, c| session::get(cfg, c, &code)).await?,
+        state
+            .db(move |u| session::get(u.config, u.conn, &code))
+            .await?,
     ))
 }
 
@@ -71,7 +73,7 @@ pub async fn click(
     let now = now_ms();
     Ok(Json(
         state
-            .db(move |cfg, c| session::click(cfg, c, &code, &req, now))
+            .db(move |u| session::click(u.config, u.conn, u.missions, &code, &req, now))
             .await?,
     ))
 }
@@ -87,7 +89,7 @@ pub async fn finish(
     let now = now_ms();
     Ok(Json(
         state
-            .db(move |cfg, c| session::finish(cfg, c, &code, &req, now))
+            .db(move |u| session::finish(u.config, u.conn, &code, &req, now))
             .await?,
     ))
 }
@@ -103,7 +105,7 @@ pub async fn survey(
     let now = now_ms();
     Ok(Json(
         state
-            .db(move |cfg, c| session::survey(cfg, c, &code, &req, now))
+            .db(move |u| session::survey(u.config, u.conn, &code, &req, now))
             .await?,
     ))
 }

@@ -362,33 +362,34 @@ mod tests {
         let cfg = crate::StudyConfig::new(scenarios(), "export-test-token");
         let store = Store::open_in_memory().unwrap();
         {
-            let mut c = store.lock();
+            let c = store.lock();
+            let mut missions = session::Missions::default();
             let join = JoinRequest {
                 code: "../P7".into(),
                 name: Some("Eve".into()),
             };
-            session::join(&cfg, &mut c, &join, 1_000).unwrap();
-            let click = |c: &mut rusqlite::Connection, scenario, seq, col, row, t| {
+            session::join(&cfg, &c, &join, 1_000).unwrap();
+            let mut click = |c: &rusqlite::Connection, scenario, seq, col, row, t| {
                 let r = ClickRequest {
                     scenario,
                     seq,
                     col,
                     row,
                 };
-                session::click(&cfg, c, "../P7", &r, t).unwrap();
+                session::click(&cfg, c, &mut missions, "../P7", &r, t).unwrap();
             };
-            click(&mut c, 1, 1, 0, 10, 2_500);
-            click(&mut c, 1, 2, 5, 10, 6_000);
-            session::finish(&cfg, &mut c, "../P7", &FinishRequest { scenario: 1 }, 7_000).unwrap();
-            click(&mut c, 2, 1, 40, 20, 7_250);
-            session::finish(&cfg, &mut c, "../P7", &FinishRequest { scenario: 2 }, 8_000).unwrap();
+            click(&c, 1, 1, 0, 10, 2_500);
+            click(&c, 1, 2, 5, 10, 6_000);
+            session::finish(&cfg, &c, "../P7", &FinishRequest { scenario: 1 }, 7_000).unwrap();
+            click(&c, 2, 1, 40, 20, 7_250);
+            session::finish(&cfg, &c, "../P7", &FinishRequest { scenario: 2 }, 8_000).unwrap();
             let sv = SurveyRequest {
                 strategy: "a, \"quoted\" line".into(),
                 changed: "no".into(),
                 strategies: vec!["maxima".into(), "coverage".into(), "maxima".into()],
                 other: String::new(),
             };
-            session::survey(&cfg, &mut c, "../P7", &sv, 9_000).unwrap();
+            session::survey(&cfg, &c, "../P7", &sv, 9_000).unwrap();
         }
         let out = std::env::temp_dir().join(format!("tidepool-export-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);

@@ -12,6 +12,7 @@ pub mod error;
 pub mod export;
 pub mod session;
 pub mod store;
+mod writer;
 
 use std::sync::Arc;
 
@@ -35,16 +36,24 @@ pub struct AppState {
 
 #[derive(Debug)]
 struct Inner {
-    config: StudyConfig,
-    store: Store,
+    config: Arc<StudyConfig>,
+    store: Arc<Store>,
+    writer: writer::Writer,
 }
 
 impl AppState {
-    /// Checks `config` and pairs it with `store`.
+    /// Checks `config`, pairs it with `store` and starts the database writer thread (which
+    /// stops when the last clone of the state is dropped).
     pub fn new(config: StudyConfig, store: Store) -> Result<AppState> {
         config.check()?;
+        let (config, store) = (Arc::new(config), Arc::new(store));
+        let writer = writer::Writer::start(config.clone(), store.clone())?;
         Ok(AppState {
-            inner: Arc::new(Inner { config, store }),
+            inner: Arc::new(Inner {
+                config,
+                store,
+                writer,
+            }),
         })
     }
 
@@ -58,19 +67,14 @@ impl AppState {
         &self.inner.store
     }
 
-    /// Runs blocking database work off the async workers, holding the connection for `f`.
+    /// Runs database work on the writer thread, answering after its commit (see
+    /// [`writer`]): clicks of many participants share one fsync.
     pub(crate) async fn db<T, F>(&self, f: F) -> Result<T>
     where
         T: Send + 'static,
-        F: FnOnce(&StudyConfig, &mut rusqlite::Connection) -> Result<T> + Send + 'static,
+        F: FnOnce(&mut writer::Unit<'_>) -> Result<T> + Send + 'static,
     {
-        let state = self.clone();
-        tokio::task::spawn_blocking(move || {
-            let mut conn = state.inner.store.lock();
-            f(&state.inner.config, &mut conn)
-        })
-        .await
-        .map_err(|e| StudyError::Task(e.to_string()))?
+        self.inner.writer.run(f).await
     }
 }
 

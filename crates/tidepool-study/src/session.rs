@@ -1,8 +1,12 @@
 //! A participant's way through the study: join or resume, click, finish, survey. The server
 //! is the authority: each scenario's state is rebuilt by replaying the stored clicks through
 //! the same [`Mission`] the robots use, and a click is stored in the transaction that checks it.
+//! Every function that changes the store expects to run inside a transaction, as the server's
+//! writer runs them; a cache of open missions spares replaying every click on every click.
 
-use rusqlite::{Connection, TransactionBehavior};
+use std::collections::HashMap;
+
+use rusqlite::Connection;
 use serde::{Deserialize, Serialize};
 use tidepool_core::path::{Mission, MissionConfig, Reveal};
 use tidepool_core::{Cell, Field};
@@ -10,6 +14,50 @@ use tidepool_core::{Cell, Field};
 use crate::config::{PRACTICE_ID, StudyConfig};
 use crate::error::{Result, StudyError, bad, conflict};
 use crate::store::{self, CellValue, ClickRow, ParticipantRow, SurveyRow};
+
+/// Missions of open scenarios as the last committed clicks left them, keyed by
+/// (participant id, scenario), with their click count; saves replaying every stored click on
+/// every click. An entry is taken out while a click uses it and put back only when that click
+/// succeeded, and the whole cache is dropped whenever a commit fails, so it never holds a
+/// state the database does not.
+#[derive(Debug, Default)]
+pub struct Missions {
+    map: HashMap<(i64, usize), (Mission, usize)>,
+}
+
+impl Missions {
+    /// Takes the mission of (participant, scenario) if it holds exactly `clicks` clicks.
+    pub(crate) fn take(
+        &mut self,
+        participant: i64,
+        scenario: usize,
+        clicks: usize,
+    ) -> Option<Mission> {
+        match self.map.remove(&(participant, scenario)) {
+            Some((m, n)) if n == clicks => Some(m),
+            _ => None,
+        }
+    }
+
+    /// Keeps `mission`, which holds `clicks` committed (or about to be committed) clicks.
+    pub(crate) fn put(
+        &mut self,
+        participant: i64,
+        scenario: usize,
+        mission: Mission,
+        clicks: usize,
+    ) {
+        // Bound memory on a long study: a mission is ~8 KB; 4096 open scenarios ~ 32 MB.
+        if self.map.len() >= 4096 {
+            self.map.clear();
+        }
+        self.map.insert((participant, scenario), (mission, clicks));
+    }
+
+    pub(crate) fn clear(&mut self) {
+        self.map.clear();
+    }
+}
 
 /// Longest participant code, in characters.
 pub const MAX_CODE_CHARS: usize = 64;
@@ -294,22 +342,16 @@ pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result
 }
 
 /// Creates the participant `req.code`, or resumes them (their stored name is kept).
-pub fn join(
-    cfg: &StudyConfig,
-    conn: &mut Connection,
-    req: &JoinRequest,
-    now: i64,
-) -> Result<State> {
+pub fn join(cfg: &StudyConfig, conn: &Connection, req: &JoinRequest, now: i64) -> Result<State> {
     check_code(&req.code)?;
     let name = req.name.as_deref().map(str::trim).filter(|n| !n.is_empty());
     if let Some(n) = name {
         check_text("the name", n, MAX_NAME_CHARS)?;
     }
-    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
-    let p = match store::participant_by_code(&tx, &req.code)? {
+    let p = match store::participant_by_code(conn, &req.code)? {
         Some(p) => p,
         None => {
-            let ordinal = store::participant_count(&tx)?;
+            let ordinal = store::participant_count(conn)?;
             let row = ParticipantRow {
                 id: 0,
                 code: req.code.clone(),
@@ -323,12 +365,10 @@ pub fn join(
                 step: 0,
                 done_ms: None,
             };
-            store::insert_participant(&tx, &row)?
+            store::insert_participant(conn, &row)?
         }
     };
-    let s = state(cfg, &tx, &p)?;
-    tx.commit()?;
-    Ok(s)
+    state(cfg, conn, &p)
 }
 
 /// The state of participant `code`.
@@ -360,16 +400,17 @@ fn not_open(p: &ParticipantRow, flow: &[usize], scenario: usize) -> StudyError {
     }
 }
 
-/// Applies a click (once: a retried identical click gets the stored answer).
+/// Applies a click (once: a retried identical click gets the stored answer). Run it in a
+/// transaction (the server's writer does); `missions` saves replaying the stored clicks.
 pub fn click(
     cfg: &StudyConfig,
-    conn: &mut Connection,
+    conn: &Connection,
+    missions: &mut Missions,
     code: &str,
     req: &ClickRequest,
     now: i64,
 ) -> Result<ClickAnswer> {
-    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
-    let p = participant(&tx, code)?;
+    let p = participant(conn, code)?;
     let flow = p.flow();
     if !flow.contains(&req.scenario) {
         return Err(StudyError::NotFound(format!(
@@ -377,8 +418,9 @@ pub fn click(
             req.scenario
         )));
     }
-    let clicks = store::clicks_of(&tx, p.id, Some(req.scenario))?;
-    if req.seq >= 1 && req.seq <= clicks.len() {
+    let made = store::click_count(conn, p.id, req.scenario)?;
+    if req.seq >= 1 && req.seq <= made {
+        let clicks = store::clicks_of(conn, p.id, Some(req.scenario))?;
         let stored = &clicks[req.seq - 1];
         let same = i64::try_from(stored.cell.col) == Ok(req.col)
             && i64::try_from(stored.cell.row) == Ok(req.row);
@@ -389,7 +431,7 @@ pub fn click(
                 req.scenario,
                 stored.cell.col,
                 stored.cell.row,
-                clicks.len() + 1
+                made + 1
             )));
         }
         let m = replay_current(cfg, &p, req.scenario, &clicks[..req.seq])?;
@@ -398,15 +440,45 @@ pub fn click(
     if p.done_ms.is_some() || flow.get(p.step) != Some(&req.scenario) {
         return Err(not_open(&p, &flow, req.scenario));
     }
-    if req.seq != clicks.len() + 1 {
+    if req.seq != made + 1 {
         return Err(conflict(format!(
             "click number {} is out of order: the next click of scenario {} is {}",
             req.seq,
             req.scenario,
-            clicks.len() + 1
+            made + 1
         )));
     }
-    let mut m = replay_current(cfg, &p, req.scenario, &clicks)?;
+    let mut m = match missions.take(p.id, req.scenario, made) {
+        Some(m) => m,
+        None => {
+            let clicks = store::clicks_of(conn, p.id, Some(req.scenario))?;
+            replay_current(cfg, &p, req.scenario, &clicks)?
+        }
+    };
+    let (cell, r) = match apply(&mut m, req) {
+        Ok(x) => x,
+        Err(e) => {
+            // A refused click changes nothing, so the mission stays valid.
+            missions.put(p.id, req.scenario, m, made);
+            return Err(e);
+        }
+    };
+    let revealed: Vec<CellValue> = r.samples.iter().map(|&s| s.into()).collect();
+    let row = ClickRow {
+        scenario: req.scenario,
+        seq: req.seq,
+        cell,
+        t_ms: now,
+        revealed,
+    };
+    store::insert_click(conn, p.id, &row)?;
+    let ans = answer(req.seq, row.revealed, &m);
+    missions.put(p.id, req.scenario, m, made + 1);
+    Ok(ans)
+}
+
+/// The click `req` applied to `m`, or why not (then `m` is unchanged).
+fn apply(m: &mut Mission, req: &ClickRequest) -> Result<(Cell, Reveal)> {
     let grid = *m.grid();
     let cell = grid.checked_cell(req.col, req.row).ok_or_else(|| {
         bad(format!(
@@ -423,30 +495,19 @@ pub fn click(
         ));
     }
     let r = m.tell(cell).map_err(|e| conflict(e.to_string()))?;
-    let revealed: Vec<CellValue> = r.samples.iter().map(|&s| s.into()).collect();
-    let row = ClickRow {
-        scenario: req.scenario,
-        seq: req.seq,
-        cell,
-        t_ms: now,
-        revealed: revealed.clone(),
-    };
-    store::insert_click(&tx, p.id, &row)?;
-    tx.commit()?;
-    Ok(answer(req.seq, revealed, &m))
+    Ok((cell, r))
 }
 
 /// Ends the current scenario (allowed at any time) and moves on; finishing one already
 /// finished answers the current state, so a retried request is harmless.
 pub fn finish(
     cfg: &StudyConfig,
-    conn: &mut Connection,
+    conn: &Connection,
     code: &str,
     req: &FinishRequest,
     now: i64,
 ) -> Result<State> {
-    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
-    let mut p = participant(&tx, code)?;
+    let mut p = participant(conn, code)?;
     let flow = p.flow();
     let Some(at) = flow.iter().position(|&s| s == req.scenario) else {
         return Err(StudyError::NotFound(format!(
@@ -455,23 +516,21 @@ pub fn finish(
         )));
     };
     if at < p.step {
-        return state(cfg, &tx, &p);
+        return state(cfg, conn, &p);
     }
     if at > p.step {
         return Err(not_open(&p, &flow, req.scenario));
     }
-    store::insert_finish(&tx, p.id, req.scenario, now)?;
+    store::insert_finish(conn, p.id, req.scenario, now)?;
     p.step += 1;
-    store::set_step(&tx, p.id, p.step)?;
-    let s = state(cfg, &tx, &p)?;
-    tx.commit()?;
-    Ok(s)
+    store::set_step(conn, p.id, p.step)?;
+    state(cfg, conn, &p)
 }
 
 /// Stores the survey answers (once; the same answers again answer the final state).
 pub fn survey(
     cfg: &StudyConfig,
-    conn: &mut Connection,
+    conn: &Connection,
     code: &str,
     req: &SurveyRequest,
     now: i64,
@@ -491,15 +550,14 @@ pub fn survey(
             strategies.push(s.clone());
         }
     }
-    let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
-    let p = participant(&tx, code)?;
-    if let Some(old) = store::survey_of(&tx, p.id)? {
+    let p = participant(conn, code)?;
+    if let Some(old) = store::survey_of(conn, p.id)? {
         let same = old.strategy == req.strategy
             && old.changed == req.changed
             && old.strategies == strategies
             && old.other == req.other;
         if same {
-            return state(cfg, &tx, &p);
+            return state(cfg, conn, &p);
         }
         return Err(conflict("the survey was already submitted"));
     }
@@ -513,9 +571,7 @@ pub fn survey(
         other: req.other.clone(),
         t_ms: now,
     };
-    store::insert_survey(&tx, p.id, &row)?;
-    let p = participant(&tx, code)?;
-    let s = state(cfg, &tx, &p)?;
-    tx.commit()?;
-    Ok(s)
+    store::insert_survey(conn, p.id, &row)?;
+    let p = participant(conn, code)?;
+    state(cfg, conn, &p)
 }

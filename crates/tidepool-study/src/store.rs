@@ -1,6 +1,6 @@
 //! The SQLite store: participants, every click with its time and what it revealed, scenario
-//! ends and survey answers. Parameterised SQL only; one connection behind a mutex, because a
-//! click is a few microseconds of work and serialising them keeps every transaction simple.
+//! ends and survey answers. Parameterised SQL only; one connection behind a mutex, used by the
+//! server's writer thread (which batches clicks into shared commits) and by exports.
 
 use std::path::Path;
 use std::sync::{Mutex, MutexGuard};
@@ -296,7 +296,10 @@ fn participant_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ParticipantRow> {
 /// The participant with `code`, if any.
 pub(crate) fn participant_by_code(conn: &Connection, code: &str) -> Result<Option<ParticipantRow>> {
     let sql = format!("SELECT {PARTICIPANT_COLUMNS} FROM participants WHERE code = ?1");
-    Ok(conn.query_row(&sql, [code], participant_row).optional()?)
+    Ok(conn
+        .prepare_cached(&sql)?
+        .query_row([code], participant_row)
+        .optional()?)
 }
 
 pub(crate) fn all_participants(conn: &Connection) -> Result<Vec<ParticipantRow>> {
@@ -348,7 +351,7 @@ pub(crate) fn clicks_of(
     participant: i64,
     scenario: Option<usize>,
 ) -> Result<Vec<ClickRow>> {
-    let mut st = conn.prepare(
+    let mut st = conn.prepare_cached(
         "SELECT scenario, seq, col, row, t_ms, revealed FROM clicks \
          WHERE participant_id = ?1 AND (?2 IS NULL OR scenario = ?2) ORDER BY scenario, seq",
     )?;
@@ -364,22 +367,31 @@ pub(crate) fn clicks_of(
     Ok(rows.collect::<rusqlite::Result<_>>()?)
 }
 
+/// Number of stored clicks of a participant on one scenario.
+pub(crate) fn click_count(conn: &Connection, participant: i64, scenario: usize) -> Result<usize> {
+    let mut st = conn.prepare_cached(
+        "SELECT COUNT(*) FROM clicks WHERE participant_id = ?1 AND scenario = ?2",
+    )?;
+    let n: i64 = st.query_row(params![participant, scenario as i64], |r| r.get(0))?;
+    Ok(n as usize)
+}
+
 pub(crate) fn insert_click(conn: &Connection, participant: i64, c: &ClickRow) -> Result<()> {
     let revealed =
         serde_json::to_string(&c.revealed).map_err(|e| StudyError::Integrity(e.to_string()))?;
-    conn.execute(
+    conn.prepare_cached(
         "INSERT INTO clicks (participant_id, scenario, seq, col, row, t_ms, revealed) \
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
-        params![
-            participant,
-            c.scenario as i64,
-            c.seq as i64,
-            c.cell.col as i64,
-            c.cell.row as i64,
-            c.t_ms,
-            revealed
-        ],
-    )?;
+    )?
+    .execute(params![
+        participant,
+        c.scenario as i64,
+        c.seq as i64,
+        c.cell.col as i64,
+        c.cell.row as i64,
+        c.t_ms,
+        revealed
+    ])?;
     Ok(())
 }
 

@@ -652,3 +652,93 @@ async fn practice_comes_first_and_counterbalanced_orders_are_recorded() {
         .collect();
     assert_eq!(orders, vec![vec![1, 2, 4, 3], vec![2, 3, 1, 4]]);
 }
+
+async fn send(app: &Router, method: &str, uri: &str, body: Value) -> (StatusCode, Value) {
+    let req = Request::builder()
+        .method(method)
+        .uri(uri)
+        .header("content-type", "application/json")
+        .body(Body::from(body.to_string()))
+        .unwrap();
+    let resp = app.clone().oneshot(req).await.unwrap();
+    let status = resp.status();
+    let bytes = resp.into_body().collect().await.unwrap().to_bytes();
+    (status, serde_json::from_slice(&bytes).unwrap())
+}
+
+/// Many participants at once share the writer's transactions (group commit), with refused
+/// and retried clicks mixed into the same batches: every answer still equals the test's own
+/// mission, a refused click leaves its batch-mates stored, and nothing is lost or doubled.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn concurrent_participants_with_refusals_in_the_same_batches() {
+    use rand::{Rng as _, SeedableRng};
+    let state = AppState::new(config(2), Store::open_in_memory().unwrap()).unwrap();
+    let router = app(state.clone());
+    let tasks: Vec<_> = (0..24)
+        .map(|i| {
+            let router = router.clone();
+            tokio::spawn(async move {
+                let code = format!("c{i:02}");
+                let (st, s) =
+                    send(&router, "POST", "/api/participants", json!({"code": code})).await;
+                assert_eq!(st, StatusCode::OK, "{s}");
+                let uri = clicks_uri(&code);
+                let mut rng = tidepool_core::rng::Rng::seed_from_u64(i);
+                let mut m = mission(1);
+                let mut seq = 1;
+                while m.budget_left() > 0 {
+                    let cell = Cell::new(rng.random_range(0..41), rng.random_range(0..21));
+                    // A refused click (off the grid, or out of order) just before the real one.
+                    let bad = if seq % 2 == 0 {
+                        click(1, seq, 41, 0)
+                    } else {
+                        click(1, seq + 1, 0, 0)
+                    };
+                    let (st, e) = send(&router, "POST", &uri, bad).await;
+                    assert!(st.is_client_error(), "{code} seq {seq}: {st} {e}");
+                    let expected = m.tell(cell).unwrap();
+                    let body = click(1, seq, cell.col as i64, cell.row as i64);
+                    let (st, a) = send(&router, "POST", &uri, body.clone()).await;
+                    assert_eq!(st, StatusCode::OK, "{code} seq {seq}: {a}");
+                    assert_eq!(
+                        a["revealed"].as_array().unwrap().len(),
+                        expected.samples.len()
+                    );
+                    assert_eq!(a["budget_left"], m.budget_left(), "{code} seq {seq}");
+                    if seq % 5 == 0 {
+                        // A retry of the same click is answered from the store, not applied again.
+                        let (st, again) = send(&router, "POST", &uri, body).await;
+                        assert_eq!(st, StatusCode::OK);
+                        assert_eq!(again, a, "{code}: retried click {seq}");
+                    }
+                    seq += 1;
+                }
+                (code, m)
+            })
+        })
+        .collect();
+    for t in tasks {
+        let (code, m) = t.await.unwrap();
+        let (st, s) = send(
+            &router,
+            "GET",
+            &format!("/api/participants/{code}"),
+            Value::Null,
+        )
+        .await;
+        assert_eq!(st, StatusCode::OK);
+        assert_eq!(s["scenario"], expected_scenario(1, &m), "{code}");
+        let p = state
+            .store()
+            .participants()
+            .unwrap()
+            .into_iter()
+            .find(|p| p.code == code)
+            .unwrap();
+        assert_eq!(
+            state.store().clicks(p.id).unwrap().len(),
+            m.waypoints().len(),
+            "{code}"
+        );
+    }
+}

@@ -1,13 +1,18 @@
 //! `tidepool loadtest`: N simulated participants clicking as fast as they can against a
-//! running `tidepool serve` on loopback; click latency percentiles, then a count of the
+//! running `tidepool serve` on loopback over keep-alive connections (as browsers hold them);
+//! click latency percentiles, then a count of the
 //! clicks in the study database (none lost, none doubled).
 
-use std::io::{Read, Write};
-use std::net::{SocketAddr, TcpStream};
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+use http_body_util::{BodyExt, Full};
+use hyper::body::Bytes;
+use hyper::{Method, Request};
+use hyper_util::client::legacy::connect::HttpConnector;
+use hyper_util::rt::TokioExecutor;
 use rand::{Rng as _, SeedableRng};
 use serde_json::Value;
 use tidepool_study::Store;
@@ -32,45 +37,54 @@ pub struct Args {
     seed: u64,
 }
 
-/// One request with `Connection: close`: status and body.
-fn request(addr: SocketAddr, method: &str, path: &str, body: &str) -> Result<(u16, Value)> {
-    let mut s = TcpStream::connect_timeout(&addr, Duration::from_secs(5))
-        .with_context(|| format!("connecting to {addr}"))?;
-    s.set_read_timeout(Some(Duration::from_secs(30)))?;
-    write!(
-        s,
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\n\
-         Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
-        body.len()
-    )?;
-    let mut resp = String::new();
-    s.read_to_string(&mut resp)?;
-    let status = resp
-        .split(' ')
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(0);
-    let text = resp.split_once("\r\n\r\n").map(|x| x.1).unwrap_or("");
-    Ok((status, serde_json::from_str(text).unwrap_or(Value::Null)))
+type Client = hyper_util::client::legacy::Client<HttpConnector, Full<Bytes>>;
+
+/// One request on a pooled keep-alive connection, as a browser sends them: status and body.
+async fn request(
+    client: &Client,
+    addr: SocketAddr,
+    method: Method,
+    path: &str,
+    body: String,
+) -> Result<(u16, Value)> {
+    let req = Request::builder()
+        .method(method)
+        .uri(format!("http://{addr}{path}"))
+        .header("content-type", "application/json")
+        .body(Full::new(Bytes::from(body)))?;
+    let resp = tokio::time::timeout(Duration::from_secs(30), client.request(req))
+        .await
+        .with_context(|| format!("{path}: no answer within 30 s"))?
+        .with_context(|| format!("requesting {path} from {addr}"))?;
+    let status = resp.status().as_u16();
+    let bytes = resp.into_body().collect().await?.to_bytes();
+    Ok((
+        status,
+        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
+    ))
 }
 
-/// One simulated participant: the latencies of its clicks and how many it made.
-fn participant(
+/// One simulated participant: the latencies of its clicks, ms.
+async fn participant(
+    client: Client,
     addr: SocketAddr,
-    code: &str,
+    code: String,
     scenarios: usize,
     seed: u64,
-) -> Result<(Vec<f64>, usize)> {
+) -> Result<Vec<f64>> {
     let mut rng = tidepool_core::rng::Rng::seed_from_u64(seed);
     let (st, mut state) = request(
+        &client,
         addr,
-        "POST",
+        Method::POST,
         "/api/participants",
-        &format!(r#"{{"code":"{code}"}}"#),
-    )?;
+        format!(r#"{{"code":"{code}"}}"#),
+    )
+    .await?;
     if st != 200 {
         bail!("{code}: join answered {st}: {state}");
     }
+    let clicks_path = format!("/api/participants/{code}/clicks");
     let mut lat = Vec::new();
     for _ in 0..scenarios {
         let sc = &state["scenario"];
@@ -84,12 +98,7 @@ fn participant(
             let (c, r) = (rng.random_range(0..cols), rng.random_range(0..rows));
             let body = format!(r#"{{"scenario":{id},"seq":{seq},"col":{c},"row":{r}}}"#);
             let t = Instant::now();
-            let (st, ans) = request(
-                addr,
-                "POST",
-                &format!("/api/participants/{code}/clicks"),
-                &body,
-            )?;
+            let (st, ans) = request(&client, addr, Method::POST, &clicks_path, body).await?;
             lat.push(t.elapsed().as_secs_f64() * 1e3);
             if st != 200 {
                 bail!("{code}: click {seq} answered {st}: {ans}");
@@ -100,11 +109,13 @@ fn participant(
             }
         }
         let (st, next) = request(
+            &client,
             addr,
-            "POST",
+            Method::POST,
             &format!("/api/participants/{code}/finish"),
-            &format!(r#"{{"scenario":{id}}}"#),
-        )?;
+            format!(r#"{{"scenario":{id}}}"#),
+        )
+        .await?;
         if st != 200 {
             bail!("{code}: finish answered {st}: {next}");
         }
@@ -113,8 +124,7 @@ fn participant(
             break;
         }
     }
-    let n = lat.len();
-    Ok((lat, n))
+    Ok(lat)
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -130,26 +140,35 @@ pub fn run(a: Args) -> Result<()> {
         "loadtest: {} participants x {} scenarios against {}",
         a.participants, a.scenarios, a.addr
     );
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")?;
     let t0 = Instant::now();
-    let handles: Vec<_> = (0..a.participants)
-        .map(|i| {
-            let code = format!("{tag}-{i:03}");
-            let (addr, n, seed) = (
-                a.addr,
-                a.scenarios,
-                a.seed.wrapping_mul(1000).wrapping_add(i as u64),
-            );
-            std::thread::spawn(move || participant(addr, &code, n, seed).map(|r| (code, r)))
-        })
-        .collect();
+    let results = rt.block_on(async {
+        let client: Client = hyper_util::client::legacy::Client::builder(TokioExecutor::new())
+            .pool_max_idle_per_host(a.participants)
+            .build_http();
+        let tasks: Vec<_> = (0..a.participants)
+            .map(|i| {
+                let code = format!("{tag}-{i:03}");
+                let seed = a.seed.wrapping_mul(1000).wrapping_add(i as u64);
+                let task = participant(client.clone(), a.addr, code.clone(), a.scenarios, seed);
+                (code, tokio::spawn(task))
+            })
+            .collect();
+        let mut out = Vec::new();
+        for (code, t) in tasks {
+            let lat = t.await.context("a participant task panicked")??;
+            out.push((code, lat));
+        }
+        anyhow::Ok(out)
+    })?;
     let mut all = Vec::new();
     let mut made = Vec::new();
-    for h in handles {
-        let (code, (lat, n)) = h
-            .join()
-            .map_err(|_| anyhow::anyhow!("a participant thread panicked"))??;
+    for (code, lat) in results {
+        made.push((code, lat.len()));
         all.extend(lat);
-        made.push((code, n));
     }
     let wall = t0.elapsed().as_secs_f64();
     all.sort_by(f64::total_cmp);
