@@ -57,3 +57,39 @@ pub struct RunRecord {
     /// One record per waypoint.
     pub steps: Vec<StepRecord>,
 }
+
+/// A participant's survey answers: the paper's two questions and the strategies ticked.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct SurveyAnswers {
+    /// "What was your strategy?"
+    pub strategy: String,
+    /// "Did your strategy change over the scenarios, and how?"
+    pub changed: String,
+    /// Ticked strategies from the fixed list (`coverage`, `maxima`, `boundaries`, `other`).
+    pub strategies: Vec<String>,
+    /// Free text for "other".
+    pub other: String,
+}
+
+/// One participant of a study, a person or a scripted agent: the facts the report needs
+/// beside their runs (the order they met the scenarios in, and their survey).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ParticipantRecord {
+    /// Participant code; equals `who` in their run records.
+    pub code: String,
+    /// Human or agent.
+    pub kind: RunKind,
+    /// Their folder in an export (run records `<folder>/scenario_NN_run.json`).
+    pub folder: String,
+    /// Scenario ids in the order they played them (practice excluded).
+    pub order: Vec<usize>,
+    /// How the order was chosen: `fixed`, `random`, `counterbalanced`, or an agent's rule.
+    pub order_kind: String,
+    /// For an agent, the strategy it follows (its planner name); `None` for people.
+    pub strategy: Option<String>,
+    /// Survey answers, when given (agents answer with their own strategy).
+    pub survey: Option<SurveyAnswers>,
+}
+
+/// The participants file of an export or an agent study.
+pub const PARTICIPANTS_FILE: &str = "participants.json";

@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use tidepool_core::io::write_samples_csv;
-use tidepool_core::record::{RunKind, RunRecord, StepRecord};
+use tidepool_core::record::{
+    PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord, StepRecord, SurveyAnswers,
+};
 use tidepool_core::{Field, Sample};
 
 use crate::config::{PRACTICE_ID, StudyScenario};
@@ -42,6 +44,26 @@ pub struct ParticipantExport {
     pub survey: Option<SurveyRow>,
     /// One run per scenario they started (practice excluded), in their order.
     pub runs: Vec<RunRecord>,
+}
+
+impl ParticipantExport {
+    /// The participant as the report reads them: code, folder, order and survey.
+    pub fn record(&self) -> ParticipantRecord {
+        ParticipantRecord {
+            code: self.participant.code.clone(),
+            kind: RunKind::Human,
+            folder: self.folder.clone(),
+            order: self.participant.order.clone(),
+            order_kind: self.participant.order_kind.clone(),
+            strategy: None,
+            survey: self.survey.as_ref().map(|s| SurveyAnswers {
+                strategy: s.strategy.clone(),
+                changed: s.changed.clone(),
+                strategies: s.strategies.clone(),
+                other: s.other.clone(),
+            }),
+        }
+    }
 }
 
 /// A folder name for `code`: the code itself when it is plainly safe, else a cleaned form
@@ -291,7 +313,7 @@ fn mkdir(path: &Path) -> Result<PathBuf> {
 
 /// Writes the export into `out_dir`: `<code>/scenario_NN_samples.csv` and
 /// `<code>/scenario_NN_run.json` per run, and `clicks.csv`, `clicks.json`, `survey.csv`,
-/// `survey.json` and `participants.json` at the top.
+/// `survey.json` and `participants.json` (a list of [`ParticipantRecord`]) at the top.
 pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Result<ExportSummary> {
     let all = gather(store, scenarios)?;
     mkdir(out_dir)?;
@@ -323,8 +345,8 @@ pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Res
     )?;
     write(&out_dir.join("survey.csv"), &survey_csv(&all)?)?;
     write(&out_dir.join("survey.json"), &json(&survey_rows(&all))?)?;
-    let participants: Vec<_> = all.iter().map(|p| (&p.participant, &p.folder)).collect();
-    write(&out_dir.join("participants.json"), &json(&participants)?)?;
+    let participants: Vec<ParticipantRecord> = all.iter().map(ParticipantExport::record).collect();
+    write(&out_dir.join(PARTICIPANTS_FILE), &json(&participants)?)?;
     Ok(ExportSummary {
         participants: all.len(),
         runs,
@@ -472,6 +494,18 @@ mod tests {
             serde_json::from_str(&std::fs::read_to_string(out.join("survey.json")).unwrap())
                 .unwrap();
         assert_eq!(sj[0]["strategies"], "maxima;coverage");
+        let roster: Vec<ParticipantRecord> = serde_json::from_str(
+            &std::fs::read_to_string(out.join(PARTICIPANTS_FILE)).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(roster.len(), 1);
+        assert_eq!(
+            (roster[0].code.as_str(), roster[0].folder.as_str(), roster[0].kind),
+            ("../P7", "___P7-p1", RunKind::Human)
+        );
+        assert_eq!(roster[0].order, [1, 2]);
+        let survey = roster[0].survey.as_ref().unwrap();
+        assert_eq!(survey.strategies, ["maxima", "coverage"]);
         // Fields other than those the participant saw are refused, not silently re-scored.
         let mut other = cfg.scenarios.clone();
         other.swap(0, 1);
