@@ -129,7 +129,7 @@ pub fn table1_text(rows: &[Table1Row]) -> String {
     let _ = writeln!(
         out,
         "{:<8} {:<14} {:<24} {:<24} {:<24} {:>6}",
-        "model", "method", "all fields", "GP fields (1-6)", "GMM fields (7-12)", "paper"
+        "model", "method", "all fields", "GP fields", "GMM fields", "paper"
     );
     for (rec, m) in &keys {
         let paper = paper_value(rec, m)

@@ -494,13 +494,16 @@ mod tests {
             serde_json::from_str(&std::fs::read_to_string(out.join("survey.json")).unwrap())
                 .unwrap();
         assert_eq!(sj[0]["strategies"], "maxima;coverage");
-        let roster: Vec<ParticipantRecord> = serde_json::from_str(
-            &std::fs::read_to_string(out.join(PARTICIPANTS_FILE)).unwrap(),
-        )
-        .unwrap();
+        let roster: Vec<ParticipantRecord> =
+            serde_json::from_str(&std::fs::read_to_string(out.join(PARTICIPANTS_FILE)).unwrap())
+                .unwrap();
         assert_eq!(roster.len(), 1);
         assert_eq!(
-            (roster[0].code.as_str(), roster[0].folder.as_str(), roster[0].kind),
+            (
+                roster[0].code.as_str(),
+                roster[0].folder.as_str(),
+                roster[0].kind
+            ),
             ("../P7", "___P7-p1", RunKind::Human)
         );
         assert_eq!(roster[0].order, [1, 2]);

@@ -78,7 +78,7 @@ pub fn reproduce_figures(
     }
 
     let rows = over_time(scores);
-    for (family, label) in [("GP", "GP fields (1-6)"), ("GMM", "GMM fields (7-12)")] {
+    for (family, label) in [("GP", "GP fields"), ("GMM", "GMM fields")] {
         let mut series: Vec<MethodSeries> = Vec::new();
         for r in rows.iter().filter(|r| r.family == family) {
             let st = StepStats {

@@ -288,6 +288,7 @@ fn bad_arguments_are_errors_not_panics() {
         &["reproduce", "--coords", "deg,deg", "--no-figures"],
         &["reproduce", "--mixture-sd", "30,8", "--no-figures"],
         &["reproduce", "--mixture-sd", "8", "--no-figures"],
+        &["reproduce", "--scenarios", "0", "--no-figures"],
         &["simulate", "--mean-scale", "weird"],
     ] {
         let out = tidepool(args);
@@ -329,4 +330,42 @@ fn reproduce_is_identical_at_any_thread_count() {
             "{f} differs"
         );
     }
+}
+
+#[test]
+fn reproduce_runs_n_fresh_scenarios_per_family() {
+    let d = tmp("many");
+    let out = ok(&[
+        "reproduce",
+        "--scenarios",
+        "3",
+        "--no-figures",
+        "--planners",
+        "random,lawnmower",
+        "--out",
+        s(&d),
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let random = text
+        .lines()
+        .find(|l| l.starts_with("gp") && l.contains("random"))
+        .unwrap_or_else(|| panic!("no GP random row in\n{text}"));
+    assert!(random.contains("n=6") && random.matches("n=3").count() == 2, "{random}");
+    let manifest: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(d.join("scenarios/manifest.json")).unwrap())
+            .unwrap();
+    let families: Vec<&str> = manifest["scenarios"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["family"].as_str().unwrap())
+        .collect();
+    assert_eq!(families, ["gp", "gp", "gp", "mixture", "mixture", "mixture"]);
+    // The first three fields are the paper set's first three: ids draw their own streams.
+    let paper = tmp("many-paper");
+    ok(&["scenarios", "--out", s(&paper)]);
+    assert_eq!(
+        fs::read(d.join("scenarios/scenario_02.csv")).unwrap(),
+        fs::read(paper.join("scenario_02.csv")).unwrap()
+    );
 }

@@ -75,8 +75,12 @@ pub struct MixtureOpts {
 }
 
 impl MixtureOpts {
-    /// The paper's 12 specs with these mixture parameters, validated.
-    pub fn specs(&self) -> Result<Vec<ScenarioSpec>> {
+    /// `per_family` GP specs then `per_family` mixture specs, with these mixture parameters,
+    /// validated (the paper: 6 and 6).
+    pub fn specs_per_family(&self, per_family: usize) -> Result<Vec<ScenarioSpec>> {
+        if per_family == 0 {
+            bail!("--scenarios must be at least 1 (scenarios per family)");
+        }
         for (name, len) in [
             ("--mixture-sd", self.mixture_sd.as_ref().map(Vec::len)),
             (
@@ -92,7 +96,17 @@ impl MixtureOpts {
                 bail!("{name} takes two numbers, MIN,MAX");
             }
         }
-        let mut specs = paper_specs();
+        let paper = paper_specs();
+        let of = |family: Family| {
+            paper
+                .iter()
+                .find(|s| s.family() == family)
+                .cloned()
+                .into_iter()
+                .cycle()
+                .take(per_family)
+        };
+        let mut specs: Vec<ScenarioSpec> = of(Family::Gp).chain(of(Family::Mixture)).collect();
         for spec in &mut specs {
             if let ScenarioSpec::Mixture(m) = spec {
                 if let Some(v) = &self.mixture_sd {
@@ -114,20 +128,34 @@ impl MixtureOpts {
     }
 }
 
+/// Scenarios per family in the paper (fields 1-6 GP draws, 7-12 mixtures).
+pub const PAPER_PER_FAMILY: usize = 6;
+
 /// The paper's 12 scenarios generated from `seed`, with `mix`'s mixture parameters.
 pub fn generate_scenarios(seed: u64, mix: &MixtureOpts) -> Result<Vec<LoadedScenario>> {
+    generate_scenario_set(seed, mix, PAPER_PER_FAMILY)
+}
+
+/// `per_family` GP fields (ids 1..=n) then `per_family` mixtures (n+1..=2n) from `seed`.
+pub fn generate_scenario_set(
+    seed: u64,
+    mix: &MixtureOpts,
+    per_family: usize,
+) -> Result<Vec<LoadedScenario>> {
     let grid = Grid::paper();
-    Ok(scenario::generate_scenarios(&mix.specs()?, seed, &grid)?
-        .into_iter()
-        .map(|s| LoadedScenario {
-            id: s.id,
-            family: s.spec.family(),
-            file: format!("scenario_{:02}.csv", s.id),
-            seed: Some(s.seed),
-            spec: Some(s.spec),
-            field: s.field,
-        })
-        .collect())
+    Ok(
+        scenario::generate_scenarios(&mix.specs_per_family(per_family)?, seed, &grid)?
+            .into_iter()
+            .map(|s| LoadedScenario {
+                id: s.id,
+                family: s.spec.family(),
+                file: format!("scenario_{:02}.csv", s.id),
+                seed: Some(s.seed),
+                spec: Some(s.spec),
+                field: s.field,
+            })
+            .collect(),
+    )
 }
 
 /// Writes the scenario fields in the original layout plus `manifest.json`.

@@ -12,8 +12,8 @@ use tidepool_eval::progress::Observer;
 use tidepool_eval::table::{SeedRow, per_seed, per_seed_text};
 
 use super::common::{
-    EvalArgs, LoadedScenario, MixtureOpts, PlannerArgs, VERSION, generate_scenarios, with_threads,
-    write_run, write_scenarios,
+    EvalArgs, LoadedScenario, MixtureOpts, PAPER_PER_FAMILY, PlannerArgs, VERSION,
+    generate_scenario_set, with_threads, write_run, write_scenarios,
 };
 use super::evaluate::write_results;
 use crate::RunOpts;
@@ -42,6 +42,9 @@ pub struct Args {
     no_figures: bool,
     #[command(flatten)]
     mixture: MixtureOpts,
+    /// Fresh scenarios per family (GP fields 1..=N, mixtures N+1..=2N); the paper has 6.
+    #[arg(long, value_name = "N", default_value_t = PAPER_PER_FAMILY)]
+    scenarios: usize,
 }
 
 /// One study: its scenarios, runs, scores and the seconds of each phase.
@@ -55,12 +58,13 @@ struct Study {
 fn study(
     seed: u64,
     mix: &MixtureOpts,
+    per_family: usize,
     cfg: &BatchConfig,
     eval: &EvalConfig,
     progress: &dyn Observer,
 ) -> Result<Study> {
     let t = Instant::now();
-    let scenarios = generate_scenarios(seed, mix)?;
+    let scenarios = generate_scenario_set(seed, mix, per_family)?;
     let t_scen = t.elapsed().as_secs_f64();
     let truths: Vec<Truth<'_>> = scenarios.iter().map(|s| s.truth()).collect();
     let cfg = BatchConfig {
@@ -114,7 +118,7 @@ pub fn run(a: Args) -> Result<()> {
     let studies = with_threads(a.run.threads, || -> Result<Vec<Study>> {
         seeds
             .iter()
-            .map(|&s| study(s, &a.mixture, &cfg, &eval, &bars))
+            .map(|&s| study(s, &a.mixture, a.scenarios, &cfg, &eval, &bars))
             .collect()
     })??;
     bars.finish();
@@ -162,7 +166,7 @@ pub fn run(a: Args) -> Result<()> {
         &out.join("manifest.json"),
         &json!({
             "tool": "tidepool", "version": VERSION, "command": std::env::args().collect::<Vec<_>>(),
-            "seeds": seeds, "scenario_specs": a.mixture.specs()?, "planners": cfg.planners, "planner": cfg.planner,
+            "seeds": seeds, "scenario_specs": a.mixture.specs_per_family(a.scenarios)?, "scenarios_per_family": a.scenarios, "planners": cfg.planners, "planner": cfg.planner,
             "mission": cfg.mission, "evaluation": eval,
             "seconds": {"per_seed_scenarios_missions_evaluation": seconds,
                         "compute_total": compute, "writing": t_write},
