@@ -5,4 +5,5 @@ pub mod batch;
 pub mod evaluation;
 pub mod plot;
 pub mod progress;
+pub mod stats;
 pub mod table;
