@@ -28,18 +28,7 @@ pub struct TokenQuery {
 
 /// Escapes text for HTML element content and quoted attribute values.
 pub fn escape_html(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&#39;"),
-            _ => out.push(c),
-        }
-    }
-    out
+    html_escape::encode_quoted_attribute(s).into_owned()
 }
 
 /// Percent-encodes everything but unreserved characters, for one path segment or query value.
@@ -348,7 +337,7 @@ mod tests {
     fn escaping_and_encoding_leave_nothing_active() {
         assert_eq!(
             escape_html("<script>x</script>&\"'"),
-            "&lt;script&gt;x&lt;/script&gt;&amp;&quot;&#39;"
+            "&lt;script&gt;x&lt;/script&gt;&amp;&quot;&#x27;"
         );
         assert_eq!(encode_component("a/b ?&=é"), "a%2Fb%20%3F%26%3D%C3%A9");
         assert!(same_secret(b"abc", b"abc"));

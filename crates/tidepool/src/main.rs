@@ -36,6 +36,8 @@ enum Command {
     Export(cmd::export::Args),
     /// Simulated participants clicking against a running server (loopback); latency, lost clicks.
     Loadtest(cmd::loadtest::Args),
+    /// The study report: the paper's figures and tables with tests and intervals, as HTML.
+    Report(cmd::report::Args),
 }
 
 /// Options shared by commands that run many missions.
@@ -63,6 +65,7 @@ fn main() {
         Command::Serve(a) => cmd::serve::run(a),
         Command::Export(a) => cmd::export::run(a),
         Command::Loadtest(a) => cmd::loadtest::run(a),
+        Command::Report(a) => cmd::report::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

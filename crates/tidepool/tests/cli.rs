@@ -350,7 +350,10 @@ fn reproduce_runs_n_fresh_scenarios_per_family() {
         .lines()
         .find(|l| l.starts_with("gp") && l.contains("random"))
         .unwrap_or_else(|| panic!("no GP random row in\n{text}"));
-    assert!(random.contains("n=6") && random.matches("n=3").count() == 2, "{random}");
+    assert!(
+        random.contains("n=6") && random.matches("n=3").count() == 2,
+        "{random}"
+    );
     let manifest: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(d.join("scenarios/manifest.json")).unwrap())
             .unwrap();
@@ -360,7 +363,10 @@ fn reproduce_runs_n_fresh_scenarios_per_family() {
         .iter()
         .map(|e| e["family"].as_str().unwrap())
         .collect();
-    assert_eq!(families, ["gp", "gp", "gp", "mixture", "mixture", "mixture"]);
+    assert_eq!(
+        families,
+        ["gp", "gp", "gp", "mixture", "mixture", "mixture"]
+    );
     // The first three fields are the paper set's first three: ids draw their own streams.
     let paper = tmp("many-paper");
     ok(&["scenarios", "--out", s(&paper)]);

@@ -77,11 +77,11 @@ const TITLE_H: u32 = 40;
 const MARKER: i32 = 5;
 
 /// Upper end of a y axis starting at 0 that leaves headroom above `max`.
-fn y_top(max: f64) -> f64 {
+pub(crate) fn y_top(max: f64) -> f64 {
     if max > 0.0 { max * 1.08 } else { 1.0 }
 }
 
-fn check_finite<'a>(
+pub(crate) fn check_finite<'a>(
     what: &str,
     mut values: impl Iterator<Item = &'a f64>,
 ) -> Result<(), PlotError> {
@@ -91,26 +91,69 @@ fn check_finite<'a>(
     }
 }
 
-/// Draws the legend: one row per method, its marker (and line) and name.
+/// How a legend row shows its series.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Glyph {
+    /// The series' marker.
+    Marker,
+    /// The marker on a line.
+    MarkerLine,
+    /// A filled box in the series' colour.
+    Swatch,
+}
+
+/// Draws a legend: one row per `(name, style index, glyph)`.
+pub(crate) fn draw_legend_rows<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    rows: &[(&str, usize, Glyph)],
+) -> DrawResult<DB> {
+    let font = ("sans-serif", 16).into_font();
+    for (i, &(name, style, glyph)) in rows.iter().enumerate() {
+        let y = 30 + 26 * i as i32;
+        let color = method_color(style);
+        match glyph {
+            Glyph::Swatch => {
+                area.draw(&Rectangle::new(
+                    [(12, y - 7), (32, y + 7)],
+                    color.mix(0.35).filled(),
+                ))?;
+                area.draw(&Rectangle::new(
+                    [(12, y - 7), (32, y + 7)],
+                    color.stroke_width(2),
+                ))?;
+            }
+            Glyph::MarkerLine | Glyph::Marker => {
+                if glyph == Glyph::MarkerLine {
+                    area.draw(&PathElement::new(
+                        vec![(6, y), (38, y)],
+                        color.stroke_width(2),
+                    ))?;
+                }
+                area.draw(&mark::<_, DB>((22, y), method_shape(style), MARKER, color))?;
+            }
+        }
+        area.draw(&Text::new(name.to_string(), (46, y - 8), font.clone()))?;
+    }
+    Ok(())
+}
+
+/// Draws the legend of methods numbered in order: marker (and line) and name.
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     names: &[&str],
     with_line: bool,
 ) -> DrawResult<DB> {
-    let font = ("sans-serif", 16).into_font();
-    for (i, name) in names.iter().enumerate() {
-        let y = 30 + 26 * i as i32;
-        let color = method_color(i);
-        if with_line {
-            area.draw(&PathElement::new(
-                vec![(6, y), (38, y)],
-                color.stroke_width(2),
-            ))?;
-        }
-        area.draw(&mark::<_, DB>((22, y), method_shape(i), MARKER, color))?;
-        area.draw(&Text::new(name.to_string(), (46, y - 8), font.clone()))?;
-    }
-    Ok(())
+    let glyph = if with_line {
+        Glyph::MarkerLine
+    } else {
+        Glyph::Marker
+    };
+    let rows: Vec<(&str, usize, Glyph)> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (*n, i, glyph))
+        .collect();
+    draw_legend_rows(area, &rows)
 }
 
 /// A drawing area of backend `DB`.
@@ -119,11 +162,16 @@ type Area<DB> = DrawingArea<DB, Shift>;
 type Framed<DB> =
     Result<(Area<DB>, Area<DB>), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
-/// The common layout of a chart: the title strip on top, the plot, the legend strip right.
-fn frame<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, title_text: &str) -> Framed<DB> {
+/// The common layout of a chart `width` pixels wide: the title strip on top, the plot,
+/// the legend strip right.
+pub(crate) fn frame<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title_text: &str,
+    width: u32,
+) -> Framed<DB> {
     let (title, body) = root.split_vertically(TITLE_H);
     title.titled(title_text, ("sans-serif", 22))?;
-    Ok(body.split_horizontally(SIZE.0 - LEGEND_W))
+    Ok(body.split_horizontally(width - LEGEND_W))
 }
 
 struct PointsPlot<'a> {
@@ -137,7 +185,7 @@ impl Figure for PointsPlot<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let (plot, legend) = frame(root, &self.labels.title)?;
+        let (plot, legend) = frame(root, &self.labels.title, SIZE.0)?;
         let all = || self.methods.iter().flat_map(|m| m.points.iter());
         let last_field = all().map(|p| p.0).max().unwrap_or(1).max(1);
         let top = y_top(all().map(|p| p.1).fold(0.0, f64::max));
@@ -208,7 +256,7 @@ impl Figure for SeriesPlot<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let (plot, legend) = frame(root, &self.labels.title)?;
+        let (plot, legend) = frame(root, &self.labels.title, SIZE.0)?;
         let all = || self.series.iter().flat_map(|s| s.steps.iter());
         let last = all().map(|s| s.samples).max().unwrap_or(1).max(1);
         let top = y_top(all().map(|s| s.max).fold(0.0, f64::max));

@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use tidepool_core::{Cell, Field};
 
@@ -51,6 +52,63 @@ const BAR_AREA_W: u32 = 112;
 /// Width of the colour bar's tick labels and title.
 const BAR_LABEL_W: u32 = 66;
 
+/// The cartesian chart of a map in metres.
+type MapChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Extent of a grid's squares in metres, `[x0, x1, y0, y1]`.
+fn extent(g: &tidepool_core::Grid) -> [f64; 4] {
+    let h = g.spacing_m / 2.0;
+    let x1 = (g.cols - 1) as f64 * g.spacing_m + h;
+    let y1 = (g.rows - 1) as f64 * g.spacing_m + h;
+    [-h, x1, -h, y1]
+}
+
+/// The cells in colour, then the path (black under white), the samples and the start,
+/// with line widths and markers scaled by `scale` (1 for a full-size map).
+fn draw_overlays<DB: DrawingBackend>(
+    chart: &mut MapChart<'_, DB>,
+    field: &Field,
+    fig: &FieldFigure,
+    scale: f64,
+) -> DrawResult<DB> {
+    let g = field.grid;
+    let h = g.spacing_m / 2.0;
+    let centre = |c: Cell| {
+        let [x, y] = g.xy_m(c);
+        (x, y)
+    };
+    let px = |v: f64| ((v * scale).round() as i32).max(1);
+    let (vmin, vmax) = (fig.vmin, fig.vmax);
+    chart.draw_series(g.cells().map(|c| {
+        let (x, y) = centre(c);
+        let color = viridis(field.at(c), vmin, vmax);
+        Rectangle::new([(x - h, y - h), (x + h, y + h)], color.filled())
+    }))?;
+    // One element per segment: plotters joins thick polylines with mitres, which turn
+    // into long spikes at the sharp turns people make.
+    let path: Vec<(f64, f64)> = fig.path.iter().map(|&c| centre(c)).collect();
+    for (color, width) in [(BLACK, px(5.0)), (WHITE, px(2.0))] {
+        chart.draw_series(
+            path.windows(2)
+                .filter(|w| w[0] != w[1])
+                .map(|w| PathElement::new(vec![w[0], w[1]], color.stroke_width(width as u32))),
+        )?;
+    }
+    chart.draw_series(fig.samples.iter().map(|&c| {
+        EmptyElement::at(centre(c))
+            + Circle::new((0, 0), px(3.0), BLACK.filled())
+            + Circle::new((0, 0), px(3.0), WHITE.stroke_width(1))
+    }))?;
+    if let Some(&start) = path.first() {
+        chart.draw_series(std::iter::once(
+            EmptyElement::at(start)
+                + Circle::new((0, 0), px(7.0), WHITE.filled())
+                + Circle::new((0, 0), px(7.0), BLACK.stroke_width(2)),
+        ))?;
+    }
+    Ok(())
+}
+
 struct FieldPlot<'a> {
     field: &'a Field,
     fig: &'a FieldFigure,
@@ -58,22 +116,8 @@ struct FieldPlot<'a> {
 }
 
 impl FieldPlot<'_> {
-    /// Extent of the cells' squares in metres, `[x0, x1, y0, y1]`.
-    fn extent(&self) -> [f64; 4] {
-        let g = self.field.grid;
-        let h = g.spacing_m / 2.0;
-        let x1 = (g.cols - 1) as f64 * g.spacing_m + h;
-        let y1 = (g.rows - 1) as f64 * g.spacing_m + h;
-        [-h, x1, -h, y1]
-    }
-
-    fn centre(&self, c: Cell) -> (f64, f64) {
-        let [x, y] = self.field.grid.xy_m(c);
-        (x, y)
-    }
-
     fn draw_map<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let [x0, x1, y0, y1] = self.extent();
+        let [x0, x1, y0, y1] = extent(&self.field.grid);
         let mut chart = ChartBuilder::on(area)
             .margin(MARGIN)
             .x_label_area_size(X_LABEL_H)
@@ -89,38 +133,7 @@ impl FieldPlot<'_> {
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 17))
             .draw()?;
-        let g = self.field.grid;
-        let h = g.spacing_m / 2.0;
-        let (vmin, vmax) = (self.fig.vmin, self.fig.vmax);
-        chart.draw_series(g.cells().map(|c| {
-            let (x, y) = self.centre(c);
-            let color = viridis(self.field.at(c), vmin, vmax);
-            Rectangle::new([(x - h, y - h), (x + h, y + h)], color.filled())
-        }))?;
-        let path: Vec<(f64, f64)> = self.fig.path.iter().map(|&c| self.centre(c)).collect();
-        if path.len() > 1 {
-            chart.draw_series(std::iter::once(PathElement::new(
-                path.clone(),
-                BLACK.stroke_width(5),
-            )))?;
-            chart.draw_series(std::iter::once(PathElement::new(
-                path.clone(),
-                WHITE.stroke_width(2),
-            )))?;
-        }
-        chart.draw_series(self.fig.samples.iter().map(|&c| {
-            EmptyElement::at(self.centre(c))
-                + Circle::new((0, 0), 3, BLACK.filled())
-                + Circle::new((0, 0), 3, WHITE.stroke_width(1))
-        }))?;
-        if let Some(&start) = path.first() {
-            chart.draw_series(std::iter::once(
-                EmptyElement::at(start)
-                    + Circle::new((0, 0), 7, WHITE.filled())
-                    + Circle::new((0, 0), 7, BLACK.stroke_width(2)),
-            ))?;
-        }
-        Ok(())
+        draw_overlays(&mut chart, self.field, self.fig, 1.0)
     }
 
     fn draw_bar<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
@@ -211,4 +224,102 @@ pub fn field_figure(field: &Field, fig: &FieldFigure, stem: &Path) -> Result<(),
         map_height,
     };
     write_both(&plot, stem)
+}
+
+/// One small map of a path: the field, the panel's title and what to draw.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathPanel<'a> {
+    /// The field under the path.
+    pub field: &'a Field,
+    /// Title above the panel (e.g. the participant and their RMSE).
+    pub title: String,
+    /// Waypoints in order, the start included.
+    pub path: Vec<Cell>,
+    /// Sampled cells.
+    pub samples: Vec<Cell>,
+}
+
+const PANEL_W: u32 = 300;
+const PANEL_TITLE_H: u32 = 22;
+
+struct Panels<'a> {
+    panels: &'a [PathPanel<'a>],
+    columns: usize,
+    title: &'a str,
+    panel_h: u32,
+}
+
+impl Figure for Panels<'_> {
+    fn size(&self) -> (u32, u32) {
+        let rows = self.panels.len().div_ceil(self.columns) as u32;
+        let cols = self.columns.min(self.panels.len()) as u32;
+        (
+            cols * (PANEL_W + MARGIN) + MARGIN,
+            TITLE_H + rows * (self.panel_h + PANEL_TITLE_H + MARGIN) + MARGIN,
+        )
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+        let (title, body) = root.split_vertically(TITLE_H);
+        title.titled(self.title, ("sans-serif", 20))?;
+        for (i, p) in self.panels.iter().enumerate() {
+            let [x0, x1, y0, y1] = extent(&p.field.grid);
+            let (r, c) = ((i / self.columns) as i32, (i % self.columns) as i32);
+            let left = MARGIN as i32 + c * (PANEL_W + MARGIN) as i32;
+            let top = r * (self.panel_h + PANEL_TITLE_H + MARGIN) as i32;
+            let area = body
+                .clone()
+                .shrink((left, top), (PANEL_W, self.panel_h + PANEL_TITLE_H));
+            let (head, map) = area.split_vertically(PANEL_TITLE_H);
+            head.draw(&Text::new(p.title.clone(), (2, 3), ("sans-serif", 14)))?;
+            let mut chart = ChartBuilder::on(&map).build_cartesian_2d(x0..x1, y0..y1)?;
+            let fig = FieldFigure {
+                path: p.path.clone(),
+                samples: p.samples.clone(),
+                ..FieldFigure::new("")
+            };
+            draw_overlays(&mut chart, p.field, &fig, 0.5)?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes `stem.svg` and `stem.png`: each panel's field with its path, `columns` panels
+/// per row (small multiples on the fixed 0..20 scale; all fields on one grid).
+pub fn path_panels(
+    panels: &[PathPanel<'_>],
+    columns: usize,
+    title: &str,
+    stem: &Path,
+) -> Result<(), PlotError> {
+    let Some(first) = panels.first() else {
+        return Err(PlotError::invalid("panels", "no panels"));
+    };
+    let g = first.field.grid;
+    if columns == 0 || g.is_empty() {
+        return Err(PlotError::invalid("panels", "no columns or no cells"));
+    }
+    if panels.iter().any(|p| p.field.grid != g) {
+        return Err(PlotError::invalid("panels", "fields on different grids"));
+    }
+    if let Some(c) = panels
+        .iter()
+        .flat_map(|p| p.path.iter().chain(&p.samples))
+        .find(|c| !g.contains(**c))
+    {
+        return Err(PlotError::invalid(
+            "path or samples",
+            format!("{c} is off the {}x{} grid", g.cols, g.rows),
+        ));
+    }
+    let panel_h = ((PANEL_W as f64) * g.rows as f64 / g.cols as f64).round() as u32;
+    write_both(
+        &Panels {
+            panels,
+            columns,
+            title,
+            panel_h,
+        },
+        stem,
+    )
 }

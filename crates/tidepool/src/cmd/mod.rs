@@ -5,6 +5,7 @@ pub mod evaluate;
 pub mod export;
 pub mod loadtest;
 pub mod reconstruct;
+pub mod report;
 pub mod reproduce;
 pub mod scenarios;
 pub mod serve;

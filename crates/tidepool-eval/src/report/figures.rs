@@ -1,0 +1,308 @@
+//! The report's figures, each written as SVG and PNG: Figs. 3-6 of the paper as boxplots,
+//! the learning effect, and the paths (best participant next to the best robot, and every
+//! participant on every field).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use tidepool_core::Field;
+use tidepool_core::record::RunRecord;
+
+use super::analysis::{Group, LearningPoint, Scored, population_label, rmse_of};
+use crate::evaluation::Truth;
+use crate::plot::{
+    BoxSeries, ChartLabels, Entry, FieldPoints, PathPanel, PlotError, grouped_boxplot, path_panels,
+    points_by_field,
+};
+use crate::stats::box_stats;
+
+/// One written figure: its file stem (relative to the report folder) and caption.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Written {
+    /// Path of the figure without extension, relative to the report folder.
+    pub stem: PathBuf,
+    /// What it shows, for the HTML caption.
+    pub caption: String,
+}
+
+const RMSE_LABEL: &str = "RMSE (true, ug/L)";
+
+/// Figs. 3 and 4: per field, the participants' RMSE as boxes and each robot as a point.
+pub fn per_field_boxes(
+    s: &Scored,
+    key: &str,
+    name: &str,
+    out: &Path,
+    stem: &str,
+) -> Result<Option<Written>, PlotError> {
+    let fields = s.fields();
+    let categories: Vec<String> = fields.iter().map(|(f, _)| f.to_string()).collect();
+    let mut series = Vec::new();
+    for g in &s.order {
+        let mut entries = Vec::new();
+        for (c, (field, _)) in fields.iter().enumerate() {
+            let v: Vec<f64> = (0..s.runs.len())
+                .filter(|&i| &s.groups[i] == g && s.runs[i].scenario == *field)
+                .filter_map(|i| rmse_of(&s.runs[i], key))
+                .collect();
+            let entry = match g {
+                Group::Robot(_) => crate::stats::mean(&v).map(Entry::Point),
+                _ => box_stats(&v).map(Entry::Box),
+            };
+            if let Some(e) = entry {
+                entries.push((c, e));
+            }
+        }
+        if !entries.is_empty() {
+            series.push(BoxSeries {
+                name: legend(g),
+                style: s.style(g),
+                entries,
+            });
+        }
+    }
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let who = population_label(s.population);
+    let labels = ChartLabels {
+        title: format!("RMSE per field, {name} reconstruction: {who} (boxes), robots (points)"),
+        x_label: "field".into(),
+        y_label: RMSE_LABEL.into(),
+    };
+    grouped_boxplot(&categories, &series, &labels, &out.join(stem))?;
+    Ok(Some(Written {
+        stem: PathBuf::from(stem),
+        caption: format!(
+            "Per field, the {who}' RMSE with {name} reconstruction (box: quartiles and median, \
+             whiskers 1.5 IQR) and each robot planner's RMSE (marker)."
+        ),
+    }))
+}
+
+fn legend(g: &Group) -> String {
+    match g {
+        Group::Human => "humans".into(),
+        Group::Agent(a) => format!("agent {a} (scripted)"),
+        Group::Robot(p) => format!("robot {p}"),
+    }
+}
+
+/// Figs. 5 and 6: GP-model RMSE after 20, 40, ..., 190 samples as boxes per group, for
+/// the fields of one family.
+pub fn over_time_boxes(
+    s: &Scored,
+    family: &str,
+    out: &Path,
+    stem: &str,
+) -> Result<Option<Written>, PlotError> {
+    let mut checkpoints: Vec<usize> = s
+        .runs
+        .iter()
+        .filter(|r| r.family.to_string() == family)
+        .flat_map(|r| r.over_time.iter().map(|t| t.samples))
+        .collect();
+    checkpoints.sort_unstable();
+    checkpoints.dedup();
+    if checkpoints.is_empty() {
+        return Ok(None);
+    }
+    let mut series = Vec::new();
+    for g in &s.order {
+        let mut by: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
+        for (i, r) in s.runs.iter().enumerate() {
+            if &s.groups[i] != g || r.family.to_string() != family {
+                continue;
+            }
+            for t in &r.over_time {
+                by.entry(t.samples).or_default().push(t.rmse);
+            }
+        }
+        let entries: Vec<(usize, Entry)> = by
+            .iter()
+            .filter_map(|(k, v)| {
+                let c = checkpoints.iter().position(|x| x == k)?;
+                Some((c, Entry::Box(box_stats(v)?)))
+            })
+            .collect();
+        if !entries.is_empty() {
+            series.push(BoxSeries {
+                name: legend(g),
+                style: s.style(g),
+                entries,
+            });
+        }
+    }
+    let categories: Vec<String> = checkpoints.iter().map(usize::to_string).collect();
+    let labels = ChartLabels {
+        title: format!("GP-model RMSE over time, {family} fields"),
+        x_label: "samples collected".into(),
+        y_label: RMSE_LABEL.into(),
+    };
+    grouped_boxplot(&categories, &series, &labels, &out.join(stem))?;
+    Ok(Some(Written {
+        stem: PathBuf::from(stem),
+        caption: format!(
+            "RMSE of the GP reconstruction refitted after 20, 40, ..., 180 and 190 samples in \
+             collection order, {family} fields, one box per method and sample count."
+        ),
+    }))
+}
+
+/// The learning effect: each participant run's relative error against its position.
+pub fn learning_figure(
+    s: &Scored,
+    points: &[LearningPoint],
+    key: &str,
+    out: &Path,
+    stem: &str,
+) -> Result<Option<Written>, PlotError> {
+    let mine: Vec<&LearningPoint> = points
+        .iter()
+        .filter(|p| p.reconstruction == key && p.relative.is_finite())
+        .collect();
+    if mine.is_empty() {
+        return Ok(None);
+    }
+    let mut by: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
+    for p in &mine {
+        by.entry(p.position).or_default().push(p.relative);
+    }
+    let who = population_label(s.population);
+    let series = [
+        FieldPoints {
+            method: format!("{who}: one run"),
+            points: mine.iter().map(|p| (p.position, p.relative)).collect(),
+        },
+        FieldPoints {
+            method: "mean per position".into(),
+            points: by
+                .iter()
+                .filter_map(|(k, v)| Some((*k, crate::stats::mean(v)?)))
+                .collect(),
+        },
+    ];
+    let labels = ChartLabels {
+        title: format!("Learning effect ({key}): error against position in the order"),
+        x_label: "position of the field in the participant's order".into(),
+        y_label: "RMSE / participants' mean RMSE on the field".into(),
+    };
+    points_by_field(&series, &labels, &out.join(stem))?;
+    Ok(Some(Written {
+        stem: PathBuf::from(stem),
+        caption: format!(
+            "Each {who} run's RMSE ({key}) divided by the mean over participants on that \
+             field, against the field's position in that participant's order; a falling \
+             trend would show learning."
+        ),
+    }))
+}
+
+fn truth<'a>(truths: &'a [Truth<'a>], id: usize) -> Option<&'a Field> {
+    truths.iter().find(|t| t.id == id).map(|t| t.field)
+}
+
+fn panel<'a>(field: &'a Field, run: &RunRecord, title: String) -> PathPanel<'a> {
+    PathPanel {
+        field,
+        title,
+        path: std::iter::once(run.start)
+            .chain(run.waypoints.iter().copied())
+            .collect(),
+        samples: run.samples.iter().map(|s| s.cell).collect(),
+    }
+}
+
+/// The best participant's path on each field next to the best robot's.
+pub fn best_paths(
+    s: &Scored,
+    runs: &[RunRecord],
+    truths: &[Truth<'_>],
+    best: &str,
+    robot: &Group,
+    out: &Path,
+    stem: &str,
+) -> Result<Option<Written>, PlotError> {
+    let mut panels = Vec::new();
+    for (field, _) in s.fields() {
+        let Some(f) = truth(truths, field) else {
+            continue;
+        };
+        let find = |who: &str, kind| {
+            runs.iter()
+                .zip(&s.runs)
+                .find(|(r, sc)| r.scenario == field && r.who == who && sc.kind == kind)
+        };
+        let score = |sc: &crate::evaluation::RunScores| rmse_of(sc, "gp").unwrap_or(f64::NAN);
+        let (Some((h, hs)), Some((r, rs))) = (
+            find(best, s.population),
+            find(&robot.label(), tidepool_core::record::RunKind::Robot),
+        ) else {
+            continue;
+        };
+        panels.push(panel(
+            f,
+            h,
+            format!("field {field}: {best}, GP RMSE {:.2}", score(hs)),
+        ));
+        panels.push(panel(
+            f,
+            r,
+            format!("field {field}: {}, GP RMSE {:.2}", robot.label(), score(rs)),
+        ));
+    }
+    if panels.is_empty() {
+        return Ok(None);
+    }
+    let who = population_label(s.population);
+    let title = format!(
+        "Best of the {who} ({best}, left) and best robot ({}, right)",
+        robot.label()
+    );
+    path_panels(&panels, 2, &title, &out.join(stem))?;
+    Ok(Some(Written {
+        stem: PathBuf::from(stem),
+        caption: format!(
+            "Paths (white line from the start circle) and samples (dots) of the best of the \
+             {who} by mean GP RMSE, {best}, next to the best robot planner, {}, on each field.",
+            robot.label()
+        ),
+    }))
+}
+
+/// Every participant's path on one field, as small multiples.
+pub fn all_paths(
+    s: &Scored,
+    runs: &[RunRecord],
+    truths: &[Truth<'_>],
+    field: usize,
+    out: &Path,
+    stem: &str,
+) -> Result<Option<Written>, PlotError> {
+    let Some(f) = truth(truths, field) else {
+        return Ok(None);
+    };
+    let panels: Vec<PathPanel<'_>> = runs
+        .iter()
+        .zip(&s.runs)
+        .filter(|(r, sc)| r.scenario == field && sc.kind == s.population)
+        .map(|(r, sc)| {
+            let e = rmse_of(sc, "gp").unwrap_or(f64::NAN);
+            panel(f, r, format!("{}: GP RMSE {e:.2}", r.who))
+        })
+        .collect();
+    if panels.is_empty() {
+        return Ok(None);
+    }
+    let who = population_label(s.population);
+    path_panels(
+        &panels,
+        4,
+        &format!("Field {field}: every one of the {who}"),
+        &out.join(stem),
+    )?;
+    Ok(Some(Written {
+        stem: PathBuf::from(stem),
+        caption: format!("Field {field}: the path and samples of each of the {who}."),
+    }))
+}

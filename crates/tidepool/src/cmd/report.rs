@@ -1,0 +1,217 @@
+//! `tidepool report`: the study report from a study database and/or run folders (people,
+//! scripted agents, robots), and optionally robots on many fresh scenarios.
+
+use std::collections::HashSet;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use tidepool_core::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord};
+use tidepool_eval::evaluation::Truth;
+use tidepool_eval::report::analysis::StatsConfig;
+use tidepool_eval::report::{ManySet, Provenance, ReportConfig, StudySet, build};
+use tidepool_study::Store;
+
+use super::common::{EvalArgs, LoadedScenario, VERSION, load_runs, load_scenarios, with_threads};
+use super::serve::{study_scenarios, to_study};
+use crate::progress::Bars;
+
+/// Arguments of `tidepool report`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A study database: its participants' runs, orders and survey answers.
+    #[arg(long)]
+    db: Option<PathBuf>,
+    /// The fields of the study (created with the paper set, seed 1, when absent).
+    #[arg(long, default_value = "study-scenarios")]
+    scenarios: PathBuf,
+    /// Folders (or files) of run records on the study's fields: robot runs from
+    /// `tidepool reproduce`, exported human runs, `tidepool agents` runs; a folder's
+    /// participants.json gives its participants' orders and surveys.
+    #[arg(long, num_args = 1..)]
+    runs: Vec<PathBuf>,
+    /// A `tidepool reproduce --scenarios N` folder: robots on many fresh scenarios.
+    #[arg(long)]
+    many: Option<PathBuf>,
+    #[command(flatten)]
+    eval: EvalArgs,
+    /// Bootstrap resamples per interval.
+    #[arg(long, default_value_t = 10_000)]
+    resamples: usize,
+    /// Seed of the bootstrap.
+    #[arg(long, default_value_t = 1)]
+    bootstrap_seed: u64,
+    /// Worker threads.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Output folder: index.html, figures/, tables/.
+    #[arg(long, default_value = "out/report")]
+    out: PathBuf,
+}
+
+/// `participants.json` files in `p` or its sub-folders (two levels down).
+fn participant_files(p: &Path, depth: usize, out: &mut Vec<PathBuf>) -> Result<()> {
+    if !p.is_dir() {
+        return Ok(());
+    }
+    let f = p.join(PARTICIPANTS_FILE);
+    if f.is_file() {
+        out.push(f);
+    }
+    if depth > 0 {
+        for e in fs::read_dir(p).with_context(|| format!("reading folder {}", p.display()))? {
+            participant_files(&e?.path(), depth - 1, out)?;
+        }
+    }
+    Ok(())
+}
+
+fn read_participants(path: &Path) -> Result<Vec<ParticipantRecord>> {
+    let text = fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| {
+        format!(
+            "parsing {}: expected a list of participant records (code, kind, folder, order, ...)",
+            path.display()
+        )
+    })
+}
+
+fn truths(s: &[LoadedScenario]) -> Vec<Truth<'_>> {
+    s.iter().map(LoadedScenario::truth).collect()
+}
+
+/// Refuses a run that appears twice (e.g. a database and its own export both given).
+fn check_unique(runs: &[RunRecord]) -> Result<()> {
+    let mut seen = HashSet::new();
+    for r in runs {
+        let kind = format!("{:?}", r.kind).to_lowercase();
+        if !seen.insert((r.who.clone(), kind.clone(), r.scenario, r.seed)) {
+            bail!(
+                "the {kind} run of {:?} on scenario {} (seed {}) was given twice; \
+                 pass a database or its export, not both",
+                r.who,
+                r.scenario,
+                r.seed
+            );
+        }
+    }
+    Ok(())
+}
+
+pub fn run(a: Args) -> Result<()> {
+    if a.db.is_none() && a.runs.is_empty() && a.many.is_none() {
+        bail!("nothing to report: give --db, --runs or --many");
+    }
+    if a.resamples == 0 {
+        bail!("--resamples must be at least 1");
+    }
+    let scenarios = study_scenarios(&a.scenarios)?;
+    let mut runs: Vec<RunRecord> = Vec::new();
+    let mut participants: Vec<ParticipantRecord> = Vec::new();
+    let mut sources = vec![format!("fields: {}", a.scenarios.display())];
+    if let Some(db) = &a.db {
+        if !db.exists() {
+            bail!("{}: no such study database", db.display());
+        }
+        let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
+        let all = tidepool_study::export::gather(&store, &to_study(&scenarios))?;
+        for p in &all {
+            participants.push(p.record());
+            runs.extend(p.runs.iter().cloned());
+        }
+        sources.push(format!(
+            "study database: {} ({} participants)",
+            db.display(),
+            all.len()
+        ));
+    }
+    if !a.runs.is_empty() {
+        runs.extend(load_runs(&a.runs, &scenarios, RunKind::Human)?);
+        for p in &a.runs {
+            let mut files = Vec::new();
+            participant_files(p, 2, &mut files)?;
+            for f in files {
+                participants.extend(read_participants(&f)?);
+            }
+            sources.push(format!("runs: {}", p.display()));
+        }
+    }
+    check_unique(&runs)?;
+    let mut codes = HashSet::new();
+    for p in &participants {
+        if !codes.insert(p.code.clone()) {
+            bail!(
+                "participant {:?} is listed twice (a database and its export?)",
+                p.code
+            );
+        }
+    }
+    let many_scenarios = match &a.many {
+        Some(d) => Some(load_scenarios(&d.join("scenarios")).with_context(|| {
+            format!(
+                "{}: expected a `tidepool reproduce --scenarios N` folder",
+                d.display()
+            )
+        })?),
+        None => None,
+    };
+    let many_runs = match (&a.many, &many_scenarios) {
+        (Some(d), Some(sc)) => {
+            let r = load_runs(&[d.join("runs")], sc, RunKind::Robot)?;
+            sources.push(format!(
+                "many scenarios: {} ({} runs)",
+                d.display(),
+                r.len()
+            ));
+            Some(r)
+        }
+        _ => None,
+    };
+    let mut seeds: Vec<u64> = runs
+        .iter()
+        .chain(many_runs.iter().flatten())
+        .filter(|r| r.kind == RunKind::Robot)
+        .map(|r| r.seed)
+        .collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let cfg = ReportConfig {
+        eval: a.eval.config()?,
+        stats: StatsConfig {
+            resamples: a.resamples,
+            seed: a.bootstrap_seed,
+            ..StatsConfig::default()
+        },
+    };
+    let prov = Provenance {
+        tool: format!("tidepool {VERSION}"),
+        command: std::env::args().collect(),
+        sources,
+        seeds,
+    };
+    let study = StudySet {
+        truths: truths(&scenarios),
+        runs,
+        participants,
+    };
+    let many = match (&a.many, &many_scenarios, many_runs) {
+        (Some(d), Some(sc), Some(r)) => Some(ManySet {
+            truths: truths(sc),
+            runs: r,
+            source: d.display().to_string(),
+        }),
+        _ => None,
+    };
+    let bars = Bars::new();
+    let summary = with_threads(a.threads, || {
+        build(&study, many.as_ref(), &cfg, &prov, &a.out, &bars)
+    })??;
+    bars.finish();
+    eprintln!(
+        "report: {} files in {}; open {}",
+        summary.files.len(),
+        a.out.display(),
+        a.out.join("index.html").display()
+    );
+    Ok(())
+}
