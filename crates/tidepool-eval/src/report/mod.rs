@@ -437,6 +437,85 @@ pub fn build(
     })
 }
 
+/// The paper's two findings, checked on this data (GP reconstruction).
+fn findings(s: &Scored, t1: &[MeanRow], per_field: &[FieldRow], paired: &[PairedRow]) -> String {
+    let who = population_label(s.population);
+    let mean = |m: &str, fam: &str| {
+        t1.iter()
+            .find(|r| r.reconstruction == "gp" && r.method == m && r.family == fam)
+    };
+    let mut items = Vec::new();
+    let has_people = s.population == RunKind::Human;
+    let robot = if s.robots().iter().any(|g| g.label() == "entropy") {
+        Some("entropy".to_string())
+    } else {
+        analysis::best_robot(s).map(|g| g.label())
+    };
+    if let Some(robot) = &robot {
+        let test = paired
+            .iter()
+            .find(|r| r.reconstruction == "gp" && r.robot == *robot && r.family == "GP");
+        let pct: Vec<f64> = per_field
+            .iter()
+            .filter(|r| r.reconstruction == "gp" && r.robot == *robot && r.family == "GP")
+            .filter_map(|r| r.robot_percentile)
+            .collect();
+        let best: Vec<f64> = per_field
+            .iter()
+            .filter(|r| r.reconstruction == "gp" && r.robot == *robot && r.family == "GP")
+            .filter_map(|r| r.best_rmse)
+            .collect();
+        if let (Some(t), Some(r)) = (test, mean(robot, "GP")) {
+            items.push(format!(
+                "On the GP fields, robot {} has mean GP RMSE {}; the {who}' per-field means \
+                 are higher by {} on average [95% CI {}, {}] (Wilcoxon over {} fields: p = {}); \
+                 the robot beats on average {}% of the {who} per field, and the best of them \
+                 averages {} per field. The paper: GP+entropy beats the average human and is \
+                 close to the best one.",
+                esc(robot),
+                num(Some(r.rmse), 3),
+                num(Some(t.mean_difference), 3),
+                num(Some(t.ci_lo), 3),
+                num(Some(t.ci_hi), 3),
+                t.fields,
+                pval(t.p_value),
+                num(crate::stats::mean(&pct), 0),
+                num(crate::stats::mean(&best), 3),
+            ));
+        }
+    }
+    if let Some(random) = mean("random", "GMM") {
+        let mut parts = Vec::new();
+        for g in &s.order {
+            let m = g.label();
+            if m == "random" || (has_people && matches!(g, analysis::Group::Agent(_))) {
+                continue;
+            }
+            if let Some(r) = mean(&m, "GMM") {
+                parts.push(format!(
+                    "{} {}",
+                    esc(&m),
+                    num(Some(r.rmse / random.rmse), 2)
+                ));
+            }
+        }
+        items.push(format!(
+            "On the GMM fields, mean GP RMSE relative to random ({}): {}. The paper: on the \
+             mixture fields every method, humans included, is near random.",
+            num(Some(random.rmse), 3),
+            parts.join(", ")
+        ));
+    }
+    if items.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from("<h3>The paper's findings, checked here</h3><ul>");
+    for i in items {
+        let _ = write!(out, "<li>{i}</li>");
+    }
+    out + "</ul>"
+}
+
 #[allow(clippy::too_many_arguments)]
 fn page_body(
     s: &Scored,
@@ -476,6 +555,7 @@ fn page_body(
           cells) averaged over runs, with percentile-bootstrap 95% intervals over runs; the \
           paper's own unit, sqrt(SSE)/N, beside the paper's values. n is the number of runs.</p>";
     b += &table1_html(t1, "Table 1");
+    b += &findings(s, t1, per_field, paired);
     b += "<h2>Figures 3 and 4: RMSE per field</h2>";
     b += &fig("fig3");
     b += &fig("fig4");
@@ -486,40 +566,59 @@ fn page_body(
          lowest RMSE among the {who}.</p>"
     );
     for (key, name) in RECONSTRUCTIONS.iter().take(2) {
-        let rows: Vec<Vec<String>> = per_field
+        let mine: Vec<&FieldRow> = per_field
             .iter()
             .filter(|r| r.reconstruction == *key)
-            .map(|r| {
-                vec![
-                    r.field.to_string(),
-                    esc(&r.family),
-                    r.n.to_string(),
-                    num(r.median, 3),
-                    format!("{} \u{2013} {}", num(r.q1, 3), num(r.q3, 3)),
+            .collect();
+        let mut robots: Vec<&str> = Vec::new();
+        for r in &mine {
+            if !robots.contains(&r.robot.as_str()) {
+                robots.push(&r.robot);
+            }
+        }
+        let mut fields: Vec<usize> = mine.iter().map(|r| r.field).collect();
+        fields.dedup();
+        let rows: Vec<Vec<String>> = fields
+            .iter()
+            .filter_map(|f| {
+                let first = mine.iter().find(|r| r.field == *f)?;
+                let mut line = vec![
+                    f.to_string(),
+                    esc(&first.family),
+                    first.n.to_string(),
+                    num(first.median, 3),
+                    format!("{} \u{2013} {}", num(first.q1, 3), num(first.q3, 3)),
                     format!(
                         "{} ({})",
-                        num(r.best_rmse, 3),
-                        esc(r.best.as_deref().unwrap_or("-"))
+                        num(first.best_rmse, 3),
+                        esc(first.best.as_deref().unwrap_or("-"))
                     ),
-                    esc(&r.robot),
-                    num(Some(r.robot_rmse), 3),
-                    num(r.robot_percentile, 0),
-                ]
+                ];
+                for robot in &robots {
+                    line.push(
+                        match mine.iter().find(|r| r.field == *f && r.robot == *robot) {
+                            Some(r) => format!(
+                                "{} <small>({}%)</small>",
+                                num(Some(r.robot_rmse), 3),
+                                num(r.robot_percentile, 0)
+                            ),
+                            None => "\u{2013}".into(),
+                        },
+                    );
+                }
+                Some(line)
             })
             .collect();
+        let mut headers: Vec<String> =
+            ["field", "family", "n", "median", "quartiles", "best (who)"]
+                .iter()
+                .map(|h| h.to_string())
+                .collect();
+        headers.extend(robots.iter().map(|r| format!("{r} (percentile)")));
+        let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
         b += &html::table(
             &format!("Per field, {} reconstruction", esc(name)),
-            &[
-                "field",
-                "family",
-                "n",
-                "median",
-                "quartiles",
-                "best (who)",
-                "robot",
-                "robot RMSE",
-                "robot percentile",
-            ],
+            &headers,
             &rows,
         );
     }
