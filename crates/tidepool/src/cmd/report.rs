@@ -126,7 +126,6 @@ pub fn run(a: Args) -> Result<()> {
         ));
     }
     if !a.runs.is_empty() {
-        runs.extend(load_runs(&a.runs, &scenarios, RunKind::Human)?);
         for p in &a.runs {
             let mut files = Vec::new();
             participant_files(p, 2, &mut files)?;
@@ -135,6 +134,7 @@ pub fn run(a: Args) -> Result<()> {
             }
             sources.push(format!("runs: {}", p.display()));
         }
+        runs.extend(load_runs(&a.runs, &scenarios, RunKind::Human)?);
     }
     check_unique(&runs)?;
     let mut codes = HashSet::new();
