@@ -520,6 +520,20 @@ pub fn learning_points(s: &Scored) -> Vec<LearningPoint> {
     out
 }
 
+/// True when the participants met the fields in at least two different orders; with one
+/// shared order, position and field are confounded.
+pub fn orders_vary(s: &Scored) -> bool {
+    let mut orders: Vec<&[usize]> = s
+        .participants
+        .iter()
+        .filter(|q| q.kind == s.population && !q.order.is_empty())
+        .map(|q| q.order.as_slice())
+        .collect();
+    orders.sort_unstable();
+    orders.dedup();
+    orders.len() > 1
+}
+
 /// Spearman's rho of position against relative error, per reconstruction.
 pub fn learning(s: &Scored, points: &[LearningPoint]) -> Vec<LearningRow> {
     RECONSTRUCTIONS
@@ -539,6 +553,15 @@ pub fn learning(s: &Scored, points: &[LearningPoint]) -> Vec<LearningRow> {
                 p_value: f64::NAN,
                 note: None,
             };
+            if !orders_vary(s) {
+                row.note = Some(
+                    "every participant met the fields in the same order, so position and \
+                     field are confounded and no learning effect can be estimated (run the \
+                     study with --order counterbalanced or random)"
+                        .into(),
+                );
+                return row;
+            }
             match spearman(&x, &y) {
                 Ok(r) => {
                     row.rho = r.rho;
@@ -854,6 +877,13 @@ mod tests {
         let rows = learning(&s, &pts);
         assert_eq!(rows[0].n, 12);
         assert!(rows[0].rho.is_finite() && (0.0..=1.0).contains(&rows[0].p_value));
+        // One shared order confounds position with field: no estimate, and a reason.
+        let mut same = study();
+        for p in &mut same.participants {
+            p.order = vec![1, 2, 3, 4];
+        }
+        let rows = learning(&same, &learning_points(&same));
+        assert!(rows[0].rho.is_nan() && rows[0].note.as_deref().unwrap().contains("confounded"));
         let t2 = strategies(&s);
         let count = |st: &str| t2.iter().find(|r| r.strategy == st).unwrap().count;
         assert_eq!(

@@ -343,11 +343,12 @@ pub fn build(
         &mut w,
         figures::over_time_boxes(&s, "GMM", &fig_dir, "figures/fig6_over_time_gmm_fields")?,
     )?;
-    push(
-        "learning",
-        &mut w,
-        figures::learning_figure(&s, &points, "gp", &fig_dir, "figures/learning_gp")?,
-    )?;
+    let learning_fig = if analysis::orders_vary(&s) {
+        figures::learning_figure(&s, &points, "gp", &fig_dir, "figures/learning_gp")?
+    } else {
+        None
+    };
+    push("learning", &mut w, learning_fig)?;
     let best = analysis::best_participant(&s);
     let best_robot = analysis::best_robot(&s);
     let best_fig = match (&best, &best_robot) {
