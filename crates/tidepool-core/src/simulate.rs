@@ -1,4 +1,5 @@
-//! Driving a planner through a Mission to the end: the robot half of the study.
+//! Driving a planner through a Mission to the end: the robot half of the study, and the
+//! virtual participants (scripted agents) that rehearse the human half. One loop for both.
 
 use std::time::Instant;
 
@@ -8,22 +9,32 @@ use crate::record::{RunKind, RunRecord, StepRecord};
 use crate::rng::{self, Rng};
 use crate::{Field, Result};
 
-/// Runs `planner` over `truth` until the mission is done. The planner's stream is
-/// `rng::stream(seed, "mission", scenario)`: a run is repeatable on its own, and every
-/// planner's random first waypoint on a scenario is the same cell (paired comparisons).
-pub fn run_planner(
+/// Who made a run, as its record names them.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunIdentity {
+    /// Planner name or participant code (the record's `who`).
+    pub who: String,
+    /// Robot, human or agent.
+    pub kind: RunKind,
+    /// The master seed the run's stream was derived from.
+    pub seed: u64,
+}
+
+/// Runs `planner` over `truth` until the mission is done, drawing every random choice
+/// from `rng`, and records every step: the one mission loop of robots and agents.
+pub fn run_mission(
     truth: &Field,
     scenario: usize,
     planner: &mut dyn Planner,
     config: MissionConfig,
-    seed: u64,
+    rng: &mut Rng,
+    id: RunIdentity,
 ) -> Result<RunRecord> {
-    let mut r: Rng = rng::stream(seed, "mission", scenario as u64);
     let mut mission = Mission::new(truth.clone(), config)?;
     let mut steps = Vec::new();
     while !mission.is_done() {
         let t0 = Instant::now();
-        let decision = planner.next_waypoint(&mission.view(), &mut r)?;
+        let decision = planner.next_waypoint(&mission.view(), rng)?;
         let seconds = t0.elapsed().as_secs_f64();
         let reveal = mission.tell(decision.waypoint)?;
         steps.push(StepRecord {
@@ -38,14 +49,66 @@ pub fn run_planner(
     }
     Ok(RunRecord {
         scenario,
-        who: planner.name().to_string(),
-        kind: RunKind::Robot,
-        seed,
+        who: id.who,
+        kind: id.kind,
+        seed: id.seed,
         start: mission.start(),
         waypoints: mission.waypoints().to_vec(),
         samples: mission.samples().to_vec(),
         steps,
     })
+}
+
+/// Runs `planner` over `truth` until the mission is done. The planner's stream is
+/// `rng::stream(seed, "mission", scenario)`: a run is repeatable on its own, and every
+/// planner's random first waypoint on a scenario is the same cell (paired comparisons).
+pub fn run_planner(
+    truth: &Field,
+    scenario: usize,
+    planner: &mut dyn Planner,
+    config: MissionConfig,
+    seed: u64,
+) -> Result<RunRecord> {
+    let mut r: Rng = rng::stream(seed, "mission", scenario as u64);
+    let id = RunIdentity {
+        who: planner.name().to_string(),
+        kind: RunKind::Robot,
+        seed,
+    };
+    run_mission(truth, scenario, planner, config, &mut r, id)
+}
+
+/// The stream of virtual participant `participant` (0-based) on `scenario` under master
+/// `seed`: any single agent run is repeatable on its own, whatever else was run.
+pub fn agent_stream(seed: u64, participant: usize, scenario: usize) -> Rng {
+    let own = rng::derive_seed(seed, "agent", participant as u64);
+    rng::stream(own, "agent-mission", scenario as u64)
+}
+
+/// Runs virtual participant `participant` (0-based, code `code`) with the agent `planner`
+/// over `truth` on its own stream ([`agent_stream`]). The record has kind `Agent`, who =
+/// `code` and seed = `seed`; decision times are recorded as 0 (a computer's microseconds
+/// are no person's think time), so an agent study is repeatable byte for byte.
+pub fn run_agent(
+    truth: &Field,
+    scenario: usize,
+    planner: &mut dyn Planner,
+    config: MissionConfig,
+    code: &str,
+    participant: usize,
+    seed: u64,
+) -> Result<RunRecord> {
+    let mut r = agent_stream(seed, participant, scenario);
+    let id = RunIdentity {
+        who: code.to_string(),
+        kind: RunKind::Agent,
+        seed,
+    };
+    let mut run = run_mission(truth, scenario, planner, config, &mut r, id)?;
+    for s in &mut run.steps {
+        s.seconds = 0.0;
+    }
+    Ok(run)
 }
 
 #[cfg(test)]

@@ -34,6 +34,8 @@ enum Command {
     Serve(cmd::serve::Args),
     /// Export a study database: sample files, run records, clicks and survey answers.
     Export(cmd::export::Args),
+    /// Virtual participants play the study's scenarios; written as `export` writes people.
+    Agents(cmd::agents::Args),
     /// Simulated participants clicking against a running server (loopback); latency, lost clicks.
     Loadtest(cmd::loadtest::Args),
 }
@@ -62,6 +64,7 @@ fn main() {
         Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Serve(a) => cmd::serve::run(a),
         Command::Export(a) => cmd::export::run(a),
+        Command::Agents(a) => cmd::agents::run(a),
         Command::Loadtest(a) => cmd::loadtest::run(a),
     };
     if let Err(e) = result {

@@ -1,6 +1,8 @@
 //! Waypoint selectors behind one trait: random, GP maximum entropy, entropy + mean,
-//! and a lawnmower baseline. Each sees only a [`MissionView`], never the truth.
+//! a lawnmower baseline, and the virtual participants (scripted human strategies, see
+//! [`agents`]). Each sees only a [`MissionView`], never the truth.
 
+pub mod agents;
 mod entropy;
 mod lawnmower;
 mod random;
@@ -84,7 +86,8 @@ impl Default for PlannerOpts {
     }
 }
 
-/// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`, `lawnmower`.
+/// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`,
+/// `lawnmower`, and the virtual participants of [`AGENT_STRATEGIES`].
 pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
     let gp_planner = |acquisition| {
         let mut p = EntropyPlanner::with_gp(acquisition, opts.gp);
@@ -99,10 +102,17 @@ pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
             scale: opts.mean_scale,
         }),
         "lawnmower" => Box::new(Lawnmower::default()),
+        "agent_coverage" => Box::new(agents::CoverageAgent::default()),
+        "agent_maxima" => Box::new(agents::MaximaAgent::default()),
+        "agent_boundaries" => Box::new(agents::BoundaryAgent),
+        "agent_coverage_boundaries" => Box::new(agents::CoverageBoundaryAgent::default()),
         other => {
             return Err(crate::Error::invalid(
                 "planner",
-                format!("unknown planner {other:?} (random, entropy, entropy_mean, lawnmower)"),
+                format!(
+                    "unknown planner {other:?} (random, entropy, entropy_mean, lawnmower, {})",
+                    AGENT_STRATEGIES.join(", ")
+                ),
             ));
         }
     })
@@ -110,3 +120,12 @@ pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
 
 /// The planner names of the paper's robot study, in table order.
 pub const PAPER_PLANNERS: [&str; 3] = ["entropy", "entropy_mean", "random"];
+
+/// The virtual participants' strategies (planner names), in the order of the paper's
+/// survey: coverage, find maxima, find boundaries, and coverage then boundaries.
+pub const AGENT_STRATEGIES: [&str; 4] = [
+    "agent_coverage",
+    "agent_maxima",
+    "agent_boundaries",
+    "agent_coverage_boundaries",
+];

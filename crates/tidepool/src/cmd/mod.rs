@@ -1,5 +1,6 @@
 //! One module per subcommand, plus what they share.
 
+pub mod agents;
 pub mod common;
 pub mod evaluate;
 pub mod export;

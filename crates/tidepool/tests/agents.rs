@@ -1,0 +1,216 @@
+//! End-to-end tests of `tidepool agents`: virtual participants written in the export's
+//! layout, scored by `tidepool evaluate`, repeatable by seed, refusing bad arguments.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use tidepool_core::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord};
+
+fn tidepool(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args(args)
+        .output()
+        .expect("the tidepool binary runs")
+}
+
+fn ok(args: &[&str]) -> Output {
+    let out = tidepool(args);
+    assert!(
+        out.status.success(),
+        "tidepool {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tidepool-agents-{}-{name}", std::process::id()));
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Every file below `dir`, by path relative to it, with its bytes.
+fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(root: &Path, p: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for e in fs::read_dir(p).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.insert(
+                    p.strip_prefix(root).unwrap().to_path_buf(),
+                    fs::read(&p).unwrap(),
+                );
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+fn participants(dir: &Path) -> Vec<ParticipantRecord> {
+    serde_json::from_str(&fs::read_to_string(dir.join(PARTICIPANTS_FILE)).unwrap()).unwrap()
+}
+
+#[test]
+fn agents_play_the_study_and_evaluate_scores_them() {
+    let d = tmp("study");
+    let (sc, ag) = (d.join("sc"), d.join("ag"));
+    let out = ok(&[
+        "agents",
+        "--participants",
+        "4",
+        "--scenarios",
+        s(&sc),
+        "--out",
+        s(&ag),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("48 runs"));
+    // The missing scenario folder was made with the paper's set, as `serve` makes it.
+    assert!(sc.join("manifest.json").exists());
+
+    let ps = participants(&ag);
+    assert_eq!(ps.len(), 4);
+    let mut strategies: Vec<_> = ps.iter().map(|p| p.strategy.clone().unwrap()).collect();
+    assert_eq!(
+        strategies,
+        [
+            "agent_coverage",
+            "agent_maxima",
+            "agent_boundaries",
+            "agent_coverage_boundaries"
+        ]
+    );
+    strategies.dedup();
+    assert_eq!(strategies.len(), 4);
+    assert_eq!(ps[0].code, "agent-01-coverage");
+    assert_eq!(
+        ps[3].survey.as_ref().unwrap().strategies,
+        ["coverage", "boundaries"]
+    );
+    let mut runs = 0;
+    for p in &ps {
+        assert_eq!(p.kind, RunKind::Agent);
+        assert_eq!(p.order_kind, "fixed");
+        assert_eq!(p.order, (1..=12).collect::<Vec<_>>());
+        for id in &p.order {
+            let f = ag
+                .join(&p.folder)
+                .join(format!("scenario_{id:02}_run.json"));
+            let run: RunRecord = serde_json::from_str(&fs::read_to_string(&f).unwrap()).unwrap();
+            assert_eq!(run.kind, RunKind::Agent, "{f:?}");
+            assert_eq!(run.who, p.code);
+            assert_eq!(run.scenario, *id);
+            assert_eq!(run.samples.len(), 190, "{f:?}");
+            assert!(run.waypoints.len() <= 1000);
+            let csv = f.with_file_name(format!("scenario_{id:02}_samples.csv"));
+            assert!(csv.exists(), "{csv:?}");
+            runs += 1;
+        }
+    }
+    assert_eq!(runs, 48);
+    let all = files(&ag);
+    assert_eq!(
+        all.keys()
+            .filter(|k| k.to_string_lossy().ends_with("_run.json"))
+            .count(),
+        48
+    );
+
+    ok(&[
+        "evaluate",
+        "--scenarios",
+        s(&sc),
+        "--runs",
+        s(&ag),
+        "--out",
+        s(&d.join("ev")),
+    ]);
+    let scores: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(d.join("ev/scores.json")).unwrap()).unwrap();
+    let scores = scores.as_array().unwrap();
+    assert_eq!(scores.len(), 48);
+    assert!(
+        scores.iter().all(|r| r["kind"] == "agent"),
+        "{:?}",
+        scores[0]
+    );
+
+    // The same seed gives the same bytes; another seed other paths.
+    let again = d.join("again");
+    ok(&["agents", "--scenarios", s(&sc), "--out", s(&again)]);
+    assert_eq!(files(&again), all);
+    let other = d.join("other");
+    ok(&[
+        "agents",
+        "--scenarios",
+        s(&sc),
+        "--seed",
+        "2",
+        "--out",
+        s(&other),
+    ]);
+    let other = files(&other);
+    assert_eq!(other.len(), all.len());
+    let p = Path::new("agent-02-maxima/scenario_05_run.json");
+    assert_ne!(other[p], all[p]);
+}
+
+#[test]
+fn orders_are_the_servers_and_strategies_cycle() {
+    let d = tmp("orders");
+    let (sc, ag) = (d.join("sc"), d.join("ag"));
+    ok(&[
+        "agents",
+        "--participants",
+        "3",
+        "--strategies",
+        "maxima,agent_boundaries",
+        "--order",
+        "counterbalanced",
+        "--scenarios",
+        s(&sc),
+        "--out",
+        s(&ag),
+    ]);
+    let ps = participants(&ag);
+    let codes: Vec<&str> = ps.iter().map(|p| p.code.as_str()).collect();
+    assert_eq!(
+        codes,
+        ["agent-01-maxima", "agent-02-boundaries", "agent-03-maxima"]
+    );
+    // Rows of the Williams square the server gives its participants 0, 1, 2.
+    assert_eq!(ps[0].order, [1, 2, 12, 3, 11, 4, 10, 5, 9, 6, 8, 7]);
+    assert_eq!(ps[1].order, [2, 3, 1, 4, 12, 5, 11, 6, 10, 7, 9, 8]);
+    assert!(ps.iter().all(|p| p.order_kind == "counterbalanced"));
+    // The run files are named by scenario, whatever the order.
+    assert!(ag.join("agent-03-maxima/scenario_12_run.json").exists());
+}
+
+#[test]
+fn bad_arguments_are_refused_with_a_message() {
+    let d = tmp("bad");
+    let sc = d.join("sc");
+    let out_dir = d.join("ag");
+    let fails = |extra: &[&str], needle: &str| {
+        let mut args = vec!["agents", "--scenarios", s(&sc), "--out", s(&out_dir)];
+        args.extend_from_slice(extra);
+        let out = tidepool(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{extra:?} succeeded");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    };
+    fails(&["--strategies", "coverage,zigzag"], "zigzag");
+    fails(&["--participants", "0"], "--participants");
+    fails(&["--order", "sideways"], "sideways");
+    assert!(!out_dir.exists(), "nothing is written on bad arguments");
+}
