@@ -105,14 +105,14 @@ pub fn run(a: Args) -> Result<()> {
     if a.resamples == 0 {
         bail!("--resamples must be at least 1");
     }
+    if let Some(db) = a.db.as_ref().filter(|d| !d.exists()) {
+        bail!("{}: no such study database", db.display());
+    }
     let scenarios = study_scenarios(&a.scenarios)?;
     let mut runs: Vec<RunRecord> = Vec::new();
     let mut participants: Vec<ParticipantRecord> = Vec::new();
     let mut sources = vec![format!("fields: {}", a.scenarios.display())];
     if let Some(db) = &a.db {
-        if !db.exists() {
-            bail!("{}: no such study database", db.display());
-        }
         let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
         let all = tidepool_study::export::gather(&store, &to_study(&scenarios))?;
         for p in &all {
