@@ -74,7 +74,7 @@ pub fn per_field_boxes(
     Ok(Some(Written {
         stem: PathBuf::from(stem),
         caption: format!(
-            "Per field, the {who}' RMSE with {name} reconstruction (box: quartiles and median, \
+            "Per field, RMSE of the {who} with {name} reconstruction (box: quartiles and median, \
              whiskers 1.5 IQR) and each robot planner's RMSE (marker)."
         ),
     }))

@@ -468,7 +468,7 @@ fn findings(s: &Scored, t1: &[MeanRow], per_field: &[FieldRow], paired: &[Paired
             .collect();
         if let (Some(t), Some(r)) = (test, mean(robot, "GP")) {
             items.push(format!(
-                "On the GP fields, robot {} has mean GP RMSE {}; the {who}' per-field means \
+                "On the GP fields, robot {} has mean GP RMSE {}; the per-field means of the {who} \
                  are higher by {} on average [95% CI {}, {}] (Wilcoxon over {} fields: p = {}); \
                  the robot beats on average {}% of the {who} per field, and the best of them \
                  averages {} per field. The paper: GP+entropy beats the average human and is \
@@ -625,7 +625,7 @@ fn page_body(
     }
     let _ = write!(
         b,
-        "<h2>Paired tests</h2><p>Wilcoxon signed-rank test over fields of the {who}' mean RMSE \
+        "<h2>Paired tests</h2><p>Wilcoxon signed-rank test over fields of the mean RMSE of the {who} \
          on each field against the robot's RMSE there (two-sided; exact null distribution \
          when there are no ties or zeros and n &le; 50, else the normal approximation). \
          Difference = {who} minus robot, so positive means the robot is better; its \
@@ -672,7 +672,7 @@ fn page_body(
     let _ = write!(
         b,
         "<h2>Learning effect</h2><p>Does a participant's error fall over their 12 fields? Each \
-         run's RMSE is divided by the {who}' mean on that field (fields differ in difficulty) \
+         run's RMSE is divided by the mean of the {who} on that field (fields differ in difficulty) \
          and ranked against the field's position in that participant's order (Spearman).</p>"
     );
     let rows: Vec<Vec<String>> = learning
