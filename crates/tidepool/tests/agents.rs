@@ -1,40 +1,14 @@
 //! End-to-end tests of `tidepool agents`: virtual participants written in the export's
 //! layout, scored by `tidepool evaluate`, repeatable by seed, refusing bad arguments.
 
+mod common;
+use common::*;
+
 use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use tidepool_core::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord};
-
-fn tidepool(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tidepool"))
-        .args(args)
-        .output()
-        .expect("the tidepool binary runs")
-}
-
-fn ok(args: &[&str]) -> Output {
-    let out = tidepool(args);
-    assert!(
-        out.status.success(),
-        "tidepool {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tidepool-agents-{}-{name}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// Every file below `dir`, by path relative to it, with its bytes.
 fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {

@@ -1,36 +1,10 @@
 //! End-to-end tests of the `tidepool` binary: files in, files out, errors on bad input.
 
+mod common;
+use common::*;
+
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn tidepool(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tidepool"))
-        .args(args)
-        .output()
-        .expect("the tidepool binary runs")
-}
-
-fn ok(args: &[&str]) -> Output {
-    let out = tidepool(args);
-    assert!(
-        out.status.success(),
-        "tidepool {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tidepool-cli-{}-{name}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use std::path::Path;
 
 #[test]
 fn scenarios_writes_twelve_fields_manifest_and_pictures() {

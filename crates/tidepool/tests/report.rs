@@ -2,69 +2,17 @@
 //! server, scripted agents, robots) whose tables are checked against numbers computed here
 //! independently from the report's own per-run scores.
 
+mod common;
+use common::*;
+
 use std::collections::BTreeMap;
 use std::fs;
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tidepool-report-{}-{name}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn tidepool(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tidepool"))
-        .args(args)
-        .output()
-        .expect("the tidepool binary runs")
-}
-
-fn ok(args: &[&str]) -> Output {
-    let out = tidepool(args);
-    assert!(
-        out.status.success(),
-        "tidepool {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use std::path::Path;
 
 /// Three participants play all 12 fields through the real server (the load generator's
 /// random clicks), which is then stopped.
 fn record_people(db: &Path, scenarios: &Path) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_tidepool"))
-        .args([
-            "serve",
-            "--bind",
-            "127.0.0.1:0",
-            "--admin-token",
-            "report-test-token",
-        ])
-        .arg("--db")
-        .arg(db)
-        .arg("--scenarios")
-        .arg(scenarios)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("listening on http://")
-        .and_then(|a| a.strip_suffix('/'))
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
+    let (mut child, addr) = serve(db, scenarios);
     let out = tidepool(&[
         "loadtest",
         "--addr",

@@ -1,49 +1,13 @@
 //! End-to-end tests of `tidepool serve` as a real process: a participant's clicks survive
 //! SIGKILL (nothing lost, nothing doubled), and exported runs score with `evaluate`.
 
+mod common;
+use common::*;
+
 use std::fs;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tidepool-study-{}-{name}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Starts `tidepool serve` on a free port; returns the child and `host:port`.
-fn serve(db: &Path, scenarios: &Path) -> (Child, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_tidepool"))
-        .args([
-            "serve",
-            "--bind",
-            "127.0.0.1:0",
-            "--admin-token",
-            "test-token-123",
-            "--db",
-        ])
-        .arg(db)
-        .arg("--scenarios")
-        .arg(scenarios)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("tidepool serve starts");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("listening on http://")
-        .and_then(|s| s.strip_suffix('/'))
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
-    (child, addr)
-}
+use std::process::Command;
 
 /// One HTTP/1.1 request with `Connection: close`; returns status and body.
 fn http(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
@@ -76,19 +40,6 @@ fn json(text: &str) -> serde_json::Value {
 fn click(addr: &str, scenario: usize, seq: usize, col: usize, row: usize) -> (u16, String) {
     let body = format!(r#"{{"scenario":{scenario},"seq":{seq},"col":{col},"row":{row}}}"#);
     http(addr, "POST", "/api/participants/P01/clicks", &body)
-}
-
-fn ok_run(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_tidepool"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
 }
 
 #[test]
@@ -149,7 +100,7 @@ fn clicks_survive_sigkill_and_exported_runs_score_like_robot_runs() {
 
     // Export, then score the human's runs next to a robot's with `evaluate`.
     let export = d.join("export");
-    ok_run(&[
+    ok(&[
         "export",
         "--db",
         db.to_str().unwrap(),
@@ -161,7 +112,7 @@ fn clicks_survive_sigkill_and_exported_runs_score_like_robot_runs() {
     let samples = fs::read_to_string(export.join("P01/scenario_01_samples.csv")).unwrap();
     assert_eq!(samples.lines().count(), 191, "190 samples and the header");
     let runs = d.join("runs");
-    ok_run(&[
+    ok(&[
         "simulate",
         "--planner",
         "random",
@@ -172,7 +123,7 @@ fn clicks_survive_sigkill_and_exported_runs_score_like_robot_runs() {
         "--out",
         runs.to_str().unwrap(),
     ]);
-    let out = ok_run(&[
+    let out = ok(&[
         "evaluate",
         "--scenarios",
         scen.to_str().unwrap(),
@@ -204,7 +155,7 @@ fn loadtest_counts_no_lost_or_doubled_clicks() {
     let d = tmp("load");
     let (db, scen) = (d.join("study.sqlite"), d.join("scenarios"));
     let (mut server, addr) = serve(&db, &scen);
-    let out = ok_run(&[
+    let out = ok(&[
         "loadtest",
         "--addr",
         &addr,

@@ -1,0 +1,77 @@
+//! Helpers shared by the end-to-end tests of the `tidepool` binary.
+#![allow(dead_code)] // each test file uses its own subset
+
+use std::fs;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+
+/// Runs the binary with `args`.
+pub fn tidepool(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args(args)
+        .output()
+        .expect("the tidepool binary runs")
+}
+
+/// Runs the binary and fails the test, with its stderr, unless it succeeded.
+pub fn ok(args: &[&str]) -> Output {
+    let out = tidepool(args);
+    assert!(
+        out.status.success(),
+        "tidepool {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// A fresh, empty folder for this test binary, process and `name`.
+pub fn tmp(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let suite = exe
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .and_then(|s| s.split('-').next())
+        .unwrap_or("test")
+        .to_string();
+    let d = std::env::temp_dir().join(format!("tidepool-{suite}-{}-{name}", std::process::id()));
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A path as a command-line argument.
+pub fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Starts `tidepool serve` on a free loopback port; returns the child and `host:port`.
+pub fn serve(db: &Path, scenarios: &Path) -> (Child, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args([
+            "serve",
+            "--bind",
+            "127.0.0.1:0",
+            "--admin-token",
+            "test-token-123",
+            "--db",
+        ])
+        .arg(db)
+        .arg("--scenarios")
+        .arg(scenarios)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("tidepool serve starts");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line
+        .trim()
+        .strip_prefix("listening on http://")
+        .and_then(|s| s.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+        .to_string();
+    (child, addr)
+}
