@@ -10,14 +10,15 @@ use std::path::{Path, PathBuf};
 
 use tidepool_core::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord};
 
-/// Every file below `dir`, by path relative to it, with its bytes.
+/// Every file below `dir`, by path relative to it, with its bytes; `manifest.json` is left
+/// out (it records the command line, output folder included).
 fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     fn walk(root: &Path, p: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
         for e in fs::read_dir(p).unwrap() {
             let p = e.unwrap().path();
             if p.is_dir() {
                 walk(root, &p, out);
-            } else {
+            } else if p.file_name().is_some_and(|n| n != "manifest.json") {
                 out.insert(
                     p.strip_prefix(root).unwrap().to_path_buf(),
                     fs::read(&p).unwrap(),

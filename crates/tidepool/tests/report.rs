@@ -273,6 +273,9 @@ fn a_small_study_report_matches_numbers_computed_independently() {
         assert!(!html.contains(bad), "index.html contains {bad}");
     }
     assert!(html.contains("<svg") && html.contains("Table 1") && html.contains("(scripted)"));
+    // The commands behind the runs, from the folders' manifests.
+    assert!(html.contains("made by") && html.contains(" agents --participants 4"));
+    assert!(html.contains(" reproduce --planners random,lawnmower"));
     for stem in [
         "fig3_per_field_v4",
         "fig4_per_field_gp",

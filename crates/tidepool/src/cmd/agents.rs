@@ -127,6 +127,15 @@ pub fn run(a: Args) -> Result<()> {
         });
     }
     write_json(&a.out.join(PARTICIPANTS_FILE), &participants)?;
+    write_json(
+        &a.out.join("manifest.json"),
+        &serde_json::json!({
+            "tool": "tidepool", "version": super::common::VERSION,
+            "command": std::env::args().collect::<Vec<_>>(),
+            "seed": a.seed, "order": order_kind.name(), "participants": a.participants,
+            "strategies": chosen.iter().map(|c| c.name).collect::<Vec<_>>(),
+        }),
+    )?;
     println!(
         "{} virtual participants, {runs} runs (seed {}, {} order) written to {}",
         participants.len(),

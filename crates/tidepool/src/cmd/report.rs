@@ -76,6 +76,27 @@ fn read_participants(path: &Path) -> Result<Vec<ParticipantRecord>> {
     })
 }
 
+/// "made by" lines from the `manifest.json` that `reproduce` and `agents` leave in a folder
+/// (or its parent, for `reproduce`'s `runs/`): the commands and versions behind the runs.
+fn made_by(p: &Path) -> Option<String> {
+    [p.join("manifest.json"), p.join("../manifest.json")]
+        .iter()
+        .find_map(|m| {
+            let v: serde_json::Value = serde_json::from_str(&fs::read_to_string(m).ok()?).ok()?;
+            let cmd: Vec<&str> = v["command"]
+                .as_array()?
+                .iter()
+                .filter_map(|c| c.as_str())
+                .collect();
+            Some(format!(
+                "{} made by `{}` (tidepool {})",
+                p.display(),
+                cmd.join(" "),
+                v["version"].as_str().unwrap_or("?")
+            ))
+        })
+}
+
 fn truths(s: &[LoadedScenario]) -> Vec<Truth<'_>> {
     s.iter().map(LoadedScenario::truth).collect()
 }
@@ -133,6 +154,7 @@ pub fn run(a: Args) -> Result<()> {
                 participants.extend(read_participants(&f)?);
             }
             sources.push(format!("runs: {}", p.display()));
+            sources.extend(made_by(p));
         }
         runs.extend(load_runs(&a.runs, &scenarios, RunKind::Human)?);
     }
@@ -163,6 +185,7 @@ pub fn run(a: Args) -> Result<()> {
                 d.display(),
                 r.len()
             ));
+            sources.extend(made_by(d));
             Some(r)
         }
         _ => None,
