@@ -46,7 +46,7 @@ pub struct RunRecord {
     pub who: String,
     /// Robot, human or agent.
     pub kind: RunKind,
-    /// Seed of the run's random stream (robots), 0 otherwise.
+    /// Master seed of the run's random stream (robots and agents), 0 for people.
     pub seed: u64,
     /// Start cell.
     pub start: Cell,
