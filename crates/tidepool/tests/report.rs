@@ -186,6 +186,8 @@ fn a_small_study_report_matches_numbers_computed_independently() {
             .collect();
         assert_eq!(people.len(), 3);
         assert_eq!(row["population"], "humans");
+        assert!((mean(&people) - f(row, "mean")).abs() < 1e-12, "{row:?}");
+        assert!(f(row, "mean_ci_lo") <= f(row, "mean") && f(row, "mean") <= f(row, "mean_ci_hi"));
         for (q, p) in [("q1", 0.25), ("median", 0.5), ("q3", 0.75)] {
             assert!(
                 (quantile(&people, p) - f(row, q)).abs() < 1e-12,

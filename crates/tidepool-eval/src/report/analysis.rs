@@ -280,6 +280,10 @@ pub struct FieldRow {
     pub n: usize,
     /// Their mean RMSE.
     pub mean: Option<f64>,
+    /// Lower end of its bootstrap interval (over the participants).
+    pub mean_ci_lo: Option<f64>,
+    /// Upper end.
+    pub mean_ci_hi: Option<f64>,
     /// Median.
     pub median: Option<f64>,
     /// First quartile.
@@ -299,7 +303,7 @@ pub struct FieldRow {
 }
 
 /// Per-field rows: one per reconstruction, field and robot.
-pub fn per_field(s: &Scored) -> Vec<FieldRow> {
+pub fn per_field(s: &Scored, cfg: &StatsConfig) -> Vec<FieldRow> {
     let mut rows = Vec::new();
     let pop = population_label(s.population).to_string();
     for (key, _) in RECONSTRUCTIONS {
@@ -312,6 +316,8 @@ pub fn per_field(s: &Scored) -> Vec<FieldRow> {
             let values: Vec<f64> = people.iter().map(|p| p.0).collect();
             let bx = box_stats(&values);
             let best = people.iter().min_by(|a, b| a.0.total_cmp(&b.0));
+            let seed = cfg.seed ^ hash(&["field", key, &field.to_string()]);
+            let ci = bootstrap_mean_ci(&values, cfg.resamples, cfg.level, seed);
             for g in s.robots() {
                 let mine: Vec<f64> = (0..s.runs.len())
                     .filter(|&i| &s.groups[i] == g && s.runs[i].scenario == field)
@@ -327,6 +333,8 @@ pub fn per_field(s: &Scored) -> Vec<FieldRow> {
                     population: pop.clone(),
                     n: values.len(),
                     mean: mean(&values),
+                    mean_ci_lo: ci.as_ref().map(|c| c.lo),
+                    mean_ci_hi: ci.as_ref().map(|c| c.hi),
                     median: bx.as_ref().map(|b| b.median),
                     q1: bx.as_ref().map(|b| b.q1),
                     q3: bx.as_ref().map(|b| b.q3),
@@ -816,7 +824,7 @@ mod tests {
     #[test]
     fn per_field_quartiles_percentiles_and_best_by_hand() {
         let s = study();
-        let rows = per_field(&s);
+        let rows = per_field(&s, &cfg());
         let f4 = rows
             .iter()
             .find(|r| r.reconstruction == "gp" && r.field == 4)
@@ -826,6 +834,12 @@ mod tests {
             (3, Some(3.0), Some(5.0), Some(7.0))
         );
         assert_eq!((f4.best.as_deref(), f4.best_rmse), (Some("h1"), Some(1.0)));
+        assert_eq!(f4.mean, Some(5.0));
+        let (lo, hi) = (f4.mean_ci_lo.unwrap(), f4.mean_ci_hi.unwrap());
+        assert!(
+            (1.0..5.0).contains(&lo) && hi > 5.0 && hi <= 9.0,
+            "{lo} {hi}"
+        );
         assert_eq!(f4.robot_rmse, 4.0);
         assert!((f4.robot_percentile.unwrap() - 200.0 / 3.0).abs() < 1e-9);
         let f3 = rows
@@ -910,10 +924,10 @@ mod tests {
         let s = Scored::new(runs.clone(), vec![a.clone()]);
         assert_eq!(s.population, RunKind::Agent);
         assert_eq!(s.order[0], Group::Agent("agent_maxima".into()));
-        assert_eq!(per_field(&s)[0].population, "agents (scripted)");
+        assert_eq!(per_field(&s, &cfg())[0].population, "agents (scripted)");
         runs.push(run("h1", RunKind::Human, 1, 3.0));
         let s = Scored::new(runs, vec![a]);
         assert_eq!(s.population, RunKind::Human);
-        assert_eq!(per_field(&s)[0].n, 1);
+        assert_eq!(per_field(&s, &cfg())[0].n, 1);
     }
 }

@@ -293,7 +293,7 @@ pub fn build(
     let s = Scored::new(scores, study.participants.clone());
     progress.phase("tables", 1);
     let t1 = analysis::table1(&s, &cfg.stats);
-    let per_field = analysis::per_field(&s);
+    let per_field = analysis::per_field(&s, &cfg.stats);
     let paired = analysis::paired_tests(&s, &cfg.stats);
     let points = analysis::learning_points(&s);
     let learning = analysis::learning(&s, &points);
@@ -587,6 +587,12 @@ fn page_body(
                     f.to_string(),
                     esc(&first.family),
                     first.n.to_string(),
+                    format!(
+                        "{} [{}, {}]",
+                        num(first.mean, 3),
+                        num(first.mean_ci_lo, 3),
+                        num(first.mean_ci_hi, 3)
+                    ),
                     num(first.median, 3),
                     format!("{} \u{2013} {}", num(first.q1, 3), num(first.q3, 3)),
                     format!(
@@ -610,11 +616,18 @@ fn page_body(
                 Some(line)
             })
             .collect();
-        let mut headers: Vec<String> =
-            ["field", "family", "n", "median", "quartiles", "best (who)"]
-                .iter()
-                .map(|h| h.to_string())
-                .collect();
+        let mut headers: Vec<String> = [
+            "field",
+            "family",
+            "n",
+            "mean [95% CI]",
+            "median",
+            "quartiles",
+            "best (who)",
+        ]
+        .iter()
+        .map(|h| h.to_string())
+        .collect();
         headers.extend(robots.iter().map(|r| format!("{r} (percentile)")));
         let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
         b += &html::table(
