@@ -55,11 +55,12 @@ pub enum Group {
 }
 
 impl Group {
-    /// The label in tables and legends: `human`, `agent:<strategy>`, or the planner name.
+    /// The label in tables: `human`, `agent:<strategy>` (without the `agent_` prefix of the
+    /// planner name), or the planner name.
     pub fn label(&self) -> String {
         match self {
             Group::Human => "human".into(),
-            Group::Agent(s) => format!("agent:{s}"),
+            Group::Agent(s) => format!("agent:{}", s.strip_prefix("agent_").unwrap_or(s)),
             Group::Robot(p) => p.clone(),
         }
     }
@@ -924,6 +925,7 @@ mod tests {
         let s = Scored::new(runs.clone(), vec![a.clone()]);
         assert_eq!(s.population, RunKind::Agent);
         assert_eq!(s.order[0], Group::Agent("agent_maxima".into()));
+        assert_eq!(s.order[0].label(), "agent:maxima");
         assert_eq!(per_field(&s, &cfg())[0].population, "agents (scripted)");
         runs.push(run("h1", RunKind::Human, 1, 3.0));
         let s = Scored::new(runs, vec![a]);

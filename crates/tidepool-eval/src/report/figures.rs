@@ -83,7 +83,7 @@ pub fn per_field_boxes(
 fn legend(g: &Group) -> String {
     match g {
         Group::Human => "humans".into(),
-        Group::Agent(a) => format!("agent {a} (scripted)"),
+        Group::Agent(a) => format!("{} (agent)", a.strip_prefix("agent_").unwrap_or(a)),
         Group::Robot(p) => format!("robot {p}"),
     }
 }

@@ -31,7 +31,7 @@ pub fn pval(p: f64) -> String {
 
 /// An HTML table from a caption, headers and rows of already-escaped cells.
 pub fn table(caption: &str, headers: &[&str], rows: &[Vec<String>]) -> String {
-    let mut s = String::from("<table>");
+    let mut s = String::from("<div class=\"wide\"><table>");
     let _ = write!(s, "<caption>{caption}</caption><thead><tr>");
     for h in headers {
         let _ = write!(s, "<th>{}</th>", esc(h));
@@ -44,7 +44,7 @@ pub fn table(caption: &str, headers: &[&str], rows: &[Vec<String>]) -> String {
         }
         s.push_str("</tr>");
     }
-    s.push_str("</tbody></table>");
+    s.push_str("</tbody></table></div>");
     s
 }
 
@@ -74,7 +74,7 @@ pub fn page(title: &str, body: &str) -> String {
 const CSS: &str = "body{font-family:system-ui,sans-serif;max-width:1200px;margin:1.5em auto;\
 padding:0 1em;line-height:1.45;color:#111}table{border-collapse:collapse;margin:1em 0}\
 caption{text-align:left;font-weight:600;padding:.3em 0}td,th{border:1px solid #bbb;\
-padding:.2em .5em;text-align:right}th{background:#eee}td:first-child,td:nth-child(2)\
+padding:.2em .5em;text-align:right}.wide{overflow-x:auto}th{background:#eee}td:first-child,td:nth-child(2)\
 {text-align:left}figure{margin:1.5em 0}figure svg{max-width:100%;height:auto}\
 figcaption{font-size:.92em;color:#333}.note{background:#fff6d5;border:1px solid #e0c060;\
 padding:.6em .8em}code{background:#f3f3f3;padding:0 .2em}";
