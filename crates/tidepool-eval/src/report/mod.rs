@@ -15,7 +15,9 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use tidepool_core::record::{ParticipantRecord, RunKind, RunRecord};
 
-use crate::evaluation::{EvalConfig, RunScores, Truth, evaluate_runs};
+use rayon::prelude::*;
+
+use crate::evaluation::{EvalConfig, RunScores, Truth, check_run_against, evaluate_run};
 use crate::plot::PlotError;
 use crate::progress::Observer;
 use analysis::{
@@ -114,6 +116,8 @@ pub struct Summary {
     pub strategies: Vec<StrategyRow>,
     /// Table 1 on the many fresh scenarios, if given.
     pub many_table1: Vec<MeanRow>,
+    /// Runs left out because they could not be scored.
+    pub excluded: Vec<Excluded>,
     /// Files written, relative to the report folder.
     pub files: Vec<PathBuf>,
 }
@@ -208,13 +212,74 @@ fn run_rows(s: &Scored) -> Vec<RunRow> {
         .collect()
 }
 
+/// A run the report could not score, with the reason (listed on the page, not dropped
+/// silently).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Excluded {
+    /// Participant code or planner.
+    pub who: String,
+    /// `human`, `agent` or `robot`.
+    pub kind: String,
+    /// Field id.
+    pub scenario: usize,
+    /// Samples the run collected.
+    pub samples: usize,
+    /// Why it could not be scored.
+    pub reason: String,
+}
+
+/// Scores `runs`. A run whose field is missing or whose samples are not the field's is an
+/// error (wrong inputs); a run that cannot be reconstructed (a participant who finished a
+/// field with no or too few samples) is left out and listed.
 fn score(
     truths: &[Truth<'_>],
-    runs: &[RunRecord],
+    runs: Vec<RunRecord>,
     cfg: &ReportConfig,
     progress: &dyn Observer,
-) -> Result<Vec<RunScores>, ReportError> {
-    Ok(evaluate_runs(runs, truths, &cfg.eval, progress)?)
+) -> Result<(Vec<RunRecord>, Vec<RunScores>, Vec<Excluded>), ReportError> {
+    for r in &runs {
+        let truth = truths.iter().find(|t| t.id == r.scenario).ok_or_else(|| {
+            tidepool_core::Error::invalid(
+                "run",
+                format!(
+                    "{} on scenario {}: no field has this number",
+                    r.who, r.scenario
+                ),
+            )
+        })?;
+        check_run_against(&r.samples, truth.field).map_err(|e| {
+            tidepool_core::Error::invalid(
+                "run",
+                format!("{} on scenario {}: {e}", r.who, r.scenario),
+            )
+        })?;
+    }
+    progress.phase("evaluation", runs.len());
+    let results: Vec<_> = runs
+        .par_iter()
+        .map(|r| {
+            let x = evaluate_run(r, truths, &cfg.eval);
+            progress.tick();
+            x
+        })
+        .collect();
+    let (mut kept, mut scores, mut excluded) = (Vec::new(), Vec::new(), Vec::new());
+    for (r, x) in runs.into_iter().zip(results) {
+        match x {
+            Ok(sc) => {
+                kept.push(r);
+                scores.push(sc);
+            }
+            Err(e) => excluded.push(Excluded {
+                who: r.who.clone(),
+                kind: format!("{:?}", r.kind).to_lowercase(),
+                scenario: r.scenario,
+                samples: r.samples.len(),
+                reason: e.to_string(),
+            }),
+        }
+    }
+    Ok((kept, scores, excluded))
 }
 
 fn table1_html(rows: &[MeanRow], caption: &str) -> String {
@@ -289,7 +354,7 @@ pub fn build(
         out,
         files: Vec::new(),
     };
-    let scores = score(&study.truths, &study.runs, cfg, progress)?;
+    let (runs, scores, mut excluded) = score(&study.truths, study.runs.clone(), cfg, progress)?;
     let s = Scored::new(scores, study.participants.clone());
     progress.phase("tables", 1);
     let t1 = analysis::table1(&s, &cfg.stats);
@@ -354,7 +419,7 @@ pub fn build(
     let best_fig = match (&best, &best_robot) {
         (Some(b), Some(r)) => figures::best_paths(
             &s,
-            &study.runs,
+            &runs,
             &study.truths,
             b,
             r,
@@ -366,14 +431,16 @@ pub fn build(
     push("best", &mut w, best_fig)?;
     for (field, _) in s.fields() {
         let stem = format!("figures/paths_field_{field:02}");
-        let f = figures::all_paths(&s, &study.runs, &study.truths, field, &fig_dir, &stem)?;
+        let f = figures::all_paths(&s, &runs, &study.truths, field, &fig_dir, &stem)?;
         push("paths", &mut w, f)?;
     }
 
     let mut many_t1 = Vec::new();
     let mut many_html = String::new();
     if let Some(m) = many {
-        let ms = Scored::new(score(&m.truths, &m.runs, cfg, progress)?, Vec::new());
+        let (_, many_scores, many_excluded) = score(&m.truths, m.runs.clone(), cfg, progress)?;
+        excluded.extend(many_excluded);
+        let ms = Scored::new(many_scores, Vec::new());
         many_t1 = analysis::table1(&ms, &cfg.stats);
         let mot: Vec<_> = analysis::over_time(&ms)
             .into_iter()
@@ -406,6 +473,28 @@ pub fn build(
             .map(|(_, h)| h.as_str())
             .collect()
     };
+    w.table("excluded_runs", &excluded)?;
+    if !excluded.is_empty() {
+        let rows: Vec<Vec<String>> = excluded
+            .iter()
+            .map(|x| {
+                vec![
+                    esc(&x.who),
+                    esc(&x.kind),
+                    x.scenario.to_string(),
+                    x.samples.to_string(),
+                    esc(&x.reason),
+                ]
+            })
+            .collect();
+        many_html += "<h2>Runs left out</h2><p>These runs could not be scored (too few \
+                      samples to reconstruct from) and are in no table or figure.</p>";
+        many_html += &html::table(
+            "Runs left out",
+            &["who", "kind", "field", "samples", "reason"],
+            &rows,
+        );
+    }
     let body = page_body(
         &s,
         &t1,
@@ -434,6 +523,7 @@ pub fn build(
         learning,
         strategies,
         many_table1: many_t1,
+        excluded,
         files: w.files,
     })
 }
@@ -778,4 +868,100 @@ fn page_body(
     b += "<li>quartiles: linear interpolation between order statistics (numpy's default); \
           whiskers: the most extreme values within 1.5 IQR of the box.</li></ul>";
     b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tidepool_core::path::MissionConfig;
+    use tidepool_core::planner::{PlannerOpts, by_name};
+    use tidepool_core::scenario::Family;
+    use tidepool_core::simulate::run_planner;
+    use tidepool_core::{Field, Grid};
+
+    /// A participant who finished a field without a click is listed as left out, and the
+    /// report is still made; a run on another field is an error, not an omission.
+    #[test]
+    fn unscorable_runs_are_listed_and_foreign_runs_refused() {
+        let g = Grid::paper();
+        let field = Field::new(
+            g,
+            g.cells()
+                .map(|c| {
+                    let [x, y] = g.xy_m(c);
+                    10.0 + 5.0 * (x / 80.0).sin() * (y / 60.0).cos()
+                })
+                .collect(),
+        )
+        .unwrap();
+        let truths = vec![Truth {
+            id: 1,
+            family: Family::Gp,
+            field: &field,
+        }];
+        let mut p = by_name("random", &PlannerOpts::default()).unwrap();
+        let robot = run_planner(&field, 1, p.as_mut(), MissionConfig::default(), 1).unwrap();
+        let empty = RunRecord {
+            who: "P1".into(),
+            kind: RunKind::Human,
+            seed: 0,
+            waypoints: Vec::new(),
+            samples: Vec::new(),
+            steps: Vec::new(),
+            ..robot.clone()
+        };
+        let cfg = ReportConfig {
+            eval: EvalConfig {
+                over_time: false,
+                ..EvalConfig::default()
+            },
+            stats: StatsConfig {
+                resamples: 50,
+                ..StatsConfig::default()
+            },
+        };
+        let out = std::env::temp_dir().join(format!("tidepool-report-unit-{}", std::process::id()));
+        let study = StudySet {
+            truths: truths.clone(),
+            runs: vec![robot.clone(), empty],
+            participants: Vec::new(),
+        };
+        let sum = build(
+            &study,
+            None,
+            &cfg,
+            &Provenance::default(),
+            &out,
+            &crate::progress::Silent,
+        )
+        .unwrap();
+        assert_eq!(sum.excluded.len(), 1);
+        assert_eq!(
+            (sum.excluded[0].who.as_str(), sum.excluded[0].samples),
+            ("P1", 0)
+        );
+        assert!(sum.table1.iter().all(|r| r.method == "random"));
+        let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+        assert!(html.contains("Runs left out") && html.contains("P1"));
+
+        let mut foreign = robot;
+        foreign.samples[3].value += 1.0;
+        let study = StudySet {
+            truths,
+            runs: vec![foreign],
+            participants: Vec::new(),
+        };
+        let e = build(
+            &study,
+            None,
+            &cfg,
+            &Provenance::default(),
+            &out,
+            &crate::progress::Silent,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("random on scenario 1"), "{e}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
 }

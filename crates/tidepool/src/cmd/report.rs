@@ -230,6 +230,12 @@ pub fn run(a: Args) -> Result<()> {
         build(&study, many.as_ref(), &cfg, &prov, &a.out, &bars)
     })??;
     bars.finish();
+    for x in &summary.excluded {
+        eprintln!(
+            "warning: left out the {} run of {:?} on scenario {} ({} samples): {}",
+            x.kind, x.who, x.scenario, x.samples, x.reason
+        );
+    }
     eprintln!(
         "report: {} files in {}; open {}",
         summary.files.len(),
