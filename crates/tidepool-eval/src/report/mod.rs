@@ -228,6 +228,13 @@ pub struct Excluded {
     pub reason: String,
 }
 
+/// The runs that could be scored with their scores (same order), and those left out.
+struct ScoredRuns {
+    runs: Vec<RunRecord>,
+    scores: Vec<RunScores>,
+    excluded: Vec<Excluded>,
+}
+
 /// Scores `runs`. A run whose field is missing or whose samples are not the field's is an
 /// error (wrong inputs); a run that cannot be reconstructed (a participant who finished a
 /// field with no or too few samples) is left out and listed.
@@ -236,7 +243,7 @@ fn score(
     runs: Vec<RunRecord>,
     cfg: &ReportConfig,
     progress: &dyn Observer,
-) -> Result<(Vec<RunRecord>, Vec<RunScores>, Vec<Excluded>), ReportError> {
+) -> Result<ScoredRuns, ReportError> {
     for r in &runs {
         let truth = truths.iter().find(|t| t.id == r.scenario).ok_or_else(|| {
             tidepool_core::Error::invalid(
@@ -279,7 +286,11 @@ fn score(
             }),
         }
     }
-    Ok((kept, scores, excluded))
+    Ok(ScoredRuns {
+        runs: kept,
+        scores,
+        excluded,
+    })
 }
 
 fn table1_html(rows: &[MeanRow], caption: &str) -> String {
@@ -354,7 +365,11 @@ pub fn build(
         out,
         files: Vec::new(),
     };
-    let (runs, scores, mut excluded) = score(&study.truths, study.runs.clone(), cfg, progress)?;
+    let ScoredRuns {
+        runs,
+        scores,
+        mut excluded,
+    } = score(&study.truths, study.runs.clone(), cfg, progress)?;
     let s = Scored::new(scores, study.participants.clone());
     progress.phase("tables", 1);
     let t1 = analysis::table1(&s, &cfg.stats);
@@ -438,9 +453,9 @@ pub fn build(
     let mut many_t1 = Vec::new();
     let mut many_html = String::new();
     if let Some(m) = many {
-        let (_, many_scores, many_excluded) = score(&m.truths, m.runs.clone(), cfg, progress)?;
-        excluded.extend(many_excluded);
-        let ms = Scored::new(many_scores, Vec::new());
+        let many_scored = score(&m.truths, m.runs.clone(), cfg, progress)?;
+        excluded.extend(many_scored.excluded);
+        let ms = Scored::new(many_scored.scores, Vec::new());
         many_t1 = analysis::table1(&ms, &cfg.stats);
         let mot: Vec<_> = analysis::over_time(&ms)
             .into_iter()
