@@ -168,6 +168,53 @@ fn orders_are_the_servers_and_strategies_cycle() {
     assert!(ps.iter().all(|p| p.order_kind == "counterbalanced"));
     // The run files are named by scenario, whatever the order.
     assert!(ag.join("agent-03-maxima/scenario_12_run.json").exists());
+
+    // Random orders: permutations of the 12 fields, the same for the same --order-seed
+    // (the server's rule), different for another.
+    let random = |seed: &str, name: &str| {
+        let out = d.join(name);
+        ok(&[
+            "agents",
+            "--participants",
+            "2",
+            "--order",
+            "random",
+            "--order-seed",
+            seed,
+            "--scenarios",
+            s(&sc),
+            "--out",
+            s(&out),
+        ]);
+        participants(&out)
+            .into_iter()
+            .map(|p| p.order)
+            .collect::<Vec<_>>()
+    };
+    let (a, b, c) = (random("5", "r5"), random("5", "r5b"), random("6", "r6"));
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    for o in a.iter().chain(&c) {
+        let mut sorted = o.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (1..=12).collect::<Vec<_>>());
+    }
+    let mut cfg = tidepool_study::StudyConfig::new(
+        (1..=12)
+            .map(|id| tidepool_study::StudyScenario {
+                id,
+                field: tidepool_core::Field::new(
+                    tidepool_core::Grid::paper(),
+                    vec![0.0; tidepool_core::Grid::paper().len()],
+                )
+                .unwrap(),
+            })
+            .collect(),
+        "orders-test-token",
+    );
+    cfg.order = tidepool_study::Order::Random;
+    cfg.order_seed = 5;
+    assert_eq!(a[1], cfg.order_for(1));
 }
 
 #[test]

@@ -9,10 +9,10 @@ use tidepool_core::planner::agents::{AGENTS, AgentInfo, agent_info};
 use tidepool_core::planner::{AGENT_STRATEGIES, PlannerOpts, by_name};
 use tidepool_core::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, SurveyAnswers};
 use tidepool_core::simulate::run_agent;
-use tidepool_study::{Order, StudyConfig};
+use tidepool_study::StudyConfig;
 
 use super::common::write_run;
-use super::serve::{study_scenarios, to_study};
+use super::serve::{OrderArgs, study_scenarios, to_study};
 use crate::output::{ensure_dir, write_json};
 
 /// Arguments of `tidepool agents`.
@@ -28,9 +28,9 @@ pub struct Args {
     /// coverage, maxima, boundaries, coverage_boundaries).
     #[arg(long, value_delimiter = ',')]
     strategies: Option<Vec<String>>,
-    /// Scenario order per participant, as the server gives it: fixed, random or counterbalanced.
-    #[arg(long, default_value = "fixed")]
-    order: String,
+    /// Scenario orders, chosen as the server would choose them.
+    #[command(flatten)]
+    order: OrderArgs,
     /// Master seed of the agents' random streams (one per participant and scenario).
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -64,26 +64,17 @@ fn strategies(names: Option<&[String]>) -> Result<Vec<&'static AgentInfo>> {
     Ok(out)
 }
 
-fn order(name: &str) -> Result<Order> {
-    Ok(match name {
-        "fixed" => Order::Fixed,
-        "random" => Order::Random,
-        "counterbalanced" => Order::Counterbalanced,
-        other => bail!("--order: expected fixed, random or counterbalanced, got {other:?}"),
-    })
-}
-
 /// Runs every virtual participant on every scenario of the study and writes their files.
 pub fn run(a: Args) -> Result<()> {
     if a.participants == 0 {
         bail!("--participants must be at least 1");
     }
     let chosen = strategies(a.strategies.as_deref())?;
-    let order_kind = order(&a.order)?;
     let scenarios = study_scenarios(&a.scenarios)?;
     // The server's configuration, so that orders and rules are those a person would get.
     let mut cfg = StudyConfig::new(to_study(&scenarios), "virtual-participants");
-    cfg.order = order_kind;
+    a.order.apply(&mut cfg)?;
+    let order_kind = cfg.order;
     cfg.check().context("the study's scenarios")?;
     let rules = cfg.mission();
     ensure_dir(&a.out)?;
@@ -132,7 +123,7 @@ pub fn run(a: Args) -> Result<()> {
         &serde_json::json!({
             "tool": "tidepool", "version": super::common::VERSION,
             "command": std::env::args().collect::<Vec<_>>(),
-            "seed": a.seed, "order": order_kind.name(), "participants": a.participants,
+            "seed": a.seed, "order": order_kind.name(), "order_seed": a.order.order_seed, "participants": a.participants,
             "strategies": chosen.iter().map(|c| c.name).collect::<Vec<_>>(),
         }),
     )?;

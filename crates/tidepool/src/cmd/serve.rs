@@ -21,6 +21,33 @@ pub struct StudyFiles {
     pub scenarios: PathBuf,
 }
 
+/// How participants' scenario orders are chosen: shared by `serve` and `agents`, so that
+/// agents meet the fields in the orders the server would give people.
+#[derive(clap::Args, Debug)]
+pub struct OrderArgs {
+    /// Scenario order per participant: fixed (the paper), random or counterbalanced
+    /// (Williams square rows by joining order).
+    #[arg(long, default_value = "fixed")]
+    pub order: String,
+    /// Seed of the random orders (participant i's order is the same for the same seed).
+    #[arg(long, default_value_t = 0)]
+    pub order_seed: u64,
+}
+
+impl OrderArgs {
+    /// Sets the order rule of `cfg`, or explains a bad name.
+    pub fn apply(&self, cfg: &mut StudyConfig) -> Result<()> {
+        cfg.order = match self.order.as_str() {
+            "fixed" => Order::Fixed,
+            "random" => Order::Random,
+            "counterbalanced" => Order::Counterbalanced,
+            other => bail!("--order: expected fixed, random or counterbalanced, got {other:?}"),
+        };
+        cfg.order_seed = self.order_seed;
+        Ok(())
+    }
+}
+
 /// Arguments of `tidepool serve`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -32,9 +59,8 @@ pub struct Args {
     /// Admin token for /admin; generated and printed once when not given.
     #[arg(long)]
     admin_token: Option<String>,
-    /// Scenario order per participant: fixed (the paper), random or counterbalanced.
-    #[arg(long, default_value = "fixed")]
-    order: String,
+    #[command(flatten)]
+    order: OrderArgs,
     /// Offer a practice scenario first (off by default, as in the paper).
     #[arg(long)]
     practice: bool,
@@ -78,12 +104,7 @@ pub fn run(a: Args) -> Result<()> {
         }
     };
     let mut cfg = StudyConfig::new(to_study(&scenarios), token.clone());
-    cfg.order = match a.order.as_str() {
-        "fixed" => Order::Fixed,
-        "random" => Order::Random,
-        "counterbalanced" => Order::Counterbalanced,
-        other => bail!("--order: expected fixed, random or counterbalanced, got {other:?}"),
-    };
+    a.order.apply(&mut cfg)?;
     if a.practice {
         // A fresh field of the same kind as the study's first, never one of the twelve.
         let practice = generate_scenarios(0xBAD5EED, &MixtureOpts::default())?;
