@@ -1,0 +1,276 @@
+//! Table 1 with intervals, the per-field table and the paired tests.
+
+use serde::{Deserialize, Serialize};
+
+use super::{
+    RECONSTRUCTIONS, SUBSETS, Scored, StatsConfig, family_name, in_family, paper_unit_of,
+    population_label, rmse_of,
+};
+use crate::stats::{bootstrap_mean_ci, box_stats, mean, percentile_among, wilcoxon_signed_rank};
+use crate::table::paper_value;
+
+/// One row of Table 1: a group's mean error over runs, with a bootstrap interval.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeanRow {
+    /// `v4_deg`, `gp` or `v4_m`.
+    pub reconstruction: String,
+    /// Group label.
+    pub method: String,
+    /// `all`, `GP` or `GMM`.
+    pub family: String,
+    /// Runs averaged.
+    pub n: usize,
+    /// Mean true RMSE.
+    pub rmse: f64,
+    /// Lower end of its bootstrap interval.
+    pub ci_lo: f64,
+    /// Upper end.
+    pub ci_hi: f64,
+    /// Mean in the paper's unit, sqrt(SSE)/N.
+    pub paper_unit: f64,
+    /// The paper's own value in its unit (family `all`), when it has one.
+    pub paper: Option<f64>,
+}
+
+/// Table 1 for every reconstruction, group and subset, with intervals over runs.
+pub fn table1(s: &Scored, cfg: &StatsConfig) -> Vec<MeanRow> {
+    let mut rows = Vec::new();
+    for (key, _) in RECONSTRUCTIONS {
+        for g in &s.order {
+            for subset in SUBSETS {
+                let pick: Vec<usize> = (0..s.runs.len())
+                    .filter(|&i| &s.groups[i] == g && in_family(s.runs[i].family, subset))
+                    .collect();
+                let v: Vec<f64> = pick
+                    .iter()
+                    .filter_map(|&i| rmse_of(&s.runs[i], key))
+                    .collect();
+                let pu: Vec<f64> = pick
+                    .iter()
+                    .filter_map(|&i| paper_unit_of(&s.runs[i], key))
+                    .collect();
+                let (Some(m), Some(pm)) = (mean(&v), mean(&pu)) else {
+                    continue;
+                };
+                let seed = cfg.seed ^ hash(&[key, &g.label(), subset]);
+                let ci = bootstrap_mean_ci(&v, cfg.resamples, cfg.level, seed);
+                rows.push(MeanRow {
+                    reconstruction: key.to_string(),
+                    method: g.label(),
+                    family: subset.to_string(),
+                    n: v.len(),
+                    rmse: m,
+                    ci_lo: ci.as_ref().map_or(m, |c| c.lo),
+                    ci_hi: ci.as_ref().map_or(m, |c| c.hi),
+                    paper_unit: pm,
+                    paper: (subset == "all")
+                        .then(|| paper_value(key, &g.label()))
+                        .flatten(),
+                });
+            }
+        }
+    }
+    rows
+}
+
+/// A stable 64-bit mix of strings, so each interval has its own repeatable stream.
+fn hash(parts: &[&str]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for b in p.bytes().chain([0xff]) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// One field under one reconstruction: the participants' spread and every robot's place.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FieldRow {
+    /// Reconstruction key.
+    pub reconstruction: String,
+    /// Field id.
+    pub field: usize,
+    /// `GP` or `GMM`.
+    pub family: String,
+    /// `humans` or `agents (scripted)`.
+    pub population: String,
+    /// Participant runs on the field.
+    pub n: usize,
+    /// Their mean RMSE.
+    pub mean: Option<f64>,
+    /// Lower end of its bootstrap interval (over the participants).
+    pub mean_ci_lo: Option<f64>,
+    /// Upper end.
+    pub mean_ci_hi: Option<f64>,
+    /// Median.
+    pub median: Option<f64>,
+    /// First quartile.
+    pub q1: Option<f64>,
+    /// Third quartile.
+    pub q3: Option<f64>,
+    /// The best participant's code.
+    pub best: Option<String>,
+    /// The best participant's RMSE.
+    pub best_rmse: Option<f64>,
+    /// Robot planner.
+    pub robot: String,
+    /// The robot's RMSE (mean if it has several runs on the field).
+    pub robot_rmse: f64,
+    /// Percent of the participants the robot beats (lower RMSE; ties count half).
+    pub robot_percentile: Option<f64>,
+}
+
+/// Per-field rows: one per reconstruction, field and robot.
+pub fn per_field(s: &Scored, cfg: &StatsConfig) -> Vec<FieldRow> {
+    let mut rows = Vec::new();
+    let pop = population_label(s.population).to_string();
+    for (key, _) in RECONSTRUCTIONS {
+        for (field, family) in s.fields() {
+            let people: Vec<(f64, &str)> = s
+                .population_runs()
+                .filter(|&i| s.runs[i].scenario == field)
+                .filter_map(|i| rmse_of(&s.runs[i], key).map(|v| (v, s.runs[i].who.as_str())))
+                .collect();
+            let values: Vec<f64> = people.iter().map(|p| p.0).collect();
+            let bx = box_stats(&values);
+            let best = people.iter().min_by(|a, b| a.0.total_cmp(&b.0));
+            let seed = cfg.seed ^ hash(&["field", key, &field.to_string()]);
+            let ci = bootstrap_mean_ci(&values, cfg.resamples, cfg.level, seed);
+            for g in s.robots() {
+                let mine: Vec<f64> = (0..s.runs.len())
+                    .filter(|&i| &s.groups[i] == g && s.runs[i].scenario == field)
+                    .filter_map(|i| rmse_of(&s.runs[i], key))
+                    .collect();
+                let Some(robot_rmse) = mean(&mine) else {
+                    continue;
+                };
+                rows.push(FieldRow {
+                    reconstruction: key.to_string(),
+                    field,
+                    family: family_name(family),
+                    population: pop.clone(),
+                    n: values.len(),
+                    mean: mean(&values),
+                    mean_ci_lo: ci.as_ref().map(|c| c.lo),
+                    mean_ci_hi: ci.as_ref().map(|c| c.hi),
+                    median: bx.as_ref().map(|b| b.median),
+                    q1: bx.as_ref().map(|b| b.q1),
+                    q3: bx.as_ref().map(|b| b.q3),
+                    best: best.map(|b| b.1.to_string()),
+                    best_rmse: best.map(|b| b.0),
+                    robot: g.label(),
+                    robot_rmse,
+                    robot_percentile: percentile_among(robot_rmse, &values),
+                });
+            }
+        }
+    }
+    rows
+}
+
+/// A paired test of the participants' per-field mean against one robot, over fields.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PairedRow {
+    /// Reconstruction key.
+    pub reconstruction: String,
+    /// Robot planner.
+    pub robot: String,
+    /// `all`, `GP` or `GMM`.
+    pub family: String,
+    /// `humans` or `agents (scripted)`.
+    pub population: String,
+    /// Fields paired (with participant runs and a robot run).
+    pub fields: usize,
+    /// Mean over fields of (participants' mean - robot); positive: the robot is better.
+    pub mean_difference: f64,
+    /// Bootstrap interval of that mean difference (over fields).
+    pub ci_lo: f64,
+    /// Upper end.
+    pub ci_hi: f64,
+    /// Non-zero differences used by the test.
+    pub n: usize,
+    /// Rank sum of positive differences (participants worse).
+    pub w_plus: f64,
+    /// Rank sum of negative differences.
+    pub w_minus: f64,
+    /// min(W+, W-), the two-sided statistic.
+    pub statistic: f64,
+    /// Two-sided p-value.
+    pub p_value: f64,
+    /// `exact` or `normal`.
+    pub method: String,
+    /// Why no test could be made, if so.
+    pub note: Option<String>,
+}
+
+/// Wilcoxon signed-rank tests: the participants' per-field mean vs each robot's RMSE.
+pub fn paired_tests(s: &Scored, cfg: &StatsConfig) -> Vec<PairedRow> {
+    let mut rows = Vec::new();
+    let pop = population_label(s.population).to_string();
+    for (key, _) in RECONSTRUCTIONS {
+        for g in s.robots() {
+            for subset in SUBSETS {
+                let mut xs = Vec::new();
+                let mut ys = Vec::new();
+                for (field, family) in s.fields() {
+                    if !in_family(family, subset) {
+                        continue;
+                    }
+                    let on = |i: &usize| s.runs[*i].scenario == field;
+                    let people: Vec<f64> = s
+                        .population_runs()
+                        .filter(on)
+                        .filter_map(|i| rmse_of(&s.runs[i], key))
+                        .collect();
+                    let robot: Vec<f64> = (0..s.runs.len())
+                        .filter(|i| &s.groups[*i] == g && on(i))
+                        .filter_map(|i| rmse_of(&s.runs[i], key))
+                        .collect();
+                    if let (Some(p), Some(r)) = (mean(&people), mean(&robot)) {
+                        xs.push(p);
+                        ys.push(r);
+                    }
+                }
+                if xs.is_empty() {
+                    continue;
+                }
+                let d: Vec<f64> = xs.iter().zip(&ys).map(|(x, y)| x - y).collect();
+                let md = mean(&d).unwrap_or(f64::NAN);
+                let seed = cfg.seed ^ hash(&["paired", key, &g.label(), subset]);
+                let ci = bootstrap_mean_ci(&d, cfg.resamples, cfg.level, seed);
+                let mut row = PairedRow {
+                    reconstruction: key.to_string(),
+                    robot: g.label(),
+                    family: subset.to_string(),
+                    population: pop.clone(),
+                    fields: xs.len(),
+                    mean_difference: md,
+                    ci_lo: ci.as_ref().map_or(md, |c| c.lo),
+                    ci_hi: ci.as_ref().map_or(md, |c| c.hi),
+                    n: 0,
+                    w_plus: f64::NAN,
+                    w_minus: f64::NAN,
+                    statistic: f64::NAN,
+                    p_value: f64::NAN,
+                    method: String::new(),
+                    note: None,
+                };
+                match wilcoxon_signed_rank(&xs, &ys) {
+                    Ok(w) => {
+                        row.n = w.n;
+                        row.w_plus = w.w_plus;
+                        row.w_minus = w.w_minus;
+                        row.statistic = w.statistic;
+                        row.p_value = w.p_value;
+                        row.method = format!("{:?}", w.method).to_lowercase();
+                    }
+                    Err(e) => row.note = Some(e.to_string()),
+                }
+                rows.push(row);
+            }
+        }
+    }
+    rows
+}

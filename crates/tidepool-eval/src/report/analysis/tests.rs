@@ -1,0 +1,217 @@
+//! Hand-computed checks of the report tables on a small made-up study.
+
+use super::*;
+use crate::evaluation::Score;
+use tidepool_core::CoordFrame;
+use tidepool_core::record::SurveyAnswers;
+
+fn run(who: &str, kind: RunKind, scenario: usize, gp: f64) -> RunScores {
+    let score = |method: &str, coords, rmse: f64| Score {
+        method: method.into(),
+        coords,
+        rmse,
+        paper_unit: rmse / 861f64.sqrt(),
+        fit: None,
+    };
+    RunScores {
+        scenario,
+        seed: 0,
+        family: if scenario <= 2 {
+            Family::Gp
+        } else {
+            Family::Mixture
+        },
+        who: who.into(),
+        kind,
+        samples: 190,
+        // V4 twice the GP, so both reconstructions are checked apart.
+        scores: vec![
+            score("v4", CoordFrame::Deg, 2.0 * gp),
+            score("gp", CoordFrame::M, gp),
+        ],
+        over_time: Vec::new(),
+    }
+}
+
+fn person(code: &str, order: [usize; 4], ticks: Option<&[&str]>) -> ParticipantRecord {
+    ParticipantRecord {
+        code: code.into(),
+        kind: RunKind::Human,
+        folder: code.into(),
+        order: order.to_vec(),
+        order_kind: "fixed".into(),
+        strategy: None,
+        survey: ticks.map(|t| SurveyAnswers {
+            strategies: t.iter().map(|s| s.to_string()).collect(),
+            ..SurveyAnswers::default()
+        }),
+    }
+}
+
+/// Three people and one robot on four fields (1-2 GP, 3-4 GMM), GP RMSE:
+/// field 1: 1 2 3 | 1.5; field 2: 2 4 6 | 1; field 3: 3 3 6 | 2; field 4: 1 5 9 | 4.
+fn study() -> Scored {
+    let people = [
+        [1.0, 2.0, 3.0, 1.0],
+        [2.0, 4.0, 3.0, 5.0],
+        [3.0, 6.0, 6.0, 9.0],
+    ];
+    let robot = [1.5, 1.0, 2.0, 4.0];
+    let mut runs = Vec::new();
+    for (p, v) in ["h1", "h2", "h3"].iter().zip(people) {
+        for (f, x) in v.iter().enumerate() {
+            runs.push(run(p, RunKind::Human, f + 1, *x));
+        }
+    }
+    for (f, x) in robot.iter().enumerate() {
+        runs.push(run("entropy", RunKind::Robot, f + 1, *x));
+    }
+    let participants = vec![
+        person("h1", [1, 2, 3, 4], Some(&["coverage", "boundaries"])),
+        person("h2", [4, 3, 2, 1], Some(&["maxima"])),
+        person("h3", [2, 1, 4, 3], None),
+    ];
+    Scored::new(runs, participants)
+}
+
+fn cfg() -> StatsConfig {
+    StatsConfig {
+        resamples: 500,
+        ..StatsConfig::default()
+    }
+}
+
+#[test]
+fn table1_means_by_hand() {
+    let s = study();
+    let rows = table1(&s, &cfg());
+    let get = |rec: &str, m: &str, fam: &str| {
+        rows.iter()
+            .find(|r| r.reconstruction == rec && r.method == m && r.family == fam)
+            .unwrap()
+            .clone()
+    };
+    let h = get("gp", "human", "all");
+    assert_eq!((h.n, h.rmse), (12, 45.0 / 12.0));
+    assert!(h.ci_lo < h.rmse && h.rmse < h.ci_hi, "{h:?}");
+    assert_eq!(h.paper, Some(0.048));
+    assert_eq!(get("gp", "human", "GP").rmse, 3.0);
+    assert_eq!(get("gp", "human", "GMM").rmse, 4.5);
+    assert_eq!(get("v4_deg", "human", "all").rmse, 7.5);
+    assert_eq!(get("gp", "entropy", "all").rmse, 8.5 / 4.0);
+    assert!((h.paper_unit - 3.75 / 861f64.sqrt()).abs() < 1e-12);
+    assert!(get("gp", "human", "GP").paper.is_none());
+    // The same seed gives the same intervals.
+    assert_eq!(table1(&s, &cfg()), rows);
+}
+
+#[test]
+fn per_field_quartiles_percentiles_and_best_by_hand() {
+    let s = study();
+    let rows = per_field(&s, &cfg());
+    let f4 = rows
+        .iter()
+        .find(|r| r.reconstruction == "gp" && r.field == 4)
+        .unwrap();
+    assert_eq!(
+        (f4.n, f4.q1, f4.median, f4.q3),
+        (3, Some(3.0), Some(5.0), Some(7.0))
+    );
+    assert_eq!((f4.best.as_deref(), f4.best_rmse), (Some("h1"), Some(1.0)));
+    assert_eq!(f4.mean, Some(5.0));
+    let (lo, hi) = (f4.mean_ci_lo.unwrap(), f4.mean_ci_hi.unwrap());
+    assert!(
+        (1.0..5.0).contains(&lo) && hi > 5.0 && hi <= 9.0,
+        "{lo} {hi}"
+    );
+    assert_eq!(f4.robot_rmse, 4.0);
+    assert!((f4.robot_percentile.unwrap() - 200.0 / 3.0).abs() < 1e-9);
+    let f3 = rows
+        .iter()
+        .find(|r| r.reconstruction == "gp" && r.field == 3)
+        .unwrap();
+    assert_eq!(f3.robot_percentile, Some(100.0));
+    assert_eq!(f3.population, "humans");
+}
+
+#[test]
+fn paired_test_by_hand() {
+    // Per-field means 2, 4, 4, 5 against 1.5, 1, 2, 4: all four differences positive,
+    // so W+ = 1+2+3+4 = 10, W- = 0 and the exact two-sided p = 2/16.
+    let s = study();
+    let rows = paired_tests(&s, &cfg());
+    let all = rows
+        .iter()
+        .find(|r| r.reconstruction == "gp" && r.family == "all")
+        .unwrap();
+    assert_eq!((all.fields, all.n), (4, 4));
+    assert_eq!((all.w_plus, all.w_minus, all.statistic), (10.0, 0.0, 0.0));
+    assert!((all.p_value - 0.125).abs() < 1e-12, "{all:?}");
+    assert_eq!(all.mean_difference, 1.625);
+    let gp = rows
+        .iter()
+        .find(|r| r.reconstruction == "gp" && r.family == "GP")
+        .unwrap();
+    assert_eq!((gp.fields, gp.w_plus), (2, 3.0));
+    assert!((gp.p_value - 0.5).abs() < 1e-12);
+}
+
+#[test]
+fn learning_points_survey_counts_and_best_by_hand() {
+    let s = study();
+    let pts = learning_points(&s);
+    let p = pts
+        .iter()
+        .find(|p| p.reconstruction == "gp" && p.who == "h2" && p.field == 4)
+        .unwrap();
+    // h2 met field 4 first; its RMSE 5 equals the field's mean of 1, 5, 9.
+    assert_eq!((p.position, p.relative), (1, 1.0));
+    let p = pts
+        .iter()
+        .find(|p| p.reconstruction == "gp" && p.who == "h3" && p.field == 3)
+        .unwrap();
+    assert_eq!((p.position, p.relative), (4, 1.5));
+    assert_eq!(pts.iter().filter(|p| p.reconstruction == "gp").count(), 12);
+    let rows = learning(&s, &pts);
+    assert_eq!(rows[0].n, 12);
+    assert!(rows[0].rho.is_finite() && (0.0..=1.0).contains(&rows[0].p_value));
+    // One shared order confounds position with field: no estimate, and a reason.
+    let mut same = study();
+    for p in &mut same.participants {
+        p.order = vec![1, 2, 3, 4];
+    }
+    let rows = learning(&same, &learning_points(&same));
+    assert!(rows[0].rho.is_nan() && rows[0].note.as_deref().unwrap().contains("confounded"));
+    let t2 = strategies(&s);
+    let count = |st: &str| t2.iter().find(|r| r.strategy == st).unwrap().count;
+    assert_eq!(
+        [
+            count("coverage"),
+            count("maxima"),
+            count("boundaries"),
+            count("other")
+        ],
+        [1, 1, 1, 0]
+    );
+    assert!(t2.iter().all(|r| r.respondents == 2 && r.kind == "human"));
+    assert_eq!(best_participant(&s).as_deref(), Some("h1"));
+    assert_eq!(best_robot(&s), Some(Group::Robot("entropy".into())));
+}
+
+#[test]
+fn agents_stand_in_for_people_only_when_there_are_none() {
+    let mut runs = vec![run("entropy", RunKind::Robot, 1, 1.0)];
+    runs.push(run("agent-01", RunKind::Agent, 1, 2.0));
+    let mut a = person("agent-01", [1, 2, 3, 4], None);
+    a.kind = RunKind::Agent;
+    a.strategy = Some("agent_maxima".into());
+    let s = Scored::new(runs.clone(), vec![a.clone()]);
+    assert_eq!(s.population, RunKind::Agent);
+    assert_eq!(s.order[0], Group::Agent("agent_maxima".into()));
+    assert_eq!(s.order[0].label(), "agent:maxima");
+    assert_eq!(per_field(&s, &cfg())[0].population, "agents (scripted)");
+    runs.push(run("h1", RunKind::Human, 1, 3.0));
+    let s = Scored::new(runs, vec![a]);
+    assert_eq!(s.population, RunKind::Human);
+    assert_eq!(per_field(&s, &cfg())[0].n, 1);
+}
