@@ -18,6 +18,17 @@ pub enum RunKind {
     Agent,
 }
 
+impl RunKind {
+    /// The lowercase name used in files and tables (as serialised): `robot`, `human`, `agent`.
+    pub fn name(self) -> &'static str {
+        match self {
+            RunKind::Robot => "robot",
+            RunKind::Human => "human",
+            RunKind::Agent => "agent",
+        }
+    }
+}
+
 /// One waypoint of a run and what it cost.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepRecord {

@@ -58,9 +58,9 @@ pub struct Table1Row {
 }
 
 /// A method's sort key: its place in the paper's table order, then its name.
-type MethodKey = (usize, String);
+pub(crate) type MethodKey = (usize, String);
 
-fn method_rank(m: &str) -> MethodKey {
+pub(crate) fn method_rank(m: &str) -> MethodKey {
     let order = ["human", "entropy", "entropy_mean", "random", "lawnmower"];
     (
         order.iter().position(|o| *o == m).unwrap_or(order.len()),

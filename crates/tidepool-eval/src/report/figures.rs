@@ -8,13 +8,13 @@ use std::path::{Path, PathBuf};
 use tidepool_core::Field;
 use tidepool_core::record::RunRecord;
 
-use super::analysis::{Group, LearningPoint, Scored, population_label, rmse_of};
+use super::analysis::{Group, LearningPoint, OverTimeBox, Scored, population_label, rmse_of};
 use crate::evaluation::Truth;
 use crate::plot::{
     BoxSeries, ChartLabels, Entry, FieldPoints, PathPanel, PlotError, grouped_boxplot, path_panels,
     points_by_field,
 };
-use crate::stats::box_stats;
+use crate::stats::{BoxStats, box_stats};
 
 /// One written figure: its file stem (relative to the report folder) and caption.
 #[derive(Debug, Clone, PartialEq)]
@@ -89,19 +89,17 @@ fn legend(g: &Group) -> String {
 }
 
 /// Figs. 5 and 6: GP-model RMSE after 20, 40, ..., 190 samples as boxes per group, for
-/// the fields of one family.
+/// the fields of one family, drawn from the over-time table's boxes.
 pub fn over_time_boxes(
     s: &Scored,
+    boxes: &[(OverTimeBox, BoxStats)],
     family: &str,
     out: &Path,
     stem: &str,
 ) -> Result<Option<Written>, PlotError> {
-    let mut checkpoints: Vec<usize> = s
-        .runs
-        .iter()
-        .filter(|r| r.family.to_string() == family)
-        .flat_map(|r| r.over_time.iter().map(|t| t.samples))
-        .collect();
+    let mine: Vec<&(OverTimeBox, BoxStats)> =
+        boxes.iter().filter(|(b, _)| b.family == family).collect();
+    let mut checkpoints: Vec<usize> = mine.iter().map(|(b, _)| b.samples).collect();
     checkpoints.sort_unstable();
     checkpoints.dedup();
     if checkpoints.is_empty() {
@@ -109,20 +107,13 @@ pub fn over_time_boxes(
     }
     let mut series = Vec::new();
     for g in &s.order {
-        let mut by: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
-        for (i, r) in s.runs.iter().enumerate() {
-            if &s.groups[i] != g || r.family.to_string() != family {
-                continue;
-            }
-            for t in &r.over_time {
-                by.entry(t.samples).or_default().push(t.rmse);
-            }
-        }
-        let entries: Vec<(usize, Entry)> = by
+        let label = g.label();
+        let entries: Vec<(usize, Entry)> = mine
             .iter()
-            .filter_map(|(k, v)| {
-                let c = checkpoints.iter().position(|x| x == k)?;
-                Some((c, Entry::Box(box_stats(v)?)))
+            .filter(|(b, _)| b.method == label)
+            .filter_map(|(b, st)| {
+                let c = checkpoints.iter().position(|x| *x == b.samples)?;
+                Some((c, Entry::Box(st.clone())))
             })
             .collect();
         if !entries.is_empty() {

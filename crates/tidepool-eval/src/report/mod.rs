@@ -198,7 +198,7 @@ fn run_rows(s: &Scored) -> Vec<RunRow> {
         .zip(&s.groups)
         .map(|(r, g)| RunRow {
             who: r.who.clone(),
-            kind: format!("{:?}", r.kind).to_lowercase(),
+            kind: r.kind.name().to_string(),
             group: g.label(),
             scenario: r.scenario,
             family: r.family.to_string(),
@@ -277,7 +277,7 @@ fn score(
             }
             Err(e) => excluded.push(Excluded {
                 who: r.who.clone(),
-                kind: format!("{:?}", r.kind).to_lowercase(),
+                kind: r.kind.name().to_string(),
                 scenario: r.scenario,
                 samples: r.samples.len(),
                 reason: e.to_string(),
@@ -321,10 +321,8 @@ pub fn build(
     let points = analysis::learning_points(&s);
     let learning = analysis::learning(&s, &points);
     let strategies = analysis::strategies(&s);
-    let ot: Vec<_> = analysis::over_time(&s)
-        .into_iter()
-        .map(|(row, _)| row)
-        .collect();
+    let ot_boxes = analysis::over_time(&s);
+    let ot: Vec<_> = ot_boxes.iter().map(|(row, _)| row.clone()).collect();
     progress.tick();
     w.table("table1", &t1)?;
     w.table("per_field", &per_field)?;
@@ -359,12 +357,24 @@ pub fn build(
     push(
         "fig5",
         &mut w,
-        figures::over_time_boxes(&s, "GP", &fig_dir, "figures/fig5_over_time_gp_fields")?,
+        figures::over_time_boxes(
+            &s,
+            &ot_boxes,
+            "GP",
+            &fig_dir,
+            "figures/fig5_over_time_gp_fields",
+        )?,
     )?;
     push(
         "fig6",
         &mut w,
-        figures::over_time_boxes(&s, "GMM", &fig_dir, "figures/fig6_over_time_gmm_fields")?,
+        figures::over_time_boxes(
+            &s,
+            &ot_boxes,
+            "GMM",
+            &fig_dir,
+            "figures/fig6_over_time_gmm_fields",
+        )?,
     )?;
     let learning_fig = if analysis::orders_vary(&s) {
         figures::learning_figure(&s, &points, "gp", &fig_dir, "figures/learning_gp")?
@@ -400,10 +410,8 @@ pub fn build(
         excluded.extend(many_scored.excluded);
         let ms = Scored::new(many_scored.scores, Vec::new());
         many_t1 = analysis::table1(&ms, &cfg.stats);
-        let mot: Vec<_> = analysis::over_time(&ms)
-            .into_iter()
-            .map(|(row, _)| row)
-            .collect();
+        let mot_boxes = analysis::over_time(&ms);
+        let mot: Vec<_> = mot_boxes.iter().map(|(row, _)| row.clone()).collect();
         w.table("many_table1", &many_t1)?;
         w.table("many_over_time", &mot)?;
         w.table("many_runs", &run_rows(&ms))?;
@@ -420,7 +428,7 @@ pub fn build(
             ("GP", "figures/many_over_time_gp"),
             ("GMM", "figures/many_over_time_gmm"),
         ] {
-            let f = figures::over_time_boxes(&ms, fam, &fig_dir, stem)?;
+            let f = figures::over_time_boxes(&ms, &mot_boxes, fam, &fig_dir, stem)?;
             many_html += &w.figure(f)?;
         }
     }

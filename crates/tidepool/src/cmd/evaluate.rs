@@ -55,7 +55,7 @@ pub fn per_field_rows(scores: &[RunScores]) -> Vec<PerFieldRow<'_>> {
                 scenario: s.scenario,
                 family: s.family.to_string(),
                 who: &s.who,
-                kind: format!("{:?}", s.kind).to_lowercase(),
+                kind: s.kind.name().to_string(),
                 reconstruction: sc.key(),
                 samples: s.samples,
                 rmse: sc.rmse,

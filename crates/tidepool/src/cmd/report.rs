@@ -105,8 +105,8 @@ fn truths(s: &[LoadedScenario]) -> Vec<Truth<'_>> {
 fn check_unique(runs: &[RunRecord]) -> Result<()> {
     let mut seen = HashSet::new();
     for r in runs {
-        let kind = format!("{:?}", r.kind).to_lowercase();
-        if !seen.insert((r.who.clone(), kind.clone(), r.scenario, r.seed)) {
+        let kind = r.kind.name();
+        if !seen.insert((r.who.clone(), kind, r.scenario, r.seed)) {
             bail!(
                 "the {kind} run of {:?} on scenario {} (seed {}) was given twice; \
                  pass a database or its export, not both",

@@ -61,16 +61,12 @@ impl Group {
         }
     }
 
-    fn rank(&self) -> (usize, usize, String) {
-        let paper = ["entropy", "entropy_mean", "random", "lawnmower"];
+    /// People first, then agents by strategy, then robots in the paper's table order.
+    fn rank(&self) -> (usize, crate::table::MethodKey) {
         match self {
-            Group::Human => (0, 0, String::new()),
-            Group::Agent(s) => (1, 0, s.clone()),
-            Group::Robot(p) => (
-                2,
-                paper.iter().position(|q| q == p).unwrap_or(paper.len()),
-                p.clone(),
-            ),
+            Group::Human => (0, (0, String::new())),
+            Group::Agent(s) => (1, (0, s.clone())),
+            Group::Robot(p) => (2, crate::table::method_rank(p)),
         }
     }
 }
