@@ -18,16 +18,11 @@ pub fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
 }
 
 /// Writes `rows` as CSV with a header from their field names.
+/// Every cell is safe to open in a spreadsheet (see `tidepool_core::io::spreadsheet_cell`).
 pub fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
-    let mut w =
-        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
-    for r in rows {
-        w.serialize(r)
-            .with_context(|| format!("writing {}", path.display()))?;
-    }
-    w.flush()
+    let text = tidepool_core::io::spreadsheet_csv(rows, &[])
         .with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Writes text to `path`.

@@ -5,6 +5,7 @@ mod check;
 mod field_csv;
 mod json;
 mod samples_csv;
+mod spreadsheet;
 mod text;
 
 pub use check::samples_problem;
@@ -21,3 +22,4 @@ pub use samples_csv::{
     SAMPLES_HEADER, duplicate_cells, parse_samples_csv, read_samples_csv, samples_csv,
     write_samples_csv,
 };
+pub use spreadsheet::{spreadsheet_cell, spreadsheet_csv};

@@ -154,15 +154,10 @@ impl Writer<'_> {
             .map_err(|e| fmt(&self.out.join(&json_rel), e.to_string()))?;
         self.text(&json_rel, &(json + "\n"))?;
         let csv_rel = format!("tables/{name}.csv");
-        let mut w = csv::Writer::from_writer(Vec::new());
-        for r in rows {
-            w.serialize(r)
-                .map_err(|e| fmt(&self.out.join(&csv_rel), e.to_string()))?;
-        }
-        let bytes = w
-            .into_inner()
+        // Participant codes and labels end up in cells: none may start a spreadsheet formula.
+        let text = tidepool_core::io::spreadsheet_csv(rows, &[])
             .map_err(|e| fmt(&self.out.join(&csv_rel), e.to_string()))?;
-        self.text(&csv_rel, &String::from_utf8_lossy(&bytes))
+        self.text(&csv_rel, &text)
     }
 
     fn figure(&mut self, w: Option<Written>) -> Result<String, ReportError> {
