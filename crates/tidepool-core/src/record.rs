@@ -82,6 +82,20 @@ pub struct SurveyAnswers {
     pub other: String,
 }
 
+/// How a person came to the study: typed their code, followed a recruitment link, or came
+/// from Prolific (whose study and session ids are kept beside their participant id, the code).
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Recruitment {
+    /// `form` (typed the code), `link` (`?code=`) or `prolific` (`?PROLIFIC_PID=`).
+    pub via: String,
+    /// Prolific's `STUDY_ID`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study_id: Option<String>,
+    /// Prolific's `SESSION_ID`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub session_id: Option<String>,
+}
+
 /// One participant of a study, a person or a scripted agent: the facts the report needs
 /// beside their runs (the order they met the scenarios in, and their survey).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -100,6 +114,9 @@ pub struct ParticipantRecord {
     pub strategy: Option<String>,
     /// Survey answers, when given (agents answer with their own strategy).
     pub survey: Option<SurveyAnswers>,
+    /// How a person was recruited (absent for agents and for exports made before issue 8).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recruitment: Option<Recruitment>,
 }
 
 /// The participants file of an export or an agent study.

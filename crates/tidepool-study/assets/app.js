@@ -5,7 +5,8 @@
 (function () {
   "use strict";
 
-  var STORAGE_KEY = "tidepool.participant";
+  var STORAGE_KEY = "tidepool.participant"; // localStorage: the code only, a convenience (not a credential)
+  var KEY_STORAGE = "tidepool.resume";      // sessionStorage: {code, key, noted} for the current participant
   var VALUE_MAX = 20; // fixed colour scale 0..20 (chlorophyll, ug/L), the same in every scenario
 
   // Viridis at 11 evenly spaced stops (matplotlib), interpolated linearly in between.
@@ -31,7 +32,7 @@
   function $(id) { return document.getElementById(id); }
 
   // ---------------------------------------------------------------- state
-  var code = null;          // participant code (also in localStorage)
+  var code = null;          // participant code, as the server stores it (also in localStorage)
   var state = null;         // last State from the server
   var sc = null;            // local view of the current scenario (see loadScenario)
   var clickChain = Promise.resolve(); // clicks are sent one after another, in order
@@ -40,12 +41,40 @@
   var hover = null;         // {col,row} under the mouse, or null
   var cellPx = 20;          // CSS pixels per square
   var resumeHint = false;
+  var recruitment = null;   // {via, study_id?, session_id?} from a recruitment link, sent on join
+  var lockedCode = null;    // code from a recruitment link (the code field is then read-only)
+  var completionTimer = null;
 
   function storeCode(c) {
     try { if (c) localStorage.setItem(STORAGE_KEY, c); else localStorage.removeItem(STORAGE_KEY); } catch (e) { /* private mode */ }
   }
   function storedCode() {
     try { return localStorage.getItem(STORAGE_KEY); } catch (e) { return null; }
+  }
+
+  // The resume key lives in sessionStorage only: it survives a reload (so the panel and the
+  // done page can show it again) but not the closing of the tab, and never leaves this tab.
+  function storedKey(forCode) {
+    try {
+      var k = JSON.parse(sessionStorage.getItem(KEY_STORAGE) || "null");
+      if (k && typeof k.key === "string" && k.key && (!forCode || k.code === forCode)) return k;
+    } catch (e) { /* private mode or garbage */ }
+    return null;
+  }
+  function storeKey(k) {
+    try { if (k) sessionStorage.setItem(KEY_STORAGE, JSON.stringify(k)); else sessionStorage.removeItem(KEY_STORAGE); } catch (e) { /* private mode */ }
+  }
+  // A key from the server. The same key again (already noted) does not bring the panel back.
+  function rememberKey(forCode, key) {
+    var old = storedKey(forCode);
+    storeKey({ code: forCode, key: key, noted: !!(old && old.key === key && old.noted) });
+  }
+
+  // The server's form of a code (trim, NFC, lower case), to compare codes from different sources.
+  function normCode(c) {
+    c = String(c || "").trim();
+    if (c.normalize) c = c.normalize("NFC");
+    return c.toLowerCase();
   }
 
   // ---------------------------------------------------------------- HTTP
@@ -55,7 +84,8 @@
   function request(method, path, body) {
     var ctrl = typeof AbortController === "function" ? new AbortController() : null;
     var timer = ctrl ? setTimeout(function () { ctrl.abort(); }, 15000) : null;
-    var opts = { method: method, headers: { "Accept": "application/json" }, cache: "no-store" };
+    // same-origin credentials (the default, said explicitly): the HttpOnly session cookie
+    var opts = { method: method, headers: { "Accept": "application/json" }, cache: "no-store", credentials: "same-origin" };
     if (ctrl) opts.signal = ctrl.signal;
     if (body !== undefined) {
       opts.headers["Content-Type"] = "application/json";
@@ -65,7 +95,7 @@
       return res.text().then(function (text) {
         var data = null;
         try { data = text ? JSON.parse(text) : null; } catch (e) { data = null; }
-        return { status: res.status, data: data };
+        return { status: res.status, data: data, retryAfter: res.headers.get("Retry-After") };
       });
     }).finally(function () { if (timer) clearTimeout(timer); });
   }
@@ -95,7 +125,16 @@
 
   function errorText(r, fallback) {
     if (r && r.data && typeof r.data.error === "string" && r.data.error) return r.data.error;
+    if (r && r.status === 429) {
+      var secs = parseInt(r.retryAfter, 10);
+      return "Too many attempts. Please wait" + (secs > 0 ? " " + secs + " seconds" : " a moment") + " and try again.";
+    }
     return fallback + (r ? " (HTTP " + r.status + ")" : "");
+  }
+
+  // The server does not know this browser for this code (no or another session cookie).
+  function needsKey(r) {
+    return !!(r && r.status === 403 && r.data && r.data.need === "resume_key");
   }
 
   function participantPath(suffix) {
@@ -119,12 +158,57 @@
   function showStage(stage) {
     document.body.setAttribute("data-stage", stage);
     Object.keys(PAGES).forEach(function (k) { $(PAGES[k]).hidden = (k !== stage); });
+    updateKeyPanel();
     window.scrollTo(0, 0);
+  }
+
+  // The new resume key stays on screen (scenario or survey) until it has been noted; the done
+  // page shows it in its own line.
+  function updateKeyPanel() {
+    var stage = document.body.getAttribute("data-stage");
+    var k = code ? storedKey(code) : null;
+    var show = !!(k && !k.noted && (stage === "scenario" || stage === "survey"));
+    $("resume-key-shown").textContent = show ? k.key : "";
+    $("resume-key-panel").hidden = !show;
+  }
+
+  function keyNoted() {
+    var k = code ? storedKey(code) : null;
+    if (k) { k.noted = true; storeKey(k); }
+    updateKeyPanel();
+    if (sc) layout(); // the grid may grow into the space the panel took
+  }
+
+  function showDone(s) {
+    var link = $("completion-link");
+    var url = null;
+    if (typeof s.completion_url === "string" && s.completion_url) {
+      try {
+        var u = new URL(s.completion_url, window.location.href);
+        // only web links: never javascript:, data: and the like, whatever the server sent
+        if (u.protocol === "https:" || u.protocol === "http:") url = u.href;
+      } catch (e) { url = null; }
+    }
+    if (url) {
+      link.setAttribute("href", url);
+      $("completion-line").hidden = false;
+      if (completionTimer === null) {
+        completionTimer = setTimeout(function () { completionTimer = null; window.location.assign(url); }, 3000);
+      }
+    } else {
+      link.removeAttribute("href");
+      $("completion-line").hidden = true;
+    }
+    var k = code ? storedKey(code) : null;
+    $("resume-key-done").textContent = k ? k.key : "";
+    $("resume-key-done-line").hidden = !k;
   }
 
   function applyState(s) {
     if (!s || typeof s !== "object") return;
     state = s;
+    if (typeof s.code === "string" && s.code) code = s.code;
+    if (code && typeof s.resume_key === "string" && s.resume_key) rememberKey(code, s.resume_key);
     if (s.stage === "scenario" && s.scenario) {
       loadScenario(s);
       showStage("scenario");
@@ -134,6 +218,7 @@
       showStage("survey");
     } else if (s.stage === "done") {
       sc = null;
+      showDone(s);
       showStage("done");
     } else {
       showStage("welcome");
@@ -144,7 +229,26 @@
     if (!code) return Promise.resolve();
     return requestWithRetry("GET", participantPath(), undefined, connectionTrouble).then(function (r) {
       if (r.status === 200 && r.data) applyState(r.data);
+      else if (needsKey(r)) lostSession(r);
     });
+  }
+
+  // The session cookie is gone or belongs to someone else: back to the welcome page with the
+  // code filled in and the resume-key box open (pre-filled if this tab still knows the key).
+  function lostSession(r) {
+    dropQueued();
+    sc = null; state = null;
+    showStage("welcome");
+    $("code").value = lockedCode || code || "";
+    var k = code ? storedKey(code) : null;
+    askForKey(errorText(r, "Please enter your resume key to continue."), k ? k.key : "");
+  }
+
+  function askForKey(msg, key) {
+    $("resume-key-row").hidden = false;
+    if (key) $("resume-key").value = key;
+    $("welcome-error").textContent = msg;
+    $("resume-key").focus(); // and scroll to it: the form is at the bottom of a long page
   }
 
   // ---------------------------------------------------------------- welcome
@@ -153,20 +257,37 @@
     var err = $("welcome-error");
     err.textContent = "";
     var c = $("code").value.trim();
-    var n = $("name").value.trim();
     if (!c) { err.textContent = "Please enter your participant code."; $("code").focus({ preventScroll: true }); return; }
+    var k = $("resume-key-row").hidden ? "" : $("resume-key").value.trim();
+    join(c, $("name").value.trim(), k);
+  }
+
+  // POST /api/participants. On success the server sets the session cookie and, for a new
+  // participant or a resume with a key, sends the resume key to show.
+  function join(c, n, resumeKey) {
+    var err = $("welcome-error");
     var body = { code: c };
     if (n) body.name = n;
+    if (resumeKey) body.resume_key = resumeKey;
+    if (recruitment) body.recruitment = recruitment;
     $("start").disabled = true;
-    requestWithRetry("POST", "/api/participants", body, connectionTrouble).then(function (r) {
+    return requestWithRetry("POST", "/api/participants", body, connectionTrouble).then(function (r) {
       $("start").disabled = false;
       if (r.status === 200 && r.data) {
         code = (typeof r.data.code === "string" && r.data.code) ? r.data.code : c;
         storeCode(code);
+        var old = storedKey();
+        if (old && old.code !== code) storeKey(null); // another participant's key
+        $("resume-key").value = "";
+        $("resume-key-row").hidden = true;
         resumeHint = true;
         applyState(r.data);
       } else {
-        err.textContent = errorText(r, "This code was not accepted.");
+        // (no showStage when already there: it would scroll the error out of view)
+        if (document.body.getAttribute("data-stage") !== "welcome") showStage("welcome");
+        if (!$("code").value) $("code").value = c;
+        if (needsKey(r)) askForKey(errorText(r, "Please enter your resume key."), "");
+        else err.textContent = errorText(r, "This code was not accepted.");
       }
     });
   }
@@ -193,7 +314,7 @@
     };
     (scn.samples || []).forEach(function (p) { sc.values.set(key(p.col, p.row), p.value); });
     sc.samples = sc.values.size;
-    if (!sameScenario) { queued = []; hover = null; }
+    if (!sameScenario) { queued = []; hover = null; queueChanged(); }
 
     var title = s.practice ? "Practice scenario (not counted)" :
       "Scenario " + s.position + " of " + s.count;
@@ -404,13 +525,35 @@
       setMessage("No samples left. Press \u201cFinish this scenario\u201d to go on.", "empty");
       return;
     }
-    if (queued.length >= 5) return; // the server is slow; do not pile up clicks
+    // Where the robot will be when this click is sent: the server refuses a waypoint on the
+    // robot's own cell ("already here"), so such a click (e.g. the second half of a
+    // double-click) is not a new waypoint and is not sent.
+    var at = queued.length ? queued[queued.length - 1] : robotCell();
+    if (at && at.col === c.col && at.row === c.row) return;
+    // Every other click is kept, however slow the server: it is sent when its turn comes.
     var scenarioId = sc.id;
     var item = { col: c.col, row: c.row };
     queued.push(item);
+    queueChanged();
     draw();
     clickChain = clickChain.then(function () { return sendClick(scenarioId, item); })
       .catch(function (e) { dropQueued(); if (window.console) console.error(e); });
+  }
+
+  // The robot's cell: the last waypoint the server accepted, or the start.
+  function robotCell() {
+    if (!sc) return null;
+    if (sc.waypoints.length) return sc.waypoints[sc.waypoints.length - 1];
+    return sc.start || null;
+  }
+
+  // Show how many clicks are on their way, and expose the number for the browser tests.
+  function queueChanged() {
+    var n = queued.length;
+    $("grid").setAttribute("data-queued", String(n));
+    var w = $("waiting");
+    w.textContent = n ? "Waiting for the server\u2026 (" + n + ")" : "";
+    w.hidden = n === 0;
   }
 
   // Send one click. The seq is fixed when the request is first built (the next one the
@@ -422,10 +565,20 @@
     var body = { scenario: scenarioId, seq: sc.nextSeq, col: item.col, row: item.row };
     return requestWithRetry("POST", participantPath("/clicks"), body, connectionTrouble).then(function (r) {
       if (!sc || sc.id !== scenarioId) return;
+      var i;
       if (r.status === 200 && r.data) {
-        var i = queued.indexOf(item);
+        i = queued.indexOf(item);
         if (i >= 0) queued.splice(i, 1);
+        queueChanged();
         applyClick(r.data, body.seq);
+      } else if (r.status === 409 && /already here/i.test(errorText(r, ""))) {
+        // A click on the robot's own cell that slipped through: nothing happened, nothing to say.
+        i = queued.indexOf(item);
+        if (i >= 0) queued.splice(i, 1);
+        queueChanged();
+        draw();
+      } else if (needsKey(r)) {
+        lostSession(r);
       } else {
         // Refused: say why, drop what is still queued, and make sure we agree with the server.
         dropQueued();
@@ -439,7 +592,7 @@
     });
   }
 
-  function dropQueued() { queued = []; }
+  function dropQueued() { queued = []; queueChanged(); }
 
   function applyClick(d, seq) {
     var answeredSeq = Number(d.seq) || seq;
@@ -480,6 +633,7 @@
           applyState(r.data);
           return null;
         }
+        if (needsKey(r)) { lostSession(r); return null; }
         // e.g. the scenario was already finished by an earlier attempt: follow the server
         var msg = errorText(r, "Could not finish this scenario.");
         return resync().then(function () {
@@ -511,6 +665,7 @@
     requestWithRetry("POST", participantPath("/survey"), body, connectionTrouble).then(function (r) {
       $("survey-submit").disabled = false;
       if (r.status === 200 && r.data) { applyState(r.data); return null; }
+      if (needsKey(r)) { lostSession(r); return null; }
       var msg = errorText(r, "Your answers could not be saved.");
       return resync().then(function () {
         if (state && state.stage === "survey") err.textContent = msg;
@@ -528,14 +683,23 @@
       if (this.checked) $("survey-other").focus();
     });
     $("new-participant").addEventListener("click", function () {
+      // The next person must not inherit this participant's code, key or recruitment link.
+      if (completionTimer !== null) { clearTimeout(completionTimer); completionTimer = null; }
       storeCode(null);
+      storeKey(null);
       code = null; state = null; sc = null;
+      recruitment = null; lockedCode = null;
+      replaceUrl(window.location.pathname);
       $("welcome-form").reset();
       $("survey-form").reset();
+      $("code").readOnly = false;
+      $("resume-key-row").hidden = true;
+      $("welcome-error").textContent = "";
       $("survey-other").disabled = true;
       showStage("welcome");
       $("code").focus({ preventScroll: true });
     });
+    $("resume-key-ok").addEventListener("click", keyNoted);
 
     var g = $("grid");
     g.addEventListener("pointermove", onPointerMove);
@@ -553,21 +717,107 @@
       try { window.matchMedia("(resolution: " + (window.devicePixelRatio || 1) + "dppx)").addEventListener("change", relayout); } catch (e) { /* old browser */ }
     }
 
+    loadLimits();
+    readRecruitment();
+
+    // A resume link from the admin (#code=..&resume=..): joins at once with the key. The
+    // fragment is removed first, so the key stays out of the history and off the screen.
+    var resume = readResumeLink();
+    if (resume) {
+      if (lockedCode && normCode(lockedCode) !== normCode(resume.code)) {
+        // the resume link names the participant; a recruitment query for another code is stale
+        recruitment = null; lockedCode = null;
+        $("code").readOnly = false;
+      }
+      $("code").value = resume.code;
+      join(resume.code, "", resume.key);
+      return;
+    }
+
     var saved = storedCode();
-    if (!saved) { showStage("welcome"); $("code").focus({ preventScroll: true }); return; }
+    // A recruitment link for another code wins over what an earlier participant left here.
+    if (saved && lockedCode && normCode(saved) !== normCode(lockedCode)) saved = null;
+    if (!saved) { welcome(); return; }
     code = saved;
     resumeHint = true;
     requestWithRetry("GET", participantPath(), undefined, connectionTrouble).then(function (r) {
       if (r.status === 200 && r.data) {
         applyState(r.data);
+      } else if (r.status === 403) {
+        // known code, but this browser has no session for it (any more): ask for the key
+        showStage("welcome");
+        $("code").value = lockedCode || saved;
+        var k = storedKey(saved);
+        askForKey(errorText(r, "Please enter your resume key to continue."), k ? k.key : "");
       } else {
         // unknown code (e.g. a fresh database): start over on the welcome page
         storeCode(null);
         code = null;
         showStage("welcome");
-        $("code").value = saved;
+        $("code").value = lockedCode || saved;
       }
     });
+  }
+
+  function welcome() {
+    showStage("welcome");
+    $("code").focus({ preventScroll: true });
+  }
+
+  function replaceUrl(url) {
+    try { window.history.replaceState(null, "", url); } catch (e) { /* old browser: keep it */ }
+  }
+
+  // Input limits come from the server (one limit, kept there); the HTML has the same defaults
+  // in case this request fails.
+  function loadLimits() {
+    request("GET", "/api/study").then(function (r) {
+      var l = r.status === 200 && r.data && r.data.limits;
+      if (!l) return;
+      setMaxLength("code", l.code_chars);
+      setMaxLength("name", l.name_chars);
+      ["survey-strategy", "survey-changed", "survey-other"].forEach(function (id) { setMaxLength(id, l.text_chars); });
+    }).catch(function () { /* keep the defaults */ });
+  }
+  function setMaxLength(id, n) {
+    n = Number(n);
+    if (isFinite(n) && n > 0 && Math.floor(n) === n) $(id).maxLength = n;
+  }
+
+  // Recruitment links: /?code=ABC, or Prolific's /?PROLIFIC_PID=..&STUDY_ID=..&SESSION_ID=..
+  // The code is filled in and locked; the join says where the participant came from.
+  function readRecruitment() {
+    var q;
+    try { q = new URLSearchParams(window.location.search); } catch (e) { return; }
+    var pid = (q.get("PROLIFIC_PID") || "").trim();
+    var c = (q.get("code") || "").trim();
+    if (pid) {
+      recruitment = { via: "prolific" };
+      var study = (q.get("STUDY_ID") || "").trim(), session = (q.get("SESSION_ID") || "").trim();
+      if (study) recruitment.study_id = study;
+      if (session) recruitment.session_id = session;
+      lockedCode = pid;
+    } else if (c) {
+      recruitment = { via: "link" };
+      lockedCode = c;
+    } else {
+      return;
+    }
+    $("code").value = lockedCode;
+    $("code").readOnly = true;
+  }
+
+  // #code=..&resume=.. ; removed from the address bar (path and query stay) as soon as read.
+  function readResumeLink() {
+    var h = window.location.hash;
+    if (!h || h.length < 2) return null;
+    var p;
+    try { p = new URLSearchParams(h.slice(1)); } catch (e) { return null; }
+    var c = (p.get("code") || "").trim(), k = (p.get("resume") || "").trim();
+    if (!c && !k) return null;
+    replaceUrl(window.location.pathname + window.location.search);
+    if (!c || !k) { if (c && !lockedCode) $("code").value = c; return null; }
+    return { code: c, key: k };
   }
 
   if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", init);

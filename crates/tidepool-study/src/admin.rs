@@ -1,30 +1,30 @@
-//! The admin side: participants and progress, a replay of any session, and the export
-//! downloads. Token required (query `token=` or `Authorization: Bearer`); every stored
-//! string is HTML-escaped on the way out.
+//! The admin side: a login that trades the admin token for an `HttpOnly` session cookie,
+//! participants and progress, a replay of any session, resume links, and the export
+//! downloads. The API also takes `Authorization: Bearer <token>`; the token is never accepted
+//! in, or written into, a URL, a link or a page. Every stored string is HTML-escaped on the
+//! way out, and every admin answer is `Cache-Control: no-store`.
 
 use std::fmt::Write as _;
 
 use axum::Json;
+use axum::body::Bytes;
+use axum::extract::rejection::BytesRejection;
 use axum::extract::rejection::PathRejection;
-use axum::extract::{Path, Query, State};
-use axum::http::HeaderMap;
-use axum::http::header::{AUTHORIZATION, CACHE_CONTROL, CONTENT_DISPOSITION, CONTENT_TYPE};
+use axum::extract::{Path, State};
+use axum::http::header::{
+    AUTHORIZATION, CACHE_CONTROL, CONTENT_DISPOSITION, CONTENT_TYPE, SET_COOKIE,
+};
+use axum::http::{HeaderMap, StatusCode, Uri};
 use axum::response::{Html, IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 
 use crate::AppState;
-use crate::api::path_param;
+use crate::api::{json_body, path_param};
+use crate::auth::{self, ADMIN_COOKIE, ADMIN_MAX_AGE, same_secret};
 use crate::config::PRACTICE_ID;
-use crate::error::{Result, StudyError};
+use crate::error::{Result, StudyError, bad};
 use crate::export::{self, ParticipantExport};
-use crate::store::{ParticipantRow, Store};
-
-/// The admin token as given in the query.
-#[derive(Debug, Deserialize)]
-pub struct TokenQuery {
-    /// The token.
-    pub token: Option<String>,
-}
+use crate::store::{self, ParticipantRow};
 
 /// Escapes text for HTML element content and quoted attribute values.
 pub fn escape_html(s: &str) -> String {
@@ -44,26 +44,168 @@ pub fn encode_component(s: &str) -> String {
     out
 }
 
-/// Compares without an early exit, so the time taken does not reveal a matching prefix.
-fn same_secret(a: &[u8], b: &[u8]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+/// Refuses a token in the address: it would stay in browser history, `Referer` headers and
+/// proxy logs.
+fn no_token_in_url(uri: &Uri) -> Result<()> {
+    let in_query = uri
+        .query()
+        .is_some_and(|q| q.split('&').any(|kv| kv.split('=').next() == Some("token")));
+    if in_query {
+        return Err(bad(
+            "the admin token is not accepted in a URL (it would be kept in browser history and \
+             logs): log in at /admin, or send it as Authorization: Bearer",
+        ));
+    }
+    Ok(())
 }
 
-fn authorize(state: &AppState, q: &TokenQuery, headers: &HeaderMap) -> Result<String> {
+/// Admits an admin session cookie or `Authorization: Bearer <token>` (compared in constant
+/// time, length included).
+fn authorize(state: &AppState, uri: &Uri, headers: &HeaderMap) -> Result<()> {
+    no_token_in_url(uri)?;
+    if auth::cookie(headers, ADMIN_COOKIE).is_some_and(|c| state.admin_sessions().check(c)) {
+        return Ok(());
+    }
     let bearer = headers
         .get(AUTHORIZATION)
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.strip_prefix("Bearer "));
-    let given = q
-        .token
-        .as_deref()
-        .or(bearer)
-        .ok_or(StudyError::Unauthorized)?;
-    if same_secret(given.as_bytes(), state.config().admin_token.as_bytes()) {
-        Ok(given.to_string())
-    } else {
-        Err(StudyError::Unauthorized)
+    match bearer {
+        Some(given) if same_secret(given.as_bytes(), state.config().admin_token.as_bytes()) => {
+            Ok(())
+        }
+        _ => Err(StudyError::Unauthorized),
     }
+}
+
+/// `POST /api/admin/login` with `{"token": ...}`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoginRequest {
+    /// The admin token printed when the server started.
+    pub token: String,
+}
+
+/// `POST /api/admin/login`: the token for an `HttpOnly` admin session cookie (12 hours).
+pub async fn login(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response> {
+    let req: LoginRequest = json_body(body)?;
+    if !same_secret(req.token.as_bytes(), state.config().admin_token.as_bytes()) {
+        return Err(StudyError::Unauthorized);
+    }
+    let secret = state.admin_sessions().open()?;
+    let cookie = auth::set_cookie(
+        ADMIN_COOKIE,
+        Some(&secret),
+        ADMIN_MAX_AGE,
+        state.config().access.https(),
+    );
+    Ok((
+        StatusCode::NO_CONTENT,
+        [(SET_COOKIE, cookie), (CACHE_CONTROL, "no-store".into())],
+    )
+        .into_response())
+}
+
+/// `POST /api/admin/logout`: ends the admin session and deletes its cookie.
+pub async fn logout(State(state): State<AppState>, headers: HeaderMap) -> Response {
+    if let Some(c) = auth::cookie(&headers, ADMIN_COOKIE) {
+        state.admin_sessions().close(c);
+    }
+    let cookie = auth::set_cookie(
+        ADMIN_COOKIE,
+        None,
+        ADMIN_MAX_AGE,
+        state.config().access.https(),
+    );
+    (StatusCode::NO_CONTENT, [(SET_COOKIE, cookie)]).into_response()
+}
+
+/// A new resume key for a participant, and the link that resumes with it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResumeLink {
+    /// The participant code.
+    pub code: String,
+    /// The new key (the old one stops working).
+    pub resume_key: String,
+    /// `<origin>/#code=...&resume=...`: a fragment, so neither the code nor the key is sent
+    /// to any server or kept in its logs when the participant opens it.
+    pub link: String,
+}
+
+/// `POST /api/admin/participants/{code}/resume`: a fresh resume key and link for a person
+/// who lost theirs (or moves to another device).
+pub async fn resume_link(
+    State(state): State<AppState>,
+    uri: Uri,
+    headers: HeaderMap,
+    code: Result<Path<String>, PathRejection>,
+) -> Result<Response> {
+    authorize(&state, &uri, &headers)?;
+    let code = path_param(code)?;
+    let origin = state
+        .config()
+        .access
+        .public_url
+        .clone()
+        .or_else(|| {
+            let host = headers.get(axum::http::header::HOST)?.to_str().ok()?;
+            let scheme = if state.config().access.tls {
+                "https"
+            } else {
+                "http"
+            };
+            Some(format!("{scheme}://{host}"))
+        })
+        .unwrap_or_default();
+    let (code, key) = state
+        .db(move |u| {
+            let p = store::participant_by_code(u.conn, &code)?.ok_or_else(|| {
+                StudyError::NotFound(format!("no participant with code {code:?}"))
+            })?;
+            Ok((
+                p.code.clone(),
+                crate::session::new_resume_key(u.conn, p.id)?,
+            ))
+        })
+        .await?;
+    let link = format!(
+        "{origin}/#code={}&resume={}",
+        encode_component(&code),
+        encode_component(&key)
+    );
+    Ok(no_store(
+        axum::Json(ResumeLink {
+            code,
+            resume_key: key,
+            link,
+        })
+        .into_response(),
+    ))
+}
+
+/// `response` with `Cache-Control: no-store`.
+fn no_store(mut response: Response) -> Response {
+    response.headers_mut().insert(
+        CACHE_CONTROL,
+        axum::http::HeaderValue::from_static("no-store"),
+    );
+    response
+}
+
+const LOGIN_PAGE: &str = "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\">\
+<title>Tidepool study admin</title><link rel=\"icon\" href=\"/assets/favicon.svg\" type=\"image/svg+xml\">\
+<link rel=\"stylesheet\" href=\"/assets/admin.css\"></head><body><h1>Tidepool study admin</h1>\
+<form id=\"login-form\"><label for=\"token\">Admin token (printed when the server started)</label> \
+<input id=\"token\" type=\"password\" autocomplete=\"current-password\" required> \
+<button id=\"login\" type=\"submit\">Log in</button><p id=\"login-error\" role=\"alert\"></p></form>\
+<script src=\"/assets/admin.js\"></script></body></html>";
+
+/// The login page, for an admin page asked for without a session (401, and no data).
+fn login_page() -> Response {
+    no_store((StatusCode::UNAUTHORIZED, Html(LOGIN_PAGE)).into_response())
 }
 
 /// One participant's progress, for the admin list.
@@ -91,10 +233,10 @@ pub struct Progress {
     pub stage: &'static str,
 }
 
-fn progress(store: &Store) -> Result<Vec<Progress>> {
+fn progress(conn: &rusqlite::Connection) -> Result<Vec<Progress>> {
     let mut out = Vec::new();
-    for p in store.participants()? {
-        let clicks = store.clicks(p.id)?.len();
+    for p in store::all_participants(conn)? {
+        let clicks = store::clicks_of(conn, p.id, None)?.len();
         out.push(progress_of(p, clicks));
     }
     Ok(out)
@@ -134,28 +276,28 @@ async fn blocking<T: Send + 'static>(
 }
 
 const PAGE_HEAD: &str = "<!doctype html><html lang=\"en\"><head><meta charset=\"utf-8\">\
-<title>Tidepool study admin</title><style>body{font-family:sans-serif;margin:1.5em}\
-table{border-collapse:collapse}td,th{border:1px solid #999;padding:.2em .5em;text-align:left}\
-</style></head><body>";
+<title>Tidepool study admin</title><link rel=\"icon\" href=\"/assets/favicon.svg\" type=\"image/svg+xml\">\
+<link rel=\"stylesheet\" href=\"/assets/admin.css\"></head><body>";
+
+const PAGE_TAIL: &str = "<script src=\"/assets/admin.js\"></script></body></html>";
 
 /// `GET /admin`: participants, progress and links to replays and downloads.
-pub async fn page(
-    State(state): State<AppState>,
-    Query(q): Query<TokenQuery>,
-    headers: HeaderMap,
-) -> Result<Html<String>> {
-    let token = authorize(&state, &q, &headers)?;
-    let list = blocking(&state, |s| progress(s.store())).await?;
-    let t = encode_component(&token);
+pub async fn page(State(state): State<AppState>, uri: Uri, headers: HeaderMap) -> Result<Response> {
+    if authorize(&state, &uri, &headers).is_err() {
+        no_token_in_url(&uri)?;
+        return Ok(login_page());
+    }
+    let list = blocking(&state, |s| s.store().snapshot(progress)).await?;
     let mut h = String::from(PAGE_HEAD);
     let _ = write!(
         h,
-        "<h1>Tidepool study</h1><p>{} participants. Download: \
-         <a href=\"/api/admin/export?token={t}\">everything (JSON)</a>, \
-         <a href=\"/api/admin/export/clicks.csv?token={t}\">clicks.csv</a>, \
-         <a href=\"/api/admin/export/survey.csv?token={t}\">survey.csv</a>.</p>\
+        "<h1>Tidepool study</h1><p><button id=\"logout\" type=\"button\">Log out</button></p>\
+         <p>{} participants. Download: \
+         <a href=\"/api/admin/export\">everything (JSON)</a>, \
+         <a href=\"/api/admin/export/clicks.csv\">clicks.csv</a>, \
+         <a href=\"/api/admin/export/survey.csv\">survey.csv</a>.</p>\
          <table><tr><th>code</th><th>name</th><th>order</th><th>stage</th><th>finished</th>\
-         <th>clicks</th><th>replay</th></tr>",
+         <th>clicks</th><th>replay</th><th>resume</th></tr>",
         list.len()
     );
     for p in &list {
@@ -170,12 +312,14 @@ pub async fn page(
                 } else {
                     id.to_string()
                 };
-                format!("<a href=\"/admin/replay/{code}/{id}?token={t}\">{label}</a>")
+                format!("<a href=\"/admin/replay/{code}/{id}\">{label}</a>")
             })
             .collect();
         let _ = write!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{} {:?}</td><td>{}</td><td>{}/{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{} {:?}</td><td>{}</td><td>{}/{}</td><td>{}</td><td>{}</td>\
+             <td><button type=\"button\" class=\"resume-link\" data-code=\"{}\">resume link</button> \
+             <span class=\"resume-out\"></span></td></tr>",
             escape_html(&p.code),
             escape_html(p.name.as_deref().unwrap_or("")),
             escape_html(&p.order_kind),
@@ -184,41 +328,44 @@ pub async fn page(
             p.finished,
             p.count,
             p.clicks,
-            links.join(" ")
+            links.join(" "),
+            escape_html(&p.code)
         );
     }
-    h.push_str("</table></body></html>");
-    Ok(Html(h))
+    h.push_str("</table>");
+    h.push_str(PAGE_TAIL);
+    Ok(no_store(Html(h).into_response()))
 }
 
 /// `GET /admin/replay/{code}/{scenario}`: the waypoints in order, with timing.
 pub async fn replay_page(
     State(state): State<AppState>,
-    Query(q): Query<TokenQuery>,
+    uri: Uri,
     headers: HeaderMap,
     path: Result<Path<(String, usize)>, PathRejection>,
-) -> Result<Html<String>> {
-    let token = authorize(&state, &q, &headers)?;
+) -> Result<Response> {
+    if authorize(&state, &uri, &headers).is_err() {
+        no_token_in_url(&uri)?;
+        return Ok(login_page());
+    }
     let (code, scenario) = path_param(path)?;
     let (p, clicks, finishes) = blocking(&state, move |s| {
-        let store = s.store();
-        let p = store
-            .participants()?
-            .into_iter()
-            .find(|p| p.code == code)
-            .ok_or_else(|| StudyError::NotFound(format!("no participant with code {code:?}")))?;
-        let clicks = store.clicks(p.id)?;
-        let finishes = store.finishes(p.id)?;
-        Ok((p, clicks, finishes))
+        s.store().snapshot(|conn| {
+            let p = store::participant_by_code(conn, &code)?.ok_or_else(|| {
+                StudyError::NotFound(format!("no participant with code {code:?}"))
+            })?;
+            let clicks = store::clicks_of(conn, p.id, None)?;
+            let finishes = store::finishes_of(conn, p.id)?;
+            Ok((p, clicks, finishes))
+        })
     })
     .await?;
     let mut h = String::from(PAGE_HEAD);
     let _ = write!(
         h,
-        "<p><a href=\"/admin?token={}\">back</a></p><h1>{} &mdash; scenario {scenario}</h1>\
+        "<p><a href=\"/admin\">back</a></p><h1>{} &mdash; scenario {scenario}</h1>\
          <table><tr><th>seq</th><th>col</th><th>row</th><th>time (s)</th><th>since previous (s)</th>\
          <th>revealed</th><th>samples</th></tr>",
-        encode_component(&token),
         escape_html(&p.code)
     );
     let mine: Vec<_> = clicks.iter().filter(|c| c.scenario == scenario).collect();
@@ -249,18 +396,19 @@ pub async fn replay_page(
         }
         None => h.push_str("<p>Not finished.</p>"),
     }
-    h.push_str("</body></html>");
-    Ok(Html(h))
+    h.push_str(PAGE_TAIL);
+    Ok(no_store(Html(h).into_response()))
 }
 
 /// `GET /api/admin/participants`: the progress list as JSON.
 pub async fn participants(
     State(state): State<AppState>,
-    Query(q): Query<TokenQuery>,
+    uri: Uri,
     headers: HeaderMap,
-) -> Result<Json<Vec<Progress>>> {
-    authorize(&state, &q, &headers)?;
-    Ok(Json(blocking(&state, |s| progress(s.store())).await?))
+) -> Result<Response> {
+    authorize(&state, &uri, &headers)?;
+    let list = blocking(&state, |s| s.store().snapshot(progress)).await?;
+    Ok(no_store(Json(list).into_response()))
 }
 
 async fn gathered(state: &AppState) -> Result<Vec<ParticipantExport>> {
@@ -282,13 +430,13 @@ fn download(content_type: &'static str, file: &'static str, body: String) -> Res
 /// One export, authorised, gathered and sent as a download named `file`.
 async fn export_download(
     state: &AppState,
-    q: &TokenQuery,
+    uri: &Uri,
     headers: &HeaderMap,
     content_type: &'static str,
     file: &'static str,
     render: fn(&[ParticipantExport]) -> Result<String>,
 ) -> Result<Response> {
-    authorize(state, q, headers)?;
+    authorize(state, uri, headers)?;
     let body = render(&gathered(state).await?)?;
     Ok(download(content_type, file, body))
 }
@@ -296,37 +444,37 @@ async fn export_download(
 /// `GET /api/admin/export`: everything (participants, clicks with cells, surveys, runs) as JSON.
 pub async fn export_json(
     State(state): State<AppState>,
-    Query(q): Query<TokenQuery>,
+    uri: Uri,
     headers: HeaderMap,
 ) -> Result<Response> {
     let (ct, file) = ("application/json", "attachment; filename=\"study.json\"");
-    export_download(&state, &q, &headers, ct, file, export::export_json).await
+    export_download(&state, &uri, &headers, ct, file, export::export_json).await
 }
 
 /// `GET /api/admin/export/clicks.csv`.
 pub async fn clicks_csv(
     State(state): State<AppState>,
-    Query(q): Query<TokenQuery>,
+    uri: Uri,
     headers: HeaderMap,
 ) -> Result<Response> {
     let (ct, file) = (
         "text/csv; charset=utf-8",
         "attachment; filename=\"clicks.csv\"",
     );
-    export_download(&state, &q, &headers, ct, file, export::clicks_csv).await
+    export_download(&state, &uri, &headers, ct, file, export::clicks_csv).await
 }
 
 /// `GET /api/admin/export/survey.csv`.
 pub async fn survey_csv(
     State(state): State<AppState>,
-    Query(q): Query<TokenQuery>,
+    uri: Uri,
     headers: HeaderMap,
 ) -> Result<Response> {
     let (ct, file) = (
         "text/csv; charset=utf-8",
         "attachment; filename=\"survey.csv\"",
     );
-    export_download(&state, &q, &headers, ct, file, export::survey_csv).await
+    export_download(&state, &uri, &headers, ct, file, export::survey_csv).await
 }
 
 #[cfg(test)]
@@ -340,8 +488,5 @@ mod tests {
             "&lt;script&gt;x&lt;/script&gt;&amp;&quot;&#x27;"
         );
         assert_eq!(encode_component("a/b ?&=é"), "a%2Fb%20%3F%26%3D%C3%A9");
-        assert!(same_secret(b"abc", b"abc"));
-        assert!(!same_secret(b"abc", b"abd"));
-        assert!(!same_secret(b"abc", b"abcd"));
     }
 }

@@ -5,13 +5,39 @@ use axum::Json;
 use axum::body::Bytes;
 use axum::extract::rejection::{BytesRejection, PathRejection};
 use axum::extract::{Path, State};
-use axum::http::StatusCode;
+use axum::http::header::SET_COOKIE;
+use axum::http::{HeaderMap, StatusCode};
+use axum::response::{IntoResponse, Response};
 use serde::de::DeserializeOwned;
 
 use crate::AppState;
+use crate::auth::{self, SESSION_COOKIE, SESSION_MAX_AGE, SecretHash};
+use crate::codes::{MAX_CODE_CHARS, MAX_NAME_CHARS, MAX_TEXT_CHARS};
 use crate::error::{Result, StudyError, bad};
 use crate::session::{self, ClickAnswer, ClickRequest, FinishRequest, JoinRequest, SurveyRequest};
 use crate::store::now_ms;
+
+/// The hash of the session secret in the request's cookie, if it carries one.
+fn session_of(headers: &HeaderMap) -> Option<SecretHash> {
+    auth::cookie(headers, SESSION_COOKIE)
+        .filter(|v| !v.is_empty())
+        .map(auth::hash)
+}
+
+/// `GET /api/study`: what the page needs to know before anyone joins (one set of limits,
+/// served by the server, so the page and the server never disagree).
+pub async fn study(State(state): State<AppState>) -> Json<serde_json::Value> {
+    let access = &state.config().access;
+    Json(serde_json::json!({
+        "limits": {
+            "code_chars": MAX_CODE_CHARS,
+            "name_chars": MAX_NAME_CHARS,
+            "text_chars": MAX_TEXT_CHARS,
+        },
+        "roster": access.roster.is_some(),
+        "completion": access.completion_url.is_some(),
+    }))
+}
 
 /// The body as JSON of type `T`; any rejection or syntax error becomes a clear 4xx.
 pub(crate) fn json_body<T: DeserializeOwned>(body: Result<Bytes, BytesRejection>) -> Result<T> {
@@ -35,29 +61,41 @@ pub(crate) fn path_param<T>(p: Result<Path<T>, PathRejection>) -> Result<T> {
         .map_err(|e| bad(format!("bad address: {}", e.body_text())))
 }
 
-/// `POST /api/participants`: create or resume.
+/// `POST /api/participants`: create or resume; a new session's secret goes into the cookie.
 pub async fn join(
     State(state): State<AppState>,
+    headers: HeaderMap,
     body: Result<Bytes, BytesRejection>,
-) -> Result<Json<session::State>> {
+) -> Result<Response> {
     let req: JoinRequest = json_body(body)?;
+    let sess = session_of(&headers);
     let now = now_ms();
-    Ok(Json(
-        state
-            .db(move |u| session::join(u.config, u.conn, &req, now))
-            .await?,
-    ))
+    let joined = state
+        .db(move |u| session::join(u.config, u.conn, &req, sess.as_ref(), now))
+        .await?;
+    let mut resp = Json(joined.state).into_response();
+    if let Some(secret) = joined.new_session {
+        let secure = state.config().access.https();
+        let cookie = auth::set_cookie(SESSION_COOKIE, Some(&secret), SESSION_MAX_AGE, secure);
+        let value = cookie
+            .parse()
+            .map_err(|_| StudyError::Integrity("a session cookie is not a header value".into()))?;
+        resp.headers_mut().insert(SET_COOKIE, value);
+    }
+    Ok(resp)
 }
 
 /// `GET /api/participants/{code}`.
 pub async fn get_state(
     State(state): State<AppState>,
+    headers: HeaderMap,
     code: Result<Path<String>, PathRejection>,
 ) -> Result<Json<session::State>> {
     let code = path_param(code)?;
+    let sess = session_of(&headers);
     Ok(Json(
         state
-            .db(move |u| session::get(u.config, u.conn, &code))
+            .db(move |u| session::get(u.config, u.conn, &code, sess.as_ref()))
             .await?,
     ))
 }
@@ -65,15 +103,27 @@ pub async fn get_state(
 /// `POST /api/participants/{code}/clicks`.
 pub async fn click(
     State(state): State<AppState>,
+    headers: HeaderMap,
     code: Result<Path<String>, PathRejection>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<ClickAnswer>> {
     let code = path_param(code)?;
     let req: ClickRequest = json_body(body)?;
+    let sess = session_of(&headers);
     let now = now_ms();
     Ok(Json(
         state
-            .db(move |u| session::click(u.config, u.conn, u.missions, &code, &req, now))
+            .db(move |u| {
+                session::click(
+                    u.config,
+                    u.conn,
+                    u.missions,
+                    &code,
+                    sess.as_ref(),
+                    &req,
+                    now,
+                )
+            })
             .await?,
     ))
 }
@@ -81,15 +131,17 @@ pub async fn click(
 /// `POST /api/participants/{code}/finish`.
 pub async fn finish(
     State(state): State<AppState>,
+    headers: HeaderMap,
     code: Result<Path<String>, PathRejection>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<session::State>> {
     let code = path_param(code)?;
     let req: FinishRequest = json_body(body)?;
+    let sess = session_of(&headers);
     let now = now_ms();
     Ok(Json(
         state
-            .db(move |u| session::finish(u.config, u.conn, &code, &req, now))
+            .db(move |u| session::finish(u.config, u.conn, &code, sess.as_ref(), &req, now))
             .await?,
     ))
 }
@@ -97,15 +149,17 @@ pub async fn finish(
 /// `POST /api/participants/{code}/survey`.
 pub async fn survey(
     State(state): State<AppState>,
+    headers: HeaderMap,
     code: Result<Path<String>, PathRejection>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<session::State>> {
     let code = path_param(code)?;
     let req: SurveyRequest = json_body(body)?;
+    let sess = session_of(&headers);
     let now = now_ms();
     Ok(Json(
         state
-            .db(move |u| session::survey(u.config, u.conn, &code, &req, now))
+            .db(move |u| session::survey(u.config, u.conn, &code, sess.as_ref(), &req, now))
             .await?,
     ))
 }

@@ -7,7 +7,96 @@ use tidepool_core::path::MissionConfig;
 use tidepool_core::rng::stream;
 use tidepool_core::{Field, Grid};
 
+use crate::codes::Roster;
 use crate::error::{Result, StudyError};
+
+/// Per-address limits and request deadlines of the study server. The defaults let a lab of
+/// 30 people behind one NAT address start together and click freely, and make guessing a
+/// resume key or flooding the store hopeless.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Limits {
+    /// Joins (and admin logins) one address may make at once...
+    pub join_burst: u32,
+    /// ...and per minute after that.
+    pub joins_per_minute: u32,
+    /// Participant requests (clicks, state, finish, survey) one address may make at once...
+    pub request_burst: u32,
+    /// ...and per second after that.
+    pub requests_per_second: u32,
+    /// A request (its body included) must be received and answered within this time.
+    pub request_timeout: std::time::Duration,
+    /// An admin request (an export of a large study) must be answered within this time.
+    pub admin_timeout: std::time::Duration,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            join_burst: 30,
+            joins_per_minute: 30,
+            request_burst: 200,
+            requests_per_second: 50,
+            request_timeout: std::time::Duration::from_secs(10),
+            admin_timeout: std::time::Duration::from_secs(120),
+        }
+    }
+}
+
+/// Who may join and how the study is reached: the roster, the public address (for same-origin
+/// checks and `Secure` cookies), whether a proxy's forwarded headers are trusted, and where a
+/// participant goes at the end.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Access {
+    /// Only these codes may join; `None`: any well-formed code.
+    pub roster: Option<Roster>,
+    /// The origin participants use, e.g. `https://study.example.org` (no path); `None`: the
+    /// request's own `Host`.
+    pub public_url: Option<String>,
+    /// True when the server itself speaks TLS (`--tls-cert`).
+    pub tls: bool,
+    /// Trust `X-Forwarded-For` and `X-Forwarded-Proto` (only behind a proxy that sets them).
+    pub behind_proxy: bool,
+    /// Where a participant is sent after the survey (a recruitment site's completion link).
+    pub completion_url: Option<String>,
+}
+
+impl Access {
+    /// True when cookies must be `Secure`: served over TLS, or publicly at an https address.
+    pub fn https(&self) -> bool {
+        self.tls
+            || self
+                .public_url
+                .as_deref()
+                .is_some_and(|u| u.starts_with("https://"))
+    }
+}
+
+/// Checks an absolute http(s) URL given for `what`; with `origin_only`, also that it has no
+/// path, query or fragment. Returns it without a trailing slash.
+pub fn check_url(what: &str, url: &str, origin_only: bool) -> Result<String> {
+    let bad = |why: &str| Err(StudyError::Config(format!("{what} {url:?}: {why}")));
+    let rest = match url.split_once("://") {
+        Some(("http" | "https", rest)) => rest,
+        _ => return bad("must begin with http:// or https://"),
+    };
+    if url
+        .chars()
+        .any(|c| c.is_control() || c.is_whitespace() || c == '"' || c == '<' || c == '>')
+    {
+        return bad("must not contain spaces, quotes, angle brackets or control characters");
+    }
+    let host = rest.split(['/', '?', '#']).next().unwrap_or("");
+    if host.is_empty() || host.contains('@') {
+        return bad("needs a host (and no user name)");
+    }
+    let trimmed = url.trim_end_matches('/');
+    if origin_only
+        && trimmed.len() != url.split_once("://").map_or(0, |(s, _)| s.len() + 3) + host.len()
+    {
+        return bad("must be an origin only, such as https://study.example.org (no path)");
+    }
+    Ok(trimmed.to_string())
+}
 
 /// Scenario id of the practice field (real scenarios are numbered from 1).
 pub const PRACTICE_ID: usize = 0;
@@ -64,6 +153,10 @@ pub struct StudyConfig {
     /// Waypoints a participant may set per scenario. The paper's humans had no limit but the
     /// budget; clicks on seen cells cost nothing, so this only bounds what one person can store.
     pub max_waypoints: usize,
+    /// Who may join and how the study is reached.
+    pub access: Access,
+    /// Rate limits and deadlines.
+    pub limits: Limits,
 }
 
 impl StudyConfig {
@@ -78,6 +171,8 @@ impl StudyConfig {
             admin_token: admin_token.into(),
             budget: 190,
             max_waypoints: 1000,
+            access: Access::default(),
+            limits: Limits::default(),
         }
     }
 
@@ -117,6 +212,20 @@ impl StudyConfig {
         }
         if self.max_waypoints == 0 {
             return bad("max_waypoints must be at least 1".into());
+        }
+        if let Some(u) = &self.access.public_url {
+            check_url("--public-url", u, true)?;
+        }
+        if let Some(u) = &self.access.completion_url {
+            check_url("--completion-url", u, false)?;
+        }
+        let l = &self.limits;
+        if l.join_burst == 0
+            || l.joins_per_minute == 0
+            || l.request_burst == 0
+            || l.requests_per_second == 0
+        {
+            return bad("rate limits must be at least 1".into());
         }
         Ok(())
     }
@@ -266,5 +375,18 @@ mod tests {
         let mut c = config(2, Order::Fixed);
         c.budget = 862;
         assert!(c.check().unwrap_err().to_string().contains("budget 862"));
+        let mut c = config(2, Order::Fixed);
+        c.access.public_url = Some("https://study.example.org/path".into());
+        assert!(c.check().unwrap_err().to_string().contains("origin only"));
+        c.access.public_url = Some("javascript:alert(1)".into());
+        assert!(c.check().unwrap_err().to_string().contains("http://"));
+        c.access.public_url = Some("https://study.example.org/".into());
+        assert!(c.check().is_ok());
+        assert!(c.access.https());
+        c.access.completion_url =
+            Some("https://app.prolific.com/submissions/complete?cc=AB12".into());
+        assert!(c.check().is_ok());
+        c.access.completion_url = Some("https://x.org/\"><script>".into());
+        assert!(c.check().is_err());
     }
 }

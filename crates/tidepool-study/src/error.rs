@@ -18,8 +18,23 @@ pub enum StudyError {
     #[error("{0}")]
     Conflict(String),
     /// Missing or wrong admin token (401).
-    #[error("a valid admin token is required")]
+    #[error("a valid admin token is required: log in at /admin")]
     Unauthorized,
+    /// Not allowed (403): no session for this participant, a code off the roster, or a
+    /// cross-origin request. The message says what to do and carries no session data.
+    #[error("{message}")]
+    Forbidden {
+        /// What was refused and what to do.
+        message: String,
+        /// True when the resume key would let the person in (the page then asks for it).
+        need_resume_key: bool,
+    },
+    /// Too many requests from one address (429).
+    #[error("too many requests from your address; please wait {retry_after_s} s and try again")]
+    TooManyRequests {
+        /// Seconds until the next request is allowed.
+        retry_after_s: u64,
+    },
     /// A request rejected by the HTTP layer (body too large, wrong method, ...), with its status.
     #[error("{message}")]
     Http {
@@ -64,6 +79,8 @@ impl StudyError {
             StudyError::NotFound(_) => StatusCode::NOT_FOUND,
             StudyError::Conflict(_) => StatusCode::CONFLICT,
             StudyError::Unauthorized => StatusCode::UNAUTHORIZED,
+            StudyError::Forbidden { .. } => StatusCode::FORBIDDEN,
+            StudyError::TooManyRequests { .. } => StatusCode::TOO_MANY_REQUESTS,
             StudyError::Http { status, .. } => *status,
             _ => StatusCode::INTERNAL_SERVER_ERROR,
         }
@@ -73,6 +90,14 @@ impl StudyError {
 /// Shorthand for a 400.
 pub fn bad(message: impl Into<String>) -> StudyError {
     StudyError::BadRequest(message.into())
+}
+
+/// Shorthand for a 403 without a resume-key hint.
+pub fn forbidden(message: impl Into<String>) -> StudyError {
+    StudyError::Forbidden {
+        message: message.into(),
+        need_resume_key: false,
+    }
 }
 
 /// Shorthand for a 409.
@@ -90,12 +115,24 @@ impl IntoResponse for StudyError {
         } else {
             self.to_string()
         };
-        let mut resp = (status, Json(serde_json::json!({ "error": message }))).into_response();
+        let mut body = serde_json::json!({ "error": message });
+        if let StudyError::Forbidden {
+            need_resume_key: true,
+            ..
+        } = &self
+        {
+            body["need"] = "resume_key".into();
+        }
+        let mut resp = (status, Json(body)).into_response();
+        let headers = resp.headers_mut();
         if status == StatusCode::UNAUTHORIZED {
-            resp.headers_mut().insert(
+            headers.insert(
                 axum::http::header::WWW_AUTHENTICATE,
                 axum::http::HeaderValue::from_static("Bearer"),
             );
+        }
+        if let StudyError::TooManyRequests { retry_after_s } = self {
+            headers.insert(axum::http::header::RETRY_AFTER, retry_after_s.into());
         }
         resp
     }

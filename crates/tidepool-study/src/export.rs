@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use tidepool_core::io::write_samples_csv;
+use tidepool_core::io::{spreadsheet_csv, write_samples_csv};
 use tidepool_core::record::{
     PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord, StepRecord, SurveyAnswers,
 };
@@ -14,7 +14,7 @@ use tidepool_core::{Field, Sample};
 use crate::config::{PRACTICE_ID, StudyScenario};
 use crate::error::{Result, StudyError};
 use crate::session::replay;
-use crate::store::{ClickRow, ParticipantRow, Store, SurveyRow};
+use crate::store::{self, ClickRow, ParticipantRow, Store, SurveyRow};
 
 /// What an export wrote.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -62,12 +62,14 @@ impl ParticipantExport {
                 strategies: s.strategies.clone(),
                 other: s.other.clone(),
             }),
+            recruitment: Some(self.participant.recruitment.clone()),
         }
     }
 }
 
 /// A folder name for `code`: the code itself when it is plainly safe, else a cleaned form
 /// with the row id appended (so codes such as `../x` or `a/b` cannot leave the export folder).
+/// Codes joined since issue 8 are normalised and always plain; older databases may hold any.
 fn folder_name(code: &str, id: i64) -> String {
     let plain = !code.is_empty()
         && !code.starts_with('.')
@@ -85,15 +87,49 @@ fn folder_name(code: &str, id: i64) -> String {
     format!("{clean}-p{id}")
 }
 
-/// Gathers every participant's clicks, finishes, survey and runs. Each run is replayed
+/// Folder names for participants in joining order: [`folder_name`], made unique ignoring case
+/// (two codes must never share a folder, even on a case-insensitive file system) by appending
+/// `-p<id>`, then `-2`, `-3`, ... until the name is free.
+fn unique_folders(participants: &[ParticipantRow]) -> Vec<String> {
+    let mut taken: std::collections::HashSet<String> = std::collections::HashSet::new();
+    participants
+        .iter()
+        .map(|p| {
+            let first = folder_name(&p.code, p.id);
+            let mut name = first.clone();
+            if taken.contains(&name.to_lowercase()) {
+                name = format!("{first}-p{}", p.id);
+            }
+            let mut k = 2;
+            while taken.contains(&name.to_lowercase()) {
+                name = format!("{first}-p{}-{k}", p.id);
+                k += 1;
+            }
+            taken.insert(name.to_lowercase());
+            name
+        })
+        .collect()
+}
+
+/// Gathers every participant's clicks, finishes, survey and runs, all from one read
+/// transaction (a consistent snapshot even while people click). Each run is replayed
 /// through a Mission over `scenarios`: a field that differs from the one the participant saw
 /// is an error, not a silently different score.
 pub fn gather(store: &Store, scenarios: &[StudyScenario]) -> Result<Vec<ParticipantExport>> {
+    let rows = store.snapshot(|conn| {
+        let mut rows = Vec::new();
+        for p in store::all_participants(conn)? {
+            let clicks = store::clicks_of(conn, p.id, None)?;
+            let finishes = store::finishes_of(conn, p.id)?;
+            let survey = store::survey_of(conn, p.id)?;
+            rows.push((p, clicks, finishes, survey));
+        }
+        Ok(rows)
+    })?;
+    let participants: Vec<ParticipantRow> = rows.iter().map(|r| r.0.clone()).collect();
+    let folders = unique_folders(&participants);
     let mut out: Vec<ParticipantExport> = Vec::new();
-    for p in store.participants()? {
-        let clicks = store.clicks(p.id)?;
-        let finishes = store.finishes(p.id)?;
-        let survey = store.survey(p.id)?;
+    for ((p, clicks, finishes, survey), folder) in rows.into_iter().zip(folders) {
         let mut runs = Vec::new();
         for (at, &id) in p.order.iter().enumerate() {
             let mine: Vec<ClickRow> = clicks
@@ -123,10 +159,6 @@ pub fn gather(store: &Store, scenarios: &[StudyScenario]) -> Result<Vec<Particip
                 .and_then(|i| finishes.iter().find(|f| f.0 == flow[i]))
                 .map_or(p.created_ms, |f| f.1);
             runs.push(run_record(&p, id, field, &mine, opened)?);
-        }
-        let mut folder = folder_name(&p.code, p.id);
-        if out.iter().any(|o| o.folder.eq_ignore_ascii_case(&folder)) {
-            folder = format!("{folder}-p{}", p.id);
         }
         out.push(ParticipantExport {
             participant: p,
@@ -234,22 +266,9 @@ fn survey_rows(all: &[ParticipantExport]) -> Vec<SurveyOut<'_>> {
         .collect()
 }
 
+/// CSV with every cell safe to open in a spreadsheet (no cell starts a formula).
 fn to_csv<T: Serialize>(rows: &[T], header: &[&str]) -> Result<String> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    if rows.is_empty() {
-        w.write_record(header).map_err(csv_error)?;
-    }
-    for r in rows {
-        w.serialize(r).map_err(csv_error)?;
-    }
-    let bytes = w
-        .into_inner()
-        .map_err(|e| StudyError::Integrity(e.to_string()))?;
-    String::from_utf8(bytes).map_err(|e| StudyError::Integrity(e.to_string()))
-}
-
-fn csv_error(e: csv::Error) -> StudyError {
-    StudyError::Integrity(format!("writing CSV: {e}"))
+    spreadsheet_csv(rows, header).map_err(|e| StudyError::Integrity(format!("writing CSV: {e}")))
 }
 
 const CLICK_HEADER: [&str; 8] = [
@@ -358,7 +377,7 @@ pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::session::{self, ClickRequest, FinishRequest, JoinRequest, SurveyRequest};
+    use crate::session::{self, ClickRequest, FinishRequest, SurveyRequest};
     use tidepool_core::io::samples_csv;
     use tidepool_core::path::{Mission, MissionConfig};
     use tidepool_core::{Cell, Grid};
@@ -386,11 +405,12 @@ mod tests {
         {
             let c = store.lock();
             let mut missions = session::Missions::default();
-            let join = JoinRequest {
-                code: "../P7".into(),
-                name: Some("Eve".into()),
-            };
-            session::join(&cfg, &c, &join, 1_000).unwrap();
+            // A code from before issue 8, which normalisation would now refuse: its folder
+            // must still stay inside the export.
+            let p = legacy_participant(&cfg, &c, "../P7", 1_000);
+            let s = crate::auth::hash("session-of-p7");
+            store::insert_session(&c, p.id, &s, 1_000).unwrap();
+            let s = Some(&s);
             let mut click = |c: &rusqlite::Connection, scenario, seq, col, row, t| {
                 let r = ClickRequest {
                     scenario,
@@ -398,20 +418,20 @@ mod tests {
                     col,
                     row,
                 };
-                session::click(&cfg, c, &mut missions, "../P7", &r, t).unwrap();
+                session::click(&cfg, c, &mut missions, "../P7", s, &r, t).unwrap();
             };
             click(&c, 1, 1, 0, 10, 2_500);
             click(&c, 1, 2, 5, 10, 6_000);
-            session::finish(&cfg, &c, "../P7", &FinishRequest { scenario: 1 }, 7_000).unwrap();
+            session::finish(&cfg, &c, "../P7", s, &FinishRequest { scenario: 1 }, 7_000).unwrap();
             click(&c, 2, 1, 40, 20, 7_250);
-            session::finish(&cfg, &c, "../P7", &FinishRequest { scenario: 2 }, 8_000).unwrap();
+            session::finish(&cfg, &c, "../P7", s, &FinishRequest { scenario: 2 }, 8_000).unwrap();
             let sv = SurveyRequest {
                 strategy: "a, \"quoted\" line".into(),
-                changed: "no".into(),
+                changed: "=HYPERLINK(\"http://x.test\")".into(),
                 strategies: vec!["maxima".into(), "coverage".into(), "maxima".into()],
-                other: String::new(),
+                other: "@cmd".into(),
             };
-            session::survey(&cfg, &c, "../P7", &sv, 9_000).unwrap();
+            session::survey(&cfg, &c, "../P7", s, &sv, 9_000).unwrap();
         }
         let out = std::env::temp_dir().join(format!("tidepool-export-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);
@@ -483,7 +503,7 @@ mod tests {
         assert_eq!(
             survey,
             "participant,name,strategy,changed,strategies,other,t_ms\n\
-             ../P7,Eve,\"a, \"\"quoted\"\" line\",no,maxima;coverage,,9000\n"
+             ../P7,Eve,\"a, \"\"quoted\"\" line\",\"'=HYPERLINK(\"\"http://x.test\"\")\",maxima;coverage,'@cmd,9000\n"
         );
         let cj: Vec<serde_json::Value> =
             serde_json::from_str(&std::fs::read_to_string(out.join("clicks.json")).unwrap())
@@ -515,6 +535,79 @@ mod tests {
         (other[0].id, other[1].id) = (1, 2);
         let e = export(&store, &other, &out).unwrap_err().to_string();
         assert!(e.contains("revealed other cells than stored"), "{e}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// A participant row as a database from before issue 8 could hold it (any code).
+    fn legacy_participant(
+        cfg: &crate::StudyConfig,
+        c: &rusqlite::Connection,
+        code: &str,
+        now: i64,
+    ) -> ParticipantRow {
+        let row = ParticipantRow {
+            id: 0,
+            code: code.into(),
+            name: Some("Eve".into()),
+            created_ms: now,
+            order_kind: "fixed".into(),
+            order: cfg.order_for(0),
+            practice: false,
+            budget: cfg.budget,
+            max_waypoints: cfg.max_waypoints,
+            step: 0,
+            done_ms: None,
+            recruitment: tidepool_core::record::Recruitment {
+                via: "form".into(),
+                ..Default::default()
+            },
+        };
+        store::insert_participant(c, &row).unwrap()
+    }
+
+    /// The issue's case: `Case`, `case-p3`, `case` (a database from before codes were
+    /// normalised) each export their own run to a folder of their own.
+    #[test]
+    fn colliding_codes_export_every_run_to_its_own_participant() {
+        let cfg = crate::StudyConfig::new(scenarios(), "export-test-token");
+        let store = Store::open_in_memory().unwrap();
+        let codes = ["Case", "case-p3", "case"];
+        let cells = [Cell::new(3, 20), Cell::new(0, 5), Cell::new(9, 9)];
+        {
+            let c = store.lock();
+            let mut missions = session::Missions::default();
+            for (i, code) in codes.iter().enumerate() {
+                let p = legacy_participant(&cfg, &c, code, 1_000);
+                let s = crate::auth::hash(code);
+                store::insert_session(&c, p.id, &s, 1_000).unwrap();
+                let r = ClickRequest {
+                    scenario: 1,
+                    seq: 1,
+                    col: cells[i].col as i64,
+                    row: cells[i].row as i64,
+                };
+                session::click(&cfg, &c, &mut missions, code, Some(&s), &r, 2_000).unwrap();
+            }
+        }
+        let out = std::env::temp_dir().join(format!("tidepool-collide-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let sum = export(&store, &cfg.scenarios, &out).unwrap();
+        assert_eq!((sum.participants, sum.runs), (3, 3));
+        let roster: Vec<ParticipantRecord> =
+            serde_json::from_str(&std::fs::read_to_string(out.join(PARTICIPANTS_FILE)).unwrap())
+                .unwrap();
+        let folders: Vec<String> = roster.iter().map(|r| r.folder.to_lowercase()).collect();
+        let distinct: std::collections::HashSet<&String> = folders.iter().collect();
+        assert_eq!(distinct.len(), 3, "{folders:?}");
+        for (i, r) in roster.iter().enumerate() {
+            assert_eq!(r.code, codes[i]);
+            let run: RunRecord = serde_json::from_str(
+                &std::fs::read_to_string(out.join(&r.folder).join("scenario_01_run.json")).unwrap(),
+            )
+            .unwrap();
+            assert_eq!(run.who, codes[i]);
+            assert_eq!(run.waypoints, [cells[i]], "{}", r.code);
+        }
         std::fs::remove_dir_all(&out).unwrap();
     }
 

@@ -7,9 +7,13 @@
 pub mod admin;
 pub mod api;
 pub mod assets;
+pub mod auth;
+pub mod codes;
 pub mod config;
 pub mod error;
 pub mod export;
+pub mod guard;
+pub mod net;
 pub mod session;
 pub mod store;
 mod writer;
@@ -18,12 +22,28 @@ use std::sync::Arc;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
+use axum::http::header::{
+    CACHE_CONTROL, CONTENT_SECURITY_POLICY, REFERRER_POLICY, STRICT_TRANSPORT_SECURITY,
+    X_CONTENT_TYPE_OPTIONS, X_FRAME_OPTIONS,
+};
+use axum::http::{HeaderValue, StatusCode};
+use axum::middleware::from_fn_with_state;
 use axum::routing::{get, post};
+use tower_http::set_header::SetResponseHeaderLayer;
+use tower_http::timeout::TimeoutLayer;
 
-pub use config::{Order, PRACTICE_ID, StudyConfig, StudyScenario};
+pub use codes::Roster;
+pub use config::{Access, Limits, Order, PRACTICE_ID, StudyConfig, StudyScenario};
 pub use error::{Result, StudyError};
 pub use export::{ExportSummary, export};
+pub use net::{ServeOptions, tls_config};
 pub use store::Store;
+
+/// The content security policy of every answer: scripts, styles and everything else from the
+/// study itself only, no inline script or style, no framing by any site.
+pub const CSP: &str = "default-src 'self'; script-src 'self'; style-src 'self'; \
+    img-src 'self' data:; connect-src 'self'; object-src 'none'; base-uri 'none'; \
+    form-action 'self'; frame-ancestors 'none'";
 
 /// Largest request body accepted, bytes.
 pub const MAX_BODY_BYTES: usize = 16 * 1024;
@@ -39,6 +59,8 @@ struct Inner {
     config: Arc<StudyConfig>,
     store: Arc<Store>,
     writer: writer::Writer,
+    admin_sessions: auth::AdminSessions,
+    limits: guard::RateLimits,
 }
 
 impl AppState {
@@ -48,13 +70,26 @@ impl AppState {
         config.check()?;
         let (config, store) = (Arc::new(config), Arc::new(store));
         let writer = writer::Writer::start(config.clone(), store.clone())?;
+        let limits = guard::RateLimits::new(&config.limits);
         Ok(AppState {
             inner: Arc::new(Inner {
                 config,
                 store,
                 writer,
+                admin_sessions: auth::AdminSessions::default(),
+                limits,
             }),
         })
+    }
+
+    /// The open admin login sessions.
+    pub fn admin_sessions(&self) -> &auth::AdminSessions {
+        &self.inner.admin_sessions
+    }
+
+    /// The per-address rate limiters.
+    pub fn limits(&self) -> &guard::RateLimits {
+        &self.inner.limits
     }
 
     /// The study configuration.
@@ -78,54 +113,82 @@ impl AppState {
     }
 }
 
-/// The study's router: pages, assets, the participant API and the admin API.
+/// The study's router: pages, assets, the participant API and the admin API, behind the
+/// same-origin rule, per-address rate limits, deadlines and the security headers.
 pub fn app(state: AppState) -> Router {
-    Router::new()
-        .route("/", get(assets::index))
-        .route("/assets/{file}", get(assets::asset))
+    let limits = state.config().limits.clone();
+    let timeout = |d| TimeoutLayer::with_status_code(StatusCode::REQUEST_TIMEOUT, d);
+    let no_store = || {
+        SetResponseHeaderLayer::if_not_present(CACHE_CONTROL, HeaderValue::from_static("no-store"))
+    };
+    let joins = Router::new()
         .route("/api/participants", post(api::join))
+        .route("/api/admin/login", post(admin::login))
+        .route_layer(from_fn_with_state(state.clone(), guard::limit_joins))
+        .layer(no_store())
+        .layer(timeout(limits.request_timeout));
+    let participant = Router::new()
+        .route("/api/study", get(api::study))
         .route("/api/participants/{code}", get(api::get_state))
         .route("/api/participants/{code}/clicks", post(api::click))
         .route("/api/participants/{code}/finish", post(api::finish))
         .route("/api/participants/{code}/survey", post(api::survey))
+        .route_layer(from_fn_with_state(state.clone(), guard::limit_requests))
+        .layer(no_store())
+        .layer(timeout(limits.request_timeout));
+    let admin = Router::new()
         .route("/admin", get(admin::page))
         .route("/admin/replay/{code}/{scenario}", get(admin::replay_page))
+        .route("/api/admin/logout", post(admin::logout))
         .route("/api/admin/participants", get(admin::participants))
+        .route(
+            "/api/admin/participants/{code}/resume",
+            post(admin::resume_link),
+        )
         .route("/api/admin/export", get(admin::export_json))
         .route("/api/admin/export/clicks.csv", get(admin::clicks_csv))
         .route("/api/admin/export/survey.csv", get(admin::survey_csv))
+        .layer(no_store())
+        .layer(timeout(limits.admin_timeout));
+    let pages = Router::new()
+        .route("/", get(assets::index))
+        .route("/favicon.ico", get(assets::favicon))
+        .route("/assets/{file}", get(assets::asset))
+        .layer(timeout(limits.request_timeout));
+    let https = state.config().access.https();
+    let router = Router::new()
+        .merge(joins)
+        .merge(participant)
+        .merge(admin)
+        .merge(pages)
         .fallback(api::not_found)
+        .layer(from_fn_with_state(state.clone(), guard::same_origin))
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
-        .with_state(state)
+        .layer(header(CONTENT_SECURITY_POLICY, CSP))
+        .layer(header(X_FRAME_OPTIONS, "DENY"))
+        .layer(header(X_CONTENT_TYPE_OPTIONS, "nosniff"))
+        .layer(header(REFERRER_POLICY, "no-referrer"));
+    let router = if https {
+        router.layer(header(STRICT_TRANSPORT_SECURITY, "max-age=31536000"))
+    } else {
+        router
+    };
+    router.with_state(state)
 }
 
-/// Serves the study on `listener` until Ctrl-C (or SIGTERM), then finishes open requests.
-pub async fn serve(listener: tokio::net::TcpListener, state: AppState) -> std::io::Result<()> {
-    axum::serve(listener, app(state))
-        .with_graceful_shutdown(shutdown())
-        .await
+fn header(
+    name: axum::http::HeaderName,
+    value: &'static str,
+) -> SetResponseHeaderLayer<HeaderValue> {
+    SetResponseHeaderLayer::overriding(name, HeaderValue::from_static(value))
 }
 
-async fn shutdown() {
-    let ctrl_c = async {
-        // If the handler cannot be installed, run until killed rather than stop at once.
-        if tokio::signal::ctrl_c().await.is_err() {
-            std::future::pending::<()>().await;
-        }
-    };
-    #[cfg(unix)]
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
-    #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! {
-        () = ctrl_c => {},
-        () = term => {},
-    }
+/// Serves the study on `listener` until Ctrl-C (or SIGTERM), with `options`' connection cap,
+/// deadlines and TLS, then finishes open requests.
+pub async fn serve(
+    listener: tokio::net::TcpListener,
+    state: AppState,
+    options: ServeOptions,
+) -> std::io::Result<()> {
+    net::serve_app(listener, app(state), options, net::shutdown_signal()).await
 }

@@ -11,9 +11,15 @@ use serde::{Deserialize, Serialize};
 use tidepool_core::path::{Mission, MissionConfig, Reveal};
 use tidepool_core::{Cell, Field};
 
+use tidepool_core::record::Recruitment;
+
+use crate::auth::{self, SecretHash};
+use crate::codes::{normalise_answer, normalise_code, normalise_name};
 use crate::config::{PRACTICE_ID, StudyConfig};
-use crate::error::{Result, StudyError, bad, conflict};
+use crate::error::{Result, StudyError, bad, conflict, forbidden};
 use crate::store::{self, CellValue, ClickRow, ParticipantRow, SurveyRow};
+
+pub use crate::codes::{MAX_CODE_CHARS, MAX_NAME_CHARS, MAX_TEXT_CHARS};
 
 /// Missions of open scenarios as the last committed clicks left them, keyed by
 /// (participant id, scenario), with their click count; saves replaying every stored click on
@@ -59,12 +65,6 @@ impl Missions {
     }
 }
 
-/// Longest participant code, in characters.
-pub const MAX_CODE_CHARS: usize = 64;
-/// Longest name, in characters.
-pub const MAX_NAME_CHARS: usize = 200;
-/// Longest free-text survey answer, in characters.
-pub const MAX_TEXT_CHARS: usize = 4000;
 /// The strategies a participant may tick in the survey.
 pub const STRATEGIES: [&str; 4] = ["coverage", "maxima", "boundaries", "other"];
 
@@ -140,16 +140,53 @@ pub struct State {
     pub practice: bool,
     /// The current scenario, when on one.
     pub scenario: Option<ScenarioState>,
+    /// The resume key, in an answer to a join that created the participant or resumed them
+    /// with it (shown to the person; stored only as a hash).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resume_key: Option<String>,
+    /// Where to go after the survey (a recruitment site's completion link), once done.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub completion_url: Option<String>,
 }
 
 /// `POST /api/participants`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JoinRequest {
-    /// Participant code, 1..=64 characters.
+    /// Participant code, 1..=64 characters (normalised, see [`normalise_code`]).
     pub code: String,
     /// Optional name.
     #[serde(default)]
     pub name: Option<String>,
+    /// The resume key, to continue on another device or browser.
+    #[serde(default)]
+    pub resume_key: Option<String>,
+    /// How the person came (a recruitment link's parameters).
+    #[serde(default)]
+    pub recruitment: Option<Recruitment>,
+}
+
+/// The answer to a join: the state, and a new session secret for the cookie when one was
+/// opened.
+#[derive(Debug, Clone)]
+pub struct Joined {
+    /// The participant's state.
+    pub state: State,
+    /// The secret of a newly opened session (set it as the session cookie).
+    pub new_session: Option<String>,
+}
+
+/// What a refusal for a missing or foreign session says: the same for unknown codes, so a
+/// refusal tells nothing about who exists.
+pub const NO_SESSION: &str = "this browser has no session for this participant code. If the \
+    code is yours, enter it on the start page together with the resume key you were shown \
+    when you began; if you have lost the key, ask the experimenter for a resume link.";
+
+fn no_session() -> StudyError {
+    StudyError::Forbidden {
+        message: NO_SESSION.into(),
+        need_resume_key: true,
+    }
 }
 
 /// `POST /api/participants/{code}/clicks`.
@@ -206,31 +243,96 @@ pub struct SurveyRequest {
     pub other: String,
 }
 
-fn check_text(what: &str, text: &str, max: usize) -> Result<()> {
-    let n = text.chars().count();
-    if n > max {
+/// The participant `code` names, if `session` is one of theirs; otherwise the same refusal
+/// whether or not the code exists.
+fn participant(
+    conn: &Connection,
+    code: &str,
+    session: Option<&SecretHash>,
+) -> Result<ParticipantRow> {
+    let owner = match session {
+        Some(h) => store::session_participant(conn, h)?,
+        None => None,
+    };
+    let p = find_participant(conn, code)?;
+    match (owner, p) {
+        (Some(id), Some(p)) if id == p.id => Ok(p),
+        _ => Err(no_session()),
+    }
+}
+
+/// The participant a typed or addressed code means: the code exactly as stored (trimmed;
+/// databases from before issue 8 hold codes that are not in normal form, such as `P01`), else
+/// its normal form.
+fn find_participant(conn: &Connection, raw: &str) -> Result<Option<ParticipantRow>> {
+    if let Some(p) = store::participant_by_code(conn, raw.trim())? {
+        return Ok(Some(p));
+    }
+    match normalise_code(raw) {
+        Ok(code) => store::participant_by_code(conn, &code),
+        Err(_) => Ok(None),
+    }
+}
+
+/// Checks the recruitment parameters a link brought: a known kind and short, plain ids.
+fn check_recruitment(r: Option<&Recruitment>) -> Result<Recruitment> {
+    let Some(r) = r else {
+        return Ok(Recruitment {
+            via: "form".into(),
+            ..Recruitment::default()
+        });
+    };
+    if !matches!(r.via.as_str(), "form" | "link" | "prolific") {
         return Err(bad(format!(
-            "{what} is {n} characters long; at most {max} are allowed"
+            "recruitment.via {:?}: expected form, link or prolific",
+            r.via
         )));
     }
-    Ok(())
+    for (what, v) in [("study_id", &r.study_id), ("session_id", &r.session_id)] {
+        if let Some(v) = v {
+            let plain = !v.is_empty()
+                && v.len() <= 64
+                && v.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !plain {
+                return Err(bad(format!(
+                    "recruitment.{what}: 1..=64 letters, digits, '_' or '-' expected"
+                )));
+            }
+        }
+    }
+    if r.via != "prolific" && (r.study_id.is_some() || r.session_id.is_some()) {
+        return Err(bad(
+            "recruitment: study and session ids come only with via = prolific",
+        ));
+    }
+    Ok(r.clone())
 }
 
-/// Checks a participant code: 1..=64 characters, no control characters, not blank.
-pub fn check_code(code: &str) -> Result<()> {
-    if code.trim().is_empty() {
-        return Err(bad("the participant code is empty"));
-    }
-    check_text("the participant code", code, MAX_CODE_CHARS)?;
-    if code.chars().any(char::is_control) {
-        return Err(bad("the participant code contains control characters"));
-    }
-    Ok(())
+/// A canonical resume key shown as `XXXX-XXXX-XX`.
+fn pretty_key(canonical: &str) -> String {
+    format!(
+        "{}-{}-{}",
+        &canonical[..4],
+        &canonical[4..8],
+        &canonical[8..]
+    )
 }
 
-fn participant(conn: &Connection, code: &str) -> Result<ParticipantRow> {
-    store::participant_by_code(conn, code)?
-        .ok_or_else(|| StudyError::NotFound(format!("no participant with code {code:?}")))
+/// Opens a new session for participant `id`; its secret.
+fn open_session(conn: &Connection, id: i64, now: i64) -> Result<String> {
+    let secret = auth::new_secret()?;
+    store::insert_session(conn, id, &auth::hash(&secret), now)?;
+    Ok(secret)
+}
+
+/// Gives participant `id` a new resume key (the old one stops working); the key.
+pub fn new_resume_key(conn: &Connection, id: i64) -> Result<String> {
+    let key = auth::new_resume_key()?;
+    let h = auth::resume_hash(&key)
+        .ok_or_else(|| StudyError::Integrity("a new resume key is malformed".into()))?;
+    store::set_resume_hash(conn, id, &h)?;
+    Ok(key)
 }
 
 /// The field of `scenario`, which the participant's row says they run.
@@ -302,9 +404,14 @@ pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result
         count,
         practice: false,
         scenario: None,
+        resume_key: None,
+        completion_url: None,
     };
     if p.done_ms.is_some() {
-        return Ok(base);
+        return Ok(State {
+            completion_url: cfg.access.completion_url.clone(),
+            ..base
+        });
     }
     let Some(&id) = flow.get(p.step) else {
         return Ok(State {
@@ -341,39 +448,107 @@ pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result
     })
 }
 
-/// Creates the participant `req.code`, or resumes them (their stored name is kept).
-pub fn join(cfg: &StudyConfig, conn: &Connection, req: &JoinRequest, now: i64) -> Result<State> {
-    check_code(&req.code)?;
-    let name = req.name.as_deref().map(str::trim).filter(|n| !n.is_empty());
-    if let Some(n) = name {
-        check_text("the name", n, MAX_NAME_CHARS)?;
-    }
-    let p = match store::participant_by_code(conn, &req.code)? {
-        Some(p) => p,
-        None => {
-            let ordinal = store::participant_count(conn)?;
-            let row = ParticipantRow {
-                id: 0,
-                code: req.code.clone(),
-                name: name.map(str::to_string),
-                created_ms: now,
-                order_kind: cfg.order.name().to_string(),
-                order: cfg.order_for(ordinal),
-                practice: cfg.practice.is_some(),
-                budget: cfg.budget,
-                max_waypoints: cfg.max_waypoints,
-                step: 0,
-                done_ms: None,
-            };
-            store::insert_participant(conn, &row)?
+/// Creates the participant `req.code` with a session and a resume key, or resumes them: with
+/// a session of theirs (`session`, from the cookie) or with their resume key (then a new
+/// session is opened for this browser). Anyone else is refused without learning anything.
+pub fn join(
+    cfg: &StudyConfig,
+    conn: &Connection,
+    req: &JoinRequest,
+    session: Option<&SecretHash>,
+    now: i64,
+) -> Result<Joined> {
+    let Some(p) = find_participant(conn, &req.code)? else {
+        let code = normalise_code(&req.code)?;
+        if let Some(roster) = &cfg.access.roster
+            && !roster.contains(&code)
+        {
+            return Err(forbidden(format!(
+                "the code {code:?} is not on the study's list. Check it (it was given to you \
+                 by the experimenter or in your invitation), or ask the experimenter."
+            )));
         }
+        let name = normalise_name(req.name.as_deref())?;
+        let recruitment = check_recruitment(req.recruitment.as_ref())?;
+        let ordinal = store::participant_count(conn)?;
+        let row = ParticipantRow {
+            id: 0,
+            code,
+            name,
+            created_ms: now,
+            order_kind: cfg.order.name().to_string(),
+            order: cfg.order_for(ordinal),
+            practice: cfg.practice.is_some(),
+            budget: cfg.budget,
+            max_waypoints: cfg.max_waypoints,
+            step: 0,
+            done_ms: None,
+            recruitment,
+        };
+        let p = store::insert_participant(conn, &row)?;
+        let key = new_resume_key(conn, p.id)?;
+        let secret = open_session(conn, p.id, now)?;
+        return Ok(Joined {
+            state: State {
+                resume_key: Some(key),
+                ..state(cfg, conn, &p)?
+            },
+            new_session: Some(secret),
+        });
     };
-    state(cfg, conn, &p)
+    let mine = match session {
+        Some(h) => store::session_participant(conn, h)? == Some(p.id),
+        None => false,
+    };
+    if mine {
+        return Ok(Joined {
+            state: state(cfg, conn, &p)?,
+            new_session: None,
+        });
+    }
+    let Some(typed) = req.resume_key.as_deref().filter(|k| !k.trim().is_empty()) else {
+        return Err(StudyError::Forbidden {
+            message: format!(
+                "the code {:?} is already in use. If it is yours and you began on another \
+                 device or browser, enter the resume key you were shown when you began; \
+                 otherwise check your code, or ask the experimenter.",
+                p.code
+            ),
+            need_resume_key: true,
+        });
+    };
+    let stored = store::resume_hash_of(conn, p.id)?;
+    let given = auth::canonical_resume_key(typed);
+    let matches = match (&stored, &given) {
+        (Some(stored), Some(given)) => auth::same_secret(stored, &auth::hash(given)),
+        _ => false,
+    };
+    if !matches {
+        return Err(StudyError::Forbidden {
+            message: "this resume key does not match the code. Check both (a key looks like \
+                      ABCD-EFGH-JK), or ask the experimenter for a resume link."
+                .into(),
+            need_resume_key: true,
+        });
+    }
+    let secret = open_session(conn, p.id, now)?;
+    Ok(Joined {
+        state: State {
+            resume_key: given.as_deref().map(pretty_key),
+            ..state(cfg, conn, &p)?
+        },
+        new_session: Some(secret),
+    })
 }
 
-/// The state of participant `code`.
-pub fn get(cfg: &StudyConfig, conn: &Connection, code: &str) -> Result<State> {
-    let p = participant(conn, code)?;
+/// The state of participant `code`, for a session of theirs.
+pub fn get(
+    cfg: &StudyConfig,
+    conn: &Connection,
+    code: &str,
+    session: Option<&SecretHash>,
+) -> Result<State> {
+    let p = participant(conn, code, session)?;
     state(cfg, conn, &p)
 }
 
@@ -407,10 +582,11 @@ pub fn click(
     conn: &Connection,
     missions: &mut Missions,
     code: &str,
+    session: Option<&SecretHash>,
     req: &ClickRequest,
     now: i64,
 ) -> Result<ClickAnswer> {
-    let p = participant(conn, code)?;
+    let p = participant(conn, code, session)?;
     let flow = p.flow();
     if !flow.contains(&req.scenario) {
         return Err(StudyError::NotFound(format!(
@@ -489,6 +665,12 @@ fn apply(m: &mut Mission, req: &ClickRequest) -> Result<(Cell, Reveal)> {
     if m.budget_left() == 0 {
         return Err(conflict("no samples are left in this scenario; finish it"));
     }
+    if cell == m.position() {
+        // A waypoint on the robot's own cell would reveal nothing (a double-click, say).
+        return Err(conflict(
+            "already here: the robot is on this square; choose another one",
+        ));
+    }
     if m.is_done() {
         return Err(conflict(
             "the waypoint limit of this scenario is reached; finish it",
@@ -504,10 +686,11 @@ pub fn finish(
     cfg: &StudyConfig,
     conn: &Connection,
     code: &str,
+    session: Option<&SecretHash>,
     req: &FinishRequest,
     now: i64,
 ) -> Result<State> {
-    let mut p = participant(conn, code)?;
+    let mut p = participant(conn, code, session)?;
     let flow = p.flow();
     let Some(at) = flow.iter().position(|&s| s == req.scenario) else {
         return Err(StudyError::NotFound(format!(
@@ -532,12 +715,13 @@ pub fn survey(
     cfg: &StudyConfig,
     conn: &Connection,
     code: &str,
+    session: Option<&SecretHash>,
     req: &SurveyRequest,
     now: i64,
 ) -> Result<State> {
-    check_text("the strategy answer", &req.strategy, MAX_TEXT_CHARS)?;
-    check_text("the change answer", &req.changed, MAX_TEXT_CHARS)?;
-    check_text("the other-strategy answer", &req.other, MAX_TEXT_CHARS)?;
+    let strategy = normalise_answer("the strategy answer", &req.strategy)?;
+    let changed = normalise_answer("the change answer", &req.changed)?;
+    let other = normalise_answer("the other-strategy answer", &req.other)?;
     let mut strategies: Vec<String> = Vec::new();
     for s in &req.strategies {
         if !STRATEGIES.contains(&s.as_str()) {
@@ -550,12 +734,12 @@ pub fn survey(
             strategies.push(s.clone());
         }
     }
-    let p = participant(conn, code)?;
+    let p = participant(conn, code, session)?;
     if let Some(old) = store::survey_of(conn, p.id)? {
-        let same = old.strategy == req.strategy
-            && old.changed == req.changed
+        let same = old.strategy == strategy
+            && old.changed == changed
             && old.strategies == strategies
-            && old.other == req.other;
+            && old.other == other;
         if same {
             return state(cfg, conn, &p);
         }
@@ -565,13 +749,13 @@ pub fn survey(
         return Err(conflict("the survey comes after the last scenario"));
     }
     let row = SurveyRow {
-        strategy: req.strategy.clone(),
-        changed: req.changed.clone(),
+        strategy,
+        changed,
         strategies,
-        other: req.other.clone(),
+        other,
         t_ms: now,
     };
     store::insert_survey(conn, p.id, &row)?;
-    let p = participant(conn, code)?;
+    let p = participant(conn, code, session)?;
     state(cfg, conn, &p)
 }

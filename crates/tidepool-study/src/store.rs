@@ -8,12 +8,13 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use rusqlite::{Connection, OptionalExtension, params};
 use serde::{Deserialize, Serialize};
+use tidepool_core::record::Recruitment;
 use tidepool_core::{Cell, Sample};
 
 use crate::error::{Result, StudyError};
 
 /// The schema version this code writes; older databases are migrated on open.
-pub const SCHEMA_VERSION: i64 = 1;
+pub const SCHEMA_VERSION: i64 = 2;
 
 const SCHEMA_V1: &str = "
 CREATE TABLE participants (
@@ -53,6 +54,21 @@ CREATE TABLE surveys (
     other         TEXT NOT NULL,
     t_ms          INTEGER NOT NULL
 );
+";
+
+/// Version 2 (issue 8): sessions are keyed by the hash of a random secret, each participant
+/// has the hash of a resume key, and how they were recruited is kept with them.
+const SCHEMA_V2: &str = "
+ALTER TABLE participants ADD COLUMN resume_hash BLOB;
+ALTER TABLE participants ADD COLUMN recruited_via TEXT NOT NULL DEFAULT 'form';
+ALTER TABLE participants ADD COLUMN study_id TEXT;
+ALTER TABLE participants ADD COLUMN session_id TEXT;
+CREATE TABLE sessions (
+    secret_hash    BLOB PRIMARY KEY,
+    participant_id INTEGER NOT NULL REFERENCES participants(id),
+    created_ms     INTEGER NOT NULL
+) WITHOUT ROWID;
+CREATE INDEX sessions_by_participant ON sessions(participant_id);
 ";
 
 /// A cell with its value, as sent to the browser and stored with each click.
@@ -110,6 +126,8 @@ pub struct ParticipantRow {
     pub step: usize,
     /// When they submitted the survey.
     pub done_ms: Option<i64>,
+    /// How they were recruited.
+    pub recruitment: Recruitment,
 }
 
 impl ParticipantRow {
@@ -156,6 +174,8 @@ pub struct SurveyRow {
 /// The study database.
 pub struct Store {
     conn: Mutex<Connection>,
+    /// The database file; `None` for an in-memory store.
+    path: Option<std::path::PathBuf>,
 }
 
 impl std::fmt::Debug for Store {
@@ -177,22 +197,51 @@ impl Store {
                 path.display()
             )));
         }
-        Store::setup(conn)
+        Store::setup(conn, Some(path.to_path_buf()))
     }
 
     /// A private in-memory database (tests, dry runs).
     pub fn open_in_memory() -> Result<Store> {
-        Store::setup(Connection::open_in_memory()?)
+        Store::setup(Connection::open_in_memory()?, None)
     }
 
-    fn setup(mut conn: Connection) -> Result<Store> {
+    fn setup(mut conn: Connection, path: Option<std::path::PathBuf>) -> Result<Store> {
         conn.execute_batch(
             "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 5000;",
         )?;
         migrate(&mut conn)?;
         Ok(Store {
             conn: Mutex::new(conn),
+            path,
         })
+    }
+
+    /// Runs `f` in one read transaction, so everything it reads is one consistent snapshot
+    /// (an export taken while people click agrees with itself). A file database is read on a
+    /// connection of its own, so the server's writer goes on meanwhile (WAL readers do not
+    /// block it); an in-memory one on the shared connection, between the writer's batches.
+    pub fn snapshot<T>(&self, f: impl FnOnce(&Connection) -> Result<T>) -> Result<T> {
+        match &self.path {
+            Some(path) => {
+                let mut conn = Connection::open_with_flags(
+                    path,
+                    rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY
+                        | rusqlite::OpenFlags::SQLITE_OPEN_NO_MUTEX,
+                )?;
+                conn.busy_timeout(std::time::Duration::from_secs(5))?;
+                let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Deferred)?;
+                let out = f(&tx)?;
+                tx.commit()?;
+                Ok(out)
+            }
+            None => {
+                let mut conn = self.lock();
+                let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Deferred)?;
+                let out = f(&tx)?;
+                tx.commit()?;
+                Ok(out)
+            }
+        }
     }
 
     /// The connection, for one unit of work; a panic elsewhere does not lock the study out,
@@ -238,7 +287,15 @@ fn migrate(conn: &mut Connection) -> Result<()> {
     match version {
         None => {
             tx.execute_batch(SCHEMA_V1)?;
-            tx.execute("INSERT INTO schema_version (version) VALUES (?1)", [1])?;
+            tx.execute_batch(SCHEMA_V2)?;
+            tx.execute(
+                "INSERT INTO schema_version (version) VALUES (?1)",
+                [SCHEMA_VERSION],
+            )?;
+        }
+        Some(1) => {
+            tx.execute_batch(SCHEMA_V2)?;
+            tx.execute("UPDATE schema_version SET version = ?1", [2])?;
         }
         Some(v) if v == SCHEMA_VERSION => {}
         Some(v) => {
@@ -275,7 +332,7 @@ fn json_col<T: serde::de::DeserializeOwned>(
 }
 
 const PARTICIPANT_COLUMNS: &str = "id, code, name, created_ms, order_kind, scenario_order, \
-     practice, budget, max_waypoints, step, done_ms";
+     practice, budget, max_waypoints, step, done_ms, recruited_via, study_id, session_id";
 
 fn participant_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ParticipantRow> {
     Ok(ParticipantRow {
@@ -290,6 +347,11 @@ fn participant_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ParticipantRow> {
         max_waypoints: usize_col(r, 8)?,
         step: usize_col(r, 9)?,
         done_ms: r.get(10)?,
+        recruitment: Recruitment {
+            via: r.get(11)?,
+            study_id: r.get(12)?,
+            session_id: r.get(13)?,
+        },
     })
 }
 
@@ -315,7 +377,8 @@ pub(crate) fn insert_participant(conn: &Connection, p: &ParticipantRow) -> Resul
         serde_json::to_string(&p.order).map_err(|e| StudyError::Integrity(e.to_string()))?;
     conn.execute(
         "INSERT INTO participants (code, name, created_ms, order_kind, scenario_order, practice, \
-         budget, max_waypoints, step) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, 0)",
+         budget, max_waypoints, step, recruited_via, study_id, session_id) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, 0, ?9, ?10, ?11)",
         params![
             p.code,
             p.name,
@@ -324,11 +387,74 @@ pub(crate) fn insert_participant(conn: &Connection, p: &ParticipantRow) -> Resul
             order,
             p.practice,
             p.budget as i64,
-            p.max_waypoints as i64
+            p.max_waypoints as i64,
+            p.recruitment.via,
+            p.recruitment.study_id,
+            p.recruitment.session_id,
         ],
     )?;
     participant_by_code(conn, &p.code)?
         .ok_or_else(|| StudyError::Integrity("a participant vanished after insert".into()))
+}
+
+/// The participant row id whose session secret hashes to `h`, if any.
+pub(crate) fn session_participant(conn: &Connection, h: &[u8; 32]) -> Result<Option<i64>> {
+    Ok(conn
+        .prepare_cached("SELECT participant_id FROM sessions WHERE secret_hash = ?1")?
+        .query_row([&h[..]], |r| r.get(0))
+        .optional()?)
+}
+
+/// Stores a new session (by the hash of its secret) for participant `id`.
+pub(crate) fn insert_session(conn: &Connection, id: i64, h: &[u8; 32], now: i64) -> Result<()> {
+    conn.execute(
+        "INSERT INTO sessions (secret_hash, participant_id, created_ms) VALUES (?1, ?2, ?3)",
+        params![&h[..], id, now],
+    )?;
+    Ok(())
+}
+
+/// The hash of participant `id`'s resume key, if they have one.
+pub(crate) fn resume_hash_of(conn: &Connection, id: i64) -> Result<Option<Vec<u8>>> {
+    Ok(conn.query_row(
+        "SELECT resume_hash FROM participants WHERE id = ?1",
+        [id],
+        |r| r.get(0),
+    )?)
+}
+
+/// Sets participant `id`'s resume key hash (a new key replaces the old one).
+pub(crate) fn set_resume_hash(conn: &Connection, id: i64, h: &[u8; 32]) -> Result<()> {
+    conn.execute(
+        "UPDATE participants SET resume_hash = ?2 WHERE id = ?1",
+        params![id, &h[..]],
+    )?;
+    Ok(())
+}
+
+/// Copies the database at `db` into a new file `out` while it may be in use (`VACUUM INTO`
+/// reads one snapshot, so a running server's writer is not stopped and the copy is
+/// consistent). `out` must not exist.
+pub fn backup(db: &Path, out: &Path) -> Result<()> {
+    if out.exists() {
+        return Err(StudyError::Config(format!(
+            "{}: already exists; a backup never overwrites a file",
+            out.display()
+        )));
+    }
+    if !db.exists() {
+        return Err(StudyError::Config(format!(
+            "{}: no such study database",
+            db.display()
+        )));
+    }
+    let conn = Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)?;
+    conn.busy_timeout(std::time::Duration::from_secs(5))?;
+    let target = out.to_str().ok_or_else(|| {
+        StudyError::Config(format!("{}: the path is not valid UTF-8", out.display()))
+    })?;
+    conn.execute("VACUUM INTO ?1", [target])?;
+    Ok(())
 }
 
 /// Number of participants so far (the next one's ordinal).

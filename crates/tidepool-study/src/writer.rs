@@ -171,7 +171,7 @@ mod tests {
     fn join(code: &str) -> JoinRequest {
         JoinRequest {
             code: code.into(),
-            name: None,
+            ..JoinRequest::default()
         }
     }
 
@@ -193,7 +193,7 @@ mod tests {
             let w = writer.clone();
             tasks.push(tokio::spawn(async move {
                 w.run(move |u| {
-                    session::join(u.config, u.conn, &join(code), 1)?;
+                    session::join(u.config, u.conn, &join(code), None, 1)?;
                     if refuse {
                         return Err(crate::error::bad(format!("{code} refused")));
                     }

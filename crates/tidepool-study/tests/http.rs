@@ -43,7 +43,13 @@ struct Harness {
     owner: HashMap<u64, (usize, Cell)>,
     revealed: HashSet<(usize, Cell)>,
     responses: usize,
+    /// The cookies of the browser the harness currently plays (name -> value).
+    cookies: HashMap<String, String>,
 }
+
+/// The host and origin the harness's requests come from.
+const HOST: &str = "study.test";
+const ORIGIN: &str = "http://study.test";
 
 impl Harness {
     fn new(cfg: StudyConfig) -> Harness {
@@ -64,17 +70,57 @@ impl Harness {
             owner,
             revealed: HashSet::new(),
             responses: 0,
+            cookies: HashMap::new(),
         }
     }
 
+    /// Plays a fresh browser from now on (no cookies); the old browser's cookies.
+    fn new_browser(&mut self) -> HashMap<String, String> {
+        std::mem::take(&mut self.cookies)
+    }
+
+    /// The `Cookie` header of the current browser.
+    fn cookie_header(&self) -> String {
+        let mut kv: Vec<String> = self
+            .cookies
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect();
+        kv.sort();
+        kv.join("; ")
+    }
+
+    /// A request as the study's own page sends it: JSON, same origin, the browser's cookies.
     async fn raw(&mut self, method: &str, uri: &str, body: Body) -> (StatusCode, String) {
         let req = Request::builder()
             .method(method)
             .uri(uri)
+            .header("host", HOST)
+            .header("origin", ORIGIN)
             .header("content-type", "application/json")
+            .header("cookie", self.cookie_header())
             .body(body)
             .unwrap();
+        self.send_request(uri, req).await
+    }
+
+    /// Sends `req` as it is (no headers added), keeps the cookies it sets, checks for leaks.
+    async fn send_request(&mut self, uri: &str, req: Request<Body>) -> (StatusCode, String) {
         let resp = self.app.clone().oneshot(req).await.unwrap();
+        for v in resp.headers().get_all("set-cookie") {
+            let v = v.to_str().unwrap();
+            let (kv, attrs) = v.split_once(';').unwrap_or((v, ""));
+            let (k, val) = kv.split_once('=').unwrap();
+            assert!(
+                attrs.contains("HttpOnly") && attrs.contains("SameSite=Strict"),
+                "{v}"
+            );
+            if val.is_empty() {
+                self.cookies.remove(k);
+            } else {
+                self.cookies.insert(k.to_string(), val.to_string());
+            }
+        }
         let status = resp.status();
         let bytes = resp.into_body().collect().await.unwrap().to_bytes();
         let text = String::from_utf8(bytes.to_vec()).unwrap();
@@ -380,21 +426,30 @@ async fn every_refused_request_changes_nothing() {
     .await;
     h.refused("POST", &u, json_body(click(99, 1, 3, 3)), nf, "not one of")
         .await;
+    h.refused(
+        "POST",
+        &u,
+        json_body(click(1, 3, 8, 10)),
+        conflict,
+        "already here",
+    )
+    .await;
+    let forbidden = StatusCode::FORBIDDEN;
     let other = clicks_uri("nobody");
     h.refused(
         "POST",
         &other,
         json_body(click(1, 1, 3, 3)),
-        nf,
-        "no participant",
+        forbidden,
+        "no session",
     )
     .await;
     h.refused(
         "GET",
         "/api/participants/nobody",
         Body::empty(),
-        nf,
-        "no participant",
+        forbidden,
+        "no session",
     )
     .await;
     h.refused(
@@ -456,6 +511,25 @@ async fn every_refused_request_changes_nothing() {
         "control",
     )
     .await;
+    for (code, says) in [
+        ("a\u{200B}b", "invisible"),
+        ("a\u{202E}b", "invisible"),
+        ("../x", "'/'"),
+        ("=HYPERLINK(1)", "'='"),
+    ] {
+        h.refused("POST", join, json_body(json!({"code": code})), bad, says)
+            .await;
+    }
+    for name in ["A\u{0}nn", "B\u{7}ob", "C\u{202E}arl"] {
+        h.refused(
+            "POST",
+            join,
+            json_body(json!({"code": "P09", "name": name})),
+            bad,
+            "the name contains",
+        )
+        .await;
+    }
     let huge = format!(
         "{{\"code\": \"P03\", \"name\": \"{}\"}}",
         "n".repeat(20_000)
@@ -500,49 +574,115 @@ async fn every_refused_request_changes_nothing() {
         .await;
 }
 
+/// A GET with only the given headers (no cookies, no origin).
+fn get_with(uri: &str, headers: &[(&str, &str)]) -> Request<Body> {
+    let mut b = Request::builder().uri(uri).header("host", HOST);
+    for (k, v) in headers {
+        b = b.header(*k, *v);
+    }
+    b.body(Body::empty()).unwrap()
+}
+
 #[tokio::test]
-async fn admin_needs_the_token() {
+async fn admin_needs_a_login_and_the_token_never_travels_in_a_url() {
     let mut h = Harness::new(config(2));
     h.call("POST", "/api/participants", Some(json!({"code": "P1"})))
         .await;
-    for base in [
+    h.new_browser();
+    let bases = [
         "/admin",
         "/api/admin/participants",
         "/api/admin/export",
         "/api/admin/export/clicks.csv",
         "/api/admin/export/survey.csv",
-        "/admin/replay/P1/1",
-    ] {
+        "/admin/replay/p1/1",
+    ];
+    for base in bases {
+        let (st, text) = h.raw("GET", base, Body::empty()).await;
+        assert_eq!(st, StatusCode::UNAUTHORIZED, "{base}");
+        assert!(!text.contains("p1"), "{base} told something: {text}");
         for uri in [
-            base.to_string(),
             format!("{base}?token=wrong"),
-            format!("{base}?token="),
+            format!("{base}?token={TOKEN}"),
         ] {
             let (st, text) = h.raw("GET", &uri, Body::empty()).await;
-            assert_eq!(st, StatusCode::UNAUTHORIZED, "{uri}");
-            assert!(!text.contains("P1"), "{uri} told something: {text}");
+            assert_eq!(
+                st,
+                StatusCode::BAD_REQUEST,
+                "{uri}: a token in a URL is refused"
+            );
+            assert!(text.contains("not accepted in a URL"), "{uri}: {text}");
         }
-        let (st, _) = h
-            .raw("GET", &format!("{base}?token={TOKEN}"), Body::empty())
-            .await;
-        assert_eq!(st, StatusCode::OK, "{base}");
-        let req = Request::builder()
-            .uri(base)
-            .header("authorization", format!("Bearer {TOKEN}"))
-            .body(Body::empty())
-            .unwrap();
+        let req = get_with(base, &[("authorization", &format!("Bearer {TOKEN}"))]);
+        let (st, _) = h.send_request(base, req).await;
+        assert_eq!(st, StatusCode::OK, "{base} with Authorization: Bearer");
+        let wrong = get_with(base, &[("authorization", "Bearer admin-token-for-testsX")]);
         assert_eq!(
-            h.app.clone().oneshot(req).await.unwrap().status(),
-            StatusCode::OK
+            h.send_request(base, wrong).await.0,
+            StatusCode::UNAUTHORIZED
         );
     }
+    // The login form trades the token for an HttpOnly cookie.
+    let (st, _) = h
+        .call(
+            "POST",
+            "/api/admin/login",
+            Some(json!({"token": "wrong-token-123"})),
+        )
+        .await;
+    assert_eq!(st, StatusCode::UNAUTHORIZED);
+    assert!(h.cookies.is_empty());
+    let (st, _) = h
+        .call("POST", "/api/admin/login", Some(json!({"token": TOKEN})))
+        .await;
+    assert_eq!(st, StatusCode::NO_CONTENT);
+    assert!(h.cookies.contains_key("tidepool_admin"));
+    for base in bases {
+        let req = get_with(base, &[("cookie", &h.cookie_header())]);
+        let resp = h.app.clone().oneshot(req).await.unwrap();
+        assert_eq!(
+            resp.status(),
+            StatusCode::OK,
+            "{base} with the admin cookie"
+        );
+        assert_eq!(resp.headers()["cache-control"], "no-store", "{base}");
+        let body = resp.into_body().collect().await.unwrap().to_bytes();
+        let text = String::from_utf8_lossy(&body);
+        assert!(!text.contains(TOKEN), "{base} shows the token");
+        assert!(!text.contains("token="), "{base} links with a token");
+    }
+    // A resume link for a participant who lost their key; the old key stops working.
+    let (st, link) = h
+        .call("POST", "/api/admin/participants/p1/resume", Some(json!({})))
+        .await;
+    assert_eq!(st, StatusCode::OK, "{link}");
+    let key = link["resume_key"].as_str().unwrap().to_string();
+    assert_eq!(
+        link["link"],
+        format!("http://{HOST}/#code=p1&resume={key}"),
+        "a fragment: never sent to a server"
+    );
+    let (st, _) = h.call("POST", "/api/admin/logout", Some(json!({}))).await;
+    assert_eq!(st, StatusCode::NO_CONTENT);
+    assert!(!h.cookies.contains_key("tidepool_admin"));
+    let (st, _) = h.raw("GET", "/api/admin/participants", Body::empty()).await;
+    assert_eq!(st, StatusCode::UNAUTHORIZED, "logged out");
+    // The participant, on a new device, resumes with the key from the link.
+    let (st, s) = h
+        .call(
+            "POST",
+            "/api/participants",
+            Some(json!({"code": "P1", "resume_key": key})),
+        )
+        .await;
+    assert_eq!((st, &s["code"]), (StatusCode::OK, &json!("p1")), "{s}");
 }
 
 #[tokio::test]
 async fn sql_and_html_are_stored_inertly_and_shown_escaped() {
     let mut h = Harness::new(config(1));
-    let code = "Robert'); DROP TABLE participants;--<script>alert(1)</script>";
-    let name = "<img src=x onerror=alert(1)> & \"friends\"";
+    let code = "Robert.DROP-TABLE_participants";
+    let name = "<script>alert(1)</script><img src=x onerror=alert(1)> & \"friends\"'); DROP TABLE participants;--";
     let (st, s) = h
         .call(
             "POST",
@@ -551,24 +691,24 @@ async fn sql_and_html_are_stored_inertly_and_shown_escaped() {
         )
         .await;
     assert_eq!(st, StatusCode::OK, "{s}");
+    let code = "robert.drop-table_participants";
     assert_eq!(s["code"], code);
-    let enc = encode_component(code);
     let mut m = mission(1);
     click_ok(&mut h, &mut m, code, 1, 1, Cell::new(4, 20)).await;
     let (st, _) = h
         .call(
             "POST",
-            &format!("/api/participants/{enc}/finish"),
+            &format!("/api/participants/{code}/finish"),
             Some(json!({"scenario": 1})),
         )
         .await;
     assert_eq!(st, StatusCode::OK);
     let text = "<b>bold</b>'; DELETE FROM clicks; --";
-    let survey = json!({"strategy": text, "changed": "\"quoted\"", "strategies": ["other"], "other": "</td><script>x()</script>"});
+    let survey = json!({"strategy": text, "changed": "=HYPERLINK(\"http://evil.test\",\"x\")", "strategies": ["other"], "other": "+SUM(1)</td><script>x()</script>"});
     let (st, s) = h
         .call(
             "POST",
-            &format!("/api/participants/{enc}/survey"),
+            &format!("/api/participants/{code}/survey"),
             Some(survey),
         )
         .await;
@@ -581,31 +721,43 @@ async fn sql_and_html_are_stored_inertly_and_shown_escaped() {
     assert_eq!(store.clicks(ps[0].id).unwrap().len(), 1);
     let sv = store.survey(ps[0].id).unwrap().unwrap();
     assert_eq!(sv.strategy, text);
-    assert_eq!(sv.other, "</td><script>x()</script>");
-    for uri in [
-        format!("/admin?token={TOKEN}"),
-        format!("/admin/replay/{enc}/1?token={TOKEN}"),
-    ] {
-        let (st, page) = h.raw("GET", &uri, Body::empty()).await;
+    assert_eq!(sv.other, "+SUM(1)</td><script>x()</script>");
+    let bearer = format!("Bearer {TOKEN}");
+    for uri in ["/admin".to_string(), format!("/admin/replay/{code}/1")] {
+        let (st, page) = h
+            .send_request(&uri, get_with(&uri, &[("authorization", &bearer)]))
+            .await;
         assert_eq!(st, StatusCode::OK, "{uri}");
-        assert!(!page.contains("<script>"), "{uri}: {page}");
+        assert!(!page.contains("<script>alert"), "{uri}: {page}");
         assert!(!page.contains("<img"), "{uri}: {page}");
         assert!(
-            page.contains("&lt;script&gt;alert(1)&lt;/script&gt;"),
-            "{uri}: {page}"
+            !page.contains("<style>"),
+            "{uri}: inline style breaks the CSP"
         );
     }
+    let (_, page) = h
+        .send_request("/admin", get_with("/admin", &[("authorization", &bearer)]))
+        .await;
+    assert!(
+        page.contains("&lt;script&gt;alert(1)&lt;/script&gt;"),
+        "{page}"
+    );
+    // Every CSV cell that would start a formula is neutralised; numbers stay numbers.
+    let uri = "/api/admin/export/survey.csv";
     let (_, csv) = h
-        .raw(
-            "GET",
-            &format!("/api/admin/export/survey.csv?token={TOKEN}"),
-            Body::empty(),
-        )
+        .send_request(uri, get_with(uri, &[("authorization", &bearer)]))
         .await;
     let mut r = csv::Reader::from_reader(csv.as_bytes());
     let row = r.records().next().unwrap().unwrap();
     assert_eq!(&row[0], code);
     assert_eq!(&row[2], text);
+    assert_eq!(&row[3], "'=HYPERLINK(\"http://evil.test\",\"x\")");
+    assert_eq!(&row[5], "'+SUM(1)</td><script>x()</script>");
+    assert!(
+        row[6].parse::<i64>().is_ok(),
+        "t_ms stays a number: {:?}",
+        &row[6]
+    );
 }
 
 #[tokio::test]
@@ -653,14 +805,33 @@ async fn practice_comes_first_and_counterbalanced_orders_are_recorded() {
     assert_eq!(orders, vec![vec![1, 2, 4, 3], vec![2, 3, 1, 4]]);
 }
 
-async fn send(app: &Router, method: &str, uri: &str, body: Value) -> (StatusCode, Value) {
+/// One request as the page sends it from address 10.0.0.`who`, with `cookie`, which it
+/// replaces when the answer sets one.
+async fn send(
+    app: &Router,
+    who: u8,
+    cookie: &mut String,
+    method: &str,
+    uri: &str,
+    body: Value,
+) -> (StatusCode, Value) {
     let req = Request::builder()
         .method(method)
         .uri(uri)
+        .header("host", HOST)
+        .header("origin", ORIGIN)
         .header("content-type", "application/json")
+        .header("cookie", cookie.as_str())
+        .extension(axum::extract::ConnectInfo(std::net::SocketAddr::from((
+            [10, 0, 0, who],
+            40_000,
+        ))))
         .body(Body::from(body.to_string()))
         .unwrap();
     let resp = app.clone().oneshot(req).await.unwrap();
+    if let Some(v) = resp.headers().get("set-cookie") {
+        *cookie = v.to_str().unwrap().split(';').next().unwrap().to_string();
+    }
     let status = resp.status();
     let bytes = resp.into_body().collect().await.unwrap().to_bytes();
     (status, serde_json::from_slice(&bytes).unwrap())
@@ -679,8 +850,17 @@ async fn concurrent_participants_with_refusals_in_the_same_batches() {
             let router = router.clone();
             tokio::spawn(async move {
                 let code = format!("c{i:02}");
-                let (st, s) =
-                    send(&router, "POST", "/api/participants", json!({"code": code})).await;
+                let mut cookie = String::new();
+                let c = &mut cookie;
+                let (st, s) = send(
+                    &router,
+                    i as u8,
+                    c,
+                    "POST",
+                    "/api/participants",
+                    json!({"code": code}),
+                )
+                .await;
                 assert_eq!(st, StatusCode::OK, "{s}");
                 let uri = clicks_uri(&code);
                 let mut rng = tidepool_core::rng::Rng::seed_from_u64(i);
@@ -688,17 +868,20 @@ async fn concurrent_participants_with_refusals_in_the_same_batches() {
                 let mut seq = 1;
                 while m.budget_left() > 0 {
                     let cell = Cell::new(rng.random_range(0..41), rng.random_range(0..21));
+                    if cell == m.position() {
+                        continue;
+                    }
                     // A refused click (off the grid, or out of order) just before the real one.
                     let bad = if seq % 2 == 0 {
                         click(1, seq, 41, 0)
                     } else {
                         click(1, seq + 1, 0, 0)
                     };
-                    let (st, e) = send(&router, "POST", &uri, bad).await;
+                    let (st, e) = send(&router, i as u8, c, "POST", &uri, bad).await;
                     assert!(st.is_client_error(), "{code} seq {seq}: {st} {e}");
                     let expected = m.tell(cell).unwrap();
                     let body = click(1, seq, cell.col as i64, cell.row as i64);
-                    let (st, a) = send(&router, "POST", &uri, body.clone()).await;
+                    let (st, a) = send(&router, i as u8, c, "POST", &uri, body.clone()).await;
                     assert_eq!(st, StatusCode::OK, "{code} seq {seq}: {a}");
                     assert_eq!(
                         a["revealed"].as_array().unwrap().len(),
@@ -707,20 +890,22 @@ async fn concurrent_participants_with_refusals_in_the_same_batches() {
                     assert_eq!(a["budget_left"], m.budget_left(), "{code} seq {seq}");
                     if seq % 5 == 0 {
                         // A retry of the same click is answered from the store, not applied again.
-                        let (st, again) = send(&router, "POST", &uri, body).await;
+                        let (st, again) = send(&router, i as u8, c, "POST", &uri, body).await;
                         assert_eq!(st, StatusCode::OK);
                         assert_eq!(again, a, "{code}: retried click {seq}");
                     }
                     seq += 1;
                 }
-                (code, m)
+                (code, m, cookie)
             })
         })
         .collect();
     for t in tasks {
-        let (code, m) = t.await.unwrap();
+        let (code, m, mut cookie) = t.await.unwrap();
         let (st, s) = send(
             &router,
+            0,
+            &mut cookie,
             "GET",
             &format!("/api/participants/{code}"),
             Value::Null,
@@ -741,4 +926,439 @@ async fn concurrent_participants_with_refusals_in_the_same_batches() {
             "{code}"
         );
     }
+}
+
+/// A second browser that knows (or guesses) a participant's code reads nothing and changes
+/// nothing; its refusals are the same whether or not the code exists; the resume key, and
+/// only the resume key, lets it continue.
+#[tokio::test]
+async fn a_second_browser_that_knows_the_code_can_neither_read_nor_act() {
+    let mut h = Harness::new(config(2));
+    let (st, s) = h
+        .call(
+            "POST",
+            "/api/participants",
+            Some(json!({"code": "P01", "name": "Ann"})),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK, "{s}");
+    let key = s["resume_key"]
+        .as_str()
+        .expect("a new participant gets a resume key")
+        .to_string();
+    assert!(h.cookies.contains_key("tidepool_session"));
+    let mut m = mission(1);
+    click_ok(&mut h, &mut m, "p01", 1, 1, Cell::new(0, 10)).await;
+    let owner = h.new_browser();
+    let forbidden = StatusCode::FORBIDDEN;
+    for code in ["p01", "P01", "nobody"] {
+        let enc = encode_component(code);
+        let gets = h
+            .raw("GET", &format!("/api/participants/{enc}"), Body::empty())
+            .await;
+        assert_eq!(gets.0, forbidden, "{code}");
+        let v: Value = serde_json::from_str(&gets.1).unwrap();
+        assert_eq!(v["need"], "resume_key");
+        assert!(
+            v.get("scenario").is_none() && v.get("stage").is_none(),
+            "{v}"
+        );
+        if code != "p01" {
+            // A known and an unknown code are refused with the very same answer.
+            let known = h.raw("GET", "/api/participants/p01", Body::empty()).await;
+            assert_eq!(known, gets, "probing {code}");
+        }
+        h.refused(
+            "POST",
+            &clicks_uri(code),
+            json_body(click(1, 2, 5, 5)),
+            forbidden,
+            "no session",
+        )
+        .await;
+        h.refused(
+            "POST",
+            &format!("/api/participants/{enc}/finish"),
+            json_body(json!({"scenario": 1})),
+            forbidden,
+            "no session",
+        )
+        .await;
+        h.refused(
+            "POST",
+            &format!("/api/participants/{enc}/survey"),
+            json_body(json!({"strategy": "x"})),
+            forbidden,
+            "no session",
+        )
+        .await;
+    }
+    // Joining with the same code: refused, the key is asked for, nothing of the session shown.
+    for code in ["P01", " p01 ", "p01"] {
+        h.refused(
+            "POST",
+            "/api/participants",
+            json_body(json!({"code": code})),
+            forbidden,
+            "already in use",
+        )
+        .await;
+    }
+    h.refused(
+        "POST",
+        "/api/participants",
+        json_body(json!({"code": "p01", "resume_key": "AAAA-AAAA-AA"})),
+        forbidden,
+        "does not match",
+    )
+    .await;
+    assert!(h.cookies.is_empty(), "no session for a refused browser");
+    // A stolen session cookie of another participant does not open this one.
+    let (st, _) = h
+        .call("POST", "/api/participants", Some(json!({"code": "P02"})))
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    h.refused(
+        "POST",
+        &clicks_uri("p01"),
+        json_body(click(1, 2, 5, 5)),
+        forbidden,
+        "no session",
+    )
+    .await;
+    h.new_browser();
+    // With the key (typed in lower case, with spaces), the second browser continues.
+    let typed = key.to_lowercase().replace('-', " ");
+    let (st, s) = h
+        .call(
+            "POST",
+            "/api/participants",
+            Some(json!({"code": "p01", "resume_key": typed})),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK, "{s}");
+    assert_eq!(s["resume_key"], key);
+    assert_eq!(s["scenario"], expected_scenario(1, &m));
+    click_ok(&mut h, &mut m, "p01", 1, 2, Cell::new(9, 10)).await;
+    // ... and the first browser keeps its own session.
+    h.cookies = owner;
+    let (st, s) = h.call("GET", "/api/participants/p01", None).await;
+    assert_eq!(
+        (st, &s["scenario"]),
+        (StatusCode::OK, &expected_scenario(1, &m))
+    );
+}
+
+/// What another site's page can send without a preflight (a `text/plain` or form body, with
+/// its own Origin or none) changes nothing.
+#[tokio::test]
+async fn cross_origin_and_non_json_posts_change_nothing() {
+    let mut h = Harness::new(config(3));
+    let (st, _) = h
+        .call("POST", "/api/participants", Some(json!({"code": "P01"})))
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    let cookie = h.cookie_header();
+    let finish = json!({"scenario": 1}).to_string();
+    let attacks: [(&str, Option<&str>, StatusCode); 6] = [
+        (
+            "text/plain",
+            Some(ORIGIN),
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        ),
+        (
+            "application/x-www-form-urlencoded",
+            Some(ORIGIN),
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        ),
+        (
+            "multipart/form-data; boundary=x",
+            Some(ORIGIN),
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        ),
+        (
+            "application/json",
+            Some("http://evil.test"),
+            StatusCode::FORBIDDEN,
+        ),
+        ("application/json", Some("null"), StatusCode::FORBIDDEN),
+        ("application/json", None, StatusCode::FORBIDDEN),
+    ];
+    for (ct, origin, want) in attacks {
+        for uri in [
+            "/api/participants/p01/finish",
+            "/api/participants",
+            "/api/admin/login",
+        ] {
+            let mut b = Request::builder()
+                .method("POST")
+                .uri(uri)
+                .header("host", HOST)
+                .header("content-type", ct)
+                .header("cookie", &cookie);
+            if let Some(o) = origin {
+                b = b.header("origin", o);
+            }
+            let before = h.snapshot();
+            let (st, text) = h
+                .send_request(uri, b.body(Body::from(finish.clone())).unwrap())
+                .await;
+            assert_eq!(st, want, "{uri} {ct} {origin:?}: {text}");
+            assert_eq!(
+                h.snapshot(),
+                before,
+                "{uri} {ct} {origin:?} changed the store"
+            );
+        }
+    }
+    let (_, s) = h.call("GET", "/api/participants/p01", None).await;
+    assert_eq!(s["position"], 1, "still on scenario 1");
+}
+
+#[tokio::test]
+async fn a_roster_admits_only_listed_codes() {
+    let mut cfg = config(1);
+    cfg.access.roster = Some(tidepool_study::Roster::parse("roster.txt", "P01\nP02\n").unwrap());
+    let mut h = Harness::new(cfg);
+    h.refused(
+        "POST",
+        "/api/participants",
+        json_body(json!({"code": "P03"})),
+        StatusCode::FORBIDDEN,
+        "not on the study's list",
+    )
+    .await;
+    let (st, s) = h
+        .call("POST", "/api/participants", Some(json!({"code": " p02"})))
+        .await;
+    assert_eq!((st, &s["code"]), (StatusCode::OK, &json!("p02")));
+}
+
+/// `Case` and `case` are one participant: the second is asked for the first's resume key
+/// instead of silently starting a new session.
+#[tokio::test]
+async fn case_variants_of_a_code_are_one_participant() {
+    let mut h = Harness::new(config(1));
+    let (st, s) = h
+        .call("POST", "/api/participants", Some(json!({"code": "Case"})))
+        .await;
+    assert_eq!((st, &s["code"]), (StatusCode::OK, &json!("case")));
+    h.new_browser();
+    h.refused(
+        "POST",
+        "/api/participants",
+        json_body(json!({"code": "CASE"})),
+        StatusCode::FORBIDDEN,
+        "already in use",
+    )
+    .await;
+    let (st, _) = h
+        .call(
+            "POST",
+            "/api/participants",
+            Some(json!({"code": "case-p3"})),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    assert_eq!(h.state.store().participants().unwrap().len(), 2);
+}
+
+#[tokio::test]
+async fn joins_and_clicks_are_rate_limited_per_address() {
+    let mut cfg = config(1);
+    cfg.limits.join_burst = 3;
+    cfg.limits.request_burst = 5;
+    cfg.limits.requests_per_second = 1;
+    let mut h = Harness::new(cfg);
+    for i in 0..3 {
+        h.new_browser();
+        let (st, _) = h
+            .call(
+                "POST",
+                "/api/participants",
+                Some(json!({"code": format!("p{i}")})),
+            )
+            .await;
+        assert_eq!(st, StatusCode::OK);
+    }
+    let req = Request::builder()
+        .method("POST")
+        .uri("/api/participants")
+        .header("host", HOST)
+        .header("origin", ORIGIN)
+        .header("content-type", "application/json")
+        .body(Body::from(json!({"code": "p9"}).to_string()))
+        .unwrap();
+    let resp = h.app.clone().oneshot(req).await.unwrap();
+    assert_eq!(resp.status(), StatusCode::TOO_MANY_REQUESTS);
+    assert!(
+        resp.headers()["retry-after"]
+            .to_str()
+            .unwrap()
+            .parse::<u64>()
+            .unwrap()
+            >= 1
+    );
+    assert_eq!(
+        h.state.store().participants().unwrap().len(),
+        3,
+        "the 4th join stored nothing"
+    );
+    // Another address is not held back by the first one's joins.
+    let from_other = Request::builder()
+        .method("POST")
+        .uri("/api/participants")
+        .header("host", HOST)
+        .header("origin", ORIGIN)
+        .header("content-type", "application/json")
+        .extension(axum::extract::ConnectInfo(std::net::SocketAddr::from((
+            [10, 9, 9, 9],
+            1,
+        ))))
+        .body(Body::from(json!({"code": "p9"}).to_string()))
+        .unwrap();
+    assert_eq!(
+        h.app.clone().oneshot(from_other).await.unwrap().status(),
+        StatusCode::OK
+    );
+    // Clicks: a burst of 5, then about 1 a second (this test does not follow the reveals).
+    for c in Grid::paper().cells() {
+        h.revealed.insert((1, c));
+    }
+    let mut statuses = Vec::new();
+    for seq in 1..=8 {
+        let (st, _) = h
+            .call(
+                "POST",
+                &clicks_uri("p2"),
+                Some(click(1, seq, (seq % 40) as i64 + 1, 3)),
+            )
+            .await;
+        statuses.push(st.as_u16());
+    }
+    assert_eq!(
+        statuses.iter().filter(|&&s| s == 200).count(),
+        5,
+        "{statuses:?}"
+    );
+    assert!(statuses[5..].iter().all(|&s| s == 429), "{statuses:?}");
+}
+
+#[tokio::test]
+async fn every_answer_carries_the_security_headers_and_there_is_a_favicon() {
+    let mut h = Harness::new(config(1));
+    for uri in [
+        "/",
+        "/assets/app.js",
+        "/favicon.ico",
+        "/api/study",
+        "/admin",
+        "/api/nothing",
+        "/api/participants/x",
+    ] {
+        let req = get_with(uri, &[]);
+        let resp = h.app.clone().oneshot(req).await.unwrap();
+        let hd = resp.headers();
+        let csp = hd["content-security-policy"].to_str().unwrap();
+        assert!(
+            csp.contains("default-src 'self'") && csp.contains("frame-ancestors 'none'"),
+            "{uri}"
+        );
+        assert!(!csp.contains("unsafe-inline"), "{uri}");
+        assert_eq!(hd["x-frame-options"], "DENY", "{uri}");
+        assert_eq!(hd["x-content-type-options"], "nosniff", "{uri}");
+        assert_eq!(hd["referrer-policy"], "no-referrer", "{uri}");
+        if uri.starts_with("/api/participants") || uri.starts_with("/admin") {
+            assert_eq!(hd["cache-control"], "no-store", "{uri}");
+        }
+    }
+    let (st, svg) = h.raw("GET", "/favicon.ico", Body::empty()).await;
+    assert_eq!(st, StatusCode::OK);
+    assert!(svg.contains("<svg"));
+    // The pages hold no inline script or style, which the policy would block.
+    for uri in ["/", "/admin"] {
+        let (_, page) = h.raw("GET", uri, Body::empty()).await;
+        assert!(
+            !page.contains("<script>") && !page.contains("<style") && !page.contains(" style="),
+            "{uri}"
+        );
+        assert!(
+            !page.contains(" onclick=") && !page.contains(" onload="),
+            "{uri}"
+        );
+    }
+    // The page's limits come from the server, one set for both.
+    let (_, info) = h.call("GET", "/api/study", None).await;
+    assert_eq!(
+        info["limits"]["text_chars"],
+        tidepool_study::codes::MAX_TEXT_CHARS
+    );
+    let long = "x".repeat(tidepool_study::codes::MAX_TEXT_CHARS + 1);
+    let (st, _) = h
+        .call("POST", "/api/participants", Some(json!({"code": "p1"})))
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    let (st, e) = h
+        .call(
+            "POST",
+            "/api/participants/p1/finish",
+            Some(json!({"scenario": 1})),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK, "{e}");
+    h.refused(
+        "POST",
+        "/api/participants/p1/survey",
+        json_body(json!({"strategy": long})),
+        StatusCode::BAD_REQUEST,
+        "at most 4000",
+    )
+    .await;
+}
+
+/// The recruitment parameters are kept, and the done state points to the completion URL.
+#[tokio::test]
+async fn prolific_ids_are_stored_and_the_end_points_to_the_completion_url() {
+    let mut cfg = config(1);
+    cfg.access.completion_url =
+        Some("https://app.prolific.test/submissions/complete?cc=C0DE".into());
+    let mut h = Harness::new(cfg);
+    let join = json!({"code": "5f0c1a2b3c4d5e6f7a8b9c0d",
+        "recruitment": {"via": "prolific", "study_id": "S1", "session_id": "sess-9"}});
+    let (st, s) = h.call("POST", "/api/participants", Some(join)).await;
+    assert_eq!(st, StatusCode::OK, "{s}");
+    assert!(s.get("completion_url").is_none(), "not before the end");
+    let code = "5f0c1a2b3c4d5e6f7a8b9c0d";
+    h.call(
+        "POST",
+        &format!("/api/participants/{code}/finish"),
+        Some(json!({"scenario": 1})),
+    )
+    .await;
+    let (st, s) = h
+        .call(
+            "POST",
+            &format!("/api/participants/{code}/survey"),
+            Some(json!({})),
+        )
+        .await;
+    assert_eq!((st, &s["stage"]), (StatusCode::OK, &json!("done")));
+    assert_eq!(
+        s["completion_url"],
+        "https://app.prolific.test/submissions/complete?cc=C0DE"
+    );
+    let p = &h.state.store().participants().unwrap()[0];
+    assert_eq!(p.recruitment.via, "prolific");
+    assert_eq!(p.recruitment.study_id.as_deref(), Some("S1"));
+    assert_eq!(p.recruitment.session_id.as_deref(), Some("sess-9"));
+    h.new_browser();
+    let bad = json!({"code": "p2", "recruitment": {"via": "prolific", "study_id": "<x>"}});
+    h.refused(
+        "POST",
+        "/api/participants",
+        json_body(bad),
+        StatusCode::BAD_REQUEST,
+        "study_id",
+    )
+    .await;
 }

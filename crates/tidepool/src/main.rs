@@ -34,6 +34,8 @@ enum Command {
     Serve(cmd::serve::Args),
     /// Export a study database: sample files, run records, clicks and survey answers.
     Export(cmd::export::Args),
+    /// Copy a study database while the server runs (a consistent snapshot, by VACUUM INTO).
+    Backup(cmd::export::BackupArgs),
     /// Virtual participants play the study's scenarios; written as `export` writes people.
     Agents(cmd::agents::Args),
     /// Simulated participants clicking against a running server (loopback); latency, lost clicks.
@@ -66,6 +68,7 @@ fn main() {
         Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Serve(a) => cmd::serve::run(a),
         Command::Export(a) => cmd::export::run(a),
+        Command::Backup(a) => cmd::export::backup(a),
         Command::Agents(a) => cmd::agents::run(a),
         Command::Loadtest(a) => cmd::loadtest::run(a),
         Command::Report(a) => cmd::report::run(a),

@@ -239,27 +239,49 @@ impl World {
     }
 
     /// The server's samples, budget left and next seq on the participant's current scenario.
-    fn server_counts(&self, code: &str) -> (i64, i64, i64) {
-        let sc = &self.server_state(code)["scenario"];
+    async fn server_counts(&self, code: &str) -> (i64, i64, i64) {
+        let st = self.server_state(code).await;
+        let sc = &st["scenario"];
         let n = sc["samples"].as_array().map_or(-1, |a| a.len() as i64);
         let num = |k: &str| sc[k].as_i64().unwrap_or(-1);
         (n, num("budget_left"), num("next_seq"))
     }
 
-    /// The participant's State as the server has it, over a bare HTTP/1.1 request.
-    fn server_state(&self, code: &str) -> Value {
-        let addr = &self.base["http://".len()..self.base.len() - 1];
-        let mut s = TcpStream::connect(addr).unwrap();
-        let req = format!(
-            "GET /api/participants/{code} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
-        );
-        s.write_all(req.as_bytes()).unwrap();
-        let mut resp = String::new();
-        s.read_to_string(&mut resp).unwrap();
-        let (head, body) = resp.split_once("\r\n\r\n").expect("an HTTP response");
-        assert!(head.starts_with("HTTP/1.1 200"), "{head}\n{body}");
-        serde_json::from_str(body).unwrap_or_else(|e| panic!("{e}: {body}"))
+    /// The browser's session cookie (HttpOnly: the page cannot read it, WebDriver can).
+    async fn session_cookie(&self) -> String {
+        let c = self.c.get_named_cookie("tidepool_session").await;
+        let c = c.expect("the browser holds a session cookie");
+        assert_eq!(c.http_only(), Some(true), "the session cookie is HttpOnly");
+        format!("tidepool_session={}", c.value())
     }
+
+    /// The participant's State as the server has it, over a bare HTTP/1.1 request with this
+    /// browser's session cookie.
+    async fn server_state(&self, code: &str) -> Value {
+        let cookie = self.session_cookie().await;
+        let (status, body) = http_get(&self.base, &format!("/api/participants/{code}"), &cookie);
+        assert_eq!(status, 200, "{body}");
+        serde_json::from_str(&body).unwrap_or_else(|e| panic!("{e}: {body}"))
+    }
+}
+
+/// A GET over a bare HTTP/1.1 connection to `base` (`http://host:port/`): status and body.
+fn http_get(base: &str, path: &str, cookie: &str) -> (u16, String) {
+    let addr = &base["http://".len()..base.len() - 1];
+    let mut s = TcpStream::connect(addr).unwrap();
+    let req = format!(
+        "GET {path} HTTP/1.1\r\nHost: {addr}\r\nCookie: {cookie}\r\nConnection: close\r\n\r\n"
+    );
+    s.write_all(req.as_bytes()).unwrap();
+    let mut resp = String::new();
+    s.read_to_string(&mut resp).unwrap();
+    let (head, body) = resp.split_once("\r\n\r\n").expect("an HTTP response");
+    let status = head
+        .split(' ')
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    (status, body.to_string())
 }
 
 /// `tidepool serve` on a fresh database and scenario folder; its address from the first line.
@@ -318,8 +340,9 @@ async fn welcome_then_three_clicks_on_the_canvas_match_the_server() {
         w.click_cell(col, row).await;
     }
     let p = w.page().await;
-    assert_eq!(w.server_counts("E2E-CLICKS"), p.counts());
-    let sc = &w.server_state("E2E-CLICKS")["scenario"];
+    assert_eq!(w.server_counts("E2E-CLICKS").await, p.counts());
+    let st = w.server_state("E2E-CLICKS").await;
+    let sc = &st["scenario"];
     // The server got exactly the squares under the pointer: the canvas maps rows bottom-up.
     let to_cell = |c: &Value| (c["col"].as_i64().unwrap(), c["row"].as_i64().unwrap());
     let wps: Vec<_> = sc["waypoints"]
@@ -365,7 +388,7 @@ async fn spending_the_budget_or_confirming_finish_moves_to_the_next_scenario() {
     w.click_cell(5, 15).await;
     w.finish(true).await;
     w.reach("Scenario 3 of 12").await;
-    let st = w.server_state("E2E-FINISH");
+    let st = w.server_state("E2E-FINISH").await;
     assert_eq!(
         (&st["stage"], &st["position"]),
         (&json!("scenario"), &json!(3))
@@ -402,6 +425,6 @@ async fn a_reload_or_the_same_code_again_resumes_the_same_scenario() {
     // The sequence goes on where it was: the server accepts the next click as click 3.
     let after = w.click_cell(0, 0).await;
     assert_eq!(after.next_seq, 4);
-    assert_eq!(w.server_counts("E2E-RESUME"), after.counts());
+    assert_eq!(w.server_counts("E2E-RESUME").await, after.counts());
     w.close().await;
 }

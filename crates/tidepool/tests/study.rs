@@ -9,12 +9,14 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::process::Command;
 
-/// One HTTP/1.1 request with `Connection: close`; returns status and body.
-fn http(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
+/// One HTTP/1.1 request with `Connection: close`, as the study's page sends it (JSON, its
+/// own Origin) with the cookie in `jar`, which a `Set-Cookie` answer replaces; status and body.
+fn http_in(jar: &mut String, addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
     let mut s = TcpStream::connect(addr).unwrap();
     write!(
         s,
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\n\
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nOrigin: http://{addr}\r\n\
+         Content-Type: application/json\r\nCookie: {jar}\r\n\
          Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
         body.len()
     )
@@ -26,11 +28,25 @@ fn http(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
         .nth(1)
         .and_then(|c| c.parse().ok())
         .unwrap_or(0);
-    let body = resp
-        .split_once("\r\n\r\n")
-        .map(|x| x.1.to_string())
-        .unwrap_or_default();
-    (status, body)
+    let (head, body) = resp.split_once("\r\n\r\n").unwrap_or((&resp, ""));
+    if let Some(c) = head
+        .lines()
+        .find_map(|l| l.strip_prefix("set-cookie: "))
+        .and_then(|v| v.split(';').next())
+    {
+        *jar = c.to_string();
+    }
+    (status, body.to_string())
+}
+
+thread_local! {
+    /// The cookie of the one participant a test plays.
+    static JAR: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
+}
+
+/// [`http_in`] with this thread's participant cookie.
+fn http(addr: &str, method: &str, path: &str, body: &str) -> (u16, String) {
+    JAR.with(|j| http_in(&mut j.borrow_mut(), addr, method, path, body))
 }
 
 fn json(text: &str) -> serde_json::Value {
@@ -109,7 +125,7 @@ fn clicks_survive_sigkill_and_exported_runs_score_like_robot_runs() {
         "--out",
         export.to_str().unwrap(),
     ]);
-    let samples = fs::read_to_string(export.join("P01/scenario_01_samples.csv")).unwrap();
+    let samples = fs::read_to_string(export.join("p01/scenario_01_samples.csv")).unwrap();
     assert_eq!(samples.lines().count(), 191, "190 samples and the header");
     let runs = d.join("runs");
     ok(&[
@@ -147,7 +163,7 @@ fn clicks_survive_sigkill_and_exported_runs_score_like_robot_runs() {
         .filter(|s| s["kind"] == "human")
         .collect();
     assert_eq!(human.len(), 2, "scenarios 1 and 2 of P01");
-    assert!(human.iter().all(|s| s["who"] == "P01"));
+    assert!(human.iter().all(|s| s["who"] == "p01"));
 }
 
 #[test]

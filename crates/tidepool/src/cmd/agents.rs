@@ -115,6 +115,7 @@ pub fn run(a: Args) -> Result<()> {
                 strategies: info.survey.iter().map(|s| s.to_string()).collect(),
                 other: String::new(),
             }),
+            recruitment: None,
         });
     }
     write_json(&a.out.join(PARTICIPANTS_FILE), &participants)?;

@@ -29,3 +29,26 @@ pub fn run(a: Args) -> Result<()> {
     eprintln!("exported {summary:?} to {}", a.out.display());
     Ok(())
 }
+
+/// Arguments of `tidepool backup`.
+#[derive(clap::Args, Debug)]
+pub struct BackupArgs {
+    /// The study database to copy (it may be in use by `tidepool serve`).
+    #[arg(long, default_value = "study.sqlite")]
+    db: PathBuf,
+    /// The new file; it must not exist.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn backup(a: BackupArgs) -> Result<()> {
+    tidepool_study::store::backup(&a.db, &a.out)
+        .with_context(|| format!("backing up {} to {}", a.db.display(), a.out.display()))?;
+    let bytes = std::fs::metadata(&a.out).map(|m| m.len()).unwrap_or(0);
+    eprintln!(
+        "backed up {} to {} ({bytes} bytes)",
+        a.db.display(),
+        a.out.display()
+    );
+    Ok(())
+}

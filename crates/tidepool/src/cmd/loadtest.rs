@@ -1,9 +1,11 @@
-//! `tidepool loadtest`: N simulated participants clicking as fast as they can against a
-//! running `tidepool serve` on loopback over keep-alive connections (as browsers hold them);
-//! click latency percentiles, then a count of the
-//! clicks in the study database (none lost, none doubled).
+//! `tidepool loadtest`: N simulated participants clicking against a running `tidepool serve`
+//! on loopback over keep-alive connections (as browsers hold them), each from its own
+//! loopback address (127.1.x.y), with its own session cookie and the page's Origin, so the
+//! server's sessions, same-origin rule and per-address rate limits all apply as they do to
+//! people; click latency percentiles, then a count of the clicks in the study database (none
+//! lost, none doubled).
 
-use std::net::SocketAddr;
+use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -35,32 +37,59 @@ pub struct Args {
     /// Seed of the simulated clicks.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Clicks per second each participant makes at most (a quick person makes 2-5; the
+    /// server's default per-address limit is 50 per second).
+    #[arg(long, default_value_t = 20.0)]
+    click_rate: f64,
 }
 
 type Client = hyper_util::client::legacy::Client<HttpConnector, Full<Bytes>>;
 
-/// One request on a pooled keep-alive connection, as a browser sends them: status and body.
+/// One request on a pooled keep-alive connection, as the page sends them (JSON, the study's
+/// Origin, the session cookie): status, body and the session cookie it set, if any.
 async fn request(
     client: &Client,
     addr: SocketAddr,
     method: Method,
     path: &str,
     body: String,
-) -> Result<(u16, Value)> {
-    let req = Request::builder()
+    cookie: Option<&str>,
+) -> Result<(u16, Value, Option<String>)> {
+    let mut req = Request::builder()
         .method(method)
         .uri(format!("http://{addr}{path}"))
         .header("content-type", "application/json")
-        .body(Full::new(Bytes::from(body)))?;
+        .header("origin", format!("http://{addr}"));
+    if let Some(c) = cookie {
+        req = req.header("cookie", c);
+    }
+    let req = req.body(Full::new(Bytes::from(body)))?;
     let resp = tokio::time::timeout(Duration::from_secs(30), client.request(req))
         .await
         .with_context(|| format!("{path}: no answer within 30 s"))?
         .with_context(|| format!("requesting {path} from {addr}"))?;
     let status = resp.status().as_u16();
+    let set = resp
+        .headers()
+        .get("set-cookie")
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.split(';').next())
+        .map(str::to_string);
     let bytes = resp.into_body().collect().await?.to_bytes();
     Ok((
         status,
         serde_json::from_slice(&bytes).unwrap_or(Value::Null),
+        set,
+    ))
+}
+
+/// The loopback source address of participant `i`: 127.1.x.y, one per person.
+fn source_address(i: usize) -> IpAddr {
+    IpAddr::V4(Ipv4Addr::new(
+        127,
+        1 + (i >> 16) as u8,
+        (i >> 8) as u8,
+        i as u8,
     ))
 }
 
@@ -71,19 +100,25 @@ async fn participant(
     code: String,
     scenarios: usize,
     seed: u64,
+    click_rate: f64,
 ) -> Result<Vec<f64>> {
     let mut rng = tidepool_core::rng::Rng::seed_from_u64(seed);
-    let (st, mut state) = request(
+    let (st, mut state, cookie) = request(
         &client,
         addr,
         Method::POST,
         "/api/participants",
         format!(r#"{{"code":"{code}"}}"#),
+        None,
     )
     .await?;
     if st != 200 {
         bail!("{code}: join answered {st}: {state}");
     }
+    let cookie = cookie.with_context(|| format!("{code}: the join set no session cookie"))?;
+    let cookie = Some(cookie.as_str());
+    let gap = Duration::from_secs_f64(1.0 / click_rate);
+    let mut next_click = Instant::now();
     let clicks_path = format!("/api/participants/{code}/clicks");
     let mut lat = Vec::new();
     for _ in 0..scenarios {
@@ -94,26 +129,38 @@ async fn participant(
             sc["rows"].as_u64().unwrap_or(1),
         );
         let mut seq = sc["next_seq"].as_u64().unwrap_or(1);
+        let mut at = (sc["start"]["col"].as_u64(), sc["start"]["row"].as_u64());
         loop {
             let (c, r) = (rng.random_range(0..cols), rng.random_range(0..rows));
+            if (Some(c), Some(r)) == at {
+                continue; // the page never sends a click on the robot's own square
+            }
+            tokio::time::sleep_until(next_click.into()).await;
+            next_click = Instant::now().max(next_click) + gap;
             let body = format!(r#"{{"scenario":{id},"seq":{seq},"col":{c},"row":{r}}}"#);
             let t = Instant::now();
-            let (st, ans) = request(&client, addr, Method::POST, &clicks_path, body).await?;
+            let (st, ans, _) =
+                request(&client, addr, Method::POST, &clicks_path, body, cookie).await?;
             lat.push(t.elapsed().as_secs_f64() * 1e3);
             if st != 200 {
                 bail!("{code}: click {seq} answered {st}: {ans}");
             }
+            at = (
+                ans["position"]["col"].as_u64(),
+                ans["position"]["row"].as_u64(),
+            );
             seq += 1;
             if ans["budget_left"].as_u64() == Some(0) {
                 break;
             }
         }
-        let (st, next) = request(
+        let (st, next, _) = request(
             &client,
             addr,
             Method::POST,
             &format!("/api/participants/{code}/finish"),
             format!(r#"{{"scenario":{id}}}"#),
+            cookie,
         )
         .await?;
         if st != 200 {
@@ -132,13 +179,19 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    if !a.addr.ip().is_loopback() {
-        bail!("--addr must be a loopback address (the load generator never leaves this machine)");
+    if !a.addr.ip().is_loopback() || !a.addr.is_ipv4() {
+        bail!(
+            "--addr must be an IPv4 loopback address (the load generator never leaves this \
+             machine, and gives each participant its own 127.1.x.y address)"
+        );
+    }
+    if !(a.click_rate > 0.0 && a.click_rate.is_finite()) {
+        bail!("--click-rate must be a positive number of clicks per second");
     }
     let tag = format!("load-{}-{}", a.seed, std::process::id());
     eprintln!(
-        "loadtest: {} participants x {} scenarios against {}",
-        a.participants, a.scenarios, a.addr
+        "loadtest: {} participants x {} scenarios against {}, at most {} clicks/s each",
+        a.participants, a.scenarios, a.addr, a.click_rate
     );
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -146,14 +199,25 @@ pub fn run(a: Args) -> Result<()> {
         .context("starting the async runtime")?;
     let t0 = Instant::now();
     let results = rt.block_on(async {
-        let client: Client = hyper_util::client::legacy::Client::builder(TokioExecutor::new())
-            .pool_max_idle_per_host(a.participants)
-            .build_http();
         let tasks: Vec<_> = (0..a.participants)
             .map(|i| {
+                let mut connector = HttpConnector::new();
+                connector.set_local_address(Some(source_address(i)));
+                connector.set_nodelay(true);
+                let client: Client =
+                    hyper_util::client::legacy::Client::builder(TokioExecutor::new())
+                        .pool_max_idle_per_host(2)
+                        .build(connector);
                 let code = format!("{tag}-{i:03}");
                 let seed = a.seed.wrapping_mul(1000).wrapping_add(i as u64);
-                let task = participant(client.clone(), a.addr, code.clone(), a.scenarios, seed);
+                let task = participant(
+                    client,
+                    a.addr,
+                    code.clone(),
+                    a.scenarios,
+                    seed,
+                    a.click_rate,
+                );
                 (code, tokio::spawn(task))
             })
             .collect();

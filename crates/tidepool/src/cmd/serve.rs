@@ -1,10 +1,11 @@
 //! `tidepool serve`: the browser study on an embedded SQLite store.
 
+use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use rand::Rng as _;
-use tidepool_study::{AppState, Order, Store, StudyConfig, StudyScenario};
+use tidepool_study::{AppState, Order, Roster, ServeOptions, Store, StudyConfig, StudyScenario};
 
 use super::common::{
     LoadedScenario, MixtureOpts, generate_scenarios, load_scenarios, write_scenarios,
@@ -64,6 +65,35 @@ pub struct Args {
     /// Offer a practice scenario first (off by default, as in the paper).
     #[arg(long)]
     practice: bool,
+    /// Only the codes in this file (one a line, `#` comments) may join.
+    #[arg(long)]
+    roster: Option<PathBuf>,
+    /// The address participants use, e.g. https://study.example.org: the origin that
+    /// state-changing requests must come from, and `Secure` cookies when it is https.
+    #[arg(long)]
+    public_url: Option<String>,
+    /// Certificate chain (PEM) to serve HTTPS directly, with --tls-key.
+    #[arg(long, requires = "tls_key")]
+    tls_cert: Option<PathBuf>,
+    /// Private key (PEM) of --tls-cert.
+    #[arg(long, requires = "tls_cert")]
+    tls_key: Option<PathBuf>,
+    /// Behind a reverse proxy (Caddy, nginx) on this machine: take the client address from
+    /// X-Forwarded-For and the scheme from X-Forwarded-Proto. Never without such a proxy.
+    #[arg(long)]
+    behind_proxy: bool,
+    /// Where participants are sent after the survey (e.g. Prolific's completion link).
+    #[arg(long)]
+    completion_url: Option<String>,
+    /// Most connections open at once.
+    #[arg(long, default_value_t = 4096)]
+    max_connections: usize,
+    /// Joins one address may make at once, and then per minute.
+    #[arg(long, default_value_t = 30)]
+    joins_per_minute: u32,
+    /// Participant requests (clicks) one address may make at once is 4x this; then per second.
+    #[arg(long, default_value_t = 50)]
+    requests_per_second: u32,
 }
 
 /// The scenarios of a study folder, made with the paper's defaults when it does not exist.
@@ -105,6 +135,31 @@ pub fn run(a: Args) -> Result<()> {
     };
     let mut cfg = StudyConfig::new(to_study(&scenarios), token.clone());
     a.order.apply(&mut cfg)?;
+    if let Some(path) = &a.roster {
+        let roster = Roster::read(path)?;
+        eprintln!("roster {}: {} codes may join", path.display(), roster.len());
+        cfg.access.roster = Some(roster);
+    }
+    cfg.access.public_url = a
+        .public_url
+        .as_deref()
+        .map(|u| tidepool_study::config::check_url("--public-url", u, true))
+        .transpose()?;
+    cfg.access.completion_url = a.completion_url.clone();
+    cfg.access.behind_proxy = a.behind_proxy;
+    cfg.limits.joins_per_minute = a.joins_per_minute;
+    cfg.limits.join_burst = a.joins_per_minute;
+    cfg.limits.requests_per_second = a.requests_per_second;
+    cfg.limits.request_burst = a.requests_per_second.saturating_mul(4);
+    let mut options = ServeOptions {
+        max_connections: a.max_connections,
+        ..ServeOptions::default()
+    };
+    if let (Some(cert), Some(key)) = (&a.tls_cert, &a.tls_key) {
+        options.tls = Some(tidepool_study::tls_config(cert, key)?);
+        cfg.access.tls = true;
+    }
+    raise_file_limit(a.max_connections);
     if a.practice {
         // A fresh field of the same kind as the study's first, never one of the twelve.
         let practice = generate_scenarios(0xBAD5EED, &MixtureOpts::default())?;
@@ -112,6 +167,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let db = &a.files.db;
     let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
+    let cfg_public = cfg.access.public_url.clone();
     let state = AppState::new(cfg, store)?;
     let rt = tokio::runtime::Runtime::new().context("starting the async runtime")?;
     rt.block_on(async move {
@@ -119,16 +175,59 @@ pub fn run(a: Args) -> Result<()> {
             .await
             .with_context(|| format!("binding {}", a.bind))?;
         let addr = listener.local_addr()?;
-        println!("listening on http://{addr}/");
+        let scheme = if options.tls.is_some() {
+            "https"
+        } else {
+            "http"
+        };
+        println!("listening on {scheme}://{addr}/");
+        let public = cfg_public.unwrap_or_else(|| format!("{scheme}://{addr}"));
+        // A write error (a reader that closed the pipe after the first line) must not stop
+        // the server, so these lines ignore it.
+        let mut out = std::io::stdout();
         if generated {
-            println!("admin: http://{addr}/admin?token={token}");
+            // The only copy of the token that is ever shown: it goes into the login form,
+            // never into a URL.
+            let _ = writeln!(
+                out,
+                "admin: {public}/admin (log in with the admin token {token})"
+            );
+        } else {
+            let _ = writeln!(out, "admin: {public}/admin");
         }
+        let _ = out.flush();
         eprintln!(
             "database {}; scenarios {}; Ctrl-C stops",
             a.files.db.display(),
             a.files.scenarios.display()
         );
-        tidepool_study::serve(listener, state).await?;
+        tidepool_study::serve(listener, state, options).await?;
         Ok(())
     })
+}
+
+/// Raises the soft limit on open files towards the hard one, so that `max_connections`
+/// sockets (plus the database and some slack) fit; says so when they cannot.
+fn raise_file_limit(max_connections: usize) {
+    let want = max_connections as u64 + 256;
+    let mut lim = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: plain system calls with a valid pointer to a local struct.
+    unsafe {
+        if libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim) != 0 {
+            return;
+        }
+        if lim.rlim_cur < want {
+            lim.rlim_cur = want.min(lim.rlim_max);
+            libc::setrlimit(libc::RLIMIT_NOFILE, &lim);
+        }
+    }
+    if lim.rlim_cur < want {
+        eprintln!(
+            "warning: the open-file limit is {}; --max-connections {max_connections} needs about {want}",
+            lim.rlim_cur
+        );
+    }
 }

@@ -45,6 +45,7 @@ fn person(code: &str, order: [usize; 4], ticks: Option<&[&str]>) -> ParticipantR
             strategies: t.iter().map(|s| s.to_string()).collect(),
             ..SurveyAnswers::default()
         }),
+        recruitment: None,
     }
 }
 
