@@ -27,6 +27,7 @@ const CHROMIUM_ARGS: &str = "--headless --no-sandbox --disable-gpu --disable-qui
     --window-size=1280,800";
 const TIMEOUT: Duration = Duration::from_secs(10);
 const BUDGET: i64 = 190;
+const ADMIN_TOKEN: &str = "browser-test-admin-token";
 
 /// False (after saying so) when the browser is missing and not required; panics when required.
 fn browser_available() -> bool {
@@ -105,8 +106,26 @@ struct World {
     c: Client,
     base: String,
     dir: PathBuf,
+    driver_port: u16,
     _server: (Proc, BufReader<ChildStdout>),
     _driver: Proc,
+}
+
+/// A new browser session on the chromedriver at `port`, with its own empty profile `profile`.
+async fn browser(port: u16, profile: &Path) -> Client {
+    let mut args: Vec<String> = CHROMIUM_ARGS.split_whitespace().map(String::from).collect();
+    args.push(format!("--user-data-dir={}", profile.display()));
+    // "ignore": a confirm dialog waits for the test, never dismissed behind its back.
+    let caps = json!({
+        "goog:chromeOptions": {"binary": CHROMIUM, "args": args},
+        "unhandledPromptBehavior": "ignore",
+    });
+    let connector = hyper_util::client::legacy::connect::HttpConnector::new();
+    ClientBuilder::new(connector)
+        .capabilities(caps.as_object().unwrap().clone())
+        .connect(&format!("http://127.0.0.1:{port}"))
+        .await
+        .expect("a chromedriver session")
 }
 
 impl World {
@@ -117,27 +136,21 @@ impl World {
         fs::create_dir_all(&dir).unwrap();
         let (server, base) = start_server(&dir);
         let (driver, port) = start_driver(&dir);
-        let mut args: Vec<String> = CHROMIUM_ARGS.split_whitespace().map(String::from).collect();
-        let profile = dir.join("chromium");
-        args.push(format!("--user-data-dir={}", profile.display()));
-        // "ignore": a confirm dialog waits for the test, never dismissed behind its back.
-        let caps = json!({
-            "goog:chromeOptions": {"binary": CHROMIUM, "args": args},
-            "unhandledPromptBehavior": "ignore",
-        });
-        let connector = hyper_util::client::legacy::connect::HttpConnector::new();
-        let c = ClientBuilder::new(connector)
-            .capabilities(caps.as_object().unwrap().clone())
-            .connect(&format!("http://127.0.0.1:{port}"))
-            .await
-            .expect("a chromedriver session");
+        let c = browser(port, &dir.join("chromium")).await;
         World {
             c,
             base,
             dir,
+            driver_port: port,
             _server: server,
             _driver: driver,
         }
+    }
+
+    /// A second browser (another profile: no cookies, no storage) on the same study, as a
+    /// World of its own that shares this one's server and driver.
+    async fn second_browser(&self) -> Client {
+        browser(self.driver_port, &self.dir.join("chromium-2")).await
     }
 
     /// Ends the browser session, stops the processes and removes the test's files.
@@ -287,11 +300,18 @@ fn http_get(base: &str, path: &str, cookie: &str) -> (u16, String) {
 /// `tidepool serve` on a fresh database and scenario folder; its address from the first line.
 fn start_server(dir: &Path) -> ((Proc, BufReader<ChildStdout>), String) {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_tidepool"));
-    cmd.args("serve --bind 127.0.0.1:0 --admin-token browser-test --db".split(' '))
-        .args([dir.join("study.sqlite").as_os_str(), "--scenarios".as_ref()])
-        .arg(dir.join("scenarios"))
-        .stdout(Stdio::piped())
-        .stderr(File::create(dir.join("server.log")).unwrap());
+    cmd.args([
+        "serve",
+        "--bind",
+        "127.0.0.1:0",
+        "--admin-token",
+        ADMIN_TOKEN,
+        "--db",
+    ])
+    .args([dir.join("study.sqlite").as_os_str(), "--scenarios".as_ref()])
+    .arg(dir.join("scenarios"))
+    .stdout(Stdio::piped())
+    .stderr(File::create(dir.join("server.log")).unwrap());
     let mut proc = Proc::spawn(&mut cmd);
     // Kept open: the server must never write into a closed pipe.
     let mut out = BufReader::new(proc.0.stdout.take().unwrap());
@@ -426,5 +446,266 @@ async fn a_reload_or_the_same_code_again_resumes_the_same_scenario() {
     let after = w.click_cell(0, 0).await;
     assert_eq!(after.next_seq, 4);
     assert_eq!(w.server_counts("E2E-RESUME").await, after.counts());
+    w.close().await;
+}
+
+/// The resume key the page shows after joining.
+async fn shown_resume_key(w: &World) -> String {
+    let t0 = Instant::now();
+    loop {
+        let text = w.el("resume-key-shown").await.text().await.unwrap();
+        if !text.trim().is_empty() {
+            return text.trim().to_string();
+        }
+        assert!(t0.elapsed() < TIMEOUT, "no resume key shown");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// A second browser that knows the code is refused (and shown nothing of the session) until
+/// it gives the resume key; then it continues where the first left off.
+#[tokio::test]
+async fn a_second_browser_needs_the_resume_key_and_then_resumes() {
+    if !browser_available() {
+        return;
+    }
+    let mut w = World::new("second").await;
+    w.enter("E2E-TWO").await;
+    let key = shown_resume_key(&w).await;
+    assert_eq!(key.len(), 12, "{key}");
+    let first = w.click_cell(12, 12).await;
+    let owner = w.server_state("e2e-two").await;
+    let mut other = w.second_browser().await;
+    std::mem::swap(&mut w.c, &mut other);
+    w.c.goto(&w.base).await.unwrap();
+    w.wait("welcome page", |p| p.stage == "welcome").await;
+    w.el("code").await.send_keys("e2e-two").await.unwrap();
+    w.el("start").await.click().await.unwrap();
+    let t0 = Instant::now();
+    loop {
+        let err = w.el("welcome-error").await.text().await.unwrap();
+        if err.contains("already in use") {
+            break;
+        }
+        assert!(t0.elapsed() < TIMEOUT, "no refusal shown: {err:?}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    assert_eq!(
+        w.page().await.stage,
+        "welcome",
+        "nothing of the session is shown"
+    );
+    assert!(
+        w.c.get_named_cookie("tidepool_session").await.is_err(),
+        "no session was opened"
+    );
+    let row = w.el("resume-key-row").await;
+    assert!(row.is_displayed().await.unwrap(), "the key box is offered");
+    w.el("resume-key")
+        .await
+        .send_keys(&key.to_lowercase())
+        .await
+        .unwrap();
+    w.el("start").await.click().await.unwrap();
+    let p = w.wait("the same scenario", |p| p.stage == "scenario").await;
+    assert_eq!(p.counts(), first.counts());
+    let after = w.click_cell(30, 2).await;
+    assert_eq!(w.server_counts("e2e-two").await, after.counts());
+    // The first browser still has its own session and sees the second one's click.
+    std::mem::swap(&mut w.c, &mut other);
+    let now = w.server_state("e2e-two").await;
+    assert_eq!(
+        now["scenario"]["next_seq"],
+        owner["scenario"]["next_seq"].as_i64().unwrap() + 1
+    );
+    other.close().await.unwrap();
+    w.close().await;
+}
+
+/// A page on another origin (another port of the same host: the same site, so the browser
+/// even sends the SameSite=Strict cookie) posts `no-cors` to the study: nothing changes.
+#[tokio::test]
+async fn a_cross_origin_no_cors_post_changes_nothing() {
+    if !browser_available() {
+        return;
+    }
+    let w = World::new("csrf").await;
+    w.enter("E2E-CSRF").await;
+    w.click_cell(6, 6).await;
+    w.finish(true).await;
+    w.reach("Scenario 2 of 12").await;
+    let before = w.server_state("e2e-csrf").await;
+    let target = format!("{}api/participants/e2e-csrf/finish", w.base);
+    let page = format!(
+        "<!doctype html><title>evil</title><form id=f method=post action=\"{target}\" \
+         enctype=text/plain><input name='{{\"scenario\":2,\"x\":\"' value='\"}}'></form><script>\
+         Promise.allSettled([\
+           fetch('{target}', {{method:'POST', mode:'no-cors', credentials:'include', \
+             headers:{{'Content-Type':'text/plain'}}, body:'{{\"scenario\":2}}'}}),\
+           fetch('{target}', {{method:'POST', mode:'no-cors', credentials:'include', \
+             headers:{{'Content-Type':'application/json'}}, body:'{{\"scenario\":2}}'}})\
+         ]).then(function(){{document.title='sent';}});</script>"
+    );
+    let evil = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let evil_addr = evil.local_addr().unwrap();
+    std::thread::spawn(move || {
+        for s in evil.incoming().flatten().take(4) {
+            let mut s = s;
+            let mut buf = [0u8; 4096];
+            let _ = s.read(&mut buf);
+            let _ = write!(
+                s,
+                "HTTP/1.1 200 OK\r\nContent-Type: text/html\r\nContent-Length: {}\r\n\
+                 Connection: close\r\n\r\n{page}",
+                page.len()
+            );
+        }
+    });
+    w.c.goto(&format!("http://{evil_addr}/")).await.unwrap();
+    let t0 = Instant::now();
+    while w.c.title().await.unwrap() != "sent" {
+        assert!(t0.elapsed() < TIMEOUT, "the attack page did not run");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    // And a plain form post from that page, the oldest cross-site request there is.
+    w.c.execute("document.getElementById('f').submit();", vec![])
+        .await
+        .unwrap();
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    w.c.goto(&w.base).await.unwrap();
+    let after = w.server_state("e2e-csrf").await;
+    assert_eq!(
+        after["position"], 2,
+        "the participant is still on scenario 2"
+    );
+    assert_eq!(after, before);
+    w.close().await;
+}
+
+/// The admin logs in with the token in a form; afterwards no address and no page holds it.
+#[tokio::test]
+async fn after_an_admin_login_the_token_is_in_no_url_and_no_page() {
+    if !browser_available() {
+        return;
+    }
+    let w = World::new("admin").await;
+    w.enter("E2E-ADMIN").await;
+    w.click_cell(3, 3).await;
+    w.c.goto(&format!("{}admin", w.base)).await.unwrap();
+    w.el("token").await.send_keys(ADMIN_TOKEN).await.unwrap();
+    w.el("login").await.click().await.unwrap();
+    let t0 = Instant::now();
+    while w.c.find(Locator::Id("logout")).await.is_err() {
+        assert!(t0.elapsed() < TIMEOUT, "no admin page after the login");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let cookie = w.c.get_named_cookie("tidepool_admin").await.unwrap();
+    assert_eq!(cookie.http_only(), Some(true));
+    let mut seen = Vec::new();
+    let links = w.c.find_all(Locator::Css("a")).await.unwrap();
+    let mut hrefs = Vec::new();
+    for a in links {
+        if let Some(h) = a.attr("href").await.unwrap() {
+            hrefs.push(h);
+        }
+    }
+    assert!(
+        hrefs.iter().any(|h| h.contains("/admin/replay/")),
+        "{hrefs:?}"
+    );
+    seen.push((
+        w.c.current_url().await.unwrap().to_string(),
+        w.c.source().await.unwrap(),
+    ));
+    let replay = hrefs.iter().find(|h| h.contains("/admin/replay/")).unwrap();
+    w.c.goto(&format!("{}{}", w.base, replay.trim_start_matches('/')))
+        .await
+        .unwrap();
+    seen.push((
+        w.c.current_url().await.unwrap().to_string(),
+        w.c.source().await.unwrap(),
+    ));
+    for (url, html) in &seen {
+        assert!(
+            !url.contains(ADMIN_TOKEN) && !url.contains("token="),
+            "{url}"
+        );
+        assert!(!html.contains(ADMIN_TOKEN), "{url} shows the token");
+    }
+    for h in &hrefs {
+        assert!(!h.contains(ADMIN_TOKEN) && !h.contains("token="), "{h}");
+    }
+    w.close().await;
+}
+
+/// Clicks made faster than the server answers are queued, none dropped; a double-click on a
+/// square is one waypoint (the second click would be on the robot's own square).
+#[tokio::test]
+async fn quick_clicks_are_all_kept_and_a_double_click_is_one_waypoint() {
+    if !browser_available() {
+        return;
+    }
+    let w = World::new("queue").await;
+    let p = w.enter("E2E-QUEUE").await;
+    let grid = w.el("grid").await;
+    let (_, _, gw, gh) = grid.rectangle().await.unwrap();
+    let (cw, ch) = (gw / p.cols as f64, gh / p.rows as f64);
+    // Eight squares, the fifth double-clicked, all in one burst of pointer events.
+    let cells = [
+        (5, 18),
+        (9, 14),
+        (13, 18),
+        (17, 14),
+        (21, 18),
+        (25, 14),
+        (29, 18),
+        (33, 14),
+    ];
+    let mut mouse = MouseActions::new("mouse".into());
+    for (i, &(col, row)) in cells.iter().enumerate() {
+        let x = (col as f64 + 0.5) * cw - gw / 2.0;
+        let y = ((p.rows - 1 - row) as f64 + 0.5) * ch - gh / 2.0;
+        mouse = mouse.then(PointerAction::MoveToElement {
+            element: grid.clone(),
+            duration: None,
+            x,
+            y,
+        });
+        let presses = if i == 4 { 2 } else { 1 };
+        for _ in 0..presses {
+            mouse = mouse
+                .then(PointerAction::Down {
+                    button: MOUSE_BUTTON_LEFT,
+                })
+                .then(PointerAction::Up {
+                    button: MOUSE_BUTTON_LEFT,
+                });
+        }
+    }
+    w.c.perform_actions(mouse).await.unwrap();
+    let done = w
+        .wait("every click answered", |p| {
+            p.next_seq == cells.len() as i64 + 1
+        })
+        .await;
+    let t0 = Instant::now();
+    loop {
+        let q = grid.attr("data-queued").await.unwrap();
+        if q.as_deref() == Some("0") {
+            break;
+        }
+        assert!(t0.elapsed() < TIMEOUT, "clicks still queued: {q:?}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let st = w.server_state("e2e-queue").await;
+    let to_cell = |c: &Value| (c["col"].as_i64().unwrap(), c["row"].as_i64().unwrap());
+    let wps: Vec<_> = st["scenario"]["waypoints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(to_cell)
+        .collect();
+    assert_eq!(wps, cells, "every click kept once, in order");
+    assert_eq!(w.server_counts("e2e-queue").await, done.counts());
     w.close().await;
 }
