@@ -586,6 +586,39 @@ pub(crate) fn survey_of(conn: &Connection, participant: i64) -> Result<Option<Su
 mod tests {
     use super::*;
 
+    /// What a snapshot reads is one consistent state: a commit made meanwhile (the writer
+    /// going on during an export) is not seen half-way through.
+    #[test]
+    fn a_snapshot_does_not_see_commits_made_while_it_reads() {
+        let dir = std::env::temp_dir().join(format!("tidepool-snap-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("s.sqlite");
+        let _ = std::fs::remove_file(&path);
+        let store = Store::open(&path).unwrap();
+        let add = |code: &str| {
+            store
+                .lock()
+                .execute(
+                    "INSERT INTO participants (code, created_ms, order_kind, scenario_order, \
+                     practice, budget, max_waypoints) VALUES (?1, 0, 'fixed', '[1]', 0, 190, 1000)",
+                    [code],
+                )
+                .unwrap();
+        };
+        add("a");
+        let (first, second) = store
+            .snapshot(|conn| {
+                let first = all_participants(conn)?.len();
+                add("b"); // committed by the writer's connection meanwhile
+                let second = all_participants(conn)?.len();
+                Ok((first, second))
+            })
+            .unwrap();
+        assert_eq!((first, second), (1, 1));
+        assert_eq!(store.participants().unwrap().len(), 2);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     #[test]
     fn open_creates_migrates_and_reopens_in_wal_mode() {
         let dir = std::env::temp_dir().join(format!("tidepool-store-{}", std::process::id()));
