@@ -130,11 +130,16 @@ async fn browser(port: u16, profile: &Path) -> Client {
 
 impl World {
     async fn new(name: &str) -> World {
+        World::with_args(name, &[]).await
+    }
+
+    /// A world whose server gets `extra` arguments.
+    async fn with_args(name: &str, extra: &[String]) -> World {
         let dir =
             std::env::temp_dir().join(format!("tidepool-browser-{}-{name}", std::process::id()));
         let _ = fs::remove_dir_all(&dir);
         fs::create_dir_all(&dir).unwrap();
-        let (server, base) = start_server(&dir);
+        let (server, base) = start_server(&dir, extra);
         let (driver, port) = start_driver(&dir);
         let c = browser(port, &dir.join("chromium")).await;
         World {
@@ -298,10 +303,10 @@ fn http_get(base: &str, path: &str, cookie: &str) -> (u16, String) {
 }
 
 /// `tidepool serve` on a fresh database and scenario folder; its address from the first line.
-fn start_server(dir: &Path) -> ((Proc, BufReader<ChildStdout>), String) {
+fn start_server(dir: &Path, extra: &[String]) -> ((Proc, BufReader<ChildStdout>), String) {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_tidepool"));
+    cmd.arg("serve").args(extra);
     cmd.args([
-        "serve",
         "--bind",
         "127.0.0.1:0",
         "--admin-token",
@@ -635,6 +640,44 @@ async fn after_an_admin_login_the_token_is_in_no_url_and_no_page() {
     for h in &hrefs {
         assert!(!h.contains(ADMIN_TOKEN) && !h.contains("token="), "{h}");
     }
+    // A resume link from the admin page opens the participant's session in another browser.
+    w.c.goto(&format!("{}admin", w.base)).await.unwrap();
+    w.c.find(Locator::Css("button.resume-link"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+    let t0 = Instant::now();
+    let link = loop {
+        if let Ok(e) = w.c.find(Locator::Css(".resume-url")).await {
+            let t = e.text().await.unwrap();
+            if t.contains("#code=") {
+                break t;
+            }
+        }
+        assert!(t0.elapsed() < TIMEOUT, "no resume link shown");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert!(
+        link.starts_with(&w.base) && link.contains("&resume="),
+        "{link}"
+    );
+    let mut other = w.second_browser().await;
+    let mut w = w;
+    std::mem::swap(&mut w.c, &mut other);
+    w.c.goto(&link).await.unwrap();
+    let p = w
+        .wait("the participant's scenario", |p| p.stage == "scenario")
+        .await;
+    assert_eq!(p.next_seq, 2, "{p:?}");
+    let url = w.c.current_url().await.unwrap().to_string();
+    assert!(
+        !url.contains("resume="),
+        "the key is removed from the address: {url}"
+    );
+    std::mem::swap(&mut w.c, &mut other);
+    other.close().await.unwrap();
     w.close().await;
 }
 
@@ -707,5 +750,99 @@ async fn quick_clicks_are_all_kept_and_a_double_click_is_one_waypoint() {
         .collect();
     assert_eq!(wps, cells, "every click kept once, in order");
     assert_eq!(w.server_counts("e2e-queue").await, done.counts());
+    w.close().await;
+}
+
+/// A tiny web server on another port that answers every request with `page`; its address.
+fn page_server(page: String, requests: usize) -> std::net::SocketAddr {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = l.local_addr().unwrap();
+    std::thread::spawn(move || {
+        for mut s in l.incoming().flatten().take(requests) {
+            let mut buf = [0u8; 4096];
+            let _ = s.read(&mut buf);
+            let _ = write!(
+                s,
+                "HTTP/1.1 200 OK\r\nContent-Type: text/html\r\nContent-Length: {}\r\n\
+                 Connection: close\r\n\r\n{page}",
+                page.len()
+            );
+        }
+    });
+    addr
+}
+
+/// A GET with the admin token as a Bearer header, over a bare connection: the JSON body.
+fn admin_get(base: &str, path: &str) -> Value {
+    let addr = &base["http://".len()..base.len() - 1];
+    let mut s = TcpStream::connect(addr).unwrap();
+    write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: {addr}\r\nAuthorization: Bearer {ADMIN_TOKEN}\r\n\
+         Connection: close\r\n\r\n"
+    )
+    .unwrap();
+    let mut resp = String::new();
+    s.read_to_string(&mut resp).unwrap();
+    let (head, body) = resp.split_once("\r\n\r\n").unwrap();
+    assert!(head.starts_with("HTTP/1.1 200"), "{head}");
+    serde_json::from_str(body).unwrap()
+}
+
+/// A Prolific link fills in and locks the code; the ids are stored with the participant;
+/// after the survey the page sends them to the completion URL.
+#[tokio::test]
+async fn a_prolific_link_locks_the_code_and_the_end_goes_to_the_completion_url() {
+    if !browser_available() {
+        return;
+    }
+    let done = page_server("<!doctype html><title>completed</title>".into(), 4);
+    let completion = format!("http://{done}/complete?cc=C0DE");
+    let w = World::with_args("prolific", &["--completion-url".into(), completion.clone()]).await;
+    let pid = "5f0c1a2b3c4d5e6f7a8b9c0d";
+    w.c.goto(&format!(
+        "{}?PROLIFIC_PID={pid}&STUDY_ID=st-1&SESSION_ID=se-2",
+        w.base
+    ))
+    .await
+    .unwrap();
+    w.wait("welcome page", |p| p.stage == "welcome").await;
+    let code = w.el("code").await;
+    assert_eq!(code.prop("value").await.unwrap().as_deref(), Some(pid));
+    assert_eq!(
+        code.prop("readOnly").await.unwrap().as_deref(),
+        Some("true")
+    );
+    w.el("start").await.click().await.unwrap();
+    w.reach("Scenario 1 of 12").await;
+    for k in 1..=12 {
+        w.finish(true).await;
+        if k < 12 {
+            w.reach(&format!("Scenario {} of 12", k + 1)).await;
+        }
+    }
+    w.wait("the survey", |p| p.stage == "survey").await;
+    w.el("survey-strategy")
+        .await
+        .send_keys("=SUM(1) straight lines")
+        .await
+        .unwrap();
+    w.el("survey-submit").await.click().await.unwrap();
+    w.wait("the done page", |p| p.stage == "done").await;
+    let href = w.el("completion-link").await.attr("href").await.unwrap();
+    assert_eq!(href.as_deref(), Some(completion.as_str()));
+    let t0 = Instant::now();
+    while w.c.title().await.unwrap() != "completed" {
+        assert!(t0.elapsed() < TIMEOUT, "not sent to the completion URL");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    assert_eq!(w.c.current_url().await.unwrap().as_str(), completion);
+    let all = admin_get(&w.base, "/api/admin/export");
+    let p = &all["participants"][0];
+    assert_eq!(p["code"], pid);
+    assert_eq!(
+        p["recruitment"],
+        json!({"via": "prolific", "study_id": "st-1", "session_id": "se-2"})
+    );
     w.close().await;
 }
