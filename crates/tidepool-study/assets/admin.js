@@ -110,7 +110,7 @@
       }
       var n = document.createElement("span");
       n.className = "resume-note";
-      n.textContent = "Give this link only to this participant; it replaces their previous resume key.";
+      n.textContent = "Give this link only to this participant; it replaces their previous resume key and ends their open sessions.";
       out.appendChild(n);
     }, function () {
       button.disabled = false;

@@ -720,8 +720,10 @@
     loadLimits();
     readRecruitment();
 
-    // A resume link from the admin (#code=..&resume=..): joins at once with the key. The
-    // fragment is removed first, so the key stays out of the history and off the screen.
+    // A resume link from the admin (#code=..&resume=..): fills in the code and the key, and
+    // the person presses Start. It never joins by itself: a link someone else made would
+    // otherwise silently move this browser into their session. The fragment is removed
+    // first, so the key stays out of the history.
     var resume = readResumeLink();
     if (resume) {
       if (lockedCode && normCode(lockedCode) !== normCode(resume.code)) {
@@ -730,7 +732,9 @@
         $("code").readOnly = false;
       }
       $("code").value = resume.code;
-      join(resume.code, "", resume.key);
+      showStage("welcome");
+      askForKey("To continue as \u201c" + resume.code + "\u201d, check that this is your code and press Start.", resume.key);
+      $("start").focus({ preventScroll: true });
       return;
     }
 

@@ -136,7 +136,7 @@ pub struct ResumeLink {
 }
 
 /// `POST /api/admin/participants/{code}/resume`: a fresh resume key and link for a person
-/// who lost theirs (or moves to another device).
+/// who lost theirs (or whose code someone else took first); their open sessions end.
 pub async fn resume_link(
     State(state): State<AppState>,
     uri: Uri,
@@ -145,30 +145,13 @@ pub async fn resume_link(
 ) -> Result<Response> {
     authorize(&state, &uri, &headers)?;
     let code = path_param(code)?;
-    let origin = state
-        .config()
-        .access
-        .public_url
-        .clone()
-        .or_else(|| {
-            let host = headers.get(axum::http::header::HOST)?.to_str().ok()?;
-            let scheme = if state.config().access.tls {
-                "https"
-            } else {
-                "http"
-            };
-            Some(format!("{scheme}://{host}"))
-        })
-        .unwrap_or_default();
+    let origin = crate::guard::own_origin(&state.config().access, &headers).unwrap_or_default();
     let (code, key) = state
         .db(move |u| {
             let p = store::participant_by_code(u.conn, &code)?.ok_or_else(|| {
                 StudyError::NotFound(format!("no participant with code {code:?}"))
             })?;
-            Ok((
-                p.code.clone(),
-                crate::session::new_resume_key(u.conn, p.id)?,
-            ))
+            Ok((p.code.clone(), crate::session::reset_access(u.conn, p.id)?))
         })
         .await?;
     let link = format!(

@@ -64,18 +64,28 @@ pub fn same_secret(a: &[u8], b: &[u8]) -> bool {
 /// survives.
 const KEY_ALPHABET: &[u8; 32] = b"0123456789ABCDEFGHJKMNPQRSTVWXYZ";
 
-/// A fresh resume key: 10 symbols (50 bits) shown as `XXXX-XXXX-XX`. With joins rate-limited
-/// per address, guessing one is out of reach.
+/// Symbols in a resume key: 16 of base 32, 80 bits, so that even its stored (unsalted)
+/// hash in a stolen backup cannot be searched through.
+pub const KEY_SYMBOLS: usize = 16;
+
+/// A fresh resume key, shown as `XXXX-XXXX-XXXX-XXXX`.
 pub fn new_resume_key() -> Result<String> {
-    let b: [u8; 10] = random_bytes()?;
-    let mut s = String::with_capacity(12);
-    for (i, x) in b.iter().enumerate() {
-        if i == 4 || i == 8 {
-            s.push('-');
-        }
-        s.push(KEY_ALPHABET[usize::from(x & 31)] as char);
-    }
-    Ok(s)
+    let b: [u8; KEY_SYMBOLS] = random_bytes()?;
+    Ok(pretty_key(
+        &b.iter()
+            .map(|x| KEY_ALPHABET[usize::from(x & 31)] as char)
+            .collect::<String>(),
+    ))
+}
+
+/// A canonical key in groups of four, joined by `-`.
+pub fn pretty_key(canonical: &str) -> String {
+    let chars: Vec<char> = canonical.chars().collect();
+    chars
+        .chunks(4)
+        .map(|c| c.iter().collect::<String>())
+        .collect::<Vec<_>>()
+        .join("-")
 }
 
 /// A resume key as typed, in its canonical form: upper case, without spaces and dashes, with
@@ -94,7 +104,7 @@ pub fn canonical_resume_key(typed: &str) -> Option<String> {
         }
         out.push(c);
     }
-    (out.len() == 10).then_some(out)
+    (out.len() == KEY_SYMBOLS).then_some(out)
 }
 
 /// The hash under which a resume key is stored (of its canonical form).
@@ -177,23 +187,17 @@ mod tests {
     #[test]
     fn resume_keys_survive_being_typed_by_hand() {
         let k = new_resume_key().unwrap();
-        assert_eq!(k.len(), 12);
-        assert_eq!(&k[4..5], "-");
+        assert_eq!(k.len(), 19);
+        assert_eq!((&k[4..5], &k[9..10], &k[14..15]), ("-", "-", "-"));
         let c = canonical_resume_key(&k).unwrap();
-        assert_eq!(
-            canonical_resume_key(&k.to_lowercase().replace('-', " ")),
-            Some(c.clone())
-        );
-        assert_eq!(
-            canonical_resume_key("ABCD-EFGH-JO"),
-            Some("ABCDEFGHJ0".into())
-        );
-        assert_eq!(
-            canonical_resume_key("abcd-efgh-jl"),
-            Some("ABCDEFGHJ1".into())
-        );
-        assert_eq!(canonical_resume_key("ABCD-EFGH-J"), None);
-        assert_eq!(canonical_resume_key("ABCD-EFGH-JU"), None);
+        assert_eq!(pretty_key(&c), k);
+        let typed = k.to_lowercase().replace('-', " ");
+        assert_eq!(canonical_resume_key(&typed), Some(c.clone()));
+        let ok = |t: &str, want: &str| assert_eq!(canonical_resume_key(t).as_deref(), Some(want));
+        ok("ABCD-EFGH-JKMN-PQRO", "ABCDEFGHJKMNPQR0");
+        ok("abcd-efgh-jkmn-pqrl", "ABCDEFGHJKMNPQR1");
+        assert_eq!(canonical_resume_key("ABCD-EFGH-JKMN-PQR"), None);
+        assert_eq!(canonical_resume_key("ABCD-EFGH-JKMN-PQRU"), None);
         assert_eq!(resume_hash(&k), Some(hash(&c)));
     }
 

@@ -98,6 +98,9 @@ pub fn check_url(what: &str, url: &str, origin_only: bool) -> Result<String> {
     Ok(trimmed.to_string())
 }
 
+/// Shortest admin token accepted (the generated one has 32 hex digits, 128 bits).
+pub const MIN_TOKEN_CHARS: usize = 16;
+
 /// Scenario id of the practice field (real scenarios are numbered from 1).
 pub const PRACTICE_ID: usize = 0;
 
@@ -182,8 +185,11 @@ impl StudyConfig {
         if self.scenarios.is_empty() {
             return bad("a study needs at least one scenario".into());
         }
-        if self.admin_token.chars().count() < 8 {
-            return bad("the admin token must have at least 8 characters".into());
+        if self.admin_token.chars().count() < MIN_TOKEN_CHARS {
+            return bad(format!(
+                "the admin token must have at least {MIN_TOKEN_CHARS} characters (a guessable \
+                 token opens every participant's data)"
+            ));
         }
         let mut ids: Vec<usize> = self.scenarios.iter().map(|s| s.id).collect();
         ids.sort_unstable();
@@ -215,6 +221,13 @@ impl StudyConfig {
         }
         if let Some(u) = &self.access.public_url {
             check_url("--public-url", u, true)?;
+        }
+        if self.access.behind_proxy && self.access.public_url.is_none() {
+            return bad(
+                "--behind-proxy needs --public-url (the address participants use), so that \
+                 same-origin checks and resume links do not depend on the proxy's Host header"
+                    .into(),
+            );
         }
         if let Some(u) = &self.access.completion_url {
             check_url("--completion-url", u, false)?;
@@ -314,7 +327,7 @@ mod tests {
             .collect();
         StudyConfig {
             order,
-            ..StudyConfig::new(scenarios, "token-123")
+            ..StudyConfig::new(scenarios, "token-123-456-789")
         }
     }
 
@@ -372,6 +385,16 @@ mod tests {
         let mut c = config(2, Order::Fixed);
         c.admin_token = "short".into();
         assert!(c.check().is_err());
+        c.admin_token = "fifteen-chars-x".into();
+        assert!(c.check().unwrap_err().to_string().contains("at least 16"));
+        let mut c = config(2, Order::Fixed);
+        c.access.behind_proxy = true;
+        assert!(
+            c.check()
+                .unwrap_err()
+                .to_string()
+                .contains("needs --public-url")
+        );
         let mut c = config(2, Order::Fixed);
         c.budget = 862;
         assert!(c.check().unwrap_err().to_string().contains("budget 862"));

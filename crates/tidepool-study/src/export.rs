@@ -87,11 +87,23 @@ fn folder_name(code: &str, id: i64) -> String {
     format!("{clean}-p{id}")
 }
 
+/// The files [`export`] writes beside the participants' folders.
+const TOP_LEVEL_FILES: [&str; 5] = [
+    PARTICIPANTS_FILE,
+    "clicks.csv",
+    "clicks.json",
+    "survey.csv",
+    "survey.json",
+];
+
 /// Folder names for participants in joining order: [`folder_name`], made unique ignoring case
 /// (two codes must never share a folder, even on a case-insensitive file system) by appending
 /// `-p<id>`, then `-2`, `-3`, ... until the name is free.
 fn unique_folders(participants: &[ParticipantRow]) -> Vec<String> {
-    let mut taken: std::collections::HashSet<String> = std::collections::HashSet::new();
+    // The export's own top-level files: a participant called `participants.json` must not
+    // get a folder of that name.
+    let mut taken: std::collections::HashSet<String> =
+        TOP_LEVEL_FILES.iter().map(|f| f.to_lowercase()).collect();
     participants
         .iter()
         .map(|p| {
@@ -409,7 +421,7 @@ mod tests {
             // must still stay inside the export.
             let p = legacy_participant(&cfg, &c, "../P7", 1_000);
             let s = crate::auth::hash("session-of-p7");
-            store::insert_session(&c, p.id, &s, 1_000).unwrap();
+            store::insert_session(&c, p.id, &s, store::now_ms()).unwrap();
             let s = Some(&s);
             let mut click = |c: &rusqlite::Connection, scenario, seq, col, row, t| {
                 let r = ClickRequest {
@@ -565,6 +577,21 @@ mod tests {
         store::insert_participant(c, &row).unwrap()
     }
 
+    /// Exports a store of three participants with a run each into a fresh folder `name`:
+    /// the folder and the participants file.
+    fn export_three(
+        store: &Store,
+        cfg: &crate::StudyConfig,
+        name: &str,
+    ) -> (PathBuf, Vec<ParticipantRecord>) {
+        let out = std::env::temp_dir().join(format!("tidepool-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        let sum = export(store, &cfg.scenarios, &out).unwrap();
+        assert_eq!((sum.participants, sum.runs), (3, 3));
+        let text = std::fs::read_to_string(out.join(PARTICIPANTS_FILE)).unwrap();
+        (out, serde_json::from_str(&text).unwrap())
+    }
+
     /// The case: `Case`, `case-p3`, `case` (a database from before codes were
     /// normalised) each export their own run to a folder of their own.
     #[test]
@@ -579,7 +606,7 @@ mod tests {
             for (i, code) in codes.iter().enumerate() {
                 let p = legacy_participant(&cfg, &c, code, 1_000);
                 let s = crate::auth::hash(code);
-                store::insert_session(&c, p.id, &s, 1_000).unwrap();
+                store::insert_session(&c, p.id, &s, store::now_ms()).unwrap();
                 let r = ClickRequest {
                     scenario: 1,
                     seq: 1,
@@ -589,13 +616,7 @@ mod tests {
                 session::click(&cfg, &c, &mut missions, code, Some(&s), &r, 2_000).unwrap();
             }
         }
-        let out = std::env::temp_dir().join(format!("tidepool-collide-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&out);
-        let sum = export(&store, &cfg.scenarios, &out).unwrap();
-        assert_eq!((sum.participants, sum.runs), (3, 3));
-        let roster: Vec<ParticipantRecord> =
-            serde_json::from_str(&std::fs::read_to_string(out.join(PARTICIPANTS_FILE)).unwrap())
-                .unwrap();
+        let (out, roster) = export_three(&store, &cfg, "collide");
         let folders: Vec<String> = roster.iter().map(|r| r.folder.to_lowercase()).collect();
         let distinct: std::collections::HashSet<&String> = folders.iter().collect();
         assert_eq!(distinct.len(), 3, "{folders:?}");
@@ -618,5 +639,23 @@ mod tests {
         assert_eq!(folder_name("..", 4), "__-p4");
         assert_eq!(folder_name("a/b", 5), "a_b-p5");
         assert_eq!(folder_name(".hidden", 6), "_hidden-p6");
+    }
+
+    #[test]
+    fn a_code_named_like_an_export_file_gets_another_folder() {
+        let cfg = crate::StudyConfig::new(scenarios(), "export-test-token");
+        let store = Store::open_in_memory().unwrap();
+        {
+            let c = store.lock();
+            for (i, code) in ["participants.json", "Clicks.CSV", "p1"].iter().enumerate() {
+                let p = legacy_participant(&cfg, &c, code, 1_000 + i as i64);
+                store::insert_finish(&c, p.id, 1, 2_000).unwrap();
+            }
+        }
+        let (out, roster) = export_three(&store, &cfg, "reserved");
+        let folders: Vec<&str> = roster.iter().map(|r| r.folder.as_str()).collect();
+        assert_eq!(folders, ["participants.json-p1", "Clicks.CSV-p2", "p1"]);
+        assert!(out.join("clicks.csv").is_file());
+        std::fs::remove_dir_all(&out).unwrap();
     }
 }

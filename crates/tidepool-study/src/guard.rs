@@ -103,6 +103,21 @@ pub async fn limit_joins(State(state): State<AppState>, req: Request, next: Next
     }
 }
 
+/// Counts every admin request that carries `Authorization` against the join (and login)
+/// allowance of its address, so the admin token cannot be guessed at speed through the API.
+pub async fn limit_bearer(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    if req
+        .headers()
+        .contains_key(axum::http::header::AUTHORIZATION)
+    {
+        let ip = client_ip(&req, state.config().access.behind_proxy);
+        if let Err(e) = state.limits().check(&state.limits().joins, ip) {
+            return e.into_response();
+        }
+    }
+    next.run(req).await
+}
+
 /// Limits the other participant requests per address.
 pub async fn limit_requests(State(state): State<AppState>, req: Request, next: Next) -> Response {
     let ip = client_ip(&req, state.config().access.behind_proxy);
@@ -114,7 +129,7 @@ pub async fn limit_requests(State(state): State<AppState>, req: Request, next: N
 
 /// The origin the study is reached at: the configured public URL, or the request's own host
 /// with the scheme it came by.
-fn own_origin(access: &Access, headers: &HeaderMap) -> Option<String> {
+pub(crate) fn own_origin(access: &Access, headers: &HeaderMap) -> Option<String> {
     if let Some(u) = &access.public_url {
         return Some(u.to_ascii_lowercase());
     }

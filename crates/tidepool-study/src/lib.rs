@@ -148,12 +148,14 @@ pub fn app(state: AppState) -> Router {
         .route("/api/admin/export", get(admin::export_json))
         .route("/api/admin/export/clicks.csv", get(admin::clicks_csv))
         .route("/api/admin/export/survey.csv", get(admin::survey_csv))
+        .route_layer(from_fn_with_state(state.clone(), guard::limit_bearer))
         .layer(no_store())
         .layer(timeout(limits.admin_timeout));
     let pages = Router::new()
         .route("/", get(assets::index))
         .route("/favicon.ico", get(assets::favicon))
         .route("/assets/{file}", get(assets::asset))
+        .route_layer(from_fn_with_state(state.clone(), guard::limit_requests))
         .layer(timeout(limits.request_timeout));
     let https = state.config().access.https();
     let router = Router::new()

@@ -2,15 +2,16 @@
 //! (header read, TLS handshake, idle keep-alive), HTTPS by rustls when given a certificate,
 //! and a graceful stop on Ctrl-C or SIGTERM.
 
+use std::collections::HashMap;
+use std::net::IpAddr;
 use std::path::Path;
 use std::pin::pin;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use axum::Router;
 use axum::extract::ConnectInfo;
 use hyper_util::rt::{TokioIo, TokioTimer};
-use hyper_util::server::graceful::GracefulShutdown;
 use hyper_util::service::TowerToHyperService;
 use rustls_pki_types::pem::PemObject as _;
 use rustls_pki_types::{CertificateDer, PrivateKeyDer};
@@ -26,11 +27,17 @@ use crate::error::{Result, StudyError};
 pub struct ServeOptions {
     /// Most connections open at once; more wait in the kernel's backlog.
     pub max_connections: usize,
+    /// Most connections one address may hold at once (`None`: no such cap, as behind a
+    /// proxy, where every connection comes from the proxy); more are closed at once.
+    pub max_per_address: Option<usize>,
     /// A request's headers must arrive within this time of the connection opening or of the
     /// previous answer (hyper's header-read timeout, which also bounds keep-alive idling).
     pub header_timeout: Duration,
     /// A TLS handshake must finish within this time.
     pub handshake_timeout: Duration,
+    /// A connection is asked to close (after its current request) once this old, so no
+    /// client keeps a slot for ever by sending a request every few seconds.
+    pub max_connection_age: Duration,
     /// HTTPS, when set.
     pub tls: Option<Arc<rustls::ServerConfig>>,
 }
@@ -39,9 +46,50 @@ impl Default for ServeOptions {
     fn default() -> Self {
         ServeOptions {
             max_connections: 4096,
+            max_per_address: Some(256),
             header_timeout: Duration::from_secs(10),
             handshake_timeout: Duration::from_secs(10),
+            max_connection_age: Duration::from_secs(600),
             tls: None,
+        }
+    }
+}
+
+/// Open connections per address, for [`ServeOptions::max_per_address`].
+#[derive(Debug, Default)]
+struct PerAddress {
+    open: Mutex<HashMap<IpAddr, usize>>,
+}
+
+/// One connection counted against its address; uncounted when dropped.
+struct AddressSlot {
+    table: Arc<PerAddress>,
+    ip: IpAddr,
+}
+
+impl PerAddress {
+    fn take(table: &Arc<PerAddress>, ip: IpAddr, max: usize) -> Option<AddressSlot> {
+        let mut open = table.open.lock().unwrap_or_else(|e| e.into_inner());
+        let n = open.entry(ip).or_insert(0);
+        if *n >= max {
+            return None;
+        }
+        *n += 1;
+        Some(AddressSlot {
+            table: table.clone(),
+            ip,
+        })
+    }
+}
+
+impl Drop for AddressSlot {
+    fn drop(&mut self) {
+        let mut open = self.table.open.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(n) = open.get_mut(&self.ip) {
+            *n -= 1;
+            if *n == 0 {
+                open.remove(&self.ip);
+            }
         }
     }
 }
@@ -90,8 +138,10 @@ pub async fn serve_app(
     options: ServeOptions,
     stop: impl std::future::Future<Output = ()>,
 ) -> std::io::Result<()> {
-    let permits = Arc::new(Semaphore::new(options.max_connections.max(1)));
-    let graceful = GracefulShutdown::new();
+    let max = options.max_connections.clamp(1, Semaphore::MAX_PERMITS);
+    let permits = Arc::new(Semaphore::new(max));
+    let per_address = Arc::new(PerAddress::default());
+    let (stopping, stop_rx) = tokio::sync::watch::channel(false);
     let tls = options.tls.clone().map(tokio_rustls::TlsAcceptor::from);
     let mut stop = pin!(stop);
     loop {
@@ -114,64 +164,90 @@ pub async fn serve_app(
             },
             () = &mut stop => break,
         };
+        let slot = match options.max_per_address {
+            Some(n) => match PerAddress::take(&per_address, peer.ip(), n) {
+                Some(slot) => Some(slot),
+                None => continue, // dropping the stream closes it
+            },
+            None => None,
+        };
         let _ = stream.set_nodelay(true);
-        let app = app.clone();
-        let watcher = graceful.watcher();
-        let header_timeout = options.header_timeout;
-        match tls.clone() {
-            None => {
-                tokio::spawn(async move {
-                    let _permit = permit;
-                    serve_connection(TokioIo::new(stream), app, peer, header_timeout, watcher)
-                        .await;
-                });
-            }
-            Some(acceptor) => {
-                let handshake = options.handshake_timeout;
-                tokio::spawn(async move {
-                    let _permit = permit;
-                    let Ok(Ok(stream)) =
+        let conn = Conn {
+            app: app.clone(),
+            peer,
+            options: options.clone(),
+            stop: stop_rx.clone(),
+        };
+        let tls = tls.clone();
+        tokio::spawn(async move {
+            let _held = (permit, slot);
+            match tls {
+                None => conn.serve(TokioIo::new(stream)).await,
+                Some(acceptor) => {
+                    let handshake = conn.options.handshake_timeout;
+                    if let Ok(Ok(stream)) =
                         tokio::time::timeout(handshake, acceptor.accept(stream)).await
-                    else {
-                        return;
-                    };
-                    serve_connection(TokioIo::new(stream), app, peer, header_timeout, watcher)
-                        .await;
-                });
+                    {
+                        conn.serve(TokioIo::new(stream)).await;
+                    }
+                }
             }
-        }
+        });
     }
     drop(listener);
-    tokio::select! {
-        () = graceful.shutdown() => {},
-        () = tokio::time::sleep(Duration::from_secs(10)) => {},
-    }
+    let _ = stopping.send(true);
+    // Every connection holds a permit until it ends: all of them back means all closed.
+    let all = u32::try_from(max).unwrap_or(u32::MAX);
+    let _ = tokio::time::timeout(Duration::from_secs(10), permits.acquire_many(all)).await;
     Ok(())
 }
 
-/// One connection: HTTP/1.1 with keep-alive, the header-read deadline, and the peer address
-/// in every request's extensions.
-async fn serve_connection<I>(
-    io: TokioIo<I>,
+/// What one connection needs.
+struct Conn {
     app: Router,
     peer: std::net::SocketAddr,
-    header_timeout: Duration,
-    watcher: hyper_util::server::graceful::Watcher,
-) where
-    I: AsyncRead + AsyncWrite + Unpin + Send + 'static,
-{
-    let service = app.map_request(move |req: hyper::Request<hyper::body::Incoming>| {
-        let mut req = req.map(axum::body::Body::new);
-        req.extensions_mut().insert(ConnectInfo(peer));
-        req
-    });
-    let conn = hyper::server::conn::http1::Builder::new()
-        .timer(TokioTimer::new())
-        .header_read_timeout(header_timeout)
-        .keep_alive(true)
-        .serve_connection(io, TowerToHyperService::new(service));
-    // A client that vanishes or times out is not an error worth a log line.
-    let _ = watcher.watch(conn).await;
+    options: ServeOptions,
+    stop: tokio::sync::watch::Receiver<bool>,
+}
+
+impl Conn {
+    /// HTTP/1.1 with keep-alive and the header-read deadline, the peer address in every
+    /// request's extensions; closed gracefully (after the current request) when the server
+    /// stops or the connection reaches its maximum age.
+    async fn serve<I>(mut self, io: TokioIo<I>)
+    where
+        I: AsyncRead + AsyncWrite + Unpin + Send + 'static,
+    {
+        let peer = self.peer;
+        let service = self
+            .app
+            .map_request(move |req: hyper::Request<hyper::body::Incoming>| {
+                let mut req = req.map(axum::body::Body::new);
+                req.extensions_mut().insert(ConnectInfo(peer));
+                req
+            });
+        let conn = hyper::server::conn::http1::Builder::new()
+            .timer(TokioTimer::new())
+            .header_read_timeout(self.options.header_timeout)
+            .keep_alive(true)
+            .serve_connection(io, TowerToHyperService::new(service));
+        let mut conn = pin!(conn);
+        let stopped = async {
+            while !*self.stop.borrow_and_update() {
+                if self.stop.changed().await.is_err() {
+                    break;
+                }
+            }
+        };
+        // A client that vanishes or times out is not an error worth a log line.
+        tokio::select! {
+            _ = conn.as_mut() => return,
+            () = tokio::time::sleep(self.options.max_connection_age) => {},
+            () = stopped => {},
+        }
+        conn.as_mut().graceful_shutdown();
+        let _ = tokio::time::timeout(Duration::from_secs(10), conn).await;
+    }
 }
 
 /// Completes on Ctrl-C or SIGTERM.

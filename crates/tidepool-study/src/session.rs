@@ -251,7 +251,7 @@ fn participant(
     session: Option<&SecretHash>,
 ) -> Result<ParticipantRow> {
     let owner = match session {
-        Some(h) => store::session_participant(conn, h)?,
+        Some(h) => store::session_participant(conn, h, session_cutoff())?,
         None => None,
     };
     let p = find_participant(conn, code)?;
@@ -309,14 +309,9 @@ fn check_recruitment(r: Option<&Recruitment>) -> Result<Recruitment> {
     Ok(r.clone())
 }
 
-/// A canonical resume key shown as `XXXX-XXXX-XX`.
-fn pretty_key(canonical: &str) -> String {
-    format!(
-        "{}-{}-{}",
-        &canonical[..4],
-        &canonical[4..8],
-        &canonical[8..]
-    )
+/// Sessions opened before this time (ms) have expired: their cookies' lifetime.
+fn session_cutoff() -> i64 {
+    store::now_ms() - auth::SESSION_MAX_AGE.as_millis() as i64
 }
 
 /// Opens a new session for participant `id`; its secret.
@@ -328,6 +323,17 @@ fn open_session(conn: &Connection, id: i64, now: i64) -> Result<String> {
 
 /// Gives participant `id` a new resume key (the old one stops working); the key.
 pub fn new_resume_key(conn: &Connection, id: i64) -> Result<String> {
+    set_new_resume_key(conn, id)
+}
+
+/// An admin's reset of participant `id`: a new resume key, and every open session ended, so
+/// whoever held the code before (a squatter, a lost device) is out; the new key.
+pub fn reset_access(conn: &Connection, id: i64) -> Result<String> {
+    store::delete_sessions(conn, id)?;
+    set_new_resume_key(conn, id)
+}
+
+fn set_new_resume_key(conn: &Connection, id: i64) -> Result<String> {
     let key = auth::new_resume_key()?;
     let h = auth::resume_hash(&key)
         .ok_or_else(|| StudyError::Integrity("a new resume key is malformed".into()))?;
@@ -497,7 +503,7 @@ pub fn join(
         });
     };
     let mine = match session {
-        Some(h) => store::session_participant(conn, h)? == Some(p.id),
+        Some(h) => store::session_participant(conn, h, session_cutoff())? == Some(p.id),
         None => false,
     };
     if mine {
@@ -526,7 +532,7 @@ pub fn join(
     if !matches {
         return Err(StudyError::Forbidden {
             message: "this resume key does not match the code. Check both (a key looks like \
-                      ABCD-EFGH-JK), or ask the experimenter for a resume link."
+                      ABCD-EFGH-JKMN-PQRS), or ask the experimenter for a resume link."
                 .into(),
             need_resume_key: true,
         });
@@ -534,7 +540,7 @@ pub fn join(
     let secret = open_session(conn, p.id, now)?;
     Ok(Joined {
         state: State {
-            resume_key: given.as_deref().map(pretty_key),
+            resume_key: given.as_deref().map(auth::pretty_key),
             ..state(cfg, conn, &p)?
         },
         new_session: Some(secret),
@@ -758,4 +764,73 @@ pub fn survey(
     store::insert_survey(conn, p.id, &row)?;
     let p = participant(conn, code, session)?;
     state(cfg, conn, &p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::store::Store;
+
+    fn config() -> StudyConfig {
+        let g = tidepool_core::Grid::paper();
+        let field = Field::new(g, vec![1.0; g.len()]).unwrap();
+        StudyConfig::new(
+            vec![crate::StudyScenario { id: 1, field }],
+            "session-test-token",
+        )
+    }
+
+    #[test]
+    fn a_session_older_than_its_cookie_or_reset_by_the_admin_opens_nothing() {
+        let cfg = config();
+        let store = Store::open_in_memory().unwrap();
+        let c = store.lock();
+        let req = JoinRequest {
+            code: "P1".into(),
+            ..JoinRequest::default()
+        };
+        let joined = join(&cfg, &c, &req, None, store::now_ms()).unwrap();
+        let h = auth::hash(joined.new_session.as_deref().unwrap());
+        assert!(get(&cfg, &c, "p1", Some(&h)).is_ok());
+        // 31 days old: expired like its cookie.
+        let old = store::now_ms() - 31 * 24 * 3600 * 1000;
+        c.execute("UPDATE sessions SET created_ms = ?1", [old])
+            .unwrap();
+        let e = get(&cfg, &c, "p1", Some(&h)).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                StudyError::Forbidden {
+                    need_resume_key: true,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        // A fresh session, then the admin's reset ends it and replaces the key.
+        let key = joined.state.resume_key.clone().unwrap();
+        let again = JoinRequest {
+            code: "p1".into(),
+            resume_key: Some(key.clone()),
+            ..JoinRequest::default()
+        };
+        let j2 = join(&cfg, &c, &again, None, store::now_ms()).unwrap();
+        let h2 = auth::hash(j2.new_session.as_deref().unwrap());
+        assert!(get(&cfg, &c, "p1", Some(&h2)).is_ok());
+        let p = store::participant_by_code(&c, "p1").unwrap().unwrap();
+        let new_key = reset_access(&c, p.id).unwrap();
+        assert!(
+            get(&cfg, &c, "p1", Some(&h2)).is_err(),
+            "the reset ended the session"
+        );
+        assert!(
+            join(&cfg, &c, &again, None, store::now_ms()).is_err(),
+            "the old key is void"
+        );
+        let with_new = JoinRequest {
+            resume_key: Some(new_key),
+            ..again
+        };
+        assert!(join(&cfg, &c, &with_new, None, store::now_ms()).is_ok());
+    }
 }

@@ -397,12 +397,24 @@ pub(crate) fn insert_participant(conn: &Connection, p: &ParticipantRow) -> Resul
         .ok_or_else(|| StudyError::Integrity("a participant vanished after insert".into()))
 }
 
-/// The participant row id whose session secret hashes to `h`, if any.
-pub(crate) fn session_participant(conn: &Connection, h: &[u8; 32]) -> Result<Option<i64>> {
+/// The participant row id whose session secret hashes to `h`, if that session was opened
+/// after `since_ms` (older sessions have expired, as their cookies have).
+pub(crate) fn session_participant(
+    conn: &Connection,
+    h: &[u8; 32],
+    since_ms: i64,
+) -> Result<Option<i64>> {
     Ok(conn
-        .prepare_cached("SELECT participant_id FROM sessions WHERE secret_hash = ?1")?
-        .query_row([&h[..]], |r| r.get(0))
+        .prepare_cached(
+            "SELECT participant_id FROM sessions WHERE secret_hash = ?1 AND created_ms > ?2",
+        )?
+        .query_row(params![&h[..], since_ms], |r| r.get(0))
         .optional()?)
+}
+
+/// Ends every session of participant `id` (their browsers must resume with the key).
+pub(crate) fn delete_sessions(conn: &Connection, id: i64) -> Result<usize> {
+    Ok(conn.execute("DELETE FROM sessions WHERE participant_id = ?1", [id])?)
 }
 
 /// Stores a new session (by the hash of its secret) for participant `id`.

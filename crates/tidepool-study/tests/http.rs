@@ -588,7 +588,7 @@ async fn admin_needs_a_login_and_the_token_never_travels_in_a_url() {
     let mut h = Harness::new(config(2));
     h.call("POST", "/api/participants", Some(json!({"code": "P1"})))
         .await;
-    h.new_browser();
+    let participant = h.new_browser();
     let bases = [
         "/admin",
         "/api/admin/participants",
@@ -662,6 +662,11 @@ async fn admin_needs_a_login_and_the_token_never_travels_in_a_url() {
         format!("http://{HOST}/#code=p1&resume={key}"),
         "a fragment: never sent to a server"
     );
+    // ... and the participant's open sessions end with it (a squatter is out).
+    let admin = std::mem::replace(&mut h.cookies, participant);
+    let (st, _) = h.raw("GET", "/api/participants/p1", Body::empty()).await;
+    assert_eq!(st, StatusCode::FORBIDDEN, "the old session was ended");
+    h.cookies = admin;
     let (st, _) = h.call("POST", "/api/admin/logout", Some(json!({}))).await;
     assert_eq!(st, StatusCode::NO_CONTENT);
     assert!(!h.cookies.contains_key("tidepool_admin"));
@@ -1007,7 +1012,7 @@ async fn a_second_browser_that_knows_the_code_can_neither_read_nor_act() {
     h.refused(
         "POST",
         "/api/participants",
-        json_body(json!({"code": "p01", "resume_key": "AAAA-AAAA-AA"})),
+        json_body(json!({"code": "p01", "resume_key": "AAAA-AAAA-AAAA-AAAA"})),
         forbidden,
         "does not match",
     )
@@ -1204,6 +1209,13 @@ async fn joins_and_clicks_are_rate_limited_per_address() {
         3,
         "the 4th join stored nothing"
     );
+    // Admin API calls with a token count against the same allowance: no guessing at speed.
+    let guess = get_with(
+        "/api/admin/participants",
+        &[("authorization", "Bearer guess-guess-guess-1")],
+    );
+    let (st, _) = h.send_request("/api/admin/participants", guess).await;
+    assert_eq!(st, StatusCode::TOO_MANY_REQUESTS);
     // Another address is not held back by the first one's joins.
     let from_other = Request::builder()
         .method("POST")

@@ -477,7 +477,7 @@ async fn a_second_browser_needs_the_resume_key_and_then_resumes() {
     let mut w = World::new("second").await;
     w.enter("E2E-TWO").await;
     let key = shown_resume_key(&w).await;
-    assert_eq!(key.len(), 12, "{key}");
+    assert_eq!(key.len(), 19, "{key}");
     let first = w.click_cell(12, 12).await;
     let owner = w.server_state("e2e-two").await;
     let mut other = w.second_browser().await;
@@ -667,6 +667,11 @@ async fn after_an_admin_login_the_token_is_in_no_url_and_no_page() {
     let mut w = w;
     std::mem::swap(&mut w.c, &mut other);
     w.c.goto(&link).await.unwrap();
+    // The link only fills in the form: the person checks the code and presses Start.
+    w.wait("the welcome page", |p| p.stage == "welcome").await;
+    let code = w.el("code").await.prop("value").await.unwrap();
+    assert_eq!(code.as_deref(), Some("e2e-admin"));
+    w.el("start").await.click().await.unwrap();
     let p = w
         .wait("the participant's scenario", |p| p.stage == "scenario")
         .await;

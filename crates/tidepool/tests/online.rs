@@ -13,6 +13,27 @@ use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// A connection to `addr` from the loopback address `from` (any 127.x.y.z is this machine).
+fn connect_from(from: [u8; 4], addr: &str) -> TcpStream {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let sock = tokio::net::TcpSocket::new_v4().unwrap();
+        sock.bind(std::net::SocketAddr::from((from, 0))).unwrap();
+        let s = sock
+            .connect(addr.parse().unwrap())
+            .await
+            .unwrap()
+            .into_std()
+            .unwrap();
+        // tokio's sockets are non-blocking; these tests read and write blocking.
+        s.set_nonblocking(false).unwrap();
+        s
+    })
+}
+
 /// Raises this process's open-file limit, so it can hold a thousand sockets.
 fn raise_file_limit(want: u64) {
     let mut lim = libc::rlimit {
@@ -105,14 +126,34 @@ fn half_sent_requests_are_closed_within_the_timeout_while_others_are_served() {
     .unwrap();
     let mut idle = TcpStream::connect(&addr).unwrap();
     write!(idle, "GET /api/study HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
-    // A thousand more connections that send half a request line and then nothing.
+    // A thousand more connections that send half a request line and then nothing, from ten
+    // addresses (each under the per-address cap of 256).
     let held: Vec<TcpStream> = (0..1000)
-        .map(|_| {
-            let mut s = TcpStream::connect(&addr).unwrap();
+        .map(|i| {
+            let mut s = connect_from([127, 3, 0, (i % 10) as u8 + 1], &addr);
             s.write_all(b"GET /ass").unwrap();
             s
         })
         .collect();
+    // One address that opens more than its 256 connections gets the rest closed at once.
+    let mut greedy: Vec<TcpStream> = (0..266)
+        .map(|_| connect_from([127, 4, 0, 1], &addr))
+        .collect();
+    let closed = |s: &mut TcpStream, wait: u64| {
+        s.set_read_timeout(Some(Duration::from_millis(wait)))
+            .unwrap();
+        matches!(s.read(&mut [0u8; 8]), Ok(0))
+    };
+    let over: Vec<bool> = greedy[256..].iter_mut().map(|s| closed(s, 1000)).collect();
+    assert!(
+        over.iter().all(|&c| c),
+        "connections over the cap of 256 are closed: {over:?}"
+    );
+    let under: Vec<bool> = greedy[246..256].iter_mut().map(|s| closed(s, 50)).collect();
+    assert!(
+        under.iter().all(|&c| !c),
+        "connections under the cap stay open: {under:?}"
+    );
     // Meanwhile a normal participant is answered at once.
     let t0 = Instant::now();
     let (st, head, body) = request(&addr, "POST", "/api/participants", "", r#"{"code":"P01"}"#);
@@ -169,7 +210,7 @@ fn serve_tls(dir: &Path, cert: &Path, key: &Path) -> (Child, String) {
             "--bind",
             "127.0.0.1:0",
             "--admin-token",
-            "tls-test-token",
+            "tls-test-token-123",
         ])
         .arg("--db")
         .arg(dir.join("study.sqlite"))

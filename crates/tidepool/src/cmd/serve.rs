@@ -88,6 +88,10 @@ pub struct Args {
     /// Most connections open at once.
     #[arg(long, default_value_t = 4096)]
     max_connections: usize,
+    /// Most connections one address may hold at once (not applied with --behind-proxy, where
+    /// every connection comes from the proxy: limit them there).
+    #[arg(long, default_value_t = 256)]
+    max_connections_per_address: usize,
     /// Joins one address may make at once, and then per minute.
     #[arg(long, default_value_t = 30)]
     joins_per_minute: u32,
@@ -126,7 +130,7 @@ pub fn run(a: Args) -> Result<()> {
         None => {
             let mut r = rand::rng();
             (
-                (0..24)
+                (0..32)
                     .map(|_| format!("{:x}", r.random_range(0..16u8)))
                     .collect(),
                 true,
@@ -153,6 +157,7 @@ pub fn run(a: Args) -> Result<()> {
     cfg.limits.request_burst = a.requests_per_second.saturating_mul(4);
     let mut options = ServeOptions {
         max_connections: a.max_connections,
+        max_per_address: (!a.behind_proxy).then_some(a.max_connections_per_address),
         ..ServeOptions::default()
     };
     if let (Some(cert), Some(key)) = (&a.tls_cert, &a.tls_key) {

@@ -53,7 +53,7 @@ pub fn serve(db: &Path, scenarios: &Path) -> (Child, String) {
             "--bind",
             "127.0.0.1:0",
             "--admin-token",
-            "test-token-123",
+            "test-token-123456",
             "--db",
         ])
         .arg(db)
