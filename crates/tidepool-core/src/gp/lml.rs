@@ -15,6 +15,13 @@ use crate::{Error, Result};
 
 const LN_2PI: f64 = 1.837_877_066_409_345_3;
 
+/// (R + r I)^-1 in full, C_1 = B / ell^2 in full, and their product: the Hessian's matrices.
+struct HessianWork {
+    inv_full: Mat<f64>,
+    bt: Mat<f64>,
+    m: Mat<f64>,
+}
+
 /// Sums over the data that the likelihood and its gradient are built from.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Terms {
@@ -50,6 +57,14 @@ impl Terms {
     }
 
     /// The profile LML (sf2 at its optimum) and its gradient w.r.t. (ln ell, ln r).
+    /// The LML at the profiled signal variance, from the two terms a factorisation gives
+    /// (no inverse needed): what a line search asks for.
+    pub fn profile_value(n: usize, logdet: f64, q: f64) -> f64 {
+        let nf = n as f64;
+        let sf2 = q / nf;
+        -0.5 * q / sf2 - 0.5 * (nf * sf2.ln() + logdet) - 0.5 * nf * LN_2PI
+    }
+
     pub fn profile(&self, n: usize, ell: f64, r: f64) -> (f64, [f64; 2]) {
         let (lml, g) = self.full(n, ell, self.sf2_hat(n), r);
         (lml, [g[1], g[2]])
@@ -72,6 +87,8 @@ pub(crate) struct Workspace {
     b: Mat<f64>,
     /// (R + r I)^-1 (lower triangle).
     inv: Mat<f64>,
+    /// The Hessian's work matrices, made on its first use.
+    hess: Option<HessianWork>,
     /// a = (R + r I)^-1 y.
     pub alpha: Mat<f64>,
     buf: MemBuffer,
@@ -95,6 +112,7 @@ impl Workspace {
             chol: Mat::zeros(n, n),
             b: Mat::zeros(n, n),
             inv: Mat::zeros(n, n),
+            hess: None,
             alpha: Mat::zeros(n, 1),
             buf: MemBuffer::new(req),
         })
@@ -103,6 +121,121 @@ impl Workspace {
     /// Number of training points.
     pub fn n(&self) -> usize {
         self.x.len()
+    }
+
+    /// log |R + r I| and y^T (R + r I)^-1 y of the current factorisation: the profile LML
+    /// without the inverse the gradient needs.
+    pub fn value_terms(&self) -> (f64, f64) {
+        let n = self.n();
+        let logdet: f64 = 2.0 * (0..n).map(|i| self.chol[(i, i)].ln()).sum::<f64>();
+        let a = self.alpha.col(0);
+        let q: f64 = (0..n).map(|i| self.y[i] * a[i]).sum();
+        (logdet, q)
+    }
+
+    /// The Hessian of f = -LML_profile / n in p = (ln ell, u), r = floor + e^u, at the current
+    /// factorisation, after [`Workspace::terms`] (which leaves (R + r I)^-1 in the
+    /// workspace). With C = R + r I, alpha = C^-1 y, q = y^T alpha and C_i = dC/dp_i
+    /// (C_1 = R o D / ell^2 with D the squared distances, C_2 = e^u I):
+    /// f_ij = (q_ij / q - q_i q_j / q^2) / 2 + (tr(C^-1 C_ij) - tr(C^-1 C_i C^-1 C_j)) / (2 n),
+    /// q_i = -alpha^T C_i alpha, q_ij = 2 alpha^T C_i C^-1 C_j alpha - alpha^T C_ij alpha.
+    /// One n^3 product (C^-1 C_1) on top of the gradient.
+    pub fn profile_hessian(&mut self, t: &Terms, ell: f64, eu: f64) -> [[f64; 2]; 2] {
+        let n = self.n();
+        let mut hw = self.hess.take().unwrap_or_else(|| HessianWork {
+            inv_full: Mat::zeros(n, n),
+            bt: Mat::zeros(n, n),
+            m: Mat::zeros(n, n),
+        });
+        let h = self.hessian_with(&mut hw, t, ell, eu);
+        self.hess = Some(hw);
+        h
+    }
+
+    fn hessian_with(&self, hw: &mut HessianWork, t: &Terms, ell: f64, eu: f64) -> [[f64; 2]; 2] {
+        let n = self.n();
+        let l2 = ell * ell;
+        // Full symmetric copies of the lower triangles of C^-1 and of C_1 = B / ell^2.
+        for j in 0..n {
+            let (src_i, src_b) = (self.inv.col_as_slice(j), self.b.col_as_slice(j));
+            let dst_i = &mut hw.inv_full.col_as_slice_mut(j)[j..];
+            dst_i.copy_from_slice(&src_i[j..]);
+            let dst_b = &mut hw.bt.col_as_slice_mut(j)[j..];
+            dst_b[0] = 0.0;
+            for (d, s) in dst_b[1..].iter_mut().zip(&src_b[j + 1..]) {
+                *d = s / l2;
+            }
+        }
+        for j in 0..n {
+            for i in 0..j {
+                hw.inv_full[(i, j)] = hw.inv_full[(j, i)];
+                hw.bt[(i, j)] = hw.bt[(j, i)];
+            }
+        }
+        let a = self.alpha.col_as_slice(0);
+        let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>();
+        // v = C_1 alpha, w = C^-1 alpha, and the R o D^2 / ell^4 part of C_11 = R o D~^2 - 2 C_1
+        // (b = R o D, so R o D^2 / ell^4 = b o D / ell^4; symmetric: twice the lower half).
+        let v: Vec<f64> = (0..n).map(|j| dot(hw.bt.col_as_slice(j), a)).collect();
+        let w: Vec<f64> = (0..n)
+            .map(|j| dot(hw.inv_full.col_as_slice(j), a))
+            .collect();
+        let inv_v: Vec<f64> = (0..n)
+            .map(|j| dot(hw.inv_full.col_as_slice(j), &v))
+            .collect();
+        let (mut a_rd2_a, mut tr_inv_rd2) = (0.0, 0.0);
+        let l4 = l2 * l2;
+        for j in 0..n {
+            let (b, d2) = (
+                &self.b.col_as_slice(j)[j + 1..],
+                &self.d2.col_as_slice(j)[j + 1..],
+            );
+            let (inv, aj) = (&hw.inv_full.col_as_slice(j)[j + 1..], &a[j + 1..]);
+            let (mut sa, mut si) = (0.0, 0.0);
+            for k in 0..b.len() {
+                let rd2 = b[k] * d2[k];
+                sa += aj[k] * rd2;
+                si += inv[k] * rd2;
+            }
+            a_rd2_a += 2.0 * a[j] * sa / l4;
+            tr_inv_rd2 += 2.0 * si / l4;
+        }
+        faer::linalg::matmul::matmul(
+            hw.m.as_mut(),
+            faer::Accum::Replace,
+            hw.inv_full.as_ref(),
+            hw.bt.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        // tr(C^-1 M) = sum of C^-1 o M (C^-1 symmetric); tr(M M) needs M's transpose.
+        let (mut tr_mm, mut tr_im, mut tr_ii) = (0.0, 0.0, 0.0);
+        for j in 0..n {
+            let (mc, ic) = (hw.m.col_as_slice(j), hw.inv_full.col_as_slice(j));
+            tr_im += dot(mc, ic);
+            tr_ii += dot(ic, ic);
+            tr_mm += mc[j] * mc[j];
+            for (i, &mij) in mc.iter().enumerate().skip(j + 1) {
+                tr_mm += 2.0 * mij * hw.m[(j, i)];
+            }
+        }
+        let vinv_v = dot(&v, &inv_v);
+        let w_v = dot(&w, &v);
+        let a_w = dot(a, &w);
+        let (q, nf, e) = (t.q, n as f64, eu);
+        let aba = t.aba / l2;
+        let (q1, q2) = (-aba, -e * t.a2);
+        let q11 = 2.0 * vinv_v - (a_rd2_a - 2.0 * aba);
+        let q12 = 2.0 * e * w_v;
+        let q22 = 2.0 * e * e * a_w - e * t.a2;
+        let t11 = (tr_inv_rd2 - 2.0 * t.tb / l2) - tr_mm;
+        let t12 = -e * tr_im;
+        let t22 = e * t.t0 - e * e * tr_ii;
+        let h = |qij: f64, qi: f64, qj: f64, tij: f64| {
+            0.5 * (qij / q - qi * qj / (q * q)) + tij / (2.0 * nf)
+        };
+        let h12 = h(q12, q1, q2, t12);
+        [[h(q11, q1, q1, t11), h12], [h12, h(q22, q2, q2, t22)]]
     }
 
     /// True when the lattice fast path is in use.
@@ -255,6 +388,51 @@ mod tests {
                 "component {k}: analytic {} fd {fd}",
                 g[k]
             );
+        }
+    }
+
+    /// The profile objective's gradient and Hessian in (ln ell, u), r = floor + e^u.
+    fn profile_at(ws: &mut Workspace, p: [f64; 2], floor: f64) -> ([f64; 2], [[f64; 2]; 2]) {
+        let (ell, eu) = (p[0].exp(), p[1].exp());
+        let r = floor + eu;
+        ws.factor(ell, r, 0.0).unwrap();
+        let t = ws.terms();
+        let n = ws.n();
+        let (_, g) = t.profile(n, ell, r);
+        let nf = n as f64;
+        let grad = [-g[0] / nf, -g[1] * (eu / r) / nf];
+        (grad, ws.profile_hessian(&t, ell, eu))
+    }
+
+    #[test]
+    fn profile_hessian_matches_finite_differences_of_the_gradient() {
+        let cases = [
+            (false, [55f64.ln(), -2.0]),
+            (true, [30f64.ln(), -5.0]),
+            (false, [120f64.ln(), 0.5]),
+        ];
+        for (jiggle, p) in cases {
+            let (x, y) = data(40, jiggle);
+            let mut ws = Workspace::new(&x, &y).unwrap();
+            let floor = 1e-6;
+            let (_, h) = profile_at(&mut ws, p, floor);
+            for k in 0..2 {
+                let e = 1e-5;
+                let (mut pp, mut pm) = (p, p);
+                pp[k] += e;
+                pm[k] -= e;
+                let (gp, _) = profile_at(&mut ws, pp, floor);
+                let (gm, _) = profile_at(&mut ws, pm, floor);
+                for i in 0..2 {
+                    let fd = (gp[i] - gm[i]) / (2.0 * e);
+                    let tol = 1e-6 * (1.0 + h[i][k].abs());
+                    assert!(
+                        (fd - h[i][k]).abs() < tol,
+                        "H[{i}][{k}] = {} vs fd {fd} at {p:?}",
+                        h[i][k]
+                    );
+                }
+            }
         }
     }
 

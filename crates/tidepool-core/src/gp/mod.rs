@@ -6,16 +6,17 @@
 //!
 //! * **Fitting.** [`Gp::fit`] uses the hyperparameters of [`GpConfig::init`]
 //!   ([`Tuning::Fixed`]) or maximises the log marginal likelihood ([`Tuning::Optimize`]):
-//!   L-BFGS with a More-Thuente line search (argmin) on the profile likelihood in
-//!   (ln ell, u), where the noise ratio is sn2 / sf2 = `noise_floor` + e^u and sf2 takes its
-//!   closed form y^T (R + r I)^-1 y / n. The optimum is the full likelihood's optimum.
-//!   The objective is -LML / n; L-BFGS stops at a gradient norm of 3e-5 (per point,
+//!   a Newton method on the profile likelihood in (ln ell, u) (the exact analytic Hessian
+//!   at the start and wherever a secant update would lose definiteness, BFGS updates of it
+//!   otherwise, an Armijo backtracking line search), where the noise ratio is sn2 / sf2 =
+//!   `noise_floor` + e^u and sf2 takes its closed form y^T (R + r I)^-1 y / n. The optimum
+//!   is the full likelihood's optimum. The objective is -LML / n; it stops at a gradient norm of 3e-5 (per point,
 //!   w.r.t. the log variables), and any stop is accepted as converged only at a gradient
 //!   norm <= 1e-4. Deterministic restarts from fixed offsets of the start (ell x3, /3,
 //!   noise ratio x10, /10, ...) check the optimum; `max_evals` applies per start.
 //! * **Noise collapse.** On noise-free data the likelihood keeps rising as sn2 -> 0. The
 //!   reparametrisation r = floor + e^u keeps sn2 / sf2 above `noise_floor` (default 1e-6:
-//!   noise sd >= 0.1% of the signal sd) smoothly, with no box for L-BFGS to hit; a fit that
+//!   noise sd >= 0.1% of the signal sd) smoothly, with no box for the optimiser to hit; a fit that
 //!   ends on the floor says so in [`FitReport::notes`]. The floor is relative, so it means
 //!   the same in metres and in degrees (scikit-learn's default bound is an absolute 1e-5).
 //! * **Fallbacks.** A line-search stop is accepted only if the gradient is small there;

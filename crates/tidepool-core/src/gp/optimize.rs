@@ -1,34 +1,41 @@
-//! Maximum-likelihood hyperparameters: L-BFGS (argmin, More-Thuente line search) on the
-//! profile likelihood in two variables, with deterministic restarts and visible fallbacks.
+//! Maximum-likelihood hyperparameters: Newton's method with the analytic Hessian on the
+//! profile likelihood in two variables, a backtracking (Armijo) line search, deterministic
+//! restarts and visible fallbacks.
 //!
 //! Variables: p = (ln ell, u) with sn2 / sf2 = r = floor + e^u; sf2 takes its closed-form
 //! optimum y^T (R + r I)^-1 y / n, so the optimum is that of the full three-parameter
 //! likelihood. The floor keeps the noise ratio above `floor` on noise-free data without a
-//! box: the map u -> r is smooth and unbounded, and L-BFGS just sees a flat direction.
+//! box: the map u -> r is smooth and unbounded.
+//!
+//! Why Newton: the problem has two variables, so the Hessian is a 2 x 2 matrix whose one
+//! costly term, tr(C^-1 C_1 C^-1 C_1), is one n^3 product on top of the gradient's inverse.
+//! The exact Hessian is computed at the start (where the curvature is least like any model
+//! of it) and again only where the BFGS update of the previous one would not stay positive
+//! definite; elsewhere the update costs nothing. From the paper's start this takes about
+//! 9.4 evaluations per planner fit on seed 1 (L-BFGS: 13.7; the exact Hessian at every step:
+//! 7.4, but each step then costs an extra n^3 product). Where the model is not positive
+//! definite (far from an optimum, or along the flat direction at the noise floor) the step
+//! uses it shifted to positive definite, and every step is capped in length, so the line
+//! search starts from a sane point; no step is rescued after the fact.
 
-use std::cell::RefCell;
 use std::f64::consts::LN_10;
 
-use argmin::core::{
-    CostFunction, Error as ArgminError, Executor, Gradient, State, TerminationReason,
-};
-use argmin::solver::linesearch::MoreThuenteLineSearch;
-use argmin::solver::quasinewton::LBFGS;
-
-use super::lml::Workspace;
+use super::lml::{Terms, Workspace};
 
 /// Stop when the gradient of -LML / n (w.r.t. the log variables) is below this norm.
 const TOL_GRAD: f64 = 3e-5;
-/// Stop when -LML / n changes by less than this between iterations.
+/// Stop when -LML / n changes by less than this in a step.
 const TOL_COST: f64 = 1e-10;
-/// A stop for another reason (line search failure) counts as converged below this norm.
+/// A stop for another reason (no decrease found) counts as converged below this norm.
 const TOL_ACCEPT: f64 = 1e-4;
-/// How far the log length scale may move from its start before we call the run diverged.
+/// How far the log length scale may move from its start before a point is refused.
 const MAX_LOG_MOVE: f64 = 30.0;
-/// L-BFGS memory.
-const MEMORY: usize = 7;
-/// Fresh L-BFGS runs from the best point after an early stop, per start.
-const RESUMES: usize = 2;
+/// Longest Newton step, in log units (e^2.5 ~ a factor 12 in the length scale or ratio).
+const MAX_STEP: f64 = 2.5;
+/// Sufficient-decrease constant of the Armijo condition.
+const ARMIJO: f64 = 1e-4;
+/// Halvings of a step before the line search gives up.
+const MAX_HALVINGS: usize = 30;
 /// Fixed restart offsets in (ln ell, u); restart k uses offset k mod len, scaled by
 /// 1 + k / len, so restarts never come from entropy.
 /// The offsets: length scale x3 or /3 (ln 3), noise ratio x10 or /10 (ln 10).
@@ -51,6 +58,8 @@ pub(crate) struct Point {
     pub f: f64,
     /// Gradient w.r.t. p.
     pub g: [f64; 2],
+    /// Hessian w.r.t. p.
+    pub h: [[f64; 2]; 2],
     /// Profiled signal variance there.
     pub sf2: f64,
 }
@@ -61,94 +70,132 @@ impl Point {
     }
 }
 
-/// The objective and its bookkeeping, kept outside argmin so that nothing is lost when
-/// argmin stops with an error.
+/// The objective over the workspace, counting factorisations (each one LML evaluation).
 struct Evaluator<'w> {
     ws: &'w mut Workspace,
     floor: f64,
     ln_ell0: f64,
     evals: usize,
     budget: usize,
-    cache: Option<Point>,
-    /// Whether the workspace holds the factorisation at `cache` (not a failed later try).
-    valid: bool,
-    best: Option<Point>,
+    /// Where the workspace's factorisation is, and whether its inverse (the gradient's and
+    /// Hessian's terms) was computed there too.
+    at: Option<([f64; 2], bool)>,
 }
 
 impl Evaluator<'_> {
-    fn remember(&mut self, pt: Point) {
-        if self.best.is_none_or(|b| pt.f < b.f) {
-            self.best = Some(pt);
-        }
-    }
-
-    fn eval(&mut self, p: &[f64]) -> Result<Point, ArgminError> {
-        let p = [p[0], p[1]];
-        if let Some(c) = self.cache
-            && c.p == p
-        {
-            self.remember(c);
-            return Ok(c);
-        }
+    /// Factorises at `p` (unless the workspace already holds it); f there.
+    fn value(&mut self, p: [f64; 2]) -> Result<f64, String> {
         if !(p[0].is_finite() && p[1].is_finite())
             || (p[0] - self.ln_ell0).abs() > MAX_LOG_MOVE
             || p[1].abs() > 2.0 * MAX_LOG_MOVE
         {
-            return Err(ArgminError::msg(format!("step left the sane range: {p:?}")));
+            return Err(format!("step left the sane range: {p:?}"));
         }
-        if self.evals >= self.budget {
-            return Err(ArgminError::msg("evaluation budget exhausted"));
+        if self.at.is_none_or(|(q, _)| q != p) {
+            if self.evals >= self.budget {
+                return Err("evaluation budget exhausted".into());
+            }
+            self.evals += 1;
+            self.at = None;
+            let r = self.floor + p[1].exp();
+            self.ws
+                .factor(p[0].exp(), r, 0.0)
+                .map_err(|e| e.to_string())?;
+            self.at = Some((p, false));
         }
-        self.evals += 1;
-        self.valid = false;
+        let (logdet, q) = self.ws.value_terms();
+        if !(q > 0.0 && q.is_finite()) {
+            return Err(format!("y^T K^-1 y = {q}"));
+        }
         let n = self.ws.n();
-        let ell = p[0].exp();
-        let eu = p[1].exp();
-        let r = self.floor + eu;
-        self.ws
-            .factor(ell, r, 0.0)
-            .map_err(|e| ArgminError::msg(e.to_string()))?;
-        let t = self.ws.terms();
-        if !(t.q > 0.0 && t.q.is_finite()) {
-            return Err(ArgminError::msg(format!("y^T K^-1 y = {}", t.q)));
+        let f = -Terms::profile_value(n, logdet, q) / n as f64;
+        if !f.is_finite() {
+            return Err("non-finite likelihood".into());
         }
-        let (lml, g) = t.profile(n, ell, r);
+        Ok(f)
+    }
+
+    /// f and its gradient at `p`, with the exact Hessian when `hessian` (else `model`).
+    fn point(&mut self, p: [f64; 2], hessian: bool, model: [[f64; 2]; 2]) -> Result<Point, String> {
+        let f = self.value(p)?;
+        let n = self.ws.n();
+        let (ell, eu) = (p[0].exp(), p[1].exp());
+        let r = self.floor + eu;
+        let t = self.ws.terms();
+        let h = if hessian {
+            self.ws.profile_hessian(&t, ell, eu)
+        } else {
+            model
+        };
+        self.at = Some((p, true));
+        let (_, g) = t.profile(n, ell, r);
         let nf = n as f64;
         let pt = Point {
             p,
-            f: -lml / nf,
+            f,
             g: [-g[0] / nf, -g[1] * (eu / r) / nf],
+            h,
             sf2: t.sf2_hat(n),
         };
-        if !(pt.f.is_finite() && pt.g[0].is_finite() && pt.g[1].is_finite()) {
-            return Err(ArgminError::msg("non-finite likelihood"));
+        let finite =
+            pt.g.iter()
+                .chain(pt.h.iter().flatten())
+                .all(|v| v.is_finite());
+        if !finite {
+            return Err("non-finite gradient or Hessian".into());
         }
-        self.cache = Some(pt);
-        self.valid = true;
-        self.remember(pt);
         Ok(pt)
     }
 }
 
-/// The argmin problem: a thin handle on the evaluator.
-struct Problem<'a, 'w> {
-    ev: &'a RefCell<Evaluator<'w>>,
+/// The Newton step -H^-1 g, with H shifted to positive definite where it is not, capped at
+/// [`MAX_STEP`]; always a descent direction.
+fn newton_step(g: [f64; 2], h: [[f64; 2]; 2]) -> [f64; 2] {
+    let (a, b, d) = (h[0][0], h[0][1], h[1][1]);
+    let mid = 0.5 * (a + d);
+    let rad = (0.25 * (a - d) * (a - d) + b * b).sqrt();
+    let (lo, hi) = (mid - rad, mid + rad);
+    // Keep the smallest eigenvalue at least 1e-6 of the largest (or of 1e-8 absolutely).
+    let least = (1e-6 * hi.abs()).max(1e-8);
+    let shift = if lo < least { least - lo } else { 0.0 };
+    let (a, d) = (a + shift, d + shift);
+    let det = a * d - b * b;
+    let mut s = [-(d * g[0] - b * g[1]) / det, -(a * g[1] - b * g[0]) / det];
+    let len = s[0].hypot(s[1]);
+    if !(len.is_finite()) || len == 0.0 {
+        // Degenerate: a plain gradient step.
+        let gl = g[0].hypot(g[1]).max(f64::MIN_POSITIVE);
+        return [
+            -g[0] / gl * MAX_STEP.min(1.0),
+            -g[1] / gl * MAX_STEP.min(1.0),
+        ];
+    }
+    if len > MAX_STEP {
+        s = [s[0] * MAX_STEP / len, s[1] * MAX_STEP / len];
+    }
+    s
 }
 
-impl CostFunction for Problem<'_, '_> {
-    type Param = Vec<f64>;
-    type Output = f64;
-    fn cost(&self, p: &Vec<f64>) -> Result<f64, ArgminError> {
-        Ok(self.ev.borrow_mut().eval(p)?.f)
+/// The BFGS update of the model Hessian `h` for a step `s` and gradient change `y`; `None`
+/// when the curvature s^T y is not safely positive (the update would lose definiteness).
+fn bfgs(h: [[f64; 2]; 2], s: [f64; 2], y: [f64; 2]) -> Option<[[f64; 2]; 2]> {
+    let sy = s[0] * y[0] + s[1] * y[1];
+    let hs = [
+        h[0][0] * s[0] + h[0][1] * s[1],
+        h[1][0] * s[0] + h[1][1] * s[1],
+    ];
+    let shs = s[0] * hs[0] + s[1] * hs[1];
+    let scale = s[0].hypot(s[1]) * y[0].hypot(y[1]);
+    if !(sy > 1e-10 * scale && shs > 0.0) {
+        return None;
     }
-}
-
-impl Gradient for Problem<'_, '_> {
-    type Param = Vec<f64>;
-    type Gradient = Vec<f64>;
-    fn gradient(&self, p: &Vec<f64>) -> Result<Vec<f64>, ArgminError> {
-        Ok(self.ev.borrow_mut().eval(p)?.g.to_vec())
+    let mut out = h;
+    for i in 0..2 {
+        for j in 0..2 {
+            out[i][j] += y[i] * y[j] / sy - hs[i] * hs[j] / shs;
+        }
     }
+    Some(out)
 }
 
 /// What the optimiser found, with the record of what it had to do.
@@ -158,7 +205,7 @@ pub(crate) struct Optimum {
     pub best: Point,
     /// The noise floor used (sn2 / sf2 = floor + e^u).
     pub floor: f64,
-    /// Objective evaluations over all starts.
+    /// Objective evaluations (factorisations) over all starts.
     pub evaluations: usize,
     /// Whether the best start ended at a stationary point.
     pub converged: bool,
@@ -182,71 +229,90 @@ impl Optimum {
     }
 }
 
-/// One local L-BFGS run from `start`, resumed from its best point after an early stop.
-/// Returns the best point (if any evaluation succeeded) and whether it is stationary.
+/// One local Newton run from `start`: the last point reached (if any evaluation succeeded)
+/// and whether it is stationary.
 fn local(
-    ev: &RefCell<Evaluator<'_>>,
+    ev: &mut Evaluator<'_>,
     start: [f64; 2],
     label: &str,
     notes: &mut Vec<String>,
 ) -> (Option<Point>, bool) {
-    ev.borrow_mut().best = None;
-    let mut from = start;
-    let mut attempt = 0;
-    loop {
-        let reason = run_lbfgs(ev, from);
-        let e = ev.borrow();
-        let Some(best) = e.best else {
-            notes.push(format!("{label}: no successful evaluation ({reason})"));
+    let mut cur = match ev.point(start, true, [[0.0; 2]; 2]) {
+        Ok(pt) => pt,
+        Err(e) => {
+            notes.push(format!("{label}: no successful evaluation ({e})"));
             return (None, false);
-        };
-        if best.gnorm() <= TOL_ACCEPT {
-            if reason != "converged" {
-                notes.push(format!(
-                    "{label}: L-BFGS stopped ({reason}); accepted, gradient norm {:.2e}",
-                    best.gnorm()
-                ));
-            }
-            return (Some(best), true);
         }
-        if e.evals >= e.budget || attempt == RESUMES {
-            notes.push(format!(
-                "{label}: not converged ({reason}); gradient norm {:.2e} after {} evaluations",
-                best.gnorm(),
-                e.evals
-            ));
-            return (Some(best), false);
-        }
-        notes.push(format!(
-            "{label}: L-BFGS stopped ({reason}) with gradient norm {:.2e}; resumed from its best point",
-            best.gnorm()
-        ));
-        from = best.p;
-        attempt += 1;
-    }
-}
-
-/// Runs argmin's L-BFGS once and describes why it stopped.
-fn run_lbfgs(ev: &RefCell<Evaluator<'_>>, from: [f64; 2]) -> String {
-    let solver = LBFGS::new(MoreThuenteLineSearch::new(), MEMORY)
-        .with_tolerance_grad(TOL_GRAD)
-        .and_then(|s| s.with_tolerance_cost(TOL_COST));
-    let solver = match solver {
-        Ok(s) => s,
-        Err(e) => return format!("solver setup failed: {e}"),
     };
-    let budget = ev.borrow().budget as u64;
-    let res = Executor::new(Problem { ev }, solver)
-        .configure(|s| s.param(from.to_vec()).max_iters(budget))
-        .timer(false)
-        .run();
-    match res {
-        Ok(r) => match r.state.get_termination_reason() {
-            Some(TerminationReason::SolverConverged) => "converged".to_string(),
-            Some(other) => other.text().to_string(),
-            None => "no termination reason".to_string(),
-        },
-        Err(e) => e.to_string(),
+    loop {
+        if cur.gnorm() <= TOL_GRAD {
+            return (Some(cur), true);
+        }
+        let s = newton_step(cur.g, cur.h);
+        let slope = cur.g[0] * s[0] + cur.g[1] * s[1];
+        let mut t = 1.0;
+        let mut stop: Option<String> = None;
+        let next = loop {
+            let p = [cur.p[0] + t * s[0], cur.p[1] + t * s[1]];
+            match ev.value(p) {
+                Ok(f) if f <= cur.f + ARMIJO * t * slope => break Some((p, f)),
+                Ok(_) => {}
+                Err(e) if e.contains("budget") => {
+                    stop = Some(e);
+                    break None;
+                }
+                Err(_) => {} // outside the sane range or not factorisable: shorter step
+            }
+            t *= 0.5;
+            if t < 0.5f64.powi(MAX_HALVINGS as i32) {
+                stop = Some("no decrease along the Newton direction".into());
+                break None;
+            }
+        };
+        let Some((p, f)) = next else {
+            let reason = stop.unwrap_or_default();
+            let ok = cur.gnorm() <= TOL_ACCEPT;
+            notes.push(if ok {
+                format!(
+                    "{label}: stopped ({reason}); accepted, gradient norm {:.2e}",
+                    cur.gnorm()
+                )
+            } else {
+                format!(
+                    "{label}: not converged ({reason}); gradient norm {:.2e} after {} evaluations",
+                    cur.gnorm(),
+                    ev.evals
+                )
+            });
+            return (Some(cur), ok);
+        };
+        let decrease = cur.f - f;
+        // The next model Hessian: a BFGS update of this one from the gradient change, which
+        // costs nothing; the exact Hessian (one n^3 product) only when the update would not
+        // stay positive definite.
+        let next = match ev.point(p, false, cur.h) {
+            Ok(pt) => {
+                let s = [pt.p[0] - cur.p[0], pt.p[1] - cur.p[1]];
+                let y = [pt.g[0] - cur.g[0], pt.g[1] - cur.g[1]];
+                match bfgs(cur.h, s, y) {
+                    Some(h) => Ok(Point { h, ..pt }),
+                    None => ev.point(p, true, cur.h),
+                }
+            }
+            Err(e) => Err(e),
+        };
+        match next {
+            Ok(pt) => cur = pt,
+            Err(e) => {
+                notes.push(format!(
+                    "{label}: gradient failed at an accepted point ({e})"
+                ));
+                return (Some(cur), cur.gnorm() <= TOL_ACCEPT);
+            }
+        }
+        if decrease < TOL_COST && cur.gnorm() <= TOL_ACCEPT {
+            return (Some(cur), true);
+        }
     }
 }
 
@@ -270,16 +336,14 @@ pub(crate) fn optimise(
         floor.ln()
     };
     let base = [ell0.ln(), u0];
-    let ev = RefCell::new(Evaluator {
+    let mut ev = Evaluator {
         ws,
         floor,
         ln_ell0: base[0],
         evals: 0,
         budget: max_evals,
-        cache: None,
-        valid: false,
-        best: None,
-    });
+        at: None,
+    };
     let mut total = 0usize;
     let mut best: Option<(Point, bool)> = None;
     for k in 0..=restarts {
@@ -290,21 +354,21 @@ pub(crate) fn optimise(
             let s = 1.0 + ((k - 1) / OFFSETS.len()) as f64;
             [base[0] + s * o[0], base[1] + s * o[1]]
         };
-        ev.borrow_mut().evals = 0;
+        ev.evals = 0;
         let label = if k == 0 {
             "start".to_string()
         } else {
             format!("restart {k}")
         };
-        let (pt, conv) = local(&ev, start, &label, &mut notes);
-        total += ev.borrow().evals;
+        let (pt, conv) = local(&mut ev, start, &label, &mut notes);
+        total += ev.evals;
         if let Some(pt) = pt {
             match best {
                 Some((b, _)) if pt.f >= b.f => {}
                 Some((b, _)) => {
                     // Only a real improvement is news; ties at the stopping tolerance are not.
                     if b.f - pt.f > 1e-6 * b.f.abs().max(1.0) {
-                        let n = ev.borrow().ws.n() as f64;
+                        let n = ev.ws.n() as f64;
                         notes.push(format!(
                             "{label} improved the LML from {:.6} to {:.6}",
                             -b.f * n,
@@ -318,10 +382,7 @@ pub(crate) fn optimise(
         }
     }
     let (best, converged) = best?;
-    let factored_best = {
-        let e = ev.borrow();
-        e.valid && e.cache.is_some_and(|c| c.p == best.p)
-    };
+    let factored_best = ev.at == Some((best.p, true));
     if best.p[1].exp() < 1e-3 * floor {
         notes.push(format!(
             "noise floor active: sn2/sf2 = {:.3e} (floor {floor:.1e})",

@@ -1,9 +1,11 @@
-//! Seeded end-to-end run against committed expected output: `reproduce --seed 1` with the
-//! planners whose paths do not depend on floating-point detail (random, lawnmower), so
-//! the per-field scores must match: V4 (a direct solve) to 1e-9 relative, the GP (an
-//! optimiser that stops at a gradient tolerance, so the last digits may move with the
-//! CPU's rounding) to 1e-5. Regenerate with `TIDEPOOL_BLESS=1 cargo test --release --test golden` and
-//! say why in the commit message.
+//! Seeded end-to-end run against a committed snapshot of the project's own earlier output
+//! (not an independent reference: the independent ones are the scikit-learn and Octave
+//! goldens in tidepool-core): `reproduce --seed 1` with the planners whose paths do not
+//! depend on floating-point detail (random, lawnmower), so the per-field scores must
+//! match: V4 (a direct solve) to 1e-9 relative, the GP (an optimiser that stops at a
+//! gradient tolerance, so the last digits move with the CPU's rounding and with the
+//! optimiser) to 1e-5. Regenerate with `TIDEPOOL_BLESS=1 cargo test --release --test
+//! snapshot` and say why in the commit message.
 
 use std::fs;
 use std::path::PathBuf;
@@ -34,17 +36,17 @@ fn reproduce_seed1(tag: &str, planners: &str) -> PathBuf {
     out
 }
 
-const GOLDEN: &str = "tests/data/reproduce_seed1_random_lawnmower_per_field.csv";
+const SNAPSHOT: &str = "tests/data/reproduce_seed1_random_lawnmower_per_field.snapshot.csv";
 
 #[test]
-fn reproduce_seed1_matches_golden_per_field_scores() {
-    let out = reproduce_seed1("golden", "random,lawnmower");
+fn reproduce_seed1_per_field_scores_equal_the_committed_snapshot() {
+    let out = reproduce_seed1("snapshot", "random,lawnmower");
     let got = fs::read_to_string(out.join("results/per_field.csv")).unwrap();
-    let golden_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(GOLDEN);
+    let snapshot_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(SNAPSHOT);
     if std::env::var_os("TIDEPOOL_BLESS").is_some() {
-        fs::write(&golden_path, &got).unwrap();
+        fs::write(&snapshot_path, &got).unwrap();
     }
-    let want = fs::read_to_string(&golden_path).expect("golden file exists");
+    let want = fs::read_to_string(&snapshot_path).expect("snapshot file exists");
     let (g, w): (Vec<&str>, Vec<&str>) = (got.lines().collect(), want.lines().collect());
     assert_eq!(g.len(), w.len(), "row count");
     assert_eq!(g[0], w[0], "header");
@@ -57,7 +59,7 @@ fn reproduce_seed1_matches_golden_per_field_scores() {
                     let tol = rel * b.abs().max(1e-12);
                     assert!(
                         (a - b).abs() <= tol,
-                        "{name}: got {a}, golden {b}\n got: {gl}\nwant: {wl}"
+                        "{name}: got {a}, snapshot {b}\n got: {gl}\nwant: {wl}"
                     );
                 }
                 _ => assert_eq!(gv, wv, "{name}"),
