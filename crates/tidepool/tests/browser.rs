@@ -3,8 +3,8 @@
 //! with real pointer events on the canvas, and the server asked over plain HTTP whether
 //! the page shows what it stored.
 //!
-//! Needs Debian's `chromium` and `chromium-driver`. Without them the tests print a line and
-//! pass, unless TIDEPOOL_REQUIRE_BROWSER is set (scripts/test sets it): then they fail.
+//! Needs Debian's `chromium` and `chromium-driver` (scripts/test installs them). Without them
+//! the tests fail, unless TIDEPOOL_SKIP_BROWSER=1 asks to skip them.
 
 use std::fs::{self, File};
 use std::io::{BufRead, BufReader, Read, Write};
@@ -29,7 +29,9 @@ const TIMEOUT: Duration = Duration::from_secs(10);
 const BUDGET: i64 = 190;
 const ADMIN_TOKEN: &str = "browser-test-admin-token";
 
-/// False (after saying so) when the browser is missing and not required; panics when required.
+/// True when Chromium and ChromeDriver are installed. Without them every browser test fails
+/// (a test that never ran must not read "ok"), unless TIDEPOOL_SKIP_BROWSER=1 says to skip
+/// them on purpose: then each says so on stderr and returns.
 fn browser_available() -> bool {
     let missing: Vec<&str> = [CHROMIUM, CHROMEDRIVER]
         .into_iter()
@@ -38,11 +40,13 @@ fn browser_available() -> bool {
     if missing.is_empty() {
         return true;
     }
+    let skip = std::env::var("TIDEPOOL_SKIP_BROWSER").is_ok_and(|v| v == "1");
     assert!(
-        std::env::var_os("TIDEPOOL_REQUIRE_BROWSER").is_none(),
-        "TIDEPOOL_REQUIRE_BROWSER is set but {missing:?} is missing (install chromium chromium-driver)"
+        skip,
+        "{missing:?} missing: install Debian's chromium and chromium-driver (./scripts/test \
+         does), or set TIDEPOOL_SKIP_BROWSER=1 to skip the browser tests on purpose"
     );
-    println!("skipping the browser test: {missing:?} not installed");
+    eprintln!("SKIPPED (TIDEPOOL_SKIP_BROWSER=1): {missing:?} not installed");
     false
 }
 

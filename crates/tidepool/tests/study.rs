@@ -59,7 +59,7 @@ fn click(addr: &str, scenario: usize, seq: usize, col: usize, row: usize) -> (u1
 }
 
 #[test]
-fn clicks_survive_sigkill_and_exported_runs_score_like_robot_runs() {
+fn clicks_survive_sigkill_and_exported_runs_score_as_the_same_samples_do() {
     let d = tmp("crash");
     let (db, scen) = (d.join("study.sqlite"), d.join("scenarios"));
     let (mut server, addr) = serve(&db, &scen);
@@ -127,43 +127,47 @@ fn clicks_survive_sigkill_and_exported_runs_score_like_robot_runs() {
     ]);
     let samples = fs::read_to_string(export.join("p01/scenario_01_samples.csv")).unwrap();
     assert_eq!(samples.lines().count(), 191, "190 samples and the header");
-    let runs = d.join("runs");
-    ok(&[
-        "simulate",
-        "--planner",
-        "random",
-        "--scenarios",
-        scen.to_str().unwrap(),
-        "--scenario",
-        "1",
-        "--out",
-        runs.to_str().unwrap(),
-    ]);
+    // The same samples as a plain sample-file folder, read as a robot's (--samples-kind).
+    let as_robot = d.join("runs").join("same_samples");
+    fs::create_dir_all(&as_robot).unwrap();
+    for k in ["01", "02"] {
+        let name = format!("scenario_{k}_samples.csv");
+        fs::copy(export.join("p01").join(&name), as_robot.join(&name)).unwrap();
+    }
     let out = ok(&[
         "evaluate",
         "--scenarios",
         scen.to_str().unwrap(),
         "--runs",
         export.to_str().unwrap(),
-        runs.to_str().unwrap(),
+        d.join("runs").to_str().unwrap(),
+        "--samples-kind",
+        "robot",
         "--no-over-time",
         "--out",
         d.join("eval").to_str().unwrap(),
     ]);
     let table = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        table.contains("human") && table.contains("random"),
-        "{table}"
-    );
+    assert!(table.contains("human"), "{table}");
     let scores = json(&fs::read_to_string(d.join("eval/scores.json")).unwrap());
-    let human: Vec<_> = scores
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|s| s["kind"] == "human")
-        .collect();
+    let rows = scores.as_array().unwrap();
+    let human: Vec<_> = rows.iter().filter(|s| s["kind"] == "human").collect();
     assert_eq!(human.len(), 2, "scenarios 1 and 2 of P01");
     assert!(human.iter().all(|s| s["who"] == "p01"));
+    // A person's run is scored exactly as the same samples are when they are a robot's:
+    // every reconstruction's RMSE and fit, bit for bit.
+    assert!(
+        rows.iter()
+            .any(|s| s["who"] == "same_samples" && s["kind"] == "robot")
+    );
+    for h in &human {
+        let twin = rows
+            .iter()
+            .find(|s| s["who"] == "same_samples" && s["scenario"] == h["scenario"])
+            .unwrap_or_else(|| panic!("no sample-file twin of {h}"));
+        assert_eq!(twin["samples"], h["samples"]);
+        assert_eq!(twin["scores"], h["scores"], "scenario {}", h["scenario"]);
+    }
 }
 
 #[test]
