@@ -110,7 +110,7 @@ impl IntoResponse for StudyError {
         let status = self.status();
         let message = if status.is_server_error() {
             // The details (SQL, paths) stay in the server log, never in the answer.
-            eprintln!("tidepool-study: internal error: {self}");
+            tracing::error!(error = %self, "internal error");
             "internal server error".to_string()
         } else {
             self.to_string()

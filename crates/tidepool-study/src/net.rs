@@ -157,7 +157,7 @@ pub async fn serve_app(
                 Ok(x) => x,
                 Err(e) => {
                     // Out of file descriptors, say: wait a moment instead of spinning.
-                    eprintln!("tidepool-study: accept failed: {e}");
+                    tracing::warn!(error = %e, "accept failed");
                     tokio::time::sleep(Duration::from_millis(50)).await;
                     continue;
                 }

@@ -60,6 +60,13 @@ pub struct RunOpts {
 
 fn main() {
     let cli = Cli::parse();
+    // The libraries log through `tracing` (the study server's internal errors, failed
+    // accepts): one line each on stderr, with time, level and target.
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_max_level(tracing::Level::INFO)
+        .with_ansi(false)
+        .init();
     let result = match cli.command {
         Command::Scenarios(a) => cmd::scenarios::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
