@@ -69,6 +69,29 @@ pub struct RunRecord {
     pub steps: Vec<StepRecord>,
 }
 
+impl RunRecord {
+    /// The path as it sampled, for drawing: the start and every waypoint, except that a last
+    /// segment cut short by the budget ends at its last revealed cell, where sampling
+    /// stopped (the planned waypoint beyond it was never sampled on the way).
+    pub fn sampled_path(&self) -> Vec<Cell> {
+        let mut path = Vec::with_capacity(self.waypoints.len() + 1);
+        path.push(self.start);
+        path.extend_from_slice(&self.waypoints);
+        if let Some(last) = self.steps.last()
+            && last.truncated
+            && self.steps.len() == self.waypoints.len()
+        {
+            path.pop();
+            if last.revealed > 0
+                && let Some(s) = self.samples.last()
+            {
+                path.push(s.cell);
+            }
+        }
+        path
+    }
+}
+
 /// A participant's survey answers: the paper's two questions and the strategies ticked.
 #[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct SurveyAnswers {
@@ -121,3 +144,42 @@ pub struct ParticipantRecord {
 
 /// The participants file of an export or an agent study.
 pub const PARTICIPANTS_FILE: &str = "participants.json";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn step(waypoint: Cell, revealed: usize, truncated: bool) -> StepRecord {
+        StepRecord {
+            waypoint,
+            revealed,
+            samples_after: 0,
+            truncated,
+            fit: None,
+            note: None,
+            seconds: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_path_cut_short_by_the_budget_is_drawn_to_its_last_sample() {
+        let c = Cell::new;
+        let sample = |cell| Sample { cell, value: 1.0 };
+        let mut run = RunRecord {
+            scenario: 1,
+            who: "x".into(),
+            kind: RunKind::Robot,
+            seed: 0,
+            start: c(0, 20),
+            waypoints: vec![c(10, 20), c(10, 0)],
+            samples: [c(0, 20), c(5, 20), c(10, 20), c(10, 19), c(10, 18)]
+                .into_iter()
+                .map(sample)
+                .collect(),
+            steps: vec![step(c(10, 20), 10, false), step(c(10, 0), 2, true)],
+        };
+        assert_eq!(run.sampled_path(), [c(0, 20), c(10, 20), c(10, 18)]);
+        run.steps[1].truncated = false;
+        assert_eq!(run.sampled_path(), [c(0, 20), c(10, 20), c(10, 0)]);
+    }
+}

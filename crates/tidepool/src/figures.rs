@@ -36,9 +36,7 @@ pub fn reproduce_figures(
             return Ok(());
         };
         let mut fig = FieldFigure::new(format!("Scenario {} ({}): {}", s.id, s.family, r.who));
-        fig.path = std::iter::once(r.start)
-            .chain(r.waypoints.iter().copied())
-            .collect();
+        fig.path = r.sampled_path();
         fig.samples = r.samples.iter().map(|x| x.cell).collect();
         field_figure(
             &s.field,

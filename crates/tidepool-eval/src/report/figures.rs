@@ -197,9 +197,7 @@ fn panel<'a>(field: &'a Field, run: &RunRecord, title: String) -> PathPanel<'a> 
     PathPanel {
         field,
         title,
-        path: std::iter::once(run.start)
-            .chain(run.waypoints.iter().copied())
-            .collect(),
+        path: run.sampled_path(),
         samples: run.samples.iter().map(|s| s.cell).collect(),
     }
 }
