@@ -66,7 +66,8 @@ impl Figure for BoxPlot<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let (plot, legend) = frame(root, &self.labels.title, SIZE.0)?;
+        let names: Vec<&str> = self.series.iter().map(|s| s.name.as_str()).collect();
+        let (plot, legend) = frame(root, &self.labels.title, SIZE.0, &names)?;
         let n = self.categories.len();
         let mut chart = ChartBuilder::on(&plot)
             .margin(12)

@@ -162,16 +162,33 @@ type Area<DB> = DrawingArea<DB, Shift>;
 type Framed<DB> =
     Result<(Area<DB>, Area<DB>), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
 
-/// The common layout of a chart `width` pixels wide: the title strip on top, the plot,
-/// the legend strip right.
+/// Average advance of a sans-serif glyph, as a fraction of the font size: enough to keep
+/// a title or legend entry from running off the picture (DejaVu Sans averages about 0.55).
+const GLYPH_EM: f64 = 0.6;
+
+/// The font size, at most `max`, at which `text` fits in `width` pixels.
+pub(crate) fn fitting_font(text: &str, width: u32, max: u32) -> u32 {
+    let chars = text.chars().count().max(1) as f64;
+    let fits = (width as f64 / (GLYPH_EM * chars)).floor() as u32;
+    fits.clamp(9, max)
+}
+
+/// The common layout of a chart `width` pixels wide: the title strip on top (its font
+/// shrunk to fit), the plot, and the legend strip right, wide enough for its longest entry.
 pub(crate) fn frame<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     title_text: &str,
     width: u32,
+    legend: &[&str],
 ) -> Framed<DB> {
     let (title, body) = root.split_vertically(TITLE_H);
-    title.titled(title_text, ("sans-serif", 22))?;
-    Ok(body.split_horizontally(width - LEGEND_W))
+    let size = fitting_font(title_text, width.saturating_sub(20), 22);
+    title.titled(title_text, ("sans-serif", size))?;
+    let longest = legend.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+    // 46 px of glyph before the text, the text at 16 px, a margin after.
+    let need = 46 + (GLYPH_EM * 16.0 * longest as f64).ceil() as u32 + 10;
+    let legend_w = need.clamp(LEGEND_W, width / 3);
+    Ok(body.split_horizontally(width - legend_w))
 }
 
 struct PointsPlot<'a> {
@@ -185,7 +202,8 @@ impl Figure for PointsPlot<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let (plot, legend) = frame(root, &self.labels.title, SIZE.0)?;
+        let names: Vec<&str> = self.methods.iter().map(|m| m.method.as_str()).collect();
+        let (plot, legend) = frame(root, &self.labels.title, SIZE.0, &names)?;
         let all = || self.methods.iter().flat_map(|m| m.points.iter());
         let last_field = all().map(|p| p.0).max().unwrap_or(1).max(1);
         let top = y_top(all().map(|p| p.1).fold(0.0, f64::max));
@@ -223,7 +241,6 @@ impl Figure for PointsPlot<'_> {
                     .map(|&(f, v)| mark((f as f64 + dx, v), shape, MARKER, color)),
             )?;
         }
-        let names: Vec<&str> = self.methods.iter().map(|m| m.method.as_str()).collect();
         draw_legend(&legend, &names, false)
     }
 }
@@ -256,7 +273,8 @@ impl Figure for SeriesPlot<'_> {
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let (plot, legend) = frame(root, &self.labels.title, SIZE.0)?;
+        let names: Vec<&str> = self.series.iter().map(|s| s.method.as_str()).collect();
+        let (plot, legend) = frame(root, &self.labels.title, SIZE.0, &names)?;
         let all = || self.series.iter().flat_map(|s| s.steps.iter());
         let last = all().map(|s| s.samples).max().unwrap_or(1).max(1);
         let top = y_top(all().map(|s| s.max).fold(0.0, f64::max));
@@ -303,7 +321,6 @@ impl Figure for SeriesPlot<'_> {
                     .map(|t| mark((t.samples as f64, t.mean), shape, MARKER, color)),
             )?;
         }
-        let names: Vec<&str> = self.series.iter().map(|s| s.method.as_str()).collect();
         draw_legend(&legend, &names, true)?;
         let note = "line: mean; band: min-max";
         legend.draw(&Text::new(

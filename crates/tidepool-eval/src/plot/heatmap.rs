@@ -261,7 +261,8 @@ impl Figure for Panels<'_> {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
         let (title, body) = root.split_vertically(TITLE_H);
-        title.titled(self.title, ("sans-serif", 20))?;
+        let size = super::charts::fitting_font(self.title, self.size().0.saturating_sub(20), 20);
+        title.titled(self.title, ("sans-serif", size))?;
         for (i, p) in self.panels.iter().enumerate() {
             let [x0, x1, y0, y1] = extent(&p.field.grid);
             let (r, c) = ((i / self.columns) as i32, (i % self.columns) as i32);
@@ -271,7 +272,8 @@ impl Figure for Panels<'_> {
                 .clone()
                 .shrink((left, top), (PANEL_W, self.panel_h + PANEL_TITLE_H));
             let (head, map) = area.split_vertically(PANEL_TITLE_H);
-            head.draw(&Text::new(p.title.clone(), (2, 3), ("sans-serif", 14)))?;
+            let size = super::charts::fitting_font(&p.title, PANEL_W - 4, 14);
+            head.draw(&Text::new(p.title.clone(), (2, 3), ("sans-serif", size)))?;
             let mut chart = ChartBuilder::on(&map).build_cartesian_2d(x0..x1, y0..y1)?;
             let fig = FieldFigure {
                 path: p.path.clone(),
