@@ -63,13 +63,39 @@ fn extent(g: &tidepool_core::Grid) -> [f64; 4] {
     [-h, x1, -h, y1]
 }
 
+/// The field as an RGB bitmap of `w` x `h` pixels over its extent (north up), each pixel
+/// the colour of the cell under the pixel's centre.
+pub(crate) fn field_bitmap(field: &Field, vmin: f64, vmax: f64, w: u32, h: u32) -> Vec<u8> {
+    let g = field.grid;
+    let colours: Vec<RGBColor> = g
+        .cells()
+        .map(|c| viridis(field.at(c), vmin, vmax))
+        .collect();
+    let mut buf = Vec::with_capacity((w * h * 3) as usize);
+    for py in 0..h {
+        // Rows from the north edge down, columns from the west edge.
+        let from_north = (py as f64 + 0.5) / h as f64 * g.rows as f64;
+        let row = g.rows - 1 - (from_north.floor() as usize).min(g.rows - 1);
+        for px in 0..w {
+            let col =
+                (((px as f64 + 0.5) / w as f64 * g.cols as f64).floor() as usize).min(g.cols - 1);
+            let RGBColor(r, gr, b) = colours[g.index(Cell::new(col, row))];
+            buf.extend_from_slice(&[r, gr, b]);
+        }
+    }
+    buf
+}
+
 /// The cells in colour, then the path (black under white), the samples and the start,
-/// with line widths and markers scaled by `scale` (1 for a full-size map).
+/// with line widths and markers scaled by `scale` (1 for a full-size map). With
+/// `raster_samples` the sample dots go into the cells' bitmap (small multiples: hundreds
+/// of dots per panel would otherwise be most of an SVG).
 fn draw_overlays<DB: DrawingBackend>(
     chart: &mut MapChart<'_, DB>,
     field: &Field,
     fig: &FieldFigure,
     scale: f64,
+    raster_samples: bool,
 ) -> DrawResult<DB> {
     let g = field.grid;
     let h = g.spacing_m / 2.0;
@@ -79,11 +105,47 @@ fn draw_overlays<DB: DrawingBackend>(
     };
     let px = |v: f64| ((v * scale).round() as i32).max(1);
     let (vmin, vmax) = (fig.vmin, fig.vmax);
-    chart.draw_series(g.cells().map(|c| {
-        let (x, y) = centre(c);
-        let color = viridis(field.at(c), vmin, vmax);
-        Rectangle::new([(x - h, y - h), (x + h, y + h)], color.filled())
-    }))?;
+    // The cells as one bitmap of the plotting area, each pixel the colour of the cell under
+    // its centre: the same picture as a rectangle per cell, one element in an SVG.
+    let (xr, yr) = chart.plotting_area().get_pixel_range();
+    let (w, hgt) = (
+        (xr.end - xr.start).max(1) as u32,
+        (yr.end - yr.start).max(1) as u32,
+    );
+    let (x0, y1) = (-h, (g.rows - 1) as f64 * g.spacing_m + h);
+    let (span_x, span_y) = (g.cols as f64 * g.spacing_m, g.rows as f64 * g.spacing_m);
+    let mut buf = field_bitmap(field, vmin, vmax, w, hgt);
+    if raster_samples {
+        // A black dot in a white ring at each sample's centre, in bitmap pixels.
+        let rad = (3.0 * scale * w as f64 / (span_x / g.spacing_m * 10.0)).max(1.5);
+        for s in &fig.samples {
+            let [x, y] = g.xy_m(*s);
+            let (cx, cy) = ((x - x0) / span_x * w as f64, (y1 - y) / span_y * hgt as f64);
+            let reach = (rad + 1.5).ceil() as i64;
+            for dy in -reach..=reach {
+                for dx in -reach..=reach {
+                    let (ix, iy) = (cx.floor() as i64 + dx, cy.floor() as i64 + dy);
+                    if ix < 0 || iy < 0 || ix >= w as i64 || iy >= hgt as i64 {
+                        continue;
+                    }
+                    let d =
+                        ((ix as f64 + 0.5 - cx).powi(2) + (iy as f64 + 0.5 - cy).powi(2)).sqrt();
+                    let rgb = if d <= rad {
+                        [0, 0, 0]
+                    } else if d <= rad + 1.0 {
+                        [255, 255, 255]
+                    } else {
+                        continue;
+                    };
+                    let at = ((iy as u32 * w + ix as u32) * 3) as usize;
+                    buf[at..at + 3].copy_from_slice(&rgb);
+                }
+            }
+        }
+    }
+    if let Some(bitmap) = BitMapElement::with_owned_buffer((x0, y1), (w, hgt), buf) {
+        chart.draw_series(std::iter::once(bitmap))?;
+    }
     // One element per segment: plotters joins thick polylines with mitres, which turn
     // into long spikes at the sharp turns people make.
     let path: Vec<(f64, f64)> = fig.path.iter().map(|&c| centre(c)).collect();
@@ -94,11 +156,13 @@ fn draw_overlays<DB: DrawingBackend>(
                 .map(|w| PathElement::new(vec![w[0], w[1]], color.stroke_width(width as u32))),
         )?;
     }
-    chart.draw_series(fig.samples.iter().map(|&c| {
-        EmptyElement::at(centre(c))
-            + Circle::new((0, 0), px(3.0), BLACK.filled())
-            + Circle::new((0, 0), px(3.0), WHITE.stroke_width(1))
-    }))?;
+    if !raster_samples {
+        chart.draw_series(fig.samples.iter().map(|&c| {
+            EmptyElement::at(centre(c))
+                + Circle::new((0, 0), px(3.0), BLACK.filled())
+                + Circle::new((0, 0), px(3.0), WHITE.stroke_width(1))
+        }))?;
+    }
     if let Some(&start) = path.first() {
         chart.draw_series(std::iter::once(
             EmptyElement::at(start)
@@ -133,7 +197,7 @@ impl FieldPlot<'_> {
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 17))
             .draw()?;
-        draw_overlays(&mut chart, self.field, self.fig, 1.0)
+        draw_overlays(&mut chart, self.field, self.fig, 1.0, false)
     }
 
     fn draw_bar<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
@@ -280,7 +344,7 @@ impl Figure for Panels<'_> {
                 samples: p.samples.clone(),
                 ..FieldFigure::new("")
             };
-            draw_overlays(&mut chart, p.field, &fig, 0.5)?;
+            draw_overlays(&mut chart, p.field, &fig, 0.5, true)?;
         }
         Ok(())
     }

@@ -100,8 +100,33 @@ fn field_figure_writes_both_formats_with_its_texts() {
             "20",
         ],
     );
-    // One square per cell plus the colour bar's steps.
-    assert!(svg.matches("<rect").count() >= 861 + 200);
+    // The map is one embedded bitmap (not a rectangle per cell); the colour bar's steps.
+    assert_eq!(svg.matches("<image").count(), 1);
+    assert!(svg.matches("<rect").count() >= 200);
+}
+
+/// Every cell's colour covers the pixels of its own square of the map, north up, at any
+/// bitmap size (including sizes that do not divide evenly).
+#[test]
+fn the_field_bitmap_puts_each_cell_in_its_own_square() {
+    let field = example_field();
+    let g = field.grid;
+    for (w, h) in [(41, 21), (410, 210), (300, 154), (97, 53)] {
+        let buf = crate::plot::heatmap::field_bitmap(&field, 0.0, 20.0, w, h);
+        assert_eq!(buf.len(), (w * h * 3) as usize);
+        for c in g.cells() {
+            // The pixel under the centre of cell c.
+            let px = ((c.col as f64 + 0.5) / g.cols as f64 * w as f64) as u32;
+            let py = ((g.rows - 1 - c.row) as f64 + 0.5) / g.rows as f64 * h as f64;
+            let at = ((py as u32 * w + px) * 3) as usize;
+            let want = crate::plot::colormap::viridis(field.at(c), 0.0, 20.0);
+            assert_eq!(
+                &buf[at..at + 3],
+                &[want.0, want.1, want.2],
+                "{c} at {w}x{h}"
+            );
+        }
+    }
 }
 
 #[test]
