@@ -3,7 +3,7 @@
 
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
-use tidepool_core::path::MissionConfig;
+use tidepool_core::path::{HUMAN_RULES, MissionConfig};
 use tidepool_core::rng::stream;
 use tidepool_core::{Field, Grid};
 
@@ -172,8 +172,8 @@ impl StudyConfig {
             order_seed: 0,
             practice: None,
             admin_token: admin_token.into(),
-            budget: 190,
-            max_waypoints: 1000,
+            budget: HUMAN_RULES.budget,
+            max_waypoints: HUMAN_RULES.max_waypoints,
             access: Access::default(),
             limits: Limits::default(),
         }

@@ -5,6 +5,16 @@ use serde::{Deserialize, Serialize};
 use super::segment;
 use crate::{Cell, Error, Field, Grid, Result, Sample};
 
+/// The mission rules of the human study (people in the browser and the agents that rehearse
+/// them): 190 revealed cells, at most 1000 waypoints (the paper's people had no limit but
+/// the budget; clicks on seen cells cost nothing, so this only bounds what one person can
+/// store), start top-left.
+pub const HUMAN_RULES: MissionConfig = MissionConfig {
+    budget: 190,
+    max_waypoints: 1000,
+    start: None,
+};
+
 /// The rules of a mission: budget of revealed cells, waypoint limit and start cell.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MissionConfig {

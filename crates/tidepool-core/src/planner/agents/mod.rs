@@ -22,17 +22,12 @@ pub use plan::{boustrophedon, sawtooth};
 use rand::Rng as _;
 
 use super::{Decision, random_cell};
-use crate::path::{MissionConfig, MissionView, segment};
+use crate::path::{MissionView, segment};
 use crate::rng::Rng;
 use crate::{Cell, Grid};
 
-/// The mission rules of the human study, which agents play under: 190 revealed cells, a
-/// cap of 1000 waypoints, start top-left (as `tidepool_study::StudyConfig::mission`).
-pub const HUMAN_RULES: MissionConfig = MissionConfig {
-    budget: 190,
-    max_waypoints: 1000,
-    start: None,
-};
+/// The mission rules of the human study, which agents play under.
+pub use crate::path::HUMAN_RULES;
 
 /// What a virtual participant says about itself: its planner name, a short form for
 /// participant codes, the survey boxes its strategy corresponds to and a one-line answer.
