@@ -97,7 +97,9 @@ impl Gp {
         xq.iter().map(|q| at.get(&key(q)).copied()).collect()
     }
 
-    /// Posterior mean and latent variance at every query point (NaN for non-finite ones).
+    /// Posterior mean and latent variance at every query point: NaN for both at a query with
+    /// a non-finite coordinate, and a variance that rounding takes below zero is 0 (a NaN one
+    /// stays NaN).
     ///
     /// A query that coincides with a training point i needs no solve: with
     /// C = R e_i, mean = y_i - r a_i and var = sf2 r (1 - r [(R + r I)^-1]_ii).
@@ -122,7 +124,11 @@ impl Gp {
             match *t {
                 Some(i) => {
                     mean[j] = self.y[i] - r * self.alpha[i];
-                    var[j] = (h.sf2 * r * (1.0 - r * self.inv_diag[i])).max(0.0);
+                    var[j] = non_negative(h.sf2 * r * (1.0 - r * self.inv_diag[i]));
+                }
+                None if !(xq[j][0].is_finite() && xq[j][1].is_finite()) => {
+                    mean[j] = f64::NAN;
+                    var[j] = f64::NAN;
                 }
                 None => rest.push(j),
             }
@@ -139,7 +145,7 @@ impl Gp {
             solve_lower_triangular_in_place(self.chol.as_ref(), cb, Par::Seq);
             for (k, &j) in block.iter().enumerate() {
                 let v: f64 = c.col_as_slice(k).iter().map(|a| a * a).sum();
-                var[j] = (prior - h.sf2 * v).max(0.0);
+                var[j] = non_negative(prior - h.sf2 * v);
             }
         }
         Prediction {
@@ -149,12 +155,16 @@ impl Gp {
         }
     }
 
-    /// Posterior mean only: skips the triangular solve that the variance needs.
+    /// Posterior mean only: skips the triangular solve that the variance needs (NaN at a
+    /// query with a non-finite coordinate, as [`Gp::predict`]).
     pub fn predict_mean(&self, xq: &[[f64; 2]]) -> Vec<f64> {
         let plan = self.plan(xq);
         let mut col = vec![0.0; self.x.len()];
         (0..xq.len())
             .map(|j| {
+                if !(xq[j][0].is_finite() && xq[j][1].is_finite()) {
+                    return f64::NAN;
+                }
                 self.cross_column(&plan, xq, j, &mut col);
                 dot(&col, &self.alpha)
             })
@@ -164,6 +174,11 @@ impl Gp {
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `v`, or 0 when rounding took it below zero; NaN stays NaN (f64::max would make it 0).
+fn non_negative(v: f64) -> f64 {
+    if v < 0.0 { 0.0 } else { v }
 }
 
 #[cfg(test)]
@@ -180,6 +195,35 @@ mod tests {
             .map(|p| 5.0 + 3.0 * (p[0] / 70.0).sin() - 2.0 * (p[1] / 50.0).cos())
             .collect();
         (x, y)
+    }
+
+    #[test]
+    fn a_query_with_a_non_finite_coordinate_predicts_nan_not_the_prior() {
+        let (x, y) = train();
+        let h = Hyper {
+            ell: 30.0,
+            sf2: 10.0,
+            sn2: 0.1,
+        };
+        let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
+        let q = [
+            [f64::INFINITY, 0.0],
+            [5.0, f64::NAN],
+            [10.0, 20.0],
+            [f64::NEG_INFINITY, 1.0],
+        ];
+        let p = gp.predict(&q);
+        let m = gp.predict_mean(&q);
+        for j in [0, 1, 3] {
+            assert!(
+                p.mean[j].is_nan() && p.var[j].is_nan() && m[j].is_nan(),
+                "query {j}"
+            );
+        }
+        assert!(p.mean[2].is_finite() && p.var[2] >= 0.0 && p.var[2] < h.sf2);
+        assert_eq!(m[2], p.mean[2]);
+        assert!(non_negative(f64::NAN).is_nan());
+        assert_eq!(non_negative(-1e-17), 0.0);
     }
 
     #[test]

@@ -79,14 +79,19 @@ impl EntropyPlanner {
 /// Per-cell entropy 0.5 ln(2 pi e var) of a Gaussian with variance `var` (floored at the
 /// smallest positive double so that a zero variance gives a finite, very low entropy).
 pub fn entropy(var: f64) -> f64 {
+    if var.is_nan() {
+        // Not a variance at all: no entropy, rather than the lowest one.
+        return f64::NAN;
+    }
     0.5 * (2.0 * std::f64::consts::PI * std::f64::consts::E * var.max(f64::MIN_POSITIVE)).ln()
 }
 
-/// Index of the largest score among the allowed cells; the first one on ties.
+/// Index of the largest score among the allowed cells; the first one on ties. A NaN score
+/// is never chosen (it compares as nothing); `None` when no allowed cell has a number.
 fn argmax_where(scores: &[f64], allowed: impl Fn(usize) -> bool) -> Option<usize> {
     let mut best: Option<usize> = None;
     for (i, &s) in scores.iter().enumerate() {
-        if allowed(i) && best.is_none_or(|b| s > scores[b]) {
+        if allowed(i) && !s.is_nan() && best.is_none_or(|b| s > scores[b]) {
             best = Some(i);
         }
     }
@@ -171,9 +176,14 @@ impl Planner for EntropyPlanner {
             Candidates::All => None,
         };
         // With every cell revealed (a budget as large as the grid) fall back to any cell.
-        let best = best
-            .or_else(|| argmax_where(&s, |i| i != here))
-            .unwrap_or(here);
+        let Some(best) = best.or_else(|| argmax_where(&s, |i| i != here)) else {
+            let mut d = Decision::plain(random_cell(view, rng));
+            d.note = Some(
+                "no candidate has a finite score (NaN predictions); random waypoint instead".into(),
+            );
+            d.fit = Some(gp.report().clone());
+            return Ok(d);
+        };
         Ok(Decision {
             waypoint: view.grid.cell(best),
             fit: Some(gp.report().clone()),
@@ -222,6 +232,19 @@ mod tests {
         // The paper's form flips and goes for the best-known cell.
         let p = scores(a(MeanScale::PaperMax), &mean, &var);
         assert_eq!(argmax_where(&p, |_| true).unwrap(), 1);
+    }
+
+    #[test]
+    fn nan_scores_are_never_chosen_and_a_nan_variance_has_no_entropy() {
+        assert!(entropy(f64::NAN).is_nan());
+        assert!(
+            entropy(0.0).is_finite(),
+            "a zero variance: the floor's entropy"
+        );
+        let nan = f64::NAN;
+        assert_eq!(argmax_where(&[nan, 1.0, 3.0], |_| true), Some(2));
+        assert_eq!(argmax_where(&[1.0, nan, 0.5], |_| true), Some(0));
+        assert_eq!(argmax_where(&[nan, nan], |_| true), None);
     }
 
     #[test]
