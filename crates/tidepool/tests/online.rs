@@ -6,10 +6,9 @@ mod common;
 use common::*;
 
 use std::fs;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -202,41 +201,6 @@ fn half_sent_requests_are_closed_within_the_timeout_while_others_are_served() {
     server.wait().unwrap();
 }
 
-/// `tidepool serve` with a TLS certificate: the address it prints and the child.
-fn serve_tls(dir: &Path, cert: &Path, key: &Path) -> (Child, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_tidepool"))
-        .args([
-            "serve",
-            "--bind",
-            "127.0.0.1:0",
-            "--admin-token",
-            "tls-test-token-123",
-        ])
-        .arg("--db")
-        .arg(dir.join("study.sqlite"))
-        .arg("--scenarios")
-        .arg(dir.join("scenarios"))
-        .arg("--tls-cert")
-        .arg(cert)
-        .arg("--tls-key")
-        .arg(key)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr = line
-        .trim()
-        .strip_prefix("listening on https://")
-        .and_then(|s| s.strip_suffix('/'))
-        .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
-    (child, addr)
-}
-
 #[test]
 fn https_with_a_certificate_sets_secure_cookies_and_hsts() {
     let d = tmp("tls");
@@ -244,7 +208,10 @@ fn https_with_a_certificate_sets_secure_cookies_and_hsts() {
     let (cert, key) = (d.join("cert.pem"), d.join("key.pem"));
     fs::write(&cert, ck.cert.pem()).unwrap();
     fs::write(&key, ck.key_pair.serialize_pem()).unwrap();
-    let (mut server, addr) = serve_tls(&d, &cert, &key);
+    let (tls_cert, tls_key) = (Path::new("--tls-cert"), Path::new("--tls-key"));
+    let extra = [tls_cert, cert.as_path(), tls_key, key.as_path()];
+    let (db, scen) = (d.join("study.sqlite"), d.join("scenarios"));
+    let (mut server, addr) = serve_with(&db, &scen, &extra, "https");
     let mut roots = rustls::RootCertStore::empty();
     roots.add(ck.cert.der().clone()).unwrap();
     #[allow(deprecated)] // ring, as the server: see tidepool_study::net

@@ -47,6 +47,11 @@ pub fn s(p: &Path) -> &str {
 
 /// Starts `tidepool serve` on a free loopback port; returns the child and `host:port`.
 pub fn serve(db: &Path, scenarios: &Path) -> (Child, String) {
+    serve_with(db, scenarios, &[], "http")
+}
+
+/// [`serve`] with `extra` arguments, for a server that prints `listening on <scheme>://`.
+pub fn serve_with(db: &Path, scenarios: &Path, extra: &[&Path], scheme: &str) -> (Child, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_tidepool"))
         .args([
             "serve",
@@ -59,6 +64,7 @@ pub fn serve(db: &Path, scenarios: &Path) -> (Child, String) {
         .arg(db)
         .arg("--scenarios")
         .arg(scenarios)
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -69,7 +75,7 @@ pub fn serve(db: &Path, scenarios: &Path) -> (Child, String) {
         .unwrap();
     let addr = line
         .trim()
-        .strip_prefix("listening on http://")
+        .strip_prefix(&format!("listening on {scheme}://"))
         .and_then(|s| s.strip_suffix('/'))
         .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
         .to_string();
