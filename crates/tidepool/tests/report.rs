@@ -421,3 +421,55 @@ fn bad_report_inputs_are_clear_errors() {
         "{err}"
     );
 }
+
+/// `report --runs <reproduce>/runs` scores on that folder's own `scenarios/` (here seed 5,
+/// not the study's seed-1 set), and refuses run folders of two different scenario sets
+/// unless told which.
+#[test]
+fn a_reproduce_folder_is_reported_on_its_own_scenarios() {
+    let d = tmp("own-scenarios");
+    for seed in ["5", "6"] {
+        let out = d.join(format!("r{seed}"));
+        ok(&[
+            "reproduce",
+            "--seed",
+            seed,
+            "--planners",
+            "random,lawnmower",
+            "--no-figures",
+            "--out",
+            s(&out),
+        ]);
+    }
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_tidepool"))
+            .args(args)
+            .current_dir(&d) // no study-scenarios/ here: it must not be needed
+            .output()
+            .unwrap()
+    };
+    let out = run(&[
+        "report",
+        "--runs",
+        "r5/runs",
+        "--resamples",
+        "200",
+        "--out",
+        "rep",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let prov = std::fs::read_to_string(d.join("rep/provenance.json")).unwrap();
+    assert!(prov.contains("r5/scenarios"), "{prov}");
+    assert!(!d.join("study-scenarios").exists());
+    let out = run(&["report", "--runs", "r5/runs", "r6/runs", "--out", "rep2"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("different scenario sets") && err.contains("--scenarios"),
+        "{err}"
+    );
+}

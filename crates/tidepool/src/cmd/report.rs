@@ -22,9 +22,11 @@ pub struct Args {
     /// A study database: its participants' runs, orders and survey answers.
     #[arg(long)]
     db: Option<PathBuf>,
-    /// The fields of the study (created with the paper set, seed 1, when absent).
-    #[arg(long, default_value = "study-scenarios")]
-    scenarios: PathBuf,
+    /// The fields of the study. When not given: the `scenarios/` folder that a `tidepool
+    /// reproduce` folder holds beside the `runs/` given to --runs, else `study-scenarios`
+    /// (created with the paper set, seed 1, when absent).
+    #[arg(long)]
+    scenarios: Option<PathBuf>,
     /// Folders (or files) of run records on the study's fields: robot runs from
     /// `tidepool reproduce`, exported human runs, `tidepool agents` runs; a folder's
     /// participants.json gives its participants' orders and surveys.
@@ -119,6 +121,46 @@ fn check_unique(runs: &[RunRecord]) -> Result<()> {
     Ok(())
 }
 
+/// The scenario folder the report scores on: `given`; else, without a database, the
+/// `scenarios/` folder beside `runs/` of the --runs folders that come from `tidepool
+/// reproduce` (all the same one: folders of different scenario sets need --scenarios);
+/// else `study-scenarios`.
+fn fields_folder(given: Option<&Path>, with_db: bool, runs: &[PathBuf]) -> Result<PathBuf> {
+    if let Some(g) = given {
+        return Ok(g.to_path_buf());
+    }
+    let default = PathBuf::from("study-scenarios");
+    if with_db {
+        return Ok(default);
+    }
+    let mut found: Vec<PathBuf> = Vec::new();
+    for r in runs {
+        let beside = r
+            .file_name()
+            .filter(|n| *n == "runs")
+            .and_then(|_| r.parent())
+            .map(|p| p.join("scenarios"))
+            .filter(|s| s.join("manifest.json").is_file());
+        if let Some(s) = beside
+            && !found.contains(&s)
+        {
+            found.push(s);
+        }
+    }
+    match found.len() {
+        0 => Ok(default),
+        1 => Ok(found.remove(0)),
+        _ => bail!(
+            "the --runs folders come from different scenario sets ({}); say which with --scenarios",
+            found
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
 pub fn run(a: Args) -> Result<()> {
     if a.db.is_none() && a.runs.is_empty() && a.many.is_none() {
         bail!("nothing to report: give --db, --runs or --many");
@@ -129,10 +171,11 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(db) = a.db.as_ref().filter(|d| !d.exists()) {
         bail!("{}: no such study database", db.display());
     }
-    let scenarios = study_scenarios(&a.scenarios)?;
+    let fields = fields_folder(a.scenarios.as_deref(), a.db.is_some(), &a.runs)?;
+    let scenarios = study_scenarios(&fields)?;
     let mut runs: Vec<RunRecord> = Vec::new();
     let mut participants: Vec<ParticipantRecord> = Vec::new();
-    let mut sources = vec![format!("fields: {}", a.scenarios.display())];
+    let mut sources = vec![format!("fields: {}", fields.display())];
     if let Some(db) = &a.db {
         let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
         let all = tidepool_study::export::gather(&store, &to_study(&scenarios))?;
