@@ -186,6 +186,16 @@ const LOGIN_PAGE: &str = "<!doctype html><html lang=\"en\"><head><meta charset=\
 <button id=\"login\" type=\"submit\">Log in</button><p id=\"login-error\" role=\"alert\"></p></form>\
 <script src=\"/assets/admin.js\"></script></body></html>";
 
+/// For an admin page: `None` when authorised, the login page when not logged in, and the
+/// error for anything else (a token in the URL).
+fn page_access(state: &AppState, uri: &Uri, headers: &HeaderMap) -> Result<Option<Response>> {
+    match authorize(state, uri, headers) {
+        Ok(()) => Ok(None),
+        Err(StudyError::Unauthorized) => Ok(Some(login_page())),
+        Err(e) => Err(e),
+    }
+}
+
 /// The login page, for an admin page asked for without a session (401, and no data).
 fn login_page() -> Response {
     no_store((StatusCode::UNAUTHORIZED, Html(LOGIN_PAGE)).into_response())
@@ -266,9 +276,8 @@ const PAGE_TAIL: &str = "<script src=\"/assets/admin.js\"></script></body></html
 
 /// `GET /admin`: participants, progress and links to replays and downloads.
 pub async fn page(State(state): State<AppState>, uri: Uri, headers: HeaderMap) -> Result<Response> {
-    if authorize(&state, &uri, &headers).is_err() {
-        no_token_in_url(&uri)?;
-        return Ok(login_page());
+    if let Some(page) = page_access(&state, &uri, &headers)? {
+        return Ok(page);
     }
     let list = blocking(&state, |s| s.store().snapshot(progress)).await?;
     let mut h = String::from(PAGE_HEAD);
@@ -327,9 +336,8 @@ pub async fn replay_page(
     headers: HeaderMap,
     path: Result<Path<(String, usize)>, PathRejection>,
 ) -> Result<Response> {
-    if authorize(&state, &uri, &headers).is_err() {
-        no_token_in_url(&uri)?;
-        return Ok(login_page());
+    if let Some(page) = page_access(&state, &uri, &headers)? {
+        return Ok(page);
     }
     let (code, scenario) = path_param(path)?;
     let (p, clicks, finishes) = blocking(&state, move |s| {

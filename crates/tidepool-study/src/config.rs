@@ -90,9 +90,7 @@ pub fn check_url(what: &str, url: &str, origin_only: bool) -> Result<String> {
         return bad("needs a host (and no user name)");
     }
     let trimmed = url.trim_end_matches('/');
-    if origin_only
-        && trimmed.len() != url.split_once("://").map_or(0, |(s, _)| s.len() + 3) + host.len()
-    {
+    if origin_only && trimmed.len() != url.len() - rest.len() + host.len() {
         return bad("must be an origin only, such as https://study.example.org (no path)");
     }
     Ok(trimmed.to_string())

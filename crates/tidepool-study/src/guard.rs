@@ -94,13 +94,20 @@ pub fn client_ip(req: &Request, behind_proxy: bool) -> IpAddr {
     }
 }
 
-/// Limits joins and admin logins per address.
-pub async fn limit_joins(State(state): State<AppState>, req: Request, next: Next) -> Response {
+/// Runs `req` if its address has allowance left in `which` (joins when true), else 429.
+async fn limited(state: &AppState, joins: bool, req: Request, next: Next) -> Response {
     let ip = client_ip(&req, state.config().access.behind_proxy);
-    match state.limits().check(&state.limits().joins, ip) {
+    let l = state.limits();
+    let which = if joins { &l.joins } else { &l.requests };
+    match l.check(which, ip) {
         Ok(()) => next.run(req).await,
         Err(e) => e.into_response(),
     }
+}
+
+/// Limits joins and admin logins per address.
+pub async fn limit_joins(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    limited(&state, true, req, next).await
 }
 
 /// Counts every admin request that carries `Authorization` against the join (and login)
@@ -110,21 +117,14 @@ pub async fn limit_bearer(State(state): State<AppState>, req: Request, next: Nex
         .headers()
         .contains_key(axum::http::header::AUTHORIZATION)
     {
-        let ip = client_ip(&req, state.config().access.behind_proxy);
-        if let Err(e) = state.limits().check(&state.limits().joins, ip) {
-            return e.into_response();
-        }
+        return limited(&state, true, req, next).await;
     }
     next.run(req).await
 }
 
 /// Limits the other participant requests per address.
 pub async fn limit_requests(State(state): State<AppState>, req: Request, next: Next) -> Response {
-    let ip = client_ip(&req, state.config().access.behind_proxy);
-    match state.limits().check(&state.limits().requests, ip) {
-        Ok(()) => next.run(req).await,
-        Err(e) => e.into_response(),
-    }
+    limited(&state, false, req, next).await
 }
 
 /// The origin the study is reached at: the configured public URL, or the request's own host

@@ -250,10 +250,7 @@ fn participant(
     code: &str,
     session: Option<&SecretHash>,
 ) -> Result<ParticipantRow> {
-    let owner = match session {
-        Some(h) => store::session_participant(conn, h, session_cutoff())?,
-        None => None,
-    };
+    let owner = session_owner(conn, session)?;
     let p = find_participant(conn, code)?;
     match (owner, p) {
         (Some(id), Some(p)) if id == p.id => Ok(p),
@@ -309,9 +306,14 @@ fn check_recruitment(r: Option<&Recruitment>) -> Result<Recruitment> {
     Ok(r.clone())
 }
 
-/// Sessions opened before this time (ms) have expired: their cookies' lifetime.
-fn session_cutoff() -> i64 {
-    store::now_ms() - auth::SESSION_MAX_AGE.as_millis() as i64
+/// The participant whose unexpired session `session` is (sessions live as long as their
+/// cookies), if any.
+fn session_owner(conn: &Connection, session: Option<&SecretHash>) -> Result<Option<i64>> {
+    let Some(h) = session else {
+        return Ok(None);
+    };
+    let cutoff = store::now_ms() - auth::SESSION_MAX_AGE.as_millis() as i64;
+    store::session_participant(conn, h, cutoff)
 }
 
 /// Opens a new session for participant `id`; its secret.
@@ -502,11 +504,7 @@ pub fn join(
             new_session: Some(secret),
         });
     };
-    let mine = match session {
-        Some(h) => store::session_participant(conn, h, session_cutoff())? == Some(p.id),
-        None => false,
-    };
-    if mine {
+    if session_owner(conn, session)? == Some(p.id) {
         return Ok(Joined {
             state: state(cfg, conn, &p)?,
             new_session: None,

@@ -15,6 +15,13 @@ use crate::{Error, Result};
 
 const LN_2PI: f64 = 1.837_877_066_409_345_3;
 
+/// The LML for y^T (R + r I)^-1 y = `q`, log |R + r I| = `logdet` and signal variance
+/// `sf2` (K = sf2 (R + r I)).
+fn lml_at(n: usize, logdet: f64, q: f64, sf2: f64) -> f64 {
+    let nf = n as f64;
+    -0.5 * q / sf2 - 0.5 * (nf * sf2.ln() + logdet) - 0.5 * nf * LN_2PI
+}
+
 /// (R + r I)^-1 in full, C_1 = B / ell^2 in full, and their product: the Hessian's matrices.
 struct HessianWork {
     inv_full: Mat<f64>,
@@ -43,7 +50,7 @@ impl Terms {
     /// The full LML at (ell, sf2, sn2 = r sf2) and its gradient w.r.t. (ln sf2, ln ell, ln sn2).
     pub fn full(&self, n: usize, ell: f64, sf2: f64, r: f64) -> (f64, [f64; 3]) {
         let nf = n as f64;
-        let lml = -0.5 * self.q / sf2 - 0.5 * (nf * sf2.ln() + self.logdet) - 0.5 * nf * LN_2PI;
+        let lml = lml_at(n, self.logdet, self.q, sf2);
         let l2 = ell * ell;
         let g_sf2 = 0.5 * ((self.q - r * self.a2) / sf2 - (nf - r * self.t0));
         let g_ell = 0.5 * (self.aba / (sf2 * l2) - self.tb / l2);
@@ -60,9 +67,7 @@ impl Terms {
     /// The LML at the profiled signal variance, from the two terms a factorisation gives
     /// (no inverse needed): what a line search asks for.
     pub fn profile_value(n: usize, logdet: f64, q: f64) -> f64 {
-        let nf = n as f64;
-        let sf2 = q / nf;
-        -0.5 * q / sf2 - 0.5 * (nf * sf2.ln() + logdet) - 0.5 * nf * LN_2PI
+        lml_at(n, logdet, q, q / n as f64)
     }
 
     pub fn profile(&self, n: usize, ell: f64, r: f64) -> (f64, [f64; 2]) {
@@ -298,9 +303,8 @@ impl Workspace {
     /// After [`factor`](Self::factor): the sums the likelihood and gradient need.
     pub fn terms(&mut self) -> Terms {
         let n = self.n();
-        let logdet: f64 = 2.0 * (0..n).map(|i| self.chol[(i, i)].ln()).sum::<f64>();
+        let (logdet, q) = self.value_terms();
         let a = self.alpha.col(0);
-        let q: f64 = (0..n).map(|i| self.y[i] * a[i]).sum();
         let a2: f64 = (0..n).map(|i| a[i] * a[i]).sum();
         let stack = MemStack::new(&mut self.buf);
         llt::inverse::inverse(self.inv.as_mut(), self.chol.as_ref(), Par::Seq, stack);
