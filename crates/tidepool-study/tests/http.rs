@@ -1374,3 +1374,60 @@ async fn prolific_ids_are_stored_and_the_end_points_to_the_completion_url() {
     )
     .await;
 }
+
+/// The admin's state-changing routes: a new resume key needs an admin session (or the
+/// token), and neither it nor logout works from another origin, even with the cookie.
+#[tokio::test]
+async fn admin_writes_need_the_admin_session_and_the_same_origin() {
+    let mut h = Harness::new(config(1));
+    let (st, _) = h
+        .call("POST", "/api/participants", Some(json!({"code": "p1"})))
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    let participant = h.new_browser();
+    let resume = "/api/admin/participants/p1/resume";
+    // Not logged in: 401, and the participant's session still works afterwards.
+    h.refused(
+        "POST",
+        resume,
+        json_body(json!({})),
+        StatusCode::UNAUTHORIZED,
+        "log in",
+    )
+    .await;
+    let (st, _) = h
+        .call("POST", "/api/admin/login", Some(json!({"token": TOKEN})))
+        .await;
+    assert_eq!(st, StatusCode::NO_CONTENT);
+    let admin = h.cookie_header();
+    for uri in [resume, "/api/admin/logout"] {
+        for origin in [Some("http://evil.test"), None] {
+            let mut b = Request::builder()
+                .method("POST")
+                .uri(uri)
+                .header("host", HOST)
+                .header("content-type", "application/json")
+                .header("cookie", &admin);
+            if let Some(o) = origin {
+                b = b.header("origin", o);
+            }
+            let (st, _) = h.send_request(uri, b.body(Body::from("{}")).unwrap()).await;
+            assert_eq!(st, StatusCode::FORBIDDEN, "{uri} from {origin:?}");
+        }
+    }
+    // Nothing happened: the participant's session is alive, the admin still logged in.
+    let admin_cookies = std::mem::replace(&mut h.cookies, participant);
+    let (st, _) = h.raw("GET", "/api/participants/p1", Body::empty()).await;
+    assert_eq!(
+        st,
+        StatusCode::OK,
+        "the cross-origin reset did not end the session"
+    );
+    h.cookies = admin_cookies;
+    let (st, _) = h.raw("GET", "/api/admin/participants", Body::empty()).await;
+    assert_eq!(
+        st,
+        StatusCode::OK,
+        "the cross-origin logout did not log out"
+    );
+}
