@@ -77,8 +77,7 @@ def main():
             # 2. scoring
             sc = peer.score_run(cells, lonlat, values, stats)
             rs = rust_scores[(planner, sid)]
-            by = {("v4_" + s["coords"]) if s["method"] == "v4" else s["method"]: s["rmse"]
-                  for s in rs["scores"]}
+            by = {s["reconstruction"]: s["rmse"] for s in rs["scores"]}
             worst["v4_deg"] = max(worst["v4_deg"], abs(sc["v4_deg"] - by["v4_deg"]))
             worst["gp"] = max(worst["gp"], abs(sc["gp"] - by["gp"]))
             for (k, e), t in zip(sc["over_time"], rs["over_time"]):

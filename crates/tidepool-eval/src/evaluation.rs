@@ -43,29 +43,70 @@ pub struct Truth<'a> {
     pub field: &'a Field,
 }
 
+/// A reconstruction runs are scored with, as tables and figures name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reconstruction {
+    /// MATLAB's V4 spline in lon/lat degrees (the paper's frame).
+    V4Deg,
+    /// The evaluation GP.
+    Gp,
+    /// V4 in metres.
+    V4M,
+}
+
+impl Reconstruction {
+    /// Every reconstruction in the order tables show them.
+    pub const ALL: [Reconstruction; 3] = [
+        Reconstruction::V4Deg,
+        Reconstruction::Gp,
+        Reconstruction::V4M,
+    ];
+
+    /// V4 in coordinate frame `coords`.
+    pub fn v4(coords: CoordFrame) -> Reconstruction {
+        match coords {
+            CoordFrame::Deg => Reconstruction::V4Deg,
+            CoordFrame::M => Reconstruction::V4M,
+        }
+    }
+
+    /// The key in file names and table cells: `v4_deg`, `gp`, `v4_m`.
+    pub fn key(self) -> &'static str {
+        match self {
+            Reconstruction::V4Deg => "v4_deg",
+            Reconstruction::Gp => "gp",
+            Reconstruction::V4M => "v4_m",
+        }
+    }
+
+    /// The name in captions and headings.
+    pub fn title(self) -> &'static str {
+        match self {
+            Reconstruction::V4Deg => "V4 (degrees, as the paper)",
+            Reconstruction::Gp => "GP",
+            Reconstruction::V4M => "V4 (metres)",
+        }
+    }
+}
+
+impl std::fmt::Display for Reconstruction {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.key())
+    }
+}
+
 /// One reconstruction's error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Score {
-    /// `v4` or `gp`.
-    pub method: String,
-    /// Coordinates the method worked in.
-    pub coords: CoordFrame,
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
     /// True RMSE, sqrt(SSE / N).
     pub rmse: f64,
     /// The paper's unit, sqrt(SSE) / N.
     pub paper_unit: f64,
     /// The GP fit, for GP.
     pub fit: Option<FitReport>,
-}
-
-impl Score {
-    /// The key used in tables: `gp`, `v4_deg`, `v4_m`.
-    pub fn key(&self) -> String {
-        match self.method.as_str() {
-            "v4" => format!("v4_{}", self.coords.name()),
-            m => m.to_string(),
-        }
-    }
 }
 
 /// GP error after the first `samples` samples, in collection order.
@@ -100,11 +141,15 @@ pub struct RunScores {
     pub over_time: Vec<TimePoint>,
 }
 
-fn score(method: &dyn Reconstructor, samples: &[Sample], truth: &Field) -> Result<Score> {
+fn score(
+    method: &dyn Reconstructor,
+    reconstruction: Reconstruction,
+    samples: &[Sample],
+    truth: &Field,
+) -> Result<Score> {
     let est = method.reconstruct(samples, &truth.grid)?;
     Ok(Score {
-        method: method.name().to_string(),
-        coords: est.coords,
+        reconstruction,
         rmse: rmse(&est.field, truth)?,
         paper_unit: paper_unit(&est.field, truth)?,
         fit: est.fit,
@@ -119,14 +164,19 @@ pub fn evaluate_samples(
 ) -> Result<(Vec<Score>, Vec<TimePoint>)> {
     let mut scores = Vec::new();
     for &coords in &cfg.v4_coords {
-        scores.push(score(&V4Method { coords }, samples, truth)?);
+        scores.push(score(
+            &V4Method { coords },
+            Reconstruction::v4(coords),
+            samples,
+            truth,
+        )?);
     }
     let n = samples.len();
     let mut over_time = Vec::new();
     if cfg.over_time {
         for k in checkpoints_for(n) {
             // The last checkpoint is the full run: its score is the final GP score.
-            let s = score(&cfg.gp, &samples[..k], truth)?;
+            let s = score(&cfg.gp, Reconstruction::Gp, &samples[..k], truth)?;
             over_time.push(TimePoint {
                 samples: k,
                 rmse: s.rmse,
@@ -137,8 +187,11 @@ pub fn evaluate_samples(
             }
         }
     }
-    if scores.iter().all(|s| s.method != "gp") {
-        scores.push(score(&cfg.gp, samples, truth)?);
+    if scores
+        .iter()
+        .all(|s| s.reconstruction != Reconstruction::Gp)
+    {
+        scores.push(score(&cfg.gp, Reconstruction::Gp, samples, truth)?);
     }
     Ok((scores, over_time))
 }
@@ -170,16 +223,32 @@ pub fn check_run_against(samples: &[Sample], truth: &Field) -> Result<()> {
     Ok(())
 }
 
+/// A run that could not be scored: which run, and the core error underneath.
+#[derive(Debug, thiserror::Error)]
+#[error("{who} ({}) on scenario {scenario}: {source}", .kind.name())]
+pub struct RunError {
+    /// Planner name or participant code.
+    pub who: String,
+    /// Robot, human or agent.
+    pub kind: RunKind,
+    /// The run's scenario number.
+    pub scenario: usize,
+    /// Why.
+    #[source]
+    pub source: Error,
+}
+
 /// Scores one run after checking it against its truth; errors name the run.
-pub fn evaluate_run(run: &RunRecord, truths: &[Truth<'_>], cfg: &EvalConfig) -> Result<RunScores> {
-    let context = |e: Error| {
-        Error::invalid(
-            "run",
-            format!(
-                "{} ({:?}) on scenario {}: {e}",
-                run.who, run.kind, run.scenario
-            ),
-        )
+pub fn evaluate_run(
+    run: &RunRecord,
+    truths: &[Truth<'_>],
+    cfg: &EvalConfig,
+) -> Result<RunScores, RunError> {
+    let context = |source: Error| RunError {
+        who: run.who.clone(),
+        kind: run.kind,
+        scenario: run.scenario,
+        source,
     };
     let truth = truths
         .iter()
@@ -205,7 +274,7 @@ pub fn evaluate_runs(
     truths: &[Truth<'_>],
     cfg: &EvalConfig,
     progress: &dyn Observer,
-) -> Result<Vec<RunScores>> {
+) -> Result<Vec<RunScores>, RunError> {
     progress.phase("evaluation", runs.len());
     runs.par_iter()
         .map(|r| {
@@ -247,13 +316,20 @@ mod tests {
         let run = run_on(&f);
         let cfg = EvalConfig::default();
         let (scores, ot) = evaluate_samples(&run.samples, &f, &cfg).unwrap();
-        let keys: Vec<String> = scores.iter().map(|s| s.key()).collect();
-        assert_eq!(keys, ["v4_deg", "v4_m", "gp"]);
+        let keys: Vec<Reconstruction> = scores.iter().map(|s| s.reconstruction).collect();
+        assert_eq!(
+            keys,
+            [
+                Reconstruction::V4Deg,
+                Reconstruction::V4M,
+                Reconstruction::Gp
+            ]
+        );
         let ks: Vec<usize> = ot.iter().map(|t| t.samples).collect();
         assert_eq!(ks, tidepool_core::metrics::OVER_TIME_CHECKPOINTS.to_vec());
         assert_eq!(ot.last().unwrap().rmse, scores[2].rmse);
         // The 40-sample point is the GP on exactly the first 40 samples.
-        let first40 = score(&cfg.gp, &run.samples[..40], &f).unwrap();
+        let first40 = score(&cfg.gp, Reconstruction::Gp, &run.samples[..40], &f).unwrap();
         assert_eq!(ot[1].rmse, first40.rmse);
         // Error falls as samples accumulate on this smooth field.
         assert!(ot.last().unwrap().rmse < ot[0].rmse);
@@ -272,7 +348,13 @@ mod tests {
             over_time: false,
             ..EvalConfig::default()
         };
-        let e = evaluate_run(&run, &truths, &cfg).unwrap_err().to_string();
+        let err = evaluate_run(&run, &truths, &cfg).unwrap_err();
+        assert!(
+            matches!(err.source, Error::Invalid { ref field, .. } if field == "samples"),
+            "the core error is kept as the source: {err:?}"
+        );
+        assert_eq!((err.who.as_str(), err.scenario), ("random", 1));
+        let e = err.to_string();
         assert!(
             e.contains("random") && e.contains("scenario 1") && e.contains("not taken"),
             "{e}"

@@ -149,8 +149,13 @@ fn a_small_study_report_matches_numbers_computed_independently() {
         "--out",
         s(&out),
     ]);
+    // One row per run and reconstruction.
     let runs = csv_rows(&out.join("tables/runs.csv"));
-    let count = |k: &str| runs.iter().filter(|r| r["kind"] == k).count();
+    let count = |k: &str| {
+        runs.iter()
+            .filter(|r| r["kind"] == k && r["reconstruction"] == "gp")
+            .count()
+    };
     assert_eq!(
         (count("human"), count("agent"), count("robot")),
         (36, 48, 24)
@@ -160,12 +165,11 @@ fn a_small_study_report_matches_numbers_computed_independently() {
     let t1 = csv_rows(&out.join("tables/table1.csv"));
     assert!(t1.iter().any(|r| r["method"] == "human"));
     for row in &t1 {
-        let col = format!("rmse_{}", row["reconstruction"]);
         let v: Vec<f64> = runs
             .iter()
-            .filter(|r| r["group"] == row["method"])
+            .filter(|r| r["group"] == row["method"] && r["reconstruction"] == row["reconstruction"])
             .filter(|r| row["family"] == "all" || r["family"] == row["family"])
-            .map(|r| f(r, &col))
+            .map(|r| f(r, "rmse"))
             .collect();
         assert_eq!(v.len(), f(row, "n") as usize, "{row:?}");
         assert!((mean(&v) - f(row, "rmse")).abs() < 1e-12, "{row:?}");
@@ -182,7 +186,8 @@ fn a_small_study_report_matches_numbers_computed_independently() {
         let people: Vec<f64> = runs
             .iter()
             .filter(|r| r["kind"] == "human" && r["scenario"] == row["field"])
-            .map(|r| f(r, "rmse_gp"))
+            .filter(|r| r["reconstruction"] == "gp")
+            .map(|r| f(r, "rmse"))
             .collect();
         assert_eq!(people.len(), 3);
         assert_eq!(row["population"], "humans");
@@ -219,18 +224,20 @@ fn a_small_study_report_matches_numbers_computed_independently() {
             .unwrap();
         let diffs: Vec<f64> = (1..=12)
             .map(|field| {
-                let on = |r: &&BTreeMap<String, String>| r["scenario"] == field.to_string();
+                let on = |r: &&BTreeMap<String, String>| {
+                    r["scenario"] == field.to_string() && r["reconstruction"] == "gp"
+                };
                 let h: Vec<f64> = runs
                     .iter()
                     .filter(|r| r["kind"] == "human")
                     .filter(on)
-                    .map(|r| f(r, "rmse_gp"))
+                    .map(|r| f(r, "rmse"))
                     .collect();
                 let b: Vec<f64> = runs
                     .iter()
                     .filter(|r| r["group"] == robot)
                     .filter(on)
-                    .map(|r| f(r, "rmse_gp"))
+                    .map(|r| f(r, "rmse"))
                     .collect();
                 mean(&h) - mean(&b)
             })

@@ -36,12 +36,12 @@ fn reproduce_seed1(tag: &str, planners: &str) -> PathBuf {
     out
 }
 
-const SNAPSHOT: &str = "tests/data/reproduce_seed1_random_lawnmower_per_field.snapshot.csv";
+const SNAPSHOT: &str = "tests/data/reproduce_seed1_random_lawnmower_runs.snapshot.csv";
 
 #[test]
-fn reproduce_seed1_per_field_scores_equal_the_committed_snapshot() {
+fn reproduce_seed1_run_scores_equal_the_committed_snapshot() {
     let out = reproduce_seed1("snapshot", "random,lawnmower");
-    let got = fs::read_to_string(out.join("results/per_field.csv")).unwrap();
+    let got = fs::read_to_string(out.join("results/runs.csv")).unwrap();
     let snapshot_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(SNAPSHOT);
     if std::env::var_os("TIDEPOOL_BLESS").is_some() {
         fs::write(&snapshot_path, &got).unwrap();

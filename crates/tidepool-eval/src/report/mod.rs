@@ -3,10 +3,8 @@
 //! plus every figure as SVG and PNG and every table as CSV and JSON.
 //!
 //! [`build`] scores the runs (never re-running a planner), computes the tables of
-//! [`analysis`], draws [`figures`] and writes `index.html`.
+//! [`crate::analysis`], draws [`crate::figures`] and writes `index.html`.
 
-pub mod analysis;
-pub mod figures;
 pub mod html;
 mod page;
 
@@ -18,11 +16,15 @@ use tidepool_core::record::{ParticipantRecord, RunRecord};
 
 use rayon::prelude::*;
 
-use crate::evaluation::{EvalConfig, RunScores, Truth, check_run_against, evaluate_run};
+use crate::analysis::{
+    self, FieldRow, LearningRow, MeanRow, PairedRow, Scored, StatsConfig, StrategyRow, Subset,
+};
+use crate::evaluation::{
+    EvalConfig, Reconstruction, RunScores, Truth, check_run_against, evaluate_run,
+};
+use crate::figures::{self, Written};
 use crate::plot::PlotError;
 use crate::progress::Observer;
-use analysis::{FieldRow, LearningRow, MeanRow, PairedRow, Scored, StatsConfig, StrategyRow};
-use figures::Written;
 use html::esc;
 
 /// Runs on the study's own fields: people, agents and robots, with the participant list.
@@ -173,38 +175,6 @@ impl Writer<'_> {
     }
 }
 
-/// Per-run scores as a flat row (the raw numbers behind every table).
-#[derive(Debug, Clone, Serialize)]
-struct RunRow {
-    who: String,
-    kind: String,
-    group: String,
-    scenario: usize,
-    family: String,
-    samples: usize,
-    rmse_v4_deg: Option<f64>,
-    rmse_gp: Option<f64>,
-    rmse_v4_m: Option<f64>,
-}
-
-fn run_rows(s: &Scored) -> Vec<RunRow> {
-    s.runs
-        .iter()
-        .zip(&s.groups)
-        .map(|(r, g)| RunRow {
-            who: r.who.clone(),
-            kind: r.kind.name().to_string(),
-            group: g.label(),
-            scenario: r.scenario,
-            family: r.family.to_string(),
-            samples: r.samples,
-            rmse_v4_deg: analysis::rmse_of(r, "v4_deg"),
-            rmse_gp: analysis::rmse_of(r, "gp"),
-            rmse_v4_m: analysis::rmse_of(r, "v4_m"),
-        })
-        .collect()
-}
-
 /// A run the report could not score, with the reason (listed on the page, not dropped
 /// silently).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -310,7 +280,7 @@ pub fn build(
     } = score(&study.truths, study.runs.clone(), cfg, progress)?;
     let s = Scored::new(scores, study.participants.clone());
     progress.phase("tables", 1);
-    let t1 = analysis::table1(&s, &cfg.stats);
+    let t1 = analysis::table1(&s, Some(&cfg.stats));
     let per_field = analysis::per_field(&s, &cfg.stats);
     let paired = analysis::paired_tests(&s, &cfg.stats);
     let points = analysis::learning_points(&s);
@@ -326,7 +296,7 @@ pub fn build(
     w.table("learning_points", &points)?;
     w.table("table2_strategies", &strategies)?;
     w.table("over_time", &ot)?;
-    w.table("runs", &run_rows(&s))?;
+    w.table("runs", &analysis::run_rows(&s))?;
 
     let fig_dir = out.to_path_buf();
     let n_fields = s.fields().len();
@@ -342,12 +312,22 @@ pub fn build(
     push(
         "fig3",
         &mut w,
-        figures::per_field_boxes(&s, "v4_deg", "V4", &fig_dir, "figures/fig3_per_field_v4")?,
+        figures::per_field_boxes(
+            &s,
+            Reconstruction::V4Deg,
+            &fig_dir,
+            "figures/fig3_per_field_v4",
+        )?,
     )?;
     push(
         "fig4",
         &mut w,
-        figures::per_field_boxes(&s, "gp", "GP", &fig_dir, "figures/fig4_per_field_gp")?,
+        figures::per_field_boxes(
+            &s,
+            Reconstruction::Gp,
+            &fig_dir,
+            "figures/fig4_per_field_gp",
+        )?,
     )?;
     push(
         "fig5",
@@ -355,7 +335,7 @@ pub fn build(
         figures::over_time_boxes(
             &s,
             &ot_boxes,
-            "GP",
+            Subset::Gp,
             &fig_dir,
             "figures/fig5_over_time_gp_fields",
         )?,
@@ -366,13 +346,19 @@ pub fn build(
         figures::over_time_boxes(
             &s,
             &ot_boxes,
-            "GMM",
+            Subset::Gmm,
             &fig_dir,
             "figures/fig6_over_time_gmm_fields",
         )?,
     )?;
     let learning_fig = if analysis::orders_vary(&s) {
-        figures::learning_figure(&s, &points, "gp", &fig_dir, "figures/learning_gp")?
+        figures::learning_figure(
+            &s,
+            &points,
+            Reconstruction::Gp,
+            &fig_dir,
+            "figures/learning_gp",
+        )?
     } else {
         None
     };
@@ -404,12 +390,12 @@ pub fn build(
         let many_scored = score(&m.truths, m.runs.clone(), cfg, progress)?;
         excluded.extend(many_scored.excluded);
         let ms = Scored::new(many_scored.scores, Vec::new());
-        many_t1 = analysis::table1(&ms, &cfg.stats);
+        many_t1 = analysis::table1(&ms, Some(&cfg.stats));
         let mot_boxes = analysis::over_time(&ms);
         let mot: Vec<_> = mot_boxes.iter().map(|(row, _)| row.clone()).collect();
         w.table("many_table1", &many_t1)?;
         w.table("many_over_time", &mot)?;
-        w.table("many_runs", &run_rows(&ms))?;
+        w.table("many_runs", &analysis::run_rows(&ms))?;
         let per_family = ms.fields().len();
         let _ = write!(
             many_html,
@@ -420,8 +406,8 @@ pub fn build(
         );
         many_html += &page::table1_html(&many_t1, "Table 1 on many scenarios");
         for (fam, stem) in [
-            ("GP", "figures/many_over_time_gp"),
-            ("GMM", "figures/many_over_time_gmm"),
+            (Subset::Gp, "figures/many_over_time_gp"),
+            (Subset::Gmm, "figures/many_over_time_gmm"),
         ] {
             let f = figures::over_time_boxes(&ms, &mot_boxes, fam, &fig_dir, stem)?;
             many_html += &w.figure(f)?;

@@ -5,17 +5,18 @@ use std::fmt::Write as _;
 
 use tidepool_core::record::RunKind;
 
-use super::analysis::{
-    self, FieldRow, LearningRow, MeanRow, PairedRow, RECONSTRUCTIONS, Scored, StrategyRow,
-    population_label,
-};
 use super::html::{self, esc, num, pval};
 use super::{Provenance, ReportConfig};
+use crate::analysis::{
+    self, FieldRow, LearningRow, MeanRow, PairedRow, Scored, StrategyRow, Subset, population_label,
+};
+use crate::evaluation::Reconstruction;
 
 /// Table 1 of `rows` as one HTML table per reconstruction.
 pub(super) fn table1_html(rows: &[MeanRow], caption: &str) -> String {
     let mut out = String::new();
-    for (key, name) in RECONSTRUCTIONS {
+    for key in Reconstruction::ALL {
+        let name = key.title();
         let mut body = Vec::new();
         let methods: Vec<&str> = {
             let mut m: Vec<&str> = Vec::new();
@@ -27,24 +28,24 @@ pub(super) fn table1_html(rows: &[MeanRow], caption: &str) -> String {
             m
         };
         for m in methods {
-            let cell = |fam: &str| {
+            let cell = |fam: Subset| {
                 rows.iter()
                     .find(|r| r.reconstruction == key && r.method == m && r.family == fam)
             };
             let mut line = vec![esc(m)];
-            for fam in analysis::SUBSETS {
+            for fam in Subset::ALL {
                 line.push(match cell(fam) {
                     Some(r) => format!(
                         "{} [{}, {}] <small>n={}</small>",
                         num(Some(r.rmse), 3),
-                        num(Some(r.ci_lo), 3),
-                        num(Some(r.ci_hi), 3),
+                        num(r.ci_lo, 3),
+                        num(r.ci_hi, 3),
                         r.n
                     ),
                     None => "\u{2013}".into(),
                 });
             }
-            let all = cell("all");
+            let all = cell(Subset::All);
             line.push(num(all.map(|r| r.paper_unit), 4));
             line.push(num(all.and_then(|r| r.paper), 3));
             body.push(line);
@@ -76,9 +77,9 @@ pub(super) fn findings(
     paired: &[PairedRow],
 ) -> String {
     let who = population_label(s.population);
-    let mean = |m: &str, fam: &str| {
+    let mean = |m: &str, fam: Subset| {
         t1.iter()
-            .find(|r| r.reconstruction == "gp" && r.method == m && r.family == fam)
+            .find(|r| r.reconstruction == Reconstruction::Gp && r.method == m && r.family == fam)
     };
     let mut items = Vec::new();
     let has_people = s.population == RunKind::Human;
@@ -88,20 +89,28 @@ pub(super) fn findings(
         analysis::best_robot(s).map(|g| g.label())
     };
     if let Some(robot) = &robot {
-        let test = paired
-            .iter()
-            .find(|r| r.reconstruction == "gp" && r.robot == *robot && r.family == "GP");
+        let test = paired.iter().find(|r| {
+            r.reconstruction == Reconstruction::Gp && r.robot == *robot && r.family == Subset::Gp
+        });
         let pct: Vec<f64> = per_field
             .iter()
-            .filter(|r| r.reconstruction == "gp" && r.robot == *robot && r.family == "GP")
+            .filter(|r| {
+                r.reconstruction == Reconstruction::Gp
+                    && r.robot == *robot
+                    && r.family == Subset::Gp
+            })
             .filter_map(|r| r.robot_percentile)
             .collect();
         let best: Vec<f64> = per_field
             .iter()
-            .filter(|r| r.reconstruction == "gp" && r.robot == *robot && r.family == "GP")
+            .filter(|r| {
+                r.reconstruction == Reconstruction::Gp
+                    && r.robot == *robot
+                    && r.family == Subset::Gp
+            })
             .filter_map(|r| r.best_rmse)
             .collect();
-        if let (Some(t), Some(r)) = (test, mean(robot, "GP")) {
+        if let (Some(t), Some(r)) = (test, mean(robot, Subset::Gp)) {
             items.push(format!(
                 "On the GP fields, robot {} has mean GP RMSE {}; the per-field means of the {who} \
                  are higher by {} on average [95% CI {}, {}] (Wilcoxon over {} fields: p = {}); \
@@ -120,14 +129,14 @@ pub(super) fn findings(
             ));
         }
     }
-    if let Some(random) = mean("random", "GMM") {
+    if let Some(random) = mean("random", Subset::Gmm) {
         let mut parts = Vec::new();
         for g in &s.order {
             let m = g.label();
             if m == "random" || (has_people && matches!(g, analysis::Group::Agent(_))) {
                 continue;
             }
-            if let Some(r) = mean(&m, "GMM") {
+            if let Some(r) = mean(&m, Subset::Gmm) {
                 parts.push(format!(
                     "{} {}",
                     esc(&m),
@@ -201,10 +210,11 @@ pub(super) fn page_body(
          whose RMSE on the field is higher than the robot's (ties count half); best: the \
          lowest RMSE among the {who}.</p>"
     );
-    for (key, name) in RECONSTRUCTIONS.iter().take(2) {
+    for key in [Reconstruction::V4Deg, Reconstruction::Gp] {
+        let name = key.title();
         let mine: Vec<&FieldRow> = per_field
             .iter()
-            .filter(|r| r.reconstruction == *key)
+            .filter(|r| r.reconstruction == key)
             .collect();
         let mut robots: Vec<&str> = Vec::new();
         for r in &mine {
@@ -220,7 +230,7 @@ pub(super) fn page_body(
                 let first = mine.iter().find(|r| r.field == *f)?;
                 let mut line = vec![
                     f.to_string(),
-                    esc(&first.family),
+                    first.family.to_string(),
                     first.n.to_string(),
                     format!(
                         "{} [{}, {}]",
@@ -281,12 +291,12 @@ pub(super) fn page_body(
     );
     let rows: Vec<Vec<String>> = paired
         .iter()
-        .filter(|r| r.reconstruction != "v4_m")
+        .filter(|r| r.reconstruction != Reconstruction::V4M)
         .map(|r| {
             vec![
-                esc(&r.reconstruction),
+                r.reconstruction.to_string(),
                 esc(&r.robot),
-                esc(&r.family),
+                r.family.to_string(),
                 r.fields.to_string(),
                 format!(
                     "{} [{}, {}]",
@@ -327,7 +337,7 @@ pub(super) fn page_body(
         .iter()
         .map(|r| {
             vec![
-                esc(&r.reconstruction),
+                r.reconstruction.to_string(),
                 esc(&r.population),
                 r.n.to_string(),
                 num(Some(r.rho), 3),

@@ -12,6 +12,7 @@ use tidepool_core::planner::{Candidates, MeanScale, PlannerOpts};
 use tidepool_core::record::{RunKind, RunRecord};
 use tidepool_core::scenario::{self, CountRange, Family, Interval, ScenarioSpec, paper_specs};
 use tidepool_core::{Field, Grid};
+use tidepool_eval::analysis::StatsConfig;
 use tidepool_eval::evaluation::{EvalConfig, Truth};
 
 use crate::output::{ensure_dir, write_json};
@@ -504,6 +505,29 @@ impl PlannerArgs {
             mean_scale,
             gp,
             candidates,
+        })
+    }
+}
+
+/// Options of the bootstrap intervals of the tables.
+#[derive(clap::Args, Debug, Clone)]
+pub struct StatsArgs {
+    /// Bootstrap resamples per interval of Table 1 and the paired tests (0: means only, no
+    /// intervals).
+    #[arg(long, default_value_t = 10_000)]
+    pub resamples: usize,
+    /// Seed of the bootstrap.
+    #[arg(long, default_value_t = 1)]
+    pub bootstrap_seed: u64,
+}
+
+impl StatsArgs {
+    /// The library's interval settings, or `None` for none.
+    pub fn config(&self) -> Option<StatsConfig> {
+        (self.resamples > 0).then(|| StatsConfig {
+            resamples: self.resamples,
+            seed: self.bootstrap_seed,
+            ..StatsConfig::default()
         })
     }
 }

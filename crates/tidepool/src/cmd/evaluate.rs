@@ -4,10 +4,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
 use tidepool_core::record::RunKind;
-use tidepool_eval::evaluation::{RunScores, Truth, evaluate_runs};
-use tidepool_eval::table::{over_time, table1, table1_text};
+use tidepool_eval::analysis::{
+    OverTimeBox, Scored, StatsConfig, over_time, run_rows, table1, table1_text,
+};
+use tidepool_eval::evaluation::{Truth, evaluate_runs};
 
-use super::common::{EvalArgs, LoadedScenario, load_runs, load_scenarios, with_threads};
+use super::common::{EvalArgs, LoadedScenario, StatsArgs, load_runs, load_scenarios, with_threads};
 use crate::output::{ensure_dir, write_csv, write_json, write_text};
 use crate::progress::Bars;
 
@@ -22,6 +24,8 @@ pub struct Args {
     runs: Vec<PathBuf>,
     #[command(flatten)]
     eval: EvalArgs,
+    #[command(flatten)]
+    stats: StatsArgs,
     /// Who made runs read from bare sample files: human, robot or agent.
     #[arg(long, default_value = "human")]
     samples_kind: String,
@@ -33,49 +37,18 @@ pub struct Args {
     out: PathBuf,
 }
 
-/// One row of the per-field table: a run's score with one reconstruction.
-#[derive(serde::Serialize)]
-pub struct PerFieldRow<'a> {
-    pub scenario: usize,
-    pub family: String,
-    pub who: &'a str,
-    pub kind: String,
-    pub reconstruction: String,
-    pub samples: usize,
-    pub rmse: f64,
-    pub paper_unit: f64,
-}
-
-/// Flattens scores into per-field rows.
-pub fn per_field_rows(scores: &[RunScores]) -> Vec<PerFieldRow<'_>> {
-    scores
-        .iter()
-        .flat_map(|s| {
-            s.scores.iter().map(move |sc| PerFieldRow {
-                scenario: s.scenario,
-                family: s.family.to_string(),
-                who: &s.who,
-                kind: s.kind.name().to_string(),
-                reconstruction: sc.key(),
-                samples: s.samples,
-                rmse: sc.rmse,
-                paper_unit: sc.paper_unit,
-            })
-        })
-        .collect()
-}
-
-/// Writes scores.json, per_field.csv, table1.{csv,json,txt} and over_time.{csv,json}.
-pub fn write_results(dir: &Path, scores: &[RunScores]) -> Result<String> {
+/// Writes scores.json, runs.csv, table1.{csv,json,txt} and over_time.{csv,json}: the
+/// analysis every command shares. Returns Table 1 as text.
+pub fn write_results(dir: &Path, s: &Scored, intervals: Option<&StatsConfig>) -> Result<String> {
     ensure_dir(dir)?;
-    write_json(&dir.join("scores.json"), scores)?;
-    write_csv(&dir.join("per_field.csv"), &per_field_rows(scores))?;
-    let t1 = table1(scores);
+    write_json(&dir.join("scores.json"), &s.runs)?;
+    write_csv(&dir.join("runs.csv"), &run_rows(s))?;
+    let t1 = table1(s, intervals);
     write_csv(&dir.join("table1.csv"), &t1)?;
     write_json(&dir.join("table1.json"), &t1)?;
     let text = table1_text(&t1);
     write_text(&dir.join("table1.txt"), &text)?;
-    let ot = over_time(scores);
+    let ot: Vec<OverTimeBox> = over_time(s).into_iter().map(|(b, _)| b).collect();
     write_csv(&dir.join("over_time.csv"), &ot)?;
     write_json(&dir.join("over_time.json"), &ot)?;
     Ok(text)
@@ -95,12 +68,10 @@ pub fn run(a: Args) -> Result<()> {
     let bars = Bars::new();
     let scores = with_threads(a.threads, || evaluate_runs(&runs, &truths, &cfg, &bars))??;
     bars.finish();
-    let text = write_results(&a.out, &scores)?;
+    let n = scores.len();
+    let scored = Scored::new(scores, Vec::new());
+    let text = write_results(&a.out, &scored, a.stats.config().as_ref())?;
     print!("{text}");
-    eprintln!(
-        "scored {} runs; results in {}",
-        scores.len(),
-        a.out.display()
-    );
+    eprintln!("scored {n} runs; results in {}", a.out.display());
     Ok(())
 }

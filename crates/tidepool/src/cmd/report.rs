@@ -8,11 +8,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use tidepool_core::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord};
 use tidepool_eval::evaluation::Truth;
-use tidepool_eval::report::analysis::StatsConfig;
 use tidepool_eval::report::{ManySet, Provenance, ReportConfig, StudySet, build};
 use tidepool_study::Store;
 
-use super::common::{EvalArgs, LoadedScenario, VERSION, load_runs, load_scenarios, with_threads};
+use super::common::{
+    EvalArgs, LoadedScenario, StatsArgs, VERSION, load_runs, load_scenarios, with_threads,
+};
 use super::serve::{study_scenarios, to_study};
 use crate::progress::Bars;
 
@@ -37,12 +38,8 @@ pub struct Args {
     many: Option<PathBuf>,
     #[command(flatten)]
     eval: EvalArgs,
-    /// Bootstrap resamples per interval.
-    #[arg(long, default_value_t = 10_000)]
-    resamples: usize,
-    /// Seed of the bootstrap.
-    #[arg(long, default_value_t = 1)]
-    bootstrap_seed: u64,
+    #[command(flatten)]
+    stats: StatsArgs,
     /// Worker threads.
     #[arg(long)]
     threads: Option<usize>,
@@ -165,9 +162,9 @@ pub fn run(a: Args) -> Result<()> {
     if a.db.is_none() && a.runs.is_empty() && a.many.is_none() {
         bail!("nothing to report: give --db, --runs or --many");
     }
-    if a.resamples == 0 {
-        bail!("--resamples must be at least 1");
-    }
+    let Some(stats) = a.stats.config() else {
+        bail!("--resamples must be at least 1: the report shows intervals");
+    };
     if let Some(db) = a.db.as_ref().filter(|d| !d.exists()) {
         bail!("{}: no such study database", db.display());
     }
@@ -243,11 +240,7 @@ pub fn run(a: Args) -> Result<()> {
     seeds.dedup();
     let cfg = ReportConfig {
         eval: a.eval.config()?,
-        stats: StatsConfig {
-            resamples: a.resamples,
-            seed: a.bootstrap_seed,
-            ..StatsConfig::default()
-        },
+        stats,
     };
     let prov = Provenance {
         tool: format!("tidepool {VERSION}"),

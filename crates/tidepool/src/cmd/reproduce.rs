@@ -6,18 +6,18 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 use serde_json::json;
 use tidepool_core::record::RunRecord;
+use tidepool_eval::analysis::{Scored, SeedRow, per_seed, per_seed_text};
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::{EvalConfig, RunScores, Truth, evaluate_runs};
+use tidepool_eval::figures::run_set_figures;
 use tidepool_eval::progress::Observer;
-use tidepool_eval::table::{SeedRow, per_seed, per_seed_text};
 
 use super::common::{
-    EvalArgs, LoadedScenario, MixtureOpts, PAPER_PER_FAMILY, PlannerArgs, VERSION,
+    EvalArgs, LoadedScenario, MixtureOpts, PAPER_PER_FAMILY, PlannerArgs, StatsArgs, VERSION,
     generate_scenario_set, with_threads, write_run, write_scenarios,
 };
 use super::evaluate::write_results;
 use crate::RunOpts;
-use crate::figures;
 use crate::output::{write_csv, write_json, write_text};
 use crate::progress::Bars;
 
@@ -37,6 +37,8 @@ pub struct Args {
     planner_args: PlannerArgs,
     #[command(flatten)]
     eval: EvalArgs,
+    #[command(flatten)]
+    stats: StatsArgs,
     /// Skip the SVG/PNG figures (numbers only).
     #[arg(long)]
     no_figures: bool,
@@ -141,20 +143,18 @@ pub fn run(a: Args) -> Result<()> {
         .iter()
         .flat_map(|s| s.scores.iter().cloned())
         .collect();
-    let text = write_results(&out.join("results"), &all_scores)?;
-    let seed_rows: Vec<SeedRow> = per_seed(&all_scores);
+    let scored = Scored::new(all_scores, Vec::new());
+    let text = write_results(&out.join("results"), &scored, a.stats.config().as_ref())?;
+    let seed_rows: Vec<SeedRow> = per_seed(&scored);
     let seed_text = per_seed_text(&seed_rows);
     if a.repeats > 1 {
         write_csv(&out.join("results/per_seed.csv"), &seed_rows)?;
         write_text(&out.join("results/per_seed.txt"), &seed_text)?;
     }
     if !a.no_figures && a.repeats == 1 {
-        figures::reproduce_figures(
-            &out.join("figures"),
-            &first.scenarios,
-            &first.runs,
-            &first.scores,
-        )?;
+        let truths: Vec<_> = first.scenarios.iter().map(LoadedScenario::truth).collect();
+        let first_scored = Scored::new(first.scores.clone(), Vec::new());
+        run_set_figures(&first_scored, &first.runs, &truths, &out, "figures")?;
     }
     let t_write = t.elapsed().as_secs_f64();
     let steps = || studies.iter().flat_map(|s| &s.runs).flat_map(|r| &r.steps);
@@ -167,7 +167,7 @@ pub fn run(a: Args) -> Result<()> {
         &json!({
             "tool": "tidepool", "version": VERSION, "command": std::env::args().collect::<Vec<_>>(),
             "seeds": seeds, "scenario_specs": a.mixture.specs_per_family(a.scenarios)?, "scenarios_per_family": a.scenarios, "planners": cfg.planners, "planner": cfg.planner,
-            "mission": cfg.mission, "evaluation": eval,
+            "mission": cfg.mission, "evaluation": eval, "intervals": a.stats.config(),
             "seconds": {"per_seed_scenarios_missions_evaluation": seconds,
                         "compute_total": compute, "writing": t_write},
             "planner_gp_fits": fits, "planner_lml_evaluations": evals,

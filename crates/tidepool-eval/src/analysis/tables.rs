@@ -1,45 +1,49 @@
 //! Table 1 with intervals, the per-field table and the paired tests.
 
+use std::fmt::Write as _;
+
 use serde::{Deserialize, Serialize};
 
 use super::{
-    RECONSTRUCTIONS, SUBSETS, Scored, StatsConfig, family_name, in_family, paper_unit_of,
-    population_label, rmse_of,
+    Scored, StatsConfig, Subset, paper_unit_of, paper_value, population_label, reconstructions,
+    rmse_of,
 };
+use crate::evaluation::Reconstruction;
 use crate::stats::{bootstrap_mean_ci, box_stats, mean, percentile_among, wilcoxon_signed_rank};
-use crate::table::paper_value;
 
-/// One row of Table 1: a group's mean error over runs, with a bootstrap interval.
+/// One row of Table 1: a group's mean error over runs, with a bootstrap interval if asked.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MeanRow {
-    /// `v4_deg`, `gp` or `v4_m`.
-    pub reconstruction: String,
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
     /// Group label.
     pub method: String,
     /// `all`, `GP` or `GMM`.
-    pub family: String,
+    pub family: Subset,
     /// Runs averaged.
     pub n: usize,
     /// Mean true RMSE.
     pub rmse: f64,
-    /// Lower end of its bootstrap interval.
-    pub ci_lo: f64,
+    /// Lower end of its bootstrap interval (none when intervals were not asked for).
+    pub ci_lo: Option<f64>,
     /// Upper end.
-    pub ci_hi: f64,
+    pub ci_hi: Option<f64>,
     /// Mean in the paper's unit, sqrt(SSE)/N.
     pub paper_unit: f64,
     /// The paper's own value in its unit (family `all`), when it has one.
     pub paper: Option<f64>,
 }
 
-/// Table 1 for every reconstruction, group and subset, with intervals over runs.
-pub fn table1(s: &Scored, cfg: &StatsConfig) -> Vec<MeanRow> {
+/// Table 1 for every reconstruction, group and subset, with bootstrap intervals over runs
+/// when `intervals` is given.
+pub fn table1(s: &Scored, intervals: Option<&StatsConfig>) -> Vec<MeanRow> {
     let mut rows = Vec::new();
-    for (key, _) in RECONSTRUCTIONS {
+    for key in reconstructions(s) {
         for g in &s.order {
-            for subset in SUBSETS {
-                let pick: Vec<usize> = (0..s.runs.len())
-                    .filter(|&i| &s.groups[i] == g && in_family(s.runs[i].family, subset))
+            for subset in Subset::ALL {
+                let pick: Vec<usize> = s
+                    .runs_of(g)
+                    .filter(|&i| subset.contains(s.runs[i].family))
                     .collect();
                 let v: Vec<f64> = pick
                     .iter()
@@ -52,25 +56,83 @@ pub fn table1(s: &Scored, cfg: &StatsConfig) -> Vec<MeanRow> {
                 let (Some(m), Some(pm)) = (mean(&v), mean(&pu)) else {
                     continue;
                 };
-                let seed = cfg.seed ^ hash(&[key, &g.label(), subset]);
-                let ci = bootstrap_mean_ci(&v, cfg.resamples, cfg.level, seed);
+                let ci = intervals.map(|cfg| {
+                    let seed = cfg.seed ^ hash(&[key.key(), &g.label(), subset.name()]);
+                    bootstrap_mean_ci(&v, cfg.resamples, cfg.level, seed)
+                        .map_or((m, m), |c| (c.lo, c.hi))
+                });
                 rows.push(MeanRow {
-                    reconstruction: key.to_string(),
+                    reconstruction: key,
                     method: g.label(),
-                    family: subset.to_string(),
+                    family: subset,
                     n: v.len(),
                     rmse: m,
-                    ci_lo: ci.as_ref().map_or(m, |c| c.lo),
-                    ci_hi: ci.as_ref().map_or(m, |c| c.hi),
+                    ci_lo: ci.map(|c| c.0),
+                    ci_hi: ci.map(|c| c.1),
                     paper_unit: pm,
-                    paper: (subset == "all")
-                        .then(|| paper_value(key, &g.label()))
+                    paper: (subset == Subset::All)
+                        .then(|| paper_value(key, g))
                         .flatten(),
                 });
             }
         }
     }
     rows
+}
+
+/// Table 1 as aligned text: per family the true RMSE (with its interval when computed) and
+/// the paper's unit with the run count, and the paper's value beside.
+pub fn table1_text(rows: &[MeanRow]) -> String {
+    let mut keys: Vec<(Reconstruction, &str)> = Vec::new();
+    for r in rows {
+        if !keys.contains(&(r.reconstruction, r.method.as_str())) {
+            keys.push((r.reconstruction, &r.method));
+        }
+    }
+    let with_ci = rows.iter().any(|r| r.ci_lo.is_some());
+    let width = if with_ci { 38 } else { 24 };
+    let cell = |rec: Reconstruction, m: &str, fam: Subset| {
+        rows.iter()
+            .find(|r| r.reconstruction == rec && r.method == m && r.family == fam)
+            .map(|r| match (r.ci_lo, r.ci_hi) {
+                (Some(lo), Some(hi)) => format!(
+                    "{:.3} [{lo:.3},{hi:.3}] ({:.4}) n={}",
+                    r.rmse, r.paper_unit, r.n
+                ),
+                _ => format!("{:.3} ({:.4}) n={}", r.rmse, r.paper_unit, r.n),
+            })
+            .unwrap_or_else(|| "-".into())
+    };
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Table 1: mean RMSE over runs [true RMSE{} (paper's unit sqrt(SSE)/N) runs]",
+        if with_ci { " [95% bootstrap CI]" } else { "" }
+    );
+    let _ = writeln!(
+        out,
+        "{:<8} {:<16} {:<width$} {:<width$} {:<width$} {:>6}",
+        "model", "method", "all fields", "GP fields", "GMM fields", "paper"
+    );
+    for (rec, m) in &keys {
+        let paper = rows
+            .iter()
+            .find(|r| r.reconstruction == *rec && r.method == *m && r.family == Subset::All)
+            .and_then(|r| r.paper)
+            .map(|v| format!("{v:.3}"))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            out,
+            "{:<8} {:<16} {:<width$} {:<width$} {:<width$} {:>6}",
+            rec.key(),
+            m,
+            cell(*rec, m, Subset::All),
+            cell(*rec, m, Subset::Gp),
+            cell(*rec, m, Subset::Gmm),
+            paper
+        );
+    }
+    out
 }
 
 /// A stable 64-bit mix of strings, so each interval has its own repeatable stream.
@@ -88,12 +150,12 @@ fn hash(parts: &[&str]) -> u64 {
 /// One field under one reconstruction: the participants' spread and every robot's place.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FieldRow {
-    /// Reconstruction key.
-    pub reconstruction: String,
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
     /// Field id.
     pub field: usize,
     /// `GP` or `GMM`.
-    pub family: String,
+    pub family: Subset,
     /// `humans` or `agents (scripted)`.
     pub population: String,
     /// Participant runs on the field.
@@ -126,7 +188,7 @@ pub struct FieldRow {
 pub fn per_field(s: &Scored, cfg: &StatsConfig) -> Vec<FieldRow> {
     let mut rows = Vec::new();
     let pop = population_label(s.population).to_string();
-    for (key, _) in RECONSTRUCTIONS {
+    for key in reconstructions(s) {
         for (field, family) in s.fields() {
             let people: Vec<(f64, &str)> = s
                 .population_runs()
@@ -136,20 +198,21 @@ pub fn per_field(s: &Scored, cfg: &StatsConfig) -> Vec<FieldRow> {
             let values: Vec<f64> = people.iter().map(|p| p.0).collect();
             let bx = box_stats(&values);
             let best = people.iter().min_by(|a, b| a.0.total_cmp(&b.0));
-            let seed = cfg.seed ^ hash(&["field", key, &field.to_string()]);
+            let seed = cfg.seed ^ hash(&["field", key.key(), &field.to_string()]);
             let ci = bootstrap_mean_ci(&values, cfg.resamples, cfg.level, seed);
             for g in s.robots() {
-                let mine: Vec<f64> = (0..s.runs.len())
-                    .filter(|&i| &s.groups[i] == g && s.runs[i].scenario == field)
+                let mine: Vec<f64> = s
+                    .runs_of(g)
+                    .filter(|&i| s.runs[i].scenario == field)
                     .filter_map(|i| rmse_of(&s.runs[i], key))
                     .collect();
                 let Some(robot_rmse) = mean(&mine) else {
                     continue;
                 };
                 rows.push(FieldRow {
-                    reconstruction: key.to_string(),
+                    reconstruction: key,
                     field,
-                    family: family_name(family),
+                    family: Subset::of(family),
                     population: pop.clone(),
                     n: values.len(),
                     mean: mean(&values),
@@ -173,12 +236,12 @@ pub fn per_field(s: &Scored, cfg: &StatsConfig) -> Vec<FieldRow> {
 /// A paired test of the participants' per-field mean against one robot, over fields.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PairedRow {
-    /// Reconstruction key.
-    pub reconstruction: String,
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
     /// Robot planner.
     pub robot: String,
     /// `all`, `GP` or `GMM`.
-    pub family: String,
+    pub family: Subset,
     /// `humans` or `agents (scripted)`.
     pub population: String,
     /// Fields paired (with participant runs and a robot run).
@@ -209,13 +272,13 @@ pub struct PairedRow {
 pub fn paired_tests(s: &Scored, cfg: &StatsConfig) -> Vec<PairedRow> {
     let mut rows = Vec::new();
     let pop = population_label(s.population).to_string();
-    for (key, _) in RECONSTRUCTIONS {
+    for key in reconstructions(s) {
         for g in s.robots() {
-            for subset in SUBSETS {
+            for subset in Subset::ALL {
                 let mut xs = Vec::new();
                 let mut ys = Vec::new();
                 for (field, family) in s.fields() {
-                    if !in_family(family, subset) {
+                    if !subset.contains(family) {
                         continue;
                     }
                     let on = |i: &usize| s.runs[*i].scenario == field;
@@ -224,8 +287,9 @@ pub fn paired_tests(s: &Scored, cfg: &StatsConfig) -> Vec<PairedRow> {
                         .filter(on)
                         .filter_map(|i| rmse_of(&s.runs[i], key))
                         .collect();
-                    let robot: Vec<f64> = (0..s.runs.len())
-                        .filter(|i| &s.groups[*i] == g && on(i))
+                    let robot: Vec<f64> = s
+                        .runs_of(g)
+                        .filter(on)
                         .filter_map(|i| rmse_of(&s.runs[i], key))
                         .collect();
                     if let (Some(p), Some(r)) = (mean(&people), mean(&robot)) {
@@ -238,12 +302,12 @@ pub fn paired_tests(s: &Scored, cfg: &StatsConfig) -> Vec<PairedRow> {
                 }
                 let d: Vec<f64> = xs.iter().zip(&ys).map(|(x, y)| x - y).collect();
                 let md = mean(&d).unwrap_or(f64::NAN);
-                let seed = cfg.seed ^ hash(&["paired", key, &g.label(), subset]);
+                let seed = cfg.seed ^ hash(&["paired", key.key(), &g.label(), subset.name()]);
                 let ci = bootstrap_mean_ci(&d, cfg.resamples, cfg.level, seed);
                 let mut row = PairedRow {
-                    reconstruction: key.to_string(),
+                    reconstruction: key,
                     robot: g.label(),
-                    family: subset.to_string(),
+                    family: subset,
                     population: pop.clone(),
                     fields: xs.len(),
                     mean_difference: md,

@@ -1,18 +1,21 @@
-//! The report's figures, each written as SVG and PNG: Figs. 3-6 of the paper as boxplots,
-//! the learning effect, and the paths (best participant next to the best robot, and every
-//! participant on every field).
+//! The figures of every command, from the one analysis, each written as SVG and PNG:
+//! Figs. 3-6 of the paper as boxplots, the learning effect, the paths (best participant next
+//! to the best robot, every participant on every field, each run on its field).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use tidepool_core::Field;
+use rayon::prelude::*;
 use tidepool_core::record::RunRecord;
+use tidepool_core::{Cell, Field};
 
-use super::analysis::{Group, LearningPoint, OverTimeBox, Scored, population_label, rmse_of};
-use crate::evaluation::Truth;
+use crate::analysis::{
+    Group, LearningPoint, OverTimeBox, Scored, Subset, population_label, rmse_of,
+};
+use crate::evaluation::{Reconstruction, Truth};
 use crate::plot::{
-    BoxSeries, ChartLabels, Entry, FieldPoints, PathPanel, PlotError, grouped_boxplot, path_panels,
-    points_by_field,
+    BoxSeries, ChartLabels, Entry, FieldFigure, FieldPoints, PathPanel, PlotError, field_figure,
+    grouped_boxplot, path_panels, points_by_field,
 };
 use crate::stats::{BoxStats, box_stats};
 
@@ -30,19 +33,20 @@ const RMSE_LABEL: &str = "RMSE (true, ug/L)";
 /// Figs. 3 and 4: per field, the participants' RMSE as boxes and each robot as a point.
 pub fn per_field_boxes(
     s: &Scored,
-    key: &str,
-    name: &str,
+    key: Reconstruction,
     out: &Path,
     stem: &str,
 ) -> Result<Option<Written>, PlotError> {
+    let name = key.title();
     let fields = s.fields();
     let categories: Vec<String> = fields.iter().map(|(f, _)| f.to_string()).collect();
     let mut series = Vec::new();
     for g in &s.order {
         let mut entries = Vec::new();
         for (c, (field, _)) in fields.iter().enumerate() {
-            let v: Vec<f64> = (0..s.runs.len())
-                .filter(|&i| &s.groups[i] == g && s.runs[i].scenario == *field)
+            let v: Vec<f64> = s
+                .runs_of(g)
+                .filter(|&i| s.runs[i].scenario == *field)
                 .filter_map(|i| rmse_of(&s.runs[i], key))
                 .collect();
             let entry = match g {
@@ -65,18 +69,29 @@ pub fn per_field_boxes(
         return Ok(None);
     }
     let who = population_label(s.population);
+    let (title, caption) = if s.population_runs().next().is_some() {
+        (
+            format!("RMSE per field, {name} reconstruction: {who} (boxes), robots (points)"),
+            format!(
+                "Per field, RMSE of the {who} with {name} reconstruction (box: quartiles and \
+                 median, whiskers 1.5 IQR) and each robot planner's RMSE (marker)."
+            ),
+        )
+    } else {
+        (
+            format!("RMSE per field, {name} reconstruction: robots"),
+            format!("Per field, each robot planner's RMSE with {name} reconstruction."),
+        )
+    };
     let labels = ChartLabels {
-        title: format!("RMSE per field, {name} reconstruction: {who} (boxes), robots (points)"),
+        title,
         x_label: "field".into(),
         y_label: RMSE_LABEL.into(),
     };
     grouped_boxplot(&categories, &series, &labels, &out.join(stem))?;
     Ok(Some(Written {
         stem: PathBuf::from(stem),
-        caption: format!(
-            "Per field, RMSE of the {who} with {name} reconstruction (box: quartiles and median, \
-             whiskers 1.5 IQR) and each robot planner's RMSE (marker)."
-        ),
+        caption,
     }))
 }
 
@@ -93,7 +108,7 @@ fn legend(g: &Group) -> String {
 pub fn over_time_boxes(
     s: &Scored,
     boxes: &[(OverTimeBox, BoxStats)],
-    family: &str,
+    family: Subset,
     out: &Path,
     stem: &str,
 ) -> Result<Option<Written>, PlotError> {
@@ -144,7 +159,7 @@ pub fn over_time_boxes(
 pub fn learning_figure(
     s: &Scored,
     points: &[LearningPoint],
-    key: &str,
+    key: Reconstruction,
     out: &Path,
     stem: &str,
 ) -> Result<Option<Written>, PlotError> {
@@ -222,7 +237,8 @@ pub fn best_paths(
                 .zip(&s.runs)
                 .find(|(r, sc)| r.scenario == field && r.who == who && sc.kind == kind)
         };
-        let score = |sc: &crate::evaluation::RunScores| rmse_of(sc, "gp").unwrap_or(f64::NAN);
+        let score =
+            |sc: &crate::evaluation::RunScores| rmse_of(sc, Reconstruction::Gp).unwrap_or(f64::NAN);
         let (Some((h, hs)), Some((r, rs))) = (
             find(best, s.population),
             find(&robot.label(), tidepool_core::record::RunKind::Robot),
@@ -276,7 +292,7 @@ pub fn all_paths(
         .zip(&s.runs)
         .filter(|(r, sc)| r.scenario == field && sc.kind == s.population)
         .map(|(r, sc)| {
-            let e = rmse_of(sc, "gp").unwrap_or(f64::NAN);
+            let e = rmse_of(sc, Reconstruction::Gp).unwrap_or(f64::NAN);
             panel(f, r, format!("{}: GP RMSE {e:.2}", r.who))
         })
         .collect();
@@ -294,4 +310,69 @@ pub fn all_paths(
         stem: PathBuf::from(stem),
         caption: format!("Field {field}: the path and samples of each of the {who}."),
     }))
+}
+
+/// A picture of one field, with a path (start first) when given.
+pub fn field_picture(
+    field: &Field,
+    title: String,
+    path: &[Cell],
+    out: &Path,
+    stem: &str,
+) -> Result<Written, PlotError> {
+    let mut fig = FieldFigure::new(title.clone());
+    fig.path = path.to_vec();
+    field_figure(field, &fig, &out.join(stem))?;
+    Ok(Written {
+        stem: PathBuf::from(stem),
+        caption: title,
+    })
+}
+
+/// Each run's path and samples on its own field, one figure per run
+/// (`<dir>/field_NN_<who>`), drawn in parallel.
+pub fn run_maps(
+    runs: &[RunRecord],
+    truths: &[Truth<'_>],
+    out: &Path,
+    dir: &str,
+) -> Result<Vec<Written>, PlotError> {
+    runs.par_iter()
+        .filter_map(|r| Some((r, truths.iter().find(|t| t.id == r.scenario)?)))
+        .map(|(r, t)| {
+            let stem = format!("{dir}/field_{:02}_{}", r.scenario, r.who);
+            let mut fig =
+                FieldFigure::new(format!("Scenario {} ({}): {}", r.scenario, t.family, r.who));
+            fig.path = r.sampled_path();
+            fig.samples = r.samples.iter().map(|x| x.cell).collect();
+            field_figure(t.field, &fig, &out.join(&stem))?;
+            Ok(Written {
+                stem: PathBuf::from(stem),
+                caption: fig.title,
+            })
+        })
+        .collect()
+}
+
+/// The figures of a set of runs without a study page (`reproduce`, `evaluate`): each run on
+/// its field, Figs. 3 and 4 for every reconstruction scored, and Figs. 5 and 6 when the
+/// over-time series was computed; files under `out/<dir>/`.
+pub fn run_set_figures(
+    s: &Scored,
+    runs: &[RunRecord],
+    truths: &[Truth<'_>],
+    out: &Path,
+    dir: &str,
+) -> Result<Vec<Written>, PlotError> {
+    let mut written = run_maps(runs, truths, out, dir)?;
+    for key in crate::analysis::reconstructions(s) {
+        let stem = format!("{dir}/per_field_{}", key.key());
+        written.extend(per_field_boxes(s, key, out, &stem)?);
+    }
+    let boxes = crate::analysis::over_time(s);
+    for family in [Subset::Gp, Subset::Gmm] {
+        let stem = format!("{dir}/over_time_{}_fields", family.name().to_lowercase());
+        written.extend(over_time_boxes(s, &boxes, family, out, &stem)?);
+    }
+    Ok(written)
 }

@@ -2,13 +2,12 @@
 
 use super::*;
 use crate::evaluation::Score;
-use tidepool_core::CoordFrame;
+use Reconstruction::{Gp, V4Deg};
 use tidepool_core::record::SurveyAnswers;
 
 fn run(who: &str, kind: RunKind, scenario: usize, gp: f64) -> RunScores {
-    let score = |method: &str, coords, rmse: f64| Score {
-        method: method.into(),
-        coords,
+    let score = |reconstruction, rmse: f64| Score {
+        reconstruction,
         rmse,
         paper_unit: rmse / 861f64.sqrt(),
         fit: None,
@@ -25,10 +24,7 @@ fn run(who: &str, kind: RunKind, scenario: usize, gp: f64) -> RunScores {
         kind,
         samples: 190,
         // V4 twice the GP, so both reconstructions are checked apart.
-        scores: vec![
-            score("v4", CoordFrame::Deg, 2.0 * gp),
-            score("gp", CoordFrame::M, gp),
-        ],
+        scores: vec![score(V4Deg, 2.0 * gp), score(Gp, gp)],
         over_time: Vec::new(),
     }
 }
@@ -85,25 +81,38 @@ fn cfg() -> StatsConfig {
 #[test]
 fn table1_means_by_hand() {
     let s = study();
-    let rows = table1(&s, &cfg());
-    let get = |rec: &str, m: &str, fam: &str| {
+    let rows = table1(&s, Some(&cfg()));
+    let get = |rec: Reconstruction, m: &str, fam: Subset| {
         rows.iter()
             .find(|r| r.reconstruction == rec && r.method == m && r.family == fam)
             .unwrap()
             .clone()
     };
-    let h = get("gp", "human", "all");
+    let h = get(Gp, "human", Subset::All);
     assert_eq!((h.n, h.rmse), (12, 45.0 / 12.0));
-    assert!(h.ci_lo < h.rmse && h.rmse < h.ci_hi, "{h:?}");
+    let (lo, hi) = (h.ci_lo.unwrap(), h.ci_hi.unwrap());
+    assert!(lo < h.rmse && h.rmse < hi, "{h:?}");
     assert_eq!(h.paper, Some(0.048));
-    assert_eq!(get("gp", "human", "GP").rmse, 3.0);
-    assert_eq!(get("gp", "human", "GMM").rmse, 4.5);
-    assert_eq!(get("v4_deg", "human", "all").rmse, 7.5);
-    assert_eq!(get("gp", "entropy", "all").rmse, 8.5 / 4.0);
+    assert_eq!(get(Gp, "human", Subset::Gp).rmse, 3.0);
+    assert_eq!(get(Gp, "human", Subset::Gmm).rmse, 4.5);
+    assert_eq!(get(V4Deg, "human", Subset::All).rmse, 7.5);
+    assert_eq!(get(Gp, "entropy", Subset::All).rmse, 8.5 / 4.0);
     assert!((h.paper_unit - 3.75 / 861f64.sqrt()).abs() < 1e-12);
-    assert!(get("gp", "human", "GP").paper.is_none());
+    assert!(get(Gp, "human", Subset::Gp).paper.is_none());
     // The same seed gives the same intervals.
-    assert_eq!(table1(&s, &cfg()), rows);
+    assert_eq!(table1(&s, Some(&cfg())), rows);
+    // Without intervals: the same means, no interval.
+    let plain = table1(&s, None);
+    assert_eq!(plain.len(), rows.len());
+    for (p, r) in plain.iter().zip(&rows) {
+        assert_eq!((p.rmse, p.n, p.ci_lo, p.ci_hi), (r.rmse, r.n, None, None));
+    }
+    let text = table1_text(&plain);
+    assert!(
+        text.contains("GMM fields") && text.contains("0.048"),
+        "{text}"
+    );
+    assert!(table1_text(&rows).contains("95% bootstrap CI"));
 }
 
 #[test]
@@ -112,7 +121,7 @@ fn per_field_quartiles_percentiles_and_best_by_hand() {
     let rows = per_field(&s, &cfg());
     let f4 = rows
         .iter()
-        .find(|r| r.reconstruction == "gp" && r.field == 4)
+        .find(|r| r.reconstruction == Gp && r.field == 4)
         .unwrap();
     assert_eq!(
         (f4.n, f4.q1, f4.median, f4.q3),
@@ -129,7 +138,7 @@ fn per_field_quartiles_percentiles_and_best_by_hand() {
     assert!((f4.robot_percentile.unwrap() - 200.0 / 3.0).abs() < 1e-9);
     let f3 = rows
         .iter()
-        .find(|r| r.reconstruction == "gp" && r.field == 3)
+        .find(|r| r.reconstruction == Gp && r.field == 3)
         .unwrap();
     assert_eq!(f3.robot_percentile, Some(100.0));
     assert_eq!(f3.population, "humans");
@@ -143,7 +152,7 @@ fn paired_test_by_hand() {
     let rows = paired_tests(&s, &cfg());
     let all = rows
         .iter()
-        .find(|r| r.reconstruction == "gp" && r.family == "all")
+        .find(|r| r.reconstruction == Gp && r.family == Subset::All)
         .unwrap();
     assert_eq!((all.fields, all.n), (4, 4));
     assert_eq!((all.w_plus, all.w_minus, all.statistic), (10.0, 0.0, 0.0));
@@ -151,7 +160,7 @@ fn paired_test_by_hand() {
     assert_eq!(all.mean_difference, 1.625);
     let gp = rows
         .iter()
-        .find(|r| r.reconstruction == "gp" && r.family == "GP")
+        .find(|r| r.reconstruction == Gp && r.family == Subset::Gp)
         .unwrap();
     assert_eq!((gp.fields, gp.w_plus), (2, 3.0));
     assert!((gp.p_value - 0.5).abs() < 1e-12);
@@ -163,16 +172,16 @@ fn learning_points_survey_counts_and_best_by_hand() {
     let pts = learning_points(&s);
     let p = pts
         .iter()
-        .find(|p| p.reconstruction == "gp" && p.who == "h2" && p.field == 4)
+        .find(|p| p.reconstruction == Gp && p.who == "h2" && p.field == 4)
         .unwrap();
     // h2 met field 4 first; its RMSE 5 equals the field's mean of 1, 5, 9.
     assert_eq!((p.position, p.relative), (1, 1.0));
     let p = pts
         .iter()
-        .find(|p| p.reconstruction == "gp" && p.who == "h3" && p.field == 3)
+        .find(|p| p.reconstruction == Gp && p.who == "h3" && p.field == 3)
         .unwrap();
     assert_eq!((p.position, p.relative), (4, 1.5));
-    assert_eq!(pts.iter().filter(|p| p.reconstruction == "gp").count(), 12);
+    assert_eq!(pts.iter().filter(|p| p.reconstruction == Gp).count(), 12);
     let rows = learning(&s, &pts);
     assert_eq!(rows[0].n, 12);
     assert!(rows[0].rho.is_finite() && (0.0..=1.0).contains(&rows[0].p_value));
@@ -215,4 +224,58 @@ fn agents_stand_in_for_people_only_when_there_are_none() {
     let s = Scored::new(runs, vec![a]);
     assert_eq!(s.population, RunKind::Human);
     assert_eq!(per_field(&s, &cfg())[0].n, 1);
+}
+
+#[test]
+fn over_time_boxes_and_per_seed_means_by_hand() {
+    use crate::evaluation::TimePoint;
+    let mut runs = Vec::new();
+    // Seed 1: random 3 and 5 on GP field 1, entropy 2; seed 2: random 4, entropy 6.
+    for (seed, who, gp) in [
+        (1, "random", 3.0),
+        (1, "random", 5.0),
+        (1, "entropy", 2.0),
+        (2, "random", 4.0),
+        (2, "entropy", 6.0),
+    ] {
+        let mut r = run(who, RunKind::Robot, 1, gp);
+        r.seed = seed;
+        r.over_time = vec![TimePoint {
+            samples: 20,
+            rmse: 2.0 * gp,
+            paper_unit: 0.0,
+        }];
+        runs.push(r);
+    }
+    let s = Scored::new(runs, Vec::new());
+    // Robots in the paper's order: entropy before random.
+    assert_eq!(s.order[0].label(), "entropy");
+    let boxes = over_time(&s);
+    let random = boxes
+        .iter()
+        .find(|(b, _)| b.method == "random")
+        .map(|(b, _)| b)
+        .unwrap();
+    assert_eq!(
+        (random.family, random.samples, random.n),
+        (Subset::Gp, 20, 3)
+    );
+    assert_eq!((random.min, random.mean, random.max), (6.0, 8.0, 10.0));
+    let seeds = per_seed(&s);
+    let get = |seed, m: &str| {
+        seeds
+            .iter()
+            .find(|r| r.seed == seed && r.method == m && r.reconstruction == Gp)
+            .map(|r| (r.n, r.rmse))
+            .unwrap()
+    };
+    assert_eq!(get(1, "random"), (2, 4.0));
+    assert_eq!(get(2, "entropy"), (1, 6.0));
+    let text = per_seed_text(&seeds);
+    // Entropy is below random in seed 1 (2 < 4) but not in seed 2 (6 > 4).
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("gp") && l.contains("entropy") && l.contains("1/2 seeds")),
+        "{text}"
+    );
 }

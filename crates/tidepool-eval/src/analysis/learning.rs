@@ -4,14 +4,15 @@ use std::collections::{BTreeMap, HashMap};
 
 use serde::{Deserialize, Serialize};
 
-use super::{RECONSTRUCTIONS, Scored, population_label, rmse_of};
+use super::{Scored, population_label, reconstructions, rmse_of};
+use crate::evaluation::Reconstruction;
 use crate::stats::{mean, spearman};
 
 /// Error against the position in the participant's order, under one reconstruction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LearningRow {
-    /// Reconstruction key.
-    pub reconstruction: String,
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
     /// `humans` or `agents (scripted)`.
     pub population: String,
     /// Runs with a known position.
@@ -27,8 +28,8 @@ pub struct LearningRow {
 /// One participant run's position in their order and its relative error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LearningPoint {
-    /// Reconstruction key.
-    pub reconstruction: String,
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
     /// Participant code.
     pub who: String,
     /// Field id.
@@ -49,7 +50,7 @@ pub fn learning_points(s: &Scored) -> Vec<LearningPoint> {
         .map(|p| (p.code.as_str(), p.order.as_slice()))
         .collect();
     let mut out = Vec::new();
-    for (key, _) in RECONSTRUCTIONS {
+    for key in reconstructions(s) {
         let mut by_field: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
         for i in s.population_runs() {
             if let Some(v) = rmse_of(&s.runs[i], key) {
@@ -68,7 +69,7 @@ pub fn learning_points(s: &Scored) -> Vec<LearningPoint> {
                 continue;
             };
             out.push(LearningPoint {
-                reconstruction: key.to_string(),
+                reconstruction: key,
                 who: r.who.clone(),
                 field: r.scenario,
                 position: pos + 1,
@@ -96,17 +97,17 @@ pub fn orders_vary(s: &Scored) -> bool {
 
 /// Spearman's rho of position against relative error, per reconstruction.
 pub fn learning(s: &Scored, points: &[LearningPoint]) -> Vec<LearningRow> {
-    RECONSTRUCTIONS
-        .iter()
-        .map(|(key, _)| {
+    reconstructions(s)
+        .into_iter()
+        .map(|key| {
             let p: Vec<&LearningPoint> = points
                 .iter()
-                .filter(|p| p.reconstruction == *key && p.relative.is_finite())
+                .filter(|p| p.reconstruction == key && p.relative.is_finite())
                 .collect();
             let x: Vec<f64> = p.iter().map(|p| p.position as f64).collect();
             let y: Vec<f64> = p.iter().map(|p| p.relative).collect();
             let mut row = LearningRow {
-                reconstruction: key.to_string(),
+                reconstruction: key,
                 population: population_label(s.population).to_string(),
                 n: p.len(),
                 rho: f64::NAN,

@@ -5,7 +5,8 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use tidepool_core::record::RunKind;
 
-use super::{Group, Scored, family_name, rmse_of};
+use super::{Group, Scored, Subset, rmse_of};
+use crate::evaluation::Reconstruction;
 use crate::stats::{BoxStats, box_stats, mean};
 
 /// Table 2: how many participants ticked each strategy.
@@ -53,7 +54,7 @@ pub fn strategies(s: &Scored) -> Vec<StrategyRow> {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OverTimeBox {
     /// `GP` or `GMM`.
-    pub family: String,
+    pub family: Subset,
     /// Group label.
     pub method: String,
     /// Samples used.
@@ -62,6 +63,10 @@ pub struct OverTimeBox {
     pub n: usize,
     /// Mean.
     pub mean: f64,
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
     /// Median.
     pub median: f64,
     /// First quartile.
@@ -78,11 +83,11 @@ pub struct OverTimeBox {
 
 /// The over-time boxes per family, group and checkpoint, with the full box statistics.
 pub fn over_time(s: &Scored) -> Vec<(OverTimeBox, BoxStats)> {
-    let mut acc: BTreeMap<(String, usize, usize), Vec<f64>> = BTreeMap::new();
+    let mut acc: BTreeMap<(Subset, usize, usize), Vec<f64>> = BTreeMap::new();
     for (i, r) in s.runs.iter().enumerate() {
         let g = s.style(&s.groups[i]);
         for tp in &r.over_time {
-            acc.entry((family_name(r.family), g, tp.samples))
+            acc.entry((Subset::of(r.family), g, tp.samples))
                 .or_default()
                 .push(tp.rmse);
         }
@@ -97,6 +102,8 @@ pub fn over_time(s: &Scored) -> Vec<(OverTimeBox, BoxStats)> {
                     samples,
                     n: b.n,
                     mean: b.mean,
+                    min: b.min,
+                    max: b.max,
                     median: b.median,
                     q1: b.q1,
                     q3: b.q3,
@@ -115,7 +122,7 @@ pub fn over_time(s: &Scored) -> Vec<(OverTimeBox, BoxStats)> {
 pub fn best_participant(s: &Scored) -> Option<String> {
     let mut acc: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
     for i in s.population_runs() {
-        if let Some(v) = rmse_of(&s.runs[i], "gp") {
+        if let Some(v) = rmse_of(&s.runs[i], Reconstruction::Gp) {
             acc.entry(s.runs[i].who.as_str()).or_default().push(v);
         }
     }
@@ -132,7 +139,7 @@ pub fn best_robot(s: &Scored) -> Option<Group> {
         .filter_map(|g| {
             let v: Vec<f64> = (0..s.runs.len())
                 .filter(|&i| &s.groups[i] == g)
-                .filter_map(|i| rmse_of(&s.runs[i], "gp"))
+                .filter_map(|i| rmse_of(&s.runs[i], Reconstruction::Gp))
                 .collect();
             Some((g.clone(), mean(&v)?))
         })

@@ -1,0 +1,320 @@
+//! The one analysis of scored runs, shared by `reproduce`, `evaluate` and `report`: runs
+//! grouped by who made them ([`Group`]), Table 1 (bootstrap intervals optional), per-field
+//! spreads with each robot's percentile among the participants, paired tests, the learning
+//! effect, the survey's strategies, the over-time boxes and per-seed means. Every row states
+//! its n and serialises flat, for CSV and JSON alike.
+
+use std::collections::{BTreeMap, HashMap};
+
+use serde::{Deserialize, Serialize};
+use tidepool_core::record::{ParticipantRecord, RunKind};
+use tidepool_core::scenario::Family;
+
+use crate::evaluation::{Reconstruction, RunScores};
+
+/// How intervals are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StatsConfig {
+    /// Bootstrap resamples per interval.
+    pub resamples: usize,
+    /// Interval level (0.95).
+    pub level: f64,
+    /// Seed of the bootstrap streams.
+    pub seed: u64,
+}
+
+impl Default for StatsConfig {
+    fn default() -> Self {
+        StatsConfig {
+            resamples: 10_000,
+            level: 0.95,
+            seed: 1,
+        }
+    }
+}
+
+/// The paper's Table 1 in its own unit, sqrt(SSE)/N: (reconstruction, group label, value).
+pub const PAPER_TABLE1: [(Reconstruction, &str, f64); 8] = [
+    (Reconstruction::Gp, "human", 0.048),
+    (Reconstruction::Gp, "entropy", 0.029),
+    (Reconstruction::Gp, "entropy_mean", 0.037),
+    (Reconstruction::Gp, "random", 0.056),
+    (Reconstruction::V4Deg, "human", 0.064),
+    (Reconstruction::V4Deg, "entropy", 0.042),
+    (Reconstruction::V4Deg, "entropy_mean", 0.048),
+    (Reconstruction::V4Deg, "random", 0.083),
+];
+
+/// The paper's Table 1 value for a reconstruction and group, if it has one.
+pub fn paper_value(reconstruction: Reconstruction, group: &Group) -> Option<f64> {
+    let label = group.label();
+    PAPER_TABLE1
+        .iter()
+        .find(|(r, m, _)| *r == reconstruction && *m == label)
+        .map(|t| t.2)
+}
+
+/// The fields a table row averages over: all of them, or one family.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Subset {
+    /// Every field.
+    #[serde(rename = "all")]
+    All,
+    /// The GP-draw fields.
+    #[serde(rename = "GP")]
+    Gp,
+    /// The Gaussian-mixture fields.
+    #[serde(rename = "GMM")]
+    Gmm,
+}
+
+impl Subset {
+    /// All fields, then each family: the columns of every table.
+    pub const ALL: [Subset; 3] = [Subset::All, Subset::Gp, Subset::Gmm];
+
+    /// The subset of one family's fields.
+    pub fn of(family: Family) -> Subset {
+        match family {
+            Family::Gp => Subset::Gp,
+            Family::Mixture => Subset::Gmm,
+        }
+    }
+
+    /// Whether a field of `family` belongs to the subset.
+    pub fn contains(self, family: Family) -> bool {
+        self == Subset::All || self == Subset::of(family)
+    }
+
+    /// The name in tables: `all`, `GP`, `GMM`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Subset::All => "all",
+            Subset::Gp => "GP",
+            Subset::Gmm => "GMM",
+        }
+    }
+}
+
+impl std::fmt::Display for Subset {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The paper's robots in its table order; other planners follow by name.
+const PLANNER_ORDER: [&str; 4] = ["entropy", "entropy_mean", "random", "lawnmower"];
+
+/// Who made a run, as the report groups them.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Group {
+    /// People (all participants pooled).
+    Human,
+    /// Scripted agents following one strategy (never counted as people).
+    Agent(String),
+    /// A robot planner.
+    Robot(String),
+}
+
+impl Group {
+    /// The label in tables: `human`, `agent:<strategy>` (without the `agent_` prefix of the
+    /// planner name), or the planner name.
+    pub fn label(&self) -> String {
+        match self {
+            Group::Human => "human".into(),
+            Group::Agent(s) => format!("agent:{}", s.strip_prefix("agent_").unwrap_or(s)),
+            Group::Robot(p) => p.clone(),
+        }
+    }
+
+    /// People first, then agents by strategy, then robots in the paper's table order.
+    fn rank(&self) -> (usize, usize, String) {
+        match self {
+            Group::Human => (0, 0, String::new()),
+            Group::Agent(s) => (1, 0, s.clone()),
+            Group::Robot(p) => (
+                2,
+                PLANNER_ORDER
+                    .iter()
+                    .position(|o| o == p)
+                    .unwrap_or(PLANNER_ORDER.len()),
+                p.clone(),
+            ),
+        }
+    }
+}
+
+/// The participants' group label for per-field comparisons: `human`, or `agents` when the
+/// study has no people yet (a rehearsal), so that agents are never shown as humans.
+pub fn population_label(kind: RunKind) -> &'static str {
+    match kind {
+        RunKind::Agent => "agents (scripted)",
+        _ => "humans",
+    }
+}
+
+/// Scored runs with their groups, and the participants.
+#[derive(Debug, Clone)]
+pub struct Scored {
+    /// Every run's scores.
+    pub runs: Vec<RunScores>,
+    /// Each run's group, by index.
+    pub groups: Vec<Group>,
+    /// Groups in table order.
+    pub order: Vec<Group>,
+    /// The participants (people and agents).
+    pub participants: Vec<ParticipantRecord>,
+    /// `Human` when the study has people, else `Agent` (agents stand in for them).
+    pub population: RunKind,
+}
+
+impl Scored {
+    /// Groups `runs`: agents by the strategy in their participant record (by their code
+    /// when they have none).
+    pub fn new(runs: Vec<RunScores>, participants: Vec<ParticipantRecord>) -> Scored {
+        let strategy: HashMap<&str, &str> = participants
+            .iter()
+            .filter_map(|p| p.strategy.as_deref().map(|s| (p.code.as_str(), s)))
+            .collect();
+        let groups: Vec<Group> = runs
+            .iter()
+            .map(|r| match r.kind {
+                RunKind::Human => Group::Human,
+                RunKind::Agent => Group::Agent(
+                    strategy
+                        .get(r.who.as_str())
+                        .map_or_else(|| r.who.clone(), |s| s.to_string()),
+                ),
+                RunKind::Robot => Group::Robot(r.who.clone()),
+            })
+            .collect();
+        let mut order: Vec<Group> = groups.clone();
+        order.sort_by_key(Group::rank);
+        order.dedup();
+        let population = if runs.iter().any(|r| r.kind == RunKind::Human) {
+            RunKind::Human
+        } else {
+            RunKind::Agent
+        };
+        Scored {
+            runs,
+            groups,
+            order,
+            participants,
+            population,
+        }
+    }
+
+    /// Style index of a group: its place in the table order (same colour in every figure).
+    pub fn style(&self, g: &Group) -> usize {
+        self.order.iter().position(|o| o == g).unwrap_or(0)
+    }
+
+    /// Indices of the participant runs (humans, or agents when there are no humans).
+    pub fn population_runs(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.runs.len()).filter(|&i| self.runs[i].kind == self.population)
+    }
+
+    /// The robots' groups, in table order.
+    pub fn robots(&self) -> Vec<&Group> {
+        self.order
+            .iter()
+            .filter(|g| matches!(g, Group::Robot(_)))
+            .collect()
+    }
+
+    /// Indices of the runs of group `g`.
+    pub fn runs_of<'a>(&'a self, g: &'a Group) -> impl Iterator<Item = usize> + 'a {
+        (0..self.runs.len()).filter(move |&i| &self.groups[i] == g)
+    }
+
+    /// Field ids with runs, ascending, with their families.
+    pub fn fields(&self) -> Vec<(usize, Family)> {
+        let mut f: BTreeMap<usize, Family> = BTreeMap::new();
+        for r in &self.runs {
+            f.insert(r.scenario, r.family);
+        }
+        f.into_iter().collect()
+    }
+}
+
+/// The true RMSE of run `r` under reconstruction `rec`, if scored.
+pub fn rmse_of(r: &RunScores, rec: Reconstruction) -> Option<f64> {
+    r.scores
+        .iter()
+        .find(|s| s.reconstruction == rec)
+        .map(|s| s.rmse)
+}
+
+pub(super) fn paper_unit_of(r: &RunScores, rec: Reconstruction) -> Option<f64> {
+    r.scores
+        .iter()
+        .find(|s| s.reconstruction == rec)
+        .map(|s| s.paper_unit)
+}
+
+/// The reconstructions any run was scored with, in table order.
+pub fn reconstructions(s: &Scored) -> Vec<Reconstruction> {
+    Reconstruction::ALL
+        .into_iter()
+        .filter(|rec| s.runs.iter().any(|r| rmse_of(r, *rec).is_some()))
+        .collect()
+}
+
+/// One run under one reconstruction: the raw numbers behind every table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRow {
+    /// Field id.
+    pub scenario: usize,
+    /// `GP` or `GMM`.
+    pub family: Subset,
+    /// Planner name or participant code.
+    pub who: String,
+    /// `robot`, `human` or `agent`.
+    pub kind: RunKind,
+    /// The group the run is averaged in.
+    pub group: String,
+    /// The run's seed.
+    pub seed: u64,
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
+    /// Samples collected.
+    pub samples: usize,
+    /// True RMSE.
+    pub rmse: f64,
+    /// The paper's unit, sqrt(SSE)/N.
+    pub paper_unit: f64,
+}
+
+/// Every run's score under every reconstruction, in run order.
+pub fn run_rows(s: &Scored) -> Vec<RunRow> {
+    s.runs
+        .iter()
+        .zip(&s.groups)
+        .flat_map(|(r, g)| {
+            r.scores.iter().map(move |sc| RunRow {
+                scenario: r.scenario,
+                family: Subset::of(r.family),
+                who: r.who.clone(),
+                kind: r.kind,
+                group: g.label(),
+                seed: r.seed,
+                reconstruction: sc.reconstruction,
+                samples: r.samples,
+                rmse: sc.rmse,
+                paper_unit: sc.paper_unit,
+            })
+        })
+        .collect()
+}
+
+mod learning;
+mod seeds;
+mod summary;
+mod tables;
+#[cfg(test)]
+mod tests;
+
+pub use learning::{LearningPoint, LearningRow, learning, learning_points, orders_vary};
+pub use seeds::{SeedRow, per_seed, per_seed_text};
+pub use summary::{OverTimeBox, StrategyRow, best_participant, best_robot, over_time, strategies};
+pub use tables::{FieldRow, MeanRow, PairedRow, paired_tests, per_field, table1, table1_text};
