@@ -8,6 +8,7 @@ use crate::{Cell, Sample};
 
 /// Who chose the waypoints.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum RunKind {
     /// A robot planner.

@@ -3,6 +3,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tidepool_core::gp::FitReport;
+use tidepool_core::io::LoadedScenario;
 use tidepool_core::metrics::{checkpoints_for, paper_unit, rmse};
 use tidepool_core::reconstruct::{GpMethod, Reconstructor, V4Method};
 use tidepool_core::record::{RunKind, RunRecord};
@@ -93,6 +94,16 @@ impl Reconstruction {
 impl std::fmt::Display for Reconstruction {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.key())
+    }
+}
+
+impl<'a> From<&'a LoadedScenario> for Truth<'a> {
+    fn from(s: &'a LoadedScenario) -> Self {
+        Truth {
+            id: s.id,
+            family: s.family,
+            field: &s.field,
+        }
     }
 }
 

@@ -113,6 +113,7 @@ pub struct StudyScenario {
 
 /// How the scenarios are ordered for each participant (the order is stored per participant).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum Order {
     /// The configured order for everyone (the paper).

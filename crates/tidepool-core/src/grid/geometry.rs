@@ -35,6 +35,7 @@ impl std::fmt::Display for Cell {
 /// Which coordinates a computation sees: metres, or the original lon/lat degrees.
 /// V4 interpolation depends on this choice (it is not unit-free; SPEC.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
 pub enum CoordFrame {
     /// Metres east and north of the south-west corner.

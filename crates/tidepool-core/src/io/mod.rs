@@ -1,10 +1,13 @@
-//! Reading and writing the study's original file layouts (field and sample CSV files) and a
-//! JSON form of fields and samples. Text in, text out; `read_*`/`write_*` add the file.
+//! Reading and writing the study's original file layouts (field and sample CSV files), a
+//! JSON form of fields and samples, and the folders they make up (scenario sets with their
+//! manifest, run folders). Text in, text out; `read_*`/`write_*`/`load_*` add the files.
 
 mod check;
 mod field_csv;
 mod json;
+mod run_files;
 mod samples_csv;
+mod scenario_set;
 mod spreadsheet;
 mod text;
 
@@ -18,8 +21,13 @@ pub use json::{
     field_json, parse_field_json, parse_samples_json, read_field_json, read_samples_json,
     samples_json, write_field_json, write_samples_json,
 };
+pub use run_files::{RunSet, load_runs, scenarios_beside, write_run_files};
 pub use samples_csv::{
     SAMPLES_HEADER, duplicate_cells, parse_samples_csv, read_samples_csv, samples_csv,
     write_samples_csv,
+};
+pub use scenario_set::{
+    LoadedScenario, Manifest, ManifestEntry, SCENARIO_MANIFEST, ScenarioSet, VERSION, create_dir,
+    generate_scenario_set, load_scenario_set, read_json_file, write_json_file, write_scenario_set,
 };
 pub use spreadsheet::{spreadsheet_cell, spreadsheet_csv};

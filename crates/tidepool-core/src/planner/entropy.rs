@@ -11,6 +11,7 @@ use crate::rng::Rng;
 
 /// How the entropy+mean score normalises its two terms, H/max(H) and mu/max(mu).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum MeanScale {
     /// The paper's x/max(x) for each term whenever max(x) > 0; otherwise x/max|x|.
@@ -22,6 +23,7 @@ pub enum MeanScale {
     /// remaining waypoint on cells already sampled. A zero maximum drops the mean term.
     SignSafe,
     /// x/max(x) always, the paper's form, flips included. Kept for comparison.
+    #[cfg_attr(feature = "clap", value(name = "paper"))]
     PaperMax,
 }
 
@@ -100,6 +102,7 @@ fn argmax_where(scores: &[f64], allowed: impl Fn(usize) -> bool) -> Option<usize
 
 /// Which cells a GP planner may choose as its next waypoint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum Candidates {
     /// Only cells not yet revealed, so every waypoint reveals at least one new cell.

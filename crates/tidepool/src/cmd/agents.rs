@@ -11,7 +11,6 @@ use tidepool_core::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, Surve
 use tidepool_core::simulate::run_agent;
 use tidepool_study::StudyConfig;
 
-use super::common::write_run;
 use super::serve::{OrderArgs, study_scenarios, to_study};
 use crate::output::{ensure_dir, write_json};
 
@@ -73,7 +72,7 @@ pub fn run(a: Args) -> Result<()> {
     let scenarios = study_scenarios(&a.scenarios)?;
     // The server's configuration, so that orders and rules are those a person would get.
     let mut cfg = StudyConfig::new(to_study(&scenarios), "virtual-participants");
-    a.order.apply(&mut cfg)?;
+    a.order.apply(&mut cfg);
     let order_kind = cfg.order;
     cfg.check().context("the study's scenarios")?;
     let rules = cfg.mission();
@@ -93,7 +92,7 @@ pub fn run(a: Args) -> Result<()> {
             let mut planner = by_name(info.name, &PlannerOpts::default())?;
             let run = run_agent(field, id, planner.as_mut(), rules, &code, i, a.seed)
                 .with_context(|| format!("{code} on scenario {id}"))?;
-            write_run(&dir, &run, &field.grid)?;
+            tidepool_core::io::write_run_files(&dir, &run, &field.grid)?;
             waypoints += run.waypoints.len();
             runs += 1;
         }

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use tidepool_core::record::RunKind;
 use tidepool_eval::analysis::{
     OverTimeBox, Scored, StatsConfig, over_time, run_rows, table1, table1_text,
@@ -27,8 +27,8 @@ pub struct Args {
     #[command(flatten)]
     stats: StatsArgs,
     /// Who made runs read from bare sample files: human, robot or agent.
-    #[arg(long, default_value = "human")]
-    samples_kind: String,
+    #[arg(long, value_enum, default_value_t = RunKind::Human)]
+    samples_kind: RunKind,
     /// Worker threads.
     #[arg(long)]
     threads: Option<usize>,
@@ -56,20 +56,15 @@ pub fn write_results(dir: &Path, s: &Scored, intervals: Option<&StatsConfig>) ->
 
 pub fn run(a: Args) -> Result<()> {
     let scenarios: Vec<LoadedScenario> = load_scenarios(&a.scenarios)?;
-    let kind = match a.samples_kind.as_str() {
-        "human" => RunKind::Human,
-        "robot" => RunKind::Robot,
-        "agent" => RunKind::Agent,
-        other => bail!("--samples-kind: expected human, robot or agent, got {other:?}"),
-    };
-    let runs = load_runs(&a.runs, &scenarios, kind)?;
-    let truths: Vec<Truth<'_>> = scenarios.iter().map(|s| s.truth()).collect();
+    let set = load_runs(&a.runs, &scenarios, a.samples_kind)?;
+    let runs = set.runs;
+    let truths: Vec<Truth<'_>> = scenarios.iter().map(Truth::from).collect();
     let cfg = a.eval.config()?;
     let bars = Bars::new();
     let scores = with_threads(a.threads, || evaluate_runs(&runs, &truths, &cfg, &bars))??;
     bars.finish();
     let n = scores.len();
-    let scored = Scored::new(scores, Vec::new());
+    let scored = Scored::new(scores, set.participants);
     let text = write_results(&a.out, &scored, a.stats.config().as_ref())?;
     print!("{text}");
     eprintln!("scored {n} runs; results in {}", a.out.display());

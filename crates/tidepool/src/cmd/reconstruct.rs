@@ -13,12 +13,21 @@ use tidepool_core::reconstruct::{GpMethod, Reconstructor, V4Method};
 
 use crate::output::write_json;
 
+/// The reconstructions `tidepool reconstruct` can make.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+enum Method {
+    /// MATLAB's griddata v4 spline.
+    V4,
+    /// GP regression (scikit-learn's), fitted unless --hyper fixes it.
+    Gp,
+}
+
 /// Arguments of `tidepool reconstruct`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// v4 or gp.
-    #[arg(long)]
-    method: String,
+    /// The reconstruction.
+    #[arg(long, value_enum)]
+    method: Method,
     /// Sample file (original layout: Longitude,Latitude,Total Water Column (m)).
     #[arg(long)]
     samples: PathBuf,
@@ -77,8 +86,8 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     let json_path = PathBuf::from(format!("{}.json", a.out.display()));
-    match a.method.as_str() {
-        "v4" => {
+    match a.method {
+        Method::V4 => {
             if a.hyper.is_some() {
                 bail!("--hyper applies to --method gp only");
             }
@@ -89,7 +98,7 @@ pub fn run(a: Args) -> Result<()> {
                 &json!({"method": "v4", "coords": a.coords, "samples": samples.len()}),
             )?;
         }
-        "gp" => {
+        Method::Gp => {
             let mut m = GpMethod {
                 with_variance: true,
                 ..GpMethod::default()
@@ -111,7 +120,6 @@ pub fn run(a: Args) -> Result<()> {
                 }),
             )?;
         }
-        other => bail!("--method: expected v4 or gp, got {other:?}"),
     }
     eprintln!("wrote {} and {}", a.out.display(), json_path.display());
     Ok(())

@@ -6,7 +6,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use tidepool_core::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord};
+use tidepool_core::io::scenarios_beside;
+use tidepool_core::record::{ParticipantRecord, RunKind, RunRecord};
 use tidepool_eval::evaluation::Truth;
 use tidepool_eval::report::{ManySet, Provenance, ReportConfig, StudySet, build};
 use tidepool_study::Store;
@@ -48,33 +49,6 @@ pub struct Args {
     out: PathBuf,
 }
 
-/// `participants.json` files in `p` or its sub-folders (two levels down).
-fn participant_files(p: &Path, depth: usize, out: &mut Vec<PathBuf>) -> Result<()> {
-    if !p.is_dir() {
-        return Ok(());
-    }
-    let f = p.join(PARTICIPANTS_FILE);
-    if f.is_file() {
-        out.push(f);
-    }
-    if depth > 0 {
-        for e in fs::read_dir(p).with_context(|| format!("reading folder {}", p.display()))? {
-            participant_files(&e?.path(), depth - 1, out)?;
-        }
-    }
-    Ok(())
-}
-
-fn read_participants(path: &Path) -> Result<Vec<ParticipantRecord>> {
-    let text = fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| {
-        format!(
-            "parsing {}: expected a list of participant records (code, kind, folder, order, ...)",
-            path.display()
-        )
-    })
-}
-
 /// "made by" lines from the `manifest.json` that `reproduce` and `agents` leave in a folder
 /// (or its parent, for `reproduce`'s `runs/`): the commands and versions behind the runs.
 fn made_by(p: &Path) -> Option<String> {
@@ -97,7 +71,7 @@ fn made_by(p: &Path) -> Option<String> {
 }
 
 fn truths(s: &[LoadedScenario]) -> Vec<Truth<'_>> {
-    s.iter().map(LoadedScenario::truth).collect()
+    s.iter().map(Truth::from).collect()
 }
 
 /// Refuses a run that appears twice (e.g. a database and its own export both given).
@@ -120,8 +94,7 @@ fn check_unique(runs: &[RunRecord]) -> Result<()> {
 
 /// The scenario folder the report scores on: `given`; else, without a database, the
 /// `scenarios/` folder beside `runs/` of the --runs folders that come from `tidepool
-/// reproduce` (all the same one: folders of different scenario sets need --scenarios);
-/// else `study-scenarios`.
+/// reproduce`; else `study-scenarios`.
 fn fields_folder(given: Option<&Path>, with_db: bool, runs: &[PathBuf]) -> Result<PathBuf> {
     if let Some(g) = given {
         return Ok(g.to_path_buf());
@@ -130,32 +103,9 @@ fn fields_folder(given: Option<&Path>, with_db: bool, runs: &[PathBuf]) -> Resul
     if with_db {
         return Ok(default);
     }
-    let mut found: Vec<PathBuf> = Vec::new();
-    for r in runs {
-        let beside = r
-            .file_name()
-            .filter(|n| *n == "runs")
-            .and_then(|_| r.parent())
-            .map(|p| p.join("scenarios"))
-            .filter(|s| s.join("manifest.json").is_file());
-        if let Some(s) = beside
-            && !found.contains(&s)
-        {
-            found.push(s);
-        }
-    }
-    match found.len() {
-        0 => Ok(default),
-        1 => Ok(found.remove(0)),
-        _ => bail!(
-            "the --runs folders come from different scenario sets ({}); say which with --scenarios",
-            found
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-    }
+    Ok(scenarios_beside(runs)
+        .context("say which with --scenarios")?
+        .unwrap_or(default))
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -188,15 +138,12 @@ pub fn run(a: Args) -> Result<()> {
     }
     if !a.runs.is_empty() {
         for p in &a.runs {
-            let mut files = Vec::new();
-            participant_files(p, 2, &mut files)?;
-            for f in files {
-                participants.extend(read_participants(&f)?);
-            }
             sources.push(format!("runs: {}", p.display()));
             sources.extend(made_by(p));
         }
-        runs.extend(load_runs(&a.runs, &scenarios, RunKind::Human)?);
+        let set = load_runs(&a.runs, &scenarios, RunKind::Human)?;
+        runs.extend(set.runs);
+        participants.extend(set.participants);
     }
     check_unique(&runs)?;
     let mut codes = HashSet::new();
@@ -219,7 +166,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     let many_runs = match (&a.many, &many_scenarios) {
         (Some(d), Some(sc)) => {
-            let r = load_runs(&[d.join("runs")], sc, RunKind::Robot)?;
+            let r = load_runs(&[d.join("runs")], sc, RunKind::Robot)?.runs;
             sources.push(format!(
                 "many scenarios: {} ({} runs)",
                 d.display(),

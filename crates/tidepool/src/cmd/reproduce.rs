@@ -14,7 +14,7 @@ use tidepool_eval::progress::Observer;
 
 use super::common::{
     EvalArgs, LoadedScenario, MixtureOpts, PAPER_PER_FAMILY, PlannerArgs, StatsArgs, VERSION,
-    generate_scenario_set, with_threads, write_run, write_scenarios,
+    generate_scenario_set, with_threads,
 };
 use super::evaluate::write_results;
 use crate::RunOpts;
@@ -68,7 +68,7 @@ fn study(
     let t = Instant::now();
     let scenarios = generate_scenario_set(seed, mix, per_family)?;
     let t_scen = t.elapsed().as_secs_f64();
-    let truths: Vec<Truth<'_>> = scenarios.iter().map(|s| s.truth()).collect();
+    let truths: Vec<Truth<'_>> = scenarios.iter().map(Truth::from).collect();
     let cfg = BatchConfig {
         seed,
         ..cfg.clone()
@@ -130,9 +130,13 @@ pub fn run(a: Args) -> Result<()> {
     let t = Instant::now();
     let first = &studies[0];
     if a.repeats == 1 {
-        write_scenarios(&out.join("scenarios"), &first.scenarios, Some(a.run.seed))?;
+        tidepool_core::io::write_scenario_set(
+            &out.join("scenarios"),
+            &first.scenarios,
+            Some(a.run.seed),
+        )?;
         for r in &first.runs {
-            write_run(
+            tidepool_core::io::write_run_files(
                 &out.join("runs").join(&r.who),
                 r,
                 &first.scenarios[0].field.grid,
@@ -152,7 +156,7 @@ pub fn run(a: Args) -> Result<()> {
         write_text(&out.join("results/per_seed.txt"), &seed_text)?;
     }
     if !a.no_figures && a.repeats == 1 {
-        let truths: Vec<_> = first.scenarios.iter().map(LoadedScenario::truth).collect();
+        let truths: Vec<_> = first.scenarios.iter().map(Truth::from).collect();
         let first_scored = Scored::new(first.scores.clone(), Vec::new());
         run_set_figures(&first_scored, &first.runs, &truths, &out, "figures")?;
     }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use super::common::{MixtureOpts, generate_scenarios, write_scenarios};
+use super::common::{MixtureOpts, generate_scenarios};
 use crate::figures;
 
 /// Arguments of `tidepool scenarios`.
@@ -22,7 +22,7 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     let scenarios = generate_scenarios(a.seed, &a.mixture)?;
-    write_scenarios(&a.out, &scenarios, Some(a.seed))?;
+    tidepool_core::io::write_scenario_set(&a.out, &scenarios, Some(a.seed))?;
     for s in &scenarios {
         figures::scenario_picture(&a.out, s, &[])?;
     }

@@ -3,13 +3,11 @@
 use std::io::Write as _;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use rand::Rng as _;
 use tidepool_study::{AppState, Order, Roster, ServeOptions, Store, StudyConfig, StudyScenario};
 
-use super::common::{
-    LoadedScenario, MixtureOpts, generate_scenarios, load_scenarios, write_scenarios,
-};
+use super::common::{LoadedScenario, MixtureOpts, generate_scenarios, load_scenarios};
 
 /// Where a study keeps its data: shared by `serve` and `export`.
 #[derive(clap::Args, Debug)]
@@ -28,24 +26,18 @@ pub struct StudyFiles {
 pub struct OrderArgs {
     /// Scenario order per participant: fixed (the paper), random or counterbalanced
     /// (Williams square rows by joining order).
-    #[arg(long, default_value = "fixed")]
-    pub order: String,
+    #[arg(long, value_enum, default_value_t = Order::Fixed)]
+    pub order: Order,
     /// Seed of the random orders (participant i's order is the same for the same seed).
     #[arg(long, default_value_t = 0)]
     pub order_seed: u64,
 }
 
 impl OrderArgs {
-    /// Sets the order rule of `cfg`, or explains a bad name.
-    pub fn apply(&self, cfg: &mut StudyConfig) -> Result<()> {
-        cfg.order = match self.order.as_str() {
-            "fixed" => Order::Fixed,
-            "random" => Order::Random,
-            "counterbalanced" => Order::Counterbalanced,
-            other => bail!("--order: expected fixed, random or counterbalanced, got {other:?}"),
-        };
+    /// Sets the order rule of `cfg`.
+    pub fn apply(&self, cfg: &mut StudyConfig) {
+        cfg.order = self.order;
         cfg.order_seed = self.order_seed;
-        Ok(())
     }
 }
 
@@ -104,7 +96,7 @@ pub struct Args {
 pub fn study_scenarios(dir: &std::path::Path) -> Result<Vec<LoadedScenario>> {
     if !dir.exists() {
         let s = generate_scenarios(1, &MixtureOpts::default())?;
-        write_scenarios(dir, &s, Some(1))?;
+        tidepool_core::io::write_scenario_set(dir, &s, Some(1))?;
         eprintln!(
             "wrote the paper's scenario set (seed 1) to {}",
             dir.display()
@@ -138,7 +130,7 @@ pub fn run(a: Args) -> Result<()> {
         }
     };
     let mut cfg = StudyConfig::new(to_study(&scenarios), token.clone());
-    a.order.apply(&mut cfg)?;
+    a.order.apply(&mut cfg);
     if let Some(path) = &a.roster {
         let roster = Roster::read(path)?;
         eprintln!("roster {}: {} codes may join", path.display(), roster.len());

@@ -7,7 +7,7 @@ use tidepool_core::path::MissionConfig;
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
 
-use super::common::{MixtureOpts, PlannerArgs, scenarios_from, with_threads, write_run};
+use super::common::{MixtureOpts, PlannerArgs, scenarios_from, with_threads};
 use crate::RunOpts;
 use crate::progress::Bars;
 
@@ -51,7 +51,7 @@ pub fn run(a: Args) -> Result<()> {
     if chosen.is_empty() {
         bail!("no scenario numbered {:?}", a.scenario);
     }
-    let truths: Vec<Truth<'_>> = chosen.iter().map(|s| s.truth()).collect();
+    let truths: Vec<Truth<'_>> = chosen.iter().map(|s| Truth::from(*s)).collect();
     let mut cfg = BatchConfig::paper(a.run.seed);
     if a.planner != "all" {
         cfg.planners = vec![a.planner.clone()];
@@ -71,7 +71,7 @@ pub fn run(a: Args) -> Result<()> {
             .find(|t| t.id == r.scenario)
             .map(|t| t.field.grid)
             .unwrap_or_default();
-        write_run(&out.join(&r.who), r, &grid)?;
+        tidepool_core::io::write_run_files(&out.join(&r.who), r, &grid)?;
     }
     eprintln!("wrote {} runs to {}", runs.len(), out.display());
     Ok(())
