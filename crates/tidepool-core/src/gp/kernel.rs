@@ -4,10 +4,18 @@
 //! exp(-(dx^2 + dy^2) / (2 ell^2)) = exp(-dx^2 / (2 ell^2)) * exp(-dy^2 / (2 ell^2)),
 //! so a whole kernel matrix needs one `exp` per distinct offset along each axis (a few
 //! dozen on the 41 x 21 grid) instead of one per pair.
+//!
+//! The lattice comes from the detector V4 shares ([`crate::grid::lattice`]), which admits
+//! coordinates within rounding of the lattice (degrees are not exact multiples of the step).
+//! Where d2, the squared distance of the stored coordinates, differs from the lattice's
+//! D = (di hx)^2 + (dj hy)^2, a pair's table value t = exp(-D / (2 ell^2)) is corrected to
+//! first order, t (1 - (d2 - D) / (2 ell^2)) ([`se_corrected`]); the neglected term is
+//! t e^2 / 2 with e = (d2 - D) / (2 ell^2), below 1e-17 for deviations the detector admits.
 
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 
+use crate::grid::lattice::detect_axis;
 use crate::{Error, Result};
 
 /// Hyperparameters of the SE + white-noise model: length scale, signal and noise variance.
@@ -59,45 +67,16 @@ pub(crate) struct Lattice {
     pub span: [usize; 2],
     /// Integer position of each point.
     pub idx: Vec<[u32; 2]>,
+    /// Both axes integral: d2 == D bit for bit for every pair, so no correction is needed.
+    pub exact: bool,
 }
 
-/// Largest number of lattice steps along one axis we accept (bounds the table size).
-const MAX_SPAN: usize = 8192;
-
-/// How far (relative to the spacing) a coordinate may sit off the lattice. Chosen so that
-/// the separable kernel agrees with the direct formula to about 1e-13 of sf2.
-const LATTICE_TOL: f64 = 1e-13;
-
-/// Integer positions of `values` on a lattice along one axis, with its spacing, or
-/// `None` when they do not sit on one.
-fn axis_lattice(values: &mut dyn Iterator<Item = f64>, scratch: &mut Vec<f64>) -> Option<f64> {
-    scratch.clear();
-    scratch.extend(values);
-    scratch.sort_unstable_by(f64::total_cmp);
-    let lo = *scratch.first()?;
-    let hi = *scratch.last()?;
-    let mut gap = f64::INFINITY;
-    for w in scratch.windows(2) {
-        let d = w[1] - w[0];
-        if d > 0.0 && d < gap {
-            gap = d;
-        }
-    }
-    if !gap.is_finite() {
-        // A single distinct value: any spacing will do; every index is 0.
-        return Some(1.0);
-    }
-    let steps = ((hi - lo) / gap).round();
-    if steps > MAX_SPAN as f64 {
-        return None;
-    }
-    // Refit the spacing over the whole span so that rounding in one gap is not amplified.
-    let h = (hi - lo) / steps;
-    let ok = scratch.iter().all(|&v| {
-        let k = ((v - lo) / h).round();
-        (v - (lo + k * h)).abs() <= LATTICE_TOL * h
-    });
-    ok.then_some(h)
+/// The first-order correction of a table value `t` = exp(-D / (2 ell^2)) to the actual
+/// squared distance `d2`: t exp(-(d2 - D) / (2 ell^2)) ~ t - t (d2 - D) `inv_2l2`, with
+/// `inv_2l2` = 1 / (2 ell^2). Exactly `t` when d2 == D.
+#[inline]
+pub(crate) fn se_corrected(t: f64, d2: f64, dl2: f64, inv_2l2: f64) -> f64 {
+    t - t * ((d2 - dl2) * inv_2l2)
 }
 
 impl Lattice {
@@ -106,28 +85,27 @@ impl Lattice {
         if points.is_empty() {
             return None;
         }
-        let mut scratch = Vec::with_capacity(points.len());
-        let hx = axis_lattice(&mut points.iter().map(|p| p[0]), &mut scratch)?;
-        let hy = axis_lattice(&mut points.iter().map(|p| p[1]), &mut scratch)?;
-        let lo = points
-            .iter()
-            .fold([f64::INFINITY; 2], |m, p| [m[0].min(p[0]), m[1].min(p[1])]);
-        let mut span = [0usize; 2];
-        let idx = points
-            .iter()
-            .map(|p| {
-                let ix = ((p[0] - lo[0]) / hx).round() as u32;
-                let iy = ((p[1] - lo[1]) / hy).round() as u32;
-                span[0] = span[0].max(ix as usize);
-                span[1] = span[1].max(iy as usize);
-                [ix, iy]
-            })
-            .collect();
+        let (mut ix, mut iy) = (
+            Vec::with_capacity(points.len()),
+            Vec::with_capacity(points.len()),
+        );
+        let ax = detect_axis(points.iter().map(|p| p[0]), &mut ix)?;
+        let ay = detect_axis(points.iter().map(|p| p[1]), &mut iy)?;
         Some(Lattice {
-            h: [hx, hy],
-            span,
-            idx,
+            h: [ax.step, ay.step],
+            span: [ax.steps, ay.steps],
+            idx: ix.into_iter().zip(iy).map(|(i, j)| [i, j]).collect(),
+            exact: ax.integral && ay.integral,
         })
+    }
+
+    /// The lattice's squared distance D = (di hx)^2 + (dj hy)^2 between indices `a` and `b`,
+    /// formed as the tables form their offsets.
+    #[inline]
+    pub fn d2(&self, a: [u32; 2], b: [u32; 2]) -> f64 {
+        let dx = a[0].abs_diff(b[0]) as f64 * self.h[0];
+        let dy = a[1].abs_diff(b[1]) as f64 * self.h[1];
+        dx * dx + dy * dy
     }
 }
 
@@ -314,19 +292,55 @@ mod tests {
         assert_eq!(lat.h, [10.0, 10.0]);
         // One point: trivially a lattice.
         assert!(Lattice::detect(&[[3.0, 4.0]]).is_some());
-        // Degrees far from the origin are not exactly regular: exact fallback.
-        let lonlat: Vec<_> = (0..41)
-            .map(|c| [-118.5 + c as f64 * 10.0 / 92_385.0, 34.086])
+    }
+
+    #[test]
+    fn degree_lattice_is_detected_and_corrected_to_the_direct_formula() {
+        // Degrees far from the origin are regular only to rounding: detected, not exact.
+        let lonlat: Vec<_> = (0..861)
+            .map(|i| {
+                let (c, r) = ((i % 41) as f64, (i / 41) as f64);
+                [-118.5 + c * 10.0 / 92_385.0, 34.086 + r * 10.0 / 110_924.0]
+            })
             .collect();
-        if let Some(lat) = Lattice::detect(&lonlat) {
-            // If detected, it must still reproduce the direct formula.
-            let mut t = SeTables::default();
-            t.fill(&lat, 4e-4);
-            for (i, a) in lonlat.iter().enumerate() {
-                let d = se(sq_dist(*a, lonlat[0]), 4e-4);
-                assert!((t.corr(lat.idx[i], lat.idx[0]) - d).abs() < 1e-12);
+        let lat = Lattice::detect(&lonlat).expect("lattice");
+        assert!(!lat.exact);
+        assert_eq!(lat.span, [40, 20]);
+        let mut t = SeTables::default();
+        let mut worst = [0.0f64; 2];
+        for ell in [4e-4, 1e-4, 3e-3] {
+            t.fill(&lat, ell);
+            let inv_2l2 = 0.5 / (ell * ell);
+            for (i, a) in lonlat.iter().enumerate().step_by(5) {
+                for (j, b) in lonlat.iter().enumerate() {
+                    let (ia, ib) = (lat.idx[i], lat.idx[j]);
+                    let d2 = sq_dist(*a, *b);
+                    let direct = se(d2, ell);
+                    let raw = t.corr(ia, ib);
+                    let fixed = se_corrected(raw, d2, lat.d2(ia, ib), inv_2l2);
+                    worst[0] = worst[0].max((raw - direct).abs());
+                    worst[1] = worst[1].max((fixed - direct).abs());
+                }
             }
         }
+        // The correction matters (the raw table is off by more than rounding) and leaves
+        // only rounding: a few ulp of 1.
+        assert!(worst[0] > 1e-13, "{worst:?}");
+        assert!(worst[1] < 2e-15, "{worst:?}");
+    }
+
+    #[test]
+    fn correction_is_exactly_zero_where_the_distances_agree() {
+        let t = se(300.0, 17.0);
+        assert_eq!(se_corrected(t, 300.0, 300.0, 0.5 / 289.0), t);
+        // And first order otherwise: exp(-x) ~ 1 - x.
+        let (d2, dl2, ell) = (300.0 + 1e-6, 300.0, 17.0);
+        let got = se_corrected(t, d2, dl2, 0.5 / (ell * ell));
+        assert!(
+            (got - se(d2, ell)).abs() < 1e-16,
+            "{got} vs {}",
+            se(d2, ell)
+        );
     }
 
     #[test]

@@ -10,7 +10,7 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt;
 use faer::{Mat, Par};
 
-use super::kernel::{Hyper, Lattice, PointTables, check_data, se, sq_dist};
+use super::kernel::{Hyper, Lattice, PointTables, check_data, se, se_corrected, sq_dist};
 use crate::{Error, Result};
 
 const LN_2PI: f64 = 1.837_877_066_409_345_3;
@@ -255,13 +255,20 @@ impl Workspace {
         let diag = 1.0 + r + jitter;
         if let Some(lat) = &self.lattice {
             self.tables.fill(lat, &lat.idx, ell);
+            let inv_2l2 = 0.5 / (ell * ell);
             for j in 0..n {
                 let col = &mut self.chol.col_as_slice_mut(j)[j..];
                 col[0] = diag;
                 self.tables.column(lat.idx[j], j + 1, &mut col[1..]);
+                let dcol = &self.d2.col_as_slice(j)[j + 1..];
+                if !lat.exact {
+                    let (qj, rest) = (lat.idx[j], &lat.idx[j + 1..]);
+                    for ((c, &d), &qi) in col[1..].iter_mut().zip(dcol).zip(rest) {
+                        *c = se_corrected(*c, d, lat.d2(qi, qj), inv_2l2);
+                    }
+                }
                 let rcol = &col[1..];
                 let bcol = &mut self.b.col_as_slice_mut(j)[j + 1..];
-                let dcol = &self.d2.col_as_slice(j)[j + 1..];
                 for ((b, r), d) in bcol.iter_mut().zip(rcol).zip(dcol) {
                     *b = r * d;
                 }
@@ -527,6 +534,43 @@ mod tests {
         ] {
             assert!((u - v).abs() <= 1e-10 * v.abs().max(1.0), "{u} vs {v}");
         }
+    }
+
+    #[test]
+    fn degree_lattice_takes_the_tables_and_agrees_with_the_direct_path() {
+        // The study grid in lon/lat degrees is a lattice only to rounding: the tables are
+        // corrected to the actual distances and must reproduce the direct formula.
+        let g = crate::Grid::paper();
+        let (xm, y) = data(50, false);
+        let x: Vec<[f64; 2]> = xm
+            .iter()
+            .map(|p| {
+                let cell = crate::Cell::new((p[0] / 10.0) as usize, (p[1] / 10.0) as usize);
+                g.coords(cell, crate::CoordFrame::Deg)
+            })
+            .collect();
+        let mut lat = Workspace::new(&x, &y).unwrap();
+        assert!(lat.on_lattice());
+        assert!(!lat.lattice.as_ref().unwrap().exact);
+        let mut direct = Workspace::new(&x, &y).unwrap();
+        direct.lattice = None;
+        let mut worst: f64 = 0.0;
+        for (ell, r) in [(4e-4, 0.02), (1e-4, 0.5), (2e-3, 1e-3)] {
+            lat.factor(ell, r, 0.0).unwrap();
+            direct.factor(ell, r, 0.0).unwrap();
+            let (a, b) = (lat.terms(), direct.terms());
+            for (u, v) in [
+                (a.logdet, b.logdet),
+                (a.q, b.q),
+                (a.tb, b.tb),
+                (a.aba, b.aba),
+            ] {
+                let gap = (u - v).abs() / v.abs().max(1.0);
+                worst = worst.max(gap);
+                assert!(gap <= 1e-10, "ell {ell}: {u} vs {v}");
+            }
+        }
+        println!("degree lattice vs direct: worst relative gap {worst:.2e}");
     }
 
     #[test]

@@ -32,9 +32,10 @@
 //!   `fs2` with the noise inside and `Prediction::sn2` is 0. GPML splits the planner's noise
 //!   into covNoise and likGauss parts that the likelihood cannot tell apart; we attribute all
 //!   of sn2 to covNoise (98% of it at the paper's start).
-//! * **Speed.** Points on an axis-aligned lattice (grid cells) use per-axis exp tables
-//!   for the kernel (equal to the direct formula to ~1e-13 of sf2); others the direct
-//!   formula. One evaluation = Cholesky + triangular inverse + K^-1 (reused for both
+//! * **Speed.** Points on an axis-aligned lattice (grid cells, in metres or degrees) use
+//!   per-axis exp tables for the kernel, corrected to first order where the coordinates are
+//!   off the lattice by rounding (equal to the direct formula to rounding); others the
+//!   direct formula. One evaluation = Cholesky + triangular inverse + K^-1 (reused for both
 //!   gradient traces); the factor from the optimiser's last evaluation is reused for
 //!   prediction when it was the best; queries that coincide with training points need no
 //!   triangular solve. All linear algebra is faer in sequential mode (parallelise across

@@ -6,7 +6,7 @@ use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Mat, Par};
 
 use super::fit::Gp;
-use super::kernel::{Lattice, PointTables, se, sq_dist};
+use super::kernel::{Lattice, PointTables, se, se_corrected, sq_dist};
 
 /// Points closer than this (squared distance) coincide, as in GPML's covNoise (`tol = eps`).
 const COINCIDE_D2: f64 = f64::EPSILON * f64::EPSILON;
@@ -41,8 +41,9 @@ const BLOCK: usize = 128;
 
 /// How cross-correlations are computed for one call.
 enum CrossPlan {
-    /// Training and query points share a lattice: per-axis tables and query indices.
-    Lattice(PointTables, Vec<[u32; 2]>),
+    /// Training and query points share a lattice: per-axis tables, the lattice (with the
+    /// training indices) and the query indices.
+    Lattice(Box<PointTables>, Lattice, Vec<[u32; 2]>),
     /// Direct formula.
     Direct,
 }
@@ -58,7 +59,7 @@ impl Gp {
                 let q = lat.idx.split_off(n);
                 let mut t = PointTables::new();
                 t.fill(&lat, &lat.idx, self.report.hyper.ell);
-                CrossPlan::Lattice(t, q)
+                CrossPlan::Lattice(Box::new(t), lat, q)
             }
             None => CrossPlan::Direct,
         }
@@ -68,7 +69,17 @@ impl Gp {
     /// `coincident_noise` is on. K* = sf2 C.
     fn cross_column(&self, plan: &CrossPlan, xq: &[[f64; 2]], j: usize, out: &mut [f64]) {
         match plan {
-            CrossPlan::Lattice(t, q) => t.column(q[j], 0, out),
+            CrossPlan::Lattice(t, lat, q) => {
+                t.column(q[j], 0, out);
+                if !lat.exact {
+                    let ell = self.report.hyper.ell;
+                    let inv_2l2 = 0.5 / (ell * ell);
+                    for ((o, p), &qi) in out.iter_mut().zip(&self.x).zip(&lat.idx) {
+                        let d2 = sq_dist(*p, xq[j]);
+                        *o = se_corrected(*o, d2, lat.d2(qi, q[j]), inv_2l2);
+                    }
+                }
+            }
             CrossPlan::Direct => {
                 let ell = self.report.hyper.ell;
                 for (o, p) in out.iter_mut().zip(&self.x) {
@@ -308,6 +319,38 @@ mod tests {
         // Appending one off-lattice point forces the direct formula for all of them.
         let mut off = grid.clone();
         off.push([1.234, 5.678]);
+        let direct = gp.predict(&off);
+        for k in 0..grid.len() {
+            assert!((on.mean[k] - direct.mean[k]).abs() < 1e-11);
+            assert!((on.var[k] - direct.var[k]).abs() < 1e-11);
+        }
+    }
+
+    #[test]
+    fn degree_lattice_and_off_lattice_queries_agree() {
+        // In lon/lat degrees the grid is a lattice only to rounding: the corrected tables
+        // must give the direct formula's predictions.
+        let g = crate::Grid::paper();
+        let (xm, y) = train();
+        let x: Vec<[f64; 2]> = xm
+            .iter()
+            .map(|p| {
+                let cell = crate::Cell::new((p[0] / 10.0) as usize, (p[1] / 10.0) as usize);
+                g.coords(cell, crate::CoordFrame::Deg)
+            })
+            .collect();
+        let h = Hyper {
+            ell: 4e-4,
+            sf2: 4.0,
+            sn2: 0.2,
+        };
+        let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
+        let grid = g.all_coords(crate::CoordFrame::Deg);
+        assert!(matches!(gp.plan(&grid), CrossPlan::Lattice(..)));
+        let on = gp.predict(&grid);
+        let mut off = grid.clone();
+        off.push([-118.0, 34.0]);
+        assert!(matches!(gp.plan(&off), CrossPlan::Direct));
         let direct = gp.predict(&off);
         for k in 0..grid.len() {
             assert!((on.mean[k] - direct.mean[k]).abs() < 1e-11);

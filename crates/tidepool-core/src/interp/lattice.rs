@@ -9,113 +9,12 @@
 //! from the actual coordinates. The neglected term is (d2 - D)^2 / (4 D), ~1e-20 relative,
 //! so the fast path reproduces the direct formula to rounding. Where d2 == D bit for bit
 //! (metres on a 10 m grid) the correction is exactly zero and the values are identical.
+//!
+//! The lattice itself comes from the detector the GP shares ([`crate::grid::lattice`]).
 
 use faer::Mat;
 
-/// Lattice tolerance: a coordinate is on the lattice if within this fraction of the step
-/// (plus the rounding of the coordinate itself) of x0 + k h.
-const TIGHT: f64 = 1e-9;
-/// Looser tolerance for finding the step (Euclid's algorithm accumulates rounding).
-const LOOSE: f64 = 1e-6;
-/// At most this many steps along one axis; finer apparent lattices are treated as none.
-const MAX_STEPS: f64 = 65_536.0;
-
-/// One axis of a lattice: coordinate = origin + index * step, indices 0..=steps.
-#[derive(Debug, Clone, Copy)]
-struct Axis {
-    origin: f64,
-    step: f64,
-    steps: usize,
-    /// Every coordinate, the origin and the step are integers below 2^26, so differences
-    /// and their squares are exact and d2 == D bit for bit.
-    integral: bool,
-}
-
-/// round(t) for 0 <= t < 2^62 (NaN gives 0): a truncating cast, because f64::round is a
-/// libm call on baseline x86-64 and the detection rounds every coordinate.
-#[inline(always)]
-fn round_nonneg(t: f64) -> f64 {
-    (t + 0.5) as i64 as f64
-}
-
-/// Euclid's algorithm on reals: the largest b' dividing a and b to within `LOOSE` (plus
-/// `slack`), or None once the candidate falls below `h_min`.
-fn approx_gcd(mut a: f64, mut b: f64, h_min: f64, slack: f64) -> Option<f64> {
-    loop {
-        if b < h_min {
-            return None;
-        }
-        let r = (a - round_nonneg(a / b) * b).abs();
-        if r <= LOOSE * b + slack {
-            return Some(b);
-        }
-        (a, b) = (b, r);
-    }
-}
-
-/// Finds the coarsest lattice holding every value and writes each value's index to `idx`;
-/// None if the values are not on one lattice within `TIGHT`.
-fn detect_axis<I>(vals: I, idx: &mut Vec<u32>) -> Option<Axis>
-where
-    I: Iterator<Item = f64> + Clone,
-{
-    idx.clear();
-    let (lo, hi) = vals
-        .clone()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-            (l.min(v), h.max(v))
-        });
-    let ext = hi - lo;
-    if !ext.is_finite() {
-        return None;
-    }
-    if ext == 0.0 {
-        idx.extend(vals.map(|_| 0));
-        return Some(Axis {
-            origin: lo,
-            step: 1.0,
-            steps: 0,
-            integral: false,
-        });
-    }
-    // The coordinates themselves carry rounding of order eps * |x| (lon0 + k h is rounded).
-    let slack = 4.0 * f64::EPSILON * lo.abs().max(hi.abs());
-    let h_min = ext / MAX_STEPS;
-    let mut h = ext;
-    for v in vals.clone() {
-        let d = v - lo;
-        let r = (d - round_nonneg(d / h) * h).abs();
-        if r > LOOSE * h + slack {
-            // gcd(h, d) = gcd(h, d mod h).
-            h = approx_gcd(h, r, h_min, slack)?;
-        }
-    }
-    // The extremes give the step to ~ulp(x) / ext relative, far better than Euclid's.
-    let steps = round_nonneg(ext / h);
-    let h = ext / steps;
-    if slack > 1e-7 * h {
-        return None;
-    }
-    let tol = TIGHT * h + slack;
-    let inv = 1.0 / h;
-    const EXACT: f64 = (1u64 << 26) as f64;
-    let mut integral = lo.fract() == 0.0 && h.fract() == 0.0;
-    for v in vals {
-        integral &= v.fract() == 0.0 && v.abs() < EXACT;
-        let k = round_nonneg((v - lo) * inv);
-        let dev = (v - (lo + k * h)).abs();
-        if dev.is_nan() || dev > tol {
-            return None;
-        }
-        idx.push(k as u32);
-    }
-    Some(Axis {
-        origin: lo,
-        step: h,
-        steps: steps as usize,
-        integral,
-    })
-}
+use crate::grid::lattice::detect_axis;
 
 /// g(D) and dg/dD for the absolute offsets 0..=kx by 0..=ky, row-major by dj.
 struct Table {
@@ -390,7 +289,7 @@ mod tests {
     use super::*;
     use crate::interp::V4;
     use crate::rng::stream;
-    use crate::{Cell, CoordFrame, Grid};
+    use crate::{CoordFrame, Grid};
     use rand::Rng as _;
     use rand::seq::index::sample;
 
@@ -466,52 +365,6 @@ mod tests {
         q.iter()
             .map(|&p| (0..n).map(|j| w[(j, 0)] * g(p, pts[j])).sum())
             .collect()
-    }
-
-    #[test]
-    fn degree_axis_is_found_despite_rounding() {
-        let g = Grid::paper();
-        let lon: Vec<f64> = (0..g.cols)
-            .map(|c| g.coords(Cell::new(c, 0), CoordFrame::Deg)[0])
-            .collect();
-        // Not exact multiples: the rounding of lon0 + x / LON_DEG_M shows.
-        let h = 10.0 / crate::grid::LON_DEG_M;
-        assert!(
-            lon.iter()
-                .enumerate()
-                .any(|(k, &x)| x - lon[0] != k as f64 * h)
-        );
-        let mut idx = Vec::new();
-        let ax = detect_axis(lon.iter().rev().copied(), &mut idx).unwrap();
-        assert_eq!(ax.steps, g.cols - 1);
-        assert!(!ax.integral);
-        assert!(((ax.step - h) / h).abs() < 1e-11, "{}", ax.step);
-        assert_eq!(idx, (0..g.cols as u32).rev().collect::<Vec<_>>());
-        let m: Vec<f64> = (0..g.cols).map(|c| 10.0 * c as f64).collect();
-        let am = detect_axis(m.iter().copied(), &mut idx).unwrap();
-        assert!(am.integral && am.step == 10.0 && am.steps == 40);
-    }
-
-    #[test]
-    fn axis_detection_rejects_what_is_not_a_lattice() {
-        let mut idx = Vec::new();
-        let h = 1.0835e-4;
-        let on: Vec<f64> = [0, 3, 7, 12]
-            .iter()
-            .map(|&k| -118.5 + k as f64 * h)
-            .collect();
-        let a = detect_axis(on.iter().copied(), &mut idx).unwrap();
-        assert_eq!((a.steps, idx.clone()), (12, vec![0, 3, 7, 12]));
-        let mut jitter = on.clone();
-        jitter[2] += 1e-7 * h;
-        assert!(detect_axis(jitter.iter().copied(), &mut idx).is_none());
-        let mut nan = on.clone();
-        nan[1] = f64::NAN;
-        assert!(detect_axis(nan.iter().copied(), &mut idx).is_none());
-        let irrational = [0.0, 1.0, std::f64::consts::SQRT_2, 3.7];
-        assert!(detect_axis(irrational.iter().copied(), &mut idx).is_none());
-        let flat = detect_axis([2.5, 2.5, 2.5].into_iter(), &mut idx).unwrap();
-        assert_eq!((flat.steps, idx.clone()), (0, vec![0, 0, 0]));
     }
 
     #[test]
