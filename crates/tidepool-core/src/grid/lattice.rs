@@ -99,6 +99,10 @@ where
         return None;
     }
     if ext == 0.0 {
+        // min/max skip NaN, so a NaN among equal values must be caught here.
+        if vals.clone().any(f64::is_nan) {
+            return None;
+        }
         idx.extend(vals.map(|_| 0));
         return Some(Axis {
             origin: lo,
@@ -274,6 +278,7 @@ mod tests {
     fn empty_or_non_finite_values_are_refused() {
         assert!(detect(&[]).is_none());
         assert!(detect(&[0.0, f64::NAN, 2.0]).is_none());
+        assert!(detect(&[f64::NAN, 1.0, 1.0]).is_none());
         assert!(detect(&[f64::NAN]).is_none());
         assert!(detect(&[0.0, f64::INFINITY]).is_none());
     }

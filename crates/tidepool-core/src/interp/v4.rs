@@ -571,6 +571,20 @@ mod tests {
     }
 
     #[test]
+    fn non_finite_query_beside_collinear_samples_is_nan() {
+        // Regression: all samples and the other query at x = 50 made the x axis a lattice of
+        // one value, which min/max found despite the NaN, so the NaN query was evaluated as
+        // if at x = 50.
+        let pts: Vec<[f64; 2]> = (0..10).map(|k| [50.0, 10.0 * k as f64]).collect();
+        let vals: Vec<f64> = (0..10).map(|k| (k as f64 * 0.7).sin()).collect();
+        let fit = V4::fit(&pts, &vals).unwrap();
+        let q = [[f64::NAN, 30.0], [50.0, 50.0]];
+        let est = fit.evaluate(&q);
+        assert!(est[0].is_nan(), "{est:?}");
+        assert_eq!(est[1], fit.evaluate_one(q[1]));
+    }
+
+    #[test]
     fn evaluation_forms_agree() {
         let (pts, vals) = grid_samples(30, 9, CoordFrame::M);
         let fit = V4::fit(&pts, &vals).unwrap();
