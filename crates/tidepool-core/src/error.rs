@@ -31,9 +31,100 @@ pub enum Error {
         /// Why it is invalid.
         message: String,
     },
-    /// A linear-algebra step failed (e.g. a Cholesky factorisation).
-    #[error("numerical failure: {0}")]
-    Numerical(String),
+    /// A symmetric matrix that must be positive definite failed its Cholesky
+    /// factorisation with every jitter tried (faer's `NotPositiveDefinite`, with data).
+    #[error(
+        "{matrix} ({size}x{size}) is not positive definite: {}",
+        cholesky_detail(*.pivot, .jitter_tried)
+    )]
+    NotPositiveDefinite {
+        /// Which matrix, e.g. the GP's correlation matrix R + r I.
+        matrix: &'static str,
+        /// Its order.
+        size: usize,
+        /// The jitters added to the diagonal, relative to the signal variance, in the order
+        /// tried; empty when none was in range.
+        jitter_tried: Vec<f64>,
+        /// 0-based index of the first non-positive pivot of the last attempt (`None` when
+        /// nothing was attempted).
+        pivot: Option<usize>,
+    },
+    /// A linear system has a zero (or non-finite) pivot in its LU factorisation.
+    #[error("{system} ({size}x{size}) is singular: pivot {pivot} is {value}")]
+    SingularSystem {
+        /// Which system, e.g. V4's G w = v.
+        system: &'static str,
+        /// Its order.
+        size: usize,
+        /// 0-based index of the first bad pivot.
+        pivot: usize,
+        /// Its value (0, infinite or NaN).
+        value: f64,
+    },
+    /// A linear system is singular to working precision: its estimated reciprocal condition
+    /// number is below the accepted minimum.
+    #[error(
+        "{system} ({size}x{size}) is singular to working precision: rcond estimate {rcond:e} \
+         < {min_rcond:e}"
+    )]
+    IllConditioned {
+        /// Which system, e.g. V4's G w = v.
+        system: &'static str,
+        /// Its order.
+        size: usize,
+        /// The estimated reciprocal 1-norm condition number (may be NaN).
+        rcond: f64,
+        /// The smallest accepted value.
+        min_rcond: f64,
+    },
+    /// A method needs more distinct points than it was given.
+    #[error("{method} needs at least {needed} distinct points, got {distinct}")]
+    TooFewPoints {
+        /// The method, e.g. V4.
+        method: &'static str,
+        /// Distinct points after merging duplicates.
+        distinct: usize,
+        /// The fewest it can work with.
+        needed: usize,
+    },
+    /// A computed quantity came out infinite or NaN.
+    #[error("{what} {index} is not finite: {value}")]
+    NonFinite {
+        /// What was computed, e.g. a V4 weight.
+        what: &'static str,
+        /// 0-based index of the first non-finite entry.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// Values that cannot be mapped linearly onto a range: constant (`lo == hi`), empty, or
+    /// spread wider than an f64 holds.
+    #[error("cannot scale {len} values with range [{lo}, {hi}] to {target_lo}..{target_hi}")]
+    Unscalable {
+        /// Smallest value (+inf when empty).
+        lo: f64,
+        /// Largest value (-inf when empty).
+        hi: f64,
+        /// How many values.
+        len: usize,
+        /// The lower end of the target range.
+        target_lo: f64,
+        /// The upper end of the target range.
+        target_hi: f64,
+    },
+}
+
+/// The tail of a [`Error::NotPositiveDefinite`] message: where the last attempt failed and
+/// which jitters were tried.
+fn cholesky_detail(pivot: Option<usize>, jitter_tried: &[f64]) -> String {
+    if jitter_tried.is_empty() {
+        return "no jitter in range was tried".to_string();
+    }
+    let list: Vec<String> = jitter_tried.iter().map(|j| format!("{j:.0e}")).collect();
+    let at = pivot.map_or(String::new(), |p| {
+        format!("Cholesky pivot {p} not positive ")
+    });
+    format!("{at}with relative jitter {}", list.join(", "))
 }
 
 /// Result with the core [`Error`].

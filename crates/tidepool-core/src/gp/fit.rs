@@ -4,7 +4,7 @@ use faer::Mat;
 use serde::{Deserialize, Serialize};
 
 use super::kernel::Hyper;
-use super::lml::Workspace;
+use super::lml::{GP_MATRIX, Workspace};
 use super::optimize::optimise;
 use crate::{Error, Result};
 
@@ -196,21 +196,28 @@ impl Gp {
         let (lml, j) = match ready {
             Some((lml, _)) => (lml, 0.0),
             None => {
-                let mut used = None;
+                let (mut used, mut pivot) = (None, None);
                 for j in JITTERS {
                     match ws.factor(hyper.ell, r, j) {
                         Ok(()) => {
                             used = Some(j);
                             break;
                         }
-                        Err(e) => notes.push(format!("jitter {j:.0e} (relative) not enough: {e}")),
+                        Err(e) => {
+                            if let Error::NotPositiveDefinite { pivot: p, .. } = e {
+                                pivot = p;
+                            }
+                            notes.push(e.to_string());
+                        }
                     }
                 }
                 let Some(j) = used else {
-                    return Err(Error::Numerical(format!(
-                        "K is not positive definite even with relative jitter {:.0e}",
-                        JITTERS[JITTERS.len() - 1]
-                    )));
+                    return Err(Error::NotPositiveDefinite {
+                        matrix: GP_MATRIX,
+                        size: n,
+                        jitter_tried: JITTERS.to_vec(),
+                        pivot,
+                    });
                 };
                 let t = ws.terms();
                 (t.full(n, hyper.ell, hyper.sf2, r + j).0, j)
@@ -406,6 +413,29 @@ mod tests {
         let gp = Gp::fit(&[[30.0, 40.0]], &[7.0], &GpConfig::planner()).unwrap();
         let p = gp.predict(&[[30.0, 40.0]]);
         assert!(p.mean[0].is_finite() && p.var[0].is_finite());
+    }
+
+    #[test]
+    fn failed_factorisation_is_noted_with_its_data_and_jitter_rescues_it() {
+        // A revisited cell with noise below the rounding of R's unit diagonal: the fit at
+        // jitter 0 is not positive definite (pivot 2), the next rung (1e-10) works.
+        let x = [[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]];
+        let h = Hyper {
+            ell: 30.0,
+            sf2: 2.0,
+            sn2: 1e-300,
+        };
+        let gp = Gp::fit(&x, &[1.0, 2.0, 1.5], &GpConfig::fixed(h)).unwrap();
+        let r = gp.report();
+        assert_eq!(r.jitter, 1e-10 * h.sf2);
+        assert_eq!(
+            r.notes,
+            [
+                "GP correlation matrix R + r I (3x3) is not positive definite: \
+                 Cholesky pivot 2 not positive with relative jitter 0e0",
+                "used jitter 2.000e-10 on the diagonal of K"
+            ]
+        );
     }
 
     #[test]

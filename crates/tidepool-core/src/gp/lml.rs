@@ -15,6 +15,9 @@ use crate::{Error, Result};
 
 const LN_2PI: f64 = 1.837_877_066_409_345_3;
 
+/// How errors name the matrix the GP factors.
+pub(crate) const GP_MATRIX: &str = "GP correlation matrix R + r I";
+
 /// The LML for y^T (R + r I)^-1 y = `q`, log |R + r I| = `logdet` and signal variance
 /// `sf2` (K = sf2 (R + r I)).
 fn lml_at(n: usize, logdet: f64, q: f64, sf2: f64) -> f64 {
@@ -293,7 +296,15 @@ impl Workspace {
             stack,
             Default::default(),
         )
-        .map_err(|e| Error::Numerical(format!("Cholesky of K failed: {e}")))?;
+        .map_err(|e| {
+            let llt::factor::LltError::NonPositivePivot { index } = e;
+            Error::NotPositiveDefinite {
+                matrix: GP_MATRIX,
+                size: n,
+                jitter_tried: vec![jitter],
+                pivot: Some(index),
+            }
+        })?;
         for i in 0..n {
             self.alpha[(i, 0)] = self.y[i];
         }
@@ -571,6 +582,44 @@ mod tests {
             }
         }
         println!("degree lattice vs direct: worst relative gap {worst:.2e}");
+    }
+
+    #[test]
+    fn duplicate_point_without_noise_is_not_positive_definite_with_size_jitter_and_pivot() {
+        // A revisited cell: x[2] == x[0]. With sn2 / sf2 below the rounding of the unit
+        // diagonal, rows 0 and 2 of R + r I are equal and the third pivot is exactly 0.
+        let x = [[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]];
+        let y = [1.0, 2.0, 1.5];
+        for lattice in [true, false] {
+            let mut ws = Workspace::new(&x, &y).unwrap();
+            assert!(ws.on_lattice());
+            if !lattice {
+                ws.lattice = None;
+            }
+            let err = ws.factor(30.0, 1e-300, 0.0).unwrap_err();
+            match &err {
+                Error::NotPositiveDefinite {
+                    matrix,
+                    size,
+                    jitter_tried,
+                    pivot,
+                } => {
+                    assert_eq!(*matrix, GP_MATRIX);
+                    assert_eq!(
+                        (*size, jitter_tried.as_slice(), *pivot),
+                        (3, &[0.0][..], Some(2))
+                    );
+                }
+                other => panic!("lattice {lattice}: {other:?}"),
+            }
+            assert_eq!(
+                err.to_string(),
+                "GP correlation matrix R + r I (3x3) is not positive definite: \
+                 Cholesky pivot 2 not positive with relative jitter 0e0"
+            );
+            // The smallest jitter of the fit's ladder is enough.
+            ws.factor(30.0, 1e-300, 1e-10).unwrap();
+        }
     }
 
     #[test]

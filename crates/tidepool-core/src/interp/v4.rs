@@ -31,6 +31,9 @@ use crate::{Error, Result};
 /// returning weights dominated by rounding.
 pub const MIN_RCOND: f64 = f64::EPSILON;
 
+/// How errors name the system V4 solves.
+const V4_SYSTEM: &str = "V4 system G w = v";
+
 /// A fitted biharmonic (V4) spline: merged sample points and their weights.
 #[derive(Debug, Clone)]
 pub struct V4 {
@@ -253,10 +256,12 @@ impl V4 {
         let (xs, ys, v) = merge_duplicates(points, values);
         let n = xs.len();
         if n < 2 {
-            return Err(Error::Numerical(format!(
-                "V4 needs at least 2 distinct points, got {n} (G = [0] is singular; \
-                 MATLAB returns NaN/Inf here)"
-            )));
+            // G = [0] is singular; MATLAB returns NaN/Inf here.
+            return Err(Error::TooFewPoints {
+                method: "V4",
+                distinct: n,
+                needed: 2,
+            });
         }
         // ln dominates: compute the strict lower triangle once, column by column (contiguous
         // in faer's column-major storage), then mirror it.
@@ -289,10 +294,13 @@ impl V4 {
             stack,
             Default::default(),
         );
-        if (0..n).any(|i| g[(i, i)] == 0.0 || !g[(i, i)].is_finite()) {
-            return Err(Error::Numerical(
-                "V4 system G w = v is singular (zero pivot)".into(),
-            ));
+        if let Some(pivot) = (0..n).find(|&i| g[(i, i)] == 0.0 || !g[(i, i)].is_finite()) {
+            return Err(Error::SingularSystem {
+                system: V4_SYSTEM,
+                size: n,
+                pivot,
+                value: g[(pivot, pivot)],
+            });
         }
         // One three-column solve: the weights and the estimator's first two vectors.
         let mut b = Mat::<f64>::from_fn(n, 3, |i, k| match k {
@@ -304,13 +312,20 @@ impl V4 {
         let inv_norm = inv_norm1_estimate(&g, perm, stack, b.col_as_slice(1), b.col_as_slice(2));
         let rcond = 1.0 / (norm1 * inv_norm);
         if rcond.is_nan() || rcond < MIN_RCOND {
-            return Err(Error::Numerical(format!(
-                "V4 system G w = v is singular to working precision (rcond estimate {rcond:e})"
-            )));
+            return Err(Error::IllConditioned {
+                system: V4_SYSTEM,
+                size: n,
+                rcond,
+                min_rcond: MIN_RCOND,
+            });
         }
         let weights = b.col_as_slice(0).to_vec();
-        if weights.iter().any(|w| !w.is_finite()) {
-            return Err(Error::Numerical("V4 weights are not finite".into()));
+        if let Some(index) = weights.iter().position(|w| !w.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "V4 weight",
+                index,
+                value: weights[index],
+            });
         }
         Ok(V4 {
             xs,
@@ -528,24 +543,91 @@ mod tests {
     }
 
     #[test]
-    fn one_distinct_point_is_an_error() {
-        assert!(matches!(
-            V4::fit(&[[1.0, 2.0]], &[3.0]),
-            Err(Error::Numerical(_))
-        ));
+    fn one_distinct_point_is_too_few_points_with_the_count() {
+        let r = V4::fit(&[[1.0, 2.0]], &[3.0]);
+        assert!(
+            matches!(
+                r,
+                Err(Error::TooFewPoints {
+                    method: "V4",
+                    distinct: 1,
+                    needed: 2
+                })
+            ),
+            "{r:?}"
+        );
+        // Two copies of one point merge into one.
         let same = [[1.0, 2.0], [1.0, 2.0]];
-        assert!(matches!(
-            V4::fit(&same, &[3.0, 5.0]),
-            Err(Error::Numerical(_))
-        ));
+        let err = V4::fit(&same, &[3.0, 5.0]).unwrap_err();
+        assert!(
+            matches!(err, Error::TooFewPoints { distinct: 1, .. }),
+            "{err:?}"
+        );
+        assert_eq!(
+            err.to_string(),
+            "V4 needs at least 2 distinct points, got 1"
+        );
     }
 
     #[test]
-    fn singular_system_is_an_error() {
-        // g(e) = e^2 (1 - 1) = 0: two points e apart give G = 0.
+    fn zero_pivot_is_a_singular_system_with_size_and_pivot() {
+        // g(e) = e^2 (1 - 1) = 0: two points e apart give G = 0, singular at the first pivot.
         let e = std::f64::consts::E;
-        let r = V4::fit(&[[0.0, 0.0], [e, 0.0]], &[1.0, 2.0]);
-        assert!(matches!(r, Err(Error::Numerical(_))), "{r:?}");
+        let err = V4::fit(&[[0.0, 0.0], [e, 0.0]], &[1.0, 2.0]).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                Error::SingularSystem {
+                    system: V4_SYSTEM,
+                    size: 2,
+                    pivot: 0,
+                    value: 0.0
+                }
+            ),
+            "{err:?}"
+        );
+        assert_eq!(
+            err.to_string(),
+            "V4 system G w = v (2x2) is singular: pivot 0 is 0"
+        );
+    }
+
+    #[test]
+    fn nearly_dependent_rows_are_ill_conditioned_with_the_rcond() {
+        // Two points e (1 + 4 eps) apart have g ~ 1e-15 between them, and with one far
+        // point their rows are nearly proportional.
+        let e = std::f64::consts::E * (1.0 + 4.0 * f64::EPSILON);
+        let err = V4::fit(&[[0.0, 0.0], [100.0, 0.0], [100.0, e]], &[1.0, 2.0, 3.0]).unwrap_err();
+        match err {
+            Error::IllConditioned {
+                system,
+                size,
+                rcond,
+                min_rcond,
+            } => {
+                assert_eq!((system, size, min_rcond), (V4_SYSTEM, 3, MIN_RCOND));
+                assert!(rcond > 0.0 && rcond < MIN_RCOND, "{rcond:e}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn overflowing_weights_are_non_finite_with_the_index() {
+        // G = [[0, g], [g, 0]] with g(0.5) = -0.42 is well conditioned, but w = v / g
+        // overflows for values near f64::MAX (and the substitution's 0 * inf makes it NaN).
+        let err = V4::fit(&[[0.0, 0.0], [0.5, 0.0]], &[1e308, 1e308]).unwrap_err();
+        match err {
+            Error::NonFinite { what, index, value } => {
+                assert_eq!((what, index), ("V4 weight", 0));
+                assert!(!value.is_finite(), "{value}");
+            }
+            ref other => panic!("{other:?}"),
+        }
+        assert!(
+            err.to_string().starts_with("V4 weight 0 is not finite: "),
+            "{err}"
+        );
     }
 
     #[test]

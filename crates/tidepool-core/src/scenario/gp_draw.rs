@@ -5,7 +5,7 @@ use faer::Mat;
 use faer::Par;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{
-    LltRegularization, cholesky_in_place, cholesky_in_place_scratch,
+    LltError, LltRegularization, cholesky_in_place, cholesky_in_place_scratch,
 };
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
@@ -119,8 +119,9 @@ impl GpDrawSpec {
             Par::Seq,
             Default::default(),
         ));
-        let mut rel = start_rel;
+        let (mut rel, mut tried, mut pivot) = (start_rel, Vec::new(), None);
         while rel <= JITTER_MAX_REL * (1.0 + 1e-9) {
+            tried.push(rel);
             let jitter = rel * sf2;
             let mut l = k.clone();
             for i in 0..n {
@@ -134,7 +135,9 @@ impl GpDrawSpec {
                 stack,
                 Default::default(),
             );
-            if ok.is_ok() {
+            if let Err(LltError::NonPositivePivot { index }) = ok {
+                pivot = Some(index);
+            } else {
                 // The factorisation leaves the strict upper triangle untouched; zero it
                 // so that a plain product with L is the triangular one.
                 for j in 1..n {
@@ -146,10 +149,12 @@ impl GpDrawSpec {
             }
             rel *= 10.0;
         }
-        Err(Error::Numerical(format!(
-            "Cholesky of the {n}x{n} GP kernel failed with jitter up to {:e}",
-            JITTER_MAX_REL * sf2
-        )))
+        Err(Error::NotPositiveDefinite {
+            matrix: "scenario GP kernel matrix K",
+            size: n,
+            jitter_tried: tried,
+            pivot,
+        })
     }
 }
 
@@ -267,9 +272,22 @@ mod tests {
         let s = spec.sampler_from(&Grid::paper(), 1e-16).unwrap();
         let rel = s.jitter() / spec.sf2();
         assert!((rel / 1e-14 - 1.0).abs() < 1e-9, "{rel:e}");
-        // A start above the ceiling tries nothing and reports the failure.
+        // A start above the ceiling tries nothing and reports the failure with its data.
         let err = spec.sampler_from(&Grid::paper(), 1.0).unwrap_err();
-        assert!(err.to_string().contains("Cholesky"), "{err}");
+        match &err {
+            Error::NotPositiveDefinite {
+                size,
+                jitter_tried,
+                pivot,
+                ..
+            } => assert_eq!((*size, jitter_tried.len(), *pivot), (861, 0, None)),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(
+            err.to_string(),
+            "scenario GP kernel matrix K (861x861) is not positive definite: \
+             no jitter in range was tried"
+        );
     }
 
     #[test]

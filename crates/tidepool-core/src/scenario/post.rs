@@ -42,11 +42,23 @@ pub fn scale_to_range(values: &mut [f64]) -> Result<()> {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
             (lo.min(v), hi.max(v))
         });
+    // min/max skip NaN: look for non-finite values first, so the range is the real one.
+    if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+        return Err(Error::NonFinite {
+            what: "field value",
+            index,
+            value: values[index],
+        });
+    }
     let span = hi - lo;
-    if !span.is_finite() || span <= 0.0 || values.iter().any(|v| !v.is_finite()) {
-        return Err(Error::Numerical(format!(
-            "cannot scale a field with range [{lo}, {hi}] to {VALUE_MIN}..{VALUE_MAX}"
-        )));
+    if !span.is_finite() || span <= 0.0 {
+        return Err(Error::Unscalable {
+            lo,
+            hi,
+            len: values.len(),
+            target_lo: VALUE_MIN,
+            target_hi: VALUE_MAX,
+        });
     }
     for v in values.iter_mut() {
         // (v - lo) is exactly 0 at the minimum and (hi - lo) / span is exactly 1 at
@@ -85,7 +97,51 @@ mod tests {
         assert_eq!(v[0], VALUE_MIN);
         assert_eq!(v[2], VALUE_MAX);
         assert!(v.iter().all(|x| (VALUE_MIN..=VALUE_MAX).contains(x)));
-        assert!(scale_to_range(&mut [2.0, 2.0]).is_err());
-        assert!(scale_to_range(&mut [1.0, f64::NAN]).is_err());
+    }
+
+    #[test]
+    fn constant_or_non_finite_values_are_typed_errors_with_the_data() {
+        let err = scale_to_range(&mut [2.0, 2.0]).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                Error::Unscalable {
+                    lo: 2.0,
+                    hi: 2.0,
+                    len: 2,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        assert_eq!(
+            err.to_string(),
+            "cannot scale 2 values with range [2, 2] to 0..20"
+        );
+        // The NaN is named by index, not hidden behind the range of the others.
+        let err = scale_to_range(&mut [1.0, 3.0, f64::NAN]).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                Error::NonFinite {
+                    what: "field value",
+                    index: 2,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        assert!(matches!(
+            scale_to_range(&mut [f64::NEG_INFINITY, 0.0]),
+            Err(Error::NonFinite { index: 0, .. })
+        ));
+        assert!(matches!(
+            scale_to_range(&mut []),
+            Err(Error::Unscalable { len: 0, .. })
+        ));
+        assert!(matches!(
+            scale_to_range(&mut [-1e308, 1e308]),
+            Err(Error::Unscalable { .. })
+        ));
     }
 }
