@@ -6,29 +6,29 @@ use crate::{Error, Field, Result};
 pub const OVER_TIME_CHECKPOINTS: [usize; 10] = [20, 40, 60, 80, 100, 120, 140, 160, 180, 190];
 
 fn sse(estimate: &Field, truth: &Field) -> Result<f64> {
-    if estimate.grid != truth.grid {
+    if estimate.grid() != truth.grid() {
         return Err(Error::invalid(
             "estimate",
             "estimate and truth are on different grids",
         ));
     }
     Ok(estimate
-        .values
+        .values()
         .iter()
-        .zip(&truth.values)
+        .zip(truth.values())
         .map(|(e, t)| (e - t) * (e - t))
         .sum())
 }
 
 /// Root mean squared error over all cells: sqrt(SSE / N).
 pub fn rmse(estimate: &Field, truth: &Field) -> Result<f64> {
-    Ok((sse(estimate, truth)? / truth.values.len() as f64).sqrt())
+    Ok((sse(estimate, truth)? / truth.values().len() as f64).sqrt())
 }
 
 /// The paper's unit (its `calc_RMSE`): sqrt(SSE) / N, which Table 1 reports.
 /// It equals `rmse / sqrt(N)`; on the 861-cell grid, 1/29.34 of the true RMSE.
 pub fn paper_unit(estimate: &Field, truth: &Field) -> Result<f64> {
-    Ok(sse(estimate, truth)?.sqrt() / truth.values.len() as f64)
+    Ok(sse(estimate, truth)?.sqrt() / truth.values().len() as f64)
 }
 
 /// Sample counts at which to refit for a run of `n` samples: the checkpoints up to `n`,

@@ -137,7 +137,7 @@ mod tests {
         let run = run_planner(&truth, 3, p.as_mut(), MissionConfig::default(), 9).unwrap();
         assert_eq!(run.samples.len(), 190);
         assert!(run.steps.len() <= 40);
-        assert_eq!(run.start, truth.grid.top_left());
+        assert_eq!(run.start, truth.grid().top_left());
         assert_eq!(run.samples[0].cell, run.start);
         // First waypoint: no data, so random and no fit; every later one from a fit.
         assert!(run.steps[0].fit.is_none());

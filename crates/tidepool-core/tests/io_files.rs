@@ -43,8 +43,8 @@ fn paper_field_and_samples_round_trip_bit_exactly_through_files() {
     let path = scratch("paper_field.csv");
     write_field_csv(&path, &field).unwrap();
     let back = read_field_csv(&path).unwrap();
-    assert_eq!(back.grid, g);
-    assert_eq!(bits(&back.values), bits(&field.values));
+    assert_eq!(*back.grid(), g);
+    assert_eq!(bits(back.values()), bits(field.values()));
 
     let samples: Vec<Sample> = (0..190)
         .map(|_| {
@@ -75,25 +75,21 @@ fn paper_field_and_samples_round_trip_bit_exactly_through_files() {
 #[test]
 fn the_example_files_read_and_agree_with_each_other() {
     let field = read_field_csv(&data("field_4x3.csv")).unwrap();
-    let g = field.grid;
-    assert_eq!((g.cols, g.rows, g.lon0, g.lat0), (4, 3, -118.5, 34.086));
+    let g = field.grid();
+    assert_eq!(
+        (g.cols(), g.rows(), g.lon0(), g.lat0()),
+        (4, 3, -118.5, 34.086)
+    );
     // Four 10-decimal longitudes pin the spacing to about a micrometre.
-    assert!((g.spacing_m - 10.0).abs() <= 2e-6, "{}", g.spacing_m);
+    assert!((g.spacing_m() - 10.0).abs() <= 2e-6, "{}", g.spacing_m());
     let expected: Vec<f64> = (0..12).map(|i| 1.5 * i as f64 + 0.25).collect();
-    assert_eq!(field.values, expected);
+    assert_eq!(field.values(), expected);
 
     let json = read_field_json(&data("field_4x3.json")).unwrap();
-    assert_eq!(json.values, field.values);
-    assert_eq!(
-        json.grid,
-        Grid {
-            cols: 4,
-            rows: 3,
-            ..Grid::paper()
-        }
-    );
+    assert_eq!(json.values(), field.values());
+    assert_eq!(*json.grid(), Grid::new(4, 3, 10.0, -118.5, 34.086).unwrap());
 
-    let samples = read_samples_csv(&data("samples_4x3.csv"), &g).unwrap();
+    let samples = read_samples_csv(&data("samples_4x3.csv"), g).unwrap();
     let want = vec![
         sample(0, 2, 3.5),
         sample(1, 2, 4.0),
@@ -104,7 +100,7 @@ fn the_example_files_read_and_agree_with_each_other() {
     assert_eq!(samples, want);
     assert_eq!(duplicate_cells(&samples), vec![Cell::new(1, 2)]);
     assert_eq!(
-        read_samples_json(&data("samples_4x3.json"), &g).unwrap(),
+        read_samples_json(&data("samples_4x3.json"), g).unwrap(),
         want
     );
 }
@@ -165,7 +161,7 @@ fn each_bad_field_file_names_itself_and_the_line() {
 
 #[test]
 fn each_bad_sample_file_names_itself_and_the_line() {
-    let g = read_field_csv(&data("field_4x3.csv")).unwrap().grid;
+    let g = *read_field_csv(&data("field_4x3.csv")).unwrap().grid();
     let cases = [
         (
             "samples_wrong_header.csv",
@@ -228,12 +224,8 @@ fn grids() -> impl Strategy<Value = Grid> {
         -179.0f64..179.0,
         -80.0f64..80.0,
     )
-        .prop_map(|(cols, rows, mm, lon0, lat0)| Grid {
-            cols,
-            rows,
-            spacing_m: f64::from(mm) / 1000.0,
-            lon0,
-            lat0,
+        .prop_map(|(cols, rows, mm, lon0, lat0)| {
+            Grid::new(cols, rows, f64::from(mm) / 1000.0, lon0, lat0).unwrap()
         })
 }
 
@@ -244,7 +236,8 @@ fn finite() -> impl Strategy<Value = f64> {
 
 fn fields() -> impl Strategy<Value = Field> {
     grids().prop_flat_map(|g| {
-        prop::collection::vec(finite(), g.len()).prop_map(move |values| Field { grid: g, values })
+        prop::collection::vec(finite(), g.len())
+            .prop_map(move |values| Field::new(g, values).unwrap())
     })
 }
 
@@ -262,11 +255,11 @@ proptest! {
     #[test]
     fn any_finite_field_round_trips_through_csv_and_json(field in fields()) {
         let back = parse_field_csv(&field_csv(&field), "p.csv").unwrap();
-        prop_assert_eq!(back.grid, field.grid);
-        prop_assert_eq!(bits(&back.values), bits(&field.values));
+        prop_assert_eq!(back.grid(), field.grid());
+        prop_assert_eq!(bits(back.values()), bits(field.values()));
         let back = parse_field_json(&field_json(&field), "p.json").unwrap();
-        prop_assert_eq!(back.grid, field.grid);
-        prop_assert_eq!(bits(&back.values), bits(&field.values));
+        prop_assert_eq!(back.grid(), field.grid());
+        prop_assert_eq!(bits(back.values()), bits(field.values()));
     }
 
     #[test]
@@ -306,7 +299,7 @@ proptest! {
             let edited = format!("{}{insert}{}", &text[..start], &text[end..]);
             let _ = parse_field_csv(&edited, "e");
             let _ = parse_field_json(&edited, "e");
-            let _ = parse_samples_csv(&edited, &field.grid, "e");
+            let _ = parse_samples_csv(&edited, field.grid(), "e");
         }
     }
 }

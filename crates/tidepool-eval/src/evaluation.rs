@@ -158,7 +158,7 @@ fn score(
     samples: &[Sample],
     truth: &Field,
 ) -> Result<Score> {
-    let est = method.reconstruct(samples, &truth.grid)?;
+    let est = method.reconstruct(samples, truth.grid())?;
     Ok(Score {
         reconstruction,
         rmse: rmse(&est.field, truth)?,
@@ -211,7 +211,7 @@ pub fn evaluate_samples(
 /// carries the field's value there. Catches a run scored against another seed's field.
 pub fn check_run_against(samples: &[Sample], truth: &Field) -> Result<()> {
     for (i, s) in samples.iter().enumerate() {
-        if !truth.grid.contains(s.cell) {
+        if !truth.grid().contains(s.cell) {
             return Err(Error::invalid(
                 "samples",
                 format!("sample {} at {} is off the field's grid", i + 1, s.cell),

@@ -204,14 +204,14 @@ impl StudyConfig {
             .map(|s| &s.field)
             .chain(self.practice.as_ref());
         for f in fields {
-            if f.grid.len() < 2 || f.values.len() != f.grid.len() {
+            if f.grid().len() < 2 || f.values().len() != f.grid().len() {
                 return bad("every field needs at least 2 cells and one value per cell".into());
             }
-            if self.budget == 0 || self.budget > f.grid.len() {
+            if self.budget == 0 || self.budget > f.grid().len() {
                 return bad(format!(
                     "budget {} is not in 1..={}",
                     self.budget,
-                    f.grid.len()
+                    f.grid().len()
                 ));
             }
         }
@@ -261,7 +261,7 @@ impl StudyConfig {
 
     /// The grid shown for scenario `id`.
     pub fn grid(&self, id: usize) -> Option<Grid> {
-        self.field(id).map(|f| f.grid)
+        self.field(id).map(|f| *f.grid())
     }
 
     /// The scenario ids in the order the participant with 0-based `ordinal` sees them.

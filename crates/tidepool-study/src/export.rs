@@ -358,13 +358,13 @@ pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Res
             let grid = scenarios
                 .iter()
                 .find(|s| s.id == r.scenario)
-                .map(|s| s.field.grid)
+                .map(|s| s.field.grid())
                 .ok_or_else(|| {
                     StudyError::Integrity(format!("scenario {} vanished", r.scenario))
                 })?;
             let stem = format!("scenario_{:02}", r.scenario);
             let samples: &[Sample] = &r.samples;
-            write_samples_csv(&dir.join(format!("{stem}_samples.csv")), &grid, samples)?;
+            write_samples_csv(&dir.join(format!("{stem}_samples.csv")), grid, samples)?;
             write(&dir.join(format!("{stem}_run.json")), &json(r)?)?;
             runs += 1;
         }

@@ -441,9 +441,9 @@ pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result
         practice,
         scenario: Some(ScenarioState {
             id,
-            cols: grid.cols,
-            rows: grid.rows,
-            spacing_m: grid.spacing_m,
+            cols: grid.cols(),
+            rows: grid.rows(),
+            spacing_m: grid.spacing_m(),
             budget: p.budget,
             start: m.start().into(),
             samples: m.samples().iter().map(|&s| s.into()).collect(),
@@ -663,7 +663,10 @@ fn apply(m: &mut Mission, req: &ClickRequest) -> Result<(Cell, Reveal)> {
     let cell = grid.checked_cell(req.col, req.row).ok_or_else(|| {
         bad(format!(
             "(col {}, row {}) is off the {} x {} grid",
-            req.col, req.row, grid.cols, grid.rows
+            req.col,
+            req.row,
+            grid.cols(),
+            grid.rows()
         ))
     })?;
     if m.budget_left() == 0 {

@@ -59,7 +59,7 @@ impl Harness {
             field: f.clone(),
         });
         for s in cfg.scenarios.iter().cloned().chain(practice) {
-            for c in s.field.grid.cells() {
+            for c in s.field.grid().cells() {
                 owner.insert(s.field.at(c).to_bits(), (s.id, c));
             }
         }

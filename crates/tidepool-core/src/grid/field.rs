@@ -5,13 +5,28 @@ use serde::{Deserialize, Serialize};
 use super::{Cell, Grid};
 use crate::{Error, Result};
 
-/// One value per grid cell, in flat-index order (`cols * row + col`).
+/// One value per grid cell, in flat-index order (`cols * row + col`). Its fields are
+/// private so that every field holds exactly `grid.len()` finite values ([`Field::new`]
+/// checks; deserialising goes through it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "FieldParts")]
 pub struct Field {
-    /// The grid the values live on.
-    pub grid: Grid,
-    /// The values, `grid.len()` of them, all finite.
-    pub values: Vec<f64>,
+    grid: Grid,
+    values: Vec<f64>,
+}
+
+/// A field as serialised, before its checks.
+#[derive(Deserialize)]
+struct FieldParts {
+    grid: Grid,
+    values: Vec<f64>,
+}
+
+impl TryFrom<FieldParts> for Field {
+    type Error = Error;
+    fn try_from(p: FieldParts) -> Result<Field> {
+        Field::new(p.grid, p.values)
+    }
 }
 
 impl Field {
@@ -32,9 +47,32 @@ impl Field {
         Ok(Field { grid, values })
     }
 
+    /// The grid the values live on.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The values in flat-index order, `grid().len()` of them, all finite.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// The values, giving up the field.
+    pub fn into_values(self) -> Vec<f64> {
+        self.values
+    }
+
     /// The value at `cell`.
+    ///
+    /// # Panics
+    /// When `cell` is off the grid (see [`Grid::index`]).
     pub fn at(&self, cell: Cell) -> f64 {
         self.values[self.grid.index(cell)]
+    }
+
+    /// The value at `cell`, or `None` when it is off the grid.
+    pub fn get(&self, cell: Cell) -> Option<f64> {
+        self.grid.try_index(cell).map(|i| self.values[i])
     }
 
     /// Smallest and largest value.

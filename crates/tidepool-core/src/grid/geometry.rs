@@ -69,20 +69,56 @@ impl std::str::FromStr for CoordFrame {
     }
 }
 
-/// A regular lon/lat grid with square cells of `spacing_m` metres.
+/// A regular lon/lat grid with square cells of `spacing_m` metres. Its fields are private so
+/// that every grid is valid: at least one cell, a countable number of them, a finite positive
+/// spacing and a finite origin ([`Grid::new`] checks; deserialising goes through it).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "GridParts", into = "GridParts")]
 pub struct Grid {
-    /// Number of columns (east-west).
-    pub cols: usize,
-    /// Number of rows (south-north).
-    pub rows: usize,
-    /// Distance between neighbouring cell centres, metres.
-    pub spacing_m: f64,
-    /// Longitude of the south-west cell, degrees.
-    pub lon0: f64,
-    /// Latitude of the south-west cell, degrees.
-    pub lat0: f64,
+    cols: usize,
+    rows: usize,
+    spacing_m: f64,
+    lon0: f64,
+    lat0: f64,
 }
+
+/// A grid as serialised, before its checks.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+struct GridParts {
+    /// Number of columns (east-west).
+    cols: usize,
+    /// Number of rows (south-north).
+    rows: usize,
+    /// Distance between neighbouring cell centres, metres.
+    spacing_m: f64,
+    /// Longitude of the south-west cell, degrees.
+    lon0: f64,
+    /// Latitude of the south-west cell, degrees.
+    lat0: f64,
+}
+
+impl TryFrom<GridParts> for Grid {
+    type Error = Error;
+    fn try_from(p: GridParts) -> Result<Grid> {
+        Grid::new(p.cols, p.rows, p.spacing_m, p.lon0, p.lat0)
+    }
+}
+
+impl From<Grid> for GridParts {
+    fn from(g: Grid) -> GridParts {
+        GridParts {
+            cols: g.cols,
+            rows: g.rows,
+            spacing_m: g.spacing_m,
+            lon0: g.lon0,
+            lat0: g.lat0,
+        }
+    }
+}
+
+/// The most cells a grid may have (far beyond any study; keeps every index and every
+/// `cols * rows` product in range).
+pub const MAX_CELLS: usize = 1 << 28;
 
 impl Default for Grid {
     fn default() -> Self {
@@ -91,6 +127,67 @@ impl Default for Grid {
 }
 
 impl Grid {
+    /// A grid of `cols` x `rows` cells `spacing_m` metres apart whose south-west cell is at
+    /// (`lon0`, `lat0`) degrees; errors name the bad value.
+    pub fn new(cols: usize, rows: usize, spacing_m: f64, lon0: f64, lat0: f64) -> Result<Grid> {
+        if cols == 0 || rows == 0 {
+            return Err(Error::invalid(
+                "grid",
+                format!("{cols} x {rows} cells: cols and rows must be at least 1"),
+            ));
+        }
+        if cols.checked_mul(rows).is_none_or(|n| n > MAX_CELLS) {
+            return Err(Error::invalid(
+                "grid",
+                format!("{cols} x {rows} cells is more than the {MAX_CELLS} a grid may have"),
+            ));
+        }
+        if !(spacing_m.is_finite() && spacing_m > 0.0) {
+            return Err(Error::invalid(
+                "grid",
+                format!("spacing {spacing_m} m: expected a finite number above 0"),
+            ));
+        }
+        if !(lon0.is_finite() && lat0.is_finite()) {
+            return Err(Error::invalid(
+                "grid",
+                format!("origin ({lon0}, {lat0}): expected finite degrees"),
+            ));
+        }
+        Ok(Grid {
+            cols,
+            rows,
+            spacing_m,
+            lon0,
+            lat0,
+        })
+    }
+
+    /// Number of columns (east-west).
+    pub fn cols(&self) -> usize {
+        self.cols
+    }
+
+    /// Number of rows (south-north).
+    pub fn rows(&self) -> usize {
+        self.rows
+    }
+
+    /// Distance between neighbouring cell centres, metres.
+    pub fn spacing_m(&self) -> f64 {
+        self.spacing_m
+    }
+
+    /// Longitude of the south-west cell, degrees.
+    pub fn lon0(&self) -> f64 {
+        self.lon0
+    }
+
+    /// Latitude of the south-west cell, degrees.
+    pub fn lat0(&self) -> f64 {
+        self.lat0
+    }
+
     /// The paper's grid: 400 m x 200 m, 10 m spacing, 41 x 21 cells near 34.086 N.
     pub fn paper() -> Self {
         Grid {
@@ -113,9 +210,21 @@ impl Grid {
     }
 
     /// The flat index of `cell` (`cols * row + col`, the original files' row order).
+    ///
+    /// # Panics
+    /// When `cell` is off the grid, in every build: a wrong index would read another cell
+    /// (`(45, 0)` on a 41-column grid is `(4, 1)`). Use [`Grid::try_index`] for cells that
+    /// come from outside.
     pub fn index(&self, cell: Cell) -> usize {
-        debug_assert!(self.contains(cell));
-        self.cols * cell.row + cell.col
+        match self.try_index(cell) {
+            Some(i) => i,
+            None => panic!("{cell} is off the {} x {} grid", self.cols, self.rows),
+        }
+    }
+
+    /// The flat index of `cell`, or `None` when it is off the grid.
+    pub fn try_index(&self, cell: Cell) -> Option<usize> {
+        self.contains(cell).then(|| self.cols * cell.row + cell.col)
     }
 
     /// The cell at flat index `i`.
@@ -183,12 +292,8 @@ impl Grid {
     }
 
     /// A grid with the same shape and spacing whose south-west cell is at (`lon0`, `lat0`).
-    pub fn with_origin(&self, lon0: f64, lat0: f64) -> Grid {
-        Grid {
-            lon0,
-            lat0,
-            ..*self
-        }
+    pub fn with_origin(&self, lon0: f64, lat0: f64) -> Result<Grid> {
+        Grid::new(self.cols, self.rows, self.spacing_m, lon0, lat0)
     }
 }
 
@@ -205,6 +310,21 @@ mod tests {
         }
         assert_eq!(g.top_left(), Cell::new(0, 20));
         assert_eq!(g.xy_m(Cell::new(40, 20)), [400.0, 200.0]);
+    }
+
+    #[test]
+    fn an_off_grid_cell_has_no_index_and_reads_no_value() {
+        let g = Grid::paper();
+        // (45, 0) would alias (4, 1) if the index were computed unchecked.
+        assert_eq!(g.try_index(Cell::new(45, 0)), None);
+        assert_eq!(g.try_index(Cell::new(4, 1)), Some(45));
+        let f = crate::Field::new(g, (0..g.len()).map(|i| i as f64).collect()).unwrap();
+        assert_eq!(f.get(Cell::new(45, 0)), None);
+        assert_eq!(f.get(Cell::new(4, 1)), Some(45.0));
+        let caught = std::panic::catch_unwind(|| g.index(Cell::new(45, 0)));
+        assert!(caught.is_err(), "index of an off-grid cell must not return");
+        let caught = std::panic::catch_unwind(|| f.at(Cell::new(0, 21)));
+        assert!(caught.is_err(), "at() of an off-grid cell must not return");
     }
 
     #[test]

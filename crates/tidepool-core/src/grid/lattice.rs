@@ -188,7 +188,7 @@ mod tests {
     #[test]
     fn study_grid_in_degrees_is_found_despite_rounding() {
         let g = Grid::paper();
-        let lon: Vec<f64> = (0..g.cols)
+        let lon: Vec<f64> = (0..g.cols())
             .map(|c| g.coords(Cell::new(c, 0), CoordFrame::Deg)[0])
             .collect();
         // Not exact multiples: the rounding of lon0 + x / LON_DEG_M shows.
@@ -200,10 +200,10 @@ mod tests {
         );
         let mut idx = Vec::new();
         let ax = detect_axis(lon.iter().rev().copied(), &mut idx).unwrap();
-        assert_eq!(ax.steps, g.cols - 1);
+        assert_eq!(ax.steps, g.cols() - 1);
         assert!(!ax.integral);
         assert!(((ax.step - h) / h).abs() < 1e-11, "{}", ax.step);
-        assert_eq!(idx, (0..g.cols as u32).rev().collect::<Vec<_>>());
+        assert_eq!(idx, (0..g.cols() as u32).rev().collect::<Vec<_>>());
     }
 
     #[test]

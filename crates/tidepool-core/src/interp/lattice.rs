@@ -442,10 +442,12 @@ mod tests {
         let mut rng = stream(43, "v4-lattice-test", 1);
         let mut worst: f64 = 0.0;
         for case in 0..24 {
-            let grid = Grid::paper().with_origin(
-                -118.5 + rng.random_range(-1.0..1.0),
-                34.086 + rng.random_range(-1.0..1.0),
-            );
+            let grid = Grid::paper()
+                .with_origin(
+                    -118.5 + rng.random_range(-1.0..1.0),
+                    34.086 + rng.random_range(-1.0..1.0),
+                )
+                .unwrap();
             let frame = if case % 2 == 0 {
                 CoordFrame::Deg
             } else {

@@ -19,7 +19,6 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::check::field_problem;
 use super::text::{
     looks_like_data, numbered_lines, parse_row, quote, read_text, source_name, write_text,
 };
@@ -44,14 +43,14 @@ const ESTIMATE_NAMES: [&str; 4] = ["longitude", "latitude", "mean", "variance"];
 pub fn parse_field_csv(text: &str, source_name: &str) -> Result<Field> {
     let (grid, rows) = parse_layout(text, source_name, FIELD_NAMES)?;
     let values = rows.iter().map(|r| r[2]).collect();
-    Ok(Field { grid, values })
+    Field::new(grid, values).map_err(|e| Error::parse(source_name, 0, e.to_string()))
 }
 
 /// The text of a field file for `field` (values and coordinates round-trip exactly).
 pub fn field_csv(field: &Field) -> String {
-    let mut out = header(FIELD_TITLE, &field.grid, FIELD_COLUMNS);
-    for (cell, v) in field.grid.cells().zip(&field.values) {
-        let [lon, lat] = field.grid.lonlat(cell);
+    let mut out = header(FIELD_TITLE, field.grid(), FIELD_COLUMNS);
+    for (cell, v) in field.grid().cells().zip(field.values()) {
+        let [lon, lat] = field.grid().lonlat(cell);
         // Writing to a String cannot fail.
         let _ = writeln!(out, "{lon},{lat},{v}");
     }
@@ -63,11 +62,8 @@ pub fn read_field_csv(path: &Path) -> Result<Field> {
     parse_field_csv(&read_text(path)?, &source_name(path))
 }
 
-/// Writes a field file; refuses a field that could not be read back (wrong count, NaN).
+/// Writes a field file.
 pub fn write_field_csv(path: &Path, field: &Field) -> Result<()> {
-    if let Some(p) = field_problem(field) {
-        return Err(Error::invalid("field", p));
-    }
     write_text(path, &field_csv(field))
 }
 
@@ -86,21 +82,27 @@ pub fn parse_field_csv_with_variance(text: &str, source_name: &str) -> Result<(F
     }
     let values = rows.iter().map(|r| r[2]).collect();
     let var = rows.iter().map(|r| r[3]).collect();
-    Ok((Field { grid, values }, var))
+    let field =
+        Field::new(grid, values).map_err(|e| Error::parse(source_name, 0, e.to_string()))?;
+    Ok((field, var))
 }
 
 /// The text of an estimate file: the field file layout with a fourth column, the variance
 /// (`tidepool reconstruct --method gp` writes it); errors when `var` has the wrong length.
 pub fn field_csv_with_variance(field: &Field, var: &[f64]) -> Result<String> {
-    if var.len() != field.values.len() {
+    if var.len() != field.values().len() {
         return Err(Error::invalid(
             "variance",
-            format!("{} variances for {} values", var.len(), field.values.len()),
+            format!(
+                "{} variances for {} values",
+                var.len(),
+                field.values().len()
+            ),
         ));
     }
-    let mut out = header(ESTIMATE_TITLE, &field.grid, ESTIMATE_COLUMNS);
-    for ((cell, v), s2) in field.grid.cells().zip(&field.values).zip(var) {
-        let [lon, lat] = field.grid.lonlat(cell);
+    let mut out = header(ESTIMATE_TITLE, field.grid(), ESTIMATE_COLUMNS);
+    for ((cell, v), s2) in field.grid().cells().zip(field.values()).zip(var) {
+        let [lon, lat] = field.grid().lonlat(cell);
         // Writing to a String cannot fail.
         let _ = writeln!(out, "{lon},{lat},{v},{s2}");
     }
@@ -114,9 +116,6 @@ pub fn read_field_csv_with_variance(path: &Path) -> Result<(Field, Vec<f64>)> {
 
 /// Writes an estimate file; refuses values that could not be read back.
 pub fn write_field_csv_with_variance(path: &Path, field: &Field, var: &[f64]) -> Result<()> {
-    if let Some(p) = field_problem(field) {
-        return Err(Error::invalid("field", p));
-    }
     if let Some(i) = var.iter().position(|s2| !(s2.is_finite() && *s2 >= 0.0)) {
         return Err(Error::invalid(
             "variance",
@@ -130,7 +129,11 @@ pub fn write_field_csv_with_variance(path: &Path, field: &Field, var: &[f64]) ->
 fn header(title: &str, grid: &Grid, columns: &str) -> String {
     format!(
         "{title}\ncols={},rows={},spacing_m={},lon0={},lat0={}\n{columns}\n",
-        grid.cols, grid.rows, grid.spacing_m, grid.lon0, grid.lat0
+        grid.cols(),
+        grid.rows(),
+        grid.spacing_m(),
+        grid.lon0(),
+        grid.lat0()
     )
 }
 
@@ -216,13 +219,13 @@ fn parse_layout<const N: usize>(
     let grid = infer_grid(source, &rows, declared.spacing_m)?;
     let n = rows.len();
 
-    if let Some(cols) = declared.cols.filter(|&c| c != grid.cols) {
+    if let Some(cols) = declared.cols.filter(|&c| c != grid.cols()) {
         return Err(Error::parse(
             source,
-            line_of(cols.min(grid.cols).min(n)),
+            line_of(cols.min(grid.cols()).min(n)),
             format!(
                 "line 2 says cols={cols}, but latitude changes after {} longitudes",
-                grid.cols
+                grid.cols()
             ),
         ));
     }
@@ -247,7 +250,7 @@ fn parse_layout<const N: usize>(
             ));
         }
     }
-    let partial = n % grid.cols;
+    let partial = n % grid.cols();
     if partial != 0 {
         return Err(Error::parse(
             source,
@@ -255,30 +258,31 @@ fn parse_layout<const N: usize>(
             format!(
                 "file ends part-way through latitude row {} ({partial} of {} cells): \
                  expected {} more rows",
-                grid.rows - 1,
-                grid.cols,
-                grid.cols - partial
+                grid.rows() - 1,
+                grid.cols(),
+                grid.cols() - partial
             ),
         ));
     }
-    if let Some(want) = declared.rows.filter(|&r| r != grid.rows) {
+    if let Some(want) = declared.rows.filter(|&r| r != grid.rows()) {
         return Err(Error::parse(
             source,
-            line_of(want.min(grid.rows) * grid.cols),
+            line_of(want.min(grid.rows()) * grid.cols()),
             format!(
                 "line 2 says rows={want}, found {} latitude rows of {} cells",
-                grid.rows, grid.cols
+                grid.rows(),
+                grid.cols()
             ),
         ));
     }
-    let off = |s: &f64| !s.is_finite() || (s - grid.spacing_m).abs() > 1e-6;
+    let off = |s: &f64| !s.is_finite() || (s - grid.spacing_m()).abs() > 1e-6;
     if let Some(s) = declared.spacing_m.filter(off) {
         return Err(Error::parse(
             source,
             lines[1].0,
             format!(
                 "line 2 says spacing_m={s}, but the cells are {} m apart",
-                grid.spacing_m
+                grid.spacing_m()
             ),
         ));
     }
@@ -345,13 +349,8 @@ fn infer_grid<const N: usize>(
             format!("grid spacing {raw} m: expected a finite number above 0 at 1e-6 m"),
         ));
     }
-    Ok(Grid {
-        cols,
-        rows: rows.len().div_ceil(cols),
-        spacing_m,
-        lon0,
-        lat0,
-    })
+    Grid::new(cols, rows.len().div_ceil(cols), spacing_m, lon0, lat0)
+        .map_err(|e| Error::parse(source, line_of(1), e.to_string()))
 }
 
 /// How many leading rows share the first latitude (within half a cell of `step` metres).
@@ -399,8 +398,8 @@ mod tests {
         assert_eq!(lines.next(), Some("Longitude,Latitude,Value"));
         assert_eq!(text.lines().count(), 3 + 861);
         let back = parse_field_csv(&text, "f.csv").unwrap();
-        assert_eq!(back.grid, Grid::paper());
-        let bits = |f: &Field| f.values.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(*back.grid(), Grid::paper());
+        let bits = |f: &Field| f.values().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&back), bits(&f));
     }
 
@@ -408,16 +407,21 @@ mod tests {
     fn original_style_files_read_and_a_wide_one_gets_the_exact_spacing() {
         let f = parse_field_csv(ORIGINAL_STYLE, "o.csv").unwrap();
         assert_eq!(
-            (f.grid.cols, f.grid.rows, f.grid.lon0, f.grid.lat0),
+            (
+                f.grid().cols(),
+                f.grid().rows(),
+                f.grid().lon0(),
+                f.grid().lat0()
+            ),
             (3, 2, -118.5, 34.086)
         );
         // Three 10-decimal longitudes only pin the spacing to a few micrometres.
         assert!(
-            (f.grid.spacing_m - 10.0).abs() < 5e-6,
+            (f.grid().spacing_m() - 10.0).abs() < 5e-6,
             "{}",
-            f.grid.spacing_m
+            f.grid().spacing_m()
         );
-        assert_eq!(f.values, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+        assert_eq!(f.values(), vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
         let spaced = ORIGINAL_STYLE.replace(',', " , ").replace('\n', " \r\n") + "\n\n";
         assert_eq!(parse_field_csv(&spaced, "o.csv").unwrap(), f);
         // Across the paper grid's 41 columns the rounding averages out below 1e-6 m.
@@ -428,29 +432,16 @@ mod tests {
             text += &format!("{lon:.10},{lat:.10},{}\n", g.index(c));
         }
         let f = parse_field_csv(&text, "o.csv").unwrap();
-        assert_eq!(f.grid, g);
-        assert_eq!(f.values[860], 860.0);
+        assert_eq!(*f.grid(), g);
+        assert_eq!(f.values()[860], 860.0);
     }
 
     #[test]
     fn one_column_and_one_cell_grids_read() {
-        let g = Grid {
-            cols: 1,
-            rows: 4,
-            spacing_m: 2.5,
-            ..Grid::paper()
-        };
+        let g = Grid::new(1, 4, 2.5, -118.5, 34.086).unwrap();
         let f = random_field(g, 2);
         assert_eq!(parse_field_csv(&field_csv(&f), "f").unwrap(), f);
-        let one = Field::new(
-            Grid {
-                cols: 1,
-                rows: 1,
-                ..g
-            },
-            vec![7.0],
-        )
-        .unwrap();
+        let one = Field::new(Grid::new(1, 1, 2.5, -118.5, 34.086).unwrap(), vec![7.0]).unwrap();
         assert_eq!(parse_field_csv(&field_csv(&one), "f").unwrap(), one);
         let no_spacing = field_csv(&one).replace("cols=1,rows=1,spacing_m=2.5,", "");
         assert!(err_of(&no_spacing).starts_with("f:5: only one data row"));
@@ -517,14 +508,7 @@ mod tests {
 
     #[test]
     fn a_declared_shape_is_checked() {
-        let f = random_field(
-            Grid {
-                cols: 3,
-                rows: 3,
-                ..Grid::paper()
-            },
-            3,
-        );
+        let f = random_field(Grid::new(3, 3, 10.0, -118.5, 34.086).unwrap(), 3);
         let text = field_csv(&f);
         let lines: Vec<&str> = text.lines().collect();
         let cut = lines[..9].join("\n");
@@ -544,11 +528,7 @@ mod tests {
 
     #[test]
     fn estimates_carry_a_variance_column() {
-        let g = Grid {
-            cols: 4,
-            rows: 2,
-            ..Grid::paper()
-        };
+        let g = Grid::new(4, 2, 10.0, -118.5, 34.086).unwrap();
         let f = random_field(g, 4);
         let var: Vec<f64> = (0..g.len()).map(|i| i as f64 * 0.125).collect();
         let text = field_csv_with_variance(&f, &var).unwrap();

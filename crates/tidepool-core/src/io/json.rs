@@ -1,20 +1,16 @@
-//! A JSON form of fields and samples (the serde derives of `Field` and `Sample`), checked on
-//! reading because deserialising bypasses the constructors.
+//! A JSON form of fields and samples (the serde derives of `Field` and `Sample`). A field's
+//! deserialiser runs its constructor's checks; samples are checked against their grid here.
 
 use std::path::Path;
 
-use super::check::{field_problem, samples_problem};
+use super::check::samples_problem;
 use super::text::{read_text, source_name, write_text};
 use crate::{Error, Field, Grid, Result, Sample};
 
-/// A field from JSON text; a syntax error names serde_json's line and column, a consistency
-/// error (value count, non-finite value, bad grid) is reported at line 0 (the whole text).
+/// A field from JSON text; a syntax or consistency error (value count, non-finite value,
+/// bad grid) names serde_json's line and column.
 pub fn parse_field_json(text: &str, source_name: &str) -> Result<Field> {
-    let field: Field = serde_json::from_str(text).map_err(|e| json_error(source_name, &e))?;
-    match field_problem(&field) {
-        Some(p) => Err(Error::parse(source_name, 0, p)),
-        None => Ok(field),
-    }
+    serde_json::from_str(text).map_err(|e| json_error(source_name, &e))
 }
 
 /// The JSON text of `field`, pretty-printed (one value per line, so line numbers are useful).
@@ -28,11 +24,8 @@ pub fn read_field_json(path: &Path) -> Result<Field> {
     parse_field_json(&read_text(path)?, &source_name(path))
 }
 
-/// Writes a field JSON file; refuses a field that could not be read back.
+/// Writes a field JSON file.
 pub fn write_field_json(path: &Path, field: &Field) -> Result<()> {
-    if let Some(p) = field_problem(field) {
-        return Err(Error::invalid("field", p));
-    }
     write_text(path, &field_json(field))
 }
 
@@ -134,12 +127,14 @@ mod tests {
         };
         let field = |g: String, v: &str| format!("{{\"grid\": {g}, \"values\": [{v}]}}");
         let err = |text: String| parse_field_json(&text, "f.json").unwrap_err().to_string();
-        assert_eq!(
-            err(field(grid(2, 10.0), "1")),
-            "f.json:0: 1 values for a grid of 2 x 1 = 2 cells"
+        // The constructors' checks run while deserialising.
+        let e = err(field(grid(2, 10.0), "1"));
+        assert!(
+            e.starts_with("f.json:") && e.contains("1 values for a grid of 2 cells"),
+            "{e}"
         );
         assert!(err(field(grid(0, 10.0), "")).contains("cols and rows must be at least 1"));
-        assert!(err(field(grid(1, -1.0), "1")).contains("grid spacing -1 m"));
+        assert!(err(field(grid(1, -1.0), "1")).contains("spacing -1 m"));
         assert!(err(field(grid(1, 10.0), "1e999")).starts_with("f.json:1: column"));
         assert!(parse_field_json(&field(grid(1, 10.0), "1"), "f.json").is_ok());
         let off = "[{\"cell\": {\"col\": 41, \"row\": 0}, \"value\": 2}]";

@@ -139,7 +139,7 @@ fn read_one(f: &Path, scenarios: &[LoadedScenario], samples_kind: RunKind) -> Re
     if file_name(f).ends_with("_run.json") {
         let run: RunRecord = read_json_file(f)?;
         let sc = scenario_of(scenarios, run.scenario, f)?;
-        if let Some(msg) = samples_problem(&sc.field.grid, &run.samples) {
+        if let Some(msg) = samples_problem(sc.field.grid(), &run.samples) {
             return Err(Error::invalid("runs", format!("{}: {msg}", f.display())));
         }
         return Ok(run);
@@ -154,7 +154,7 @@ fn read_one(f: &Path, scenarios: &[LoadedScenario], samples_kind: RunKind) -> Re
         )
     })?;
     let sc = scenario_of(scenarios, id, f)?;
-    let samples = read_samples_csv(f, &sc.field.grid)?;
+    let samples = read_samples_csv(f, sc.field.grid())?;
     let who = f
         .parent()
         .and_then(|p| p.file_name())
@@ -168,7 +168,7 @@ fn read_one(f: &Path, scenarios: &[LoadedScenario], samples_kind: RunKind) -> Re
         start: samples
             .first()
             .map(|s| s.cell)
-            .unwrap_or_else(|| sc.field.grid.top_left()),
+            .unwrap_or_else(|| sc.field.grid().top_left()),
         waypoints: Vec::new(),
         samples,
         steps: Vec::new(),

@@ -48,7 +48,8 @@ pub fn parse_samples_csv(text: &str, grid: &Grid, source_name: &str) -> Result<V
                     format!(
                         "longitude {lon}, latitude {lat} is not a cell centre of the \
                          {} x {} grid (within a tenth of a cell)",
-                        grid.cols, grid.rows
+                        grid.cols(),
+                        grid.rows()
                     ),
                 )
             })?;

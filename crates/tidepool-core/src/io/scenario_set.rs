@@ -135,7 +135,7 @@ pub fn write_scenario_set(
         master_seed,
         grid: scenarios
             .first()
-            .map(|s| s.field.grid)
+            .map(|s| *s.field.grid())
             .unwrap_or_else(Grid::paper),
         scenarios: scenarios
             .iter()
@@ -288,7 +288,7 @@ mod tests {
                 (a.id, a.family, &a.file, a.seed),
                 (b.id, b.family, &b.file, b.seed)
             );
-            assert_eq!(a.field.values, b.field.values);
+            assert_eq!(a.field.values(), b.field.values());
         }
         fs::remove_dir_all(&d).unwrap();
     }

@@ -82,7 +82,7 @@ pub struct MissionView<'a> {
 impl Mission {
     /// A new mission over `truth`; checks the configuration against its grid.
     pub fn new(truth: Field, config: MissionConfig) -> Result<Self> {
-        let grid = truth.grid;
+        let grid = truth.grid();
         let start = config.start.unwrap_or_else(|| grid.top_left());
         if grid.len() < 2 {
             return Err(Error::invalid("grid", "a mission needs at least 2 cells"));
@@ -118,13 +118,13 @@ impl Mission {
 
     /// The grid of the field being sampled.
     pub fn grid(&self) -> &Grid {
-        &self.truth.grid
+        self.truth.grid()
     }
 
     /// What may be seen now.
     pub fn view(&self) -> MissionView<'_> {
         MissionView {
-            grid: &self.truth.grid,
+            grid: self.truth.grid(),
             start: self.start,
             position: self.position,
             samples: &self.samples,
@@ -176,7 +176,7 @@ impl Mission {
     /// budget runs out. Errors (and changes nothing) for a cell off the grid or a mission
     /// that is done.
     pub fn tell(&mut self, waypoint: Cell) -> Result<Reveal> {
-        if !self.truth.grid.contains(waypoint) {
+        if !self.truth.grid().contains(waypoint) {
             return Err(Error::invalid(
                 "waypoint",
                 format!("{waypoint} is off the grid"),
@@ -188,7 +188,7 @@ impl Mission {
         let mut revealed = Vec::new();
         let mut truncated = false;
         for cell in segment(self.position, waypoint) {
-            let i = self.truth.grid.index(cell);
+            let i = self.truth.grid().index(cell);
             if self.revealed[i] {
                 continue;
             }
@@ -199,7 +199,7 @@ impl Mission {
             self.revealed[i] = true;
             let s = Sample {
                 cell,
-                value: self.truth.values[i],
+                value: self.truth.values()[i],
             };
             self.samples.push(s);
             revealed.push(s);

@@ -18,7 +18,7 @@ pub struct Lawnmower {
 impl Lawnmower {
     /// The turning points of the pattern with the most lanes whose cells fit in `budget`.
     pub fn pattern(grid: &Grid, start: Cell, budget: usize) -> Vec<Cell> {
-        let (cols, rows) = (grid.cols, grid.rows);
+        let (cols, rows) = (grid.cols(), grid.rows());
         let mut best = vec![Cell::new(cols - 1, start.row)];
         for lanes in 2..=rows {
             let lane_rows: Vec<usize> = (0..lanes)
@@ -60,7 +60,11 @@ impl Planner for Lawnmower {
         // After the pattern, run along the edge column between the lanes with what is left.
         let here = view.position;
         let wp = self.plan.get(self.next).copied().unwrap_or_else(|| {
-            let row = if here.row == 0 { view.grid.rows - 1 } else { 0 };
+            let row = if here.row == 0 {
+                view.grid.rows() - 1
+            } else {
+                0
+            };
             Cell::new(here.col, row)
         });
         self.next += 1;

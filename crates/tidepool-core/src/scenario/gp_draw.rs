@@ -239,12 +239,12 @@ mod tests {
             for c in grid.cells() {
                 let v = f[grid.index(c)];
                 var += v * v;
-                if c.col + 1 < grid.cols {
+                if c.col + 1 < grid.cols() {
                     let d = f[grid.index(crate::Cell::new(c.col + 1, c.row))] - v;
                     gx += 0.5 * d * d;
                     nx += 1;
                 }
-                if c.row + 1 < grid.rows {
+                if c.row + 1 < grid.rows() {
                     let d = f[grid.index(crate::Cell::new(c.col, c.row + 1))] - v;
                     gy += 0.5 * d * d;
                     ny += 1;

@@ -190,7 +190,7 @@ mod tests {
         for ((x, y), z) in a.iter().zip(&b).zip(&c) {
             let bits = |s: &Scenario| {
                 s.field
-                    .values
+                    .values()
                     .iter()
                     .map(|v| v.to_bits())
                     .collect::<Vec<_>>()
@@ -231,18 +231,18 @@ mod tests {
     /// alone cannot tell blob sizes apart: a 2-D Gaussian's gradient energy does not
     /// depend on its width.)
     fn high_frequency_share(f: &Field) -> f64 {
-        let g = f.grid;
-        let n = f.values.len() as f64;
-        let mean = f.values.iter().sum::<f64>() / n;
-        let var = f.values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+        let g = f.grid();
+        let n = f.values().len() as f64;
+        let mean = f.values().iter().sum::<f64>() / n;
+        let var = f.values().iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
         let (mut s, mut m) = (0.0, 0usize);
         for c in g.cells() {
-            if c.col + 1 < g.cols {
+            if c.col + 1 < g.cols() {
                 let d = f.at(crate::Cell::new(c.col + 1, c.row)) - f.at(c);
                 s += d * d;
                 m += 1;
             }
-            if c.row + 1 < g.rows {
+            if c.row + 1 < g.rows() {
                 let d = f.at(crate::Cell::new(c.col, c.row + 1)) - f.at(c);
                 s += d * d;
                 m += 1;

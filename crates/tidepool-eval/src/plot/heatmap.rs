@@ -57,16 +57,16 @@ type MapChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedC
 
 /// Extent of a grid's squares in metres, `[x0, x1, y0, y1]`.
 fn extent(g: &tidepool_core::Grid) -> [f64; 4] {
-    let h = g.spacing_m / 2.0;
-    let x1 = (g.cols - 1) as f64 * g.spacing_m + h;
-    let y1 = (g.rows - 1) as f64 * g.spacing_m + h;
+    let h = g.spacing_m() / 2.0;
+    let x1 = (g.cols() - 1) as f64 * g.spacing_m() + h;
+    let y1 = (g.rows() - 1) as f64 * g.spacing_m() + h;
     [-h, x1, -h, y1]
 }
 
 /// The field as an RGB bitmap of `w` x `h` pixels over its extent (north up), each pixel
 /// the colour of the cell under the pixel's centre.
 pub(crate) fn field_bitmap(field: &Field, vmin: f64, vmax: f64, w: u32, h: u32) -> Vec<u8> {
-    let g = field.grid;
+    let g = field.grid();
     let colours: Vec<RGBColor> = g
         .cells()
         .map(|c| viridis(field.at(c), vmin, vmax))
@@ -74,11 +74,11 @@ pub(crate) fn field_bitmap(field: &Field, vmin: f64, vmax: f64, w: u32, h: u32) 
     let mut buf = Vec::with_capacity((w * h * 3) as usize);
     for py in 0..h {
         // Rows from the north edge down, columns from the west edge.
-        let from_north = (py as f64 + 0.5) / h as f64 * g.rows as f64;
-        let row = g.rows - 1 - (from_north.floor() as usize).min(g.rows - 1);
+        let from_north = (py as f64 + 0.5) / h as f64 * g.rows() as f64;
+        let row = g.rows() - 1 - (from_north.floor() as usize).min(g.rows() - 1);
         for px in 0..w {
-            let col =
-                (((px as f64 + 0.5) / w as f64 * g.cols as f64).floor() as usize).min(g.cols - 1);
+            let col = (((px as f64 + 0.5) / w as f64 * g.cols() as f64).floor() as usize)
+                .min(g.cols() - 1);
             let RGBColor(r, gr, b) = colours[g.index(Cell::new(col, row))];
             buf.extend_from_slice(&[r, gr, b]);
         }
@@ -97,8 +97,8 @@ fn draw_overlays<DB: DrawingBackend>(
     scale: f64,
     raster_samples: bool,
 ) -> DrawResult<DB> {
-    let g = field.grid;
-    let h = g.spacing_m / 2.0;
+    let g = field.grid();
+    let h = g.spacing_m() / 2.0;
     let centre = |c: Cell| {
         let [x, y] = g.xy_m(c);
         (x, y)
@@ -112,12 +112,15 @@ fn draw_overlays<DB: DrawingBackend>(
         (xr.end - xr.start).max(1) as u32,
         (yr.end - yr.start).max(1) as u32,
     );
-    let (x0, y1) = (-h, (g.rows - 1) as f64 * g.spacing_m + h);
-    let (span_x, span_y) = (g.cols as f64 * g.spacing_m, g.rows as f64 * g.spacing_m);
+    let (x0, y1) = (-h, (g.rows() - 1) as f64 * g.spacing_m() + h);
+    let (span_x, span_y) = (
+        g.cols() as f64 * g.spacing_m(),
+        g.rows() as f64 * g.spacing_m(),
+    );
     let mut buf = field_bitmap(field, vmin, vmax, w, hgt);
     if raster_samples {
         // A black dot in a white ring at each sample's centre, in bitmap pixels.
-        let rad = (3.0 * scale * w as f64 / (span_x / g.spacing_m * 10.0)).max(1.5);
+        let rad = (3.0 * scale * w as f64 / (span_x / g.spacing_m() * 10.0)).max(1.5);
         for s in &fig.samples {
             let [x, y] = g.xy_m(*s);
             let (cx, cy) = ((x - x0) / span_x * w as f64, (y1 - y) / span_y * hgt as f64);
@@ -181,7 +184,7 @@ struct FieldPlot<'a> {
 
 impl FieldPlot<'_> {
     fn draw_map<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let [x0, x1, y0, y1] = extent(&self.field.grid);
+        let [x0, x1, y0, y1] = extent(self.field.grid());
         let mut chart = ChartBuilder::on(area)
             .margin(MARGIN)
             .x_label_area_size(X_LABEL_H)
@@ -256,8 +259,8 @@ impl Figure for FieldPlot<'_> {
 
 /// Draws `field` as a map with `fig`'s overlays and writes `stem.svg` and `stem.png`.
 pub fn field_figure(field: &Field, fig: &FieldFigure, stem: &Path) -> Result<(), PlotError> {
-    let g = field.grid;
-    if g.is_empty() || !(g.spacing_m.is_finite() && g.spacing_m > 0.0) {
+    let g = field.grid();
+    if g.is_empty() || !(g.spacing_m().is_finite() && g.spacing_m() > 0.0) {
         return Err(PlotError::invalid(
             "field",
             "grid has no cells or no spacing",
@@ -277,10 +280,10 @@ pub fn field_figure(field: &Field, fig: &FieldFigure, stem: &Path) -> Result<(),
     {
         return Err(PlotError::invalid(
             "path or samples",
-            format!("{c} is off the {}x{} grid", g.cols, g.rows),
+            format!("{c} is off the {}x{} grid", g.cols(), g.rows()),
         ));
     }
-    let aspect = (g.rows as f64) / (g.cols as f64);
+    let aspect = (g.rows() as f64) / (g.cols() as f64);
     let map_height = ((MAP_WIDTH as f64) * aspect).round().clamp(40.0, 2000.0) as u32;
     let plot = FieldPlot {
         field,
@@ -328,7 +331,7 @@ impl Figure for Panels<'_> {
         let size = super::charts::fitting_font(self.title, self.size().0.saturating_sub(20), 20);
         title.titled(self.title, ("sans-serif", size))?;
         for (i, p) in self.panels.iter().enumerate() {
-            let [x0, x1, y0, y1] = extent(&p.field.grid);
+            let [x0, x1, y0, y1] = extent(p.field.grid());
             let (r, c) = ((i / self.columns) as i32, (i % self.columns) as i32);
             let left = MARGIN as i32 + c * (PANEL_W + MARGIN) as i32;
             let top = r * (self.panel_h + PANEL_TITLE_H + MARGIN) as i32;
@@ -361,11 +364,11 @@ pub fn path_panels(
     let Some(first) = panels.first() else {
         return Err(PlotError::invalid("panels", "no panels"));
     };
-    let g = first.field.grid;
+    let g = first.field.grid();
     if columns == 0 || g.is_empty() {
         return Err(PlotError::invalid("panels", "no columns or no cells"));
     }
-    if panels.iter().any(|p| p.field.grid != g) {
+    if panels.iter().any(|p| p.field.grid() != g) {
         return Err(PlotError::invalid("panels", "fields on different grids"));
     }
     if let Some(c) = panels
@@ -375,10 +378,10 @@ pub fn path_panels(
     {
         return Err(PlotError::invalid(
             "path or samples",
-            format!("{c} is off the {}x{} grid", g.cols, g.rows),
+            format!("{c} is off the {}x{} grid", g.cols(), g.rows()),
         ));
     }
-    let panel_h = ((PANEL_W as f64) * g.rows as f64 / g.cols as f64).round() as u32;
+    let panel_h = ((PANEL_W as f64) * g.rows() as f64 / g.cols() as f64).round() as u32;
     write_both(
         &Panels {
             panels,

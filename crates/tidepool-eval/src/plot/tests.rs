@@ -110,14 +110,14 @@ fn field_figure_writes_both_formats_with_its_texts() {
 #[test]
 fn the_field_bitmap_puts_each_cell_in_its_own_square() {
     let field = example_field();
-    let g = field.grid;
+    let g = field.grid();
     for (w, h) in [(41, 21), (410, 210), (300, 154), (97, 53)] {
         let buf = crate::plot::heatmap::field_bitmap(&field, 0.0, 20.0, w, h);
         assert_eq!(buf.len(), (w * h * 3) as usize);
         for c in g.cells() {
             // The pixel under the centre of cell c.
-            let px = ((c.col as f64 + 0.5) / g.cols as f64 * w as f64) as u32;
-            let py = ((g.rows - 1 - c.row) as f64 + 0.5) / g.rows as f64 * h as f64;
+            let px = ((c.col as f64 + 0.5) / g.cols() as f64 * w as f64) as u32;
+            let py = ((g.rows() - 1 - c.row) as f64 + 0.5) / g.rows() as f64 * h as f64;
             let at = ((py as u32 * w + px) * 3) as usize;
             let want = crate::plot::colormap::viridis(field.at(c), 0.0, 20.0);
             assert_eq!(

@@ -92,7 +92,7 @@ pub fn run(a: Args) -> Result<()> {
             let mut planner = by_name(info.name, &PlannerOpts::default())?;
             let run = run_agent(field, id, planner.as_mut(), rules, &code, i, a.seed)
                 .with_context(|| format!("{code} on scenario {id}"))?;
-            tidepool_core::io::write_run_files(&dir, &run, &field.grid)?;
+            tidepool_core::io::write_run_files(&dir, &run, field.grid())?;
             waypoints += run.waypoints.len();
             runs += 1;
         }

@@ -75,8 +75,8 @@ pub fn parse_hyper(text: &str) -> Result<Hyper> {
 
 pub fn run(a: Args) -> Result<()> {
     let field = read_field_csv(&a.grid)?;
-    let grid = field.grid;
-    let samples = read_samples_csv(&a.samples, &grid)?;
+    let grid = field.grid();
+    let samples = read_samples_csv(&a.samples, grid)?;
     let dups = tidepool_core::io::duplicate_cells(&samples);
     if !dups.is_empty() {
         eprintln!(
@@ -91,7 +91,7 @@ pub fn run(a: Args) -> Result<()> {
             if a.hyper.is_some() {
                 bail!("--hyper applies to --method gp only");
             }
-            let est = V4Method { coords: a.coords }.reconstruct(&samples, &grid)?;
+            let est = V4Method { coords: a.coords }.reconstruct(&samples, grid)?;
             write_field_csv(&a.out, &est.field)?;
             write_json(
                 &json_path,
@@ -107,7 +107,7 @@ pub fn run(a: Args) -> Result<()> {
                 m.config.init = parse_hyper(h)?;
                 m.config.tuning = Tuning::Fixed;
             }
-            let est = m.reconstruct(&samples, &grid)?;
+            let est = m.reconstruct(&samples, grid)?;
             let var = est.var.as_deref().context("GP gave no variance")?;
             write_field_csv_with_variance(&a.out, &est.field, var)?;
             let fit = est.fit.context("GP gave no fit report")?;

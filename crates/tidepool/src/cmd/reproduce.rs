@@ -139,7 +139,7 @@ pub fn run(a: Args) -> Result<()> {
             tidepool_core::io::write_run_files(
                 &out.join("runs").join(&r.who),
                 r,
-                &first.scenarios[0].field.grid,
+                first.scenarios[0].field.grid(),
             )?;
         }
     }

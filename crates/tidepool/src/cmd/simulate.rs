@@ -69,7 +69,7 @@ pub fn run(a: Args) -> Result<()> {
         let grid = truths
             .iter()
             .find(|t| t.id == r.scenario)
-            .map(|t| t.field.grid)
+            .map(|t| *t.field.grid())
             .unwrap_or_default();
         tidepool_core::io::write_run_files(&out.join(&r.who), r, &grid)?;
     }

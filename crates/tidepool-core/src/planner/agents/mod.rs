@@ -102,8 +102,8 @@ fn delta(a: Cell, b: Cell) -> [f64; 2] {
 
 /// The cell nearest to the point (`col`, `row`), clamped onto the grid.
 fn clamp_cell(grid: &Grid, col: f64, row: f64) -> Cell {
-    let c = col.round().clamp(0.0, (grid.cols - 1) as f64) as usize;
-    let r = row.round().clamp(0.0, (grid.rows - 1) as f64) as usize;
+    let c = col.round().clamp(0.0, (grid.cols() - 1) as f64) as usize;
+    let r = row.round().clamp(0.0, (grid.rows() - 1) as f64) as usize;
     Cell::new(c, r)
 }
 

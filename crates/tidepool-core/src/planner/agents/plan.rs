@@ -38,17 +38,17 @@ impl Frame {
 
     fn len_along(&self) -> usize {
         if self.along_cols {
-            self.grid.cols
+            self.grid.cols()
         } else {
-            self.grid.rows
+            self.grid.rows()
         }
     }
 
     fn len_across(&self) -> usize {
         if self.along_cols {
-            self.grid.rows
+            self.grid.rows()
         } else {
-            self.grid.cols
+            self.grid.cols()
         }
     }
 

@@ -162,10 +162,10 @@ fn coverage_leaves_smaller_gaps_than_random() {
     let f = bump();
     let (mut a, mut r) = (0.0f64, 0.0f64);
     for seed in 0..16 {
-        let gap = largest_gap_of(&play(&f, "agent_coverage", 0, seed), &f.grid);
+        let gap = largest_gap_of(&play(&f, "agent_coverage", 0, seed), f.grid());
         assert!(gap <= 4.5, "seed {seed}: largest gap {gap:.2} cells");
         a += gap / 16.0;
-        r += largest_gap_of(&random_run(&f, seed), &f.grid) / 16.0;
+        r += largest_gap_of(&random_run(&f, seed), f.grid()) / 16.0;
     }
     println!("largest gap: coverage {a:.2}, random {r:.2}");
     assert!(a < 0.75 * r, "coverage {a:.2} vs random {r:.2}");
@@ -194,7 +194,7 @@ fn coverage_boundaries_zigzags_with_half_the_budget_then_follows_the_contour() {
             samples: first.to_vec(),
             ..run.clone()
         };
-        zig_gap += largest_gap_of(&half, &f.grid) / 16.0;
+        zig_gap += largest_gap_of(&half, f.grid()) / 16.0;
         // ... and the second half stays near the mid level.
         late += off(&run.samples[110..]) / 16.0;
         random_off += off(&random_run(&f, seed).samples) / 16.0;
@@ -245,8 +245,8 @@ fn boundaries_explore_instead_of_following_noise() {
     let f = noise();
     let (mut a, mut r) = (0.0, 0.0);
     for seed in 0..16 {
-        a += largest_gap_of(&play(&f, "agent_boundaries", 0, seed), &f.grid) / 16.0;
-        r += largest_gap_of(&random_run(&f, seed), &f.grid) / 16.0;
+        a += largest_gap_of(&play(&f, "agent_boundaries", 0, seed), f.grid()) / 16.0;
+        r += largest_gap_of(&random_run(&f, seed), f.grid()) / 16.0;
     }
     println!("noise field, largest gap: boundaries {a:.2}, random {r:.2}");
     assert!(a < 0.8 * r, "boundaries {a:.2} vs random {r:.2}");
