@@ -3,10 +3,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::gp_draw::{GpDrawSpec, GpSampler};
-use super::mixture::MixtureSpec;
+use super::mixture::{CountRange, Interval, MixtureSpec};
 use super::post::{add_uniform_noise, scale_to_range};
 use crate::rng::{Rng, derive_seed, stream};
-use crate::{Field, Grid, Result};
+use crate::{Error, Field, Grid, Result};
 
 /// How a ground-truth field is made; serialised with a `kind` tag (`gp_draw`, `mixture`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -118,6 +118,47 @@ pub fn paper_specs() -> Vec<ScenarioSpec> {
     gp.chain(mix).collect()
 }
 
+/// Settings of the mixture scenarios that the paper left open; `None` keeps the default.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MixtureOverrides {
+    /// Blob size range (geometric-mean standard deviation), metres.
+    pub sd_m: Option<Interval>,
+    /// Number of blobs per mixture.
+    pub components: Option<CountRange>,
+    /// Blob elongation (major / minor sd) range.
+    pub elongation: Option<Interval>,
+}
+
+/// `per_family` GP-draw specs then `per_family` mixture specs (the paper: 6 and 6), the
+/// mixtures with `mix` applied, every spec validated.
+pub fn study_specs(per_family: usize, mix: &MixtureOverrides) -> Result<Vec<ScenarioSpec>> {
+    if per_family == 0 {
+        return Err(Error::invalid(
+            "scenarios",
+            "at least 1 scenario per family is needed",
+        ));
+    }
+    let gp = (0..per_family).map(|_| ScenarioSpec::GpDraw(GpDrawSpec::default()));
+    let mixtures = (0..per_family).map(|_| {
+        let mut m = MixtureSpec::default();
+        if let Some(v) = mix.sd_m {
+            m.sd_m = v;
+        }
+        if let Some(v) = mix.components {
+            m.components = v;
+        }
+        if let Some(v) = mix.elongation {
+            m.elongation = v;
+        }
+        ScenarioSpec::Mixture(m)
+    });
+    let specs: Vec<ScenarioSpec> = gp.chain(mixtures).collect();
+    for s in &specs {
+        s.validate()?;
+    }
+    Ok(specs)
+}
+
 /// One generated ground truth: its number in the study, how and from what seed it was made.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Scenario {
@@ -179,6 +220,30 @@ pub fn paper_scenarios(master_seed: u64, grid: &Grid) -> Result<Vec<Scenario>> {
 mod tests {
     use super::*;
     use crate::scenario::mixture::Interval;
+
+    #[test]
+    fn study_specs_apply_the_mixture_overrides_and_refuse_bad_ones() {
+        let paper = study_specs(6, &MixtureOverrides::default()).unwrap();
+        assert_eq!(paper, paper_specs());
+        let mix = MixtureOverrides {
+            sd_m: Some(Interval::new(20.0, 80.0)),
+            ..MixtureOverrides::default()
+        };
+        let specs = study_specs(2, &mix).unwrap();
+        assert_eq!(specs.len(), 4);
+        assert!(matches!(specs[1], ScenarioSpec::GpDraw(_)));
+        let ScenarioSpec::Mixture(m) = &specs[3] else {
+            panic!("the last spec is a mixture: {:?}", specs[3]);
+        };
+        assert_eq!(m.sd_m, Interval::new(20.0, 80.0));
+        assert!(study_specs(0, &mix).is_err());
+        let bad = MixtureOverrides {
+            sd_m: Some(Interval::new(80.0, 20.0)),
+            ..MixtureOverrides::default()
+        };
+        let e = study_specs(1, &bad).unwrap_err().to_string();
+        assert!(e.contains("sd"), "{e}");
+    }
 
     #[test]
     fn paper_scenarios_are_reproducible_and_span_0_to_20() {

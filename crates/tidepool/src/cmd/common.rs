@@ -7,7 +7,7 @@ use tidepool_core::gp::{GpConfig, Tuning};
 use tidepool_core::io::{self, RunSet};
 use tidepool_core::planner::{Candidates, MeanScale, PlannerOpts};
 use tidepool_core::record::RunKind;
-use tidepool_core::scenario::{CountRange, Family, Interval, ScenarioSpec, paper_specs};
+use tidepool_core::scenario::{CountRange, Interval, MixtureOverrides, ScenarioSpec, study_specs};
 use tidepool_core::{CoordFrame, Grid};
 use tidepool_eval::analysis::StatsConfig;
 use tidepool_eval::evaluation::EvalConfig;
@@ -50,35 +50,16 @@ impl MixtureOpts {
                 bail!("{name} takes two numbers, MIN,MAX");
             }
         }
-        let paper = paper_specs();
-        let of = |family: Family| {
-            paper
-                .iter()
-                .find(|s| s.family() == family)
-                .cloned()
-                .into_iter()
-                .cycle()
-                .take(per_family)
+        let pair = |v: &Option<Vec<f64>>| v.as_ref().map(|v| Interval::new(v[0], v[1]));
+        let mix = MixtureOverrides {
+            sd_m: pair(&self.mixture_sd),
+            components: self.mixture_components.as_ref().map(|v| CountRange {
+                min: v[0],
+                max: v[1],
+            }),
+            elongation: pair(&self.mixture_elongation),
         };
-        let mut specs: Vec<ScenarioSpec> = of(Family::Gp).chain(of(Family::Mixture)).collect();
-        for spec in &mut specs {
-            if let ScenarioSpec::Mixture(m) = spec {
-                if let Some(v) = &self.mixture_sd {
-                    m.sd_m = Interval::new(v[0], v[1]);
-                }
-                if let Some(v) = &self.mixture_components {
-                    m.components = CountRange {
-                        min: v[0],
-                        max: v[1],
-                    };
-                }
-                if let Some(v) = &self.mixture_elongation {
-                    m.elongation = Interval::new(v[0], v[1]);
-                }
-            }
-            spec.validate()?;
-        }
-        Ok(specs)
+        Ok(study_specs(per_family, &mix)?)
     }
 }
 
