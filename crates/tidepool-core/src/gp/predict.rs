@@ -166,6 +166,86 @@ impl Gp {
         }
     }
 
+    /// The posterior covariance of the latent function between every pair of query points
+    /// (`xq.len()` squared entries, column-major), with the same cross-correlations as
+    /// [`Gp::predict`], whose variance is its diagonal: sf2 (R_qq - V^T V), V = L^-1 C(x, xq).
+    /// Planners that score what a set of new samples would remove from the posterior use it.
+    pub fn posterior_covariance(&self, xq: &[[f64; 2]]) -> Mat<f64> {
+        let mut cov = Mat::<f64>::zeros(xq.len(), xq.len());
+        self.posterior_covariance_into(xq, &mut cov);
+        cov
+    }
+
+    /// [`Gp::posterior_covariance`] into `cov`, resized to `xq.len()` squared (so a caller
+    /// that asks again and again reuses one allocation).
+    pub fn posterior_covariance_into(&self, xq: &[[f64; 2]], cov: &mut Mat<f64>) {
+        let h = self.report.hyper;
+        let (n, m) = (self.x.len(), xq.len());
+        let plan = self.plan(xq);
+        let mut v = Mat::<f64>::zeros(n, m);
+        for j in 0..m {
+            self.cross_column(&plan, xq, j, v.col_as_slice_mut(j));
+        }
+        solve_lower_triangular_in_place(self.chol.as_ref(), v.as_mut(), Par::Seq);
+        if cov.nrows() != m || cov.ncols() != m {
+            *cov = Mat::<f64>::zeros(m, m);
+        }
+        // The SE correlation factorises over the axes: on a grid of few distinct coordinates
+        // per axis, two small tables of exponentials replace m^2 of them.
+        let axis = |k: usize| -> Option<(Vec<f64>, Vec<usize>)> {
+            let mut v: Vec<f64> = xq.iter().map(|p| p[k]).collect();
+            v.sort_by(f64::total_cmp);
+            v.dedup();
+            (v.len() * v.len() * 8 <= m * m).then(|| {
+                let idx = xq
+                    .iter()
+                    .map(|p| v.partition_point(|&a| a < p[k]))
+                    .collect();
+                (v, idx)
+            })
+        };
+        match (axis(0), axis(1)) {
+            (Some((vx, ix)), Some((vy, iy))) => {
+                let table = |v: &[f64]| -> Vec<f64> {
+                    let w = v.len();
+                    let mut t = vec![0.0; w * w];
+                    for a in 0..w {
+                        for b in 0..w {
+                            let d = v[a] - v[b];
+                            t[a * w + b] = (-0.5 * d * d / (h.ell * h.ell)).exp();
+                        }
+                    }
+                    t
+                };
+                let (tx, ty) = (table(&vx), table(&vy));
+                let (wx, wy) = (vx.len(), vy.len());
+                for j in 0..m {
+                    let col = cov.col_as_slice_mut(j);
+                    let (rx, ry) = (&tx[ix[j] * wx..][..wx], &ty[iy[j] * wy..][..wy]);
+                    for (i, c) in col.iter_mut().enumerate() {
+                        *c = h.sf2 * (rx[ix[i]] * ry[iy[i]]);
+                    }
+                }
+            }
+            _ => {
+                for j in 0..m {
+                    let col = cov.col_as_slice_mut(j);
+                    for (i, c) in col.iter_mut().enumerate() {
+                        *c = h.sf2 * se(sq_dist(xq[i], xq[j]), h.ell);
+                    }
+                }
+            }
+        }
+        faer::linalg::matmul::matmul(
+            cov.as_mut(),
+            faer::Accum::Add,
+            v.transpose(),
+            v.as_ref(),
+            -h.sf2,
+            Par::Seq,
+        );
+    }
+
     /// Posterior mean only: skips the triangular solve that the variance needs (NaN at a
     /// query with a non-finite coordinate, as [`Gp::predict`]).
     pub fn predict_mean(&self, xq: &[[f64; 2]]) -> Vec<f64> {
@@ -196,6 +276,27 @@ fn non_negative(v: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::gp::{GpConfig, Hyper};
+
+    #[test]
+    fn posterior_covariance_has_the_predicted_variance_on_its_diagonal_and_is_symmetric() {
+        let (x, y) = train();
+        let gp = Gp::fit(&x, &y, &GpConfig::planner()).unwrap();
+        let xq: Vec<[f64; 2]> = (0..30)
+            .map(|i| [(i % 6) as f64 * 17.0, (i / 6) as f64 * 23.0])
+            .collect();
+        let cov = gp.posterior_covariance(&xq);
+        let pred = gp.predict(&xq);
+        for i in 0..xq.len() {
+            let scale = pred.var[i].abs().max(1e-12);
+            assert!(
+                (cov[(i, i)] - pred.var[i]).abs() <= 1e-10 * scale.max(1.0),
+                "{i}"
+            );
+            for j in 0..i {
+                assert!((cov[(i, j)] - cov[(j, i)]).abs() <= 1e-12, "{i} {j}");
+            }
+        }
+    }
 
     fn train() -> (Vec<[f64; 2]>, Vec<f64>) {
         let x: Vec<[f64; 2]> = (0..30)

@@ -79,6 +79,45 @@ pub struct MissionView<'a> {
     pub waypoints_left: usize,
 }
 
+/// The cells a segment from `from` to `to` reveals: those not yet `revealed` (flags in
+/// flat-index order), in travel order, at most `budget_left` of them; and whether the budget
+/// cut the segment short. The one place the budget meets the path rule, shared by
+/// [`Mission::tell`] and the planners that look ahead ([`MissionView::would_reveal`]).
+pub fn newly_revealed(
+    grid: &Grid,
+    revealed: &[bool],
+    budget_left: usize,
+    from: Cell,
+    to: Cell,
+) -> (Vec<Cell>, bool) {
+    let mut out = Vec::new();
+    for cell in segment(from, to) {
+        if revealed[grid.index(cell)] {
+            continue;
+        }
+        if out.len() == budget_left {
+            return (out, true);
+        }
+        out.push(cell);
+    }
+    (out, false)
+}
+
+impl MissionView<'_> {
+    /// The cells setting `waypoint` next would reveal, in travel order (by the path rule and
+    /// the budget left), without changing anything.
+    pub fn would_reveal(&self, waypoint: Cell) -> Vec<Cell> {
+        newly_revealed(
+            self.grid,
+            self.revealed,
+            self.budget_left,
+            self.position,
+            waypoint,
+        )
+        .0
+    }
+}
+
 impl Mission {
     /// A new mission over `truth`; checks the configuration against its grid.
     pub fn new(truth: Field, config: MissionConfig) -> Result<Self> {
@@ -185,17 +224,16 @@ impl Mission {
         if self.is_done() {
             return Err(Error::invalid("waypoint", "the mission is finished"));
         }
-        let mut revealed = Vec::new();
-        let mut truncated = false;
-        for cell in segment(self.position, waypoint) {
+        let (cells, truncated) = newly_revealed(
+            self.truth.grid(),
+            &self.revealed,
+            self.budget_left(),
+            self.position,
+            waypoint,
+        );
+        let mut revealed = Vec::with_capacity(cells.len());
+        for cell in cells {
             let i = self.truth.grid().index(cell);
-            if self.revealed[i] {
-                continue;
-            }
-            if self.samples.len() == self.config.budget {
-                truncated = true;
-                break;
-            }
             self.revealed[i] = true;
             let s = Sample {
                 cell,

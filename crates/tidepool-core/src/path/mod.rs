@@ -4,5 +4,5 @@
 mod mission;
 mod segment;
 
-pub use mission::{HUMAN_RULES, Mission, MissionConfig, MissionView, Reveal};
+pub use mission::{HUMAN_RULES, Mission, MissionConfig, MissionView, Reveal, newly_revealed};
 pub use segment::segment;

@@ -6,10 +6,12 @@ pub mod agents;
 mod entropy;
 mod lawnmower;
 mod random;
+mod variance_rate;
 
 pub use entropy::{Acquisition, Candidates, EntropyPlanner, MeanScale};
 pub use lawnmower::Lawnmower;
 pub use random::RandomPlanner;
+pub use variance_rate::VarianceRate;
 
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
@@ -87,7 +89,8 @@ impl Default for PlannerOpts {
 }
 
 /// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`,
-/// `lawnmower`, and the virtual participants of [`AGENT_STRATEGIES`].
+/// `lawnmower`, `variance_rate` (past the paper), and the virtual participants of
+/// [`AGENT_STRATEGIES`].
 pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
     let gp_planner = |acquisition| {
         let mut p = EntropyPlanner::with_gp(acquisition, opts.gp);
@@ -102,6 +105,7 @@ pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
             scale: opts.mean_scale,
         }),
         "lawnmower" => Box::new(Lawnmower::default()),
+        "variance_rate" => Box::new(VarianceRate::new(opts.gp)),
         "agent_coverage" => Box::new(agents::CoverageAgent::default()),
         "agent_maxima" => Box::new(agents::MaximaAgent::default()),
         "agent_boundaries" => Box::new(agents::BoundaryAgent),
@@ -110,7 +114,8 @@ pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
             return Err(crate::Error::invalid(
                 "planner",
                 format!(
-                    "unknown planner {other:?} (random, entropy, entropy_mean, lawnmower, {})",
+                    "unknown planner {other:?} (random, entropy, entropy_mean, lawnmower, \
+                     variance_rate, {})",
                     AGENT_STRATEGIES.join(", ")
                 ),
             ));

@@ -1,0 +1,309 @@
+//! `variance_rate`: the waypoint whose segment removes the most posterior variance from the
+//! whole field per cell of budget it spends.
+//!
+//! Before each waypoint the planner GP is refitted from the paper's start (as `entropy`
+//! does); with those hyperparameters fixed, observing the new cells S of a candidate
+//! segment (noise variance sn2 each) lowers the summed latent variance over the grid by
+//! exactly Delta(S) = tr(Sigma_{:,S} (Sigma_SS + sn2 I)^-1 Sigma_{S,:})
+//!               = tr((Sigma_SS + sn2 I)^-1 (Sigma^2)_SS),
+//! with Sigma the posterior covariance over the grid's cells. The score is Delta(S) / |S|.
+//!
+//! Per cell, short hops score best, and 40 one-cell hops would leave most of the budget of
+//! 190 unspent; so a candidate must reveal at least ceil(budget left / waypoints left)
+//! cells (5 at the start of the paper's mission), the pace at which the budget is spent by
+//! the last waypoint. When no candidate reveals that many, those revealing the most compete.
+//! Sigma is formed once per waypoint; the entries of Sigma^2 a candidate needs are dot
+//! products of Sigma's columns, each computed once per waypoint, and a candidate then costs
+//! one k x k Cholesky (k = |S|).
+
+use faer::Mat;
+
+use super::{Decision, Planner, random_cell};
+use crate::gp::{Gp, GpConfig};
+use crate::path::MissionView;
+use crate::rng::Rng;
+use crate::{Cell, Result};
+
+/// Plans by variance reduction per newly revealed cell (see the module documentation).
+#[derive(Debug, Clone)]
+pub struct VarianceRate {
+    /// The planner's GP (the paper's planner GP, refitted before every waypoint).
+    pub gp: GpConfig,
+    cells_xy: Vec<[f64; 2]>,
+    sigma: Mat<f64>,
+    square: SquareCache,
+}
+
+impl VarianceRate {
+    /// A planner with GP configuration `gp`.
+    pub fn new(gp: GpConfig) -> Self {
+        VarianceRate {
+            gp,
+            cells_xy: Vec::new(),
+            sigma: Mat::zeros(0, 0),
+            square: SquareCache::default(),
+        }
+    }
+}
+
+impl Default for VarianceRate {
+    fn default() -> Self {
+        VarianceRate::new(GpConfig::planner())
+    }
+}
+
+/// Entries of Sigma^2 computed on demand, once each per Sigma (symmetric, column-major);
+/// an entry is current when its stamp equals the generation, so nothing is cleared between
+/// waypoints.
+#[derive(Debug, Clone, Default)]
+struct SquareCache {
+    values: Vec<f64>,
+    stamp: Vec<u32>,
+    generation: u32,
+}
+
+impl SquareCache {
+    /// Forgets every entry: a new Sigma of order `m`.
+    fn reset(&mut self, m: usize) {
+        if self.values.len() != m * m || self.generation == u32::MAX {
+            self.values = vec![0.0; m * m];
+            self.stamp = vec![0; m * m];
+            self.generation = 0;
+        }
+        self.generation += 1;
+    }
+
+    /// (Sigma^2)_ij = sum_k Sigma_ik Sigma_kj = column i . column j.
+    fn get(&mut self, sigma: &Mat<f64>, i: usize, j: usize) -> f64 {
+        let m = sigma.nrows();
+        let (a, b) = if i <= j { (i, j) } else { (j, i) };
+        let at = a * m + b;
+        if self.stamp[at] != self.generation {
+            let (ca, cb) = (sigma.col_as_slice(a), sigma.col_as_slice(b));
+            self.values[at] = dot(ca, cb);
+            self.stamp[at] = self.generation;
+        }
+        self.values[at]
+    }
+}
+
+/// a . b with eight partial sums, so that the compiler can keep them in vector registers.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    acc.iter().sum::<f64>() + tail
+}
+
+/// The summed-variance reduction of observing the cells `s` (flat indices) with noise
+/// variance `sn2`: tr((Sigma_SS + sn2 I)^-1 (Sigma^2)_SS). `None` if Sigma_SS + sn2 I is
+/// not positive definite (it always is for sn2 > 0 up to rounding).
+fn reduction(sigma: &Mat<f64>, sq: &mut SquareCache, s: &[usize], sn2: f64) -> Option<f64> {
+    let k = s.len();
+    // Cholesky of A = Sigma_SS + sn2 I, lower, row-major k x k.
+    let mut l = vec![0.0; k * k];
+    for i in 0..k {
+        for j in 0..=i {
+            let v = sigma[(s[i], s[j])] + if i == j { sn2 } else { 0.0 }
+                - dot(&l[i * k..i * k + j], &l[j * k..j * k + j]);
+            if i == j {
+                if v.is_nan() || v <= 0.0 {
+                    return None;
+                }
+                l[i * k + i] = v.sqrt();
+            } else {
+                l[i * k + j] = v / l[j * k + j];
+            }
+        }
+    }
+    // tr(A^-1 G): solve A X = G column by column (rows of L are contiguous, so both
+    // substitutions run along them) and sum the diagonal of X.
+    let mut total = 0.0;
+    let mut col = vec![0.0; k];
+    for j in 0..k {
+        for (i, c) in col.iter_mut().enumerate() {
+            *c = sq.get(sigma, s[i], s[j]);
+        }
+        // Forward (L z = g) then back (L^T x = z) substitution: col <- A^-1 col.
+        for i in 0..k {
+            col[i] = (col[i] - dot(&l[i * k..i * k + i], &col[..i])) / l[i * k + i];
+        }
+        for i in (0..k).rev() {
+            col[i] /= l[i * k + i];
+            let xi = col[i];
+            for (c, li) in col[..i].iter_mut().zip(&l[i * k..i * k + i]) {
+                *c -= li * xi;
+            }
+        }
+        total += col[j];
+    }
+    Some(total)
+}
+
+impl Planner for VarianceRate {
+    fn name(&self) -> &str {
+        "variance_rate"
+    }
+
+    fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
+        if view.samples.is_empty() {
+            return Ok(Decision::plain(random_cell(view, rng)));
+        }
+        let grid = view.grid;
+        if self.cells_xy.len() != grid.len() {
+            self.cells_xy = grid.cells().map(|c| grid.xy_m(c)).collect();
+        }
+        let x: Vec<[f64; 2]> = view.samples.iter().map(|s| grid.xy_m(s.cell)).collect();
+        let y: Vec<f64> = view.samples.iter().map(|s| s.value).collect();
+        let gp = match Gp::fit(&x, &y, &self.gp) {
+            Ok(gp) => gp,
+            Err(e) => {
+                let mut d = Decision::plain(random_cell(view, rng));
+                d.note = Some(format!("GP fit failed ({e}); random waypoint instead"));
+                return Ok(d);
+            }
+        };
+        gp.posterior_covariance_into(&self.cells_xy, &mut self.sigma);
+        let sigma = &self.sigma;
+        let sn2 = gp.hyper().sn2;
+        let sq = &mut self.square;
+        sq.reset(sigma.nrows());
+        let reveals: Vec<(Cell, Vec<usize>)> = grid
+            .cells()
+            .filter(|&c| c != view.position)
+            .map(|c| {
+                let s = view
+                    .would_reveal(c)
+                    .iter()
+                    .map(|q| grid.index(*q))
+                    .collect();
+                (c, s)
+            })
+            .collect();
+        let pace = view.budget_left.div_ceil(view.waypoints_left.max(1));
+        let most = reveals.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
+        let least = pace.min(most).max(1);
+        let mut best: Option<(Cell, f64)> = None;
+        for (cell, s) in reveals {
+            if s.len() < least {
+                continue;
+            }
+            let Some(delta) = reduction(sigma, sq, &s, sn2) else {
+                continue;
+            };
+            let rate = delta / s.len() as f64;
+            if rate.is_finite() && best.is_none_or(|(_, b)| rate > b) {
+                best = Some((cell, rate));
+            }
+        }
+        let Some((waypoint, _)) = best else {
+            let mut d = Decision::plain(random_cell(view, rng));
+            d.note =
+                Some("no candidate reveals a new cell with a finite score; random waypoint".into());
+            d.fit = Some(gp.report().clone());
+            return Ok(d);
+        };
+        Ok(Decision {
+            waypoint,
+            fit: Some(gp.report().clone()),
+            note: None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gp::{Hyper, Tuning};
+    use crate::{Grid, Sample};
+
+    /// Observing S lowers the summed posterior variance by exactly what `reduction` says:
+    /// checked against a fresh GP (new Cholesky) on the samples plus S at the same
+    /// hyperparameters.
+    #[test]
+    fn variance_reduction_equals_a_fresh_posterior() {
+        let g = Grid::new(9, 6, 10.0, -118.5, 34.086).unwrap();
+        let cells_xy: Vec<[f64; 2]> = g.cells().map(|c| g.xy_m(c)).collect();
+        let seen = [(0, 5), (1, 4), (2, 3), (6, 1), (8, 0)];
+        let x: Vec<[f64; 2]> = seen.iter().map(|&(c, r)| g.xy_m(Cell::new(c, r))).collect();
+        let y: Vec<f64> = (0..x.len()).map(|i| (i as f64 * 0.7).sin() * 3.0).collect();
+        let h = Hyper {
+            ell: 25.0,
+            sf2: 4.0,
+            sn2: 0.05,
+        };
+        let fixed = GpConfig {
+            tuning: Tuning::Fixed,
+            init: h,
+            ..GpConfig::planner()
+        };
+        let gp = Gp::fit(&x, &y, &fixed).unwrap();
+        let sigma = gp.posterior_covariance(&cells_xy);
+        let before: f64 = gp.predict(&cells_xy).var.iter().sum();
+        for new in [
+            vec![Cell::new(4, 4)],
+            vec![
+                Cell::new(3, 0),
+                Cell::new(4, 1),
+                Cell::new(5, 2),
+                Cell::new(6, 3),
+            ],
+            vec![Cell::new(0, 0), Cell::new(8, 5), Cell::new(2, 3)],
+        ] {
+            let s: Vec<usize> = new.iter().map(|c| g.index(*c)).collect();
+            let mut sq = SquareCache::default();
+            sq.reset(sigma.nrows());
+            let delta = reduction(&sigma, &mut sq, &s, h.sn2).unwrap();
+            let mut x2 = x.clone();
+            let mut y2 = y.clone();
+            for c in &new {
+                x2.push(g.xy_m(*c));
+                y2.push(0.0);
+            }
+            let after: f64 = Gp::fit(&x2, &y2, &fixed)
+                .unwrap()
+                .predict(&cells_xy)
+                .var
+                .iter()
+                .sum();
+            assert!(
+                ((before - after) - delta).abs() <= 1e-10 * before,
+                "{new:?}: brute force {} vs {delta}",
+                before - after
+            );
+        }
+    }
+
+    #[test]
+    fn a_mission_stays_within_its_budget_and_waypoints() {
+        let g = Grid::new(12, 8, 10.0, -118.5, 34.086).unwrap();
+        let values: Vec<f64> = g
+            .cells()
+            .map(|c| (c.col as f64 * 0.6).sin() + (c.row as f64 * 0.4).cos())
+            .collect();
+        let field = crate::Field::new(g, values).unwrap();
+        let cfg = crate::path::MissionConfig {
+            budget: 30,
+            max_waypoints: 10,
+            start: None,
+        };
+        let mut p = VarianceRate::default();
+        let run = crate::simulate::run_planner(&field, 1, &mut p, cfg, 3).unwrap();
+        assert_eq!(run.samples.len(), 30);
+        assert!(run.waypoints.len() <= 10);
+        let mut cells: Vec<Cell> = run.samples.iter().map(|s: &Sample| s.cell).collect();
+        cells.sort_by_key(|c| (c.row, c.col));
+        cells.dedup();
+        assert_eq!(cells.len(), 30, "every revealed cell is new");
+    }
+}
