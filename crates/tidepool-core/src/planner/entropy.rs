@@ -3,9 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Decision, Planner, random_cell};
+use super::{Decision, Planner, fit_or_fallback, random_cell};
 use crate::Result;
-use crate::gp::{Gp, GpConfig};
+use crate::gp::GpConfig;
 use crate::path::MissionView;
 use crate::rng::Rng;
 
@@ -151,26 +151,13 @@ impl Planner for EntropyPlanner {
     }
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
-        if view.samples.is_empty() {
-            return Ok(Decision::plain(random_cell(view, rng)));
-        }
+        let gp = match fit_or_fallback(view, &self.gp, rng) {
+            Ok(gp) => gp,
+            Err(d) => return Ok(d),
+        };
         if self.cells_xy.len() != view.grid.len() {
             self.cells_xy = view.grid.cells().map(|c| view.grid.xy_m(c)).collect();
         }
-        let x: Vec<[f64; 2]> = view
-            .samples
-            .iter()
-            .map(|s| view.grid.xy_m(s.cell))
-            .collect();
-        let y: Vec<f64> = view.samples.iter().map(|s| s.value).collect();
-        let gp = match Gp::fit(&x, &y, &self.gp) {
-            Ok(gp) => gp,
-            Err(e) => {
-                let mut d = Decision::plain(random_cell(view, rng));
-                d.note = Some(format!("GP fit failed ({e}); random waypoint instead"));
-                return Ok(d);
-            }
-        };
         let pred = gp.predict(&self.cells_xy);
         let s = scores(self.acquisition, &pred.mean, &pred.var);
         let here = view.grid.index(view.position);

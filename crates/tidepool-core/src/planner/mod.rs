@@ -16,7 +16,7 @@ pub use variance_rate::VarianceRate;
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
-use crate::gp::{FitReport, GpConfig};
+use crate::gp::{FitReport, Gp, GpConfig};
 use crate::path::MissionView;
 use crate::rng::Rng;
 use crate::{Cell, Result};
@@ -62,6 +62,30 @@ pub fn random_cell(view: &MissionView<'_>, rng: &mut Rng) -> Cell {
         i += 1;
     }
     view.grid.cell(i)
+}
+
+/// The planner GP refitted on every sample seen (from `cfg`'s start, as the paper's planner
+/// did), or, when there is nothing to fit or the fit fails, the decision to take instead: a
+/// random waypoint, with the reason in its note. Shared by every model-based planner.
+pub fn fit_or_fallback(
+    view: &MissionView<'_>,
+    cfg: &GpConfig,
+    rng: &mut Rng,
+) -> std::result::Result<Gp, Decision> {
+    if view.samples.is_empty() {
+        return Err(Decision::plain(random_cell(view, rng)));
+    }
+    let x: Vec<[f64; 2]> = view
+        .samples
+        .iter()
+        .map(|s| view.grid.xy_m(s.cell))
+        .collect();
+    let y: Vec<f64> = view.samples.iter().map(|s| s.value).collect();
+    Gp::fit(&x, &y, cfg).map_err(|e| {
+        let mut d = Decision::plain(random_cell(view, rng));
+        d.note = Some(format!("GP fit failed ({e}); random waypoint instead"));
+        d
+    })
 }
 
 /// Settings shared by the named planners.

@@ -18,8 +18,8 @@
 
 use faer::Mat;
 
-use super::{Decision, Planner, random_cell};
-use crate::gp::{Gp, GpConfig};
+use super::{Decision, Planner, fit_or_fallback, random_cell};
+use crate::gp::GpConfig;
 use crate::path::MissionView;
 use crate::rng::Rng;
 use crate::{Cell, Result};
@@ -156,23 +156,14 @@ impl Planner for VarianceRate {
     }
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
-        if view.samples.is_empty() {
-            return Ok(Decision::plain(random_cell(view, rng)));
-        }
+        let gp = match fit_or_fallback(view, &self.gp, rng) {
+            Ok(gp) => gp,
+            Err(d) => return Ok(d),
+        };
         let grid = view.grid;
         if self.cells_xy.len() != grid.len() {
             self.cells_xy = grid.cells().map(|c| grid.xy_m(c)).collect();
         }
-        let x: Vec<[f64; 2]> = view.samples.iter().map(|s| grid.xy_m(s.cell)).collect();
-        let y: Vec<f64> = view.samples.iter().map(|s| s.value).collect();
-        let gp = match Gp::fit(&x, &y, &self.gp) {
-            Ok(gp) => gp,
-            Err(e) => {
-                let mut d = Decision::plain(random_cell(view, rng));
-                d.note = Some(format!("GP fit failed ({e}); random waypoint instead"));
-                return Ok(d);
-            }
-        };
         gp.posterior_covariance_into(&self.cells_xy, &mut self.sigma);
         let sigma = &self.sigma;
         let sn2 = gp.hyper().sn2;
@@ -224,7 +215,7 @@ impl Planner for VarianceRate {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::gp::{Hyper, Tuning};
+    use crate::gp::{Gp, Hyper, Tuning};
     use crate::{Grid, Sample};
 
     /// Observing S lowers the summed posterior variance by exactly what `reduction` says:
