@@ -153,7 +153,7 @@ impl Planner for EntropyPlanner {
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
         let gp = match fit_or_fallback(view, &self.gp, rng) {
             Ok(gp) => gp,
-            Err(d) => return Ok(d),
+            Err(d) => return Ok(*d),
         };
         if self.cells_xy.len() != view.grid.len() {
             self.cells_xy = view.grid.cells().map(|c| view.grid.xy_m(c)).collect();

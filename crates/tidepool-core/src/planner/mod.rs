@@ -71,9 +71,9 @@ pub fn fit_or_fallback(
     view: &MissionView<'_>,
     cfg: &GpConfig,
     rng: &mut Rng,
-) -> std::result::Result<Gp, Decision> {
+) -> std::result::Result<Gp, Box<Decision>> {
     if view.samples.is_empty() {
-        return Err(Decision::plain(random_cell(view, rng)));
+        return Err(Box::new(Decision::plain(random_cell(view, rng))));
     }
     let x: Vec<[f64; 2]> = view
         .samples
@@ -84,7 +84,7 @@ pub fn fit_or_fallback(
     Gp::fit(&x, &y, cfg).map_err(|e| {
         let mut d = Decision::plain(random_cell(view, rng));
         d.note = Some(format!("GP fit failed ({e}); random waypoint instead"));
-        d
+        Box::new(d)
     })
 }
 

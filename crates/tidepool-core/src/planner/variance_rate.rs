@@ -158,7 +158,7 @@ impl Planner for VarianceRate {
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
         let gp = match fit_or_fallback(view, &self.gp, rng) {
             Ok(gp) => gp,
-            Err(d) => return Ok(d),
+            Err(d) => return Ok(*d),
         };
         let grid = view.grid;
         if self.cells_xy.len() != grid.len() {
