@@ -21,6 +21,8 @@ fn missions(c: &mut Criterion) {
         ("entropy_mean", 1),
         ("entropy", 7),
         ("random", 1),
+        ("variance_rate", 1),
+        ("variance_rate", 7),
     ] {
         let field = &scenarios[id - 1].field;
         g.bench_function(format!("{name}_scenario{id}"), |b| {

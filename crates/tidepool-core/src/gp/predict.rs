@@ -236,14 +236,23 @@ impl Gp {
                 }
             }
         }
-        faer::linalg::matmul::matmul(
+        // V^T V is symmetric: form its lower triangle only, then mirror it.
+        faer::linalg::matmul::triangular::matmul(
             cov.as_mut(),
+            faer::linalg::matmul::triangular::BlockStructure::TriangularLower,
             faer::Accum::Add,
             v.transpose(),
+            faer::linalg::matmul::triangular::BlockStructure::Rectangular,
             v.as_ref(),
+            faer::linalg::matmul::triangular::BlockStructure::Rectangular,
             -h.sf2,
             Par::Seq,
         );
+        for j in 0..m {
+            for i in 0..j {
+                cov[(i, j)] = cov[(j, i)];
+            }
+        }
     }
 
     /// Posterior mean only: skips the triangular solve that the variance needs (NaN at a

@@ -32,6 +32,7 @@ pub struct VarianceRate {
     cells_xy: Vec<[f64; 2]>,
     sigma: Mat<f64>,
     square: SquareCache,
+    grow: Growing,
 }
 
 impl VarianceRate {
@@ -42,6 +43,7 @@ impl VarianceRate {
             cells_xy: Vec::new(),
             sigma: Mat::zeros(0, 0),
             square: SquareCache::default(),
+            grow: Growing::default(),
         }
     }
 }
@@ -105,49 +107,124 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     acc.iter().sum::<f64>() + tail
 }
 
-/// The summed-variance reduction of observing the cells `s` (flat indices) with noise
-/// variance `sn2`: tr((Sigma_SS + sn2 I)^-1 (Sigma^2)_SS). `None` if Sigma_SS + sn2 I is
-/// not positive definite (it always is for sn2 > 0 up to rounding).
-fn reduction(sigma: &Mat<f64>, sq: &mut SquareCache, s: &[usize], sn2: f64) -> Option<f64> {
-    let k = s.len();
-    // Cholesky of A = Sigma_SS + sn2 I, lower, row-major k x k.
-    let mut l = vec![0.0; k * k];
-    for i in 0..k {
-        for j in 0..=i {
-            let v = sigma[(s[i], s[j])] + if i == j { sn2 } else { 0.0 }
-                - dot(&l[i * k..i * k + j], &l[j * k..j * k + j]);
-            if i == j {
-                if v.is_nan() || v <= 0.0 {
-                    return None;
-                }
-                l[i * k + i] = v.sqrt();
-            } else {
-                l[i * k + j] = v / l[j * k + j];
-            }
+/// Reductions of growing cell sequences, one appended cell at a time. With
+/// A = Sigma_SS + sn2 I = L L^T and G = (Sigma^2)_SS, appending cell c, where
+/// a = Sigma_Sc, u = A^-1 a, s = Sigma_cc + sn2 - a^T u and g = (Sigma^2)_Sc, gives by the
+/// block inverse Delta(S + c) = Delta(S) + (u^T G u - 2 u^T g + (Sigma^2)_cc) / s:
+/// O(k^2) per cell instead of O(k^3) per sequence, and sequences that share a prefix share
+/// its work.
+#[derive(Debug, Clone, Default)]
+struct Growing {
+    /// Rows of L, row-major with stride `cap`.
+    l: Vec<f64>,
+    /// G, row-major with stride `cap` (lower triangle and diagonal kept).
+    g: Vec<f64>,
+    /// Delta after each prefix length (index k: the first k cells).
+    delta: Vec<f64>,
+    /// The cells of the current sequence.
+    path: Vec<usize>,
+    cap: usize,
+    z: Vec<f64>,
+    u: Vec<f64>,
+    gcol: Vec<f64>,
+}
+
+impl Growing {
+    fn reset(&mut self, cap: usize) {
+        if self.cap < cap {
+            self.cap = cap;
+            self.l = vec![0.0; cap * cap];
+            self.g = vec![0.0; cap * cap];
         }
+        self.path.clear();
+        self.delta.clear();
+        self.delta.push(0.0);
     }
-    // tr(A^-1 G): solve A X = G column by column (rows of L are contiguous, so both
-    // substitutions run along them) and sum the diagonal of X.
-    let mut total = 0.0;
-    let mut col = vec![0.0; k];
-    for j in 0..k {
-        for (i, c) in col.iter_mut().enumerate() {
-            *c = sq.get(sigma, s[i], s[j]);
+
+    /// Keeps the first `k` cells.
+    fn truncate(&mut self, k: usize) {
+        self.path.truncate(k);
+        self.delta.truncate(k + 1);
+    }
+
+    /// Appends cell `c`; `None` (and nothing appended) if A would lose positive definiteness.
+    fn push(&mut self, sigma: &Mat<f64>, sq: &mut SquareCache, c: usize, sn2: f64) -> Option<f64> {
+        let (k, cap) = (self.path.len(), self.cap);
+        self.z.clear();
+        self.gcol.clear();
+        for (i, &p) in self.path.iter().enumerate() {
+            let a = sigma[(p, c)];
+            let zi = (a - dot(&self.l[i * cap..i * cap + i], &self.z[..i])) / self.l[i * cap + i];
+            self.z.push(zi);
+            self.gcol.push(sq.get(sigma, p, c));
         }
-        // Forward (L z = g) then back (L^T x = z) substitution: col <- A^-1 col.
-        for i in 0..k {
-            col[i] = (col[i] - dot(&l[i * k..i * k + i], &col[..i])) / l[i * k + i];
+        let s = sigma[(c, c)] + sn2 - dot(&self.z, &self.z);
+        if s.is_nan() || s <= 0.0 {
+            return None;
         }
+        // u = L^-T z.
+        self.u.clear();
+        self.u.extend_from_slice(&self.z);
         for i in (0..k).rev() {
-            col[i] /= l[i * k + i];
-            let xi = col[i];
-            for (c, li) in col[..i].iter_mut().zip(&l[i * k..i * k + i]) {
-                *c -= li * xi;
+            self.u[i] /= self.l[i * cap + i];
+            let ui = self.u[i];
+            for (x, li) in self.u[..i].iter_mut().zip(&self.l[i * cap..i * cap + i]) {
+                *x -= li * ui;
             }
         }
-        total += col[j];
+        // u^T G u with G symmetric, lower triangle stored by rows.
+        let mut ugu = 0.0;
+        for i in 0..k {
+            let row = &self.g[i * cap..i * cap + i];
+            ugu += self.u[i] * (2.0 * dot(row, &self.u[..i]) + self.g[i * cap + i] * self.u[i]);
+        }
+        let gamma = sq.get(sigma, c, c);
+        let d = self.delta[k] + (ugu - 2.0 * dot(&self.u, &self.gcol) + gamma) / s;
+        self.l[k * cap..k * cap + k].copy_from_slice(&self.z);
+        self.l[k * cap + k] = s.sqrt();
+        self.g[k * cap..k * cap + k].copy_from_slice(&self.gcol);
+        self.g[k * cap + k] = gamma;
+        self.path.push(c);
+        self.delta.push(d);
+        Some(d)
     }
-    Some(total)
+}
+
+/// Delta of every sequence (`None` where A is not positive definite), visiting them in
+/// lexicographic order so that each shares the work of its common prefix with the last.
+fn reductions(
+    sigma: &Mat<f64>,
+    sq: &mut SquareCache,
+    grow: &mut Growing,
+    seqs: &[Vec<usize>],
+    sn2: f64,
+) -> Vec<Option<f64>> {
+    let mut order: Vec<usize> = (0..seqs.len()).collect();
+    order.sort_by(|&a, &b| seqs[a].cmp(&seqs[b]));
+    let cap = seqs.iter().map(Vec::len).max().unwrap_or(0);
+    grow.reset(cap);
+    let mut out = vec![None; seqs.len()];
+    for j in order {
+        let seq = &seqs[j];
+        let common = grow
+            .path
+            .iter()
+            .zip(seq)
+            .take_while(|(a, b)| a == b)
+            .count();
+        grow.truncate(common);
+        let mut ok = true;
+        for &c in &seq[common..] {
+            if grow.push(sigma, sq, c, sn2).is_none() {
+                ok = false;
+                break;
+            }
+        }
+        if ok && !seq.is_empty() {
+            out[j] = Some(grow.delta[seq.len()]);
+        }
+    }
+    out
 }
 
 impl Planner for VarianceRate {
@@ -184,12 +261,14 @@ impl Planner for VarianceRate {
         let pace = view.budget_left.div_ceil(view.waypoints_left.max(1));
         let most = reveals.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
         let least = pace.min(most).max(1);
+        let (cells, seqs): (Vec<Cell>, Vec<Vec<usize>>) = reveals
+            .into_iter()
+            .filter(|(_, s)| s.len() >= least)
+            .unzip();
+        let deltas = reductions(sigma, sq, &mut self.grow, &seqs, sn2);
         let mut best: Option<(Cell, f64)> = None;
-        for (cell, s) in reveals {
-            if s.len() < least {
-                continue;
-            }
-            let Some(delta) = reduction(sigma, sq, &s, sn2) else {
+        for ((cell, s), delta) in cells.into_iter().zip(&seqs).zip(deltas) {
+            let Some(delta) = delta else {
                 continue;
             };
             let rate = delta / s.len() as f64;
@@ -217,6 +296,50 @@ mod tests {
     use super::*;
     use crate::gp::{Gp, Hyper, Tuning};
     use crate::{Grid, Sample};
+
+    /// The batch form of the reduction (the reference the incremental one is checked against):
+    /// tr((Sigma_SS + sn2 I)^-1 (Sigma^2)_SS) from one k x k Cholesky.
+    fn reduction(sigma: &Mat<f64>, sq: &mut SquareCache, s: &[usize], sn2: f64) -> Option<f64> {
+        let k = s.len();
+        // Cholesky of A = Sigma_SS + sn2 I, lower, row-major k x k.
+        let mut l = vec![0.0; k * k];
+        for i in 0..k {
+            for j in 0..=i {
+                let v = sigma[(s[i], s[j])] + if i == j { sn2 } else { 0.0 }
+                    - dot(&l[i * k..i * k + j], &l[j * k..j * k + j]);
+                if i == j {
+                    if v.is_nan() || v <= 0.0 {
+                        return None;
+                    }
+                    l[i * k + i] = v.sqrt();
+                } else {
+                    l[i * k + j] = v / l[j * k + j];
+                }
+            }
+        }
+        // tr(A^-1 G): solve A X = G column by column (rows of L are contiguous, so both
+        // substitutions run along them) and sum the diagonal of X.
+        let mut total = 0.0;
+        let mut col = vec![0.0; k];
+        for j in 0..k {
+            for (i, c) in col.iter_mut().enumerate() {
+                *c = sq.get(sigma, s[i], s[j]);
+            }
+            // Forward (L z = g) then back (L^T x = z) substitution: col <- A^-1 col.
+            for i in 0..k {
+                col[i] = (col[i] - dot(&l[i * k..i * k + i], &col[..i])) / l[i * k + i];
+            }
+            for i in (0..k).rev() {
+                col[i] /= l[i * k + i];
+                let xi = col[i];
+                for (c, li) in col[..i].iter_mut().zip(&l[i * k..i * k + i]) {
+                    *c -= li * xi;
+                }
+            }
+            total += col[j];
+        }
+        Some(total)
+    }
 
     /// Observing S lowers the summed posterior variance by exactly what `reduction` says:
     /// checked against a fresh GP (new Cholesky) on the samples plus S at the same
@@ -255,6 +378,13 @@ mod tests {
             let mut sq = SquareCache::default();
             sq.reset(sigma.nrows());
             let delta = reduction(&sigma, &mut sq, &s, h.sn2).unwrap();
+            // The incremental form, with its prefixes shared with other sequences, agrees.
+            let mut prefix = s.clone();
+            prefix.pop();
+            let seqs = vec![s.clone(), prefix, vec![s[0], g.index(Cell::new(7, 2))]];
+            let mut grow = Growing::default();
+            let inc = reductions(&sigma, &mut sq, &mut grow, &seqs, h.sn2);
+            assert!((inc[0].unwrap() - delta).abs() <= 1e-12 * before, "{new:?}");
             let mut x2 = x.clone();
             let mut y2 = y.clone();
             for c in &new {
