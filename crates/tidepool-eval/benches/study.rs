@@ -48,14 +48,7 @@ fn reproduce(c: &mut Criterion) {
     g.bench_function("scenarios_missions_evaluation", |b| {
         b.iter(|| {
             let scenarios = paper_scenarios(1, &Grid::paper()).unwrap();
-            let truths: Vec<Truth<'_>> = scenarios
-                .iter()
-                .map(|s| Truth {
-                    id: s.id,
-                    family: s.spec.family(),
-                    field: &s.field,
-                })
-                .collect();
+            let truths: Vec<Truth<'_>> = scenarios.iter().map(Truth::from).collect();
             let runs = run_missions(&truths, &BatchConfig::paper(1), &Silent).unwrap();
             black_box(evaluate_runs(&runs, &truths, &EvalConfig::default(), &Silent).unwrap())
         })

@@ -107,6 +107,16 @@ impl<'a> From<&'a LoadedScenario> for Truth<'a> {
     }
 }
 
+impl<'a> From<&'a tidepool_core::scenario::Scenario> for Truth<'a> {
+    fn from(s: &'a tidepool_core::scenario::Scenario) -> Self {
+        Truth {
+            id: s.id,
+            family: s.spec.family(),
+            field: &s.field,
+        }
+    }
+}
+
 /// One reconstruction's error.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Score {

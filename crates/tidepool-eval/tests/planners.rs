@@ -12,14 +12,7 @@ use tidepool_eval::progress::Silent;
 fn variance_rate_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
     let specs = study_specs(25, &MixtureOverrides::default()).unwrap();
     let scenarios = generate_scenarios(&specs, 11, &Grid::paper()).unwrap();
-    let truths: Vec<Truth<'_>> = scenarios
-        .iter()
-        .map(|s| Truth {
-            id: s.id,
-            family: s.spec.family(),
-            field: &s.field,
-        })
-        .collect();
+    let truths: Vec<Truth<'_>> = scenarios.iter().map(Truth::from).collect();
     assert_eq!(truths.len(), 50);
     assert_eq!(
         truths
