@@ -7,7 +7,7 @@ use crate::path::{Mission, MissionConfig};
 use crate::planner::Planner;
 use crate::record::{RunKind, RunRecord, StepRecord};
 use crate::rng::{self, Rng};
-use crate::{Field, Result};
+use crate::{Cell, Error, Field, Grid, Result, Sample};
 
 /// Who made a run, as its record names them.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -78,6 +78,66 @@ pub fn run_planner(
     run_mission(truth, scenario, planner, config, &mut r, id)
 }
 
+/// The name of the lattice reference in records and tables.
+pub const LATTICE: &str = "lattice";
+
+/// The cells of the lattice reference for `budget` samples on `grid`: `a` x `b` cells
+/// (`a * b = budget`, the factor pair whose aspect is nearest the grid's; 19 x 10 for 190
+/// on the paper's 41 x 21 grid), spread evenly from edge to edge, row by row from the south.
+/// No path reaches them in the budget; they are a floor for what `budget` samples can do.
+pub fn lattice_cells(grid: &Grid, budget: usize) -> Result<Vec<Cell>> {
+    let (cols, rows) = (grid.cols(), grid.rows());
+    let aspect = cols as f64 / rows as f64;
+    let pair = (1..=budget)
+        .filter(|a| budget.is_multiple_of(*a))
+        .map(|a| (a, budget / a))
+        .filter(|&(a, b)| a <= cols && b <= rows)
+        .min_by(|x, y| {
+            let d = |(a, b): (usize, usize)| ((a as f64 / b as f64) / aspect).ln().abs();
+            d(*x).total_cmp(&d(*y))
+        });
+    let Some((a, b)) = pair else {
+        return Err(Error::invalid(
+            "budget",
+            format!("{budget} samples make no lattice that fits the {cols} x {rows} grid"),
+        ));
+    };
+    let spread = |i: usize, n: usize, len: usize| -> usize {
+        if n == 1 {
+            (len - 1) / 2
+        } else {
+            ((i * (len - 1)) as f64 / (n - 1) as f64).round() as usize
+        }
+    };
+    Ok((0..b)
+        .flat_map(|j| (0..a).map(move |i| (i, j)))
+        .map(|(i, j)| Cell::new(spread(i, a, cols), spread(j, b, rows)))
+        .collect())
+}
+
+/// The lattice reference as a run record: [`lattice_cells`] sampled from `truth` in row
+/// order, with no waypoints (no path), who = `lattice`, kind robot.
+pub fn lattice_run(truth: &Field, scenario: usize, budget: usize, seed: u64) -> Result<RunRecord> {
+    let grid = truth.grid();
+    let samples: Vec<Sample> = lattice_cells(grid, budget)?
+        .into_iter()
+        .map(|cell| Sample {
+            cell,
+            value: truth.at(cell),
+        })
+        .collect();
+    Ok(RunRecord {
+        scenario,
+        who: LATTICE.into(),
+        kind: RunKind::Robot,
+        seed,
+        start: grid.top_left(),
+        waypoints: Vec::new(),
+        samples,
+        steps: Vec::new(),
+    })
+}
+
 /// The stream of virtual participant `participant` (0-based) on `scenario` under master
 /// `seed`: any single agent run is repeatable on its own, whatever else was run.
 pub fn agent_stream(seed: u64, participant: usize, scenario: usize) -> Rng {
@@ -114,6 +174,27 @@ pub fn run_agent(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_lattice_reference_has_190_distinct_cells_spanning_the_paper_grid() {
+        let g = Grid::paper();
+        let cells = lattice_cells(&g, 190).unwrap();
+        assert_eq!(cells.len(), 190);
+        let mut sorted = cells.clone();
+        sorted.sort_by_key(|c| (c.row, c.col));
+        sorted.dedup();
+        assert_eq!(sorted.len(), 190, "distinct");
+        let cols: std::collections::BTreeSet<usize> = cells.iter().map(|c| c.col).collect();
+        let rows: std::collections::BTreeSet<usize> = cells.iter().map(|c| c.row).collect();
+        assert_eq!((cols.len(), rows.len()), (19, 10));
+        assert_eq!((cols.first(), cols.last()), (Some(&0), Some(&40)));
+        assert_eq!((rows.first(), rows.last()), (Some(&0), Some(&20)));
+        assert!(lattice_cells(&g, 191).is_err(), "191 is prime and 191 > 41");
+        let field = Field::new(g, (0..g.len()).map(|i| i as f64).collect()).unwrap();
+        let run = lattice_run(&field, 3, 190, 1).unwrap();
+        assert!(run.waypoints.is_empty());
+        assert!(run.samples.iter().all(|s| s.value == field.at(s.cell)));
+    }
     use crate::Grid;
     use crate::planner::{PlannerOpts, by_name};
 

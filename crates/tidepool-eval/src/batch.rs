@@ -7,7 +7,7 @@ use tidepool_core::Result;
 use tidepool_core::path::MissionConfig;
 use tidepool_core::planner::{self, PlannerOpts};
 use tidepool_core::record::RunRecord;
-use tidepool_core::simulate::run_planner;
+use tidepool_core::simulate::{LATTICE, lattice_run, run_planner};
 
 use crate::evaluation::Truth;
 use crate::progress::Observer;
@@ -17,7 +17,8 @@ use crate::progress::Observer;
 pub struct BatchConfig {
     /// Master seed of the missions' random streams.
     pub seed: u64,
-    /// Planner names (see `tidepool_core::planner::by_name`).
+    /// Planner names (see `tidepool_core::planner::by_name`), or `lattice` for the
+    /// unreachable lattice reference (`tidepool_core::simulate::lattice_run`).
     pub planners: Vec<String>,
     /// Settings of the named planners (alpha, mean scale, GP).
     pub planner: PlannerOpts,
@@ -50,7 +51,7 @@ pub fn run_missions(
     progress: &dyn Observer,
 ) -> Result<Vec<RunRecord>> {
     // Validate the planner names before any work starts.
-    for name in &cfg.planners {
+    for name in cfg.planners.iter().filter(|n| *n != LATTICE) {
         planner::by_name(name, &cfg.planner)?;
     }
     let jobs: Vec<(&Truth<'_>, &str)> = truths
@@ -60,8 +61,12 @@ pub fn run_missions(
     progress.phase("missions", jobs.len());
     jobs.par_iter()
         .map(|(s, name)| {
-            let mut p = planner::by_name(name, &cfg.planner)?;
-            let run = run_planner(s.field, s.id, p.as_mut(), cfg.mission, cfg.seed);
+            let run = if *name == LATTICE {
+                lattice_run(s.field, s.id, cfg.mission.budget, cfg.seed)
+            } else {
+                let mut p = planner::by_name(name, &cfg.planner)?;
+                run_planner(s.field, s.id, p.as_mut(), cfg.mission, cfg.seed)
+            };
             progress.tick();
             run
         })

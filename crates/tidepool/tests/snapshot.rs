@@ -88,3 +88,50 @@ fn entropy_beats_random_on_gp_fields_seed1() {
     let (e, r) = (get("entropy"), get("random"));
     assert!(e < 0.6 * r, "entropy {e} vs random {r}");
 }
+
+/// The lattice reference of issue 10 (19 x 10 cells, no path) on seed 1's fields, scored by
+/// the evaluation GP with 5 restarts, equals what scikit-learn gave for the same fields and
+/// cells (the issue's independent computation): mean GP-model RMSE 0.387 on the GP fields and
+/// 1.087 on the mixtures.
+#[test]
+fn lattice_floor_on_seed1_equals_scikit_learns_0_387_and_1_087() {
+    let out = std::env::temp_dir().join(format!("tidepool-lattice-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&out);
+    let run = Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args([
+            "reproduce",
+            "--planners",
+            "lattice",
+            "--coords",
+            "deg",
+            "--eval-restarts",
+            "5",
+            "--no-over-time",
+            "--resamples",
+            "0",
+            "--no-figures",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("tidepool runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let rows: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("results/table1.json")).unwrap())
+            .unwrap();
+    let get = |fam: &str| {
+        rows.as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["reconstruction"] == "gp" && r["method"] == "lattice" && r["family"] == fam)
+            .map(|r| r["rmse"].as_f64().unwrap())
+            .unwrap()
+    };
+    assert!((get("GP") - 0.387).abs() < 5e-4, "{}", get("GP"));
+    assert!((get("GMM") - 1.087).abs() < 5e-4, "{}", get("GMM"));
+    fs::remove_dir_all(&out).unwrap();
+}
