@@ -13,6 +13,11 @@ use std::process::Command;
 
 /// Runs `reproduce --seed 1` for `planners` (numbers only) into a fresh temp folder.
 fn reproduce_seed1(tag: &str, planners: &str) -> PathBuf {
+    reproduce_seed1_with(tag, planners, &[])
+}
+
+/// As [`reproduce_seed1`], with `extra` arguments.
+fn reproduce_seed1_with(tag: &str, planners: &str, extra: &[&str]) -> PathBuf {
     let out = std::env::temp_dir().join(format!("tidepool-{tag}-{}", std::process::id()));
     let _ = fs::remove_dir_all(&out);
     let run = Command::new(env!("CARGO_BIN_EXE_tidepool"))
@@ -23,8 +28,9 @@ fn reproduce_seed1(tag: &str, planners: &str) -> PathBuf {
             "--planners",
             planners,
             "--no-figures",
-            "--out",
         ])
+        .args(extra)
+        .arg("--out")
         .arg(&out)
         .output()
         .expect("tidepool runs");
@@ -95,13 +101,10 @@ fn entropy_beats_random_on_gp_fields_seed1() {
 /// 1.087 on the mixtures.
 #[test]
 fn lattice_floor_on_seed1_equals_scikit_learns_0_387_and_1_087() {
-    let out = std::env::temp_dir().join(format!("tidepool-lattice-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&out);
-    let run = Command::new(env!("CARGO_BIN_EXE_tidepool"))
-        .args([
-            "reproduce",
-            "--planners",
-            "lattice",
+    let out = reproduce_seed1_with(
+        "lattice",
+        "lattice",
+        &[
             "--coords",
             "deg",
             "--eval-restarts",
@@ -109,16 +112,7 @@ fn lattice_floor_on_seed1_equals_scikit_learns_0_387_and_1_087() {
             "--no-over-time",
             "--resamples",
             "0",
-            "--no-figures",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .expect("tidepool runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+        ],
     );
     let rows: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(out.join("results/table1.json")).unwrap())
