@@ -317,4 +317,7 @@ mod tests;
 pub use learning::{LearningPoint, LearningRow, learning, learning_points, orders_vary};
 pub use seeds::{SeedRow, per_seed, per_seed_text};
 pub use summary::{OverTimeBox, StrategyRow, best_participant, best_robot, over_time, strategies};
-pub use tables::{FieldRow, MeanRow, PairedRow, paired_tests, per_field, table1, table1_text};
+pub use tables::{
+    FieldRow, MeanRow, PairedRow, VersusRow, paired_tests, per_field, table1, table1_text, versus,
+    versus_text,
+};

@@ -5,8 +5,8 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    Scored, StatsConfig, Subset, paper_unit_of, paper_value, population_label, reconstructions,
-    rmse_of,
+    Group, Scored, StatsConfig, Subset, paper_unit_of, paper_value, population_label,
+    reconstructions, rmse_of,
 };
 use crate::evaluation::Reconstruction;
 use crate::stats::{bootstrap_mean_ci, box_stats, mean, percentile_among, wilcoxon_signed_rank};
@@ -337,4 +337,137 @@ pub fn paired_tests(s: &Scored, cfg: &StatsConfig) -> Vec<PairedRow> {
         }
     }
     rows
+}
+
+/// One robot against a reference robot on the same scenarios (paired by seed and scenario),
+/// and against the lattice floor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VersusRow {
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
+    /// The robot compared.
+    pub method: String,
+    /// The robot it is compared with.
+    pub reference: String,
+    /// `all`, `GP` or `GMM`.
+    pub family: Subset,
+    /// Scenarios with a run of both.
+    pub pairs: usize,
+    /// Mean over scenarios of (method - reference); negative: the method is better.
+    pub mean_difference: f64,
+    /// Lower end of its bootstrap interval over scenarios (none without intervals).
+    pub ci_lo: Option<f64>,
+    /// Upper end.
+    pub ci_hi: Option<f64>,
+    /// The mean difference relative to the reference's mean over the same scenarios.
+    pub relative: f64,
+    /// The method's mean over the runs of this subset divided by the floor's mean (none
+    /// without a floor group).
+    pub times_floor: Option<f64>,
+}
+
+/// Every robot against `reference` (skipped when it has no runs), per reconstruction and
+/// subset, with the ratio of its mean to `floor`'s.
+pub fn versus(
+    s: &Scored,
+    reference: &Group,
+    floor: Option<&Group>,
+    intervals: Option<&StatsConfig>,
+) -> Vec<VersusRow> {
+    let mut rows = Vec::new();
+    let key_of = |i: usize| (s.runs[i].seed, s.runs[i].scenario);
+    for rec in reconstructions(s) {
+        for g in s.robots() {
+            if g == reference {
+                continue;
+            }
+            for subset in Subset::ALL {
+                let of = |grp: &Group| -> Vec<((u64, usize), f64)> {
+                    s.runs_of(grp)
+                        .filter(|&i| subset.contains(s.runs[i].family))
+                        .filter_map(|i| rmse_of(&s.runs[i], rec).map(|v| (key_of(i), v)))
+                        .collect()
+                };
+                let (mine, theirs) = (of(g), of(reference));
+                let pairs: Vec<(f64, f64)> = mine
+                    .iter()
+                    .filter_map(|(k, v)| theirs.iter().find(|(q, _)| q == k).map(|(_, w)| (*v, *w)))
+                    .collect();
+                if pairs.is_empty() {
+                    continue;
+                }
+                let d: Vec<f64> = pairs.iter().map(|(v, w)| v - w).collect();
+                let md = mean(&d).unwrap_or(f64::NAN);
+                let base = mean(&pairs.iter().map(|p| p.1).collect::<Vec<_>>()).unwrap_or(f64::NAN);
+                let ci = intervals.map(|cfg| {
+                    let seed = cfg.seed
+                        ^ hash(&[
+                            "versus",
+                            rec.key(),
+                            &g.label(),
+                            &reference.label(),
+                            subset.name(),
+                        ]);
+                    bootstrap_mean_ci(&d, cfg.resamples, cfg.level, seed)
+                        .map_or((md, md), |c| (c.lo, c.hi))
+                });
+                let floor_mean =
+                    floor.and_then(|f| mean(&of(f).iter().map(|x| x.1).collect::<Vec<_>>()));
+                let my_mean = mean(&mine.iter().map(|x| x.1).collect::<Vec<_>>());
+                rows.push(VersusRow {
+                    reconstruction: rec,
+                    method: g.label(),
+                    reference: reference.label(),
+                    family: subset,
+                    pairs: pairs.len(),
+                    mean_difference: md,
+                    ci_lo: ci.map(|c| c.0),
+                    ci_hi: ci.map(|c| c.1),
+                    relative: md / base,
+                    times_floor: match (my_mean, floor_mean) {
+                        (Some(m), Some(f)) if f > 0.0 => Some(m / f),
+                        _ => None,
+                    },
+                });
+            }
+        }
+    }
+    rows
+}
+
+/// The GP rows of [`versus`] as text: relative difference with its interval, and times
+/// the floor.
+pub fn versus_text(rows: &[VersusRow]) -> String {
+    let mut out = String::new();
+    let Some(first) = rows.first() else {
+        return out;
+    };
+    let _ = writeln!(
+        out,
+        "Paired by scenario against {} (GP model): mean difference in RMSE [95% CI], relative, times the lattice floor",
+        first.reference
+    );
+    for r in rows
+        .iter()
+        .filter(|r| r.reconstruction == Reconstruction::Gp)
+    {
+        let ci = match (r.ci_lo, r.ci_hi) {
+            (Some(lo), Some(hi)) => format!("[{lo:+.3},{hi:+.3}]"),
+            _ => String::new(),
+        };
+        let floor = r
+            .times_floor
+            .map(|x| format!("{x:.2}x floor"))
+            .unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "{:<16} {:<4} n={:<4} {:+.3} {ci:<17} {:+6.1}%  {floor}",
+            r.method,
+            r.family.name(),
+            r.pairs,
+            r.mean_difference,
+            100.0 * r.relative
+        );
+    }
+    out
 }

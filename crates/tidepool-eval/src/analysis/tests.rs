@@ -279,3 +279,39 @@ fn over_time_boxes_and_per_seed_means_by_hand() {
         "{text}"
     );
 }
+
+#[test]
+fn versus_pairs_by_scenario_and_divides_by_the_floor_by_hand() {
+    // Fields 1-2 GP, 3-4 GMM. entropy: 2 4 6 8; variance_rate: 1 3 6 4; lattice: 1 1 2 2.
+    let mut runs = Vec::new();
+    for (who, v) in [
+        ("entropy", [2.0, 4.0, 6.0, 8.0]),
+        ("variance_rate", [1.0, 3.0, 6.0, 4.0]),
+        ("lattice", [1.0, 1.0, 2.0, 2.0]),
+    ] {
+        for (f, x) in v.iter().enumerate() {
+            runs.push(run(who, RunKind::Robot, f + 1, *x));
+        }
+    }
+    let s = Scored::new(runs, Vec::new());
+    let entropy = Group::Robot("entropy".into());
+    let floor = Group::Robot("lattice".into());
+    let rows = versus(&s, &entropy, Some(&floor), Some(&cfg()));
+    let get = |m: &str, fam: Subset| {
+        rows.iter()
+            .find(|r| r.reconstruction == Gp && r.method == m && r.family == fam)
+            .unwrap()
+    };
+    let all = get("variance_rate", Subset::All);
+    // Differences -1 -1 0 -4: mean -1.5 over entropy's mean 5.
+    assert_eq!((all.pairs, all.mean_difference), (4, -1.5));
+    assert!((all.relative + 0.3).abs() < 1e-12);
+    // Means 3.5 and 1.5: 7/3 times the floor.
+    assert!((all.times_floor.unwrap() - 3.5 / 1.5).abs() < 1e-12);
+    let (lo, hi) = (all.ci_lo.unwrap(), all.ci_hi.unwrap());
+    assert!(lo <= -1.5 && -1.5 <= hi && hi <= 0.0, "{lo} {hi}");
+    let gmm = get("variance_rate", Subset::Gmm);
+    assert_eq!((gmm.pairs, gmm.mean_difference), (2, -2.0));
+    assert!(rows.iter().all(|r| r.method != "entropy"));
+    assert!(versus_text(&rows).contains("variance_rate"));
+}

@@ -6,7 +6,10 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 use serde_json::json;
 use tidepool_core::record::RunRecord;
-use tidepool_eval::analysis::{Scored, SeedRow, per_seed, per_seed_text};
+use tidepool_core::simulate::LATTICE;
+use tidepool_eval::analysis::{
+    Group, Scored, SeedRow, per_seed, per_seed_text, versus, versus_text,
+};
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::{EvalConfig, RunScores, Truth, evaluate_runs};
 use tidepool_eval::figures::run_set_figures;
@@ -149,6 +152,18 @@ pub fn run(a: Args) -> Result<()> {
         .collect();
     let scored = Scored::new(all_scores, Vec::new());
     let text = write_results(&out.join("results"), &scored, a.stats.config().as_ref())?;
+    // Every other robot against the paper's planner, paired by scenario, and against the floor.
+    let entropy = Group::Robot("entropy".into());
+    let floor = Group::Robot(LATTICE.into());
+    let vs_text = if scored.order.contains(&entropy) && scored.robots().len() > 1 {
+        let floor = scored.order.contains(&floor).then_some(&floor);
+        let rows = versus(&scored, &entropy, floor, a.stats.config().as_ref());
+        write_csv(&out.join("results/versus_entropy.csv"), &rows)?;
+        write_json(&out.join("results/versus_entropy.json"), &rows)?;
+        versus_text(&rows)
+    } else {
+        String::new()
+    };
     let seed_rows: Vec<SeedRow> = per_seed(&scored);
     let seed_text = per_seed_text(&seed_rows);
     if a.repeats > 1 {
@@ -178,6 +193,12 @@ pub fn run(a: Args) -> Result<()> {
         }),
     )?;
     print!("{text}");
+    if scored.order.contains(&floor) {
+        println!(
+            "lattice: 190 cells on a 19 x 10 lattice revealed without a path (unreachable; a floor)"
+        );
+    }
+    print!("{vs_text}");
     if a.repeats > 1 {
         print!("{seed_text}");
     }
