@@ -309,7 +309,7 @@ fn versus_pairs_by_scenario_and_divides_by_the_floor_by_hand() {
     // Means 3.5 and 1.5: 7/3 times the floor.
     assert!((all.times_floor.unwrap() - 3.5 / 1.5).abs() < 1e-12);
     let (lo, hi) = (all.ci_lo.unwrap(), all.ci_hi.unwrap());
-    assert!(lo <= -1.5 && -1.5 <= hi && hi <= 0.0, "{lo} {hi}");
+    assert!(lo <= -1.5 && (-1.5..=0.0).contains(&hi), "{lo} {hi}");
     let gmm = get("variance_rate", Subset::Gmm);
     assert_eq!((gmm.pairs, gmm.mean_difference), (2, -2.0));
     assert!(rows.iter().all(|r| r.method != "entropy"));
