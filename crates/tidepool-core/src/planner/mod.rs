@@ -99,6 +99,20 @@ pub struct PlannerOpts {
     pub gp: GpConfig,
     /// Cells the GP planners may choose.
     pub candidates: Candidates,
+    /// Waypoints per plan of `lookahead`.
+    #[serde(default = "default_depth")]
+    pub depth: usize,
+    /// Steps `lookahead` follows at each level beyond the first.
+    #[serde(default = "default_beam")]
+    pub beam: usize,
+}
+
+fn default_depth() -> usize {
+    2
+}
+
+fn default_beam() -> usize {
+    5
 }
 
 impl Default for PlannerOpts {
@@ -108,12 +122,14 @@ impl Default for PlannerOpts {
             mean_scale: MeanScale::SignSafe,
             gp: GpConfig::planner(),
             candidates: Candidates::All,
+            depth: default_depth(),
+            beam: default_beam(),
         }
     }
 }
 
 /// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`,
-/// `lawnmower`, `variance_rate` (past the paper), and the virtual participants of
+/// `lawnmower`, `variance_rate` and `lookahead` (past the paper), and the virtual participants of
 /// [`AGENT_STRATEGIES`].
 pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
     let gp_planner = |acquisition| {
@@ -130,6 +146,7 @@ pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
         }),
         "lawnmower" => Box::new(Lawnmower::default()),
         "variance_rate" => Box::new(VarianceRate::new(opts.gp)),
+        "lookahead" => Box::new(VarianceRate::lookahead(opts.gp, opts.depth, opts.beam)),
         "agent_coverage" => Box::new(agents::CoverageAgent::default()),
         "agent_maxima" => Box::new(agents::MaximaAgent::default()),
         "agent_boundaries" => Box::new(agents::BoundaryAgent),
@@ -139,7 +156,7 @@ pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
                 "planner",
                 format!(
                     "unknown planner {other:?} (random, entropy, entropy_mean, lawnmower, \
-                     variance_rate, {})",
+                     variance_rate, lookahead, {})",
                     AGENT_STRATEGIES.join(", ")
                 ),
             ));

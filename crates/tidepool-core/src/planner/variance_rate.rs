@@ -20,15 +20,19 @@ use faer::Mat;
 
 use super::{Decision, Planner, fit_or_fallback, random_cell};
 use crate::gp::GpConfig;
-use crate::path::MissionView;
+use crate::path::{MissionView, newly_revealed};
 use crate::rng::Rng;
-use crate::{Cell, Result};
+use crate::{Cell, Grid, Result};
 
 /// Plans by variance reduction per newly revealed cell (see the module documentation).
 #[derive(Debug, Clone)]
 pub struct VarianceRate {
     /// The planner's GP (the paper's planner GP, refitted before every waypoint).
     pub gp: GpConfig,
+    /// Waypoints per plan scored (1: `variance_rate`; more: `lookahead`).
+    pub depth: usize,
+    /// First steps (and, deeper, steps) looked into beyond the first level.
+    pub beam: usize,
     cells_xy: Vec<[f64; 2]>,
     sigma: Mat<f64>,
     square: SquareCache,
@@ -36,10 +40,18 @@ pub struct VarianceRate {
 }
 
 impl VarianceRate {
-    /// A planner with GP configuration `gp`.
+    /// A one-step planner (`variance_rate`) with GP configuration `gp`.
     pub fn new(gp: GpConfig) -> Self {
+        Self::lookahead(gp, 1, 1)
+    }
+
+    /// A planner that scores plans of `depth` waypoints, following the `beam` best steps
+    /// (`lookahead`; depth 1 is `variance_rate`).
+    pub fn lookahead(gp: GpConfig, depth: usize, beam: usize) -> Self {
         VarianceRate {
             gp,
+            depth: depth.max(1),
+            beam: beam.max(1),
             cells_xy: Vec::new(),
             sigma: Mat::zeros(0, 0),
             square: SquareCache::default(),
@@ -227,9 +239,105 @@ fn reductions(
     out
 }
 
+/// A plan's state after some waypoints: where it is, what is seen, what is left, and the
+/// cells it has revealed since the mission's present position.
+#[derive(Debug, Clone)]
+struct Node {
+    position: Cell,
+    revealed: Vec<bool>,
+    budget_left: usize,
+    waypoints_left: usize,
+    seq: Vec<usize>,
+}
+
+/// The scoring of plans at fixed hyperparameters: every sequence's reduction per cell.
+struct Search<'a> {
+    grid: &'a Grid,
+    sigma: &'a Mat<f64>,
+    sn2: f64,
+    square: &'a mut SquareCache,
+    grow: &'a mut Growing,
+    beam: usize,
+}
+
+impl Search<'_> {
+    /// The next waypoints from `node` with the cells each would reveal, those that keep the
+    /// pace (see the module documentation), in cell order.
+    fn expansions(&self, node: &Node) -> Vec<(Cell, Vec<usize>)> {
+        if node.budget_left == 0 || node.waypoints_left == 0 {
+            return Vec::new();
+        }
+        let grid = self.grid;
+        let all: Vec<(Cell, Vec<usize>)> = grid
+            .cells()
+            .filter(|&c| c != node.position)
+            .map(|c| {
+                let (cells, _) =
+                    newly_revealed(grid, &node.revealed, node.budget_left, node.position, c);
+                (c, cells.iter().map(|q| grid.index(*q)).collect())
+            })
+            .collect();
+        let pace = node.budget_left.div_ceil(node.waypoints_left);
+        let most = all.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
+        let least = pace.min(most).max(1);
+        all.into_iter().filter(|(_, s)| s.len() >= least).collect()
+    }
+
+    /// Each next waypoint from `node` with the best reduction per cell of any plan of up to
+    /// `depth` waypoints that starts with it; beyond the first level only the `beam` best
+    /// (by their own rate) are looked into, and only they are returned.
+    fn scored(&mut self, node: &Node, depth: usize) -> Vec<(Cell, f64)> {
+        let cands = self.expansions(node);
+        let seqs: Vec<Vec<usize>> = cands
+            .iter()
+            .map(|(_, s)| node.seq.iter().chain(s).copied().collect())
+            .collect();
+        let deltas = reductions(self.sigma, self.square, self.grow, &seqs, self.sn2);
+        let rates: Vec<(usize, f64)> = deltas
+            .iter()
+            .enumerate()
+            .filter_map(|(i, d)| d.map(|d| (i, d / seqs[i].len() as f64)))
+            .filter(|(_, r)| r.is_finite())
+            .collect();
+        if depth <= 1 {
+            return rates.into_iter().map(|(i, r)| (cands[i].0, r)).collect();
+        }
+        let mut ranked = rates.clone();
+        ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        ranked.truncate(self.beam.max(1));
+        ranked.sort_by_key(|x| x.0);
+        ranked
+            .into_iter()
+            .map(|(i, own)| {
+                let (cell, s) = &cands[i];
+                let mut child = node.clone();
+                for &q in s {
+                    child.revealed[q] = true;
+                }
+                child.position = *cell;
+                child.budget_left -= s.len();
+                child.waypoints_left -= 1;
+                child.seq = seqs[i].clone();
+                // The plan's score is that of its best continuation; a step after which
+                // nothing is left to plan is scored alone.
+                let deeper = self
+                    .scored(&child, depth - 1)
+                    .into_iter()
+                    .map(|x| x.1)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                (*cell, if deeper.is_finite() { deeper } else { own })
+            })
+            .collect()
+    }
+}
+
 impl Planner for VarianceRate {
     fn name(&self) -> &str {
-        "variance_rate"
+        if self.depth == 1 {
+            "variance_rate"
+        } else {
+            "lookahead"
+        }
     }
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
@@ -244,36 +352,27 @@ impl Planner for VarianceRate {
         gp.posterior_covariance_into(&self.cells_xy, &mut self.sigma);
         let sigma = &self.sigma;
         let sn2 = gp.hyper().sn2;
-        let sq = &mut self.square;
-        sq.reset(sigma.nrows());
-        let reveals: Vec<(Cell, Vec<usize>)> = grid
-            .cells()
-            .filter(|&c| c != view.position)
-            .map(|c| {
-                let s = view
-                    .would_reveal(c)
-                    .iter()
-                    .map(|q| grid.index(*q))
-                    .collect();
-                (c, s)
-            })
-            .collect();
-        let pace = view.budget_left.div_ceil(view.waypoints_left.max(1));
-        let most = reveals.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
-        let least = pace.min(most).max(1);
-        let (cells, seqs): (Vec<Cell>, Vec<Vec<usize>>) = reveals
-            .into_iter()
-            .filter(|(_, s)| s.len() >= least)
-            .unzip();
-        let deltas = reductions(sigma, sq, &mut self.grow, &seqs, sn2);
+        self.square.reset(sigma.nrows());
+        let root = Node {
+            position: view.position,
+            revealed: view.revealed.to_vec(),
+            budget_left: view.budget_left,
+            waypoints_left: view.waypoints_left,
+            seq: Vec::new(),
+        };
+        let mut search = Search {
+            grid,
+            sigma,
+            sn2,
+            square: &mut self.square,
+            grow: &mut self.grow,
+            beam: self.beam,
+        };
+        let scored = search.scored(&root, self.depth.max(1));
         let mut best: Option<(Cell, f64)> = None;
-        for ((cell, s), delta) in cells.into_iter().zip(&seqs).zip(deltas) {
-            let Some(delta) = delta else {
-                continue;
-            };
-            let rate = delta / s.len() as f64;
-            if rate.is_finite() && best.is_none_or(|(_, b)| rate > b) {
-                best = Some((cell, rate));
+        for (cell, value) in scored {
+            if value.is_finite() && best.is_none_or(|(_, b)| value > b) {
+                best = Some((cell, value));
             }
         }
         let Some((waypoint, _)) = best else {
@@ -403,6 +502,30 @@ mod tests {
                 before - after
             );
         }
+    }
+
+    #[test]
+    fn lookahead_with_depth_1_equals_variance_rate_and_depth_2_keeps_the_rules() {
+        let g = Grid::new(12, 8, 10.0, -118.5, 34.086).unwrap();
+        let values: Vec<f64> = g
+            .cells()
+            .map(|c| (c.col as f64 * 0.5).sin() * (c.row as f64 * 0.3).cos())
+            .collect();
+        let field = crate::Field::new(g, values).unwrap();
+        let cfg = crate::path::MissionConfig {
+            budget: 24,
+            max_waypoints: 8,
+            start: None,
+        };
+        let run =
+            |p: &mut VarianceRate| crate::simulate::run_planner(&field, 1, p, cfg, 5).unwrap();
+        let one = run(&mut VarianceRate::default());
+        let la1 = run(&mut VarianceRate::lookahead(GpConfig::planner(), 1, 4));
+        assert_eq!(one.waypoints, la1.waypoints);
+        let la2 = run(&mut VarianceRate::lookahead(GpConfig::planner(), 2, 3));
+        assert_eq!(la2.samples.len(), 24);
+        assert!(la2.waypoints.len() <= 8);
+        assert_eq!(la2.who, "lookahead");
     }
 
     #[test]

@@ -147,6 +147,12 @@ pub struct PlannerArgs {
     /// planner) or unrevealed (every waypoint reveals something new).
     #[arg(long, value_enum, default_value_t = Candidates::All)]
     pub candidates: Candidates,
+    /// Waypoints per plan scored by lookahead.
+    #[arg(long, default_value_t = 2)]
+    pub depth: usize,
+    /// Best steps lookahead follows at each level beyond the first.
+    #[arg(long, default_value_t = 5)]
+    pub beam: usize,
 }
 
 impl PlannerArgs {
@@ -155,6 +161,9 @@ impl PlannerArgs {
         if !self.alpha.is_finite() {
             bail!("--alpha must be a finite number, got {}", self.alpha);
         }
+        if self.depth == 0 || self.beam == 0 {
+            bail!("--depth and --beam must be at least 1");
+        }
         let mut gp = GpConfig::planner();
         gp.coincident_noise = self.coincident_noise;
         Ok(PlannerOpts {
@@ -162,6 +171,8 @@ impl PlannerArgs {
             mean_scale: self.mean_scale,
             gp,
             candidates: self.candidates,
+            depth: self.depth,
+            beam: self.beam,
         })
     }
 }
