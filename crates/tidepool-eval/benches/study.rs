@@ -23,6 +23,7 @@ fn missions(c: &mut Criterion) {
         ("random", 1),
         ("variance_rate", 1),
         ("variance_rate", 7),
+        ("lookahead", 1),
     ] {
         let field = &scenarios[id - 1].field;
         g.bench_function(format!("{name}_scenario{id}"), |b| {
