@@ -8,8 +8,8 @@ use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
 use tidepool_eval::progress::Silent;
 
-#[test]
-fn variance_rate_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
+/// Runs `planner` on 50 fresh scenarios (25 per family) and checks every mission.
+fn spends_the_budget_within_the_waypoint_limit_on_50_scenarios(planner: &str) {
     let specs = study_specs(25, &MixtureOverrides::default()).unwrap();
     let scenarios = generate_scenarios(&specs, 11, &Grid::paper()).unwrap();
     let truths: Vec<Truth<'_>> = scenarios.iter().map(Truth::from).collect();
@@ -22,7 +22,7 @@ fn variance_rate_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
         25
     );
     let cfg = BatchConfig {
-        planners: vec!["variance_rate".into()],
+        planners: vec![planner.into()],
         ..BatchConfig::paper(11)
     };
     let runs = run_missions(&truths, &cfg, &Silent).unwrap();
@@ -44,4 +44,19 @@ fn variance_rate_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
             run.scenario
         );
     }
+}
+
+#[test]
+fn variance_rate_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
+    spends_the_budget_within_the_waypoint_limit_on_50_scenarios("variance_rate");
+}
+
+#[test]
+fn lookahead_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
+    spends_the_budget_within_the_waypoint_limit_on_50_scenarios("lookahead");
+}
+
+#[test]
+fn ucb_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
+    spends_the_budget_within_the_waypoint_limit_on_50_scenarios("ucb");
 }

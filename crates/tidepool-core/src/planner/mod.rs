@@ -6,11 +6,13 @@ pub mod agents;
 mod entropy;
 mod lawnmower;
 mod random;
+mod ucb;
 mod variance_rate;
 
 pub use entropy::{Acquisition, Candidates, EntropyPlanner, MeanScale};
 pub use lawnmower::Lawnmower;
 pub use random::RandomPlanner;
+pub use ucb::Ucb;
 pub use variance_rate::VarianceRate;
 
 use rand::Rng as _;
@@ -105,6 +107,13 @@ pub struct PlannerOpts {
     /// Steps `lookahead` follows at each level beyond the first.
     #[serde(default = "default_beam")]
     pub beam: usize,
+    /// Weight of the standard deviation in `ucb`'s mu + beta sd.
+    #[serde(default = "default_beta")]
+    pub beta: f64,
+}
+
+fn default_beta() -> f64 {
+    2.0
 }
 
 fn default_depth() -> usize {
@@ -124,12 +133,13 @@ impl Default for PlannerOpts {
             candidates: Candidates::All,
             depth: default_depth(),
             beam: default_beam(),
+            beta: default_beta(),
         }
     }
 }
 
 /// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`,
-/// `lawnmower`, `variance_rate` and `lookahead` (past the paper), and the virtual participants of
+/// `lawnmower`, `variance_rate`, `lookahead` and `ucb` (past the paper), and the virtual participants of
 /// [`AGENT_STRATEGIES`].
 pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
     let gp_planner = |acquisition| {
@@ -147,6 +157,7 @@ pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
         "lawnmower" => Box::new(Lawnmower::default()),
         "variance_rate" => Box::new(VarianceRate::new(opts.gp)),
         "lookahead" => Box::new(VarianceRate::lookahead(opts.gp, opts.depth, opts.beam)),
+        "ucb" => Box::new(Ucb::new(opts.gp, opts.beta)),
         "agent_coverage" => Box::new(agents::CoverageAgent::default()),
         "agent_maxima" => Box::new(agents::MaximaAgent::default()),
         "agent_boundaries" => Box::new(agents::BoundaryAgent),
@@ -156,7 +167,7 @@ pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
                 "planner",
                 format!(
                     "unknown planner {other:?} (random, entropy, entropy_mean, lawnmower, \
-                     variance_rate, lookahead, {})",
+                     variance_rate, lookahead, ucb, {})",
                     AGENT_STRATEGIES.join(", ")
                 ),
             ));

@@ -250,6 +250,40 @@ struct Node {
     seq: Vec<usize>,
 }
 
+/// The next waypoints from the mission's present state with the cells (flat indices) each
+/// would reveal, those that keep the pace (see the module documentation), in cell order.
+/// Shared by the planners that score segments.
+pub(super) fn paced_candidates(view: &MissionView<'_>) -> Vec<(Cell, Vec<usize>)> {
+    let node = Node {
+        position: view.position,
+        revealed: view.revealed.to_vec(),
+        budget_left: view.budget_left,
+        waypoints_left: view.waypoints_left,
+        seq: Vec::new(),
+    };
+    expansions(view.grid, &node)
+}
+
+/// The next waypoints from `node` with the cells each would reveal, those that keep the pace.
+fn expansions(grid: &Grid, node: &Node) -> Vec<(Cell, Vec<usize>)> {
+    if node.budget_left == 0 || node.waypoints_left == 0 {
+        return Vec::new();
+    }
+    let all: Vec<(Cell, Vec<usize>)> = grid
+        .cells()
+        .filter(|&c| c != node.position)
+        .map(|c| {
+            let (cells, _) =
+                newly_revealed(grid, &node.revealed, node.budget_left, node.position, c);
+            (c, cells.iter().map(|q| grid.index(*q)).collect())
+        })
+        .collect();
+    let pace = node.budget_left.div_ceil(node.waypoints_left);
+    let most = all.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
+    let least = pace.min(most).max(1);
+    all.into_iter().filter(|(_, s)| s.len() >= least).collect()
+}
+
 /// The scoring of plans at fixed hyperparameters: every sequence's reduction per cell.
 struct Search<'a> {
     grid: &'a Grid,
@@ -261,33 +295,11 @@ struct Search<'a> {
 }
 
 impl Search<'_> {
-    /// The next waypoints from `node` with the cells each would reveal, those that keep the
-    /// pace (see the module documentation), in cell order.
-    fn expansions(&self, node: &Node) -> Vec<(Cell, Vec<usize>)> {
-        if node.budget_left == 0 || node.waypoints_left == 0 {
-            return Vec::new();
-        }
-        let grid = self.grid;
-        let all: Vec<(Cell, Vec<usize>)> = grid
-            .cells()
-            .filter(|&c| c != node.position)
-            .map(|c| {
-                let (cells, _) =
-                    newly_revealed(grid, &node.revealed, node.budget_left, node.position, c);
-                (c, cells.iter().map(|q| grid.index(*q)).collect())
-            })
-            .collect();
-        let pace = node.budget_left.div_ceil(node.waypoints_left);
-        let most = all.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
-        let least = pace.min(most).max(1);
-        all.into_iter().filter(|(_, s)| s.len() >= least).collect()
-    }
-
     /// Each next waypoint from `node` with the best reduction per cell of any plan of up to
     /// `depth` waypoints that starts with it; beyond the first level only the `beam` best
     /// (by their own rate) are looked into, and only they are returned.
     fn scored(&mut self, node: &Node, depth: usize) -> Vec<(Cell, f64)> {
-        let cands = self.expansions(node);
+        let cands = expansions(self.grid, node);
         let seqs: Vec<Vec<usize>> = cands
             .iter()
             .map(|(_, s)| node.seq.iter().chain(s).copied().collect())

@@ -153,6 +153,9 @@ pub struct PlannerArgs {
     /// Best steps lookahead follows at each level beyond the first.
     #[arg(long, default_value_t = 5)]
     pub beam: usize,
+    /// Weight of the posterior standard deviation in ucb's mu + beta sd.
+    #[arg(long, default_value_t = 2.0)]
+    pub beta: f64,
 }
 
 impl PlannerArgs {
@@ -160,6 +163,9 @@ impl PlannerArgs {
     pub fn opts(&self) -> Result<PlannerOpts> {
         if !self.alpha.is_finite() {
             bail!("--alpha must be a finite number, got {}", self.alpha);
+        }
+        if !(self.beta.is_finite() && self.beta >= 0.0) {
+            bail!("--beta must be a finite number >= 0, got {}", self.beta);
         }
         if self.depth == 0 || self.beam == 0 {
             bail!("--depth and --beam must be at least 1");
@@ -173,6 +179,7 @@ impl PlannerArgs {
             candidates: self.candidates,
             depth: self.depth,
             beam: self.beam,
+            beta: self.beta,
         })
     }
 }

@@ -1,0 +1,125 @@
+//! `ucb`: the waypoint whose newly revealed cells have the highest mean upper confidence
+//! bound, mu + beta sd, under the planner GP refitted from the paper's start: a planner for
+//! finding maxima (blooms) rather than mapping the whole field. Candidates keep the pace of
+//! `variance_rate` (at least ceil(budget left / waypoints left) new cells).
+
+use super::variance_rate::paced_candidates;
+use super::{Decision, Planner, fit_or_fallback, random_cell};
+use crate::gp::GpConfig;
+use crate::path::MissionView;
+use crate::rng::Rng;
+use crate::{Cell, Result};
+
+/// Plans by the mean of mu + beta sd over a segment's new cells.
+#[derive(Debug, Clone)]
+pub struct Ucb {
+    /// The planner's GP (refitted before every waypoint).
+    pub gp: GpConfig,
+    /// Weight of the posterior standard deviation.
+    pub beta: f64,
+    cells_xy: Vec<[f64; 2]>,
+}
+
+impl Ucb {
+    /// A UCB planner with GP configuration `gp` and weight `beta`.
+    pub fn new(gp: GpConfig, beta: f64) -> Self {
+        Ucb {
+            gp,
+            beta,
+            cells_xy: Vec::new(),
+        }
+    }
+}
+
+/// The mean over cells `s` of mu + beta sd.
+fn segment_score(mean: &[f64], var: &[f64], beta: f64, s: &[usize]) -> f64 {
+    let total: f64 = s.iter().map(|&i| mean[i] + beta * var[i].sqrt()).sum();
+    total / s.len() as f64
+}
+
+impl Planner for Ucb {
+    fn name(&self) -> &str {
+        "ucb"
+    }
+
+    fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
+        let gp = match fit_or_fallback(view, &self.gp, rng) {
+            Ok(gp) => gp,
+            Err(d) => return Ok(*d),
+        };
+        let grid = view.grid;
+        if self.cells_xy.len() != grid.len() {
+            self.cells_xy = grid.cells().map(|c| grid.xy_m(c)).collect();
+        }
+        let pred = gp.predict(&self.cells_xy);
+        let mut best: Option<(Cell, f64)> = None;
+        for (cell, s) in paced_candidates(view) {
+            let v = segment_score(&pred.mean, &pred.var, self.beta, &s);
+            if v.is_finite() && best.is_none_or(|(_, b)| v > b) {
+                best = Some((cell, v));
+            }
+        }
+        let Some((waypoint, _)) = best else {
+            let mut d = Decision::plain(random_cell(view, rng));
+            d.note =
+                Some("no candidate reveals a new cell with a finite score; random waypoint".into());
+            d.fit = Some(gp.report().clone());
+            return Ok(d);
+        };
+        Ok(Decision {
+            waypoint,
+            fit: Some(gp.report().clone()),
+            note: None,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_score_is_the_mean_upper_bound_over_the_new_cells() {
+        let mean = [1.0, 2.0, 3.0];
+        let var = [4.0, 0.0, 1.0];
+        // Cells 0 and 2: ((1 + 2 * 2) + (3 + 2 * 1)) / 2 = 5.
+        assert_eq!(segment_score(&mean, &var, 2.0, &[0, 2]), 5.0);
+        assert_eq!(segment_score(&mean, &var, 0.0, &[1]), 2.0);
+    }
+
+    #[test]
+    fn a_ucb_mission_dwells_on_the_bloom_and_keeps_the_rules() {
+        let g = crate::Grid::new(12, 8, 10.0, -118.5, 34.086).unwrap();
+        // One bloom in the east: with beta 0 the planner should end up sampling near it.
+        let values: Vec<f64> = g
+            .cells()
+            .map(|c| {
+                let d2 = (c.col as f64 - 10.0).powi(2) + (c.row as f64 - 4.0).powi(2);
+                10.0 * (-d2 / 8.0).exp()
+            })
+            .collect();
+        let field = crate::Field::new(g, values).unwrap();
+        let cfg = crate::path::MissionConfig {
+            budget: 40,
+            max_waypoints: 10,
+            start: None,
+        };
+        let mut p = Ucb::new(GpConfig::planner(), 1.0);
+        let run = crate::simulate::run_planner(&field, 1, &mut p, cfg, 2).unwrap();
+        assert_eq!(run.samples.len(), 40);
+        assert!(run.waypoints.len() <= 10);
+        // It dwells on the bloom: its samples average higher than a lawnmower's, which
+        // covers the field evenly with the same budget.
+        let mean = |r: &crate::record::RunRecord| {
+            r.samples.iter().map(|s| s.value).sum::<f64>() / r.samples.len() as f64
+        };
+        let mut mower = crate::planner::Lawnmower::default();
+        let even = crate::simulate::run_planner(&field, 1, &mut mower, cfg, 2).unwrap();
+        assert!(
+            mean(&run) > 1.5 * mean(&even),
+            "{} vs {}",
+            mean(&run),
+            mean(&even)
+        );
+    }
+}
