@@ -90,6 +90,37 @@ pub fn fit_or_fallback(
     })
 }
 
+/// The decision of a segment-scoring planner: the candidate with the highest finite score
+/// (the first in the given order on ties), or a random waypoint with the reason when none
+/// has one; the fit behind it recorded either way.
+pub fn best_scored(
+    scored: impl IntoIterator<Item = (Cell, f64)>,
+    gp: &Gp,
+    view: &MissionView<'_>,
+    rng: &mut Rng,
+) -> Decision {
+    let mut best: Option<(Cell, f64)> = None;
+    for (cell, value) in scored {
+        if value.is_finite() && best.is_none_or(|(_, b)| value > b) {
+            best = Some((cell, value));
+        }
+    }
+    match best {
+        Some((waypoint, _)) => Decision {
+            waypoint,
+            fit: Some(gp.report().clone()),
+            note: None,
+        },
+        None => Decision {
+            waypoint: random_cell(view, rng),
+            fit: Some(gp.report().clone()),
+            note: Some(
+                "no candidate reveals a new cell with a finite score; random waypoint".into(),
+            ),
+        },
+    }
+}
+
 /// Settings shared by the named planners.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlannerOpts {

@@ -4,11 +4,11 @@
 //! `variance_rate` (at least ceil(budget left / waypoints left) new cells).
 
 use super::variance_rate::paced_candidates;
-use super::{Decision, Planner, fit_or_fallback, random_cell};
+use super::{Decision, Planner, best_scored, fit_or_fallback};
+use crate::Result;
 use crate::gp::GpConfig;
 use crate::path::MissionView;
 use crate::rng::Rng;
-use crate::{Cell, Result};
 
 /// Plans by the mean of mu + beta sd over a segment's new cells.
 #[derive(Debug, Clone)]
@@ -52,25 +52,10 @@ impl Planner for Ucb {
             self.cells_xy = grid.cells().map(|c| grid.xy_m(c)).collect();
         }
         let pred = gp.predict(&self.cells_xy);
-        let mut best: Option<(Cell, f64)> = None;
-        for (cell, s) in paced_candidates(view) {
-            let v = segment_score(&pred.mean, &pred.var, self.beta, &s);
-            if v.is_finite() && best.is_none_or(|(_, b)| v > b) {
-                best = Some((cell, v));
-            }
-        }
-        let Some((waypoint, _)) = best else {
-            let mut d = Decision::plain(random_cell(view, rng));
-            d.note =
-                Some("no candidate reveals a new cell with a finite score; random waypoint".into());
-            d.fit = Some(gp.report().clone());
-            return Ok(d);
-        };
-        Ok(Decision {
-            waypoint,
-            fit: Some(gp.report().clone()),
-            note: None,
-        })
+        let scored = paced_candidates(view)
+            .into_iter()
+            .map(|(cell, s)| (cell, segment_score(&pred.mean, &pred.var, self.beta, &s)));
+        Ok(best_scored(scored, &gp, view, rng))
     }
 }
 

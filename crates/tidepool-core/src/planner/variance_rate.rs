@@ -18,7 +18,7 @@
 
 use faer::Mat;
 
-use super::{Decision, Planner, fit_or_fallback, random_cell};
+use super::{Decision, Planner, best_scored, fit_or_fallback};
 use crate::gp::GpConfig;
 use crate::path::{MissionView, newly_revealed};
 use crate::rng::Rng;
@@ -381,24 +381,7 @@ impl Planner for VarianceRate {
             beam: self.beam,
         };
         let scored = search.scored(&root, self.depth.max(1));
-        let mut best: Option<(Cell, f64)> = None;
-        for (cell, value) in scored {
-            if value.is_finite() && best.is_none_or(|(_, b)| value > b) {
-                best = Some((cell, value));
-            }
-        }
-        let Some((waypoint, _)) = best else {
-            let mut d = Decision::plain(random_cell(view, rng));
-            d.note =
-                Some("no candidate reveals a new cell with a finite score; random waypoint".into());
-            d.fit = Some(gp.report().clone());
-            return Ok(d);
-        };
-        Ok(Decision {
-            waypoint,
-            fit: Some(gp.report().clone()),
-            note: None,
-        })
+        Ok(best_scored(scored, &gp, view, rng))
     }
 }
 
