@@ -32,6 +32,9 @@ pub struct MeanRow {
     pub paper_unit: f64,
     /// The paper's own value in its unit (family `all`), when it has one.
     pub paper: Option<f64>,
+    /// The mean as a multiple of the lattice floor's mean on the same subset and
+    /// reconstruction, when the lattice reference was run.
+    pub times_floor: Option<f64>,
 }
 
 /// Table 1 for every reconstruction, group and subset, with bootstrap intervals over runs
@@ -73,9 +76,22 @@ pub fn table1(s: &Scored, intervals: Option<&StatsConfig>) -> Vec<MeanRow> {
                     paper: (subset == Subset::All)
                         .then(|| paper_value(key, g))
                         .flatten(),
+                    times_floor: None,
                 });
             }
         }
+    }
+    let floor = Group::Robot(tidepool_core::simulate::LATTICE.into()).label();
+    let floors: Vec<(Reconstruction, Subset, f64)> = rows
+        .iter()
+        .filter(|r| r.method == floor)
+        .map(|r| (r.reconstruction, r.family, r.rmse))
+        .collect();
+    for r in &mut rows {
+        r.times_floor = floors
+            .iter()
+            .find(|f| f.0 == r.reconstruction && f.1 == r.family && f.2 > 0.0)
+            .map(|f| r.rmse / f.2);
     }
     rows
 }
@@ -90,7 +106,8 @@ pub fn table1_text(rows: &[MeanRow]) -> String {
         }
     }
     let with_ci = rows.iter().any(|r| r.ci_lo.is_some());
-    let width = if with_ci { 38 } else { 24 };
+    let with_floor = rows.iter().any(|r| r.times_floor.is_some());
+    let width = if with_ci { 38 } else { 24 } + if with_floor { 7 } else { 0 };
     let cell = |rec: Reconstruction, m: &str, fam: Subset| {
         rows.iter()
             .find(|r| r.reconstruction == rec && r.method == m && r.family == fam)
@@ -101,13 +118,29 @@ pub fn table1_text(rows: &[MeanRow]) -> String {
                 ),
                 _ => format!("{:.3} ({:.4}) n={}", r.rmse, r.paper_unit, r.n),
             })
+            .map(|c| {
+                // The floor's multiple, when the lattice reference was run.
+                match rows
+                    .iter()
+                    .find(|r| r.reconstruction == rec && r.method == m && r.family == fam)
+                    .and_then(|r| r.times_floor)
+                {
+                    Some(x) => format!("{c} {x:.2}x"),
+                    None => c,
+                }
+            })
             .unwrap_or_else(|| "-".into())
     };
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "Table 1: mean RMSE over runs [true RMSE{} (paper's unit sqrt(SSE)/N) runs]",
-        if with_ci { " [95% bootstrap CI]" } else { "" }
+        "Table 1: mean RMSE over runs [true RMSE{} (paper's unit sqrt(SSE)/N) runs{}]",
+        if with_ci { " [95% bootstrap CI]" } else { "" },
+        if with_floor {
+            " times the lattice floor"
+        } else {
+            ""
+        }
     );
     let _ = writeln!(
         out,

@@ -314,4 +314,14 @@ fn versus_pairs_by_scenario_and_divides_by_the_floor_by_hand() {
     assert_eq!((gmm.pairs, gmm.mean_difference), (2, -2.0));
     assert!(rows.iter().all(|r| r.method != "entropy"));
     assert!(versus_text(&rows).contains("variance_rate"));
+    // Table 1 states the same multiple of the floor, and 1 for the floor itself.
+    let t1 = table1(&s, None);
+    let row = |m: &str| {
+        t1.iter()
+            .find(|r| r.reconstruction == Gp && r.method == m && r.family == Subset::All)
+            .unwrap()
+    };
+    assert!((row("variance_rate").times_floor.unwrap() - 3.5 / 1.5).abs() < 1e-12);
+    assert_eq!(row("lattice").times_floor, Some(1.0));
+    assert!(table1_text(&t1).contains("times the lattice floor"));
 }

@@ -15,6 +15,7 @@ use crate::evaluation::Reconstruction;
 /// Table 1 of `rows` as one HTML table per reconstruction.
 pub(super) fn table1_html(rows: &[MeanRow], caption: &str) -> String {
     let mut out = String::new();
+    let with_floor = rows.iter().any(|r| r.times_floor.is_some());
     for key in Reconstruction::ALL {
         let name = key.title();
         let mut body = Vec::new();
@@ -48,21 +49,30 @@ pub(super) fn table1_html(rows: &[MeanRow], caption: &str) -> String {
             let all = cell(Subset::All);
             line.push(num(all.map(|r| r.paper_unit), 4));
             line.push(num(all.and_then(|r| r.paper), 3));
+            if with_floor {
+                for fam in Subset::ALL {
+                    line.push(num(cell(fam).and_then(|r| r.times_floor), 2));
+                }
+            }
             body.push(line);
         }
         if body.is_empty() {
             continue;
         }
+        let mut headers = vec![
+            "method",
+            "all fields: mean RMSE [95% CI]",
+            "GP fields",
+            "GMM fields",
+            "paper's unit (all)",
+            "paper (its unit)",
+        ];
+        if with_floor {
+            headers.extend(["times the lattice floor (all)", "(GP)", "(GMM)"]);
+        }
         out += &html::table(
             &format!("{caption}, {} reconstruction", esc(name)),
-            &[
-                "method",
-                "all fields: mean RMSE [95% CI]",
-                "GP fields",
-                "GMM fields",
-                "paper's unit (all)",
-                "paper (its unit)",
-            ],
+            &headers,
             &body,
         );
     }
