@@ -12,9 +12,15 @@
 //! 190 unspent; so a candidate must reveal at least ceil(budget left / waypoints left)
 //! cells (5 at the start of the paper's mission), the pace at which the budget is spent by
 //! the last waypoint. When no candidate reveals that many, those revealing the most compete.
+//!
 //! Sigma is formed once per waypoint; the entries of Sigma^2 a candidate needs are dot
-//! products of Sigma's columns, each computed once per waypoint, and a candidate then costs
-//! one k x k Cholesky (k = |S|).
+//! products of Sigma's columns, each computed once per waypoint; candidates are scored
+//! incrementally, cell by cell, sharing the work of common prefixes ([`Growing`]).
+//!
+//! `lookahead` is the same planner scoring plans of several waypoints: a plan's score is
+//! the reduction of all the cells it reveals over their number, the planner follows the
+//! `beam` best steps at each level beyond the first, and it executes the first waypoint of
+//! the best plan, then replans.
 
 use faer::Mat;
 
