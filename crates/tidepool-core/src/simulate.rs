@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use crate::path::{Mission, MissionConfig};
-use crate::planner::Planner;
+use crate::planner::{Planner, PlannerOpts};
 use crate::record::{RunKind, RunRecord, StepRecord};
 use crate::rng::{self, Rng};
 use crate::{Cell, Error, Field, Grid, Result, Sample};
@@ -136,6 +136,32 @@ pub fn lattice_run(truth: &Field, scenario: usize, budget: usize, seed: u64) -> 
         samples,
         steps: Vec::new(),
     })
+}
+
+/// Checks a robot name before any work: a planner [`by_name`](crate::planner::by_name)
+/// knows, or [`LATTICE`].
+pub fn check_robot(name: &str, opts: &PlannerOpts) -> Result<()> {
+    if name != LATTICE {
+        crate::planner::by_name(name, opts)?;
+    }
+    Ok(())
+}
+
+/// The run of robot `name` on `truth`: the named planner through the mission
+/// ([`run_planner`]), or the lattice reference ([`lattice_run`]) for [`LATTICE`].
+pub fn run_robot(
+    name: &str,
+    opts: &PlannerOpts,
+    truth: &Field,
+    scenario: usize,
+    config: MissionConfig,
+    seed: u64,
+) -> Result<RunRecord> {
+    if name == LATTICE {
+        return lattice_run(truth, scenario, config.budget, seed);
+    }
+    let mut p = crate::planner::by_name(name, opts)?;
+    run_planner(truth, scenario, p.as_mut(), config, seed)
 }
 
 /// The stream of virtual participant `participant` (0-based) on `scenario` under master

@@ -7,7 +7,7 @@ use tidepool_core::Result;
 use tidepool_core::path::MissionConfig;
 use tidepool_core::planner::{self, PlannerOpts};
 use tidepool_core::record::RunRecord;
-use tidepool_core::simulate::{LATTICE, lattice_run, run_planner};
+use tidepool_core::simulate::{check_robot, run_robot};
 
 use crate::evaluation::Truth;
 use crate::progress::Observer;
@@ -51,8 +51,8 @@ pub fn run_missions(
     progress: &dyn Observer,
 ) -> Result<Vec<RunRecord>> {
     // Validate the planner names before any work starts.
-    for name in cfg.planners.iter().filter(|n| *n != LATTICE) {
-        planner::by_name(name, &cfg.planner)?;
+    for name in &cfg.planners {
+        check_robot(name, &cfg.planner)?;
     }
     let jobs: Vec<(&Truth<'_>, &str)> = truths
         .iter()
@@ -61,12 +61,7 @@ pub fn run_missions(
     progress.phase("missions", jobs.len());
     jobs.par_iter()
         .map(|(s, name)| {
-            let run = if *name == LATTICE {
-                lattice_run(s.field, s.id, cfg.mission.budget, cfg.seed)
-            } else {
-                let mut p = planner::by_name(name, &cfg.planner)?;
-                run_planner(s.field, s.id, p.as_mut(), cfg.mission, cfg.seed)
-            };
+            let run = run_robot(name, &cfg.planner, s.field, s.id, cfg.mission, cfg.seed);
             progress.tick();
             run
         })

@@ -527,6 +527,16 @@ mod tests {
         assert!((g[0] + g[2]).abs() < 1e-9);
     }
 
+    /// The likelihood terms two paths must agree on, side by side.
+    fn term_pairs(a: &Terms, b: &Terms) -> [(f64, f64); 4] {
+        [
+            (a.logdet, b.logdet),
+            (a.q, b.q),
+            (a.tb, b.tb),
+            (a.aba, b.aba),
+        ]
+    }
+
     #[test]
     fn lattice_and_direct_paths_agree() {
         let (x, y) = data(50, false);
@@ -537,12 +547,7 @@ mod tests {
         lat.factor(37.0, 0.02, 0.0).unwrap();
         direct.factor(37.0, 0.02, 0.0).unwrap();
         let (a, b) = (lat.terms(), direct.terms());
-        for (u, v) in [
-            (a.logdet, b.logdet),
-            (a.q, b.q),
-            (a.tb, b.tb),
-            (a.aba, b.aba),
-        ] {
+        for (u, v) in term_pairs(&a, &b) {
             assert!((u - v).abs() <= 1e-10 * v.abs().max(1.0), "{u} vs {v}");
         }
     }
@@ -551,15 +556,8 @@ mod tests {
     fn degree_lattice_takes_the_tables_and_agrees_with_the_direct_path() {
         // The study grid in lon/lat degrees is a lattice only to rounding: the tables are
         // corrected to the actual distances and must reproduce the direct formula.
-        let g = crate::Grid::paper();
         let (xm, y) = data(50, false);
-        let x: Vec<[f64; 2]> = xm
-            .iter()
-            .map(|p| {
-                let cell = crate::Cell::new((p[0] / 10.0) as usize, (p[1] / 10.0) as usize);
-                g.coords(cell, crate::CoordFrame::Deg)
-            })
-            .collect();
+        let x = crate::gp::in_degrees(&xm);
         let mut lat = Workspace::new(&x, &y).unwrap();
         assert!(lat.on_lattice());
         assert!(!lat.lattice.as_ref().unwrap().exact);
@@ -570,12 +568,7 @@ mod tests {
             lat.factor(ell, r, 0.0).unwrap();
             direct.factor(ell, r, 0.0).unwrap();
             let (a, b) = (lat.terms(), direct.terms());
-            for (u, v) in [
-                (a.logdet, b.logdet),
-                (a.q, b.q),
-                (a.tb, b.tb),
-                (a.aba, b.aba),
-            ] {
+            for (u, v) in term_pairs(&a, &b) {
                 let gap = (u - v).abs() / v.abs().max(1.0);
                 worst = worst.max(gap);
                 assert!(gap <= 1e-10, "ell {ell}: {u} vs {v}");

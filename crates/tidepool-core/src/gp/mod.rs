@@ -51,3 +51,17 @@ pub use fit::{DEFAULT_MAX_EVALS, DEFAULT_NOISE_FLOOR, FitReport, Gp, GpConfig, T
 pub use kernel::Hyper;
 pub use lml::log_marginal_likelihood;
 pub use predict::Prediction;
+
+/// Points in metres on the paper grid's 10 m cells moved to the same cells' lon/lat
+/// degrees (where the grid is a lattice only to rounding), for the fast paths' tests.
+#[cfg(test)]
+pub(crate) fn in_degrees(points_m: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let g = crate::Grid::paper();
+    points_m
+        .iter()
+        .map(|p| {
+            let cell = crate::Cell::new((p[0] / 10.0) as usize, (p[1] / 10.0) as usize);
+            g.coords(cell, crate::CoordFrame::Deg)
+        })
+        .collect()
+}

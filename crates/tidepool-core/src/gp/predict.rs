@@ -440,22 +440,15 @@ mod tests {
     fn degree_lattice_and_off_lattice_queries_agree() {
         // In lon/lat degrees the grid is a lattice only to rounding: the corrected tables
         // must give the direct formula's predictions.
-        let g = crate::Grid::paper();
         let (xm, y) = train();
-        let x: Vec<[f64; 2]> = xm
-            .iter()
-            .map(|p| {
-                let cell = crate::Cell::new((p[0] / 10.0) as usize, (p[1] / 10.0) as usize);
-                g.coords(cell, crate::CoordFrame::Deg)
-            })
-            .collect();
+        let x = crate::gp::in_degrees(&xm);
         let h = Hyper {
             ell: 4e-4,
             sf2: 4.0,
             sn2: 0.2,
         };
         let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
-        let grid = g.all_coords(crate::CoordFrame::Deg);
+        let grid = crate::Grid::paper().all_coords(crate::CoordFrame::Deg);
         assert!(matches!(gp.plan(&grid), CrossPlan::Lattice(..)));
         let on = gp.predict(&grid);
         let mut off = grid.clone();

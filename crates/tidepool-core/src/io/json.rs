@@ -60,7 +60,7 @@ pub fn write_samples_json(path: &Path, grid: &Grid, samples: &[Sample]) -> Resul
 
 /// A parse error at serde_json's line, with its column moved from the end of the message
 /// to the front (the line is already in the error's own prefix).
-fn json_error(source_name: &str, e: &serde_json::Error) -> Error {
+pub(super) fn json_error(source_name: &str, e: &serde_json::Error) -> Error {
     let full = e.to_string();
     let suffix = format!(" at line {} column {}", e.line(), e.column());
     let message = full.strip_suffix(&suffix).unwrap_or(&full);

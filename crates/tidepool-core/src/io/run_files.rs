@@ -6,6 +6,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use super::scenario_set::{LoadedScenario, SCENARIO_MANIFEST, create_dir, read_json_file};
+use super::text::{io_error, write_text};
 use super::{duplicate_cells, read_samples_csv, samples_problem, write_samples_csv};
 use crate::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord};
 use crate::{Error, Grid, Result};
@@ -22,13 +23,6 @@ pub struct RunSet {
     pub notes: Vec<String>,
 }
 
-fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
 /// Writes a run: samples in the original layout, waypoints CSV and the full record JSON.
 pub fn write_run_files(dir: &Path, run: &RunRecord, grid: &Grid) -> Result<()> {
     create_dir(dir)?;
@@ -39,8 +33,7 @@ pub fn write_run_files(dir: &Path, run: &RunRecord, grid: &Grid) -> Result<()> {
         let [lon, lat] = grid.lonlat(*c);
         wp += &format!("{},{},{},{lon:.10},{lat:.10}\n", i + 1, c.col, c.row);
     }
-    let wpath = dir.join(format!("{stem}_waypoints.csv"));
-    fs::write(&wpath, wp).map_err(io_error(&wpath))?;
+    write_text(&dir.join(format!("{stem}_waypoints.csv")), &wp)?;
     super::scenario_set::write_json_file(&dir.join(format!("{stem}_run.json")), run)
 }
 

@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::json::json_error;
+use super::text::{io_error, read_text, source_name, write_text};
 use super::{read_field_csv, write_field_csv};
 use crate::scenario::{self, Family, ScenarioSpec};
 use crate::{Error, Field, Grid, Result};
@@ -93,25 +95,16 @@ pub fn generate_scenario_set(
         .collect())
 }
 
-fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
 /// Writes `value` as pretty JSON (with a final newline) to `path`.
 pub fn write_json_file<T: Serialize + ?Sized>(path: &Path, value: &T) -> Result<()> {
     let text = serde_json::to_string_pretty(value)
-        .map_err(|e| Error::parse(&path.display().to_string(), 0, e.to_string()))?;
-    fs::write(path, text + "\n").map_err(io_error(path))
+        .map_err(|e| Error::parse(&source_name(path), 0, e.to_string()))?;
+    write_text(path, &(text + "\n"))
 }
 
 /// Reads JSON from `path`; a parse error names the file and line.
 pub fn read_json_file<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = fs::read_to_string(path).map_err(io_error(path))?;
-    serde_json::from_str(&text)
-        .map_err(|e| Error::parse(&path.display().to_string(), e.line(), e.to_string()))
+    serde_json::from_str(&read_text(path)?).map_err(|e| json_error(&source_name(path), &e))
 }
 
 /// Creates `dir` and its parents.

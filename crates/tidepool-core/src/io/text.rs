@@ -87,20 +87,22 @@ pub(super) fn parse_row<const N: usize>(
     Ok(row)
 }
 
-/// The whole of the file at `path` as text.
-pub(super) fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|source| Error::Io {
+/// The core error of an I/O failure on `path`, for `map_err`.
+pub(super) fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
         path: path.to_path_buf(),
         source,
-    })
+    }
+}
+
+/// The whole of the file at `path` as text.
+pub(super) fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(io_error(path))
 }
 
 /// Writes `text` to the file at `path`, replacing it.
 pub(super) fn write_text(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).map_err(|source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::write(path, text).map_err(io_error(path))
 }
 
 /// The name used for `path` in messages.

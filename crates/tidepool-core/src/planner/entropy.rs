@@ -4,10 +4,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::{Decision, Planner, fit_or_fallback, random_cell};
-use crate::Result;
 use crate::gp::GpConfig;
 use crate::path::MissionView;
 use crate::rng::Rng;
+use crate::{CoordFrame, Result};
 
 /// How the entropy+mean score normalises its two terms, H/max(H) and mu/max(mu).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -53,7 +53,6 @@ pub struct EntropyPlanner {
     /// Cells it may choose.
     pub candidates: Candidates,
     name: &'static str,
-    cells_xy: Vec<[f64; 2]>,
 }
 
 impl EntropyPlanner {
@@ -73,7 +72,6 @@ impl EntropyPlanner {
             gp,
             candidates: Candidates::All,
             name,
-            cells_xy: Vec::new(),
         }
     }
 }
@@ -155,10 +153,7 @@ impl Planner for EntropyPlanner {
             Ok(gp) => gp,
             Err(d) => return Ok(*d),
         };
-        if self.cells_xy.len() != view.grid.len() {
-            self.cells_xy = view.grid.cells().map(|c| view.grid.xy_m(c)).collect();
-        }
-        let pred = gp.predict(&self.cells_xy);
+        let pred = gp.predict(&view.grid.all_coords(CoordFrame::M));
         let s = scores(self.acquisition, &pred.mean, &pred.var);
         let here = view.grid.index(view.position);
         let best = match self.candidates {

@@ -5,10 +5,10 @@
 
 use super::variance_rate::paced_candidates;
 use super::{Decision, Planner, best_scored, fit_or_fallback};
-use crate::Result;
 use crate::gp::GpConfig;
 use crate::path::MissionView;
 use crate::rng::Rng;
+use crate::{CoordFrame, Result};
 
 /// Plans by the mean of mu + beta sd over a segment's new cells.
 #[derive(Debug, Clone)]
@@ -17,17 +17,12 @@ pub struct Ucb {
     pub gp: GpConfig,
     /// Weight of the posterior standard deviation.
     pub beta: f64,
-    cells_xy: Vec<[f64; 2]>,
 }
 
 impl Ucb {
     /// A UCB planner with GP configuration `gp` and weight `beta`.
     pub fn new(gp: GpConfig, beta: f64) -> Self {
-        Ucb {
-            gp,
-            beta,
-            cells_xy: Vec::new(),
-        }
+        Ucb { gp, beta }
     }
 }
 
@@ -47,11 +42,7 @@ impl Planner for Ucb {
             Ok(gp) => gp,
             Err(d) => return Ok(*d),
         };
-        let grid = view.grid;
-        if self.cells_xy.len() != grid.len() {
-            self.cells_xy = grid.cells().map(|c| grid.xy_m(c)).collect();
-        }
-        let pred = gp.predict(&self.cells_xy);
+        let pred = gp.predict(&view.grid.all_coords(CoordFrame::M));
         let scored = paced_candidates(view)
             .into_iter()
             .map(|(cell, s)| (cell, segment_score(&pred.mean, &pred.var, self.beta, &s)));

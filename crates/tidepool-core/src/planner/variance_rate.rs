@@ -28,7 +28,7 @@ use super::{Decision, Planner, best_scored, fit_or_fallback};
 use crate::gp::GpConfig;
 use crate::path::{MissionView, newly_revealed};
 use crate::rng::Rng;
-use crate::{Cell, Grid, Result};
+use crate::{Cell, CoordFrame, Grid, Result};
 
 /// Plans by variance reduction per newly revealed cell (see the module documentation).
 #[derive(Debug, Clone)]
@@ -39,7 +39,6 @@ pub struct VarianceRate {
     pub depth: usize,
     /// First steps (and, deeper, steps) looked into beyond the first level.
     pub beam: usize,
-    cells_xy: Vec<[f64; 2]>,
     sigma: Mat<f64>,
     square: SquareCache,
     grow: Growing,
@@ -58,7 +57,6 @@ impl VarianceRate {
             gp,
             depth: depth.max(1),
             beam: beam.max(1),
-            cells_xy: Vec::new(),
             sigma: Mat::zeros(0, 0),
             square: SquareCache::default(),
             grow: Growing::default(),
@@ -320,7 +318,7 @@ impl Search<'_> {
         if depth <= 1 {
             return rates.into_iter().map(|(i, r)| (cands[i].0, r)).collect();
         }
-        let mut ranked = rates.clone();
+        let mut ranked = rates;
         ranked.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         ranked.truncate(self.beam.max(1));
         ranked.sort_by_key(|x| x.0);
@@ -364,10 +362,7 @@ impl Planner for VarianceRate {
             Err(d) => return Ok(*d),
         };
         let grid = view.grid;
-        if self.cells_xy.len() != grid.len() {
-            self.cells_xy = grid.cells().map(|c| grid.xy_m(c)).collect();
-        }
-        gp.posterior_covariance_into(&self.cells_xy, &mut self.sigma);
+        gp.posterior_covariance_into(&grid.all_coords(CoordFrame::M), &mut self.sigma);
         let sigma = &self.sigma;
         let sn2 = gp.hyper().sn2;
         self.square.reset(sigma.nrows());

@@ -29,8 +29,9 @@ pub struct SeedRow {
 /// Per-seed means of every reconstruction, group and family, groups in table order.
 pub fn per_seed(s: &Scored) -> Vec<SeedRow> {
     let mut acc: BTreeMap<(u64, Reconstruction, usize, Subset), Vec<f64>> = BTreeMap::new();
+    let recs = reconstructions(s);
     for (i, r) in s.runs.iter().enumerate() {
-        for rec in reconstructions(s) {
+        for &rec in &recs {
             if let Some(v) = rmse_of(r, rec) {
                 acc.entry((r.seed, rec, s.style(&s.groups[i]), Subset::of(r.family)))
                     .or_default()

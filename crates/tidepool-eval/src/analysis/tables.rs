@@ -37,6 +37,20 @@ pub struct MeanRow {
     pub times_floor: Option<f64>,
 }
 
+/// The RMSE under `rec` of each run of group `g` on the fields of `subset`, keyed by the
+/// run's (seed, scenario): what Table 1 averages and what [`versus`] pairs.
+fn scored_runs(
+    s: &Scored,
+    g: &Group,
+    rec: Reconstruction,
+    subset: Subset,
+) -> Vec<((u64, usize), f64)> {
+    s.runs_of(g)
+        .filter(|&i| subset.contains(s.runs[i].family))
+        .filter_map(|i| rmse_of(&s.runs[i], rec).map(|v| ((s.runs[i].seed, s.runs[i].scenario), v)))
+        .collect()
+}
+
 /// Table 1 for every reconstruction, group and subset, with bootstrap intervals over runs
 /// when `intervals` is given.
 pub fn table1(s: &Scored, intervals: Option<&StatsConfig>) -> Vec<MeanRow> {
@@ -44,17 +58,14 @@ pub fn table1(s: &Scored, intervals: Option<&StatsConfig>) -> Vec<MeanRow> {
     for key in reconstructions(s) {
         for g in &s.order {
             for subset in Subset::ALL {
-                let pick: Vec<usize> = s
+                let v: Vec<f64> = scored_runs(s, g, key, subset)
+                    .into_iter()
+                    .map(|x| x.1)
+                    .collect();
+                let pu: Vec<f64> = s
                     .runs_of(g)
                     .filter(|&i| subset.contains(s.runs[i].family))
-                    .collect();
-                let v: Vec<f64> = pick
-                    .iter()
-                    .filter_map(|&i| rmse_of(&s.runs[i], key))
-                    .collect();
-                let pu: Vec<f64> = pick
-                    .iter()
-                    .filter_map(|&i| paper_unit_of(&s.runs[i], key))
+                    .filter_map(|i| paper_unit_of(&s.runs[i], key))
                     .collect();
                 let (Some(m), Some(pm)) = (mean(&v), mean(&pu)) else {
                     continue;
@@ -109,27 +120,24 @@ pub fn table1_text(rows: &[MeanRow]) -> String {
     let with_floor = rows.iter().any(|r| r.times_floor.is_some());
     let width = if with_ci { 38 } else { 24 } + if with_floor { 7 } else { 0 };
     let cell = |rec: Reconstruction, m: &str, fam: Subset| {
-        rows.iter()
+        let Some(r) = rows
+            .iter()
             .find(|r| r.reconstruction == rec && r.method == m && r.family == fam)
-            .map(|r| match (r.ci_lo, r.ci_hi) {
-                (Some(lo), Some(hi)) => format!(
-                    "{:.3} [{lo:.3},{hi:.3}] ({:.4}) n={}",
-                    r.rmse, r.paper_unit, r.n
-                ),
-                _ => format!("{:.3} ({:.4}) n={}", r.rmse, r.paper_unit, r.n),
-            })
-            .map(|c| {
-                // The floor's multiple, when the lattice reference was run.
-                match rows
-                    .iter()
-                    .find(|r| r.reconstruction == rec && r.method == m && r.family == fam)
-                    .and_then(|r| r.times_floor)
-                {
-                    Some(x) => format!("{c} {x:.2}x"),
-                    None => c,
-                }
-            })
-            .unwrap_or_else(|| "-".into())
+        else {
+            return "-".to_string();
+        };
+        let mut c = match (r.ci_lo, r.ci_hi) {
+            (Some(lo), Some(hi)) => format!(
+                "{:.3} [{lo:.3},{hi:.3}] ({:.4}) n={}",
+                r.rmse, r.paper_unit, r.n
+            ),
+            _ => format!("{:.3} ({:.4}) n={}", r.rmse, r.paper_unit, r.n),
+        };
+        // The floor's multiple, when the lattice reference was run.
+        if let Some(x) = r.times_floor {
+            c += &format!(" {x:.2}x");
+        }
+        c
     };
     let mut out = String::new();
     let _ = writeln!(
@@ -408,23 +416,19 @@ pub fn versus(
     intervals: Option<&StatsConfig>,
 ) -> Vec<VersusRow> {
     let mut rows = Vec::new();
-    let key_of = |i: usize| (s.runs[i].seed, s.runs[i].scenario);
+    let values = |runs: &[((u64, usize), f64)]| runs.iter().map(|x| x.1).collect::<Vec<f64>>();
     for rec in reconstructions(s) {
         for g in s.robots() {
             if g == reference {
                 continue;
             }
             for subset in Subset::ALL {
-                let of = |grp: &Group| -> Vec<((u64, usize), f64)> {
-                    s.runs_of(grp)
-                        .filter(|&i| subset.contains(s.runs[i].family))
-                        .filter_map(|i| rmse_of(&s.runs[i], rec).map(|v| (key_of(i), v)))
-                        .collect()
-                };
-                let (mine, theirs) = (of(g), of(reference));
+                let mine = scored_runs(s, g, rec, subset);
+                let theirs: std::collections::HashMap<(u64, usize), f64> =
+                    scored_runs(s, reference, rec, subset).into_iter().collect();
                 let pairs: Vec<(f64, f64)> = mine
                     .iter()
-                    .filter_map(|(k, v)| theirs.iter().find(|(q, _)| q == k).map(|(_, w)| (*v, *w)))
+                    .filter_map(|(k, v)| theirs.get(k).map(|w| (*v, *w)))
                     .collect();
                 if pairs.is_empty() {
                     continue;
@@ -444,9 +448,8 @@ pub fn versus(
                     bootstrap_mean_ci(&d, cfg.resamples, cfg.level, seed)
                         .map_or((md, md), |c| (c.lo, c.hi))
                 });
-                let floor_mean =
-                    floor.and_then(|f| mean(&of(f).iter().map(|x| x.1).collect::<Vec<_>>()));
-                let my_mean = mean(&mine.iter().map(|x| x.1).collect::<Vec<_>>());
+                let floor_mean = floor.and_then(|f| mean(&values(&scored_runs(s, f, rec, subset))));
+                let my_mean = mean(&values(&mine));
                 rows.push(VersusRow {
                     reconstruction: rec,
                     method: g.label(),

@@ -151,29 +151,32 @@ pub fn run(a: Args) -> Result<()> {
         .flat_map(|s| s.scores.iter().cloned())
         .collect();
     let scored = Scored::new(all_scores, Vec::new());
-    let text = write_results(&out.join("results"), &scored, a.stats.config().as_ref())?;
+    let intervals = a.stats.config();
+    let text = write_results(&out.join("results"), &scored, intervals.as_ref())?;
     // Every other robot against the paper's planner, paired by scenario, and against the floor.
     let entropy = Group::Robot("entropy".into());
     let floor = Group::Robot(LATTICE.into());
     let vs_text = if scored.order.contains(&entropy) && scored.robots().len() > 1 {
         let floor = scored.order.contains(&floor).then_some(&floor);
-        let rows = versus(&scored, &entropy, floor, a.stats.config().as_ref());
+        let rows = versus(&scored, &entropy, floor, intervals.as_ref());
         write_csv(&out.join("results/versus_entropy.csv"), &rows)?;
         write_json(&out.join("results/versus_entropy.json"), &rows)?;
         versus_text(&rows)
     } else {
         String::new()
     };
-    let seed_rows: Vec<SeedRow> = per_seed(&scored);
-    let seed_text = per_seed_text(&seed_rows);
+    // Per-seed means only say something over several seeds.
+    let mut seed_text = String::new();
     if a.repeats > 1 {
+        let seed_rows: Vec<SeedRow> = per_seed(&scored);
+        seed_text = per_seed_text(&seed_rows);
         write_csv(&out.join("results/per_seed.csv"), &seed_rows)?;
         write_text(&out.join("results/per_seed.txt"), &seed_text)?;
     }
     if !a.no_figures && a.repeats == 1 {
         let truths: Vec<_> = first.scenarios.iter().map(Truth::from).collect();
-        let first_scored = Scored::new(first.scores.clone(), Vec::new());
-        run_set_figures(&first_scored, &first.runs, &truths, &out, "figures")?;
+        // One seed: its scores are all of `scored`.
+        run_set_figures(&scored, &first.runs, &truths, &out, "figures")?;
     }
     let t_write = t.elapsed().as_secs_f64();
     let steps = || studies.iter().flat_map(|s| &s.runs).flat_map(|r| &r.steps);
@@ -186,7 +189,7 @@ pub fn run(a: Args) -> Result<()> {
         &json!({
             "tool": "tidepool", "version": VERSION, "command": std::env::args().collect::<Vec<_>>(),
             "seeds": seeds, "scenario_specs": a.mixture.specs_per_family(a.scenarios)?, "scenarios_per_family": a.scenarios, "planners": cfg.planners, "planner": cfg.planner,
-            "mission": cfg.mission, "evaluation": eval, "intervals": a.stats.config(),
+            "mission": cfg.mission, "evaluation": eval, "intervals": intervals,
             "seconds": {"per_seed_scenarios_missions_evaluation": seconds,
                         "compute_total": compute, "writing": t_write},
             "planner_gp_fits": fits, "planner_lml_evaluations": evals,
@@ -198,10 +201,7 @@ pub fn run(a: Args) -> Result<()> {
             "lattice: 190 cells on a 19 x 10 lattice revealed without a path (unreachable; a floor)"
         );
     }
-    print!("{vs_text}");
-    if a.repeats > 1 {
-        print!("{seed_text}");
-    }
+    print!("{vs_text}{seed_text}");
     eprintln!(
         "reproduce: {} seed(s) x {} scenarios x {} planners in {compute:.3} s compute \
          (seed {}: scenarios {:.3} s, missions {:.3} s, evaluation {:.3} s); {fits} planner GP fits; \
