@@ -3,6 +3,8 @@
 
 Reference: scikit-learn GaussianProcessRegressor with
 kernel = ConstantKernel(sf2) * RBF(ell) + WhiteKernel(sn2), normalize_y=False, alpha=0
+(Matern(ell, nu=1.5) or Matern(ell, nu=2.5) in place of RBF for the `_matern32` and
+`_matern52` cases, which record "kernel" in their JSON)
 (the white kernel carries all the noise). For each case we store, at fixed hyperparameters
 (the paper's evaluation start and its planner start): the log marginal likelihood and its
 gradient w.r.t. theta = (ln sf2, ln ell, ln sn2), and predictions on all 861 cells
@@ -20,7 +22,7 @@ import os
 import numpy as np
 from scipy.linalg import solve_triangular
 from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, WhiteKernel
 
 OUT = os.path.join(os.path.dirname(__file__), "..", "crates", "tidepool-core", "tests", "data")
 COLS, ROWS, SPACING = 41, 21, 10.0
@@ -48,13 +50,17 @@ def smooth_field(xy, rng):
     return v
 
 
-def kernel_for(h):
-    return ConstantKernel(h["sf2"]) * RBF(h["ell"]) + WhiteKernel(h["sn2"])
+NU = {"matern32": 1.5, "matern52": 2.5}
 
 
-def fixed_block(x, y, xq, h):
+def kernel_for(h, kernel="se"):
+    shape = RBF(h["ell"]) if kernel == "se" else Matern(h["ell"], nu=NU[kernel])
+    return ConstantKernel(h["sf2"]) * shape + WhiteKernel(h["sn2"])
+
+
+def fixed_block(x, y, xq, h, kernel):
     """LML, gradient and predictions at fixed hyperparameters h (sklearn internals)."""
-    gpr = GaussianProcessRegressor(kernel=kernel_for(h), optimizer=None, normalize_y=False, alpha=0.0)
+    gpr = GaussianProcessRegressor(kernel=kernel_for(h, kernel), optimizer=None, normalize_y=False, alpha=0.0)
     gpr.fit(x, y)
     theta = gpr.kernel_.theta
     lml, grad = gpr.log_marginal_likelihood(theta, eval_gradient=True)
@@ -75,8 +81,8 @@ def fixed_block(x, y, xq, h):
     )
 
 
-def optimised_block(x, y, h):
-    gpr = GaussianProcessRegressor(kernel=kernel_for(h), normalize_y=False, alpha=0.0,
+def optimised_block(x, y, h, kernel):
+    gpr = GaussianProcessRegressor(kernel=kernel_for(h, kernel), normalize_y=False, alpha=0.0,
                                    n_restarts_optimizer=0)
     gpr.fit(x, y)
     th = gpr.kernel_.theta
@@ -93,7 +99,7 @@ def scale_h(h, s):
     return dict(ell=h["ell"] * s, sf2=h["sf2"], sn2=h["sn2"])
 
 
-def make_case(name, n, seed, noise_sd, scale=1.0):
+def make_case(name, n, seed, noise_sd, scale=1.0, kernel="se"):
     rng = np.random.default_rng(seed)
     xy = grid_xy()
     field = smooth_field(xy, rng)
@@ -107,11 +113,12 @@ def make_case(name, n, seed, noise_sd, scale=1.0):
         seed=seed,
         noise_sd=noise_sd,
         coord_scale=scale,
+        **({} if kernel == "se" else dict(kernel=kernel)),
         x=x.tolist(),
         y=y.tolist(),
         xq=xq.tolist(),
-        fixed={k: fixed_block(x, y, xq, scale_h(h, scale)) for k, h in STARTS.items()},
-        optimised={k: optimised_block(x, y, scale_h(h, scale)) for k, h in STARTS.items()},
+        fixed={k: fixed_block(x, y, xq, scale_h(h, scale), kernel) for k, h in STARTS.items()},
+        optimised={k: optimised_block(x, y, scale_h(h, scale), kernel) for k, h in STARTS.items()},
     )
     path = os.path.join(OUT, f"gp_{name}.json")
     with open(path, "w") as f:
@@ -133,6 +140,11 @@ def main():
     make_case("n80_deg", 80, 105, 0.5, scale=1e-4)
     # Almost noise-free data: checks the noise floor against sklearn's bound of 1e-5.
     make_case("n80_clean", 80, 106, 1e-3)
+    # The Matern kernels: the lattice table path (metres), the direct path (degrees).
+    for kernel, seed in [("matern32", 110), ("matern52", 120)]:
+        make_case(f"n20_{kernel}", 20, seed + 1, 0.3, kernel=kernel)
+        make_case(f"n190_{kernel}", 190, seed + 2, 0.5, kernel=kernel)
+        make_case(f"n80_deg_{kernel}", 80, seed + 3, 0.5, scale=1e-4, kernel=kernel)
 
 
 if __name__ == "__main__":

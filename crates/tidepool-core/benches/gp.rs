@@ -6,7 +6,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::Rng as _;
 use rand_distr::StandardNormal;
-use tidepool_core::gp::{Gp, GpConfig, Hyper, Tuning, log_marginal_likelihood};
+use tidepool_core::gp::{Gp, GpConfig, Hyper, Kernel, Tuning, log_marginal_likelihood};
 use tidepool_core::rng::stream;
 
 fn grid() -> Vec<[f64; 2]> {
@@ -79,7 +79,9 @@ fn bench(c: &mut Criterion) {
             sn2: 0.3,
         };
         group.bench_function(format!("lml_grad/{n}"), |b| {
-            b.iter(|| log_marginal_likelihood(black_box(&x), black_box(&y), &h).unwrap())
+            b.iter(|| {
+                log_marginal_likelihood(black_box(&x), black_box(&y), &h, Kernel::Se).unwrap()
+            })
         });
         let fixed = GpConfig {
             tuning: Tuning::Fixed,

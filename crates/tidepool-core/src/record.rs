@@ -68,6 +68,10 @@ pub struct RunRecord {
     pub samples: Vec<Sample>,
     /// One record per waypoint.
     pub steps: Vec<StepRecord>,
+    /// The options a robot's planner ran with (its GP's kernel, warp and start included),
+    /// so that a run folder says what made it; absent for people and agents.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planner: Option<crate::planner::PlannerOpts>,
 }
 
 impl RunRecord {
@@ -178,6 +182,7 @@ mod tests {
                 .map(sample)
                 .collect(),
             steps: vec![step(c(10, 20), 10, false), step(c(10, 0), 2, true)],
+            planner: None,
         };
         assert_eq!(run.sampled_path(), [c(0, 20), c(10, 20), c(10, 18)]);
         run.steps[1].truncated = false;

@@ -56,6 +56,7 @@ pub fn run_mission(
         waypoints: mission.waypoints().to_vec(),
         samples: mission.samples().to_vec(),
         steps,
+        planner: None,
     })
 }
 
@@ -135,6 +136,7 @@ pub fn lattice_run(truth: &Field, scenario: usize, budget: usize, seed: u64) -> 
         waypoints: Vec::new(),
         samples,
         steps: Vec::new(),
+        planner: None,
     })
 }
 
@@ -148,7 +150,8 @@ pub fn check_robot(name: &str, opts: &PlannerOpts) -> Result<()> {
 }
 
 /// The run of robot `name` on `truth`: the named planner through the mission
-/// ([`run_planner`]), or the lattice reference ([`lattice_run`]) for [`LATTICE`].
+/// ([`run_planner`]), its options recorded in the run, or the lattice reference
+/// ([`lattice_run`]) for [`LATTICE`].
 pub fn run_robot(
     name: &str,
     opts: &PlannerOpts,
@@ -161,7 +164,9 @@ pub fn run_robot(
         return lattice_run(truth, scenario, config.budget, seed);
     }
     let mut p = crate::planner::by_name(name, opts)?;
-    run_planner(truth, scenario, p.as_mut(), config, seed)
+    let mut run = run_planner(truth, scenario, p.as_mut(), config, seed)?;
+    run.planner = Some(opts.clone());
+    Ok(run)
 }
 
 /// The stream of virtual participant `participant` (0-based) on `scenario` under master

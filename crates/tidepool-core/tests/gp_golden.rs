@@ -1,11 +1,26 @@
 //! The GP against scikit-learn (golden JSON from scripts/golden_gp.py): likelihood,
 //! gradient and predictions at fixed hyperparameters to 1e-9 relative, and a fitted
-//! likelihood no lower than scikit-learn's L-BFGS-B from the same start.
+//! likelihood no lower than scikit-learn's L-BFGS-B from the same start; for the SE kernel
+//! (`RBF`) and the Matern 3/2 and 5/2 kernels (`Matern(nu=1.5)`, `Matern(nu=2.5)`), each on
+//! the lattice path (metres) and the direct path (degrees).
 
 use serde_json::Value;
-use tidepool_core::gp::{Gp, GpConfig, Hyper, Tuning, log_marginal_likelihood};
+use tidepool_core::gp::{Gp, GpConfig, Hyper, Kernel, Tuning, log_marginal_likelihood};
 
-const CASES: [&str; 6] = ["n5", "n20", "n80", "n190", "n80_deg", "n80_clean"];
+const CASES: [&str; 12] = [
+    "n5",
+    "n20",
+    "n80",
+    "n190",
+    "n80_deg",
+    "n80_clean",
+    "n20_matern32",
+    "n190_matern32",
+    "n80_deg_matern32",
+    "n20_matern52",
+    "n190_matern52",
+    "n80_deg_matern52",
+];
 const REL: f64 = 1e-9;
 
 fn load(name: &str) -> Value {
@@ -38,6 +53,16 @@ fn hyper(v: &Value) -> Hyper {
     }
 }
 
+/// The case's kernel (SE unless it names one).
+fn kernel(case: &Value) -> Kernel {
+    match case["kernel"].as_str() {
+        None => Kernel::Se,
+        Some("matern32") => Kernel::Matern32,
+        Some("matern52") => Kernel::Matern52,
+        Some(other) => panic!("unknown kernel {other}"),
+    }
+}
+
 /// Relative difference, with `scale` guarding quantities that are near zero by nature.
 fn rel(a: f64, b: f64, scale: f64) -> f64 {
     (a - b).abs() / b.abs().max(scale)
@@ -50,10 +75,11 @@ fn fixed_hyperparameters_match_sklearn() {
         let x = points(&case["x"]);
         let y = floats(&case["y"]);
         let xq = points(&case["xq"]);
+        let kernel = kernel(&case);
         for start in ["evaluation", "planner"] {
             let blk = &case["fixed"][start];
             let h = hyper(&blk["hyper"]);
-            let (lml, g) = log_marginal_likelihood(&x, &y, &h).unwrap();
+            let (lml, g) = log_marginal_likelihood(&x, &y, &h, kernel).unwrap();
             let want = blk["lml"].as_f64().unwrap();
             assert!(
                 rel(lml, want, 0.0) < REL,
@@ -70,7 +96,11 @@ fn fixed_hyperparameters_match_sklearn() {
                     gw[k]
                 );
             }
-            let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
+            let cfg = GpConfig {
+                kernel,
+                ..GpConfig::fixed(h)
+            };
+            let gp = Gp::fit(&x, &y, &cfg).unwrap();
             assert_eq!(gp.report().jitter, 0.0);
             let p = gp.predict(&xq);
             let mean_w = floats(&blk["mean"]);
@@ -116,6 +146,7 @@ fn fitted_likelihood_is_no_lower_than_sklearn() {
             let theirs = blk["lml"].as_f64().unwrap();
             let sk = hyper(&blk["hyper"]);
             let cfg = GpConfig {
+                kernel: kernel(&case),
                 init: hyper(&blk["start"]),
                 tuning: Tuning::Optimize {
                     max_evals: 500,
@@ -190,7 +221,7 @@ fn restarts_keep_the_optimum_at_least_as_good_as_sklearn() {
         assert!(r.converged, "{r:?}");
         assert!(r.lml >= theirs - 1e-6 * theirs.abs(), "{r:?}");
         // Stationary to the optimiser's acceptance threshold (1e-4 per point).
-        let (_, g) = log_marginal_likelihood(&x, &y, &r.hyper).unwrap();
+        let (_, g) = log_marginal_likelihood(&x, &y, &r.hyper, Kernel::Se).unwrap();
         assert!(
             g.iter().all(|v| v.abs() < 1e-4 * x.len() as f64),
             "{name}: {g:?}"

@@ -216,6 +216,7 @@ fn run_record(
         waypoints: m.waypoints().to_vec(),
         samples: m.samples().to_vec(),
         steps,
+        planner: None,
     })
 }
 
@@ -490,6 +491,7 @@ mod tests {
                 step(Cell::new(0, 10), 11, 11, 1.5),
                 step(Cell::new(5, 10), 5, 16, 3.5),
             ],
+            planner: None,
         };
         assert_eq!(run, want);
         let run2: RunRecord = serde_json::from_str(

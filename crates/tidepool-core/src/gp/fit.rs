@@ -3,9 +3,10 @@
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 
-use super::kernel::Hyper;
+use super::kernel::{Hyper, Kernel};
 use super::lml::{GP_MATRIX, Workspace};
 use super::optimize::optimise;
+use super::warp::Warp;
 use crate::{Error, Result};
 
 /// How hyperparameters are chosen.
@@ -26,6 +27,12 @@ pub enum Tuning {
 /// Everything that defines a GP model before it sees data.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GpConfig {
+    /// The correlation function (the paper's: SE).
+    #[serde(default)]
+    pub kernel: Kernel,
+    /// What the GP models: the values (the paper's) or a warp of them.
+    #[serde(default)]
+    pub warp: Warp,
     /// Initial (or, with `Tuning::Fixed`, final) hyperparameters.
     pub init: Hyper,
     /// Fixed or maximum-likelihood hyperparameters.
@@ -46,6 +53,8 @@ impl GpConfig {
     /// The paper's planner GP in metres: ell 55 m, sf2 = e^1, sn2 = e^2 (covNoise) + e^-2 (likGauss).
     pub fn planner() -> Self {
         GpConfig {
+            kernel: Kernel::Se,
+            warp: Warp::None,
             init: Hyper {
                 ell: 55.0,
                 sf2: 1.0f64.exp(),
@@ -63,6 +72,8 @@ impl GpConfig {
     /// The paper's evaluation GP in metres: ell 55 m, sf2 = e^3, sn2 = e^-2.
     pub fn evaluation() -> Self {
         GpConfig {
+            kernel: Kernel::Se,
+            warp: Warp::None,
             init: Hyper {
                 ell: 55.0,
                 sf2: 3.0f64.exp(),
@@ -91,6 +102,7 @@ impl GpConfig {
     /// Checks every field; all validation of a configuration happens here.
     pub fn check(&self) -> Result<()> {
         self.init.check()?;
+        self.warp.check()?;
         if !(self.noise_floor > 0.0 && self.noise_floor < 1.0) {
             return Err(Error::invalid(
                 "noise_floor",
@@ -138,6 +150,8 @@ pub struct Gp {
     pub(crate) chol: Mat<f64>,
     /// (R + (r + jitter / sf2) I)^-1 y.
     pub(crate) alpha: Vec<f64>,
+    pub(crate) kernel: Kernel,
+    pub(crate) warp: Warp,
     pub(crate) coincident_noise: bool,
     pub(crate) report: FitReport,
 }
@@ -146,10 +160,12 @@ pub struct Gp {
 const JITTERS: [f64; 5] = [0.0, 1e-10, 1e-8, 1e-6, 1e-4];
 
 impl Gp {
-    /// Fits the model to targets `y` at points `x` (hyperparameters as `cfg.tuning` says).
+    /// Fits the model to targets `y` at points `x` (hyperparameters as `cfg.tuning` says;
+    /// the GP sees `cfg.warp` of the targets).
     pub fn fit(x: &[[f64; 2]], y: &[f64], cfg: &GpConfig) -> Result<Gp> {
         cfg.check()?;
-        let mut ws = Workspace::new(x, y)?;
+        let y = &cfg.warp.forward(y)?;
+        let mut ws = Workspace::new(x, y, cfg.kernel)?;
         let n = ws.n();
         let mut notes = Vec::new();
         let mut hyper = cfg.init;
@@ -236,6 +252,8 @@ impl Gp {
             x: ws.x,
             chol: ws.chol,
             alpha,
+            kernel: cfg.kernel,
+            warp: cfg.warp,
             coincident_noise: cfg.coincident_noise,
             report: FitReport {
                 hyper,
@@ -342,7 +360,8 @@ mod tests {
             assert_eq!(r.restarts, 2);
             // The fit is a stationary point: the full gradient per point is within the
             // optimiser's acceptance threshold (1e-4).
-            let (lml, g) = super::super::log_marginal_likelihood(&x, &y, &r.hyper).unwrap();
+            let (lml, g) =
+                super::super::log_marginal_likelihood(&x, &y, &r.hyper, Kernel::Se).unwrap();
             assert!((lml - r.lml).abs() < 1e-9 * lml.abs());
             assert!(g.iter().all(|v| v.abs() < 1e-4 * 150.0), "{g:?}");
         }
@@ -401,6 +420,44 @@ mod tests {
         assert!(r.jitter > 0.0, "{r:?}");
         assert!(r.notes.iter().any(|n| n.contains("jitter")));
         assert!(gp.predict(&[[5.0, 0.0]]).mean[0].is_finite());
+    }
+
+    #[test]
+    fn a_log_warped_gp_is_the_gp_of_log_values_with_its_median_mapped_back() {
+        let x: Vec<[f64; 2]> = (0..40)
+            .map(|i| [((i * 7) % 41) as f64 * 10.0, ((i * 3) % 21) as f64 * 10.0])
+            .collect();
+        // A positive, peaky field: a narrow bloom on a flat background of 0.
+        let y: Vec<f64> = x
+            .iter()
+            .map(|p| 18.0 * (-((p[0] - 200.0).powi(2) + (p[1] - 100.0).powi(2)) / 3000.0).exp())
+            .collect();
+        let c = 1.0;
+        let warped = GpConfig {
+            warp: Warp::Log { offset: c },
+            ..GpConfig::evaluation()
+        };
+        let gw = Gp::fit(&x, &y, &warped).unwrap();
+        let z: Vec<f64> = y.iter().map(|v| (v + c).ln()).collect();
+        let gz = Gp::fit(&x, &z, &GpConfig::evaluation()).unwrap();
+        assert_eq!(gw.report(), gz.report());
+        let xq = [
+            [205.0, 95.0],
+            [0.0, 0.0],
+            [400.0, 200.0],
+            [x[3][0], x[3][1]],
+        ];
+        let (pw, pz) = (gw.predict(&xq), gz.predict(&xq));
+        for j in 0..xq.len() {
+            assert_eq!(pw.mean[j], pz.mean[j].exp() - c);
+            assert_eq!(pw.var[j], pz.var[j]);
+            // (predict takes a shortcut at the training point x[3]; predict_mean does not)
+            assert!((gw.predict_mean(&xq)[j] - pw.mean[j]).abs() < 1e-12);
+            let up = (pz.mean[j] + 2.0 * pz.var[j].sqrt()).exp() - c;
+            assert!((pw.upper(2.0)[j] - up).abs() <= 1e-12 * up.abs().max(1.0));
+        }
+        let bad = Gp::fit(&x, &[-2.0; 40], &warped).unwrap_err().to_string();
+        assert!(bad.contains("target 0"), "{bad}");
     }
 
     #[test]

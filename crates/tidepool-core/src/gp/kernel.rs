@@ -1,6 +1,7 @@
-//! The isotropic squared-exponential kernel, its hyperparameters, and a lattice fast path.
+//! The isotropic kernels (squared-exponential, the paper's, and Matern 3/2 and 5/2), their
+//! hyperparameters, and the lattice fast paths.
 //!
-//! On a lattice of spacings (hx, hy) the kernel separates,
+//! The SE kernel on a lattice of spacings (hx, hy) separates,
 //! exp(-(dx^2 + dy^2) / (2 ell^2)) = exp(-dx^2 / (2 ell^2)) * exp(-dy^2 / (2 ell^2)),
 //! so a whole kernel matrix needs one `exp` per distinct offset along each axis (a few
 //! dozen on the 41 x 21 grid) instead of one per pair.
@@ -11,6 +12,10 @@
 //! D = (di hx)^2 + (dj hy)^2, a pair's table value t = exp(-D / (2 ell^2)) is corrected to
 //! first order, t (1 - (d2 - D) / (2 ell^2)) ([`se_corrected`]); the neglected term is
 //! t e^2 / 2 with e = (d2 - D) / (2 ell^2), below 1e-17 for deviations the detector admits.
+//!
+//! The Matern kernels do not separate; on an exact lattice (integral coordinates in units
+//! of the step, e.g. cells in metres) they take one table entry per distinct offset
+//! (di, dj) instead ([`OffsetTable`]), elsewhere the direct formula.
 
 use faer::Mat;
 use serde::{Deserialize, Serialize};
@@ -18,7 +23,143 @@ use serde::{Deserialize, Serialize};
 use crate::grid::lattice::detect_axis;
 use crate::{Error, Result};
 
-/// Hyperparameters of the SE + white-noise model: length scale, signal and noise variance.
+/// The correlation function R(d) of the GP (unit variance, length scale ell), as
+/// scikit-learn's `RBF` and `Matern(nu=1.5)` / `Matern(nu=2.5)` define them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Kernel {
+    /// Squared exponential exp(-d^2 / (2 ell^2)) (the paper's).
+    #[default]
+    Se,
+    /// Matern 3/2: (1 + s) e^-s with s = sqrt(3) d / ell (once differentiable fields).
+    Matern32,
+    /// Matern 5/2: (1 + s + s^2 / 3) e^-s with s = sqrt(5) d / ell.
+    Matern52,
+}
+
+impl Kernel {
+    /// The name on the command line and in records (`se`, `matern32`, `matern52`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Se => "se",
+            Kernel::Matern32 => "matern32",
+            Kernel::Matern52 => "matern52",
+        }
+    }
+
+    /// s = sqrt(nu * 2) d / ell for the Matern kernels.
+    #[inline]
+    fn s(self, d2: f64, ell: f64) -> f64 {
+        let c = match self {
+            Kernel::Matern32 => 3.0,
+            _ => 5.0,
+        };
+        (c * d2).sqrt() / ell
+    }
+
+    /// R at squared distance `d2`.
+    #[inline]
+    pub(crate) fn corr(self, d2: f64, ell: f64) -> f64 {
+        match self {
+            Kernel::Se => se(d2, ell),
+            Kernel::Matern32 => {
+                let s = self.s(d2, ell);
+                (1.0 + s) * (-s).exp()
+            }
+            Kernel::Matern52 => {
+                let s = self.s(d2, ell);
+                (1.0 + s + s * s / 3.0) * (-s).exp()
+            }
+        }
+    }
+
+    /// R and B = ell^2 dR/d(ln ell) at `d2` (for SE, B = R d2: the form the likelihood's
+    /// gradient uses).
+    #[inline]
+    pub(crate) fn corr_b(self, d2: f64, ell: f64) -> (f64, f64) {
+        match self {
+            Kernel::Se => {
+                let k = se(d2, ell);
+                (k, k * d2)
+            }
+            Kernel::Matern32 => {
+                let s = self.s(d2, ell);
+                let e = (-s).exp();
+                ((1.0 + s) * e, 3.0 * d2 * e)
+            }
+            Kernel::Matern52 => {
+                let s = self.s(d2, ell);
+                let e = (-s).exp();
+                ((1.0 + s + s * s / 3.0) * e, 5.0 / 3.0 * d2 * (1.0 + s) * e)
+            }
+        }
+    }
+
+    /// d^2 R / d(ln ell)^2 at `d2` (the Hessian's second derivative of the kernel).
+    #[inline]
+    pub(crate) fn c11(self, d2: f64, ell: f64) -> f64 {
+        match self {
+            Kernel::Se => {
+                let s2 = d2 / (ell * ell);
+                (s2 * s2 - 2.0 * s2) * se(d2, ell)
+            }
+            Kernel::Matern32 => {
+                let s = self.s(d2, ell);
+                (s * s * s - 2.0 * s * s) * (-s).exp()
+            }
+            Kernel::Matern52 => {
+                let s = self.s(d2, ell);
+                let s2 = s * s;
+                (s2 * s2 - 2.0 * s2 * s - 2.0 * s2) / 3.0 * (-s).exp()
+            }
+        }
+    }
+}
+
+/// R and ell^2 dR/d(ln ell) for every offset (di, dj) of an exact lattice: one kernel
+/// evaluation per distinct offset for kernels that do not separate over the axes.
+#[derive(Debug, Default, Clone)]
+pub(crate) struct OffsetTable {
+    w: usize,
+    r: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl OffsetTable {
+    /// Fills the table for `kernel` and length scale `ell` (reuses its storage).
+    pub fn fill(&mut self, lat: &Lattice, kernel: Kernel, ell: f64) {
+        self.w = lat.span[0] + 1;
+        let len = self.w * (lat.span[1] + 1);
+        self.r.clear();
+        self.b.clear();
+        for k in 0..len {
+            let d2 = lat.d2([0, 0], [(k % self.w) as u32, (k / self.w) as u32]);
+            let (r, b) = kernel.corr_b(d2, ell);
+            self.r.push(r);
+            self.b.push(b);
+        }
+    }
+
+    #[inline]
+    fn at(&self, a: [u32; 2], b: [u32; 2]) -> usize {
+        a[0].abs_diff(b[0]) as usize + self.w * a[1].abs_diff(b[1]) as usize
+    }
+
+    /// R between lattice points `a` and `b`.
+    #[inline]
+    pub fn corr(&self, a: [u32; 2], b: [u32; 2]) -> f64 {
+        self.r[self.at(a, b)]
+    }
+
+    /// ell^2 dR/d(ln ell) between lattice points `a` and `b`.
+    #[inline]
+    pub fn b(&self, a: [u32; 2], b: [u32; 2]) -> f64 {
+        self.b[self.at(a, b)]
+    }
+}
+
+/// Hyperparameters of the kernel + white-noise model: length scale, signal and noise variance.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Hyper {
     /// Length scale, in the caller's coordinate units.

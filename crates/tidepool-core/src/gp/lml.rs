@@ -10,7 +10,9 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt;
 use faer::{Mat, Par};
 
-use super::kernel::{Hyper, Lattice, PointTables, check_data, se, se_corrected, sq_dist};
+use super::kernel::{
+    Hyper, Kernel, Lattice, OffsetTable, PointTables, check_data, se_corrected, sq_dist,
+};
 use crate::{Error, Result};
 
 const LN_2PI: f64 = 1.837_877_066_409_345_3;
@@ -85,13 +87,17 @@ pub(crate) struct Workspace {
     pub x: Vec<[f64; 2]>,
     /// Training targets.
     pub y: Vec<f64>,
+    /// The correlation function.
+    pub kernel: Kernel,
+    /// The lattice of the points, if they lie on one (for a Matern kernel, only an exact one).
     lattice: Option<Lattice>,
     tables: PointTables,
+    offsets: OffsetTable,
     /// Squared distances (lower triangle used).
     d2: Mat<f64>,
     /// R + r I, then its Cholesky factor L (lower triangle).
     pub chol: Mat<f64>,
-    /// B = R o D (lower triangle).
+    /// B = ell^2 dR/d(ln ell) (lower triangle; R o D for SE).
     b: Mat<f64>,
     /// (R + r I)^-1 (lower triangle).
     inv: Mat<f64>,
@@ -104,7 +110,7 @@ pub(crate) struct Workspace {
 
 impl Workspace {
     /// Validates the data and sets up the buffers for `n = x.len()` points.
-    pub fn new(x: &[[f64; 2]], y: &[f64]) -> Result<Workspace> {
+    pub fn new(x: &[[f64; 2]], y: &[f64], kernel: Kernel) -> Result<Workspace> {
         check_data(x, y)?;
         let n = x.len();
         let d2 = Mat::from_fn(n, n, |i, j| if i >= j { sq_dist(x[i], x[j]) } else { 0.0 });
@@ -114,8 +120,10 @@ impl Workspace {
         Ok(Workspace {
             x: x.to_vec(),
             y: y.to_vec(),
-            lattice: Lattice::detect(x),
+            kernel,
+            lattice: Lattice::detect(x).filter(|l| kernel == Kernel::Se || l.exact),
             tables: PointTables::new(),
+            offsets: OffsetTable::default(),
             d2,
             chol: Mat::zeros(n, n),
             b: Mat::zeros(n, n),
@@ -191,8 +199,10 @@ impl Workspace {
         let inv_v: Vec<f64> = (0..n)
             .map(|j| dot(hw.inv_full.col_as_slice(j), &v))
             .collect();
-        let (mut a_rd2_a, mut tr_inv_rd2) = (0.0, 0.0);
+        // alpha^T C_11 alpha and tr(C^-1 C_11), C_11 = d^2 R / d(ln ell)^2 (zero diagonal).
+        let (mut a_c11_a, mut tr_inv_c11) = (0.0, 0.0);
         let l4 = l2 * l2;
+        let se = self.kernel == Kernel::Se;
         for j in 0..n {
             let (b, d2) = (
                 &self.b.col_as_slice(j)[j + 1..],
@@ -201,12 +211,26 @@ impl Workspace {
             let (inv, aj) = (&hw.inv_full.col_as_slice(j)[j + 1..], &a[j + 1..]);
             let (mut sa, mut si) = (0.0, 0.0);
             for k in 0..b.len() {
-                let rd2 = b[k] * d2[k];
-                sa += aj[k] * rd2;
-                si += inv[k] * rd2;
+                let c = if se {
+                    b[k] * d2[k]
+                } else {
+                    self.kernel.c11(d2[k], ell)
+                };
+                sa += aj[k] * c;
+                si += inv[k] * c;
             }
-            a_rd2_a += 2.0 * a[j] * sa / l4;
-            tr_inv_rd2 += 2.0 * si / l4;
+            if se {
+                a_c11_a += 2.0 * a[j] * sa / l4;
+                tr_inv_c11 += 2.0 * si / l4;
+            } else {
+                a_c11_a += 2.0 * a[j] * sa;
+                tr_inv_c11 += 2.0 * si;
+            }
+        }
+        if se {
+            // C_11 = R o D^2 / ell^4 - 2 C_1: the sums so far are of the first part.
+            a_c11_a -= 2.0 * (t.aba / l2);
+            tr_inv_c11 -= 2.0 * t.tb / l2;
         }
         faer::linalg::matmul::matmul(
             hw.m.as_mut(),
@@ -233,10 +257,10 @@ impl Workspace {
         let (q, nf, e) = (t.q, n as f64, eu);
         let aba = t.aba / l2;
         let (q1, q2) = (-aba, -e * t.a2);
-        let q11 = 2.0 * vinv_v - (a_rd2_a - 2.0 * aba);
+        let q11 = 2.0 * vinv_v - a_c11_a;
         let q12 = 2.0 * e * w_v;
         let q22 = 2.0 * e * e * a_w - e * t.a2;
-        let t11 = (tr_inv_rd2 - 2.0 * t.tb / l2) - tr_mm;
+        let t11 = tr_inv_c11 - tr_mm;
         let t12 = -e * tr_im;
         let t22 = e * t.t0 - e * e * tr_ii;
         let h = |qij: f64, qi: f64, qj: f64, tij: f64| {
@@ -256,7 +280,18 @@ impl Workspace {
     pub fn factor(&mut self, ell: f64, r: f64, jitter: f64) -> Result<()> {
         let n = self.n();
         let diag = 1.0 + r + jitter;
-        if let Some(lat) = &self.lattice {
+        if let (Some(lat), false) = (&self.lattice, self.kernel == Kernel::Se) {
+            self.offsets.fill(lat, self.kernel, ell);
+            for j in 0..n {
+                self.chol[(j, j)] = diag;
+                self.b[(j, j)] = 0.0;
+                let qj = lat.idx[j];
+                for i in j + 1..n {
+                    self.chol[(i, j)] = self.offsets.corr(lat.idx[i], qj);
+                    self.b[(i, j)] = self.offsets.b(lat.idx[i], qj);
+                }
+            }
+        } else if let Some(lat) = &self.lattice {
             self.tables.fill(lat, &lat.idx, ell);
             let inv_2l2 = 0.5 / (ell * ell);
             for j in 0..n {
@@ -281,10 +316,9 @@ impl Workspace {
                 self.chol[(j, j)] = diag;
                 self.b[(j, j)] = 0.0;
                 for i in j + 1..n {
-                    let d = self.d2[(i, j)];
-                    let k = se(d, ell);
+                    let (k, b) = self.kernel.corr_b(self.d2[(i, j)], ell);
                     self.chol[(i, j)] = k;
-                    self.b[(i, j)] = k * d;
+                    self.b[(i, j)] = b;
                 }
             }
         }
@@ -356,10 +390,15 @@ impl Workspace {
 
 /// The log marginal likelihood of `y` at `x` under hyperparameters `h`, and its gradient
 /// w.r.t. (ln sf2, ln ell, ln sn2) — scikit-learn's theta order for
-/// `ConstantKernel * RBF + WhiteKernel`.
-pub fn log_marginal_likelihood(x: &[[f64; 2]], y: &[f64], h: &Hyper) -> Result<(f64, [f64; 3])> {
+/// `ConstantKernel * RBF + WhiteKernel` (`Matern` in place of `RBF` for those kernels).
+pub fn log_marginal_likelihood(
+    x: &[[f64; 2]],
+    y: &[f64],
+    h: &Hyper,
+    kernel: Kernel,
+) -> Result<(f64, [f64; 3])> {
     h.check()?;
-    let mut ws = Workspace::new(x, y)?;
+    let mut ws = Workspace::new(x, y, kernel)?;
     let r = h.sn2 / h.sf2;
     ws.factor(h.ell, r, 0.0)?;
     let t = ws.terms();
@@ -386,8 +425,10 @@ mod tests {
         (x, y)
     }
 
-    fn check_fd(x: &[[f64; 2]], y: &[f64], h: Hyper) {
-        let (_, g) = log_marginal_likelihood(x, y, &h).unwrap();
+    const KERNELS: [Kernel; 3] = [Kernel::Se, Kernel::Matern32, Kernel::Matern52];
+
+    fn check_fd(x: &[[f64; 2]], y: &[f64], h: Hyper, kernel: Kernel) {
+        let (_, g) = log_marginal_likelihood(x, y, &h, kernel).unwrap();
         let theta = [h.sf2.ln(), h.ell.ln(), h.sn2.ln()];
         let at = |t: [f64; 3]| {
             let h = Hyper {
@@ -395,7 +436,7 @@ mod tests {
                 ell: t[1].exp(),
                 sn2: t[2].exp(),
             };
-            log_marginal_likelihood(x, y, &h).unwrap().0
+            log_marginal_likelihood(x, y, &h, kernel).unwrap().0
         };
         for k in 0..3 {
             let e = 1e-5;
@@ -407,7 +448,7 @@ mod tests {
             let tol = 1e-6 * (1.0 + g[k].abs());
             assert!(
                 (fd - g[k]).abs() < tol,
-                "component {k}: analytic {} fd {fd}",
+                "{kernel:?} component {k}: analytic {} fd {fd}",
                 g[k]
             );
         }
@@ -433,9 +474,12 @@ mod tests {
             (true, [30f64.ln(), -5.0]),
             (false, [120f64.ln(), 0.5]),
         ];
-        for (jiggle, p) in cases {
+        for (kernel, (jiggle, p)) in KERNELS
+            .into_iter()
+            .flat_map(|k| cases.into_iter().map(move |c| (k, c)))
+        {
             let (x, y) = data(40, jiggle);
-            let mut ws = Workspace::new(&x, &y).unwrap();
+            let mut ws = Workspace::new(&x, &y, kernel).unwrap();
             let floor = 1e-6;
             let (_, h) = profile_at(&mut ws, p, floor);
             for k in 0..2 {
@@ -450,7 +494,7 @@ mod tests {
                     let tol = 1e-6 * (1.0 + h[i][k].abs());
                     assert!(
                         (fd - h[i][k]).abs() < tol,
-                        "H[{i}][{k}] = {} vs fd {fd} at {p:?}",
+                        "{kernel:?} H[{i}][{k}] = {} vs fd {fd} at {p:?}",
                         h[i][k]
                     );
                 }
@@ -460,7 +504,7 @@ mod tests {
 
     #[test]
     fn gradient_matches_finite_differences() {
-        for jiggle in [false, true] {
+        for (kernel, jiggle) in KERNELS.into_iter().flat_map(|k| [(k, false), (k, true)]) {
             let (x, y) = data(40, jiggle);
             check_fd(
                 &x,
@@ -470,6 +514,7 @@ mod tests {
                     sf2: 20.0,
                     sn2: 0.135,
                 },
+                kernel,
             );
             check_fd(
                 &x,
@@ -479,6 +524,7 @@ mod tests {
                     sf2: 2.7,
                     sn2: 7.5,
                 },
+                kernel,
             );
         }
     }
@@ -486,7 +532,7 @@ mod tests {
     #[test]
     fn profile_gradient_matches_finite_differences() {
         let (x, y) = data(30, false);
-        let mut ws = Workspace::new(&x, &y).unwrap();
+        let mut ws = Workspace::new(&x, &y, Kernel::Se).unwrap();
         let at = |ws: &mut Workspace, le: f64, lr: f64| {
             ws.factor(le.exp(), lr.exp(), 0.0).unwrap();
             ws.terms().profile(30, le.exp(), lr.exp())
@@ -511,7 +557,7 @@ mod tests {
     #[test]
     fn profile_equals_full_at_optimal_signal_variance() {
         let (x, y) = data(25, true);
-        let mut ws = Workspace::new(&x, &y).unwrap();
+        let mut ws = Workspace::new(&x, &y, Kernel::Se).unwrap();
         ws.factor(40.0, 0.05, 0.0).unwrap();
         let t = ws.terms();
         let s = t.sf2_hat(25);
@@ -521,7 +567,7 @@ mod tests {
             sf2: s,
             sn2: 0.05 * s,
         };
-        let (lf, g) = log_marginal_likelihood(&x, &y, &h).unwrap();
+        let (lf, g) = log_marginal_likelihood(&x, &y, &h, Kernel::Se).unwrap();
         assert!((lp - lf).abs() < 1e-10 * lf.abs());
         // At the optimal scale the derivative along ln sf2 with r fixed vanishes.
         assert!((g[0] + g[2]).abs() < 1e-9);
@@ -538,18 +584,38 @@ mod tests {
     }
 
     #[test]
-    fn lattice_and_direct_paths_agree() {
+    fn lattice_and_direct_paths_agree_for_every_kernel() {
         let (x, y) = data(50, false);
-        let mut lat = Workspace::new(&x, &y).unwrap();
-        assert!(lat.on_lattice());
-        let mut direct = Workspace::new(&x, &y).unwrap();
-        direct.lattice = None;
-        lat.factor(37.0, 0.02, 0.0).unwrap();
-        direct.factor(37.0, 0.02, 0.0).unwrap();
-        let (a, b) = (lat.terms(), direct.terms());
-        for (u, v) in term_pairs(&a, &b) {
-            assert!((u - v).abs() <= 1e-10 * v.abs().max(1.0), "{u} vs {v}");
+        for kernel in KERNELS {
+            let mut lat = Workspace::new(&x, &y, kernel).unwrap();
+            assert!(lat.on_lattice());
+            let mut direct = Workspace::new(&x, &y, kernel).unwrap();
+            direct.lattice = None;
+            lat.factor(37.0, 0.02, 0.0).unwrap();
+            direct.factor(37.0, 0.02, 0.0).unwrap();
+            let (a, b) = (lat.terms(), direct.terms());
+            for (u, v) in term_pairs(&a, &b) {
+                assert!(
+                    (u - v).abs() <= 1e-10 * v.abs().max(1.0),
+                    "{kernel:?}: {u} vs {v}"
+                );
+            }
         }
+    }
+
+    #[test]
+    fn a_matern_kernel_keeps_only_an_exact_lattice() {
+        let (xm, y) = data(20, false);
+        assert!(
+            !Workspace::new(&crate::gp::in_degrees(&xm), &y, Kernel::Matern32)
+                .unwrap()
+                .on_lattice()
+        );
+        assert!(
+            Workspace::new(&xm, &y, Kernel::Matern52)
+                .unwrap()
+                .on_lattice()
+        );
     }
 
     #[test]
@@ -558,10 +624,10 @@ mod tests {
         // corrected to the actual distances and must reproduce the direct formula.
         let (xm, y) = data(50, false);
         let x = crate::gp::in_degrees(&xm);
-        let mut lat = Workspace::new(&x, &y).unwrap();
+        let mut lat = Workspace::new(&x, &y, Kernel::Se).unwrap();
         assert!(lat.on_lattice());
         assert!(!lat.lattice.as_ref().unwrap().exact);
-        let mut direct = Workspace::new(&x, &y).unwrap();
+        let mut direct = Workspace::new(&x, &y, Kernel::Se).unwrap();
         direct.lattice = None;
         let mut worst: f64 = 0.0;
         for (ell, r) in [(4e-4, 0.02), (1e-4, 0.5), (2e-3, 1e-3)] {
@@ -584,7 +650,7 @@ mod tests {
         let x = [[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]];
         let y = [1.0, 2.0, 1.5];
         for lattice in [true, false] {
-            let mut ws = Workspace::new(&x, &y).unwrap();
+            let mut ws = Workspace::new(&x, &y, Kernel::Se).unwrap();
             assert!(ws.on_lattice());
             if !lattice {
                 ws.lattice = None;
@@ -622,11 +688,11 @@ mod tests {
             sf2: 1.0,
             sn2: 0.1,
         };
-        assert!(log_marginal_likelihood(&[], &[], &h).is_err());
-        assert!(log_marginal_likelihood(&[[0.0, 0.0]], &[1.0, 2.0], &h).is_err());
-        assert!(log_marginal_likelihood(&[[f64::NAN, 0.0]], &[1.0], &h).is_err());
-        assert!(log_marginal_likelihood(&[[0.0, 0.0]], &[f64::INFINITY], &h).is_err());
+        assert!(log_marginal_likelihood(&[], &[], &h, Kernel::Se).is_err());
+        assert!(log_marginal_likelihood(&[[0.0, 0.0]], &[1.0, 2.0], &h, Kernel::Se).is_err());
+        assert!(log_marginal_likelihood(&[[f64::NAN, 0.0]], &[1.0], &h, Kernel::Se).is_err());
+        assert!(log_marginal_likelihood(&[[0.0, 0.0]], &[f64::INFINITY], &h, Kernel::Se).is_err());
         let bad = Hyper { sn2: -1.0, ..h };
-        assert!(log_marginal_likelihood(&[[0.0, 0.0]], &[1.0], &bad).is_err());
+        assert!(log_marginal_likelihood(&[[0.0, 0.0]], &[1.0], &bad, Kernel::Se).is_err());
     }
 }

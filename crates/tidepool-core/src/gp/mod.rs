@@ -1,8 +1,11 @@
-//! Exact Gaussian-process regression: zero prior mean, isotropic squared-exponential
-//! kernel k(x, x') = sf2 exp(-|x - x'|^2 / (2 ell^2)) plus white noise sn2 on the training
-//! diagonal, Gaussian likelihood (Rasmussen & Williams 2006, ch. 2 and 5).
+//! Exact Gaussian-process regression: zero prior mean, an isotropic kernel
+//! k(x, x') = sf2 R(|x - x'|) plus white noise sn2 on the training diagonal, Gaussian
+//! likelihood (Rasmussen & Williams 2006, ch. 2 and 5). R is the paper's squared
+//! exponential exp(-d^2 / (2 ell^2)) or a Matern 3/2 or 5/2 ([`Kernel`], as scikit-learn's
+//! `RBF` and `Matern`).
 //!
 //! Coordinates are `[f64; 2]` in the caller's units (the planner: metres on the grid).
+//! With a [`Warp`] the GP models ln(y + c) and predicts the median back in y's units.
 //!
 //! * **Fitting.** [`Gp::fit`] uses the hyperparameters of [`GpConfig::init`]
 //!   ([`Tuning::Fixed`]) or maximises the log marginal likelihood ([`Tuning::Optimize`]):
@@ -33,7 +36,8 @@
 //!   into covNoise and likGauss parts that the likelihood cannot tell apart; we attribute all
 //!   of sn2 to covNoise (98% of it at the paper's start).
 //! * **Speed.** Points on an axis-aligned lattice (grid cells, in metres or degrees) use
-//!   per-axis exp tables for the kernel, corrected to first order where the coordinates are
+//!   per-axis exp tables for the SE kernel (a table per lattice offset for the Matern
+//!   kernels, on exact lattices only), corrected to first order where the coordinates are
 //!   off the lattice by rounding (equal to the direct formula to rounding); others the
 //!   direct formula. One evaluation = Cholesky + triangular inverse + K^-1 (reused for both
 //!   gradient traces); the factor from the optimiser's last evaluation is reused for
@@ -46,11 +50,13 @@ mod kernel;
 mod lml;
 mod optimize;
 mod predict;
+mod warp;
 
 pub use fit::{DEFAULT_MAX_EVALS, DEFAULT_NOISE_FLOOR, FitReport, Gp, GpConfig, Tuning};
-pub use kernel::Hyper;
+pub use kernel::{Hyper, Kernel};
 pub use lml::log_marginal_likelihood;
 pub use predict::Prediction;
+pub use warp::Warp;
 
 /// Points in metres on the paper grid's 10 m cells moved to the same cells' lon/lat
 /// degrees (where the grid is a lattice only to rounding), for the fast paths' tests.

@@ -24,6 +24,11 @@ use super::lml::{Terms, Workspace};
 
 /// Stop when the gradient of -LML / n (w.r.t. the log variables) is below this norm.
 const TOL_GRAD: f64 = 3e-5;
+/// ... and the decrease the Newton model still predicts, g^T H^-1 g / 2, is below this, or the
+/// noise ratio is within twice its floor: along a flat direction (noise-free data, the noise
+/// ratio running down towards the floor) a small gradient can still hide a likelihood gain
+/// of up to n * TOL_GRAD, while on the floor the floor sets the noise anyway.
+const TOL_DECREMENT: f64 = 1e-8;
 /// Stop when -LML / n changes by less than this in a step.
 const TOL_COST: f64 = 1e-10;
 /// A stop for another reason (no decrease found) counts as converged below this norm.
@@ -245,11 +250,11 @@ fn local(
         }
     };
     loop {
-        if cur.gnorm() <= TOL_GRAD {
-            return (Some(cur), true);
-        }
         let s = newton_step(cur.g, cur.h);
         let slope = cur.g[0] * s[0] + cur.g[1] * s[1];
+        if cur.gnorm() <= TOL_GRAD && (-0.5 * slope <= TOL_DECREMENT || cur.p[1].exp() < ev.floor) {
+            return (Some(cur), true);
+        }
         let mut t = 1.0;
         let mut stop: Option<String> = None;
         let next = loop {
@@ -383,7 +388,8 @@ pub(crate) fn optimise(
     }
     let (best, converged) = best?;
     let factored_best = ev.at == Some((best.p, true));
-    if best.p[1].exp() < 1e-3 * floor {
+    // Within twice the floor, the floor and not the data sets the noise: say so.
+    if best.p[1].exp() < floor {
         notes.push(format!(
             "noise floor active: sn2/sf2 = {:.3e} (floor {floor:.1e})",
             floor + best.p[1].exp()

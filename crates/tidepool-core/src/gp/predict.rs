@@ -6,7 +6,8 @@ use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Mat, Par};
 
 use super::fit::Gp;
-use super::kernel::{Lattice, PointTables, se, se_corrected, sq_dist};
+use super::kernel::{Kernel, Lattice, OffsetTable, PointTables, se_corrected, sq_dist};
+use super::warp::Warp;
 
 /// Points closer than this (squared distance) coincide, as in GPML's covNoise (`tol = eps`).
 const COINCIDE_D2: f64 = f64::EPSILON * f64::EPSILON;
@@ -14,13 +15,16 @@ const COINCIDE_D2: f64 = f64::EPSILON * f64::EPSILON;
 /// Posterior at query points.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Prediction {
-    /// Posterior mean.
+    /// Posterior mean (under a [`Warp`]: the median, the warped mean mapped back).
     pub mean: Vec<f64>,
-    /// Posterior variance of the latent function (GPML's fs2 when `coincident_noise`).
+    /// Posterior variance of the latent function (GPML's fs2 when `coincident_noise`), in
+    /// warped units under a warp.
     pub var: Vec<f64>,
     /// Noise variance that [`var_with_noise`](Self::var_with_noise) adds (0 when
     /// `coincident_noise` already put it into `var`).
     pub sn2: f64,
+    /// The warp of the model, to map quantiles back ([`Prediction::upper`]).
+    pub warp: Warp,
 }
 
 impl Prediction {
@@ -33,6 +37,16 @@ impl Prediction {
     pub fn std(&self) -> Vec<f64> {
         self.var.iter().map(|v| v.sqrt()).collect()
     }
+
+    /// The latent function's upper bound mean + `beta` sd at every query, formed in warped
+    /// units and mapped back (without a warp, mean + beta sd).
+    pub fn upper(&self, beta: f64) -> Vec<f64> {
+        self.mean
+            .iter()
+            .zip(&self.var)
+            .map(|(&m, &v)| self.warp.shifted(m, beta * v.sqrt()))
+            .collect()
+    }
 }
 
 /// Queries per block: keeps the cross-correlation block (n x BLOCK) in cache and avoids
@@ -44,6 +58,9 @@ enum CrossPlan {
     /// Training and query points share a lattice: per-axis tables, the lattice (with the
     /// training indices) and the query indices.
     Lattice(Box<PointTables>, Lattice, Vec<[u32; 2]>),
+    /// A Matern kernel on an exact lattice: the table by offset, the lattice, the query
+    /// indices.
+    Offsets(Box<OffsetTable>, Lattice, Vec<[u32; 2]>),
     /// Direct formula.
     Direct,
 }
@@ -54,14 +71,21 @@ impl Gp {
         let mut all = Vec::with_capacity(n + xq.len());
         all.extend_from_slice(&self.x);
         all.extend_from_slice(xq);
+        let ell = self.report.hyper.ell;
         match Lattice::detect(&all) {
-            Some(mut lat) => {
+            Some(mut lat) if self.kernel == Kernel::Se => {
                 let q = lat.idx.split_off(n);
                 let mut t = PointTables::new();
-                t.fill(&lat, &lat.idx, self.report.hyper.ell);
+                t.fill(&lat, &lat.idx, ell);
                 CrossPlan::Lattice(Box::new(t), lat, q)
             }
-            None => CrossPlan::Direct,
+            Some(mut lat) if lat.exact => {
+                let q = lat.idx.split_off(n);
+                let mut t = OffsetTable::default();
+                t.fill(&lat, self.kernel, ell);
+                CrossPlan::Offsets(Box::new(t), lat, q)
+            }
+            _ => CrossPlan::Direct,
         }
     }
 
@@ -80,10 +104,15 @@ impl Gp {
                     }
                 }
             }
+            CrossPlan::Offsets(t, lat, q) => {
+                for (o, &qi) in out.iter_mut().zip(&lat.idx) {
+                    *o = t.corr(qi, q[j]);
+                }
+            }
             CrossPlan::Direct => {
                 let ell = self.report.hyper.ell;
                 for (o, p) in out.iter_mut().zip(&self.x) {
-                    *o = se(sq_dist(*p, xq[j]), ell);
+                    *o = self.kernel.corr(sq_dist(*p, xq[j]), ell);
                 }
             }
         }
@@ -159,10 +188,14 @@ impl Gp {
                 var[j] = non_negative(prior - h.sf2 * v);
             }
         }
+        for m in &mut mean {
+            *m = self.warp.back(*m);
+        }
         Prediction {
             mean,
             var,
             sn2: if self.coincident_noise { 0.0 } else { h.sn2 },
+            warp: self.warp,
         }
     }
 
@@ -204,7 +237,28 @@ impl Gp {
                 (v, idx)
             })
         };
+        let se = self.kernel == Kernel::Se;
+        let offsets = (!se)
+            .then(|| Lattice::detect(xq))
+            .flatten()
+            .filter(|l| l.exact);
         match (axis(0), axis(1)) {
+            _ if !se => {
+                let mut t = OffsetTable::default();
+                if let Some(lat) = &offsets {
+                    t.fill(lat, self.kernel, h.ell);
+                }
+                for j in 0..m {
+                    let col = cov.col_as_slice_mut(j);
+                    for (i, c) in col.iter_mut().enumerate() {
+                        let r = match &offsets {
+                            Some(lat) => t.corr(lat.idx[i], lat.idx[j]),
+                            None => self.kernel.corr(sq_dist(xq[i], xq[j]), h.ell),
+                        };
+                        *c = h.sf2 * r;
+                    }
+                }
+            }
             (Some((vx, ix)), Some((vy, iy))) => {
                 let table = |v: &[f64]| -> Vec<f64> {
                     let w = v.len();
@@ -231,7 +285,7 @@ impl Gp {
                 for j in 0..m {
                     let col = cov.col_as_slice_mut(j);
                     for (i, c) in col.iter_mut().enumerate() {
-                        *c = h.sf2 * se(sq_dist(xq[i], xq[j]), h.ell);
+                        *c = h.sf2 * self.kernel.corr(sq_dist(xq[i], xq[j]), h.ell);
                     }
                 }
             }
@@ -266,7 +320,7 @@ impl Gp {
                     return f64::NAN;
                 }
                 self.cross_column(&plan, xq, j, &mut col);
-                dot(&col, &self.alpha)
+                self.warp.back(dot(&col, &self.alpha))
             })
             .collect()
     }
@@ -303,6 +357,65 @@ mod tests {
             );
             for j in 0..i {
                 assert!((cov[(i, j)] - cov[(j, i)]).abs() <= 1e-12, "{i} {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn matern_predictions_and_covariance_on_the_grid_equal_a_dense_solve() {
+        // Training cells and queries on the grid in metres take the offset tables; the
+        // reference is sf2 (R_qq - R_qx (R + r I)^-1 R_xq) from the direct formula.
+        use faer::linalg::solvers::Solve;
+        let (x, y) = train();
+        let xq: Vec<[f64; 2]> = (0..60)
+            .map(|i| [((i * 7) % 41) as f64 * 10.0, ((i * 11) % 21) as f64 * 10.0])
+            .collect();
+        for kernel in [Kernel::Matern32, Kernel::Matern52] {
+            let h = Hyper {
+                ell: 48.0,
+                sf2: 3.0,
+                sn2: 0.2,
+            };
+            let gp = Gp::fit(
+                &x,
+                &y,
+                &GpConfig {
+                    kernel,
+                    ..GpConfig::fixed(h)
+                },
+            )
+            .unwrap();
+            let r = h.sn2 / h.sf2;
+            let k = |a: [f64; 2], b: [f64; 2]| kernel.corr(sq_dist(a, b), h.ell);
+            let c = Mat::from_fn(x.len(), x.len(), |i, j| {
+                k(x[i], x[j]) + if i == j { r } else { 0.0 }
+            });
+            let cq = Mat::from_fn(x.len(), xq.len(), |i, j| k(x[i], xq[j]));
+            let w = c
+                .as_ref()
+                .llt(faer::Side::Lower)
+                .unwrap()
+                .solve(cq.as_ref());
+            let ym = Mat::from_fn(x.len(), 1, |i, _| y[i]);
+            let a = c
+                .as_ref()
+                .llt(faer::Side::Lower)
+                .unwrap()
+                .solve(ym.as_ref());
+            let pred = gp.predict(&xq);
+            let cov = gp.posterior_covariance(&xq);
+            for j in 0..xq.len() {
+                let mean: f64 = (0..x.len()).map(|i| cq[(i, j)] * a[(i, 0)]).sum();
+                assert!((pred.mean[j] - mean).abs() < 1e-10, "{kernel:?} mean {j}");
+                for i in 0..xq.len() {
+                    let s: f64 = (0..x.len()).map(|t| cq[(t, i)] * w[(t, j)]).sum();
+                    let want = h.sf2 * (k(xq[i], xq[j]) - s);
+                    assert!((cov[(i, j)] - want).abs() < 1e-10, "{kernel:?} cov {i} {j}");
+                }
+                assert!(
+                    (pred.var[j] - cov[(j, j)]).abs() < 1e-10,
+                    "{kernel:?} var {j}"
+                );
             }
         }
     }

@@ -165,6 +165,7 @@ fn read_one(f: &Path, scenarios: &[LoadedScenario], samples_kind: RunKind) -> Re
         waypoints: Vec::new(),
         samples,
         steps: Vec::new(),
+        planner: None,
     })
 }
 

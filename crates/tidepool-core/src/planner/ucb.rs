@@ -1,7 +1,10 @@
 //! `ucb`: the waypoint whose newly revealed cells have the highest mean upper confidence
 //! bound, mu + beta sd, under the planner GP refitted from the paper's start: a planner for
 //! finding maxima (blooms) rather than mapping the whole field. Candidates keep the pace of
-//! `variance_rate` (at least ceil(budget left / waypoints left) new cells).
+//! `variance_rate` (at least ceil(budget left / waypoints left) new cells). Under a warped
+//! GP the bound is formed in warped units and mapped back ([`Prediction::upper`]).
+//!
+//! [`Prediction::upper`]: crate::gp::Prediction::upper
 
 use super::variance_rate::paced_candidates;
 use super::{Decision, Planner, best_scored, fit_or_fallback};
@@ -26,9 +29,9 @@ impl Ucb {
     }
 }
 
-/// The mean over cells `s` of mu + beta sd.
-fn segment_score(mean: &[f64], var: &[f64], beta: f64, s: &[usize]) -> f64 {
-    let total: f64 = s.iter().map(|&i| mean[i] + beta * var[i].sqrt()).sum();
+/// The mean over cells `s` of the cells' upper bounds `upper`.
+fn segment_score(upper: &[f64], s: &[usize]) -> f64 {
+    let total: f64 = s.iter().map(|&i| upper[i]).sum();
     total / s.len() as f64
 }
 
@@ -42,10 +45,12 @@ impl Planner for Ucb {
             Ok(gp) => gp,
             Err(d) => return Ok(*d),
         };
-        let pred = gp.predict(&view.grid.all_coords(CoordFrame::M));
+        let upper = gp
+            .predict(&view.grid.all_coords(CoordFrame::M))
+            .upper(self.beta);
         let scored = paced_candidates(view)
             .into_iter()
-            .map(|(cell, s)| (cell, segment_score(&pred.mean, &pred.var, self.beta, &s)));
+            .map(|(cell, s)| (cell, segment_score(&upper, &s)));
         Ok(best_scored(scored, &gp, view, rng))
     }
 }
@@ -56,11 +61,15 @@ mod tests {
 
     #[test]
     fn the_score_is_the_mean_upper_bound_over_the_new_cells() {
-        let mean = [1.0, 2.0, 3.0];
-        let var = [4.0, 0.0, 1.0];
+        let pred = crate::gp::Prediction {
+            mean: vec![1.0, 2.0, 3.0],
+            var: vec![4.0, 0.0, 1.0],
+            sn2: 0.0,
+            warp: crate::gp::Warp::None,
+        };
         // Cells 0 and 2: ((1 + 2 * 2) + (3 + 2 * 1)) / 2 = 5.
-        assert_eq!(segment_score(&mean, &var, 2.0, &[0, 2]), 5.0);
-        assert_eq!(segment_score(&mean, &var, 0.0, &[1]), 2.0);
+        assert_eq!(segment_score(&pred.upper(2.0), &[0, 2]), 5.0);
+        assert_eq!(segment_score(&pred.upper(0.0), &[1]), 2.0);
     }
 
     #[test]

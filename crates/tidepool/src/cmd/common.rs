@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use tidepool_core::gp::{GpConfig, Tuning};
+use tidepool_core::gp::{GpConfig, Kernel, Tuning, Warp};
 use tidepool_core::io::{self, RunSet};
 use tidepool_core::planner::{Candidates, MeanScale, PlannerOpts};
 use tidepool_core::record::RunKind;
@@ -156,6 +156,37 @@ pub struct PlannerArgs {
     /// Weight of the posterior standard deviation in ucb's mu + beta sd.
     #[arg(long, default_value_t = 2.0)]
     pub beta: f64,
+    /// Kernel of the planners' GP: se (the paper's), matern32 or matern52.
+    #[arg(long, value_enum, default_value_t = Kernel::Se)]
+    pub kernel: Kernel,
+    /// What the planners' GP models: none (the values) or log (ln(value + --warp-offset),
+    /// predictions mapped back by the median).
+    #[arg(long, value_enum, default_value_t = WarpKind::None)]
+    pub warp: WarpKind,
+    /// The offset c of --warp log, in the fields' units.
+    #[arg(long, default_value_t = 1.0)]
+    pub warp_offset: f64,
+}
+
+/// The warps of the command line (the offset is its own option).
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WarpKind {
+    /// Model the values themselves.
+    None,
+    /// Model ln(value + offset).
+    Log,
+}
+
+impl WarpKind {
+    /// The library's warp with offset `offset`, validated (`flag` names the option).
+    fn warp(self, offset: f64, flag: &str) -> Result<Warp> {
+        let w = match self {
+            WarpKind::None => Warp::None,
+            WarpKind::Log => Warp::Log { offset },
+        };
+        w.check().map_err(|e| anyhow::anyhow!("{flag}: {e}"))?;
+        Ok(w)
+    }
 }
 
 impl PlannerArgs {
@@ -172,6 +203,8 @@ impl PlannerArgs {
         }
         let mut gp = GpConfig::planner();
         gp.coincident_noise = self.coincident_noise;
+        gp.kernel = self.kernel;
+        gp.warp = self.warp.warp(self.warp_offset, "--warp-offset")?;
         Ok(PlannerOpts {
             alpha: self.alpha,
             mean_scale: self.mean_scale,
@@ -225,6 +258,16 @@ pub struct EvalArgs {
     /// sn2 e^2 + e^-2).
     #[arg(long, value_enum, default_value_t = EvalGp::Evaluation)]
     pub eval_gp: EvalGp,
+    /// Kernel of the reconstruction GP: se (the paper's), matern32 or matern52.
+    #[arg(long, value_enum, default_value_t = Kernel::Se)]
+    pub eval_kernel: Kernel,
+    /// What the reconstruction GP models: none or log (ln(value + --eval-warp-offset),
+    /// the map is the median mapped back).
+    #[arg(long, value_enum, default_value_t = WarpKind::None)]
+    pub eval_warp: WarpKind,
+    /// The offset c of --eval-warp log, in the fields' units.
+    #[arg(long, default_value_t = 1.0)]
+    pub eval_warp_offset: f64,
 }
 
 /// Which starting values the reconstruction GP is fitted from.
@@ -255,6 +298,10 @@ impl EvalArgs {
             EvalGp::Evaluation => GpConfig::evaluation(),
             EvalGp::Planner => GpConfig::planner(),
         };
+        cfg.gp.config.kernel = self.eval_kernel;
+        cfg.gp.config.warp = self
+            .eval_warp
+            .warp(self.eval_warp_offset, "--eval-warp-offset")?;
         if let (Some(r), Tuning::Optimize { max_evals, .. }) =
             (self.eval_restarts, cfg.gp.config.tuning)
         {
