@@ -24,6 +24,8 @@ fn missions(c: &mut Criterion) {
         ("variance_rate", 1),
         ("variance_rate", 7),
         ("lookahead", 1),
+        ("mi", 1),
+        ("mi", 7),
     ] {
         let field = &scenarios[id - 1].field;
         g.bench_function(format!("{name}_scenario{id}"), |b| {

@@ -60,3 +60,8 @@ fn lookahead_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
 fn ucb_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
     spends_the_budget_within_the_waypoint_limit_on_50_scenarios("ucb");
 }
+
+#[test]
+fn mi_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
+    spends_the_budget_within_the_waypoint_limit_on_50_scenarios("mi");
+}

@@ -5,12 +5,14 @@
 pub mod agents;
 mod entropy;
 mod lawnmower;
+mod mi;
 mod random;
 mod ucb;
 mod variance_rate;
 
 pub use entropy::{Acquisition, Candidates, EntropyPlanner, MeanScale};
 pub use lawnmower::Lawnmower;
+pub use mi::Mi;
 pub use random::RandomPlanner;
 pub use ucb::Ucb;
 pub use variance_rate::VarianceRate;
@@ -170,8 +172,8 @@ impl Default for PlannerOpts {
 }
 
 /// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`,
-/// `lawnmower`, `variance_rate`, `lookahead` and `ucb` (past the paper), and the virtual participants of
-/// [`AGENT_STRATEGIES`].
+/// `lawnmower`, `variance_rate`, `lookahead`, `ucb` and `mi` (past the paper), and the
+/// virtual participants of [`AGENT_STRATEGIES`].
 pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
     let gp_planner = |acquisition| {
         let mut p = EntropyPlanner::with_gp(acquisition, opts.gp);
@@ -189,6 +191,7 @@ pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
         "variance_rate" => Box::new(VarianceRate::new(opts.gp)),
         "lookahead" => Box::new(VarianceRate::lookahead(opts.gp, opts.depth, opts.beam)),
         "ucb" => Box::new(Ucb::new(opts.gp, opts.beta)),
+        "mi" => Box::new(Mi::new(opts.gp)),
         "agent_coverage" => Box::new(agents::CoverageAgent::default()),
         "agent_maxima" => Box::new(agents::MaximaAgent::default()),
         "agent_boundaries" => Box::new(agents::BoundaryAgent),
@@ -198,7 +201,7 @@ pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
                 "planner",
                 format!(
                     "unknown planner {other:?} (random, entropy, entropy_mean, lawnmower, \
-                     variance_rate, lookahead, ucb, {})",
+                     variance_rate, lookahead, ucb, mi, {})",
                     AGENT_STRATEGIES.join(", ")
                 ),
             ));

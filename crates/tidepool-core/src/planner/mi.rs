@@ -1,0 +1,405 @@
+//! `mi`: the waypoint whose segment's new cells share the most information with the rest of
+//! the unrevealed field, per newly revealed cell (the mutual-information criterion of
+//! Krause, Singh & Guestrin 2008, applied to segments).
+//!
+//! Before each waypoint the planner GP is refitted from the paper's start (as `entropy` and
+//! `variance_rate` do) and its hyperparameters are held fixed for the decision. Let Sigma be
+//! the latent posterior covariance over all grid cells V given the samples so far, sn2 the
+//! fitted noise variance, B the cells not yet revealed and S ⊂ B the cells a candidate
+//! segment newly reveals. The score is the mutual information between noisy observations of
+//! S and of the rest of the unrevealed cells, given the data, per new cell:
+//!
+//!   I(y_S; y_{B\S} | data) = 1/2 log det(Sigma_SS + sn2 I) + 1/2 log det(P_SS),
+//!   with P = (Sigma_BB + sn2 I)^-1,
+//!
+//! since Cov(y_S | y_{B\S}, data) = (P_SS)^-1 (the inverse of a block of a precision matrix
+//! is the conditional covariance); the score is I / |S|. A segment scores well when its cells
+//! are uncertain *and* tell much about cells that stay unrevealed: unlike entropy, which
+//! favours the most uncertain cells (often on the border of the grid, with few neighbours),
+//! MI favours the interior of unexplored areas.
+//!
+//! The noise sn2 is what makes this computable: the latent SE posterior on a 10 m grid with
+//! ell ~ 55 m is numerically singular, so the latent form I(f_S; f_{B\S}) of the paper
+//! cannot be evaluated stably, while Sigma_BB + sn2 I has its eigenvalues bounded below by
+//! sn2. Should its Cholesky still fail (a tiny fitted sn2, rounding in Sigma), an
+//! escalating jitter is added to the noise, used in both terms so that the score remains a
+//! mutual information, and the decision's note says so; if no jitter helps, the waypoint is
+//! random, with the reason.
+//!
+//! P is formed once per waypoint (one Cholesky and one inverse of order |B| <= 861, by
+//! faer); each candidate then needs only two |S| x |S| log-determinants. Candidates keep
+//! `variance_rate`'s pace (at least ceil(budget left / waypoints left) new cells), ties go
+//! to the first candidate in cell order, and the first waypoint (no data yet) is random.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt;
+use faer::{Mat, MatRef, Par};
+
+use super::variance_rate::paced_candidates;
+use super::{Decision, Planner, best_scored, fit_or_fallback, random_cell};
+use crate::gp::GpConfig;
+use crate::path::MissionView;
+use crate::rng::Rng;
+use crate::{CoordFrame, Result};
+
+/// Plans by mutual information with the unrevealed cells per newly revealed cell (see the
+/// module documentation).
+#[derive(Debug, Clone)]
+pub struct Mi {
+    /// The planner's GP (the paper's planner GP, refitted before every waypoint).
+    pub gp: GpConfig,
+    sigma: Mat<f64>,
+}
+
+impl Mi {
+    /// An MI planner with GP configuration `gp`.
+    pub fn new(gp: GpConfig) -> Self {
+        Mi {
+            gp,
+            sigma: Mat::zeros(0, 0),
+        }
+    }
+}
+
+impl Default for Mi {
+    fn default() -> Self {
+        Mi::new(GpConfig::planner())
+    }
+}
+
+/// Jitters tried on top of sn2, relative to the mean prior-plus-noise variance of B.
+const JITTERS: [f64; 6] = [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2];
+
+/// The precision of the noisy observations of the unrevealed cells B given the data,
+/// P = (Sigma_BB + noise I)^-1, from which every candidate's MI follows.
+#[derive(Debug, Clone)]
+struct Precision {
+    /// Position of each grid cell in B (`usize::MAX` for a revealed cell).
+    pos: Vec<usize>,
+    /// P, lower triangle (faer's inverse writes only it).
+    p: Mat<f64>,
+    /// sn2 plus the jitter that was needed.
+    noise: f64,
+    /// The jitter added to sn2 (0 when none was needed).
+    jitter: f64,
+}
+
+impl Precision {
+    /// P for the cells `b` (flat indices into `sigma`) with noise variance `sn2`, adding the
+    /// first of [`JITTERS`] that lets the Cholesky succeed; `None` if none does.
+    fn new(sigma: MatRef<'_, f64>, b: &[usize], sn2: f64) -> Option<Precision> {
+        let nb = b.len();
+        let mut pos = vec![usize::MAX; sigma.nrows()];
+        for (k, &i) in b.iter().enumerate() {
+            pos[i] = k;
+        }
+        let scale = b.iter().map(|&i| sigma[(i, i)]).sum::<f64>() / nb.max(1) as f64 + sn2;
+        let req = llt::factor::cholesky_in_place_scratch::<f64>(nb, Par::Seq, Default::default())
+            .or(llt::inverse::inverse_scratch::<f64>(nb, Par::Seq));
+        let mut buf = MemBuffer::new(req);
+        let mut chol = Mat::<f64>::zeros(nb, nb);
+        for rel in JITTERS {
+            let jitter = rel * scale;
+            let noise = sn2 + jitter;
+            if !(noise.is_finite() && noise > 0.0) {
+                continue;
+            }
+            for j in 0..nb {
+                for i in j..nb {
+                    chol[(i, j)] = sigma[(b[i], b[j])];
+                }
+                chol[(j, j)] += noise;
+            }
+            let ok = llt::factor::cholesky_in_place(
+                chol.as_mut(),
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut buf),
+                Default::default(),
+            )
+            .is_ok();
+            // faer's Cholesky stops at a non-positive pivot but lets NaN through.
+            if ok && (0..nb).all(|j| chol[(j, j)].is_finite() && chol[(j, j)] > 0.0) {
+                let mut p = Mat::<f64>::zeros(nb, nb);
+                llt::inverse::inverse(p.as_mut(), chol.as_ref(), Par::Seq, MemStack::new(&mut buf));
+                return Some(Precision {
+                    pos,
+                    p,
+                    noise,
+                    jitter,
+                });
+            }
+        }
+        None
+    }
+
+    /// I(y_S; y_{B\S} | data) for the cells `s` (flat indices, all in B, distinct);
+    /// `None` if a cell is not in B or a small factorisation fails.
+    fn mutual_information(&self, sigma: MatRef<'_, f64>, s: &[usize]) -> Option<f64> {
+        let at: Vec<usize> = s.iter().map(|&i| self.pos[i]).collect();
+        if at.contains(&usize::MAX) {
+            return None;
+        }
+        let mut work = Vec::new();
+        let prior = logdet_spd(
+            s.len(),
+            |i, j| sigma[(s[i], s[j])] + if i == j { self.noise } else { 0.0 },
+            &mut work,
+        )?;
+        let given_rest = logdet_spd(
+            s.len(),
+            |i, j| {
+                let (a, b) = (at[i].max(at[j]), at[i].min(at[j]));
+                self.p[(a, b)]
+            },
+            &mut work,
+        )?;
+        Some(0.5 * (prior + given_rest))
+    }
+
+    /// The score: the mutual information per new cell (`None` for no cells).
+    fn score(&self, sigma: MatRef<'_, f64>, s: &[usize]) -> Option<f64> {
+        if s.is_empty() {
+            return None;
+        }
+        self.mutual_information(sigma, s)
+            .map(|mi| mi / s.len() as f64)
+    }
+}
+
+/// log det of the k x k symmetric positive definite matrix with entries `a(i, j)` (only
+/// i >= j asked), by a Cholesky in `work`; `None` if it is not numerically positive definite.
+fn logdet_spd(k: usize, a: impl Fn(usize, usize) -> f64, work: &mut Vec<f64>) -> Option<f64> {
+    work.clear();
+    work.resize(k * k, 0.0);
+    let l = work;
+    let mut logdet = 0.0;
+    for i in 0..k {
+        for j in 0..=i {
+            let dot: f64 = (0..j).map(|m| l[i * k + m] * l[j * k + m]).sum();
+            let v = a(i, j) - dot;
+            if i == j {
+                if v.is_nan() || v <= 0.0 {
+                    return None;
+                }
+                let d = v.sqrt();
+                l[i * k + i] = d;
+                logdet += 2.0 * d.ln();
+            } else {
+                l[i * k + j] = v / l[j * k + j];
+            }
+        }
+    }
+    Some(logdet)
+}
+
+impl Planner for Mi {
+    fn name(&self) -> &str {
+        "mi"
+    }
+
+    fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
+        let gp = match fit_or_fallback(view, &self.gp, rng) {
+            Ok(gp) => gp,
+            Err(d) => return Ok(*d),
+        };
+        let grid = view.grid;
+        gp.posterior_covariance_into(&grid.all_coords(CoordFrame::M), &mut self.sigma);
+        let sigma = self.sigma.as_ref();
+        let sn2 = gp.hyper().sn2;
+        let unrevealed: Vec<usize> = (0..grid.len()).filter(|&i| !view.revealed[i]).collect();
+        let Some(prec) = Precision::new(sigma, &unrevealed, sn2) else {
+            return Ok(Decision {
+                waypoint: random_cell(view, rng),
+                fit: Some(gp.report().clone()),
+                note: Some(format!(
+                    "Sigma_BB + sn2 I over {} unrevealed cells not positive definite even \
+                     with jitter {:e}; random waypoint",
+                    unrevealed.len(),
+                    JITTERS[JITTERS.len() - 1]
+                )),
+            });
+        };
+        let scored = paced_candidates(view)
+            .into_iter()
+            .map(|(cell, s)| (cell, prec.score(sigma, &s).unwrap_or(f64::NAN)));
+        let mut d = best_scored(scored, &gp, view, rng);
+        if prec.jitter > 0.0 {
+            let jit = format!(
+                "Sigma_BB + sn2 I needed jitter {:.3e} on top of sn2 {sn2:.3e}",
+                prec.jitter
+            );
+            d.note = Some(match d.note {
+                Some(n) => format!("{jit}; {n}"),
+                None => jit,
+            });
+        }
+        Ok(d)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A covariance matrix from its lower triangle, by rows.
+    fn sym(n: usize, lower: &[f64]) -> Mat<f64> {
+        let mut m = Mat::<f64>::zeros(n, n);
+        let mut k = 0;
+        for i in 0..n {
+            for j in 0..=i {
+                m[(i, j)] = lower[k];
+                m[(j, i)] = lower[k];
+                k += 1;
+            }
+        }
+        m
+    }
+
+    /// log det of a small matrix given in full, by Cholesky.
+    fn logdet(a: &Mat<f64>, idx: &[usize]) -> f64 {
+        logdet_spd(idx.len(), |i, j| a[(idx[i], idx[j])], &mut Vec::new()).unwrap()
+    }
+
+    #[test]
+    fn mi_on_a_3_point_case_equals_its_closed_form() {
+        let sigma = sym(3, &[2.0, 0.9, 1.5, -0.4, 0.6, 1.2]);
+        let sn2 = 0.3;
+        let all = [0, 1, 2];
+        let prec = Precision::new(sigma.as_ref(), &all, sn2).unwrap();
+        assert_eq!(prec.jitter, 0.0);
+
+        // S = {0}: 1/2 ln((s00 + sn2) / (s00 + sn2 - c^T M^-1 c)), M = Sigma_RR + sn2 I.
+        let (m11, m12, m22) = (sigma[(1, 1)] + sn2, sigma[(1, 2)], sigma[(2, 2)] + sn2);
+        let (c1, c2) = (sigma[(0, 1)], sigma[(0, 2)]);
+        let det = m11 * m22 - m12 * m12;
+        let quad = (m22 * c1 * c1 - 2.0 * m12 * c1 * c2 + m11 * c2 * c2) / det;
+        let a00 = sigma[(0, 0)] + sn2;
+        let closed = 0.5 * (a00 / (a00 - quad)).ln();
+        let mi = prec.mutual_information(sigma.as_ref(), &[0]).unwrap();
+        assert!((mi - closed).abs() <= 1e-12, "{mi} vs {closed}");
+        assert!(closed > 0.0);
+        // The score is per new cell: one cell here.
+        assert_eq!(prec.score(sigma.as_ref(), &[0]), Some(mi));
+
+        // S = {0, 2}, R = {1}: 1/2 ln(det A_S det A_R / det A) with A = Sigma + sn2 I.
+        let mut a = sigma.clone();
+        for i in 0..3 {
+            a[(i, i)] += sn2;
+        }
+        let closed2 = 0.5 * (logdet(&a, &[0, 2]) + logdet(&a, &[1]) - logdet(&a, &all));
+        let mi2 = prec.mutual_information(sigma.as_ref(), &[0, 2]).unwrap();
+        assert!((mi2 - closed2).abs() <= 1e-12, "{mi2} vs {closed2}");
+        // Order of the cells does not matter; the score divides by |S| = 2.
+        let mi2r = prec.mutual_information(sigma.as_ref(), &[2, 0]).unwrap();
+        assert!((mi2r - mi2).abs() <= 1e-12);
+        assert!((prec.score(sigma.as_ref(), &[0, 2]).unwrap() - mi2 / 2.0).abs() <= 1e-15);
+        // Revealing all of B leaves nothing to inform: MI 0.
+        let mi3 = prec.mutual_information(sigma.as_ref(), &all).unwrap();
+        assert!(mi3.abs() <= 1e-12, "{mi3}");
+    }
+
+    #[test]
+    fn mi_restricted_to_the_unrevealed_cells_ignores_the_revealed_ones() {
+        // B = {0, 1, 3} of 4 cells: the same as the 3-cell problem on B alone.
+        let sigma = sym(4, &[2.0, 0.9, 1.5, 0.7, 0.2, 1.1, -0.4, 0.6, 0.3, 1.2]);
+        let sn2 = 0.25;
+        let b = [0, 1, 3];
+        let sub = Mat::from_fn(3, 3, |i, j| sigma[(b[i], b[j])]);
+        let full = Precision::new(sigma.as_ref(), &b, sn2).unwrap();
+        let alone = Precision::new(sub.as_ref(), &[0, 1, 2], sn2).unwrap();
+        let x = full.mutual_information(sigma.as_ref(), &[3, 0]).unwrap();
+        let y = alone.mutual_information(sub.as_ref(), &[2, 0]).unwrap();
+        assert!((x - y).abs() <= 1e-12, "{x} vs {y}");
+        // A revealed cell is not a candidate cell.
+        assert_eq!(full.mutual_information(sigma.as_ref(), &[2]), None);
+    }
+
+    #[test]
+    fn mi_is_nonnegative_and_zero_when_the_segment_is_independent_of_the_rest() {
+        // A random covariance G G^T / n of 12 cells, several segments.
+        let n = 12;
+        let mut state = 7u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let g = Mat::from_fn(n, n, |_, _| next());
+        let sigma = Mat::from_fn(n, n, |i, j| {
+            (0..n).map(|k| g[(i, k)] * g[(j, k)]).sum::<f64>() / n as f64
+        });
+        let b: Vec<usize> = (0..n).collect();
+        let prec = Precision::new(sigma.as_ref(), &b, 0.01).unwrap();
+        for s in [vec![0], vec![3, 4], vec![1, 5, 9], vec![2, 6, 7, 8, 10, 11]] {
+            let mi = prec.mutual_information(sigma.as_ref(), &s).unwrap();
+            assert!(mi > 0.0, "{s:?}: {mi}");
+        }
+
+        // Block diagonal: cells {0, 1, 2} independent of {3, 4, 5}.
+        let mut block = Mat::<f64>::zeros(6, 6);
+        let a = sym(3, &[2.0, 0.9, 1.5, -0.4, 0.6, 1.2]);
+        let c = sym(3, &[1.0, 0.5, 0.8, 0.2, 0.1, 0.6]);
+        for i in 0..3 {
+            for j in 0..3 {
+                block[(i, j)] = a[(i, j)];
+                block[(i + 3, j + 3)] = c[(i, j)];
+            }
+        }
+        let prec = Precision::new(block.as_ref(), &[0, 1, 2, 3, 4, 5], 0.1).unwrap();
+        let zero = prec.mutual_information(block.as_ref(), &[0, 1, 2]).unwrap();
+        assert!(zero.abs() <= 1e-12, "{zero}");
+        let zero = prec.mutual_information(block.as_ref(), &[5, 4, 3]).unwrap();
+        assert!(zero.abs() <= 1e-12, "{zero}");
+        // Within a block it is positive.
+        assert!(prec.mutual_information(block.as_ref(), &[0]).unwrap() > 0.0);
+    }
+
+    #[test]
+    fn a_numerically_singular_covariance_is_regularised_by_the_noise_or_jitter() {
+        // Rank one: the latent MI is undefined, the noisy one finite.
+        let v = [1.0, 0.999, 0.998, 0.997];
+        let sigma = Mat::from_fn(4, 4, |i, j| v[i] * v[j]);
+        let prec = Precision::new(sigma.as_ref(), &[0, 1, 2, 3], 1e-3).unwrap();
+        assert_eq!(prec.jitter, 0.0);
+        let mi = prec.mutual_information(sigma.as_ref(), &[1]).unwrap();
+        assert!(mi.is_finite() && mi > 0.0);
+        // With no noise at all the Cholesky fails and the jitter takes over, no panic.
+        let prec = Precision::new(sigma.as_ref(), &[0, 1, 2, 3], 0.0).unwrap();
+        assert!(prec.jitter > 0.0);
+        assert!(
+            prec.mutual_information(sigma.as_ref(), &[1])
+                .unwrap()
+                .is_finite()
+        );
+        // NaN in Sigma: no jitter helps, None.
+        let mut bad = sigma.clone();
+        bad[(2, 1)] = f64::NAN;
+        assert!(Precision::new(bad.as_ref(), &[0, 1, 2, 3], 1e-3).is_none());
+    }
+
+    #[test]
+    fn an_mi_mission_stays_within_its_budget_and_waypoints() {
+        let g = crate::Grid::new(12, 8, 10.0, -118.5, 34.086).unwrap();
+        let values: Vec<f64> = g
+            .cells()
+            .map(|c| (c.col as f64 * 0.6).sin() + (c.row as f64 * 0.4).cos())
+            .collect();
+        let field = crate::Field::new(g, values).unwrap();
+        let cfg = crate::path::MissionConfig {
+            budget: 30,
+            max_waypoints: 10,
+            start: None,
+        };
+        let mut p = Mi::default();
+        let run = crate::simulate::run_planner(&field, 1, &mut p, cfg, 3).unwrap();
+        assert_eq!(run.who, "mi");
+        assert_eq!(run.samples.len(), 30);
+        assert!(run.waypoints.len() <= 10);
+        let mut cells: Vec<crate::Cell> = run.samples.iter().map(|s| s.cell).collect();
+        cells.sort_by_key(|c| (c.row, c.col));
+        cells.dedup();
+        assert_eq!(cells.len(), 30, "every revealed cell is new");
+    }
+}
