@@ -315,6 +315,66 @@ mod tests {
         assert_eq!(full.mutual_information(sigma.as_ref(), &[2]), None);
     }
 
+    /// I(y_S; y_{B\S} | data) = H(y_S | data) - H(y_S | data, y_{B\S}): checked against a
+    /// fresh GP (new Cholesky) on the samples plus every other unrevealed cell, at the same
+    /// hyperparameters.
+    #[test]
+    fn mi_equals_the_entropy_drop_of_a_fresh_posterior_on_the_rest() {
+        use crate::gp::{Gp, Hyper, Tuning};
+        let g = crate::Grid::new(9, 6, 10.0, -118.5, 34.086).unwrap();
+        let xy: Vec<[f64; 2]> = g.cells().map(|c| g.xy_m(c)).collect();
+        let seen: Vec<usize> = [(0, 5), (1, 4), (2, 3), (6, 1), (8, 0)]
+            .iter()
+            .map(|&(c, r)| g.index(crate::Cell::new(c, r)))
+            .collect();
+        let h = Hyper {
+            ell: 25.0,
+            sf2: 4.0,
+            sn2: 0.05,
+        };
+        let fixed = GpConfig {
+            tuning: Tuning::Fixed,
+            init: h,
+            ..GpConfig::planner()
+        };
+        let x: Vec<[f64; 2]> = seen.iter().map(|&i| xy[i]).collect();
+        let y: Vec<f64> = (0..x.len()).map(|i| (i as f64 * 0.7).sin() * 3.0).collect();
+        let sigma = Gp::fit(&x, &y, &fixed).unwrap().posterior_covariance(&xy);
+        let b: Vec<usize> = (0..g.len()).filter(|i| !seen.contains(i)).collect();
+        let prec = Precision::new(sigma.as_ref(), &b, h.sn2).unwrap();
+        assert_eq!(prec.jitter, 0.0);
+        let noisy = |m: &Mat<f64>, idx: &[usize]| {
+            logdet_spd(
+                idx.len(),
+                |i, j| m[(idx[i], idx[j])] + if i == j { h.sn2 } else { 0.0 },
+                &mut Vec::new(),
+            )
+            .unwrap()
+        };
+        for s in [
+            vec![g.index(crate::Cell::new(4, 4))],
+            vec![20, 21, 22, 30],
+            vec![9, 53, 40],
+        ] {
+            let mi = prec.mutual_information(sigma.as_ref(), &s).unwrap();
+            let mut x2 = x.clone();
+            let mut y2 = y.clone();
+            for &i in b.iter().filter(|i| !s.contains(i)) {
+                x2.push(xy[i]);
+                y2.push(0.0);
+            }
+            let xs: Vec<[f64; 2]> = s.iter().map(|&i| xy[i]).collect();
+            let after = Gp::fit(&x2, &y2, &fixed).unwrap().posterior_covariance(&xs);
+            let all: Vec<usize> = (0..s.len()).collect();
+            let brute = 0.5 * (noisy(&sigma, &s) - noisy(&after, &all));
+            assert!(
+                (mi - brute).abs() <= 1e-9 * brute.abs().max(1.0),
+                "{s:?}: {mi} vs {brute}"
+            );
+            assert!(mi > 0.0);
+        }
+    }
+
     #[test]
     fn mi_is_nonnegative_and_zero_when_the_segment_is_independent_of_the_rest() {
         // A random covariance G G^T / n of 12 cells, several segments.
