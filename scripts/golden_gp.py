@@ -4,7 +4,10 @@
 Reference: scikit-learn GaussianProcessRegressor with
 kernel = ConstantKernel(sf2) * RBF(ell) + WhiteKernel(sn2), normalize_y=False, alpha=0
 (Matern(ell, nu=1.5) or Matern(ell, nu=2.5) in place of RBF for the `_matern32` and
-`_matern52` cases, which record "kernel" in their JSON)
+`_matern52` cases, which record "kernel" in their JSON). The `_warp_log` case is a GP on
+ln(y + c) as scikit-learn composes it, TransformedTargetRegressor(regressor=GPR,
+func=ln(y + c), inverse_func=exp(z) - c): its mean is that map of the GP's mean (the
+median); std and LML are the inner GP's, on the warped targets.
 (the white kernel carries all the noise). For each case we store, at fixed hyperparameters
 (the paper's evaluation start and its planner start): the log marginal likelihood and its
 gradient w.r.t. theta = (ln sf2, ln ell, ln sn2), and predictions on all 861 cells
@@ -22,6 +25,7 @@ import os
 import numpy as np
 from scipy.linalg import solve_triangular
 from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.compose import TransformedTargetRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Matern, WhiteKernel
 
 OUT = os.path.join(os.path.dirname(__file__), "..", "crates", "tidepool-core", "tests", "data")
@@ -95,6 +99,59 @@ def optimised_block(x, y, h, kernel):
     )
 
 
+def peaky_field(xy, rng):
+    """A positive plume-like field: three narrow Gaussian blobs on a zero background."""
+    v = np.zeros(len(xy))
+    for _ in range(3):
+        cx, cy = rng.uniform(50, 350), rng.uniform(30, 170)
+        s = rng.uniform(15, 40)
+        v = v + rng.uniform(5, 18) * np.exp(-((xy[:, 0] - cx) ** 2 + (xy[:, 1] - cy) ** 2) / (2 * s * s))
+    return v
+
+
+def make_warp_case(name, n, seed, offset):
+    """The log-warped GP through scikit-learn's TransformedTargetRegressor."""
+    rng = np.random.default_rng(seed)
+    xy = grid_xy()
+    field = peaky_field(xy, rng)
+    idx = rng.choice(len(xy), size=n, replace=False)
+    y = np.abs(field[idx] + 0.05 * rng.standard_normal(n))
+    x = xy[idx]
+    fwd = lambda v: np.log(v + offset)
+    inv = lambda z: np.exp(z) - offset
+
+    def ttr(h, optimizer):
+        gpr = GaussianProcessRegressor(kernel=kernel_for(h), optimizer=optimizer, normalize_y=False,
+                                       alpha=0.0, n_restarts_optimizer=0)
+        t = TransformedTargetRegressor(regressor=gpr, func=fwd, inverse_func=inv, check_inverse=True)
+        t.fit(x, y)
+        return t
+
+    fixed, optimised = {}, {}
+    for k, h in STARTS.items():
+        t = ttr(h, None)
+        inner = t.regressor_
+        blk = fixed_block(x, fwd(y), xy, h, "se")
+        blk["mean"] = list(map(float, t.predict(xy)))
+        assert np.allclose(blk["mean"], inv(inner.predict(xy)))
+        fixed[k] = blk
+        t = ttr(h, "fmin_l_bfgs_b")
+        th = t.regressor_.kernel_.theta
+        optimised[k] = dict(
+            start=h,
+            theta=list(map(float, th)),
+            hyper=dict(sf2=float(math.exp(th[0])), ell=float(math.exp(th[1])), sn2=float(math.exp(th[2]))),
+            lml=float(t.regressor_.log_marginal_likelihood_value_),
+        )
+    case = dict(name=name, n=n, seed=seed, warp=dict(kind="log", offset=offset), x=x.tolist(),
+                y=y.tolist(), xq=xy.tolist(), fixed=fixed, optimised=optimised)
+    path = os.path.join(OUT, f"gp_{name}.json")
+    with open(path, "w") as f:
+        json.dump(case, f, indent=None, separators=(",", ":"))
+        f.write("\n")
+    print(f"{path}: n={n} opt(eval)={optimised['evaluation']['lml']:.6f} {optimised['evaluation']['hyper']}")
+
+
 def scale_h(h, s):
     return dict(ell=h["ell"] * s, sf2=h["sf2"], sn2=h["sn2"])
 
@@ -145,6 +202,8 @@ def main():
         make_case(f"n20_{kernel}", 20, seed + 1, 0.3, kernel=kernel)
         make_case(f"n190_{kernel}", 190, seed + 2, 0.5, kernel=kernel)
         make_case(f"n80_deg_{kernel}", 80, seed + 3, 0.5, scale=1e-4, kernel=kernel)
+    # A GP on ln(y + 1) of a positive, peaky field.
+    make_warp_case("n80_warp_log", 80, 130, 1.0)
 
 
 if __name__ == "__main__":

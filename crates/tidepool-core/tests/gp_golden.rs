@@ -2,12 +2,14 @@
 //! gradient and predictions at fixed hyperparameters to 1e-9 relative, and a fitted
 //! likelihood no lower than scikit-learn's L-BFGS-B from the same start; for the SE kernel
 //! (`RBF`) and the Matern 3/2 and 5/2 kernels (`Matern(nu=1.5)`, `Matern(nu=2.5)`), each on
-//! the lattice path (metres) and the direct path (degrees).
+//! the lattice path (metres) and the direct path (degrees); and a GP on ln(y + 1) against
+//! scikit-learn's `TransformedTargetRegressor` around the same GP (mean mapped back, the
+//! median; std and likelihood of the warped targets).
 
 use serde_json::Value;
-use tidepool_core::gp::{Gp, GpConfig, Hyper, Kernel, Tuning, log_marginal_likelihood};
+use tidepool_core::gp::{Gp, GpConfig, Hyper, Kernel, Tuning, Warp, log_marginal_likelihood};
 
-const CASES: [&str; 12] = [
+const CASES: [&str; 13] = [
     "n5",
     "n20",
     "n80",
@@ -20,6 +22,7 @@ const CASES: [&str; 12] = [
     "n20_matern52",
     "n190_matern52",
     "n80_deg_matern52",
+    "n80_warp_log",
 ];
 const REL: f64 = 1e-9;
 
@@ -63,6 +66,14 @@ fn kernel(case: &Value) -> Kernel {
     }
 }
 
+/// The case's warp (none unless it names one).
+fn warp(case: &Value) -> Warp {
+    match case.get("warp") {
+        None => Warp::None,
+        Some(w) => serde_json::from_value(w.clone()).unwrap(),
+    }
+}
+
 /// Relative difference, with `scale` guarding quantities that are near zero by nature.
 fn rel(a: f64, b: f64, scale: f64) -> f64 {
     (a - b).abs() / b.abs().max(scale)
@@ -75,11 +86,12 @@ fn fixed_hyperparameters_match_sklearn() {
         let x = points(&case["x"]);
         let y = floats(&case["y"]);
         let xq = points(&case["xq"]);
-        let kernel = kernel(&case);
+        let (kernel, warp) = (kernel(&case), warp(&case));
         for start in ["evaluation", "planner"] {
             let blk = &case["fixed"][start];
             let h = hyper(&blk["hyper"]);
-            let (lml, g) = log_marginal_likelihood(&x, &y, &h, kernel).unwrap();
+            let z = warp.forward(&y).unwrap();
+            let (lml, g) = log_marginal_likelihood(&x, &z, &h, kernel).unwrap();
             let want = blk["lml"].as_f64().unwrap();
             assert!(
                 rel(lml, want, 0.0) < REL,
@@ -98,6 +110,7 @@ fn fixed_hyperparameters_match_sklearn() {
             }
             let cfg = GpConfig {
                 kernel,
+                warp,
                 ..GpConfig::fixed(h)
             };
             let gp = Gp::fit(&x, &y, &cfg).unwrap();
@@ -147,6 +160,7 @@ fn fitted_likelihood_is_no_lower_than_sklearn() {
             let sk = hyper(&blk["hyper"]);
             let cfg = GpConfig {
                 kernel: kernel(&case),
+                warp: warp(&case),
                 init: hyper(&blk["start"]),
                 tuning: Tuning::Optimize {
                     max_evals: 500,

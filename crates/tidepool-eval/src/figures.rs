@@ -95,6 +95,57 @@ pub fn per_field_boxes(
     }))
 }
 
+/// Table 1 as a picture: per family, each group's RMSE over its runs as a box (robots
+/// included: over many scenarios a robot's runs have a spread too).
+pub fn family_boxes(
+    s: &Scored,
+    key: Reconstruction,
+    out: &Path,
+    stem: &str,
+) -> Result<Option<Written>, PlotError> {
+    let families = [Subset::Gp, Subset::Gmm];
+    let mut series = Vec::new();
+    for g in &s.order {
+        let entries: Vec<(usize, Entry)> = families
+            .iter()
+            .enumerate()
+            .filter_map(|(c, f)| {
+                let v: Vec<f64> = s
+                    .runs_of(g)
+                    .filter(|&i| f.contains(s.runs[i].family))
+                    .filter_map(|i| rmse_of(&s.runs[i], key))
+                    .collect();
+                Some((c, Entry::Box(box_stats(&v)?)))
+            })
+            .collect();
+        if !entries.is_empty() {
+            series.push(BoxSeries {
+                name: legend(g),
+                style: s.style(g),
+                entries,
+            });
+        }
+    }
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let name = key.title();
+    let categories: Vec<String> = families.iter().map(|f| format!("{f} fields")).collect();
+    let labels = ChartLabels {
+        title: format!("RMSE per run, {name} reconstruction, by field family"),
+        x_label: "field family".into(),
+        y_label: RMSE_LABEL.into(),
+    };
+    grouped_boxplot(&categories, &series, &labels, &out.join(stem))?;
+    Ok(Some(Written {
+        stem: PathBuf::from(stem),
+        caption: format!(
+            "Table 1 as boxes: per field family, the RMSE of every run with {name} \
+             reconstruction (box: quartiles and median, whiskers 1.5 IQR), one box per group."
+        ),
+    }))
+}
+
 fn legend(g: &Group) -> String {
     match g {
         Group::Human => "humans".into(),
@@ -354,9 +405,20 @@ pub fn run_maps(
         .collect()
 }
 
+/// The figures that summarise a set of runs whatever its size: Table 1 as boxes per family
+/// for every reconstruction scored (`<dir>/families_<reconstruction>`).
+pub fn summary_figures(s: &Scored, out: &Path, dir: &str) -> Result<Vec<Written>, PlotError> {
+    let mut written = Vec::new();
+    for key in crate::analysis::reconstructions(s) {
+        let stem = format!("{dir}/families_{}", key.key());
+        written.extend(family_boxes(s, key, out, &stem)?);
+    }
+    Ok(written)
+}
+
 /// The figures of a set of runs without a study page (`reproduce`, `evaluate`): each run on
-/// its field, Figs. 3 and 4 for every reconstruction scored, and Figs. 5 and 6 when the
-/// over-time series was computed; files under `out/<dir>/`.
+/// its field, the summary figures, Figs. 3 and 4 for every reconstruction scored, and
+/// Figs. 5 and 6 when the over-time series was computed; files under `out/<dir>/`.
 pub fn run_set_figures(
     s: &Scored,
     runs: &[RunRecord],
@@ -365,6 +427,7 @@ pub fn run_set_figures(
     dir: &str,
 ) -> Result<Vec<Written>, PlotError> {
     let mut written = run_maps(runs, truths, out, dir)?;
+    written.extend(summary_figures(s, out, dir)?);
     for key in crate::analysis::reconstructions(s) {
         let stem = format!("{dir}/per_field_{}", key.key());
         written.extend(per_field_boxes(s, key, out, &stem)?);

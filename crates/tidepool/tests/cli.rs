@@ -307,6 +307,42 @@ fn reproduce_is_identical_at_any_thread_count() {
 }
 
 #[test]
+fn summary_figures_are_the_family_boxes_only_and_record_the_planner_options() {
+    let d = tmp("summary-figures");
+    ok(&[
+        "reproduce",
+        "--scenarios",
+        "2",
+        "--summary-figures",
+        "--no-over-time",
+        "--planners",
+        "random,lawnmower",
+        "--kernel",
+        "matern32",
+        "--out",
+        s(&d),
+    ]);
+    let mut names: Vec<String> = fs::read_dir(d.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    let want: Vec<String> = ["gp", "v4_deg", "v4_m"]
+        .iter()
+        .flat_map(|k| [format!("families_{k}.png"), format!("families_{k}.svg")])
+        .collect();
+    assert_eq!(names, want);
+    let svg = fs::read_to_string(d.join("figures/families_gp.svg")).unwrap();
+    assert!(svg.contains("robot random") && svg.contains("GMM fields"));
+    // The run record carries the planner options it ran with.
+    let run: serde_json::Value = serde_json::from_str(
+        &fs::read_to_string(d.join("runs/lawnmower/scenario_01_run.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(run["planner"]["gp"]["kernel"], "matern32");
+}
+
+#[test]
 fn reproduce_runs_n_fresh_scenarios_per_family() {
     let d = tmp("many");
     let out = ok(&[

@@ -123,7 +123,8 @@ impl GpConfig {
 pub struct FitReport {
     /// Hyperparameters of the fitted model.
     pub hyper: Hyper,
-    /// Log marginal likelihood at `hyper` (with `jitter`, if any, on the diagonal).
+    /// Log marginal likelihood at `hyper` (with `jitter`, if any, on the diagonal), of the
+    /// warped targets under a warp (the warp's Jacobian, constant in `hyper`, left out).
     pub lml: f64,
     /// Likelihood evaluations spent by the optimiser (0 for `Tuning::Fixed`).
     pub evaluations: usize,

@@ -12,7 +12,7 @@ use tidepool_eval::analysis::{
 };
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::{EvalConfig, RunScores, Truth, evaluate_runs};
-use tidepool_eval::figures::run_set_figures;
+use tidepool_eval::figures::{run_set_figures, summary_figures};
 use tidepool_eval::progress::Observer;
 
 use super::common::{
@@ -45,6 +45,10 @@ pub struct Args {
     /// Skip the SVG/PNG figures (numbers only).
     #[arg(long)]
     no_figures: bool,
+    /// Draw only the summary figures (Table 1 as boxes per family), not a map per run nor
+    /// a box per field: for runs over many scenarios.
+    #[arg(long, conflicts_with = "no_figures")]
+    summary_figures: bool,
     #[command(flatten)]
     mixture: MixtureOpts,
     /// Fresh scenarios per family (GP fields 1..=N, mixtures N+1..=2N); the paper has 6.
@@ -173,7 +177,9 @@ pub fn run(a: Args) -> Result<()> {
         write_csv(&out.join("results/per_seed.csv"), &seed_rows)?;
         write_text(&out.join("results/per_seed.txt"), &seed_text)?;
     }
-    if !a.no_figures && a.repeats == 1 {
+    if a.summary_figures {
+        summary_figures(&scored, &out, "figures")?;
+    } else if !a.no_figures && a.repeats == 1 {
         let truths: Vec<_> = first.scenarios.iter().map(Truth::from).collect();
         // One seed: its scores are all of `scored`.
         run_set_figures(&scored, &first.runs, &truths, &out, "figures")?;
