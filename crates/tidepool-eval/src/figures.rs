@@ -57,13 +57,7 @@ pub fn per_field_boxes(
                 entries.push((c, e));
             }
         }
-        if !entries.is_empty() {
-            series.push(BoxSeries {
-                name: legend(g),
-                style: s.style(g),
-                entries,
-            });
-        }
+        push_series(&mut series, s, g, entries);
     }
     if series.is_empty() {
         return Ok(None);
@@ -118,13 +112,7 @@ pub fn family_boxes(
                 Some((c, Entry::Box(box_stats(&v)?)))
             })
             .collect();
-        if !entries.is_empty() {
-            series.push(BoxSeries {
-                name: legend(g),
-                style: s.style(g),
-                entries,
-            });
-        }
+        push_series(&mut series, s, g, entries);
     }
     if series.is_empty() {
         return Ok(None);
@@ -144,6 +132,17 @@ pub fn family_boxes(
              reconstruction (box: quartiles and median, whiskers 1.5 IQR), one box per group."
         ),
     }))
+}
+
+/// Adds group `g`'s entries as a series, unless it has none.
+fn push_series(series: &mut Vec<BoxSeries>, s: &Scored, g: &Group, entries: Vec<(usize, Entry)>) {
+    if !entries.is_empty() {
+        series.push(BoxSeries {
+            name: legend(g),
+            style: s.style(g),
+            entries,
+        });
+    }
 }
 
 fn legend(g: &Group) -> String {
@@ -182,13 +181,7 @@ pub fn over_time_boxes(
                 Some((c, Entry::Box(st.clone())))
             })
             .collect();
-        if !entries.is_empty() {
-            series.push(BoxSeries {
-                name: legend(g),
-                style: s.style(g),
-                entries,
-            });
-        }
+        push_series(&mut series, s, g, entries);
     }
     let categories: Vec<String> = checkpoints.iter().map(usize::to_string).collect();
     let labels = ChartLabels {
