@@ -42,6 +42,9 @@ enum Command {
     Loadtest(cmd::loadtest::Args),
     /// The study report: the paper's figures and tables with tests and intervals, as HTML.
     Report(cmd::report::Args),
+    /// A grid of generator settings x planners x scenarios as resumable units, locally or
+    /// as a Slurm job array; `sweep init`, `sweep merge DIR`, `sweep status DIR`.
+    Sweep(cmd::sweep::Args),
 }
 
 /// Options shared by commands that run many missions.
@@ -79,6 +82,7 @@ fn main() {
         Command::Agents(a) => cmd::agents::run(a),
         Command::Loadtest(a) => cmd::loadtest::run(a),
         Command::Report(a) => cmd::report::run(a),
+        Command::Sweep(a) => cmd::sweep::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -36,9 +36,11 @@ impl Observer for Bars {
             eprintln!("{phase}: {total} jobs");
         }
         b.set_style(
-            ProgressStyle::with_template("{prefix:>11} [{bar:40}] {pos}/{len} {elapsed}")
-                .expect("valid template")
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{prefix:>11} [{bar:40}] {pos}/{len} {elapsed} (eta {eta})",
+            )
+            .expect("valid template")
+            .progress_chars("=> "),
         );
         b.set_prefix(phase.to_string());
         *slot = Some(b);

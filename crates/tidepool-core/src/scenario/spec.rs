@@ -185,9 +185,7 @@ pub fn generate_scenarios(
     let mut samplers: Vec<(&GpDrawSpec, GpSampler)> = Vec::new();
     let mut out = Vec::with_capacity(specs.len());
     for (i, spec) in specs.iter().enumerate() {
-        let id = i + 1;
-        let mut rng = stream(master_seed, "scenario", id as u64);
-        let (field, info) = match spec {
+        let sampler = match spec {
             ScenarioSpec::GpDraw(s) => {
                 let pos = match samplers.iter().position(|(k, _)| *k == s) {
                     Some(p) => p,
@@ -196,19 +194,41 @@ pub fn generate_scenarios(
                         samplers.len() - 1
                     }
                 };
-                gp_field(s, &samplers[pos].1, grid, &mut rng)?
+                Some(&samplers[pos].1)
             }
-            ScenarioSpec::Mixture(_) => spec.generate_with_info(grid, &mut rng)?,
+            ScenarioSpec::Mixture(_) => None,
         };
-        out.push(Scenario {
-            id,
-            spec: spec.clone(),
-            seed: derive_seed(master_seed, "scenario", id as u64),
-            field,
-            info,
-        });
+        out.push(generate_scenario(spec, i + 1, master_seed, grid, sampler)?);
     }
     Ok(out)
+}
+
+/// Scenario `id` of a study from `master_seed`: `spec` drawn from
+/// `stream(master_seed, "scenario", id)`, so any one scenario can be made on its own (a
+/// sweep's unit). A GP draw uses `sampler` (the factorisation of `spec`'s kernel on `grid`)
+/// when given, and makes its own otherwise.
+pub fn generate_scenario(
+    spec: &ScenarioSpec,
+    id: usize,
+    master_seed: u64,
+    grid: &Grid,
+    sampler: Option<&GpSampler>,
+) -> Result<Scenario> {
+    let mut rng = stream(master_seed, "scenario", id as u64);
+    let (field, info) = match spec {
+        ScenarioSpec::GpDraw(s) => match sampler {
+            Some(sm) => gp_field(s, sm, grid, &mut rng)?,
+            None => gp_field(s, &s.sampler(grid)?, grid, &mut rng)?,
+        },
+        ScenarioSpec::Mixture(_) => spec.generate_with_info(grid, &mut rng)?,
+    };
+    Ok(Scenario {
+        id,
+        spec: spec.clone(),
+        seed: derive_seed(master_seed, "scenario", id as u64),
+        field,
+        info,
+    })
 }
 
 /// The paper's twelve scenarios on `grid` from `master_seed` (see [`generate_scenarios`]).

@@ -11,3 +11,4 @@ pub mod reproduce;
 pub mod scenarios;
 pub mod serve;
 pub mod simulate;
+pub mod sweep;

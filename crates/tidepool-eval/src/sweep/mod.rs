@@ -1,0 +1,499 @@
+//! Sweeps: a plan's grid of settings x planners x scenarios x seeds as a deterministic list
+//! of work units, each run on its own and written atomically to `DIR/units/`, so that any
+//! shard of the list can run anywhere (a Slurm array task) and a rerun redoes only what is
+//! not complete. [`merge`] turns the units into tables that are byte-identical however the
+//! units were sharded, and names what is missing instead of reporting on part of a sweep.
+
+mod plan;
+pub mod slurm;
+
+pub use plan::{EXAMPLE_PLAN, Plan, Setting, parse_plan};
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use tidepool_core::Grid;
+use tidepool_core::record::RunRecord;
+use tidepool_core::scenario::{Family, GpDrawSpec, GpSampler, ScenarioSpec, generate_scenario};
+use tidepool_core::simulate::run_robot;
+
+use crate::analysis::{Group, Scored, StatsConfig, run_rows, table1, versus};
+use crate::evaluation::{RunScores, Truth, evaluate_run};
+use crate::progress::Observer;
+
+/// Format version of unit files and of `sweep.json`.
+pub const UNIT_VERSION: u32 = 1;
+
+/// One unit of work: one planner on one scenario of one setting under one seed.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Unit {
+    /// Index of the setting in the plan.
+    pub setting: usize,
+    /// Master seed.
+    pub seed: u64,
+    /// Scenario id (1-based; the families' blocks in plan order).
+    pub scenario: usize,
+    /// Planner name.
+    pub planner: String,
+}
+
+impl Unit {
+    /// Where the unit's file lives under the sweep folder.
+    pub fn path(&self, dir: &Path) -> PathBuf {
+        dir.join("units")
+            .join(format!("s{:03}", self.setting))
+            .join(&self.planner)
+            .join(format!("seed{}_sc{:04}.json", self.seed, self.scenario))
+    }
+}
+
+/// The family of scenario `id` of a plan.
+pub fn family_of(plan: &Plan, id: usize) -> Family {
+    plan.families[(id - 1) / plan.scenarios]
+}
+
+/// Every unit of the plan, in the one order shards and merges use: setting, seed,
+/// scenario, planner.
+pub fn units(plan: &Plan) -> Vec<Unit> {
+    let ids = plan.scenarios * plan.families.len();
+    let mut out = Vec::new();
+    for s in &plan.settings {
+        for &seed in &plan.seeds {
+            for id in 1..=ids {
+                for p in &plan.planners {
+                    out.push(Unit {
+                        setting: s.index,
+                        seed,
+                        scenario: id,
+                        planner: p.clone(),
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The units of shard `i` of `k` (0-based): every k-th unit from the i-th, so each shard
+/// gets a share of every setting and planner.
+pub fn shard(units: Vec<Unit>, i: usize, k: usize) -> Vec<Unit> {
+    units
+        .into_iter()
+        .enumerate()
+        .filter(|(n, _)| n % k == i)
+        .map(|(_, u)| u)
+        .collect()
+}
+
+/// What a unit produced: the same bytes whoever ran it (no timings).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UnitResult {
+    /// The run's scores.
+    pub scores: RunScores,
+    /// The run, with its per-step planning times set to 0.
+    pub run: RunRecord,
+}
+
+/// A unit's file: the unit, its result, the result's SHA-256 and (not hashed) its time.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct UnitFile {
+    version: u32,
+    unit: Unit,
+    sha256: String,
+    result: UnitResult,
+    seconds: f64,
+}
+
+fn digest(result: &UnitResult) -> String {
+    let bytes = serde_json::to_vec(result).expect("a unit result serialises");
+    Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// The state of a unit's file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum UnitState {
+    /// No file.
+    Missing,
+    /// A file that is not a complete, matching unit (with why): to be redone.
+    Corrupt(String),
+    /// A complete unit, with the seconds it took.
+    Done(Box<UnitResult>, f64),
+}
+
+/// Reads and checks the file of `unit`: parsed, the same unit, the hash of its result.
+pub fn read_unit(dir: &Path, unit: &Unit) -> UnitState {
+    let path = unit.path(dir);
+    let text = match std::fs::read(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return UnitState::Missing,
+        Err(e) => return UnitState::Corrupt(format!("{}: {e}", path.display())),
+    };
+    let f: UnitFile = match serde_json::from_slice(&text) {
+        Ok(f) => f,
+        Err(e) => return UnitState::Corrupt(format!("{}: {e}", path.display())),
+    };
+    if f.version != UNIT_VERSION || &f.unit != unit {
+        return UnitState::Corrupt(format!("{}: another unit or version", path.display()));
+    }
+    if digest(&f.result) != f.sha256 {
+        return UnitState::Corrupt(format!("{}: its hash does not match", path.display()));
+    }
+    UnitState::Done(Box::new(f.result), f.seconds)
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename, so a reader (or a
+/// killed writer) never leaves a half file under the final name.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d)?;
+    }
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    {
+        use std::io::Write as _;
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)
+}
+
+/// GP-draw factorisations shared by the units of a process (one per distinct spec).
+#[derive(Default)]
+struct Samplers(Mutex<Vec<(GpDrawSpec, Arc<GpSampler>)>>);
+
+impl Samplers {
+    fn get(&self, spec: &GpDrawSpec, grid: &Grid) -> tidepool_core::Result<Arc<GpSampler>> {
+        let mut v = self.0.lock().expect("sampler cache");
+        if let Some((_, s)) = v.iter().find(|(k, _)| k == spec) {
+            return Ok(s.clone());
+        }
+        let s = Arc::new(spec.sampler(grid)?);
+        v.push((spec.clone(), s.clone()));
+        Ok(s)
+    }
+}
+
+/// Runs one unit: its scenario generated from (seed, id), the planner's mission, the scores.
+fn run_unit(plan: &Plan, unit: &Unit, samplers: &Samplers) -> Result<UnitResult, String> {
+    let grid = Grid::paper();
+    let setting = &plan.settings[unit.setting];
+    let family = family_of(plan, unit.scenario);
+    let spec = setting.spec(family);
+    let sampler = match &spec {
+        ScenarioSpec::GpDraw(s) => Some(samplers.get(s, &grid).map_err(|e| e.to_string())?),
+        ScenarioSpec::Mixture(_) => None,
+    };
+    let sc = generate_scenario(&spec, unit.scenario, unit.seed, &grid, sampler.as_deref())
+        .map_err(|e| e.to_string())?;
+    let mut opts = plan.planner.clone();
+    opts.gp.kernel = setting.kernel;
+    opts.gp.warp = setting.warp;
+    let mut run = run_robot(
+        &unit.planner,
+        &opts,
+        &sc.field,
+        sc.id,
+        plan.mission,
+        unit.seed,
+    )
+    .map_err(|e| e.to_string())?;
+    for s in &mut run.steps {
+        s.seconds = 0.0;
+    }
+    let truth = [Truth {
+        id: sc.id,
+        family,
+        field: &sc.field,
+    }];
+    let scores = evaluate_run(&run, &truth, &plan.evaluation).map_err(|e| e.to_string())?;
+    Ok(UnitResult { scores, run })
+}
+
+/// What a sweep run did.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RunSummary {
+    /// Units in this shard.
+    pub units: usize,
+    /// Units already complete, skipped.
+    pub skipped: usize,
+    /// Units run now.
+    pub ran: usize,
+    /// Units whose file was corrupt or partial, run again (included in `ran`).
+    pub redone: usize,
+    /// Units that failed, with the error.
+    pub failed: Vec<(Unit, String)>,
+    /// Wall time of this run.
+    pub wall_seconds: f64,
+    /// Sum of the units' own times.
+    pub unit_seconds: f64,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+impl RunSummary {
+    /// Units per second per core over this run (0 when nothing ran).
+    pub fn units_per_second_per_core(&self) -> f64 {
+        if self.ran == 0 || self.wall_seconds <= 0.0 {
+            return 0.0;
+        }
+        self.ran as f64 / self.wall_seconds / self.threads.max(1) as f64
+    }
+}
+
+/// The sweep's own record, written once: the plan as checked. A sweep folder holds one plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepRecord {
+    /// Format version.
+    pub version: u32,
+    /// The checked plan.
+    pub plan: Plan,
+    /// Units of the whole sweep.
+    pub units: usize,
+}
+
+/// Writes `DIR/sweep.json` for `plan`, or checks that the folder's plan is this one.
+pub fn claim_folder(dir: &Path, plan: &Plan) -> Result<(), String> {
+    let path = dir.join("sweep.json");
+    let rec = SweepRecord {
+        version: UNIT_VERSION,
+        plan: plan.clone(),
+        units: units(plan).len(),
+    };
+    match std::fs::read(&path) {
+        Ok(bytes) => {
+            let old: SweepRecord =
+                serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+            if old != rec {
+                return Err(format!(
+                    "{} holds another plan; use a new folder for a new plan",
+                    dir.display()
+                ));
+            }
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let mut text = serde_json::to_vec_pretty(&rec).expect("plan serialises");
+            text.push(b'\n');
+            write_atomic(&path, &text).map_err(|e| format!("{}: {e}", path.display()))
+        }
+        Err(e) => Err(format!("{}: {e}", path.display())),
+    }
+}
+
+/// Reads `DIR/sweep.json`.
+pub fn read_folder(dir: &Path) -> Result<SweepRecord, String> {
+    let path = dir.join("sweep.json");
+    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Runs the units of `todo` that are not complete in `dir` (on the current rayon pool),
+/// each written as soon as it is done.
+pub fn run_units(plan: &Plan, dir: &Path, todo: &[Unit], progress: &dyn Observer) -> RunSummary {
+    let t0 = Instant::now();
+    let states: Vec<UnitState> = todo.par_iter().map(|u| read_unit(dir, u)).collect();
+    let mut summary = RunSummary {
+        units: todo.len(),
+        threads: rayon::current_num_threads(),
+        ..RunSummary::default()
+    };
+    let mut work = Vec::new();
+    for (u, st) in todo.iter().zip(states) {
+        match st {
+            UnitState::Done(..) => summary.skipped += 1,
+            UnitState::Corrupt(why) => {
+                tracing::warn!("redoing a unit: {why}");
+                summary.redone += 1;
+                work.push(u);
+            }
+            UnitState::Missing => work.push(u),
+        }
+    }
+    progress.phase("units", work.len());
+    let samplers = Samplers::default();
+    let outcomes: Vec<(f64, Result<(), String>)> = work
+        .par_iter()
+        .map(|u| {
+            let t = Instant::now();
+            let r = run_unit(plan, u, &samplers).and_then(|result| {
+                let seconds = t.elapsed().as_secs_f64();
+                let file = UnitFile {
+                    version: UNIT_VERSION,
+                    unit: (*u).clone(),
+                    sha256: digest(&result),
+                    result,
+                    seconds,
+                };
+                let bytes = serde_json::to_vec(&file).map_err(|e| e.to_string())?;
+                write_atomic(&u.path(dir), &bytes)
+                    .map_err(|e| format!("{}: {e}", u.path(dir).display()))
+            });
+            progress.tick();
+            (t.elapsed().as_secs_f64(), r)
+        })
+        .collect();
+    for (u, (secs, r)) in work.iter().zip(outcomes) {
+        summary.unit_seconds += secs;
+        match r {
+            Ok(()) => summary.ran += 1,
+            Err(e) => summary.failed.push(((*u).clone(), e)),
+        }
+    }
+    summary.wall_seconds = t0.elapsed().as_secs_f64();
+    summary
+}
+
+/// Per shard of `k`: units done and missing (corrupt counts as missing), from the files.
+pub fn status(plan: &Plan, dir: &Path, k: usize) -> Vec<(usize, usize)> {
+    let all = units(plan);
+    let done: Vec<bool> = all
+        .par_iter()
+        .map(|u| matches!(read_unit(dir, u), UnitState::Done(..)))
+        .collect();
+    let mut out = vec![(0, 0); k.max(1)];
+    for (n, d) in done.iter().enumerate() {
+        let slot = &mut out[n % k.max(1)];
+        if *d {
+            slot.0 += 1;
+        } else {
+            slot.1 += 1;
+        }
+    }
+    out
+}
+
+/// The merged tables of a complete sweep (everything in them is a function of the units).
+#[derive(Debug, Clone)]
+pub struct Merged {
+    /// `runs.csv`: one row per run and reconstruction, with its setting.
+    pub runs_csv: Vec<u8>,
+    /// `table1.csv`: per setting, Table 1 with intervals.
+    pub table1_csv: Vec<u8>,
+    /// `versus.csv`: per setting, every planner against `entropy` and against `random`.
+    pub versus_csv: Vec<u8>,
+    /// Sum of the units' own times (not written with the tables).
+    pub unit_seconds: f64,
+}
+
+#[derive(Serialize)]
+struct SettingCols {
+    setting: String,
+    mixture_sd_min: f64,
+    mixture_sd_max: f64,
+    components_min: usize,
+    components_max: usize,
+    elongation_min: f64,
+    elongation_max: f64,
+    noise: f64,
+    gp_log_ell_deg: f64,
+    kernel: &'static str,
+    warp: &'static str,
+}
+
+/// One record (header and values) of `value`, every cell safe in a spreadsheet.
+fn csv_record<T: Serialize>(value: &T) -> Result<(String, String), String> {
+    let text = tidepool_core::io::spreadsheet_csv(std::slice::from_ref(value), &[])
+        .map_err(|e| e.to_string())?;
+    let (head, body) = text.split_once('\n').unwrap_or((&text, ""));
+    Ok((head.to_string(), body.to_string()))
+}
+
+/// A CSV table whose rows are a setting's columns followed by a row's.
+#[derive(Default)]
+struct SettingTable(Vec<u8>);
+
+impl SettingTable {
+    fn push<T: Serialize>(&mut self, s: &Setting, row: &T) -> Result<(), String> {
+        let cols = SettingCols {
+            setting: s.label(),
+            mixture_sd_min: s.mixture_sd[0],
+            mixture_sd_max: s.mixture_sd[1],
+            components_min: s.mixture_components[0],
+            components_max: s.mixture_components[1],
+            elongation_min: s.elongation[0],
+            elongation_max: s.elongation[1],
+            noise: s.noise,
+            gp_log_ell_deg: s.gp_log_ell_deg,
+            kernel: s.kernel.name(),
+            warp: s.warp.name(),
+        };
+        let (sh, sv) = csv_record(&cols)?;
+        let (rh, rv) = csv_record(row)?;
+        if self.0.is_empty() {
+            self.0.extend_from_slice(format!("{sh},{rh}\n").as_bytes());
+        }
+        self.0
+            .extend_from_slice(format!("{},{rv}", sv.trim_end_matches('\n')).as_bytes());
+        Ok(())
+    }
+}
+
+/// Merges a sweep: `Err` with the missing (or corrupt) units named when it is incomplete.
+pub fn merge(plan: &Plan, dir: &Path, stats: &StatsConfig) -> Result<Merged, String> {
+    let all = units(plan);
+    let states: Vec<UnitState> = all.par_iter().map(|u| read_unit(dir, u)).collect();
+    let mut missing = Vec::new();
+    let mut by_setting: HashMap<usize, Vec<RunScores>> = HashMap::new();
+    let mut unit_seconds = 0.0;
+    for (u, st) in all.iter().zip(states) {
+        match st {
+            UnitState::Done(r, secs) => {
+                unit_seconds += secs;
+                by_setting.entry(u.setting).or_default().push(r.scores);
+            }
+            UnitState::Missing => missing.push(format!("{} (missing)", u.path(dir).display())),
+            UnitState::Corrupt(why) => missing.push(format!("{why} (corrupt)")),
+        }
+    }
+    if !missing.is_empty() {
+        let shown: Vec<&str> = missing.iter().take(10).map(String::as_str).collect();
+        return Err(format!(
+            "{} of {} units are not complete; rerun the sweep (or its shards) first:\n  {}{}",
+            missing.len(),
+            all.len(),
+            shown.join("\n  "),
+            if missing.len() > 10 { "\n  ..." } else { "" }
+        ));
+    }
+    let (mut runs, mut t1, mut vs) = (
+        SettingTable::default(),
+        SettingTable::default(),
+        SettingTable::default(),
+    );
+    for s in &plan.settings {
+        let scored = Scored::new(by_setting.remove(&s.index).unwrap_or_default(), Vec::new());
+        for r in run_rows(&scored) {
+            runs.push(s, &r)?;
+        }
+        for r in table1(&scored, Some(stats)) {
+            t1.push(s, &r)?;
+        }
+        let floor = Group::Robot(tidepool_core::simulate::LATTICE.into());
+        let floor = scored.order.contains(&floor).then_some(&floor);
+        for reference in ["entropy", "random"] {
+            let g = Group::Robot(reference.into());
+            if scored.order.contains(&g) {
+                for r in versus(&scored, &g, floor, Some(stats)) {
+                    vs.push(s, &r)?;
+                }
+            }
+        }
+    }
+    Ok(Merged {
+        runs_csv: runs.0,
+        table1_csv: t1.0,
+        versus_csv: vs.0,
+        unit_seconds,
+    })
+}
+
+#[cfg(test)]
+mod tests;

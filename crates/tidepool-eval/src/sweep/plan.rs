@@ -1,0 +1,587 @@
+//! The sweep plan (`sweep.toml`): what is swept, checked before anything runs, every error
+//! naming the key and its line.
+
+use serde::{Deserialize, Serialize};
+use tidepool_core::CoordFrame;
+use tidepool_core::gp::{Kernel, Warp};
+use tidepool_core::path::MissionConfig;
+use tidepool_core::planner::{Candidates, MeanScale, PlannerOpts};
+use tidepool_core::scenario::Family;
+use tidepool_core::scenario::{
+    CountRange, GpDrawSpec, Interval, MixtureSpec, PAPER_LOG_ELL_DEG, PAPER_NOISE_FRAC,
+    ScenarioSpec,
+};
+use tidepool_core::simulate::check_robot;
+use toml::Spanned;
+
+use crate::evaluation::EvalConfig;
+
+/// A plan as written: every list of the grid is one axis of the sweep.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlanFile {
+    seeds: Option<Spanned<Vec<u64>>>,
+    scenarios: Spanned<usize>,
+    families: Option<Spanned<Vec<Spanned<String>>>>,
+    planners: Spanned<Vec<Spanned<String>>>,
+    #[serde(default)]
+    planner: PlannerSection,
+    #[serde(default)]
+    mission: MissionSection,
+    #[serde(default)]
+    evaluation: EvaluationSection,
+    #[serde(default)]
+    grid: GridSection,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlannerSection {
+    alpha: Option<f64>,
+    beta: Option<Spanned<f64>>,
+    depth: Option<Spanned<usize>>,
+    beam: Option<Spanned<usize>>,
+    candidates: Option<Candidates>,
+    mean_scale: Option<MeanScale>,
+    warp_offset: Option<Spanned<f64>>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MissionSection {
+    budget: Option<Spanned<usize>>,
+    max_waypoints: Option<Spanned<usize>>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EvaluationSection {
+    coords: Option<Spanned<Vec<CoordFrame>>>,
+    kernel: Option<Kernel>,
+    over_time: Option<bool>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GridSection {
+    mixture_sd: Option<Spanned<Vec<[f64; 2]>>>,
+    mixture_components: Option<Spanned<Vec<[usize; 2]>>>,
+    elongation: Option<Spanned<Vec<[f64; 2]>>>,
+    noise: Option<Spanned<Vec<f64>>>,
+    gp_log_ell_deg: Option<Spanned<Vec<f64>>>,
+    kernel: Option<Spanned<Vec<Kernel>>>,
+    warp: Option<Spanned<Vec<String>>>,
+}
+
+/// One point of the sweep's grid: the generator settings and the planners' model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Setting {
+    /// Position in the sweep (0-based), in the order of the grid's product.
+    pub index: usize,
+    /// Blob size range of the mixtures (geometric-mean sd, metres).
+    pub mixture_sd: [f64; 2],
+    /// Number of blobs per mixture.
+    pub mixture_components: [usize; 2],
+    /// Blob elongation range.
+    pub elongation: [f64; 2],
+    /// Per-cell noise half-width as a fraction of the field's maximum (both families).
+    pub noise: f64,
+    /// ln of the GP draws' length scale in degrees (paper: -7.81).
+    pub gp_log_ell_deg: f64,
+    /// The planners' GP kernel.
+    pub kernel: Kernel,
+    /// The planners' GP warp.
+    pub warp: Warp,
+}
+
+impl Setting {
+    /// A short label for tables and folders, e.g. `s000`.
+    pub fn label(&self) -> String {
+        format!("s{:03}", self.index)
+    }
+
+    /// What the setting changes, readable (`sd 8-30 m, 3-8 blobs, ...`).
+    pub fn describe(&self) -> String {
+        format!(
+            "sd {}-{} m, {}-{} blobs, elongation {}-{}, noise {}, gp ln ell {}, kernel {}, warp {}",
+            self.mixture_sd[0],
+            self.mixture_sd[1],
+            self.mixture_components[0],
+            self.mixture_components[1],
+            self.elongation[0],
+            self.elongation[1],
+            self.noise,
+            self.gp_log_ell_deg,
+            self.kernel.name(),
+            self.warp.name()
+        )
+    }
+
+    /// The generator's spec of a field of `family` under this setting.
+    pub fn spec(&self, family: Family) -> ScenarioSpec {
+        match family {
+            Family::Gp => ScenarioSpec::GpDraw(GpDrawSpec {
+                log_ell_deg: self.gp_log_ell_deg,
+                noise_frac: self.noise,
+                ..GpDrawSpec::default()
+            }),
+            Family::Mixture => ScenarioSpec::Mixture(MixtureSpec {
+                sd_m: Interval::new(self.mixture_sd[0], self.mixture_sd[1]),
+                components: CountRange {
+                    min: self.mixture_components[0],
+                    max: self.mixture_components[1],
+                },
+                elongation: Interval::new(self.elongation[0], self.elongation[1]),
+                noise_frac: self.noise,
+                ..MixtureSpec::default()
+            }),
+        }
+    }
+}
+
+/// A checked plan: the settings of the grid, and what every unit runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    /// Master seeds (each a repetition of every unit).
+    pub seeds: Vec<u64>,
+    /// Fresh scenarios per family and setting.
+    pub scenarios: usize,
+    /// The families swept, in order (GP fields are ids 1..=N, mixtures N+1..=2N).
+    pub families: Vec<Family>,
+    /// Planner names (or `lattice`).
+    pub planners: Vec<String>,
+    /// Options of the named planners (the GP's kernel and warp come from each setting).
+    pub planner: PlannerOpts,
+    /// Budget and waypoint limit.
+    pub mission: MissionConfig,
+    /// How every run is scored.
+    pub evaluation: EvalConfig,
+    /// The grid's settings, in order.
+    pub settings: Vec<Setting>,
+}
+
+/// An error in a plan: the file, line and key, and what is wrong.
+pub fn plan_error(
+    file: &str,
+    text: &str,
+    span: std::ops::Range<usize>,
+    key: &str,
+    msg: &str,
+) -> String {
+    let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+    format!("{file}:{line}: {key}: {msg}")
+}
+
+/// Parses and checks a plan; `file` names it in errors.
+pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
+    let raw: PlanFile = toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+        match line {
+            Some(l) => format!("{file}:{l}: {}", e.message()),
+            None => format!("{file}: {}", e.message()),
+        }
+    })?;
+    let err =
+        |span: std::ops::Range<usize>, key: &str, msg: &str| plan_error(file, text, span, key, msg);
+    let nonempty = |span: std::ops::Range<usize>, key: &str, len: usize| {
+        if len == 0 {
+            Err(err(span, key, "must not be empty"))
+        } else {
+            Ok(())
+        }
+    };
+    let seeds = match raw.seeds {
+        Some(s) => {
+            nonempty(s.span(), "seeds", s.get_ref().len())?;
+            s.into_inner()
+        }
+        None => vec![1],
+    };
+    if *raw.scenarios.get_ref() == 0 {
+        return Err(err(raw.scenarios.span(), "scenarios", "must be at least 1"));
+    }
+    let families = match raw.families {
+        None => vec![Family::Gp, Family::Mixture],
+        Some(f) => {
+            nonempty(f.span(), "families", f.get_ref().len())?;
+            let mut out = Vec::new();
+            for name in f.into_inner() {
+                let fam = match name.get_ref().as_str() {
+                    "gp" => Family::Gp,
+                    "mixture" => Family::Mixture,
+                    other => {
+                        return Err(err(
+                            name.span(),
+                            "families",
+                            &format!("unknown family {other:?} (gp, mixture)"),
+                        ));
+                    }
+                };
+                if out.contains(&fam) {
+                    return Err(err(name.span(), "families", "named twice"));
+                }
+                out.push(fam);
+            }
+            out
+        }
+    };
+    let mut planner = PlannerOpts::default();
+    let p = &raw.planner;
+    if let Some(a) = p.alpha {
+        planner.alpha = a;
+    }
+    if let Some(c) = p.candidates {
+        planner.candidates = c;
+    }
+    if let Some(m) = p.mean_scale {
+        planner.mean_scale = m;
+    }
+    if let Some(b) = &p.beta {
+        if !(b.get_ref().is_finite() && *b.get_ref() >= 0.0) {
+            return Err(err(
+                b.span(),
+                "planner.beta",
+                "must be a finite number >= 0",
+            ));
+        }
+        planner.beta = *b.get_ref();
+    }
+    for (key, v, slot) in [
+        ("planner.depth", &p.depth, &mut planner.depth),
+        ("planner.beam", &p.beam, &mut planner.beam),
+    ] {
+        if let Some(v) = v {
+            if *v.get_ref() == 0 {
+                return Err(err(v.span(), key, "must be at least 1"));
+            }
+            *slot = *v.get_ref();
+        }
+    }
+    let warp_offset = match &p.warp_offset {
+        Some(o) if !(o.get_ref().is_finite() && *o.get_ref() > 0.0) => {
+            return Err(err(
+                o.span(),
+                "planner.warp_offset",
+                "must be a finite number > 0",
+            ));
+        }
+        Some(o) => *o.get_ref(),
+        None => 1.0,
+    };
+    let planners_span = raw.planners.span();
+    nonempty(
+        planners_span.clone(),
+        "planners",
+        raw.planners.get_ref().len(),
+    )?;
+    let mut planners = Vec::new();
+    for name in raw.planners.into_inner() {
+        check_robot(name.get_ref(), &planner)
+            .map_err(|e| err(name.span(), "planners", &e.to_string()))?;
+        if planners.contains(name.get_ref()) {
+            return Err(err(
+                name.span(),
+                "planners",
+                &format!("{:?} named twice", name.get_ref()),
+            ));
+        }
+        planners.push(name.into_inner());
+    }
+    let mut mission = MissionConfig::default();
+    if let Some(b) = &raw.mission.budget {
+        if *b.get_ref() == 0 {
+            return Err(err(b.span(), "mission.budget", "must be at least 1"));
+        }
+        mission.budget = *b.get_ref();
+    }
+    if let Some(w) = &raw.mission.max_waypoints {
+        if *w.get_ref() == 0 {
+            return Err(err(w.span(), "mission.max_waypoints", "must be at least 1"));
+        }
+        mission.max_waypoints = *w.get_ref();
+    }
+    let mut evaluation = EvalConfig {
+        over_time: false,
+        ..EvalConfig::default()
+    };
+    if let Some(c) = &raw.evaluation.coords {
+        let mut seen = Vec::new();
+        for f in c.get_ref() {
+            if seen.contains(f) {
+                return Err(err(c.span(), "evaluation.coords", "a frame is named twice"));
+            }
+            seen.push(*f);
+        }
+        evaluation.v4_coords = seen;
+    }
+    if let Some(k) = raw.evaluation.kernel {
+        evaluation.gp.config.kernel = k;
+    }
+    if let Some(o) = raw.evaluation.over_time {
+        evaluation.over_time = o;
+    }
+    let g = raw.grid;
+    fn axis<T>(
+        v: Option<Spanned<Vec<T>>>,
+        key: &str,
+        default: T,
+        err: &dyn Fn(std::ops::Range<usize>, &str, &str) -> String,
+    ) -> Result<Vec<T>, String> {
+        match v {
+            None => Ok(vec![default]),
+            Some(s) if s.get_ref().is_empty() => Err(err(s.span(), key, "must not be empty")),
+            Some(s) => Ok(s.into_inner()),
+        }
+    }
+    let range_ok = |v: &Spanned<Vec<[f64; 2]>>, key: &str, low: f64| -> Result<(), String> {
+        for r in v.get_ref() {
+            if !(r[0].is_finite() && r[1].is_finite() && r[0] >= low && r[0] <= r[1]) {
+                return Err(err(
+                    v.span(),
+                    key,
+                    &format!("{r:?} is not a range [min, max] with {low} <= min <= max"),
+                ));
+            }
+        }
+        Ok(())
+    };
+    let def = MixtureSpec::default();
+    if let Some(v) = &g.mixture_sd {
+        range_ok(v, "grid.mixture_sd", f64::MIN_POSITIVE)?;
+    }
+    if let Some(v) = &g.elongation {
+        range_ok(v, "grid.elongation", 1.0)?;
+    }
+    if let Some(v) = &g.mixture_components {
+        for r in v.get_ref() {
+            if !(r[0] >= 1 && r[0] <= r[1] && r[1] <= tidepool_core::scenario::MAX_COMPONENTS) {
+                return Err(err(
+                    v.span(),
+                    "grid.mixture_components",
+                    &format!(
+                        "{r:?} is not a range [min, max] with 1 <= min <= max <= {}",
+                        tidepool_core::scenario::MAX_COMPONENTS
+                    ),
+                ));
+            }
+        }
+    }
+    if let Some(v) = &g.noise
+        && let Some(bad) = v
+            .get_ref()
+            .iter()
+            .find(|n| !(n.is_finite() && **n >= 0.0 && **n < 1.0))
+    {
+        return Err(err(
+            v.span(),
+            "grid.noise",
+            &format!("{bad} is not in [0, 1)"),
+        ));
+    }
+    if let Some(v) = &g.gp_log_ell_deg
+        && let Some(bad) = v.get_ref().iter().find(|n| !n.is_finite())
+    {
+        return Err(err(
+            v.span(),
+            "grid.gp_log_ell_deg",
+            &format!("{bad} is not finite"),
+        ));
+    }
+    let warps: Vec<Warp> = match &g.warp {
+        None => vec![Warp::None],
+        Some(w) => {
+            nonempty(w.span(), "grid.warp", w.get_ref().len())?;
+            w.get_ref()
+                .iter()
+                .map(|name| match name.as_str() {
+                    "none" => Ok(Warp::None),
+                    "log" => Ok(Warp::Log {
+                        offset: warp_offset,
+                    }),
+                    other => Err(err(
+                        w.span(),
+                        "grid.warp",
+                        &format!("unknown warp {other:?} (none, log)"),
+                    )),
+                })
+                .collect::<Result<_, _>>()?
+        }
+    };
+    let sds = axis(
+        g.mixture_sd,
+        "grid.mixture_sd",
+        [def.sd_m.min, def.sd_m.max],
+        &err,
+    )?;
+    let comps = axis(
+        g.mixture_components,
+        "grid.mixture_components",
+        [def.components.min, def.components.max],
+        &err,
+    )?;
+    let elong = axis(
+        g.elongation,
+        "grid.elongation",
+        [def.elongation.min, def.elongation.max],
+        &err,
+    )?;
+    let noise = axis(g.noise, "grid.noise", PAPER_NOISE_FRAC, &err)?;
+    let ells = axis(
+        g.gp_log_ell_deg,
+        "grid.gp_log_ell_deg",
+        PAPER_LOG_ELL_DEG,
+        &err,
+    )?;
+    let kernels = axis(g.kernel, "grid.kernel", Kernel::Se, &err)?;
+    let mut settings = Vec::new();
+    for &sd in &sds {
+        for &c in &comps {
+            for &e in &elong {
+                for &n in &noise {
+                    for &l in &ells {
+                        for &k in &kernels {
+                            for &w in &warps {
+                                settings.push(Setting {
+                                    index: settings.len(),
+                                    mixture_sd: sd,
+                                    mixture_components: c,
+                                    elongation: e,
+                                    noise: n,
+                                    gp_log_ell_deg: l,
+                                    kernel: k,
+                                    warp: w,
+                                });
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for s in &settings {
+        for f in &families {
+            s.spec(*f)
+                .validate()
+                .map_err(|e| format!("{file}: grid: {}: {e}", s.describe()))?;
+        }
+    }
+    Ok(Plan {
+        seeds,
+        scenarios: *raw.scenarios.get_ref(),
+        families,
+        planners,
+        planner,
+        mission,
+        evaluation,
+        settings,
+    })
+}
+
+/// The commented example plan `tidepool sweep init` writes.
+pub const EXAMPLE_PLAN: &str = r#"# A Tidepool sweep: every setting of [grid] (the product of its lists) x every planner
+# x `scenarios` fresh fields per family x every seed. Each of these units is one mission
+# and its scores, written to DIR/units/ on its own, so a killed sweep resumes where it was.
+
+# Master seeds: each one repeats every unit on other random streams.
+seeds = [1]
+# Fresh fields per family and setting (GP fields 1..=N, mixtures N+1..=2N).
+scenarios = 4
+# Field families: "gp" (draws from the paper's GP) and "mixture" (Gaussian blobs).
+families = ["gp", "mixture"]
+# Planners (tidepool reproduce --help lists them); "lattice" is the unreachable floor.
+planners = ["entropy", "random", "mi"]
+
+[planner]
+# Options of the named planners, as on the command line (all optional).
+# alpha = 0.25        # entropy_mean's mean weight
+# beta = 2.0          # ucb's sd weight
+# depth = 2           # lookahead's plan length
+# beam = 5            # lookahead's beam
+# warp_offset = 1.0   # c of the log warp, when grid.warp has "log"
+
+[mission]
+# budget = 190        # cells revealed per mission
+# max_waypoints = 40
+
+[evaluation]
+# coords = ["deg", "m"]   # V4 frames; the GP model is always scored
+# kernel = "se"           # reconstruction GP: se, matern32, matern52
+# over_time = false       # also refit after 20, 40, ... samples (slower)
+
+[grid]
+# Each key is a list; leave a key out to keep the study's default.
+mixture_sd = [[8.0, 30.0], [20.0, 80.0]]   # blob size ranges, metres
+# mixture_components = [[3, 8]]            # blobs per mixture
+# elongation = [[1.0, 3.0]]                # major / minor sd
+# noise = [0.05]                           # noise half-width / field maximum
+# gp_log_ell_deg = [-7.81]                 # ln length scale of the GP fields, degrees
+# kernel = ["se"]                          # planners' GP kernel: se, matern32, matern52
+# warp = ["none"]                          # planners' GP warp: none, log
+"#;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_example_plan_parses_into_two_settings() {
+        let p = parse_plan("sweep.toml", EXAMPLE_PLAN).unwrap();
+        assert_eq!(p.settings.len(), 2);
+        assert_eq!(p.settings[1].mixture_sd, [20.0, 80.0]);
+        assert_eq!(p.planners, ["entropy", "random", "mi"]);
+        assert_eq!(p.seeds, [1]);
+        assert!(!p.evaluation.over_time);
+    }
+
+    #[test]
+    fn a_bad_plan_is_refused_with_its_key_and_line() {
+        let cases = [
+            (
+                "scenarios = 2\nplanners = [\"entropy\"]\ncolour = 3\n",
+                "sweep.toml:3:",
+                "colour",
+            ),
+            (
+                "scenarios = 2\nplanners = [\"entropy\",\n  \"nope\"]\n",
+                "sweep.toml:3: planners",
+                "nope",
+            ),
+            (
+                "scenarios = 0\nplanners = [\"entropy\"]\n",
+                "sweep.toml:1: scenarios",
+                "at least 1",
+            ),
+            (
+                "scenarios = 2\nplanners = []\n",
+                "sweep.toml:2: planners",
+                "empty",
+            ),
+            (
+                "scenarios = 2\nplanners = [\"random\"]\n[grid]\nmixture_sd = []\n",
+                "sweep.toml:4: grid.mixture_sd",
+                "empty",
+            ),
+            (
+                "scenarios = 2\nplanners = [\"random\"]\n[grid]\n\nmixture_sd = [[30.0, 8.0]]\n",
+                "sweep.toml:5: grid.mixture_sd",
+                "range",
+            ),
+            (
+                "scenarios = 2\nplanners = [\"random\"]\n[planner]\ndepth = 0\n",
+                "sweep.toml:4: planner.depth",
+                "at least 1",
+            ),
+            (
+                "scenarios = 2\nplanners = [\"random\"]\nfamilies = [\"gp\", \"sea\"]\n",
+                "sweep.toml:3: families",
+                "sea",
+            ),
+        ];
+        for (text, at, what) in cases {
+            let e = parse_plan("sweep.toml", text).unwrap_err();
+            assert!(e.starts_with(at) && e.contains(what), "{text:?}: {e}");
+        }
+    }
+}

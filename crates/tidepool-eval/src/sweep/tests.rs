@@ -1,0 +1,149 @@
+use super::slurm::{SlurmOptions, array_script, resubmit_list};
+use super::*;
+use crate::progress::Silent;
+
+const PLAN: &str = r#"
+scenarios = 1
+planners = ["random", "lawnmower"]
+[evaluation]
+coords = ["m"]
+[grid]
+mixture_sd = [[8.0, 30.0], [20.0, 80.0]]
+"#;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tidepool-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn stats() -> StatsConfig {
+    StatsConfig {
+        resamples: 200,
+        seed: 1,
+        ..StatsConfig::default()
+    }
+}
+
+fn tables(m: &Merged) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
+    (
+        m.runs_csv.clone(),
+        m.table1_csv.clone(),
+        m.versus_csv.clone(),
+    )
+}
+
+#[test]
+fn shards_partition_the_units_in_one_order() {
+    let plan = parse_plan("p", PLAN).unwrap();
+    let all = units(&plan);
+    // 2 settings x 1 seed x 2 scenarios (one per family) x 2 planners.
+    assert_eq!(all.len(), 8);
+    assert_eq!(family_of(&plan, 1), Family::Gp);
+    assert_eq!(family_of(&plan, 2), Family::Mixture);
+    let mut back: Vec<Unit> = (0..3).flat_map(|i| shard(all.clone(), i, 3)).collect();
+    back.sort_by_key(|u| all.iter().position(|v| v == u).unwrap());
+    assert_eq!(back, all);
+}
+
+#[test]
+fn sharded_and_resumed_sweeps_merge_to_the_same_bytes_and_a_gap_is_named() {
+    let plan = parse_plan("p", PLAN).unwrap();
+    let whole = tmp("whole");
+    claim_folder(&whole, &plan).unwrap();
+    let s = run_units(&plan, &whole, &units(&plan), &Silent);
+    assert_eq!((s.ran, s.skipped, s.failed.len()), (8, 0, 0), "{s:?}");
+    let reference = tables(&merge(&plan, &whole, &stats()).unwrap());
+
+    let parts = tmp("parts");
+    claim_folder(&parts, &plan).unwrap();
+    for i in [2, 0] {
+        run_units(&plan, &parts, &shard(units(&plan), i, 3), &Silent);
+    }
+    // Shard 1 has not run: the merge refuses and names a unit of it.
+    let missing = shard(units(&plan), 1, 3);
+    let e = merge(&plan, &parts, &stats()).unwrap_err();
+    assert!(
+        e.starts_with("3 of 8 units") && e.contains("missing"),
+        "{e}"
+    );
+    assert!(
+        e.contains(&missing[0].path(&parts).display().to_string()),
+        "{e}"
+    );
+    assert_eq!(status(&plan, &parts, 3), vec![(3, 0), (0, 3), (2, 0)]);
+    assert_eq!(
+        resubmit_list(&status(&plan, &parts, 3)).as_deref(),
+        Some("1")
+    );
+    run_units(&plan, &parts, &missing, &Silent);
+    assert_eq!(tables(&merge(&plan, &parts, &stats()).unwrap()), reference);
+
+    // A torn file (a writer killed mid-write without the rename) and a tampered one are
+    // detected and redone; the rest are skipped.
+    let torn = &units(&plan)[3];
+    let bytes = std::fs::read(torn.path(&parts)).unwrap();
+    std::fs::write(torn.path(&parts), &bytes[..bytes.len() / 2]).unwrap();
+    let tampered = &units(&plan)[5];
+    let text = std::fs::read_to_string(tampered.path(&parts)).unwrap();
+    let changed = text.replacen("\"rmse\":", "\"rmse\":1", 1);
+    assert_ne!(changed, text);
+    std::fs::write(tampered.path(&parts), changed).unwrap();
+    assert!(matches!(read_unit(&parts, torn), UnitState::Corrupt(_)));
+    assert!(matches!(read_unit(&parts, tampered), UnitState::Corrupt(_)));
+    let again = run_units(&plan, &parts, &units(&plan), &Silent);
+    assert_eq!(
+        (again.ran, again.redone, again.skipped),
+        (2, 2, 6),
+        "{again:?}"
+    );
+    assert_eq!(tables(&merge(&plan, &parts, &stats()).unwrap()), reference);
+    let head = String::from_utf8(reference.1.clone()).unwrap();
+    assert!(head.starts_with("setting,mixture_sd_min,"), "{head}");
+    assert!(head.contains("s001,20.0,80.0,"), "{head}");
+    for d in [whole, parts] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn a_folder_keeps_its_plan() {
+    let plan = parse_plan("p", PLAN).unwrap();
+    let d = tmp("claim");
+    claim_folder(&d, &plan).unwrap();
+    claim_folder(&d, &plan).unwrap();
+    let other = parse_plan("p", &PLAN.replace("scenarios = 1", "scenarios = 2")).unwrap();
+    assert!(
+        claim_folder(&d, &other)
+            .unwrap_err()
+            .contains("another plan")
+    );
+    let _ = std::fs::remove_dir_all(d);
+}
+
+#[test]
+fn the_array_script_runs_shard_i_of_k_with_the_tasks_cpus_and_refuses_odd_values() {
+    let o = SlurmOptions {
+        shards: 4,
+        partition: Some("short".into()),
+        time: Some("01:00:00".into()),
+        mem: Some("2G".into()),
+        cpus_per_task: 2,
+        max_parallel: Some(2),
+    };
+    o.check().unwrap();
+    let s = array_script(Path::new("/opt/tidepool"), Path::new("/data/it's"), &o);
+    assert!(s.contains("#SBATCH --array=0-3%2\n"), "{s}");
+    assert!(s.contains("#SBATCH --partition=short\n#SBATCH --time=01:00:00\n#SBATCH --mem=2G\n"));
+    assert!(
+        s.contains("--shard \"${SLURM_ARRAY_TASK_ID}/4\" --threads \"${SLURM_CPUS_PER_TASK:-1}\"")
+    );
+    assert!(s.contains(r"--out '/data/it'\''s'"), "{s}");
+    for bad in ["a\n#SBATCH --x", "b c", ""] {
+        let o = SlurmOptions {
+            partition: Some(bad.into()),
+            ..o.clone()
+        };
+        assert!(o.check().unwrap_err().contains("--partition"));
+    }
+}
