@@ -1,0 +1,153 @@
+//! A real single-node Slurm cluster (issue 11), as the sweep tests will use it: started by
+//! scripts/slurm-cluster through tests/common/slurm.rs, it runs a job array, cancels one
+//! task of another, and is stopped even when the test panics.
+//!
+//! Needs root and Debian's slurmctld, slurmd, slurm-client and munge (installed with apt-get
+//! when missing). TIDEPOOL_SKIP_SLURM=1 skips these tests on purpose.
+
+mod common;
+#[path = "common/slurm.rs"]
+mod slurm;
+
+use std::fs;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use common::{s, tmp};
+use slurm::Cluster;
+
+const TIMEOUT: Duration = Duration::from_secs(60);
+
+/// True while `pid` is a live process (a zombie, waiting for PID 1 to reap it, is not).
+fn alive(pid: u32) -> bool {
+    let Ok(stat) = fs::read_to_string(format!("/proc/{pid}/stat")) else {
+        return false;
+    };
+    let state = stat.rsplit_once(") ").map(|(_, rest)| rest.chars().next());
+    !matches!(state, Some(Some('Z')))
+}
+
+fn read_pid(path: &Path) -> u32 {
+    let text = fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.trim().parse().unwrap()
+}
+
+#[test]
+fn a_single_node_cluster_runs_a_job_array_and_cancels_a_task() {
+    let Some(cluster) = Cluster::start() else {
+        return;
+    };
+    let out = tmp("array");
+
+    // sbatch --wait returns once every task has finished, with the highest exit code. It polls
+    // 2 s, then 8 s after submitting: this takes 2 or 10 s.
+    let t = Instant::now();
+    let status = cluster
+        .command("timeout")
+        .arg(TIMEOUT.as_secs().to_string())
+        .args([
+            "sbatch",
+            "--wait",
+            "--quiet",
+            "--array=0-3",
+            "--chdir",
+            s(&out),
+        ])
+        .args(["--output", &format!("{}/slurm-%A_%a.out", s(&out))])
+        .args([
+            "--wrap",
+            "echo $SLURM_ARRAY_TASK_ID > task_$SLURM_ARRAY_TASK_ID",
+        ])
+        .status()
+        .unwrap();
+    assert!(
+        status.success(),
+        "sbatch --wait: {status}\n{}",
+        cluster.logs()
+    );
+    eprintln!("4-task array: {:.2} s", t.elapsed().as_secs_f64());
+    for i in 0..4 {
+        let got = fs::read_to_string(out.join(format!("task_{i}"))).unwrap_or_default();
+        assert_eq!(got, format!("{i}\n"), "task {i}'s file");
+    }
+
+    // Four sleeping tasks on the node's CPUs (2 here): cancel task 0 once it runs; the others
+    // stay queued until the whole array is cancelled.
+    let t = Instant::now();
+    let job = cluster.ok(
+        "sbatch",
+        &[
+            "--parsable",
+            "--array=0-3",
+            "--chdir",
+            s(&out),
+            "--output=/dev/null",
+            "--wrap",
+            "sleep 300",
+        ],
+    );
+    let job = job.trim().split(';').next().unwrap().to_string();
+    let task0 = format!("{job}_0");
+    cluster.wait_for_state(&task0, "RUNNING", TIMEOUT);
+    cluster.ok("scancel", &[&task0]);
+    cluster.wait_until_gone(&task0, TIMEOUT);
+    assert_eq!(cluster.job_state(&task0).as_deref(), Some("CANCELLED"));
+    let left = cluster.ok("squeue", &["-h", "-r", "-j", &job, "-o", "%K"]);
+    let mut left: Vec<&str> = left.split_whitespace().collect();
+    left.sort();
+    assert_eq!(
+        left,
+        ["1", "2", "3"],
+        "the array's tasks left after cancelling task 0"
+    );
+    cluster.ok("scancel", &[&job]);
+    cluster.wait_until_gone(&job, TIMEOUT);
+    eprintln!("cancel: {:.2} s", t.elapsed().as_secs_f64());
+    fs::remove_dir_all(&out).unwrap();
+}
+
+/// A test that panics with a cluster and a running job still stops both: Cluster's Drop runs
+/// while the panic unwinds.
+#[test]
+fn a_panicking_test_still_stops_its_cluster_and_its_jobs() {
+    let out = tmp("panic");
+    let mut pids = Vec::new();
+    let mut dir = None;
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        let Some(cluster) = Cluster::start() else {
+            return;
+        };
+        dir = Some(cluster.dir().to_path_buf());
+        for name in ["munged", "slurmctld", "slurmd"] {
+            pids.push(read_pid(&cluster.dir().join(format!("run/{name}.pid"))));
+        }
+        // The job's shell writes its PID, then becomes the sleep.
+        let pid_file = out.join("job.pid");
+        let wrap = "echo $$ > job.pid.new && mv job.pid.new job.pid && exec sleep 300";
+        cluster.ok(
+            "sbatch",
+            &["--chdir", s(&out), "--output=/dev/null", "--wrap", wrap],
+        );
+        let t = Instant::now();
+        while !pid_file.exists() {
+            assert!(t.elapsed() < TIMEOUT, "the job never started");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        pids.push(read_pid(&pid_file));
+        assert!(pids.iter().all(|&p| alive(p)), "{pids:?} not all running");
+        panic!("deliberate panic, with the cluster running (this message is expected)");
+    }));
+    let Some(dir) = dir else {
+        fs::remove_dir_all(&out).unwrap();
+        return; // skipped
+    };
+    assert!(result.is_err(), "the closure was meant to panic");
+    let left: Vec<u32> = pids.iter().copied().filter(|&p| alive(p)).collect();
+    assert!(
+        left.is_empty(),
+        "still running after the panic: {left:?} of munged, slurmctld, slurmd, job {pids:?}"
+    );
+    fs::remove_dir_all(&dir).unwrap();
+    fs::remove_dir_all(&out).unwrap();
+}
