@@ -6,7 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use tidepool_eval::progress::Observer;
 
 /// Draws one bar per phase on stderr (hidden when stderr is not a terminal, where a line
-/// per phase is printed instead).
+/// per phase and one per tenth of it are printed instead).
 pub struct Bars {
     bar: Mutex<Option<ProgressBar>>,
 }
@@ -49,6 +49,16 @@ impl Observer for Bars {
     fn tick(&self) {
         if let Some(b) = self.bar.lock().expect("progress lock").as_ref() {
             b.inc(1);
+            // Without a terminal (a batch job's log) a line at every tenth of the phase.
+            let (pos, len) = (b.position(), b.length().unwrap_or(0));
+            if b.is_hidden() && len >= 10 && pos % len.div_ceil(10) == 0 {
+                eprintln!(
+                    "{}: {pos}/{len} after {:.0?}, eta {:.0?}",
+                    b.prefix(),
+                    b.elapsed(),
+                    b.eta()
+                );
+            }
         }
     }
 }

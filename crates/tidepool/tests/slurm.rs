@@ -151,3 +151,130 @@ fn a_panicking_test_still_stops_its_cluster_and_its_jobs() {
     fs::remove_dir_all(&dir).unwrap();
     fs::remove_dir_all(&out).unwrap();
 }
+
+const SWEEP_PLAN: &str = r#"
+scenarios = 2
+planners = ["random", "lawnmower", "mi"]
+[evaluation]
+coords = ["m"]
+[grid]
+mixture_sd = [[8.0, 30.0], [20.0, 80.0]]
+"#;
+
+/// The merged tables of a sweep folder, byte for byte.
+fn merged(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    ["runs.csv", "table1.csv", "versus.csv"]
+        .iter()
+        .map(|n| {
+            let p = dir.join("merged").join(n);
+            (
+                n.to_string(),
+                fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display())),
+            )
+        })
+        .collect()
+}
+
+/// `sweep --slurm --submit`'s job ids (array, merge) from its output.
+fn submitted(out: &str) -> (String, String) {
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("submitted: array job "))
+        .unwrap_or_else(|| panic!("no job ids in\n{out}"));
+    let words: Vec<&str> = line.split_whitespace().collect();
+    (
+        words[3].trim_end_matches(',').to_string(),
+        words[6].to_string(),
+    )
+}
+
+#[test]
+fn a_sweep_on_slurm_merges_to_the_local_bytes_even_after_a_cancelled_task_is_resubmitted() {
+    let Some(cluster) = Cluster::start() else {
+        return;
+    };
+    let exe = env!("CARGO_BIN_EXE_tidepool");
+    let root = tmp("slurm-sweep");
+    fs::create_dir_all(&root).unwrap();
+    let plan = root.join("sweep.toml");
+    fs::write(&plan, SWEEP_PLAN).unwrap();
+    // 2 settings x 3 planners x 4 scenarios, locally and unsharded: the reference.
+    let local = root.join("local");
+    cluster.ok(exe, &["sweep", "--plan", s(&plan), "--out", s(&local)]);
+    let reference = merged(&local);
+    assert!(String::from_utf8_lossy(&reference[1].1).contains("s001,20.0,80.0,"));
+
+    // The same sweep as a 4-task array and an afterok merge.
+    let on_slurm = root.join("slurm");
+    let args = [
+        "sweep",
+        "--plan",
+        s(&plan),
+        "--out",
+        s(&on_slurm),
+        "--slurm",
+        "--shards",
+        "4",
+        "--submit",
+    ];
+    let (array, merge) = submitted(&cluster.ok(exe, &args));
+    cluster.wait_until_gone(&array, TIMEOUT);
+    cluster.wait_until_gone(&merge, TIMEOUT);
+    assert_eq!(
+        cluster.job_state(&merge).as_deref(),
+        Some("COMPLETED"),
+        "{}",
+        cluster.logs()
+    );
+    assert_eq!(merged(&on_slurm), reference);
+
+    // Again, but task 2 is cancelled while it runs: its shard stays incomplete, the merge
+    // never starts, status names the shard, and resubmitting it alone completes the sweep.
+    let cut = root.join("cut");
+    let args = [
+        "sweep",
+        "--plan",
+        s(&plan),
+        "--out",
+        s(&cut),
+        "--slurm",
+        "--shards",
+        "4",
+        "--max-parallel",
+        "4",
+        "--submit",
+    ];
+    let (array, merge) = submitted(&cluster.ok(exe, &args));
+    let task = format!("{array}_2");
+    cluster.wait_for_state(&task, "RUNNING", TIMEOUT);
+    cluster.ok("scancel", &[&task]);
+    cluster.wait_until_gone(&array, TIMEOUT);
+    // The merge's dependency can no longer be met: it must not have run.
+    assert_ne!(cluster.job_state(&merge).as_deref(), Some("COMPLETED"));
+    cluster.ok("scancel", &[&merge]);
+    assert!(!cut.join("merged").exists());
+    let status = cluster.ok(exe, &["sweep", "status", s(&cut)]);
+    let resubmit = status
+        .lines()
+        .find_map(|l| l.strip_prefix("resubmit: sbatch --array="))
+        .unwrap_or_else(|| panic!("no resubmit line in\n{status}"));
+    assert!(resubmit.starts_with("2 "), "{status}");
+    assert!(status.contains("shard 2/4: "), "{status}");
+    let refused = cluster
+        .command(exe)
+        .args(["sweep", "merge", s(&cut)])
+        .output()
+        .unwrap();
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("missing"));
+    let again = cluster.ok(
+        "sbatch",
+        &["--parsable", "--array=2", s(&cut.join("sweep.sbatch"))],
+    );
+    cluster.wait_until_gone(again.trim(), TIMEOUT);
+    let status = cluster.ok(exe, &["sweep", "status", s(&cut)]);
+    assert!(status.contains("complete"), "{status}");
+    cluster.ok(exe, &["sweep", "merge", s(&cut)]);
+    assert_eq!(merged(&cut), reference);
+    let _ = fs::remove_dir_all(&root);
+}

@@ -57,15 +57,16 @@ pub fn family_of(plan: &Plan, id: usize) -> Family {
     plan.families[(id - 1) / plan.scenarios]
 }
 
-/// Every unit of the plan, in the one order shards and merges use: setting, seed,
-/// scenario, planner.
+/// Every unit of the plan, in the one order shards and merges use: setting, planner,
+/// seed, scenario (neighbours differ in their scenario, so interleaved shards share every
+/// planner's work, slow and fast alike).
 pub fn units(plan: &Plan) -> Vec<Unit> {
     let ids = plan.scenarios * plan.families.len();
     let mut out = Vec::new();
     for s in &plan.settings {
-        for &seed in &plan.seeds {
-            for id in 1..=ids {
-                for p in &plan.planners {
+        for p in &plan.planners {
+            for &seed in &plan.seeds {
+                for id in 1..=ids {
                     out.push(Unit {
                         setting: s.index,
                         seed,
@@ -79,8 +80,7 @@ pub fn units(plan: &Plan) -> Vec<Unit> {
     out
 }
 
-/// The units of shard `i` of `k` (0-based): every k-th unit from the i-th, so each shard
-/// gets a share of every setting and planner.
+/// The units of shard `i` of `k` (0-based): every k-th unit from the i-th.
 pub fn shard(units: Vec<Unit>, i: usize, k: usize) -> Vec<Unit> {
     units
         .into_iter()

@@ -41,6 +41,13 @@ fn shards_partition_the_units_in_one_order() {
     assert_eq!(all.len(), 8);
     assert_eq!(family_of(&plan, 1), Family::Gp);
     assert_eq!(family_of(&plan, 2), Family::Mixture);
+    // Each of 2 shards gets both planners' units.
+    for i in 0..2 {
+        let mine = shard(all.clone(), i, 2);
+        for p in ["random", "lawnmower"] {
+            assert_eq!(mine.iter().filter(|u| u.planner == p).count(), 2, "shard {i} {p}");
+        }
+    }
     let mut back: Vec<Unit> = (0..3).flat_map(|i| shard(all.clone(), i, 3)).collect();
     back.sort_by_key(|u| all.iter().position(|v| v == u).unwrap());
     assert_eq!(back, all);
