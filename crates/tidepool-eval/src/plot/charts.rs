@@ -265,6 +265,10 @@ pub fn points_by_field(
 struct SeriesPlot<'a> {
     series: &'a [MethodSeries],
     labels: &'a ChartLabels,
+    /// What the line and the band are, under the legend.
+    note: &'a str,
+    /// x = `samples` times this.
+    x_scale: f64,
 }
 
 impl Figure for SeriesPlot<'_> {
@@ -276,9 +280,10 @@ impl Figure for SeriesPlot<'_> {
         let names: Vec<&str> = self.series.iter().map(|s| s.method.as_str()).collect();
         let (plot, legend) = frame(root, &self.labels.title, SIZE.0, &names)?;
         let all = || self.series.iter().flat_map(|s| s.steps.iter());
-        let last = all().map(|s| s.samples).max().unwrap_or(1).max(1);
+        let k = self.x_scale;
+        let last = all().map(|s| s.samples).max().unwrap_or(1).max(1) as f64 * k;
         let top = y_top(all().map(|s| s.max).fold(0.0, f64::max));
-        let right = (last as f64 * 1.05).max(last as f64 + 1.0);
+        let right = (last * 1.05).max(last + k);
         let mut chart = ChartBuilder::on(&plot)
             .margin(12)
             .x_label_area_size(50)
@@ -297,8 +302,8 @@ impl Figure for SeriesPlot<'_> {
             .draw()?;
         // Bands first, so that no method's band hides another's line.
         for (i, s) in self.series.iter().enumerate() {
-            let upper = s.steps.iter().map(|t| (t.samples as f64, t.max));
-            let lower = s.steps.iter().rev().map(|t| (t.samples as f64, t.min));
+            let upper = s.steps.iter().map(|t| (t.samples as f64 * k, t.max));
+            let lower = s.steps.iter().rev().map(|t| (t.samples as f64 * k, t.min));
             let ring: Vec<(f64, f64)> = upper.chain(lower).collect();
             chart.draw_series(std::iter::once(Polygon::new(
                 ring,
@@ -307,22 +312,22 @@ impl Figure for SeriesPlot<'_> {
         }
         for (i, s) in self.series.iter().enumerate() {
             let (shape, color) = (method_shape(i), method_color(i));
-            let line = s.steps.iter().map(|t| (t.samples as f64, t.mean));
+            let line = s.steps.iter().map(|t| (t.samples as f64 * k, t.mean));
             chart.draw_series(LineSeries::new(line, color.stroke_width(2)))?;
             let dashed = color.mix(0.6).stroke_width(1);
             let edges: [fn(&StepStats) -> f64; 2] = [|t| t.min, |t| t.max];
             for edge in edges {
-                let pts = s.steps.iter().map(move |t| (t.samples as f64, edge(t)));
+                let pts = s.steps.iter().map(move |t| (t.samples as f64 * k, edge(t)));
                 chart.draw_series(LineSeries::new(pts, dashed))?;
             }
             chart.draw_series(
                 s.steps
                     .iter()
-                    .map(|t| mark((t.samples as f64, t.mean), shape, MARKER, color)),
+                    .map(|t| mark((t.samples as f64 * k, t.mean), shape, MARKER, color)),
             )?;
         }
         draw_legend(&legend, &names, true)?;
-        let note = "line: mean; band: min-max";
+        let note = self.note;
         legend.draw(&Text::new(
             note,
             (6, 30 + 26 * names.len() as i32 + 10),
@@ -356,5 +361,26 @@ pub fn series_over_time(
             format!("{}: sample counts must increase", s.method),
         ));
     }
-    write_both(&SeriesPlot { series, labels }, stem)
+    lines_with_bands(series, labels, "line: mean; band: min-max", 1.0, stem)
+}
+
+/// Writes `stem.svg` and `stem.png`: per method, a line with markers through the `mean`s
+/// inside a shaded band from `min` to `max`, at x = `samples` times `x_scale` (so a
+/// fractional x is stored as an integer multiple), with `note` saying what they are.
+pub fn lines_with_bands(
+    series: &[MethodSeries],
+    labels: &ChartLabels,
+    note: &str,
+    x_scale: f64,
+    stem: &Path,
+) -> Result<(), PlotError> {
+    write_both(
+        &SeriesPlot {
+            series,
+            labels,
+            note,
+            x_scale,
+        },
+        stem,
+    )
 }

@@ -13,7 +13,8 @@ mod tests;
 
 pub use boxplot::{BoxSeries, Entry, grouped_boxplot};
 pub use charts::{
-    ChartLabels, FieldPoints, MethodSeries, StepStats, points_by_field, series_over_time,
+    ChartLabels, FieldPoints, MethodSeries, StepStats, lines_with_bands, points_by_field,
+    series_over_time,
 };
 pub use colormap::{NAN_COLOR, OKABE_ITO, method_color, viridis};
 pub use heatmap::{FieldFigure, PathPanel, field_figure, path_panels};

@@ -4,9 +4,11 @@
 //! not complete. [`merge`] turns the units into tables that are byte-identical however the
 //! units were sharded, and names what is missing instead of reporting on part of a sweep.
 
+mod figures;
 mod plan;
 pub mod slurm;
 
+pub use figures::{RatioPoint, draw_ratio_figures, ratio_to_random};
 pub use plan::{EXAMPLE_PLAN, Plan, Setting, parse_plan};
 
 use std::collections::HashMap;
@@ -379,6 +381,11 @@ pub struct Merged {
     pub table1_csv: Vec<u8>,
     /// `versus.csv`: per setting, every planner against `entropy` and against `random`.
     pub versus_csv: Vec<u8>,
+    /// `ratio_random.csv`: the figures' numbers, each planner's mean RMSE ratio to
+    /// `random` along every setting the plan varies.
+    pub ratio_csv: Vec<u8>,
+    /// The same points, to draw.
+    pub ratios: Vec<RatioPoint>,
     /// Sum of the units' own times (not written with the tables).
     pub unit_seconds: f64,
 }
@@ -463,6 +470,10 @@ pub fn merge(plan: &Plan, dir: &Path, stats: &StatsConfig) -> Result<Merged, Str
             if missing.len() > 10 { "\n  ..." } else { "" }
         ));
     }
+    let ratios = ratio_to_random(plan, &by_setting, stats);
+    let ratio_csv = tidepool_core::io::spreadsheet_csv(&ratios, &["axis"])
+        .map_err(|e| e.to_string())?
+        .into_bytes();
     let (mut runs, mut t1, mut vs) = (
         SettingTable::default(),
         SettingTable::default(),
@@ -491,6 +502,8 @@ pub fn merge(plan: &Plan, dir: &Path, stats: &StatsConfig) -> Result<Merged, Str
         runs_csv: runs.0,
         table1_csv: t1.0,
         versus_csv: vs.0,
+        ratio_csv,
+        ratios,
         unit_seconds,
     })
 }

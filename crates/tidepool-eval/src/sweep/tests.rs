@@ -45,7 +45,11 @@ fn shards_partition_the_units_in_one_order() {
     for i in 0..2 {
         let mine = shard(all.clone(), i, 2);
         for p in ["random", "lawnmower"] {
-            assert_eq!(mine.iter().filter(|u| u.planner == p).count(), 2, "shard {i} {p}");
+            assert_eq!(
+                mine.iter().filter(|u| u.planner == p).count(),
+                2,
+                "shard {i} {p}"
+            );
         }
     }
     let mut back: Vec<Unit> = (0..3).flat_map(|i| shard(all.clone(), i, 3)).collect();
@@ -105,6 +109,33 @@ fn sharded_and_resumed_sweeps_merge_to_the_same_bytes_and_a_gap_is_named() {
         "{again:?}"
     );
     assert_eq!(tables(&merge(&plan, &parts, &stats()).unwrap()), reference);
+    // The blob-size figure's numbers: lawnmower's GP-model RMSE over random's, on the
+    // mixture field (scenario 2) of each setting, by hand from the unit files.
+    let m = merge(&plan, &parts, &stats()).unwrap();
+    let gp = |u: &Unit| match read_unit(&parts, u) {
+        UnitState::Done(r, _) => {
+            crate::analysis::rmse_of(&r.scores, crate::evaluation::Reconstruction::Gp).unwrap()
+        }
+        other => panic!("{other:?}"),
+    };
+    for (setting, x) in [(0, 19.0), (1, 50.0)] {
+        let unit = |planner: &str| Unit {
+            setting,
+            seed: 1,
+            scenario: 2,
+            planner: planner.into(),
+        };
+        let want = gp(&unit("lawnmower")) / gp(&unit("random"));
+        let p = m
+            .ratios
+            .iter()
+            .find(|p| p.axis == "mixture_sd" && p.x == x && p.planner == "lawnmower")
+            .unwrap();
+        assert_eq!((p.n, p.mean_ratio), (1, want));
+    }
+    assert!(
+        String::from_utf8_lossy(&m.ratio_csv).starts_with("axis,x,family,planner,n,mean_ratio")
+    );
     let head = String::from_utf8(reference.1.clone()).unwrap();
     assert!(head.starts_with("setting,mixture_sd_min,"), "{head}");
     assert!(head.contains("s001,20.0,80.0,"), "{head}");

@@ -37,6 +37,10 @@ pub struct Args {
     /// A `tidepool reproduce --scenarios N` folder: robots on many fresh scenarios.
     #[arg(long)]
     many: Option<PathBuf>,
+    /// A sweep folder: merge it (its tables and figures in DIR/merged), as
+    /// `tidepool sweep merge DIR` does, instead of a study report.
+    #[arg(long, conflicts_with_all = ["db", "runs", "many"])]
+    sweep: Option<PathBuf>,
     #[command(flatten)]
     eval: EvalArgs,
     #[command(flatten)]
@@ -109,6 +113,9 @@ fn fields_folder(given: Option<&Path>, with_db: bool, runs: &[PathBuf]) -> Resul
 }
 
 pub fn run(a: Args) -> Result<()> {
+    if let Some(dir) = &a.sweep {
+        return super::sweep::merge_cmd(dir);
+    }
     if a.db.is_none() && a.runs.is_empty() && a.many.is_none() {
         bail!("nothing to report: give --db, --runs or --many");
     }

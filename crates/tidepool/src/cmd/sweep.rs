@@ -12,8 +12,8 @@ use tidepool_eval::sweep::slurm::{
     SlurmOptions, array_script, merge_script, resubmit_list, shell_quote,
 };
 use tidepool_eval::sweep::{
-    EXAMPLE_PLAN, Plan, claim_folder, merge, parse_plan, read_folder, run_units, shard, status,
-    units, write_atomic,
+    EXAMPLE_PLAN, Plan, claim_folder, draw_ratio_figures, merge, parse_plan, read_folder,
+    run_units, shard, status, units, write_atomic,
 };
 
 use super::common::with_threads;
@@ -205,7 +205,8 @@ fn run_cmd(a: RunArgs) -> Result<()> {
     Ok(())
 }
 
-fn merge_cmd(dir: &Path) -> Result<()> {
+/// Merges the sweep in `dir` into `dir/merged` (tables, figures); `report --sweep` too.
+pub fn merge_cmd(dir: &Path) -> Result<()> {
     let rec = read_folder(dir).map_err(|e| anyhow!(e))?;
     let m = merge(&rec.plan, dir, &stats()).map_err(|e| anyhow!(e))?;
     let out = dir.join("merged");
@@ -213,9 +214,15 @@ fn merge_cmd(dir: &Path) -> Result<()> {
         ("runs.csv", &m.runs_csv),
         ("table1.csv", &m.table1_csv),
         ("versus.csv", &m.versus_csv),
+        ("ratio_random.csv", &m.ratio_csv),
     ] {
         let p = out.join(name);
         write_atomic(&p, bytes).with_context(|| format!("writing {}", p.display()))?;
+    }
+    let figures = out.join("figures");
+    std::fs::create_dir_all(&figures).with_context(|| format!("creating {}", figures.display()))?;
+    for stem in draw_ratio_figures(&m.ratios, &figures)? {
+        println!("figure: {}", figures.join(stem).display());
     }
     println!(
         "merged {} units of {} settings into {} (unit time {:.1} s)",
