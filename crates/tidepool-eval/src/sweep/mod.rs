@@ -21,7 +21,9 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use tidepool_core::Grid;
 use tidepool_core::record::RunRecord;
-use tidepool_core::scenario::{Family, GpDrawSpec, GpSampler, ScenarioSpec, generate_scenario};
+use tidepool_core::scenario::{
+    Family, GpDrawSpec, GpSampler, Scenario, ScenarioSpec, generate_scenario,
+};
 use tidepool_core::simulate::run_robot;
 
 use crate::analysis::{Group, Scored, StatsConfig, run_rows, table1, versus};
@@ -152,26 +154,48 @@ pub fn read_unit(dir: &Path, unit: &Unit) -> UnitState {
 }
 
 /// Writes `bytes` to `path` through a temporary file and a rename, so a reader (or a
-/// killed writer) never leaves a half file under the final name.
+/// killed writer) never leaves a half file under the final name. No fsync: a killed process
+/// loses nothing it wrote, and a file torn by a machine crash fails its unit's hash check
+/// and is redone, so a sync per unit would only cost time.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d)?;
     }
     let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    {
-        use std::io::Write as _;
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
+    std::fs::write(&tmp, bytes)?;
     std::fs::rename(&tmp, path)
 }
 
-/// GP-draw factorisations shared by the units of a process (one per distinct spec).
+/// GP-draw factorisations shared by the units of a process (one per distinct spec), and
+/// the fields already drawn (every planner of a scenario runs on the same one).
 #[derive(Default)]
-struct Samplers(Mutex<Vec<(GpDrawSpec, Arc<GpSampler>)>>);
+struct Samplers(
+    Mutex<Vec<(GpDrawSpec, Arc<GpSampler>)>>,
+    Mutex<HashMap<(usize, u64, usize), Arc<Scenario>>>,
+);
 
 impl Samplers {
+    /// Scenario `id` of `setting` under `seed`, drawn once per process.
+    fn scenario(&self, plan: &Plan, unit: &Unit, grid: &Grid) -> Result<Arc<Scenario>, String> {
+        let key = (unit.setting, unit.seed, unit.scenario);
+        if let Some(s) = self.1.lock().expect("scenario cache").get(&key) {
+            return Ok(s.clone());
+        }
+        let spec = plan.settings[unit.setting].spec(family_of(plan, unit.scenario));
+        let sampler = match &spec {
+            ScenarioSpec::GpDraw(s) => Some(self.get(s, grid).map_err(|e| e.to_string())?),
+            ScenarioSpec::Mixture(_) => None,
+        };
+        let sc = generate_scenario(&spec, unit.scenario, unit.seed, grid, sampler.as_deref())
+            .map_err(|e| e.to_string())?;
+        let sc = Arc::new(sc);
+        self.1
+            .lock()
+            .expect("scenario cache")
+            .insert(key, sc.clone());
+        Ok(sc)
+    }
+
     fn get(&self, spec: &GpDrawSpec, grid: &Grid) -> tidepool_core::Result<Arc<GpSampler>> {
         let mut v = self.0.lock().expect("sampler cache");
         if let Some((_, s)) = v.iter().find(|(k, _)| k == spec) {
@@ -188,13 +212,7 @@ fn run_unit(plan: &Plan, unit: &Unit, samplers: &Samplers) -> Result<UnitResult,
     let grid = Grid::paper();
     let setting = &plan.settings[unit.setting];
     let family = family_of(plan, unit.scenario);
-    let spec = setting.spec(family);
-    let sampler = match &spec {
-        ScenarioSpec::GpDraw(s) => Some(samplers.get(s, &grid).map_err(|e| e.to_string())?),
-        ScenarioSpec::Mixture(_) => None,
-    };
-    let sc = generate_scenario(&spec, unit.scenario, unit.seed, &grid, sampler.as_deref())
-        .map_err(|e| e.to_string())?;
+    let sc = samplers.scenario(plan, unit, &grid)?;
     let mut opts = plan.planner.clone();
     opts.gp.kernel = setting.kernel;
     opts.gp.warp = setting.warp;

@@ -176,7 +176,7 @@ fn run_cmd(a: RunArgs) -> Result<()> {
     let label = a.shard.clone().unwrap_or_else(|| "all".into());
     let per_core = summary.units_per_second_per_core();
     println!(
-        "sweep {}: shard {label}: {} units, {} ran ({} redone), {} already complete, {} failed; {:.1} s wall on {} threads, {:.3} units/s/core; {total} units in the sweep",
+        "sweep {}: shard {label}: {} units, {} ran ({} redone), {} already complete, {} failed; {:.3} s wall on {} threads, {:.3} units/s/core; {total} units in the sweep",
         dir.display(),
         summary.units,
         summary.ran,
