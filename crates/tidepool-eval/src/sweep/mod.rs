@@ -233,7 +233,9 @@ fn run_unit(plan: &Plan, unit: &Unit, samplers: &Samplers) -> Result<UnitResult,
         family,
         field: &sc.field,
     }];
-    let scores = evaluate_run(&run, &truth, &plan.evaluation).map_err(|e| e.to_string())?;
+    let mut evaluation = plan.evaluation.clone();
+    evaluation.gp.config.kernel = setting.eval_kernel;
+    let scores = evaluate_run(&run, &truth, &evaluation).map_err(|e| e.to_string())?;
     Ok(UnitResult { scores, run })
 }
 
@@ -421,6 +423,7 @@ struct SettingCols {
     gp_log_ell_deg: f64,
     kernel: &'static str,
     warp: &'static str,
+    eval_kernel: &'static str,
 }
 
 /// One record (header and values) of `value`, every cell safe in a spreadsheet.
@@ -449,6 +452,7 @@ impl SettingTable {
             gp_log_ell_deg: s.gp_log_ell_deg,
             kernel: s.kernel.name(),
             warp: s.warp.name(),
+            eval_kernel: s.eval_kernel.name(),
         };
         let (sh, sv) = csv_record(&cols)?;
         let (rh, rv) = csv_record(row)?;

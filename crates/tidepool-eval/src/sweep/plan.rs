@@ -71,6 +71,7 @@ struct GridSection {
     gp_log_ell_deg: Option<Spanned<Vec<f64>>>,
     kernel: Option<Spanned<Vec<Kernel>>>,
     warp: Option<Spanned<Vec<String>>>,
+    eval_kernel: Option<Spanned<Vec<Kernel>>>,
 }
 
 /// One point of the sweep's grid: the generator settings and the planners' model.
@@ -92,6 +93,8 @@ pub struct Setting {
     pub kernel: Kernel,
     /// The planners' GP warp.
     pub warp: Warp,
+    /// The reconstruction GP's kernel.
+    pub eval_kernel: Kernel,
 }
 
 impl Setting {
@@ -103,7 +106,7 @@ impl Setting {
     /// What the setting changes, readable (`sd 8-30 m, 3-8 blobs, ...`).
     pub fn describe(&self) -> String {
         format!(
-            "sd {}-{} m, {}-{} blobs, elongation {}-{}, noise {}, gp ln ell {}, kernel {}, warp {}",
+            "sd {}-{} m, {}-{} blobs, elongation {}-{}, noise {}, gp ln ell {}, kernel {}, warp {}, reconstruction kernel {}",
             self.mixture_sd[0],
             self.mixture_sd[1],
             self.mixture_components[0],
@@ -113,7 +116,8 @@ impl Setting {
             self.noise,
             self.gp_log_ell_deg,
             self.kernel.name(),
-            self.warp.name()
+            self.warp.name(),
+            self.eval_kernel.name()
         )
     }
 
@@ -435,6 +439,12 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
         &err,
     )?;
     let kernels = axis(g.kernel, "grid.kernel", Kernel::Se, &err)?;
+    let eval_kernels = axis(
+        g.eval_kernel,
+        "grid.eval_kernel",
+        evaluation.gp.config.kernel,
+        &err,
+    )?;
     let mut settings = Vec::new();
     for &sd in &sds {
         for &c in &comps {
@@ -443,16 +453,19 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
                     for &l in &ells {
                         for &k in &kernels {
                             for &w in &warps {
-                                settings.push(Setting {
-                                    index: settings.len(),
-                                    mixture_sd: sd,
-                                    mixture_components: c,
-                                    elongation: e,
-                                    noise: n,
-                                    gp_log_ell_deg: l,
-                                    kernel: k,
-                                    warp: w,
-                                });
+                                for &ek in &eval_kernels {
+                                    settings.push(Setting {
+                                        index: settings.len(),
+                                        mixture_sd: sd,
+                                        mixture_components: c,
+                                        elongation: e,
+                                        noise: n,
+                                        gp_log_ell_deg: l,
+                                        kernel: k,
+                                        warp: w,
+                                        eval_kernel: ek,
+                                    });
+                                }
                             }
                         }
                     }
@@ -519,6 +532,7 @@ mixture_sd = [[8.0, 30.0], [20.0, 80.0]]   # blob size ranges, metres
 # gp_log_ell_deg = [-7.81]                 # ln length scale of the GP fields, degrees
 # kernel = ["se"]                          # planners' GP kernel: se, matern32, matern52
 # warp = ["none"]                          # planners' GP warp: none, log
+# eval_kernel = ["se"]                     # reconstruction GP kernel (default: [evaluation] kernel)
 "#;
 
 #[cfg(test)]
@@ -533,6 +547,21 @@ mod tests {
         assert_eq!(p.planners, ["entropy", "random", "mi"]);
         assert_eq!(p.seeds, [1]);
         assert!(!p.evaluation.over_time);
+    }
+
+    #[test]
+    fn the_grid_is_the_product_of_its_lists_in_order() {
+        let text = "scenarios = 1\nplanners = [\"random\"]\n[grid]\nnoise = [0.0, 0.05]\n\
+                    kernel = [\"se\", \"matern52\"]\neval_kernel = [\"se\", \"matern32\"]\n";
+        let p = parse_plan("p", text).unwrap();
+        assert_eq!(p.settings.len(), 8);
+        let last = &p.settings[7];
+        assert_eq!(
+            (last.index, last.noise, last.kernel, last.eval_kernel),
+            (7, 0.05, Kernel::Matern52, Kernel::Matern32)
+        );
+        assert_eq!(p.settings[1].eval_kernel, Kernel::Matern32);
+        assert_eq!(p.settings[1].kernel, Kernel::Se);
     }
 
     #[test]
