@@ -9,7 +9,7 @@ mod plan;
 pub mod slurm;
 
 pub use figures::{RatioPoint, draw_ratio_figures, ratio_to_random};
-pub use plan::{EXAMPLE_PLAN, Plan, Setting, parse_plan};
+pub use plan::{EXAMPLE_PLAN, Plan, Setting, Variant, parse_plan};
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -213,18 +213,16 @@ fn run_unit(plan: &Plan, unit: &Unit, samplers: &Samplers) -> Result<UnitResult,
     let setting = &plan.settings[unit.setting];
     let family = family_of(plan, unit.scenario);
     let sc = samplers.scenario(plan, unit, &grid)?;
-    let mut opts = plan.planner.clone();
+    let (name, mut opts) = match plan.variants.iter().find(|v| v.name == unit.planner) {
+        Some(v) => (v.planner.as_str(), v.options.clone()),
+        None => (unit.planner.as_str(), plan.planner.clone()),
+    };
     opts.gp.kernel = setting.kernel;
     opts.gp.warp = setting.warp;
-    let mut run = run_robot(
-        &unit.planner,
-        &opts,
-        &sc.field,
-        sc.id,
-        plan.mission,
-        unit.seed,
-    )
-    .map_err(|e| e.to_string())?;
+    let mut run = run_robot(name, &opts, &sc.field, sc.id, plan.mission, unit.seed)
+        .map_err(|e| e.to_string())?;
+    // A variant's runs carry its own name, so tables keep it apart from its planner.
+    run.who.clone_from(&unit.planner);
     for s in &mut run.steps {
         s.seconds = 0.0;
     }

@@ -27,6 +27,8 @@ struct PlanFile {
     #[serde(default)]
     planner: PlannerSection,
     #[serde(default)]
+    variant: Vec<VariantFile>,
+    #[serde(default)]
     mission: MissionSection,
     #[serde(default)]
     evaluation: EvaluationSection,
@@ -44,6 +46,27 @@ struct PlannerSection {
     candidates: Option<Candidates>,
     mean_scale: Option<MeanScale>,
     warp_offset: Option<Spanned<f64>>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct VariantFile {
+    name: Spanned<String>,
+    planner: Spanned<String>,
+    #[serde(default)]
+    options: PlannerSection,
+}
+
+/// A planner under a name of its own with options of its own (`[[variant]]`), e.g.
+/// `lookahead` with depth 3 as `lookahead_d3`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Variant {
+    /// The name in `planners`, tables and figures.
+    pub name: String,
+    /// The planner it runs.
+    pub planner: String,
+    /// Its options.
+    pub options: PlannerOpts,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -156,12 +179,70 @@ pub struct Plan {
     pub planners: Vec<String>,
     /// Options of the named planners (the GP's kernel and warp come from each setting).
     pub planner: PlannerOpts,
+    /// Planners under names of their own, with their own options.
+    #[serde(default)]
+    pub variants: Vec<Variant>,
     /// Budget and waypoint limit.
     pub mission: MissionConfig,
     /// How every run is scored.
     pub evaluation: EvalConfig,
     /// The grid's settings, in order.
     pub settings: Vec<Setting>,
+}
+
+type ErrAt<'a> = dyn Fn(std::ops::Range<usize>, &str, &str) -> String + 'a;
+
+/// Applies a planner-options table (`[planner]` or a `[[variant]]`) to `opts`; returns
+/// the warp offset it sets (1 by default).
+fn apply_options(
+    p: &PlannerSection,
+    table: &str,
+    opts: &mut PlannerOpts,
+    err: &ErrAt<'_>,
+) -> Result<f64, String> {
+    if let Some(a) = p.alpha {
+        opts.alpha = a;
+    }
+    if let Some(c) = p.candidates {
+        opts.candidates = c;
+    }
+    if let Some(m) = p.mean_scale {
+        opts.mean_scale = m;
+    }
+    if let Some(b) = &p.beta {
+        if !(b.get_ref().is_finite() && *b.get_ref() >= 0.0) {
+            return Err(err(
+                b.span(),
+                &format!("{table}.beta"),
+                "must be a finite number >= 0",
+            ));
+        }
+        opts.beta = *b.get_ref();
+    }
+    for (key, v, slot) in [
+        ("depth", &p.depth, &mut opts.depth),
+        ("beam", &p.beam, &mut opts.beam),
+    ] {
+        if let Some(v) = v {
+            if *v.get_ref() == 0 {
+                return Err(err(
+                    v.span(),
+                    &format!("{table}.{key}"),
+                    "must be at least 1",
+                ));
+            }
+            *slot = *v.get_ref();
+        }
+    }
+    match &p.warp_offset {
+        Some(o) if !(o.get_ref().is_finite() && *o.get_ref() > 0.0) => Err(err(
+            o.span(),
+            &format!("{table}.warp_offset"),
+            "must be a finite number > 0",
+        )),
+        Some(o) => Ok(*o.get_ref()),
+        None => Ok(1.0),
+    }
 }
 
 /// An error in a plan: the file, line and key, and what is wrong.
@@ -232,48 +313,31 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
         }
     };
     let mut planner = PlannerOpts::default();
-    let p = &raw.planner;
-    if let Some(a) = p.alpha {
-        planner.alpha = a;
-    }
-    if let Some(c) = p.candidates {
-        planner.candidates = c;
-    }
-    if let Some(m) = p.mean_scale {
-        planner.mean_scale = m;
-    }
-    if let Some(b) = &p.beta {
-        if !(b.get_ref().is_finite() && *b.get_ref() >= 0.0) {
+    let warp_offset = apply_options(&raw.planner, "planner", &mut planner, &err)?;
+    // Named variants: a planner with options of its own, under its own name.
+    let mut variants: Vec<Variant> = Vec::new();
+    for v in raw.variant {
+        let key = "variant.name";
+        let name = v.name.get_ref().clone();
+        let taken = check_robot(&name, &planner).is_ok() || variants.iter().any(|w| w.name == name);
+        if taken || name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        {
             return Err(err(
-                b.span(),
-                "planner.beta",
-                "must be a finite number >= 0",
+                v.name.span(),
+                key,
+                &format!("{name:?} must be a new name of letters, digits and _"),
             ));
         }
-        planner.beta = *b.get_ref();
+        let mut opts = planner.clone();
+        apply_options(&v.options, "variant", &mut opts, &err)?;
+        check_robot(v.planner.get_ref(), &opts)
+            .map_err(|e| err(v.planner.span(), "variant.planner", &e.to_string()))?;
+        variants.push(Variant {
+            name,
+            planner: v.planner.into_inner(),
+            options: opts,
+        });
     }
-    for (key, v, slot) in [
-        ("planner.depth", &p.depth, &mut planner.depth),
-        ("planner.beam", &p.beam, &mut planner.beam),
-    ] {
-        if let Some(v) = v {
-            if *v.get_ref() == 0 {
-                return Err(err(v.span(), key, "must be at least 1"));
-            }
-            *slot = *v.get_ref();
-        }
-    }
-    let warp_offset = match &p.warp_offset {
-        Some(o) if !(o.get_ref().is_finite() && *o.get_ref() > 0.0) => {
-            return Err(err(
-                o.span(),
-                "planner.warp_offset",
-                "must be a finite number > 0",
-            ));
-        }
-        Some(o) => *o.get_ref(),
-        None => 1.0,
-    };
     let planners_span = raw.planners.span();
     nonempty(
         planners_span.clone(),
@@ -282,8 +346,10 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
     )?;
     let mut planners = Vec::new();
     for name in raw.planners.into_inner() {
-        check_robot(name.get_ref(), &planner)
-            .map_err(|e| err(name.span(), "planners", &e.to_string()))?;
+        if !variants.iter().any(|v| &v.name == name.get_ref()) {
+            check_robot(name.get_ref(), &planner)
+                .map_err(|e| err(name.span(), "planners", &e.to_string()))?;
+        }
         if planners.contains(name.get_ref()) {
             return Err(err(
                 name.span(),
@@ -486,6 +552,7 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
         families,
         planners,
         planner,
+        variants,
         mission,
         evaluation,
         settings,
@@ -513,6 +580,12 @@ planners = ["entropy", "random", "mi"]
 # depth = 2           # lookahead's plan length
 # beam = 5            # lookahead's beam
 # warp_offset = 1.0   # c of the log warp, when grid.warp has "log"
+
+# A planner under a name of its own with options of its own; list the name in `planners`.
+# [[variant]]
+# name = "lookahead_d3"
+# planner = "lookahead"
+# options = { depth = 3 }   # keys as in [planner]; the rest from [planner]
 
 [mission]
 # budget = 190        # cells revealed per mission
@@ -562,6 +635,28 @@ mod tests {
         );
         assert_eq!(p.settings[1].eval_kernel, Kernel::Matern32);
         assert_eq!(p.settings[1].kernel, Kernel::Se);
+    }
+
+    #[test]
+    fn a_variant_is_a_planner_with_its_own_options_under_its_own_name() {
+        let text = "scenarios = 1\nplanners = [\"lookahead\", \"lookahead_d3\"]\n\
+                    [planner]\nbeam = 4\n[[variant]]\nname = \"lookahead_d3\"\n\
+                    planner = \"lookahead\"\noptions = { depth = 3 }\n";
+        let p = parse_plan("p", text).unwrap();
+        assert_eq!(p.variants.len(), 1);
+        let v = &p.variants[0];
+        assert_eq!((v.planner.as_str(), v.options.depth, v.options.beam), ("lookahead", 3, 4));
+        assert_eq!((p.planner.depth, p.planner.beam), (2, 4));
+        for (bad, at, what) in [
+            ("name = \"mi\"\nplanner = \"lookahead\"\n", "p:4: variant.name", "new name"),
+            ("name = \"x\"\nplanner = \"nope\"\n", "p:5: variant.planner", "nope"),
+            ("name = \"x\"\nplanner = \"mi\"\noptions = { depth = 0 }\n", "p:6: variant.depth", "at least 1"),
+            ("name = \"x\"\nplanner = \"mi\"\noptions = { colour = 1 }\n", "p:6", "colour"),
+        ] {
+            let text = format!("scenarios = 1\nplanners = [\"mi\"]\n[[variant]]\n{bad}");
+            let e = parse_plan("p", &text).unwrap_err();
+            assert!(e.starts_with(at) && e.contains(what), "{bad:?}: {e}");
+        }
     }
 
     #[test]

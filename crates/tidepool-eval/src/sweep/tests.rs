@@ -185,3 +185,31 @@ fn the_array_script_runs_shard_i_of_k_with_the_tasks_cpus_and_refuses_odd_values
         assert!(o.check().unwrap_err().contains("--partition"));
     }
 }
+
+#[test]
+fn a_depth_one_lookahead_variant_runs_under_its_name_and_equals_variance_rate() {
+    let text = "scenarios = 1\nfamilies = [\"mixture\"]\nplanners = [\"variance_rate\", \"la1\"]\n\
+                [evaluation]\ncoords = [\"m\"]\n\
+                [[variant]]\nname = \"la1\"\nplanner = \"lookahead\"\noptions = { depth = 1 }\n";
+    let plan = parse_plan("p", text).unwrap();
+    let d = tmp("variant");
+    claim_folder(&d, &plan).unwrap();
+    let s = run_units(&plan, &d, &units(&plan), &Silent);
+    assert_eq!((s.ran, s.failed.len()), (2, 0), "{s:?}");
+    let result = |who: &str| match read_unit(
+        &d,
+        &units(&plan).into_iter().find(|u| u.planner == who).unwrap(),
+    ) {
+        UnitState::Done(r, _) => r,
+        other => panic!("{other:?}"),
+    };
+    let (vr, la1) = (result("variance_rate"), result("la1"));
+    assert_eq!(
+        (vr.run.who.as_str(), la1.run.who.as_str()),
+        ("variance_rate", "la1")
+    );
+    assert_eq!(la1.run.planner.as_ref().unwrap().depth, 1);
+    assert_eq!(vr.run.waypoints, la1.run.waypoints);
+    assert_eq!(vr.scores.scores, la1.scores.scores);
+    let _ = std::fs::remove_dir_all(d);
+}
