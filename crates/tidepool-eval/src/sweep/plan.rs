@@ -645,13 +645,32 @@ mod tests {
         let p = parse_plan("p", text).unwrap();
         assert_eq!(p.variants.len(), 1);
         let v = &p.variants[0];
-        assert_eq!((v.planner.as_str(), v.options.depth, v.options.beam), ("lookahead", 3, 4));
+        assert_eq!(
+            (v.planner.as_str(), v.options.depth, v.options.beam),
+            ("lookahead", 3, 4)
+        );
         assert_eq!((p.planner.depth, p.planner.beam), (2, 4));
         for (bad, at, what) in [
-            ("name = \"mi\"\nplanner = \"lookahead\"\n", "p:4: variant.name", "new name"),
-            ("name = \"x\"\nplanner = \"nope\"\n", "p:5: variant.planner", "nope"),
-            ("name = \"x\"\nplanner = \"mi\"\noptions = { depth = 0 }\n", "p:6: variant.depth", "at least 1"),
-            ("name = \"x\"\nplanner = \"mi\"\noptions = { colour = 1 }\n", "p:6", "colour"),
+            (
+                "name = \"mi\"\nplanner = \"lookahead\"\n",
+                "p:4: variant.name",
+                "new name",
+            ),
+            (
+                "name = \"x\"\nplanner = \"nope\"\n",
+                "p:5: variant.planner",
+                "nope",
+            ),
+            (
+                "name = \"x\"\nplanner = \"mi\"\noptions = { depth = 0 }\n",
+                "p:6: variant.depth",
+                "at least 1",
+            ),
+            (
+                "name = \"x\"\nplanner = \"mi\"\noptions = { colour = 1 }\n",
+                "p:6",
+                "colour",
+            ),
         ] {
             let text = format!("scenarios = 1\nplanners = [\"mi\"]\n[[variant]]\n{bad}");
             let e = parse_plan("p", &text).unwrap_err();
