@@ -16,6 +16,7 @@ pub mod guard;
 pub mod net;
 pub mod session;
 pub mod store;
+pub mod study_file;
 mod writer;
 
 use std::sync::Arc;

@@ -45,6 +45,8 @@ enum Command {
     /// A grid of generator settings x planners x scenarios as resumable units, locally or
     /// as a Slurm job array; `sweep init`, `sweep merge DIR`, `sweep status DIR`.
     Sweep(cmd::sweep::Args),
+    /// A study file for your own study: `study init` writes the template, `study check` checks one.
+    Study(cmd::study::Args),
 }
 
 /// Options shared by commands that run many missions.
@@ -83,6 +85,7 @@ fn main() {
         Command::Loadtest(a) => cmd::loadtest::run(a),
         Command::Report(a) => cmd::report::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
+        Command::Study(a) => cmd::study::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -11,6 +11,8 @@ mod scenario_set;
 mod spreadsheet;
 mod text;
 
+pub use text::line_at;
+
 pub use check::samples_problem;
 pub use field_csv::{
     ESTIMATE_COLUMNS, ESTIMATE_TITLE, FIELD_COLUMNS, FIELD_HEADER_LINES, FIELD_TITLE, field_csv,

@@ -110,6 +110,16 @@ pub(super) fn source_name(path: &Path) -> String {
     path.display().to_string()
 }
 
+/// The 1-based line of byte `offset` in `text` (clamped to its end): how a parser's span is
+/// named in an error.
+pub fn line_at(text: &str, offset: usize) -> usize {
+    let mut end = offset.min(text.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    text[..end].matches('\n').count() + 1
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,5 +164,14 @@ mod tests {
         let long = "y".repeat(100);
         assert_eq!(quote(&long), format!("{:?}...", "y".repeat(40)));
         assert_eq!(quote("ab"), "\"ab\"");
+    }
+
+    #[test]
+    fn line_at_counts_lines_from_one_and_clamps() {
+        let t = "a\nbé\nc";
+        assert_eq!(
+            (line_at(t, 0), line_at(t, 2), line_at(t, 4), line_at(t, 99)),
+            (1, 2, 2, 3)
+        );
     }
 }

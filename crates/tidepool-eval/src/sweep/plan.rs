@@ -253,16 +253,14 @@ pub fn plan_error(
     key: &str,
     msg: &str,
 ) -> String {
-    let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+    let line = tidepool_core::io::line_at(text, span.start);
     format!("{file}:{line}: {key}: {msg}")
 }
 
 /// Parses and checks a plan; `file` names it in errors.
 pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
     let raw: PlanFile = toml::from_str(text).map_err(|e| {
-        let line = e
-            .span()
-            .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+        let line = e.span().map(|s| tidepool_core::io::line_at(text, s.start));
         match line {
             Some(l) => format!("{file}:{l}: {}", e.message()),
             None => format!("{file}: {}", e.message()),

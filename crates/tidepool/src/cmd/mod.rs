@@ -11,4 +11,5 @@ pub mod reproduce;
 pub mod scenarios;
 pub mod serve;
 pub mod simulate;
+pub mod study;
 pub mod sweep;

@@ -1,0 +1,563 @@
+//! The study file (`study.toml`, issue 12): a research group's own study — texts, fields,
+//! rules, survey, conditions — checked before a server starts, every error naming the file,
+//! line and key. [`STUDY_TEMPLATE`] holds the paper's study.
+//!
+//! Not yet wired into `tidepool serve`: this module parses and checks a study file; the
+//! server still runs the built-in paper study.
+
+use serde::{Deserialize, Serialize};
+use tidepool_core::io::line_at as line_of;
+use tidepool_core::planner::{PlannerOpts, by_name};
+use toml::Spanned;
+
+use crate::config::Order;
+
+/// How a text of the study file is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TextFormat {
+    /// Markdown, to be rendered to safe HTML (no raw HTML passes).
+    #[default]
+    Markdown,
+    /// Plain text, shown as written.
+    Plain,
+}
+
+/// The study's texts, each shown on its own page.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Texts {
+    /// How every text is written.
+    #[serde(default)]
+    pub format: TextFormat,
+    /// The first page.
+    pub welcome: String,
+    /// The consent page (a required checkbox follows it).
+    pub consent: String,
+    /// How to play.
+    pub instructions: String,
+    /// The last page.
+    pub thanks: String,
+}
+
+/// What kind of answer a survey question takes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum QuestionKind {
+    /// The paper's strategy checkboxes (coverage, maxima, boundaries, other).
+    Strategies,
+    /// A paragraph of free text.
+    FreeText,
+    /// A line of text.
+    ShortText,
+    /// One of `options`.
+    SingleChoice {
+        /// The choices, in order.
+        options: Vec<String>,
+    },
+    /// Any of `options`.
+    MultipleChoice {
+        /// The choices, in order.
+        options: Vec<String>,
+    },
+    /// A number in [min, max].
+    Number {
+        /// Smallest answer allowed.
+        min: f64,
+        /// Largest answer allowed.
+        max: f64,
+    },
+    /// A point on a scale of `points` (2-11) between two labels.
+    Likert {
+        /// Points on the scale.
+        points: usize,
+        /// Label of the lowest point.
+        low: String,
+        /// Label of the highest point.
+        high: String,
+    },
+}
+
+/// One survey question.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Question {
+    /// A short stable id (letters, digits, `_`): the export's column.
+    pub id: String,
+    /// The question as shown.
+    pub prompt: String,
+    /// Whether an answer is needed to finish.
+    pub required: bool,
+    /// What it asks for.
+    pub kind: QuestionKind,
+}
+
+/// A question as written (unknown keys are refused by its kind, which takes the rest).
+#[derive(Debug, Clone, Deserialize)]
+struct QuestionFile {
+    id: Spanned<String>,
+    prompt: String,
+    #[serde(default)]
+    required: bool,
+    #[serde(flatten)]
+    kind: QuestionKind,
+}
+
+/// One condition of the study: unassisted, or assisted by a planner's suggestions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Condition {
+    /// Its name in the export and the report.
+    pub name: String,
+    /// The planner whose suggested next waypoint the page shows, if any.
+    pub assist: Option<String>,
+    /// Relative share of participants, when assignment is between participants.
+    pub share: u32,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ConditionFile {
+    name: Spanned<String>,
+    assist: Option<Spanned<String>>,
+    share: Option<Spanned<u32>>,
+}
+
+/// How participants get conditions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Assignment {
+    /// Every participant meets every condition, on different fields, counterbalanced.
+    Within,
+    /// Each participant is in one condition, by the conditions' shares.
+    Between,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScenariosFile {
+    folder: String,
+    fields: Spanned<Vec<usize>>,
+    practice: Option<bool>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StudyFileRaw {
+    title: Spanned<String>,
+    texts: Texts,
+    scenarios: ScenariosFile,
+    budget: Option<Spanned<usize>>,
+    max_waypoints: Option<Spanned<usize>>,
+    order: Option<Order>,
+    #[serde(default)]
+    survey: Vec<QuestionFile>,
+    #[serde(default)]
+    condition: Vec<ConditionFile>,
+    assignment: Option<Assignment>,
+    group_by: Option<Spanned<String>>,
+}
+
+/// A checked study file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyFile {
+    /// The study's title.
+    pub title: String,
+    /// Its pages' texts.
+    pub texts: Texts,
+    /// The scenario folder (relative to the study file's folder, or absolute).
+    pub scenario_folder: String,
+    /// The fields of that folder, by id, in the configured order.
+    pub fields: Vec<usize>,
+    /// Whether a practice field comes first.
+    pub practice: bool,
+    /// Cells a participant may reveal per field.
+    pub budget: usize,
+    /// Waypoints a participant may set per field.
+    pub max_waypoints: usize,
+    /// The order rule.
+    pub order: Order,
+    /// The survey, in order.
+    pub survey: Vec<Question>,
+    /// The conditions (at least one).
+    pub conditions: Vec<Condition>,
+    /// How participants get them.
+    pub assignment: Assignment,
+    /// The single-choice question the report groups participants by.
+    pub group_by: Option<String>,
+}
+
+fn plain_id(s: &str) -> bool {
+    !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
+/// Parses and checks a study file; `file` names it in errors.
+pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, String> {
+    let raw: StudyFileRaw = toml::from_str(text).map_err(|e| match e.span() {
+        Some(s) => format!("{file}:{}: {}", line_of(text, s.start), e.message()),
+        None => format!("{file}: {}", e.message()),
+    })?;
+    let err = |span: std::ops::Range<usize>, key: &str, msg: &str| {
+        format!("{file}:{}: {key}: {msg}", line_of(text, span.start))
+    };
+    if raw.title.get_ref().trim().is_empty() {
+        return Err(err(raw.title.span(), "title", "must not be empty"));
+    }
+    let fields = &raw.scenarios.fields;
+    if fields.get_ref().is_empty() {
+        return Err(err(
+            fields.span(),
+            "scenarios.fields",
+            "must name at least one field",
+        ));
+    }
+    let mut seen = Vec::new();
+    for &f in fields.get_ref() {
+        if f == 0 || seen.contains(&f) {
+            return Err(err(
+                fields.span(),
+                "scenarios.fields",
+                &format!("field {f}: ids are 1-based and each may appear once"),
+            ));
+        }
+        seen.push(f);
+    }
+    let positive = |v: &Option<Spanned<usize>>, key: &str, default: usize| match v {
+        Some(s) if *s.get_ref() == 0 => Err(err(s.span(), key, "must be at least 1")),
+        Some(s) => Ok(*s.get_ref()),
+        None => Ok(default),
+    };
+    let budget = positive(
+        &raw.budget,
+        "budget",
+        tidepool_core::path::HUMAN_RULES.budget,
+    )?;
+    let max_waypoints = positive(
+        &raw.max_waypoints,
+        "max_waypoints",
+        tidepool_core::path::HUMAN_RULES.max_waypoints,
+    )?;
+    let mut survey: Vec<Question> = Vec::new();
+    for q in raw.survey {
+        let id = q.id.get_ref();
+        if !plain_id(id) || survey.iter().any(|p| &p.id == id) {
+            return Err(err(
+                q.id.span(),
+                "survey.id",
+                &format!("{id:?} must be a new id of letters, digits and _"),
+            ));
+        }
+        let bad = match &q.kind {
+            QuestionKind::SingleChoice { options } | QuestionKind::MultipleChoice { options } => {
+                (options.is_empty() || options.iter().any(|o| o.trim().is_empty()))
+                    .then_some("options must be a list of non-empty choices")
+            }
+            QuestionKind::Number { min, max } => {
+                (!(min.is_finite() && max.is_finite() && min <= max)).then_some("needs min <= max")
+            }
+            QuestionKind::Likert { points, .. } => {
+                (!(2..=11).contains(points)).then_some("points must be 2 to 11")
+            }
+            _ => None,
+        };
+        if let Some(msg) = bad {
+            return Err(err(q.id.span(), &format!("survey.{id}"), msg));
+        }
+        survey.push(Question {
+            id: id.clone(),
+            prompt: q.prompt,
+            required: q.required,
+            kind: q.kind,
+        });
+    }
+    let assignment = raw.assignment.unwrap_or(Assignment::Within);
+    let mut conditions: Vec<Condition> = Vec::new();
+    for c in raw.condition {
+        let name = c.name.get_ref();
+        if !plain_id(name) || conditions.iter().any(|d| &d.name == name) {
+            return Err(err(
+                c.name.span(),
+                "condition.name",
+                &format!("{name:?} must be a new name of letters, digits and _"),
+            ));
+        }
+        if let Some(a) = &c.assist {
+            by_name(a.get_ref(), &PlannerOpts::default())
+                .map_err(|e| err(a.span(), "condition.assist", &e.to_string()))?;
+        }
+        let share = c.share.as_ref().map_or(1, |s| *s.get_ref());
+        if share == 0 {
+            let span = c.share.as_ref().map_or(c.name.span(), |s| s.span());
+            return Err(err(
+                span,
+                "condition.share",
+                &format!("condition {name:?} has share 0: no participant can get it"),
+            ));
+        }
+        conditions.push(Condition {
+            name: name.clone(),
+            assist: c.assist.map(|a| a.into_inner()),
+            share,
+        });
+    }
+    if conditions.is_empty() {
+        conditions.push(Condition {
+            name: "unassisted".into(),
+            assist: None,
+            share: 1,
+        });
+    }
+    if assignment == Assignment::Within && conditions.len() > seen.len() {
+        return Err(err(
+            fields.span(),
+            "condition",
+            &format!(
+                "{} conditions within participants need at least as many fields ({} given): \
+                 some condition would reach no participant",
+                conditions.len(),
+                seen.len()
+            ),
+        ));
+    }
+    let group_by = match raw.group_by {
+        None => None,
+        Some(g) => {
+            let ok = survey.iter().any(|q| {
+                &q.id == g.get_ref() && matches!(q.kind, QuestionKind::SingleChoice { .. })
+            });
+            if !ok {
+                return Err(err(
+                    g.span(),
+                    "group_by",
+                    &format!(
+                        "{:?} is not a single-choice question of the survey",
+                        g.get_ref()
+                    ),
+                ));
+            }
+            Some(g.into_inner())
+        }
+    };
+    Ok(StudyFile {
+        title: raw.title.into_inner(),
+        texts: raw.texts,
+        scenario_folder: raw.scenarios.folder,
+        fields: seen,
+        practice: raw.scenarios.practice.unwrap_or(false),
+        budget,
+        max_waypoints,
+        order: raw.order.unwrap_or_default(),
+        survey,
+        conditions,
+        assignment,
+        group_by,
+    })
+}
+
+/// The paper's study as a study file: what `tidepool study init` writes.
+pub const STUDY_TEMPLATE: &str = r#"# A Tidepool study. `tidepool serve --study study.toml` will run it (not wired yet);
+# every key is checked before the server starts.
+
+title = "Guiding a sampling robot"
+budget = 190            # cells revealed per field
+max_waypoints = 1000    # clicks per field (the paper's people had no limit but the budget)
+order = "fixed"         # fixed, random or counterbalanced
+# The report groups participants by this single-choice question of the survey.
+group_by = "background"
+# How participants get the conditions (below): within (each meets every condition, on
+# different fields, counterbalanced) or between (each gets one, by the conditions' shares).
+assignment = "within"
+
+[texts]
+# "markdown" (rendered to safe HTML; raw HTML is not passed) or "plain".
+format = "markdown"
+welcome = """
+A small robot boat is out on a lake in which algae are growing. The amount of algae differs
+from place to place: there are areas with a lot and areas with very little. Your job is to
+guide the robot so that it collects samples from which **the best possible map of the whole
+algae field** can be made.
+"""
+consent = """
+Taking part is voluntary. We store your participant code, your clicks and your answers to
+the survey; no name is needed. You can withdraw at any time from the last page or later with
+your resume key, and your runs are then removed from the study's data.
+"""
+instructions = """
+You will see the lake as a grid of squares, all black at first. The robot starts in the
+square marked in the top-left corner.
+
+- Each click on a square sets the robot's **next waypoint**; it travels in a straight line.
+- Every square along that segment is sampled and **revealed**, from dark purple (low algae)
+  to yellow (high algae).
+- The robot can record **190 samples** per scenario; revealed squares do not count again.
+"""
+thanks = "You have completed the study. Thank you!"
+
+[scenarios]
+# A folder written by `tidepool scenarios` (relative to this file), and its fields in order.
+folder = "study-scenarios"
+fields = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]
+practice = false
+
+# The survey, in order. Kinds: strategies (the paper's checkboxes), free_text, short_text,
+# single_choice (options), multiple_choice (options), number (min, max), likert (points, low, high).
+[[survey]]
+id = "strategy"
+kind = "free_text"
+prompt = "Describe your strategy when choosing waypoints, if you had one."
+
+[[survey]]
+id = "changed"
+kind = "free_text"
+prompt = "Did the data revealed along the path change the way you chose waypoints?"
+
+[[survey]]
+id = "strategies"
+kind = "strategies"
+prompt = "Which of these describe what you did?"
+
+[[survey]]
+id = "background"
+kind = "single_choice"
+prompt = "Which describes your background best?"
+options = ["computer science or robotics", "oceanography or biology", "field-data processing", "other"]
+required = true
+
+[[survey]]
+id = "years"
+kind = "number"
+prompt = "Years of experience in that field"
+min = 0
+max = 80
+
+# Conditions: leave them out for one unassisted condition (the paper). An assisted condition
+# shows the named planner's suggested next waypoint.
+# [[condition]]
+# name = "unassisted"
+# [[condition]]
+# name = "assisted_mi"
+# assist = "mi"
+# share = 1             # relative share of participants (between participants)
+"#;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_template_is_the_papers_study() {
+        let s = parse_study_file("study.toml", STUDY_TEMPLATE).unwrap();
+        assert_eq!(s.fields, (1..=12).collect::<Vec<_>>());
+        assert_eq!(
+            (s.budget, s.max_waypoints, s.order),
+            (190, 1000, Order::Fixed)
+        );
+        assert_eq!(s.survey.len(), 5);
+        assert_eq!(s.group_by.as_deref(), Some("background"));
+        assert_eq!(s.conditions.len(), 1);
+        assert_eq!(s.conditions[0].assist, None);
+    }
+
+    fn with(extra: &str, replace: (&str, &str)) -> Result<StudyFile, String> {
+        let text = STUDY_TEMPLATE.replace(replace.0, replace.1) + extra;
+        parse_study_file("study.toml", &text)
+    }
+
+    #[test]
+    fn two_conditions_within_participants_parse() {
+        let s = with(
+            "\n[[condition]]\nname = \"unassisted\"\n[[condition]]\nname = \"assisted_mi\"\nassist = \"mi\"\n",
+            ("", ""),
+        )
+        .unwrap();
+        assert_eq!(s.conditions.len(), 2);
+        assert_eq!(s.conditions[1].assist.as_deref(), Some("mi"));
+        assert_eq!(s.assignment, Assignment::Within);
+    }
+
+    #[test]
+    fn each_malformed_study_file_gets_a_named_error_at_its_line() {
+        let line_of_key =
+            |text: &str, key: &str| text.lines().position(|l| l.starts_with(key)).unwrap() + 1;
+        let t = STUDY_TEMPLATE;
+        let cases: Vec<(Result<StudyFile, String>, String, &str)> = vec![
+            // unknown key
+            (
+                with("", ("budget = 190", "budget = 190\ncolour = 1")),
+                format!("study.toml:{}:", line_of_key(t, "budget") + 1),
+                "colour",
+            ),
+            // wrong type
+            (
+                with("", ("budget = 190", "budget = \"many\"")),
+                format!("study.toml:{}:", line_of_key(t, "budget")),
+                "invalid type",
+            ),
+            // empty scenario list
+            (
+                with(
+                    "",
+                    (
+                        "fields = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]",
+                        "fields = []",
+                    ),
+                ),
+                format!("study.toml:{}: scenarios.fields", line_of_key(t, "fields")),
+                "at least one field",
+            ),
+            // a planner that does not exist
+            (
+                with(
+                    "\n[[condition]]\nname = \"a\"\nassist = \"oracle\"\n",
+                    ("", ""),
+                ),
+                format!("study.toml:{}: condition.assist", t.lines().count() + 4),
+                "oracle",
+            ),
+            // a condition no participant can get (between: share 0)
+            (
+                with(
+                    "\n[[condition]]\nname = \"a\"\n[[condition]]\nname = \"b\"\nshare = 0\n",
+                    ("assignment = \"within\"", "assignment = \"between\""),
+                ),
+                format!("study.toml:{}: condition.share", t.lines().count() + 6),
+                "no participant",
+            ),
+            // ... or more conditions within participants than fields
+            (
+                with(
+                    "\n[[condition]]\nname = \"a\"\n[[condition]]\nname = \"b\"\nassist = \"mi\"\n",
+                    (
+                        "fields = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]",
+                        "fields = [3]",
+                    ),
+                ),
+                format!("study.toml:{}: condition", line_of_key(t, "fields")),
+                "reach no participant",
+            ),
+            // unknown key inside a survey question
+            (
+                with(
+                    "",
+                    (
+                        "prompt = \"Years of experience in that field\"",
+                        "prompt = \"Years\"\nunit = \"y\"",
+                    ),
+                ),
+                "study.toml:".to_string(),
+                "unit",
+            ),
+            // group_by naming something else
+            (
+                with("", ("group_by = \"background\"", "group_by = \"years\"")),
+                format!("study.toml:{}: group_by", line_of_key(t, "group_by")),
+                "single-choice",
+            ),
+        ];
+        for (got, at, what) in cases {
+            let e = got.unwrap_err();
+            assert!(
+                e.starts_with(&at) && e.contains(what),
+                "want {at} .. {what}: {e}"
+            );
+        }
+    }
+}
