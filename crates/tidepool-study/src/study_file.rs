@@ -23,6 +23,61 @@ pub enum TextFormat {
     Plain,
 }
 
+/// `body` as HTML that is safe to put in a page: Markdown rendered with every piece of raw
+/// HTML shown as text and every link or image address that is not http(s), mailto or
+/// relative replaced by `#`; plain text escaped, one paragraph per blank-line block.
+pub fn render_text(format: TextFormat, body: &str) -> String {
+    use pulldown_cmark::{CowStr, Event, Parser, Tag};
+    fn safe(url: CowStr<'_>) -> CowStr<'_> {
+        let lower = url.trim().to_ascii_lowercase();
+        let scheme = lower.split_once(':').map(|(s, _)| s);
+        let relative = scheme.is_none_or(|s| s.contains('/') || s.contains('?') || s.contains('#'));
+        if relative || matches!(scheme, Some("http" | "https" | "mailto")) {
+            url
+        } else {
+            CowStr::Borrowed("#")
+        }
+    }
+    match format {
+        TextFormat::Plain => body
+            .split("\n\n")
+            .filter(|p| !p.trim().is_empty())
+            .map(|p| format!("<p>{}</p>\n", html_escape::encode_text(p.trim())))
+            .collect(),
+        TextFormat::Markdown => {
+            let events = Parser::new(body).map(|e| match e {
+                Event::Html(h) | Event::InlineHtml(h) => Event::Text(h),
+                Event::Start(Tag::Link {
+                    link_type,
+                    dest_url,
+                    title,
+                    id,
+                }) => Event::Start(Tag::Link {
+                    link_type,
+                    dest_url: safe(dest_url),
+                    title,
+                    id,
+                }),
+                Event::Start(Tag::Image {
+                    link_type,
+                    dest_url,
+                    title,
+                    id,
+                }) => Event::Start(Tag::Image {
+                    link_type,
+                    dest_url: safe(dest_url),
+                    title,
+                    id,
+                }),
+                other => other,
+            });
+            let mut html = String::new();
+            pulldown_cmark::html::push_html(&mut html, events);
+            html
+        }
+    }
+}
+
 /// The study's texts, each shown on its own page.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -459,6 +514,26 @@ mod tests {
     fn with(extra: &str, replace: (&str, &str)) -> Result<StudyFile, String> {
         let text = STUDY_TEMPLATE.replace(replace.0, replace.1) + extra;
         parse_study_file("study.toml", &text)
+    }
+
+    #[test]
+    fn texts_render_to_html_without_raw_html_or_script_links() {
+        let md = "**Hi** <script>alert(1)</script>\n\n[x](javascript:alert(1)) \
+                  [ok](https://example.org/a?b) [rel](consent.html) ![i](data:text/html,x)";
+        let html = render_text(TextFormat::Markdown, md);
+        assert!(html.contains("<strong>Hi</strong>"), "{html}");
+        assert!(!html.contains("<script"), "{html}");
+        assert!(html.contains("&lt;script&gt;"), "{html}");
+        assert!(!html.to_lowercase().contains("javascript:"), "{html}");
+        assert!(!html.contains("data:text"), "{html}");
+        assert!(html.contains("href=\"https://example.org/a?b\""), "{html}");
+        assert!(html.contains("href=\"consent.html\""), "{html}");
+        let plain = render_text(TextFormat::Plain, "a <b>\n\nc & d");
+        assert_eq!(plain, "<p>a &lt;b&gt;</p>\n<p>c &amp; d</p>\n");
+        let t = parse_study_file("s", STUDY_TEMPLATE).unwrap();
+        assert!(
+            render_text(t.texts.format, &t.texts.welcome).contains("<strong>the best possible map")
+        );
     }
 
     #[test]
