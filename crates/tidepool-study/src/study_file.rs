@@ -290,16 +290,23 @@ pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, String> {
         "max_waypoints",
         tidepool_core::path::HUMAN_RULES.max_waypoints,
     )?;
+    // Ids and names: letters, digits and _, each used once.
+    let fresh = |v: &Spanned<String>, taken: bool, key: &str, noun: &str| {
+        let name = v.get_ref();
+        if plain_id(name) && !taken {
+            Ok(())
+        } else {
+            Err(err(
+                v.span(),
+                key,
+                &format!("{name:?} must be a new {noun} of letters, digits and _"),
+            ))
+        }
+    };
     let mut survey: Vec<Question> = Vec::new();
     for q in raw.survey {
         let id = q.id.get_ref();
-        if !plain_id(id) || survey.iter().any(|p| &p.id == id) {
-            return Err(err(
-                q.id.span(),
-                "survey.id",
-                &format!("{id:?} must be a new id of letters, digits and _"),
-            ));
-        }
+        fresh(&q.id, survey.iter().any(|p| &p.id == id), "survey.id", "id")?;
         let bad = match &q.kind {
             QuestionKind::SingleChoice { options } | QuestionKind::MultipleChoice { options } => {
                 (options.is_empty() || options.iter().any(|o| o.trim().is_empty()))
@@ -327,13 +334,12 @@ pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, String> {
     let mut conditions: Vec<Condition> = Vec::new();
     for c in raw.condition {
         let name = c.name.get_ref();
-        if !plain_id(name) || conditions.iter().any(|d| &d.name == name) {
-            return Err(err(
-                c.name.span(),
-                "condition.name",
-                &format!("{name:?} must be a new name of letters, digits and _"),
-            ));
-        }
+        fresh(
+            &c.name,
+            conditions.iter().any(|d| &d.name == name),
+            "condition.name",
+            "name",
+        )?;
         if let Some(a) = &c.assist {
             by_name(a.get_ref(), &PlannerOpts::default())
                 .map_err(|e| err(a.span(), "condition.assist", &e.to_string()))?;

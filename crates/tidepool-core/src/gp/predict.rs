@@ -238,28 +238,25 @@ impl Gp {
             })
         };
         let se = self.kernel == Kernel::Se;
-        let offsets = (!se)
-            .then(|| Lattice::detect(xq))
-            .flatten()
-            .filter(|l| l.exact);
-        match (axis(0), axis(1)) {
-            _ if !se => {
+        let axes = if se { axis(0).zip(axis(1)) } else { None };
+        // A Matern kernel on an exact lattice: one value per offset.
+        let offsets = if se {
+            None
+        } else {
+            Lattice::detect(xq).filter(|l| l.exact)
+        };
+        match (axes, offsets) {
+            (_, Some(lat)) => {
                 let mut t = OffsetTable::default();
-                if let Some(lat) = &offsets {
-                    t.fill(lat, self.kernel, h.ell);
-                }
+                t.fill(&lat, self.kernel, h.ell);
                 for j in 0..m {
                     let col = cov.col_as_slice_mut(j);
                     for (i, c) in col.iter_mut().enumerate() {
-                        let r = match &offsets {
-                            Some(lat) => t.corr(lat.idx[i], lat.idx[j]),
-                            None => self.kernel.corr(sq_dist(xq[i], xq[j]), h.ell),
-                        };
-                        *c = h.sf2 * r;
+                        *c = h.sf2 * t.corr(lat.idx[i], lat.idx[j]);
                     }
                 }
             }
-            (Some((vx, ix)), Some((vy, iy))) => {
+            (Some(((vx, ix), (vy, iy))), None) => {
                 let table = |v: &[f64]| -> Vec<f64> {
                     let w = v.len();
                     let mut t = vec![0.0; w * w];

@@ -441,25 +441,7 @@ mod tests {
 
     #[test]
     fn an_mi_mission_stays_within_its_budget_and_waypoints() {
-        let g = crate::Grid::new(12, 8, 10.0, -118.5, 34.086).unwrap();
-        let values: Vec<f64> = g
-            .cells()
-            .map(|c| (c.col as f64 * 0.6).sin() + (c.row as f64 * 0.4).cos())
-            .collect();
-        let field = crate::Field::new(g, values).unwrap();
-        let cfg = crate::path::MissionConfig {
-            budget: 30,
-            max_waypoints: 10,
-            start: None,
-        };
-        let mut p = Mi::default();
-        let run = crate::simulate::run_planner(&field, 1, &mut p, cfg, 3).unwrap();
+        let run = crate::planner::small_mission_keeps_the_rules(&mut Mi::default());
         assert_eq!(run.who, "mi");
-        assert_eq!(run.samples.len(), 30);
-        assert!(run.waypoints.len() <= 10);
-        let mut cells: Vec<crate::Cell> = run.samples.iter().map(|s| s.cell).collect();
-        cells.sort_by_key(|c| (c.row, c.col));
-        cells.dedup();
-        assert_eq!(cells.len(), 30, "every revealed cell is new");
     }
 }

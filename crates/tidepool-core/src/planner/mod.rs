@@ -220,3 +220,29 @@ pub const AGENT_STRATEGIES: [&str; 4] = [
     "agent_boundaries",
     "agent_coverage_boundaries",
 ];
+
+/// A 30-cell mission of `planner` on a small smooth field (12 x 8, at most 10 waypoints),
+/// checked against the rules every planner keeps: the whole budget spent, the waypoint
+/// limit kept, every revealed cell new. Shared by the planners' tests.
+#[cfg(test)]
+pub(crate) fn small_mission_keeps_the_rules(planner: &mut dyn Planner) -> crate::record::RunRecord {
+    let g = crate::Grid::new(12, 8, 10.0, -118.5, 34.086).unwrap();
+    let values: Vec<f64> = g
+        .cells()
+        .map(|c| (c.col as f64 * 0.6).sin() + (c.row as f64 * 0.4).cos())
+        .collect();
+    let field = crate::Field::new(g, values).unwrap();
+    let cfg = crate::path::MissionConfig {
+        budget: 30,
+        max_waypoints: 10,
+        start: None,
+    };
+    let run = crate::simulate::run_planner(&field, 1, planner, cfg, 3).unwrap();
+    assert_eq!(run.samples.len(), 30);
+    assert!(run.waypoints.len() <= 10);
+    let mut cells: Vec<Cell> = run.samples.iter().map(|s| s.cell).collect();
+    cells.sort_by_key(|c| (c.row, c.col));
+    cells.dedup();
+    assert_eq!(cells.len(), 30, "every revealed cell is new");
+    run
+}

@@ -389,8 +389,8 @@ impl Planner for VarianceRate {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Grid;
     use crate::gp::{Gp, Hyper, Tuning};
-    use crate::{Grid, Sample};
 
     /// The batch form of the reduction (the reference the incremental one is checked against):
     /// tr((Sigma_SS + sn2 I)^-1 (Sigma^2)_SS) from one k x k Cholesky.
@@ -526,24 +526,6 @@ mod tests {
 
     #[test]
     fn a_mission_stays_within_its_budget_and_waypoints() {
-        let g = Grid::new(12, 8, 10.0, -118.5, 34.086).unwrap();
-        let values: Vec<f64> = g
-            .cells()
-            .map(|c| (c.col as f64 * 0.6).sin() + (c.row as f64 * 0.4).cos())
-            .collect();
-        let field = crate::Field::new(g, values).unwrap();
-        let cfg = crate::path::MissionConfig {
-            budget: 30,
-            max_waypoints: 10,
-            start: None,
-        };
-        let mut p = VarianceRate::default();
-        let run = crate::simulate::run_planner(&field, 1, &mut p, cfg, 3).unwrap();
-        assert_eq!(run.samples.len(), 30);
-        assert!(run.waypoints.len() <= 10);
-        let mut cells: Vec<Cell> = run.samples.iter().map(|s: &Sample| s.cell).collect();
-        cells.sort_by_key(|c| (c.row, c.col));
-        cells.dedup();
-        assert_eq!(cells.len(), 30, "every revealed cell is new");
+        crate::planner::small_mission_keeps_the_rules(&mut VarianceRate::default());
     }
 }

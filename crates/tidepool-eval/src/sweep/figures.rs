@@ -87,31 +87,26 @@ pub fn ratio_to_random(
         if values.len() < 2 {
             continue;
         }
+        // Per setting: each planner's ratios on the axis's fields, in run order.
+        let per_setting: Vec<HashMap<&str, Vec<f64>>> = plan
+            .settings
+            .iter()
+            .map(|s| {
+                let runs = by_setting.get(&s.index).map_or(&[][..], Vec::as_slice);
+                ratios_to_random(runs, subset)
+            })
+            .collect();
         for &x in &values {
             for planner in plan.planners.iter().filter(|p| *p != "random") {
-                let mut ratios = Vec::new();
-                for s in plan.settings.iter().filter(|s| value(s) == x) {
-                    let runs = by_setting.get(&s.index).map_or(&[][..], Vec::as_slice);
-                    let random: BTreeMap<(u64, usize), f64> = runs
-                        .iter()
-                        .filter(|r| r.who == "random" && subset.contains(r.family))
-                        .filter_map(|r| {
-                            Some(((r.seed, r.scenario), rmse_of(r, Reconstruction::Gp)?))
-                        })
-                        .collect();
-                    for r in runs
-                        .iter()
-                        .filter(|r| &r.who == planner && subset.contains(r.family))
-                    {
-                        if let (Some(a), Some(b)) = (
-                            rmse_of(r, Reconstruction::Gp),
-                            random.get(&(r.seed, r.scenario)),
-                        ) && *b > 0.0
-                        {
-                            ratios.push(a / b);
-                        }
-                    }
-                }
+                let ratios: Vec<f64> = plan
+                    .settings
+                    .iter()
+                    .zip(&per_setting)
+                    .filter(|(s, _)| value(s) == x)
+                    .filter_map(|(_, r)| r.get(planner.as_str()))
+                    .flatten()
+                    .copied()
+                    .collect();
                 if ratios.is_empty() {
                     continue;
                 }
@@ -127,6 +122,30 @@ pub fn ratio_to_random(
                     ci_hi: ci.map(|c| c.hi),
                 });
             }
+        }
+    }
+    out
+}
+
+/// Each planner's RMSE(run) / RMSE(random's run on the same (seed, scenario)), GP model,
+/// over the runs on `subset`'s fields, in run order.
+fn ratios_to_random(runs: &[RunScores], subset: Subset) -> HashMap<&str, Vec<f64>> {
+    let random: BTreeMap<(u64, usize), f64> = runs
+        .iter()
+        .filter(|r| r.who == "random" && subset.contains(r.family))
+        .filter_map(|r| Some(((r.seed, r.scenario), rmse_of(r, Reconstruction::Gp)?)))
+        .collect();
+    let mut out: HashMap<&str, Vec<f64>> = HashMap::new();
+    for r in runs
+        .iter()
+        .filter(|r| r.who != "random" && subset.contains(r.family))
+    {
+        if let (Some(a), Some(b)) = (
+            rmse_of(r, Reconstruction::Gp),
+            random.get(&(r.seed, r.scenario)),
+        ) && *b > 0.0
+        {
+            out.entry(r.who.as_str()).or_default().push(a / b);
         }
     }
     out

@@ -166,38 +166,39 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
-/// GP-draw factorisations shared by the units of a process (one per distinct spec), and
-/// the fields already drawn (every planner of a scenario runs on the same one).
+/// The fields a process has drawn, by (setting, seed, scenario), so every planner of a
+/// scenario runs on the same one, and the GP-draw factorisations behind them (one per
+/// distinct spec).
 #[derive(Default)]
-struct Samplers(
-    Mutex<Vec<(GpDrawSpec, Arc<GpSampler>)>>,
-    Mutex<HashMap<(usize, u64, usize), Arc<Scenario>>>,
-);
+struct Fields {
+    samplers: Mutex<Vec<(GpDrawSpec, Arc<GpSampler>)>>,
+    scenarios: Mutex<HashMap<(usize, u64, usize), Arc<Scenario>>>,
+}
 
-impl Samplers {
+impl Fields {
     /// Scenario `id` of `setting` under `seed`, drawn once per process.
     fn scenario(&self, plan: &Plan, unit: &Unit, grid: &Grid) -> Result<Arc<Scenario>, String> {
         let key = (unit.setting, unit.seed, unit.scenario);
-        if let Some(s) = self.1.lock().expect("scenario cache").get(&key) {
+        if let Some(s) = self.scenarios.lock().expect("scenario cache").get(&key) {
             return Ok(s.clone());
         }
         let spec = plan.settings[unit.setting].spec(family_of(plan, unit.scenario));
         let sampler = match &spec {
-            ScenarioSpec::GpDraw(s) => Some(self.get(s, grid).map_err(|e| e.to_string())?),
+            ScenarioSpec::GpDraw(s) => Some(self.sampler(s, grid).map_err(|e| e.to_string())?),
             ScenarioSpec::Mixture(_) => None,
         };
         let sc = generate_scenario(&spec, unit.scenario, unit.seed, grid, sampler.as_deref())
             .map_err(|e| e.to_string())?;
         let sc = Arc::new(sc);
-        self.1
+        self.scenarios
             .lock()
             .expect("scenario cache")
             .insert(key, sc.clone());
         Ok(sc)
     }
 
-    fn get(&self, spec: &GpDrawSpec, grid: &Grid) -> tidepool_core::Result<Arc<GpSampler>> {
-        let mut v = self.0.lock().expect("sampler cache");
+    fn sampler(&self, spec: &GpDrawSpec, grid: &Grid) -> tidepool_core::Result<Arc<GpSampler>> {
+        let mut v = self.samplers.lock().expect("sampler cache");
         if let Some((_, s)) = v.iter().find(|(k, _)| k == spec) {
             return Ok(s.clone());
         }
@@ -208,11 +209,11 @@ impl Samplers {
 }
 
 /// Runs one unit: its scenario generated from (seed, id), the planner's mission, the scores.
-fn run_unit(plan: &Plan, unit: &Unit, samplers: &Samplers) -> Result<UnitResult, String> {
+fn run_unit(plan: &Plan, unit: &Unit, fields: &Fields) -> Result<UnitResult, String> {
     let grid = Grid::paper();
     let setting = &plan.settings[unit.setting];
     let family = family_of(plan, unit.scenario);
-    let sc = samplers.scenario(plan, unit, &grid)?;
+    let sc = fields.scenario(plan, unit, &grid)?;
     let (name, mut opts) = match plan.variants.iter().find(|v| v.name == unit.planner) {
         Some(v) => (v.planner.as_str(), v.options.clone()),
         None => (unit.planner.as_str(), plan.planner.clone()),
@@ -338,12 +339,12 @@ pub fn run_units(plan: &Plan, dir: &Path, todo: &[Unit], progress: &dyn Observer
         }
     }
     progress.phase("units", work.len());
-    let samplers = Samplers::default();
+    let fields = Fields::default();
     let outcomes: Vec<(f64, Result<(), String>)> = work
         .par_iter()
         .map(|u| {
             let t = Instant::now();
-            let r = run_unit(plan, u, &samplers).and_then(|result| {
+            let r = run_unit(plan, u, &fields).and_then(|result| {
                 let seconds = t.elapsed().as_secs_f64();
                 let file = UnitFile {
                     version: UNIT_VERSION,
@@ -436,23 +437,28 @@ fn csv_record<T: Serialize>(value: &T) -> Result<(String, String), String> {
 #[derive(Default)]
 struct SettingTable(Vec<u8>);
 
+/// A setting's columns as a CSV record (header, values).
+fn setting_record(s: &Setting) -> Result<(String, String), String> {
+    csv_record(&SettingCols {
+        setting: s.label(),
+        mixture_sd_min: s.mixture_sd[0],
+        mixture_sd_max: s.mixture_sd[1],
+        components_min: s.mixture_components[0],
+        components_max: s.mixture_components[1],
+        elongation_min: s.elongation[0],
+        elongation_max: s.elongation[1],
+        noise: s.noise,
+        gp_log_ell_deg: s.gp_log_ell_deg,
+        kernel: s.kernel.name(),
+        warp: s.warp.name(),
+        eval_kernel: s.eval_kernel.name(),
+    })
+}
+
 impl SettingTable {
-    fn push<T: Serialize>(&mut self, s: &Setting, row: &T) -> Result<(), String> {
-        let cols = SettingCols {
-            setting: s.label(),
-            mixture_sd_min: s.mixture_sd[0],
-            mixture_sd_max: s.mixture_sd[1],
-            components_min: s.mixture_components[0],
-            components_max: s.mixture_components[1],
-            elongation_min: s.elongation[0],
-            elongation_max: s.elongation[1],
-            noise: s.noise,
-            gp_log_ell_deg: s.gp_log_ell_deg,
-            kernel: s.kernel.name(),
-            warp: s.warp.name(),
-            eval_kernel: s.eval_kernel.name(),
-        };
-        let (sh, sv) = csv_record(&cols)?;
+    /// Appends `row` after the setting's columns `cols` (from [`setting_record`]).
+    fn push<T: Serialize>(&mut self, cols: &(String, String), row: &T) -> Result<(), String> {
+        let (sh, sv) = cols;
         let (rh, rv) = csv_record(row)?;
         if self.0.is_empty() {
             self.0.extend_from_slice(format!("{sh},{rh}\n").as_bytes());
@@ -500,12 +506,13 @@ pub fn merge(plan: &Plan, dir: &Path, stats: &StatsConfig) -> Result<Merged, Str
         SettingTable::default(),
     );
     for s in &plan.settings {
+        let cols = setting_record(s)?;
         let scored = Scored::new(by_setting.remove(&s.index).unwrap_or_default(), Vec::new());
         for r in run_rows(&scored) {
-            runs.push(s, &r)?;
+            runs.push(&cols, &r)?;
         }
         for r in table1(&scored, Some(stats)) {
-            t1.push(s, &r)?;
+            t1.push(&cols, &r)?;
         }
         let floor = Group::Robot(tidepool_core::simulate::LATTICE.into());
         let floor = scored.order.contains(&floor).then_some(&floor);
@@ -513,7 +520,7 @@ pub fn merge(plan: &Plan, dir: &Path, stats: &StatsConfig) -> Result<Merged, Str
             let g = Group::Robot(reference.into());
             if scored.order.contains(&g) {
                 for r in versus(&scored, &g, floor, Some(stats)) {
-                    vs.push(s, &r)?;
+                    vs.push(&cols, &r)?;
                 }
             }
         }

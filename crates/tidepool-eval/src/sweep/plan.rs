@@ -246,7 +246,7 @@ fn apply_options(
 }
 
 /// An error in a plan: the file, line and key, and what is wrong.
-pub fn plan_error(
+fn plan_error(
     file: &str,
     text: &str,
     span: std::ops::Range<usize>,
@@ -509,33 +509,39 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
         evaluation.gp.config.kernel,
         &err,
     )?;
-    let mut settings = Vec::new();
-    for &sd in &sds {
-        for &c in &comps {
-            for &e in &elong {
-                for &n in &noise {
-                    for &l in &ells {
-                        for &k in &kernels {
-                            for &w in &warps {
-                                for &ek in &eval_kernels {
-                                    settings.push(Setting {
-                                        index: settings.len(),
-                                        mixture_sd: sd,
-                                        mixture_components: c,
-                                        elongation: e,
-                                        noise: n,
-                                        gp_log_ell_deg: l,
-                                        kernel: k,
-                                        warp: w,
-                                        eval_kernel: ek,
-                                    });
-                                }
-                            }
-                        }
-                    }
-                }
-            }
-        }
+    // The product of the axes, the first one outermost: each axis multiplies the list.
+    fn times<T: Copy>(v: Vec<Setting>, axis: &[T], set: fn(&mut Setting, T)) -> Vec<Setting> {
+        v.into_iter()
+            .flat_map(|s| {
+                axis.iter().map(move |&a| {
+                    let mut t = s.clone();
+                    set(&mut t, a);
+                    t
+                })
+            })
+            .collect()
+    }
+    let base = Setting {
+        index: 0,
+        mixture_sd: sds[0],
+        mixture_components: comps[0],
+        elongation: elong[0],
+        noise: noise[0],
+        gp_log_ell_deg: ells[0],
+        kernel: kernels[0],
+        warp: warps[0],
+        eval_kernel: eval_kernels[0],
+    };
+    let mut settings = times(vec![base], &sds, |s, v| s.mixture_sd = v);
+    settings = times(settings, &comps, |s, v| s.mixture_components = v);
+    settings = times(settings, &elong, |s, v| s.elongation = v);
+    settings = times(settings, &noise, |s, v| s.noise = v);
+    settings = times(settings, &ells, |s, v| s.gp_log_ell_deg = v);
+    settings = times(settings, &kernels, |s, v| s.kernel = v);
+    settings = times(settings, &warps, |s, v| s.warp = v);
+    settings = times(settings, &eval_kernels, |s, v| s.eval_kernel = v);
+    for (i, s) in settings.iter_mut().enumerate() {
+        s.index = i;
     }
     for s in &settings {
         for f in &families {
