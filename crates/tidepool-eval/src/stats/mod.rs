@@ -1,5 +1,5 @@
 //! Statistics for the study report: summaries (quantiles, boxplot numbers, mean, sd),
-//! a seeded bootstrap interval of the mean, the Wilcoxon signed-rank test and Spearman's
+//! a seeded bootstrap interval of the mean, the Wilcoxon signed-rank test, Spearman's
 //! rank correlation. Each matches its numpy/scipy counterpart (named in its doc), checked
 //! against golden values from `scripts/golden_stats.py`.
 //!
@@ -7,6 +7,7 @@
 //! return `Option` give `None` (the doc says when), the tests give a [`StatsError`].
 
 mod bootstrap;
+mod ranks;
 mod spearman;
 mod summary;
 mod wilcoxon;
@@ -15,6 +16,10 @@ mod wilcoxon;
 mod golden;
 
 pub use bootstrap::{Interval, bootstrap_mean_ci};
+pub use ranks::{
+    KruskalWallis, MannWhitney, MannWhitneyMethod, RankTestError, Sample, kruskal_wallis,
+    mann_whitney_u,
+};
 pub use spearman::{Spearman, spearman};
 pub use summary::{BoxStats, box_stats, mean, percentile_among, quantile, ranks, sd};
 pub use wilcoxon::{Wilcoxon, WilcoxonMethod, wilcoxon_signed_rank};
