@@ -98,7 +98,7 @@ impl RunRecord {
 }
 
 /// A participant's survey answers: the paper's two questions and the strategies ticked.
-#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct SurveyAnswers {
     /// "What was your strategy?"
     pub strategy: String,
@@ -108,6 +108,10 @@ pub struct SurveyAnswers {
     pub strategies: Vec<String>,
     /// Free text for "other".
     pub other: String,
+    /// Every answer by question id, as the study file's survey asked them (absent in
+    /// exports made before study files and for agents).
+    #[serde(default, skip_serializing_if = "serde_json::Map::is_empty")]
+    pub answers: serde_json::Map<String, serde_json::Value>,
 }
 
 /// How a person came to the study: typed their code, followed a recruitment link, or came
@@ -126,7 +130,7 @@ pub struct Recruitment {
 
 /// One participant of a study, a person or a scripted agent: the facts the report needs
 /// beside their runs (the order they met the scenarios in, and their survey).
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParticipantRecord {
     /// Participant code; equals `who` in their run records.
     pub code: String,
@@ -145,6 +149,12 @@ pub struct ParticipantRecord {
     /// How a person was recruited (absent for agents and for exports made before issue 8).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub recruitment: Option<Recruitment>,
+    /// The study version they took part under (a study file's version in its database).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study_version: Option<i64>,
+    /// Their condition per scenario id (absent: the one unassisted condition of the paper).
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub conditions: std::collections::BTreeMap<usize, String>,
 }
 
 /// The participants file of an export or an agent study.

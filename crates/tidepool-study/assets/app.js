@@ -153,7 +153,7 @@
   }
 
   // ---------------------------------------------------------------- stages
-  var PAGES = { welcome: "welcome-page", scenario: "scenario-page", survey: "survey-page", done: "done-page" };
+  var PAGES = { welcome: "welcome-page", scenario: "scenario-page", survey: "survey-page", done: "done-page", withdrawn: "withdrawn-page" };
 
   function showStage(stage) {
     document.body.setAttribute("data-stage", stage);
@@ -220,6 +220,10 @@
       sc = null;
       showDone(s);
       showStage("done");
+    } else if (s.stage === "withdrawn") {
+      sc = null;
+      storeKey(null);
+      showStage("withdrawn");
     } else {
       showStage("welcome");
     }
@@ -259,6 +263,12 @@
     var c = $("code").value.trim();
     if (!c) { err.textContent = "Please enter your participant code."; $("code").focus({ preventScroll: true }); return; }
     var k = $("resume-key-row").hidden ? "" : $("resume-key").value.trim();
+    var box = $("consent");
+    if (box && !box.checked) {
+      err.textContent = "Please read the consent text and tick the box to agree before you start.";
+      box.focus({ preventScroll: true });
+      return;
+    }
     join(c, $("name").value.trim(), k);
   }
 
@@ -270,6 +280,7 @@
     if (n) body.name = n;
     if (resumeKey) body.resume_key = resumeKey;
     if (recruitment) body.recruitment = recruitment;
+    if ($("consent") && $("consent").checked) body.consent = true;
     $("start").disabled = true;
     return requestWithRetry("POST", "/api/participants", body, connectionTrouble).then(function (r) {
       $("start").disabled = false;
@@ -310,8 +321,12 @@
       samples: 0,
       budgetLeft: Number(scn.budget_left) || 0,
       nextSeq: Number(scn.next_seq) || 1,
-      done: false
+      done: false,
+      assisted: !!scn.assisted,
+      suggestion: null
     };
+    setSuggestion(scn.suggestion);
+    $("assist-hint").hidden = !sc.assisted;
     (scn.samples || []).forEach(function (p) { sc.values.set(key(p.col, p.row), p.value); });
     sc.samples = sc.values.size;
     if (!sameScenario) { queued = []; hover = null; queueChanged(); }
@@ -448,6 +463,20 @@
       ctx.strokeRect(sx + 3.5, sy + 3.5, cellPx - 7, cellPx - 7);
     }
 
+    // the planner's suggestion: a cyan diamond with a dark outline, visible on any colour
+    if (sc.suggestion && !queued.length) {
+      var gx = cellX(sc.suggestion.col) + half, gy = cellY(sc.suggestion.row) + half;
+      var rad = Math.max(5, cellPx * 0.45);
+      [["rgba(0,0,0,0.85)", 4], ["#35d0ff", 2]].forEach(function (st) {
+        ctx.strokeStyle = st[0];
+        ctx.lineWidth = st[1];
+        ctx.beginPath();
+        ctx.moveTo(gx, gy - rad); ctx.lineTo(gx + rad, gy); ctx.lineTo(gx, gy + rad); ctx.lineTo(gx - rad, gy);
+        ctx.closePath();
+        ctx.stroke();
+      });
+    }
+
     // clicks on their way to the server
     queued.forEach(function (q) {
       ctx.strokeStyle = "#ffd84d";
@@ -534,6 +563,7 @@
     var scenarioId = sc.id;
     var item = { col: c.col, row: c.row };
     queued.push(item);
+    setSuggestion(null); // the suggestion was for the state before this click
     queueChanged();
     draw();
     clickChain = clickChain.then(function () { return sendClick(scenarioId, item); })
@@ -594,9 +624,21 @@
 
   function dropQueued() { queued = []; queueChanged(); }
 
+  // The planner's suggested next waypoint (assisted conditions): a cell the server sent,
+  // drawn as a marker and named on the canvas for tests and screen readers.
+  function setSuggestion(cell) {
+    var ok = cell && typeof cell.col === "number" && typeof cell.row === "number" &&
+      cell.col >= 0 && cell.row >= 0 && cell.col < sc.cols && cell.row < sc.rows;
+    sc.suggestion = ok ? { col: cell.col, row: cell.row } : null;
+    var g = $("grid");
+    if (sc.suggestion) g.setAttribute("data-suggestion", sc.suggestion.col + "," + sc.suggestion.row);
+    else g.removeAttribute("data-suggestion");
+  }
+
   function applyClick(d, seq) {
     var answeredSeq = Number(d.seq) || seq;
     if (answeredSeq < sc.nextSeq) return; // already applied
+    if (!queued.length) setSuggestion(d.suggestion);
     (d.revealed || []).forEach(function (p) { sc.values.set(key(p.col, p.row), p.value); });
     sc.samples = typeof d.samples === "number" ? d.samples : sc.values.size;
     if (typeof d.budget_left === "number") sc.budgetLeft = d.budget_left;
@@ -651,16 +693,7 @@
     ev.preventDefault();
     var err = $("survey-error");
     err.textContent = "";
-    var strategies = [];
-    Array.prototype.forEach.call(document.querySelectorAll('#survey-form input[name="strategies"]'), function (b) {
-      if (b.checked) strategies.push(b.value);
-    });
-    var body = {
-      strategy: $("survey-strategy").value,
-      changed: $("survey-changed").value,
-      strategies: strategies,
-      other: $("strategy-other").checked ? $("survey-other").value : ""
-    };
+    var body = { answers: surveyAnswers() };
     $("survey-submit").disabled = true;
     requestWithRetry("POST", participantPath("/survey"), body, connectionTrouble).then(function (r) {
       $("survey-submit").disabled = false;
@@ -673,15 +706,66 @@
     });
   }
 
+  // Every question of the form (made by the server from the study file) by its data-qid and
+  // data-kind; unanswered questions are left out (the server checks the required ones).
+  function surveyAnswers() {
+    var answers = {};
+    Array.prototype.forEach.call(document.querySelectorAll("#survey-form .question"), function (q) {
+      var id = q.getAttribute("data-qid");
+      var kind = q.getAttribute("data-kind");
+      var ticked = function () {
+        var out = [];
+        Array.prototype.forEach.call(q.querySelectorAll("input[type=checkbox], input[type=radio]"), function (b) {
+          if (b.checked) out.push(b.value);
+        });
+        return out;
+      };
+      var field = q.querySelector("textarea, input[type=text], input[type=number]");
+      if (kind === "free_text" || kind === "short_text") {
+        if (field.value.trim()) answers[id] = field.value;
+      } else if (kind === "number") {
+        if (field.value.trim() !== "") answers[id] = Number(field.value);
+      } else if (kind === "strategies") {
+        var chosen = ticked();
+        var other = q.querySelector("input.other");
+        answers[id] = { chosen: chosen, other: (chosen.indexOf("other") >= 0 && other) ? other.value : "" };
+      } else if (kind === "single_choice") {
+        var one = ticked();
+        if (one.length) answers[id] = one[0];
+      } else if (kind === "multiple_choice") {
+        answers[id] = ticked();
+      } else if (kind === "likert") {
+        var point = ticked();
+        if (point.length) answers[id] = Number(point[0]);
+      }
+    });
+    return answers;
+  }
+
+  // ---------------------------------------------------------------- withdrawal
+  function withdraw() {
+    if (!window.confirm("Withdraw from the study? Your clicks and answers will be deleted. This cannot be undone.")) return;
+    $("withdraw").disabled = true;
+    requestWithRetry("POST", participantPath("/withdraw"), { confirm: true }, connectionTrouble).then(function (r) {
+      $("withdraw").disabled = false;
+      if (r.status === 200 && r.data) { applyState(r.data); return; }
+      if (needsKey(r)) { lostSession(r); return; }
+      $("withdraw-error").textContent = errorText(r, "Withdrawing did not work; please try again or ask the experimenter.");
+    });
+  }
+
   // ---------------------------------------------------------------- start-up
   function init() {
     $("welcome-form").addEventListener("submit", startSession);
     $("survey-form").addEventListener("submit", submitSurvey);
     $("finish").addEventListener("click", finishScenario);
-    $("strategy-other").addEventListener("change", function () {
-      $("survey-other").disabled = !this.checked;
-      if (this.checked) $("survey-other").focus();
-    });
+    if ($("strategy-other")) {
+      $("strategy-other").addEventListener("change", function () {
+        $("survey-other").disabled = !this.checked;
+        if (this.checked) $("survey-other").focus();
+      });
+    }
+    $("withdraw").addEventListener("click", withdraw);
     $("new-participant").addEventListener("click", function () {
       // The next person must not inherit this participant's code, key or recruitment link.
       if (completionTimer !== null) { clearTimeout(completionTimer); completionTimer = null; }
@@ -695,7 +779,7 @@
       $("code").readOnly = false;
       $("resume-key-row").hidden = true;
       $("welcome-error").textContent = "";
-      $("survey-other").disabled = true;
+      if ($("survey-other")) $("survey-other").disabled = true;
       showStage("welcome");
       $("code").focus({ preventScroll: true });
     });
@@ -785,7 +869,7 @@
   }
   function setMaxLength(id, n) {
     n = Number(n);
-    if (isFinite(n) && n > 0 && Math.floor(n) === n) $(id).maxLength = n;
+    if ($(id) && isFinite(n) && n > 0 && Math.floor(n) === n) $(id).maxLength = n;
   }
 
   // Recruitment links: /?code=ABC, or Prolific's /?PROLIFIC_PID=..&STUDY_ID=..&SESSION_ID=..

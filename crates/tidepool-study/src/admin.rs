@@ -169,6 +169,37 @@ pub async fn resume_link(
     ))
 }
 
+/// `POST /api/admin/participants/{code}/delete` with `{"confirm": true}`: removes a
+/// participant's clicks, finishes, survey, name and sessions (logged in the audit table), so
+/// their runs leave every export and report; the code stays, marked deleted.
+pub async fn delete_participant(
+    State(state): State<AppState>,
+    uri: Uri,
+    headers: HeaderMap,
+    code: Result<Path<String>, PathRejection>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response> {
+    authorize(&state, &uri, &headers)?;
+    let code = path_param(code)?;
+    let req: crate::session::WithdrawRequest = json_body(body)?;
+    if !req.confirm {
+        return Err(bad("deleting needs confirm: true (it cannot be undone)"));
+    }
+    let now = store::now_ms();
+    let code = state
+        .db(move |u| {
+            let p = store::participant_by_code(u.conn, &code)?.ok_or_else(|| {
+                StudyError::NotFound(format!("no participant with code {code:?}"))
+            })?;
+            crate::session::remove(u.conn, &p, "admin", now)?;
+            Ok(p.code)
+        })
+        .await?;
+    Ok(no_store(
+        Json(serde_json::json!({"code": code, "deleted": true})).into_response(),
+    ))
+}
+
 /// `response` with `Cache-Control: no-store`.
 fn no_store(mut response: Response) -> Response {
     response.headers_mut().insert(
@@ -222,7 +253,7 @@ pub struct Progress {
     pub count: usize,
     /// Clicks stored.
     pub clicks: usize,
-    /// "scenario", "survey" or "done".
+    /// "scenario", "survey", "done" or "withdrawn".
     pub stage: &'static str,
 }
 
@@ -237,7 +268,9 @@ fn progress(conn: &rusqlite::Connection) -> Result<Vec<Progress>> {
 
 fn progress_of(p: ParticipantRow, clicks: usize) -> Progress {
     let flow_len = p.flow().len();
-    let stage = if p.done_ms.is_some() {
+    let stage = if p.withdrawn_ms.is_some() {
+        "withdrawn"
+    } else if p.done_ms.is_some() {
         "done"
     } else if p.step >= flow_len {
         "survey"
@@ -311,7 +344,8 @@ pub async fn page(State(state): State<AppState>, uri: Uri, headers: HeaderMap) -
             h,
             "<tr><td>{}</td><td>{}</td><td>{} {:?}</td><td>{}</td><td>{}/{}</td><td>{}</td><td>{}</td>\
              <td><button type=\"button\" class=\"resume-link\" data-code=\"{}\">resume link</button> \
-             <span class=\"resume-out\"></span></td></tr>",
+             <span class=\"resume-out\"></span> \
+             <button type=\"button\" class=\"delete\" data-code=\"{}\">delete</button></td></tr>",
             escape_html(&p.code),
             escape_html(p.name.as_deref().unwrap_or("")),
             escape_html(&p.order_kind),
@@ -321,6 +355,7 @@ pub async fn page(State(state): State<AppState>, uri: Uri, headers: HeaderMap) -
             p.count,
             p.clicks,
             links.join(" "),
+            escape_html(&p.code),
             escape_html(&p.code)
         );
     }
@@ -425,10 +460,11 @@ async fn export_download(
     headers: &HeaderMap,
     content_type: &'static str,
     file: &'static str,
-    render: fn(&[ParticipantExport]) -> Result<String>,
+    render: fn(&store::Store, &[ParticipantExport]) -> Result<String>,
 ) -> Result<Response> {
     authorize(state, uri, headers)?;
-    let body = render(&gathered(state).await?)?;
+    let all = gathered(state).await?;
+    let body = render(state.store(), &all)?;
     Ok(download(content_type, file, body))
 }
 
@@ -439,7 +475,10 @@ pub async fn export_json(
     headers: HeaderMap,
 ) -> Result<Response> {
     let (ct, file) = ("application/json", "attachment; filename=\"study.json\"");
-    export_download(&state, &uri, &headers, ct, file, export::export_json).await
+    export_download(&state, &uri, &headers, ct, file, |_, a| {
+        export::export_json(a)
+    })
+    .await
 }
 
 /// `GET /api/admin/export/clicks.csv`.
@@ -452,7 +491,10 @@ pub async fn clicks_csv(
         "text/csv; charset=utf-8",
         "attachment; filename=\"clicks.csv\"",
     );
-    export_download(&state, &uri, &headers, ct, file, export::clicks_csv).await
+    export_download(&state, &uri, &headers, ct, file, |_, a| {
+        export::clicks_csv(a)
+    })
+    .await
 }
 
 /// `GET /api/admin/export/survey.csv`.
@@ -465,7 +507,10 @@ pub async fn survey_csv(
         "text/csv; charset=utf-8",
         "attachment; filename=\"survey.csv\"",
     );
-    export_download(&state, &uri, &headers, ct, file, export::survey_csv).await
+    export_download(&state, &uri, &headers, ct, file, |s, a| {
+        export::survey_csv(a, &export::question_order(s)?)
+    })
+    .await
 }
 
 #[cfg(test)]

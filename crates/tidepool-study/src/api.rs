@@ -39,6 +39,17 @@ pub async fn study(State(state): State<AppState>) -> Json<serde_json::Value> {
     }))
 }
 
+/// `s` with its scenario's suggestion filled in, in an assisted condition.
+async fn with_suggestion(state: &AppState, mut s: session::State) -> session::State {
+    if let Some(job) = s.assist.take() {
+        let cell = state.suggest(job).await;
+        if let Some(scn) = s.scenario.as_mut() {
+            scn.suggestion = cell.map(Into::into);
+        }
+    }
+    s
+}
+
 /// The body as JSON of type `T`; any rejection or syntax error becomes a clear 4xx.
 pub(crate) fn json_body<T: DeserializeOwned>(body: Result<Bytes, BytesRejection>) -> Result<T> {
     let bytes = body.map_err(|e| StudyError::Http {
@@ -73,7 +84,7 @@ pub async fn join(
     let joined = state
         .db(move |u| session::join(u.config, u.conn, &req, sess.as_ref(), now))
         .await?;
-    let mut resp = Json(joined.state).into_response();
+    let mut resp = Json(with_suggestion(&state, joined.state).await).into_response();
     if let Some(secret) = joined.new_session {
         let secure = state.config().access.https();
         let cookie = auth::set_cookie(SESSION_COOKIE, Some(&secret), SESSION_MAX_AGE, secure);
@@ -93,11 +104,10 @@ pub async fn get_state(
 ) -> Result<Json<session::State>> {
     let code = path_param(code)?;
     let sess = session_of(&headers);
-    Ok(Json(
-        state
-            .db(move |u| session::get(u.config, u.conn, &code, sess.as_ref()))
-            .await?,
-    ))
+    let s = state
+        .db(move |u| session::get(u.config, u.conn, &code, sess.as_ref()))
+        .await?;
+    Ok(Json(with_suggestion(&state, s).await))
 }
 
 /// `POST /api/participants/{code}/clicks`.
@@ -111,22 +121,54 @@ pub async fn click(
     let req: ClickRequest = json_body(body)?;
     let sess = session_of(&headers);
     let now = now_ms();
-    Ok(Json(
-        state
-            .db(move |u| {
-                session::click(
-                    u.config,
-                    u.conn,
-                    u.missions,
-                    &code,
-                    sess.as_ref(),
-                    &req,
-                    now,
-                )
-            })
-            .await?,
-    ))
+    let mut answer = state
+        .db(move |u| {
+            session::click(
+                u.config,
+                u.conn,
+                u.missions,
+                u.board,
+                &code,
+                sess.as_ref(),
+                &req,
+                now,
+            )
+        })
+        .await?;
+    if let Some(job) = answer.assist.take() {
+        answer.suggestion = state.suggest(job).await.map(Into::into);
+    }
+    Ok(Json(answer))
 }
+
+/// A participant's state-changing request of type `R` (finish, survey, withdraw): parse,
+/// run `f` on the writer thread, answer the new state (with its suggestion, if assisted).
+async fn post_state<R: DeserializeOwned + Send + 'static>(
+    state: &AppState,
+    headers: &HeaderMap,
+    code: Result<Path<String>, PathRejection>,
+    body: Result<Bytes, BytesRejection>,
+    f: StateFn<R>,
+) -> Result<Json<session::State>> {
+    let code = path_param(code)?;
+    let req: R = json_body(body)?;
+    let sess = session_of(headers);
+    let now = now_ms();
+    let s = state
+        .db(move |u| f(u.config, u.conn, &code, sess.as_ref(), &req, now))
+        .await?;
+    Ok(Json(with_suggestion(state, s).await))
+}
+
+/// What [`post_state`] runs: config, connection, code, session, request, time.
+type StateFn<R> = fn(
+    &crate::StudyConfig,
+    &rusqlite::Connection,
+    &str,
+    Option<&SecretHash>,
+    &R,
+    i64,
+) -> Result<session::State>;
 
 /// `POST /api/participants/{code}/finish`.
 pub async fn finish(
@@ -135,15 +177,7 @@ pub async fn finish(
     code: Result<Path<String>, PathRejection>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<session::State>> {
-    let code = path_param(code)?;
-    let req: FinishRequest = json_body(body)?;
-    let sess = session_of(&headers);
-    let now = now_ms();
-    Ok(Json(
-        state
-            .db(move |u| session::finish(u.config, u.conn, &code, sess.as_ref(), &req, now))
-            .await?,
-    ))
+    post_state::<FinishRequest>(&state, &headers, code, body, session::finish).await
 }
 
 /// `POST /api/participants/{code}/survey`.
@@ -153,15 +187,17 @@ pub async fn survey(
     code: Result<Path<String>, PathRejection>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<session::State>> {
-    let code = path_param(code)?;
-    let req: SurveyRequest = json_body(body)?;
-    let sess = session_of(&headers);
-    let now = now_ms();
-    Ok(Json(
-        state
-            .db(move |u| session::survey(u.config, u.conn, &code, sess.as_ref(), &req, now))
-            .await?,
-    ))
+    post_state::<SurveyRequest>(&state, &headers, code, body, session::survey).await
+}
+
+/// `POST /api/participants/{code}/withdraw` with `{"confirm": true}`.
+pub async fn withdraw(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    code: Result<Path<String>, PathRejection>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Json<session::State>> {
+    post_state::<session::WithdrawRequest>(&state, &headers, code, body, session::withdraw).await
 }
 
 /// Any other address.

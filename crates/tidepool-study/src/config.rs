@@ -9,6 +9,7 @@ use tidepool_core::{Field, Grid};
 
 use crate::codes::Roster;
 use crate::error::{Result, StudyError};
+use crate::study_file::Design;
 
 /// Per-address limits and request deadlines of the study server. The defaults let a lab of
 /// 30 people behind one NAT address start together and click freely, and make guessing a
@@ -159,6 +160,16 @@ pub struct StudyConfig {
     pub access: Access,
     /// Rate limits and deadlines.
     pub limits: Limits,
+    /// Texts, survey and conditions: a study file's, or [`Design::paper`].
+    pub design: Design,
+    /// The study file as (name, text), recorded in the database with its hash; `None`: the
+    /// built-in study.
+    pub source: Option<(String, String)>,
+    /// Start a new study version when the database holds another study file (otherwise the
+    /// server refuses to start on it).
+    pub new_study_version: bool,
+    /// The version participants join under; set by [`crate::AppState::new`].
+    pub study_version: i64,
 }
 
 impl StudyConfig {
@@ -175,6 +186,10 @@ impl StudyConfig {
             max_waypoints: HUMAN_RULES.max_waypoints,
             access: Access::default(),
             limits: Limits::default(),
+            design: Design::paper(),
+            source: None,
+            new_study_version: false,
+            study_version: 0,
         }
     }
 
@@ -231,6 +246,19 @@ impl StudyConfig {
         if let Some(u) = &self.access.completion_url {
             check_url("--completion-url", u, false)?;
         }
+        let d = &self.design;
+        if d.conditions.is_empty() {
+            return bad("a study needs at least one condition".into());
+        }
+        if d.assignment == crate::study_file::Assignment::Within
+            && d.conditions.len() > self.scenarios.len()
+        {
+            return bad(format!(
+                "{} conditions within participants need at least as many fields ({} given)",
+                d.conditions.len(),
+                self.scenarios.len()
+            ));
+        }
         let l = &self.limits;
         if l.join_burst == 0
             || l.joins_per_minute == 0
@@ -262,6 +290,31 @@ impl StudyConfig {
     /// The grid shown for scenario `id`.
     pub fn grid(&self, id: usize) -> Option<Grid> {
         self.field(id).map(|f| *f.grid())
+    }
+
+    /// The condition of each scenario (practice included: the condition of their first
+    /// field, so they practise what they meet first) for the participant with `ordinal`.
+    pub fn conditions_for(&self, ordinal: u64) -> std::collections::BTreeMap<usize, String> {
+        let mut out: std::collections::BTreeMap<usize, String> = self
+            .scenarios
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (s.id, self.design.condition_for(ordinal, i).name.clone()))
+            .collect();
+        if self.practice.is_some()
+            && let Some(first) = self.order_for(ordinal).first()
+        {
+            let c = out[first].clone();
+            out.insert(PRACTICE_ID, c);
+        }
+        out
+    }
+
+    /// The planner that assists on `scenario` for `p`, if their condition there has one.
+    pub fn assist_for(&self, p: &crate::store::ParticipantRow, scenario: usize) -> Option<&str> {
+        self.design
+            .condition(p.condition(scenario))
+            .and_then(|c| c.assist.as_deref())
     }
 
     /// The scenario ids in the order the participant with 0-based `ordinal` sees them.

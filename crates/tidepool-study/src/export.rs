@@ -61,8 +61,11 @@ impl ParticipantExport {
                 changed: s.changed.clone(),
                 strategies: s.strategies.clone(),
                 other: s.other.clone(),
+                answers: s.answers.clone(),
             }),
             recruitment: Some(self.participant.recruitment.clone()),
+            study_version: self.participant.study_version,
+            conditions: self.participant.conditions.clone(),
         }
     }
 }
@@ -130,7 +133,11 @@ fn unique_folders(participants: &[ParticipantRow]) -> Vec<String> {
 pub fn gather(store: &Store, scenarios: &[StudyScenario]) -> Result<Vec<ParticipantExport>> {
     let rows = store.snapshot(|conn| {
         let mut rows = Vec::new();
-        for p in store::all_participants(conn)? {
+        // A withdrawn or deleted participant has no data left, and no place in an export.
+        let present = store::all_participants(conn)?
+            .into_iter()
+            .filter(|p| p.withdrawn_ms.is_none());
+        for p in present {
             let clicks = store::clicks_of(conn, p.id, None)?;
             let finishes = store::finishes_of(conn, p.id)?;
             let survey = store::survey_of(conn, p.id)?;
@@ -230,6 +237,15 @@ struct ClickOut<'a> {
     row: usize,
     t_ms: i64,
     revealed_count: usize,
+    /// The condition of this scenario for this participant.
+    condition: &'a str,
+    /// In an assisted condition: the suggested cell, whether it was taken, the time to
+    /// decide (ms) and the planner's time (µs); empty otherwise.
+    suggested_col: Option<usize>,
+    suggested_row: Option<usize>,
+    taken: Option<bool>,
+    decide_ms: Option<i64>,
+    compute_us: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     revealed: Option<&'a [crate::store::CellValue]>,
 }
@@ -246,37 +262,97 @@ fn click_rows(all: &[ParticipantExport], with_cells: bool) -> Vec<ClickOut<'_>> 
                 row: c.cell.row,
                 t_ms: c.t_ms,
                 revealed_count: c.revealed.len(),
+                condition: p.participant.condition(c.scenario),
+                suggested_col: c.suggestion.map(|s| s.col),
+                suggested_row: c.suggestion.map(|s| s.row),
+                taken: c.suggestion.map(|s| s.taken),
+                decide_ms: c.suggestion.map(|s| s.decide_ms),
+                compute_us: c.suggestion.map(|s| s.compute_us),
                 revealed: with_cells.then_some(c.revealed.as_slice()),
             })
         })
         .collect()
 }
 
-#[derive(Serialize)]
-struct SurveyOut<'a> {
-    participant: &'a str,
-    name: &'a str,
-    strategy: &'a str,
-    changed: &'a str,
-    strategies: String,
-    other: &'a str,
-    t_ms: i64,
-}
-
-fn survey_rows(all: &[ParticipantExport]) -> Vec<SurveyOut<'_>> {
+/// One survey as exported: who, when, under which study version, then every answer by
+/// question id.
+fn survey_rows(all: &[ParticipantExport]) -> Vec<serde_json::Value> {
     all.iter()
         .filter_map(|p| {
-            p.survey.as_ref().map(|s| SurveyOut {
-                participant: &p.participant.code,
-                name: p.participant.name.as_deref().unwrap_or(""),
-                strategy: &s.strategy,
-                changed: &s.changed,
-                strategies: s.strategies.join(";"),
-                other: &s.other,
-                t_ms: s.t_ms,
+            p.survey.as_ref().map(|s| {
+                let mut row = serde_json::json!({
+                    "participant": p.participant.code,
+                    "name": p.participant.name.as_deref().unwrap_or(""),
+                    "study_version": p.participant.study_version,
+                    "t_ms": s.t_ms,
+                });
+                row["answers"] = serde_json::Value::Object(s.answers.clone());
+                row
             })
         })
         .collect()
+}
+
+/// The question ids of every study version the store has served, in the order the surveys
+/// asked them (oldest version first): the survey export's column order.
+pub fn question_order(store: &Store) -> Result<Vec<String>> {
+    let mut ids: Vec<String> = Vec::new();
+    for v in store.study_versions()? {
+        let design = if v.text.is_empty() {
+            Some(crate::study_file::Design::paper())
+        } else {
+            crate::study_file::parse_study_file(&v.source, &v.text)
+                .ok()
+                .map(|f| f.design)
+        };
+        for q in design.map(|d| d.survey).unwrap_or_default() {
+            if !ids.contains(&q.id) {
+                ids.push(q.id);
+            }
+        }
+    }
+    Ok(ids)
+}
+
+/// The survey's columns: the answered question ids in `order` (then any others), a
+/// strategies question in two (`<id>` for the ticks, `<id>_other`).
+fn survey_columns(all: &[ParticipantExport], order: &[String]) -> Vec<String> {
+    let mut answered: Vec<(&String, &serde_json::Value)> = all
+        .iter()
+        .filter_map(|p| p.survey.as_ref())
+        .flat_map(|s| s.answers.iter())
+        .collect();
+    answered.sort_by_key(|(id, _)| order.iter().position(|o| o == *id).unwrap_or(usize::MAX));
+    let mut cols: Vec<String> = Vec::new();
+    {
+        for (id, v) in answered {
+            let mut names = vec![id.clone()];
+            if v.get("chosen").is_some() {
+                names.push(format!("{id}_other"));
+            }
+            for n in names {
+                if !cols.contains(&n) {
+                    cols.push(n);
+                }
+            }
+        }
+    }
+    cols
+}
+
+/// An answer as one spreadsheet cell: text as it is, lists joined with `;`, numbers plain.
+fn answer_cell(v: Option<&serde_json::Value>) -> String {
+    use serde_json::Value;
+    match v {
+        None | Some(Value::Null) => String::new(),
+        Some(Value::String(s)) => s.clone(),
+        Some(Value::Array(a)) => a
+            .iter()
+            .map(|x| x.as_str().map_or_else(|| x.to_string(), str::to_string))
+            .collect::<Vec<_>>()
+            .join(";"),
+        Some(other) => other.to_string(),
+    }
 }
 
 /// CSV with every cell safe to open in a spreadsheet (no cell starts a formula).
@@ -284,7 +360,7 @@ fn to_csv<T: Serialize>(rows: &[T], header: &[&str]) -> Result<String> {
     spreadsheet_csv(rows, header).map_err(|e| StudyError::Integrity(format!("writing CSV: {e}")))
 }
 
-const CLICK_HEADER: [&str; 8] = [
+const CLICK_HEADER: [&str; 14] = [
     "participant",
     "scenario",
     "practice",
@@ -293,25 +369,54 @@ const CLICK_HEADER: [&str; 8] = [
     "row",
     "t_ms",
     "revealed_count",
+    "condition",
+    "suggested_col",
+    "suggested_row",
+    "taken",
+    "decide_ms",
+    "compute_us",
 ];
-const SURVEY_HEADER: [&str; 7] = [
-    "participant",
-    "name",
-    "strategy",
-    "changed",
-    "strategies",
-    "other",
-    "t_ms",
-];
-
 /// Every click as CSV (one row per click, times in ms since the Unix epoch).
 pub fn clicks_csv(all: &[ParticipantExport]) -> Result<String> {
     to_csv(&click_rows(all, false), &CLICK_HEADER)
 }
 
-/// Every survey answer as CSV (ticked strategies joined with `;`).
-pub fn survey_csv(all: &[ParticipantExport]) -> Result<String> {
-    to_csv(&survey_rows(all), &SURVEY_HEADER)
+/// Every survey as CSV: participant, name, study version, time, then one column per
+/// question id (choices joined with `;`; a strategies question as its ticks and `<id>_other`).
+pub fn survey_csv(all: &[ParticipantExport], order: &[String]) -> Result<String> {
+    let cols = survey_columns(all, order);
+    let mut rows: Vec<Vec<String>> = vec![
+        ["participant", "name", "study_version", "t_ms"]
+            .iter()
+            .map(|s| s.to_string())
+            .chain(cols.iter().cloned())
+            .collect(),
+    ];
+    for p in all {
+        let Some(s) = &p.survey else { continue };
+        let mut row = vec![
+            p.participant.code.clone(),
+            p.participant.name.clone().unwrap_or_default(),
+            p.participant
+                .study_version
+                .map_or(String::new(), |v| v.to_string()),
+            s.t_ms.to_string(),
+        ];
+        for c in &cols {
+            let cell = match c.strip_suffix("_other") {
+                Some(id) if s.answers.get(id).is_some_and(|v| v.get("chosen").is_some()) => {
+                    answer_cell(s.answers.get(id).and_then(|v| v.get("other")))
+                }
+                _ => match s.answers.get(c) {
+                    Some(v) if v.get("chosen").is_some() => answer_cell(v.get("chosen")),
+                    v => answer_cell(v),
+                },
+            };
+            row.push(cell);
+        }
+        rows.push(row);
+    }
+    to_csv(&rows, &[])
 }
 
 fn json<T: Serialize + ?Sized>(v: &T) -> Result<String> {
@@ -375,7 +480,10 @@ pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Res
         &out_dir.join("clicks.json"),
         &json(&click_rows(&all, true))?,
     )?;
-    write(&out_dir.join("survey.csv"), &survey_csv(&all)?)?;
+    write(
+        &out_dir.join("survey.csv"),
+        &survey_csv(&all, &question_order(store)?)?,
+    )?;
     write(&out_dir.join("survey.json"), &json(&survey_rows(&all))?)?;
     let participants: Vec<ParticipantRecord> = all.iter().map(ParticipantExport::record).collect();
     write(&out_dir.join(PARTICIPANTS_FILE), &json(&participants)?)?;
@@ -415,6 +523,8 @@ mod tests {
     fn export_writes_runs_clicks_and_survey_of_a_known_session() {
         let cfg = crate::StudyConfig::new(scenarios(), "export-test-token");
         let store = Store::open_in_memory().unwrap();
+        // The built-in study's questions give the survey columns their order.
+        assert_eq!(store.register_study(None, false).unwrap(), 1);
         {
             let c = store.lock();
             let mut missions = session::Missions::default();
@@ -431,7 +541,17 @@ mod tests {
                     col,
                     row,
                 };
-                session::click(&cfg, c, &mut missions, "../P7", s, &r, t).unwrap();
+                session::click(
+                    &cfg,
+                    c,
+                    &mut missions,
+                    &Default::default(),
+                    "../P7",
+                    s,
+                    &r,
+                    t,
+                )
+                .unwrap();
             };
             click(&c, 1, 1, 0, 10, 2_500);
             click(&c, 1, 2, 5, 10, 6_000);
@@ -439,10 +559,14 @@ mod tests {
             click(&c, 2, 1, 40, 20, 7_250);
             session::finish(&cfg, &c, "../P7", s, &FinishRequest { scenario: 2 }, 8_000).unwrap();
             let sv = SurveyRequest {
-                strategy: "a, \"quoted\" line".into(),
-                changed: "=HYPERLINK(\"http://x.test\")".into(),
-                strategies: vec!["maxima".into(), "coverage".into(), "maxima".into()],
-                other: "@cmd".into(),
+                answers: serde_json::json!({
+                    "strategy": "a, \"quoted\" line",
+                    "changed": "=HYPERLINK(\"http://x.test\")",
+                    "strategies": {"chosen": ["maxima", "coverage", "maxima"], "other": "@cmd"},
+                })
+                .as_object()
+                .unwrap()
+                .clone(),
             };
             session::survey(&cfg, &c, "../P7", s, &sv, 9_000).unwrap();
         }
@@ -510,14 +634,17 @@ mod tests {
         let clicks = std::fs::read_to_string(out.join("clicks.csv")).unwrap();
         assert_eq!(
             clicks,
-            "participant,scenario,practice,seq,col,row,t_ms,revealed_count\n\
-             ../P7,1,false,1,0,10,2500,11\n../P7,1,false,2,5,10,6000,5\n../P7,2,false,1,40,20,7250,41\n"
+            "participant,scenario,practice,seq,col,row,t_ms,revealed_count,condition,\
+             suggested_col,suggested_row,taken,decide_ms,compute_us\n\
+             ../P7,1,false,1,0,10,2500,11,unassisted,,,,,\n\
+             ../P7,1,false,2,5,10,6000,5,unassisted,,,,,\n\
+             ../P7,2,false,1,40,20,7250,41,unassisted,,,,,\n"
         );
         let survey = std::fs::read_to_string(out.join("survey.csv")).unwrap();
         assert_eq!(
             survey,
-            "participant,name,strategy,changed,strategies,other,t_ms\n\
-             ../P7,Eve,\"a, \"\"quoted\"\" line\",\"'=HYPERLINK(\"\"http://x.test\"\")\",maxima;coverage,'@cmd,9000\n"
+            "participant,name,study_version,t_ms,strategy,changed,strategies,strategies_other\n\
+             ../P7,Eve,,9000,\"a, \"\"quoted\"\" line\",\"'=HYPERLINK(\"\"http://x.test\"\")\",maxima;coverage,'@cmd\n"
         );
         let cj: Vec<serde_json::Value> =
             serde_json::from_str(&std::fs::read_to_string(out.join("clicks.json")).unwrap())
@@ -527,7 +654,10 @@ mod tests {
         let sj: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(out.join("survey.json")).unwrap())
                 .unwrap();
-        assert_eq!(sj[0]["strategies"], "maxima;coverage");
+        assert_eq!(
+            sj[0]["answers"]["strategies"]["chosen"],
+            serde_json::json!(["maxima", "coverage"])
+        );
         let roster: Vec<ParticipantRecord> =
             serde_json::from_str(&std::fs::read_to_string(out.join(PARTICIPANTS_FILE)).unwrap())
                 .unwrap();
@@ -575,6 +705,11 @@ mod tests {
                 via: "form".into(),
                 ..Default::default()
             },
+            study_version: None,
+            conditions: Default::default(),
+            consent_ms: None,
+            withdrawn_ms: None,
+            withdrawn_by: None,
         };
         store::insert_participant(c, &row).unwrap()
     }
@@ -615,7 +750,17 @@ mod tests {
                     col: cells[i].col as i64,
                     row: cells[i].row as i64,
                 };
-                session::click(&cfg, &c, &mut missions, code, Some(&s), &r, 2_000).unwrap();
+                session::click(
+                    &cfg,
+                    &c,
+                    &mut missions,
+                    &Default::default(),
+                    code,
+                    Some(&s),
+                    &r,
+                    2_000,
+                )
+                .unwrap();
             }
         }
         let (out, roster) = export_three(&store, &cfg, "collide");

@@ -7,6 +7,7 @@
 pub mod admin;
 pub mod api;
 pub mod assets;
+pub mod assist;
 pub mod auth;
 pub mod codes;
 pub mod config;
@@ -62,15 +63,26 @@ struct Inner {
     writer: writer::Writer,
     admin_sessions: auth::AdminSessions,
     limits: guard::RateLimits,
+    index: String,
+    assistant: assist::Assistant,
 }
 
 impl AppState {
     /// Checks `config`, pairs it with `store` and starts the database writer thread (which
     /// stops when the last clone of the state is dropped).
-    pub fn new(config: StudyConfig, store: Store) -> Result<AppState> {
+    pub fn new(mut config: StudyConfig, store: Store) -> Result<AppState> {
         config.check()?;
+        let source = config
+            .source
+            .as_ref()
+            .map(|(n, t)| (n.as_str(), t.as_str()));
+        config.study_version = store.register_study(source, config.new_study_version)?;
+        let index = assets::render_index(&config.design);
         let (config, store) = (Arc::new(config), Arc::new(store));
-        let writer = writer::Writer::start(config.clone(), store.clone())?;
+        let board = Arc::new(assist::Board::default());
+        let writer = writer::Writer::start(config.clone(), store.clone(), board.clone())?;
+        let workers = std::thread::available_parallelism().map_or(2, |n| n.get());
+        let assistant = assist::Assistant::new(workers, board);
         let limits = guard::RateLimits::new(&config.limits);
         Ok(AppState {
             inner: Arc::new(Inner {
@@ -79,6 +91,8 @@ impl AppState {
                 writer,
                 admin_sessions: auth::AdminSessions::default(),
                 limits,
+                index,
+                assistant,
             }),
         })
     }
@@ -96,6 +110,29 @@ impl AppState {
     /// The study configuration.
     pub fn config(&self) -> &StudyConfig {
         &self.inner.config
+    }
+
+    /// The study page, with the study's texts and survey filled in.
+    pub fn index_html(&self) -> &str {
+        &self.inner.index
+    }
+
+    /// The suggestion for `job`, from the planner pool (`None` when the mission is over).
+    /// A failing planner is logged and gives no suggestion: the click it follows is stored.
+    pub async fn suggest(&self, job: assist::AssistJob) -> Option<tidepool_core::Cell> {
+        let (planner, scenario) = (job.planner.clone(), job.scenario);
+        match self
+            .inner
+            .assistant
+            .suggest(self.inner.config.clone(), job)
+            .await
+        {
+            Ok(c) => c,
+            Err(e) => {
+                tracing::warn!(planner, scenario, "no suggestion: {e}");
+                None
+            }
+        }
     }
 
     /// The store.
@@ -134,6 +171,7 @@ pub fn app(state: AppState) -> Router {
         .route("/api/participants/{code}/clicks", post(api::click))
         .route("/api/participants/{code}/finish", post(api::finish))
         .route("/api/participants/{code}/survey", post(api::survey))
+        .route("/api/participants/{code}/withdraw", post(api::withdraw))
         .route_layer(from_fn_with_state(state.clone(), guard::limit_requests))
         .layer(no_store())
         .layer(timeout(limits.request_timeout));
@@ -145,6 +183,10 @@ pub fn app(state: AppState) -> Router {
         .route(
             "/api/admin/participants/{code}/resume",
             post(admin::resume_link),
+        )
+        .route(
+            "/api/admin/participants/{code}/delete",
+            post(admin::delete_participant),
         )
         .route("/api/admin/export", get(admin::export_json))
         .route("/api/admin/export/clicks.csv", get(admin::clicks_csv))

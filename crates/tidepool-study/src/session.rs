@@ -13,11 +13,12 @@ use tidepool_core::{Cell, Field};
 
 use tidepool_core::record::Recruitment;
 
+use crate::assist::{AssistJob, Board};
 use crate::auth::{self, SecretHash};
-use crate::codes::{normalise_answer, normalise_code, normalise_name};
+use crate::codes::{normalise_code, normalise_name};
 use crate::config::{PRACTICE_ID, StudyConfig};
 use crate::error::{Result, StudyError, bad, conflict, forbidden};
-use crate::store::{self, CellValue, ClickRow, ParticipantRow, SurveyRow};
+use crate::store::{self, CellValue, ClickRow, ParticipantRow, Suggestion, SurveyRow};
 
 pub use crate::codes::{MAX_CODE_CHARS, MAX_NAME_CHARS, MAX_TEXT_CHARS};
 
@@ -96,6 +97,8 @@ pub enum Stage {
     Survey,
     /// Survey submitted.
     Done,
+    /// Withdrawn: everything they gave is deleted.
+    Withdrawn,
 }
 
 /// What a participant sees of their current scenario: only what they revealed.
@@ -123,6 +126,13 @@ pub struct ScenarioState {
     pub next_seq: usize,
     /// True when no further click is accepted (budget or waypoint limit used up).
     pub done: bool,
+    /// True in an assisted condition: a planner suggests each next waypoint (absent when
+    /// false, so unassisted answers are the paper's).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub assisted: bool,
+    /// The suggested next waypoint, in an assisted condition (a cell, never a value).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suggestion: Option<CellRef>,
 }
 
 /// A participant's state: the answer to joining, resuming, finishing and the survey.
@@ -147,6 +157,9 @@ pub struct State {
     /// Where to go after the survey (a recruitment site's completion link), once done.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub completion_url: Option<String>,
+    /// The suggestion still to compute for the current scenario (off the writer thread).
+    #[serde(skip)]
+    pub assist: Option<AssistJob>,
 }
 
 /// `POST /api/participants`.
@@ -164,6 +177,10 @@ pub struct JoinRequest {
     /// How the person came (a recruitment link's parameters).
     #[serde(default)]
     pub recruitment: Option<Recruitment>,
+    /// True when the person ticked the consent box (needed to join a study with a consent
+    /// text; nothing is stored without it).
+    #[serde(default)]
+    pub consent: bool,
 }
 
 /// The answer to a join: the state, and a new session secret for the cookie when one was
@@ -217,6 +234,12 @@ pub struct ClickAnswer {
     pub position: CellRef,
     /// True when no further click is accepted.
     pub done: bool,
+    /// The suggested next waypoint, in an assisted condition.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suggestion: Option<CellRef>,
+    /// The suggestion still to compute (off the writer thread).
+    #[serde(skip)]
+    pub assist: Option<AssistJob>,
 }
 
 /// `POST /api/participants/{code}/finish`.
@@ -227,20 +250,21 @@ pub struct FinishRequest {
 }
 
 /// `POST /api/participants/{code}/survey`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SurveyRequest {
-    /// "What was your strategy?"
+    /// Answers by question id (see [`crate::study_file::Answers`]); none given: every
+    /// question left unanswered.
     #[serde(default)]
-    pub strategy: String,
-    /// "Did it change, and how?"
-    #[serde(default)]
-    pub changed: String,
-    /// Ticked strategies.
-    #[serde(default)]
-    pub strategies: Vec<String>,
-    /// Text for "other".
-    #[serde(default)]
-    pub other: String,
+    pub answers: crate::study_file::Answers,
+}
+
+/// `POST /api/participants/{code}/withdraw`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WithdrawRequest {
+    /// Must be true: withdrawing deletes everything and cannot be undone.
+    pub confirm: bool,
 }
 
 /// The participant `code` names, if `session` is one of theirs; otherwise the same refusal
@@ -414,7 +438,14 @@ pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result
         scenario: None,
         resume_key: None,
         completion_url: None,
+        assist: None,
     };
+    if p.withdrawn_ms.is_some() {
+        return Ok(State {
+            stage: Stage::Withdrawn,
+            ..base
+        });
+    }
     if p.done_ms.is_some() {
         return Ok(State {
             completion_url: cfg.access.completion_url.clone(),
@@ -431,6 +462,10 @@ pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result
     let m = replay_current(cfg, p, id, &clicks)?;
     let grid = m.grid();
     let practice = id == PRACTICE_ID;
+    let planner = cfg.assist_for(p, id);
+    let assist = planner
+        .filter(|_| !m.is_done() && m.budget_left() > 0)
+        .map(|planner| assist_job(planner, p, id, &m));
     Ok(State {
         stage: Stage::Scenario,
         position: if practice {
@@ -451,7 +486,10 @@ pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result
             budget_left: m.budget_left(),
             next_seq: clicks.len() + 1,
             done: m.is_done(),
+            assisted: planner.is_some(),
+            suggestion: None,
         }),
+        assist,
         ..base
     })
 }
@@ -468,6 +506,12 @@ pub fn join(
 ) -> Result<Joined> {
     let Some(p) = find_participant(conn, &req.code)? else {
         let code = normalise_code(&req.code)?;
+        let consent = cfg.design.texts.consent.is_some();
+        if consent && !req.consent {
+            return Err(bad(
+                "please read the consent text and tick the box to agree before you start",
+            ));
+        }
         if let Some(roster) = &cfg.access.roster
             && !roster.contains(&code)
         {
@@ -492,6 +536,11 @@ pub fn join(
             step: 0,
             done_ms: None,
             recruitment,
+            study_version: (cfg.study_version > 0).then_some(cfg.study_version),
+            conditions: cfg.conditions_for(ordinal),
+            consent_ms: consent.then_some(now),
+            withdrawn_ms: None,
+            withdrawn_by: None,
         };
         let p = store::insert_participant(conn, &row)?;
         let key = new_resume_key(conn, p.id)?;
@@ -504,6 +553,13 @@ pub fn join(
             new_session: Some(secret),
         });
     };
+    if p.withdrawn_ms.is_some() {
+        return Err(forbidden(format!(
+            "the code {:?} has withdrawn from the study and its data are deleted; it cannot \
+             be used again. Ask the experimenter if this is a mistake.",
+            p.code
+        )));
+    }
     if session_owner(conn, session)? == Some(p.id) {
         return Ok(Joined {
             state: state(cfg, conn, &p)?,
@@ -564,6 +620,23 @@ fn answer(seq: usize, revealed: Vec<CellValue>, m: &Mission) -> ClickAnswer {
         budget_left: m.budget_left(),
         position: m.position().into(),
         done: m.is_done(),
+        suggestion: None,
+        assist: None,
+    }
+}
+
+/// The suggestion to compute for `p` on `scenario` in mission state `m`.
+fn assist_job(planner: &str, p: &ParticipantRow, scenario: usize, m: &Mission) -> AssistJob {
+    AssistJob {
+        planner: planner.to_string(),
+        participant: p.id,
+        scenario,
+        rules: MissionConfig {
+            budget: p.budget,
+            max_waypoints: p.max_waypoints,
+            start: None,
+        },
+        waypoints: m.waypoints().to_vec(),
     }
 }
 
@@ -581,10 +654,12 @@ fn not_open(p: &ParticipantRow, flow: &[usize], scenario: usize) -> StudyError {
 
 /// Applies a click (once: a retried identical click gets the stored answer). Run it in a
 /// transaction (the server's writer does); `missions` saves replaying the stored clicks.
+#[allow(clippy::too_many_arguments)]
 pub fn click(
     cfg: &StudyConfig,
     conn: &Connection,
     missions: &mut Missions,
+    board: &Board,
     code: &str,
     session: Option<&SecretHash>,
     req: &ClickRequest,
@@ -615,7 +690,13 @@ pub fn click(
             )));
         }
         let m = replay_current(cfg, &p, req.scenario, &clicks[..req.seq])?;
-        return Ok(answer(req.seq, stored.revealed.clone(), &m));
+        let mut ans = answer(req.seq, stored.revealed.clone(), &m);
+        // A retried last click shows the suggestion for the next one again.
+        ans.assist = cfg
+            .assist_for(&p, req.scenario)
+            .filter(|_| req.seq == made && !m.is_done() && m.budget_left() > 0)
+            .map(|planner| assist_job(planner, &p, req.scenario, &m));
+        return Ok(ans);
     }
     if p.done_ms.is_some() || flow.get(p.step) != Some(&req.scenario) {
         return Err(not_open(&p, &flow, req.scenario));
@@ -644,15 +725,29 @@ pub fn click(
         }
     };
     let revealed: Vec<CellValue> = r.samples.iter().map(|&s| s.into()).collect();
+    let planner = cfg.assist_for(&p, req.scenario);
+    let suggestion = planner
+        .and_then(|_| board.get(p.id, req.scenario, made))
+        .map(|s| Suggestion {
+            col: s.cell.col,
+            row: s.cell.row,
+            taken: s.cell == cell,
+            decide_ms: (now - s.ready_ms).max(0),
+            compute_us: s.compute_us,
+        });
     let row = ClickRow {
         scenario: req.scenario,
         seq: req.seq,
         cell,
         t_ms: now,
         revealed,
+        suggestion,
     };
     store::insert_click(conn, p.id, &row)?;
-    let ans = answer(req.seq, row.revealed, &m);
+    let mut ans = answer(req.seq, row.revealed, &m);
+    ans.assist = planner
+        .filter(|_| !m.is_done() && m.budget_left() > 0)
+        .map(|planner| assist_job(planner, &p, req.scenario, &m));
     missions.put(p.id, req.scenario, m, made + 1);
     Ok(ans)
 }
@@ -717,7 +812,8 @@ pub fn finish(
     state(cfg, conn, &p)
 }
 
-/// Stores the survey answers (once; the same answers again answer the final state).
+/// Stores the survey answers (once; the same answers again answer the final state), checked
+/// against the study's questions.
 pub fn survey(
     cfg: &StudyConfig,
     conn: &Connection,
@@ -726,28 +822,10 @@ pub fn survey(
     req: &SurveyRequest,
     now: i64,
 ) -> Result<State> {
-    let strategy = normalise_answer("the strategy answer", &req.strategy)?;
-    let changed = normalise_answer("the change answer", &req.changed)?;
-    let other = normalise_answer("the other-strategy answer", &req.other)?;
-    let mut strategies: Vec<String> = Vec::new();
-    for s in &req.strategies {
-        if !STRATEGIES.contains(&s.as_str()) {
-            return Err(bad(format!(
-                "unknown strategy {s:?}: choose from {}",
-                STRATEGIES.join(", ")
-            )));
-        }
-        if !strategies.contains(s) {
-            strategies.push(s.clone());
-        }
-    }
+    let answers = cfg.design.check_answers(&req.answers)?;
     let p = participant(conn, code, session)?;
     if let Some(old) = store::survey_of(conn, p.id)? {
-        let same = old.strategy == strategy
-            && old.changed == changed
-            && old.strategies == strategies
-            && old.other == other;
-        if same {
+        if old.answers == answers {
             return state(cfg, conn, &p);
         }
         return Err(conflict("the survey was already submitted"));
@@ -755,16 +833,95 @@ pub fn survey(
     if p.step < p.flow().len() {
         return Err(conflict("the survey comes after the last scenario"));
     }
-    let row = SurveyRow {
-        strategy,
-        changed,
-        strategies,
-        other,
-        t_ms: now,
-    };
-    store::insert_survey(conn, p.id, &row)?;
+    store::insert_survey(conn, p.id, &survey_row(&cfg.design, answers, now))?;
     let p = participant(conn, code, session)?;
     state(cfg, conn, &p)
+}
+
+/// The stored survey: the answers, with the paper's three questions also in their own
+/// fields (the free texts with ids `strategy` and `changed`, and the strategies question).
+fn survey_row(
+    design: &crate::study_file::Design,
+    answers: crate::study_file::Answers,
+    now: i64,
+) -> SurveyRow {
+    use crate::study_file::QuestionKind;
+    let text = |id: &str| {
+        answers
+            .get(id)
+            .and_then(|v| v.as_str())
+            .unwrap_or("")
+            .to_string()
+    };
+    let strategies = design
+        .survey
+        .iter()
+        .find(|q| q.kind == QuestionKind::Strategies)
+        .and_then(|q| answers.get(&q.id));
+    let chosen = strategies
+        .and_then(|v| v["chosen"].as_array())
+        .map(|a| {
+            a.iter()
+                .filter_map(|c| c.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default();
+    let other = strategies
+        .and_then(|v| v["other"].as_str())
+        .unwrap_or("")
+        .to_string();
+    SurveyRow {
+        strategy: text("strategy"),
+        changed: text("changed"),
+        strategies: chosen,
+        other,
+        t_ms: now,
+        answers,
+    }
+}
+
+/// Withdraws participant `code` at their own request (a session of theirs): deletes their
+/// clicks, finishes, survey, name, sessions and resume key, and logs it. Explicit only.
+pub fn withdraw(
+    cfg: &StudyConfig,
+    conn: &Connection,
+    code: &str,
+    session: Option<&SecretHash>,
+    req: &WithdrawRequest,
+    now: i64,
+) -> Result<State> {
+    if !req.confirm {
+        return Err(bad(
+            "withdrawing needs confirm: true (it deletes your data)",
+        ));
+    }
+    let p = participant(conn, code, session)?;
+    remove(conn, &p, "participant", now)?;
+    let p = store::participant_by_code(conn, &p.code)?
+        .ok_or_else(|| StudyError::Integrity("a withdrawn participant vanished".into()))?;
+    state(cfg, conn, &p)
+}
+
+/// Removes participant `p`'s data on behalf of `by` (`participant` or `admin`), logged in the
+/// audit table and the server log.
+pub fn remove(conn: &Connection, p: &ParticipantRow, by: &str, now: i64) -> Result<()> {
+    if p.withdrawn_ms.is_some() {
+        return Ok(());
+    }
+    store::withdraw(conn, p.id, by, now)?;
+    let action = if by == "admin" {
+        "deleted"
+    } else {
+        "withdrawn"
+    };
+    store::audit(
+        conn,
+        action,
+        Some((p.id, &p.code)),
+        &format!("{action} by {by}: clicks, finishes, survey and sessions removed"),
+    )?;
+    tracing::info!(participant = %p.code, by, "{action}: the participant's data were removed");
+    Ok(())
 }
 
 #[cfg(test)]

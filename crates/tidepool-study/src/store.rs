@@ -14,7 +14,7 @@ use tidepool_core::{Cell, Sample};
 use crate::error::{Result, StudyError};
 
 /// The schema version this code writes; older databases are migrated on open.
-pub const SCHEMA_VERSION: i64 = 2;
+pub const SCHEMA_VERSION: i64 = 3;
 
 const SCHEMA_V1: &str = "
 CREATE TABLE participants (
@@ -69,6 +69,33 @@ CREATE TABLE sessions (
     created_ms     INTEGER NOT NULL
 ) WITHOUT ROWID;
 CREATE INDEX sessions_by_participant ON sessions(participant_id);
+";
+
+/// Version 3 (issue 12): the study file of each study version, kept with its hash; per
+/// participant their version, conditions, consent and withdrawal; survey answers by question
+/// id; per click the suggestion an assisted participant was shown; an audit log.
+const SCHEMA_V3: &str = "
+CREATE TABLE study_versions (
+    version    INTEGER PRIMARY KEY,
+    source     TEXT NOT NULL,
+    hash       TEXT NOT NULL,
+    text       TEXT NOT NULL,
+    created_ms INTEGER NOT NULL
+);
+ALTER TABLE participants ADD COLUMN study_version INTEGER;
+ALTER TABLE participants ADD COLUMN conditions TEXT NOT NULL DEFAULT '{}';
+ALTER TABLE participants ADD COLUMN consent_ms INTEGER;
+ALTER TABLE participants ADD COLUMN withdrawn_ms INTEGER;
+ALTER TABLE participants ADD COLUMN withdrawn_by TEXT;
+ALTER TABLE surveys ADD COLUMN answers TEXT NOT NULL DEFAULT '{}';
+ALTER TABLE clicks ADD COLUMN suggestion TEXT;
+CREATE TABLE audit (
+    t_ms           INTEGER NOT NULL,
+    action         TEXT NOT NULL,
+    participant_id INTEGER,
+    code           TEXT,
+    detail         TEXT NOT NULL
+);
 ";
 
 /// A cell with its value, as sent to the browser and stored with each click.
@@ -128,9 +155,26 @@ pub struct ParticipantRow {
     pub done_ms: Option<i64>,
     /// How they were recruited.
     pub recruitment: Recruitment,
+    /// The study version they joined under (`None`: joined before study versions existed).
+    pub study_version: Option<i64>,
+    /// Their condition on each scenario of their flow (practice included), by scenario id.
+    pub conditions: std::collections::BTreeMap<usize, String>,
+    /// When they ticked the consent box (`None`: the study had no consent step).
+    pub consent_ms: Option<i64>,
+    /// When they withdrew or were deleted (their runs and answers are gone then).
+    pub withdrawn_ms: Option<i64>,
+    /// Who withdrew them: `participant` or `admin`.
+    pub withdrawn_by: Option<String>,
 }
 
 impl ParticipantRow {
+    /// Their condition on `scenario` (`unassisted` for rows from before conditions existed).
+    pub fn condition(&self, scenario: usize) -> &str {
+        self.conditions
+            .get(&scenario)
+            .map_or(crate::study_file::UNASSISTED, String::as_str)
+    }
+
     /// The scenario ids they go through, the practice field (id 0) first when they have it.
     pub fn flow(&self) -> Vec<usize> {
         let practice = self.practice.then_some(crate::config::PRACTICE_ID);
@@ -154,6 +198,23 @@ pub struct ClickRow {
     pub t_ms: i64,
     /// The cells it revealed, with values, in travel order.
     pub revealed: Vec<CellValue>,
+    /// In an assisted condition, the suggestion shown before this click.
+    pub suggestion: Option<Suggestion>,
+}
+
+/// A planner's suggested next waypoint as an assisted participant saw it, and what they did.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Suggestion {
+    /// The suggested cell.
+    pub col: usize,
+    /// Its row.
+    pub row: usize,
+    /// True when the click went to the suggested cell.
+    pub taken: bool,
+    /// Time from the suggestion being ready (the previous click's answer) to this click, ms.
+    pub decide_ms: i64,
+    /// Time the planner took, microseconds.
+    pub compute_us: u64,
 }
 
 /// A participant's survey answers as stored.
@@ -169,6 +230,24 @@ pub struct SurveyRow {
     pub other: String,
     /// When it was submitted, ms since the Unix epoch.
     pub t_ms: i64,
+    /// Every answer by question id (the study file's survey); the fields above repeat the
+    /// paper's three questions, for the report's strategy groups.
+    pub answers: crate::study_file::Answers,
+}
+
+/// One version of the study as the database keeps it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudyVersion {
+    /// 1, 2, ...
+    pub version: i64,
+    /// The study file as given on the command line, or `(built-in)`.
+    pub source: String,
+    /// SHA-256 of the file's bytes, hex (empty for the built-in study).
+    pub hash: String,
+    /// The file's text (empty for the built-in study).
+    pub text: String,
+    /// When it was first served.
+    pub created_ms: i64,
 }
 
 /// The study database.
@@ -270,6 +349,79 @@ impl Store {
         survey_of(&self.lock(), participant)
     }
 
+    /// Every study version the database has served, oldest first.
+    pub fn study_versions(&self) -> Result<Vec<StudyVersion>> {
+        study_versions(&self.lock())
+    }
+
+    /// The audit log (withdrawals, deletions, new study versions), oldest first.
+    pub fn audit_log(&self) -> Result<Vec<AuditEntry>> {
+        audit_log(&self.lock())
+    }
+
+    /// The study version `source` (a name and the file's text; `None` for the built-in study)
+    /// runs as: the latest version when it holds the same file, a new version when the
+    /// database has none yet or when `new_version` allows it; otherwise an error that says
+    /// what differs and how to go on.
+    pub fn register_study(&self, source: Option<(&str, &str)>, new_version: bool) -> Result<i64> {
+        use sha2::{Digest, Sha256};
+        let (name, text, hash) = match source {
+            Some((name, text)) => {
+                let h = Sha256::digest(text.as_bytes());
+                let hex: String = h.iter().map(|b| format!("{b:02x}")).collect();
+                (name.to_string(), text.to_string(), hex)
+            }
+            None => ("(built-in)".to_string(), String::new(), String::new()),
+        };
+        let mut conn = self.lock();
+        let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
+        let versions = study_versions(&tx)?;
+        if let Some(last) = versions.last() {
+            if last.hash == hash {
+                return Ok(last.version);
+            }
+            if !new_version {
+                let what = |v: &StudyVersion| {
+                    if v.hash.is_empty() {
+                        "the built-in study".to_string()
+                    } else {
+                        format!("{} (SHA-256 {})", v.source, &v.hash[..12])
+                    }
+                };
+                let now = StudyVersion {
+                    version: 0,
+                    source: name,
+                    hash,
+                    text: String::new(),
+                    created_ms: 0,
+                };
+                return Err(StudyError::Config(format!(
+                    "the database runs study version {} from {}; {} differs. Give \
+                     --new-study-version to start version {} (the export records each \
+                     participant's version), restore the old file, or use another --db",
+                    last.version,
+                    what(last),
+                    what(&now),
+                    last.version + 1
+                )));
+            }
+        }
+        let version = versions.last().map_or(1, |v| v.version + 1);
+        tx.execute(
+            "INSERT INTO study_versions (version, source, hash, text, created_ms) \
+             VALUES (?1, ?2, ?3, ?4, ?5)",
+            params![version, name, hash, text, now_ms()],
+        )?;
+        audit(
+            &tx,
+            "study_version",
+            None,
+            &format!("version {version} from {name}"),
+        )?;
+        tx.commit()?;
+        Ok(version)
+    }
+
     /// The schema version of the open database.
     pub fn schema_version(&self) -> Result<i64> {
         Ok(self
@@ -288,6 +440,7 @@ fn migrate(conn: &mut Connection) -> Result<()> {
         None => {
             tx.execute_batch(SCHEMA_V1)?;
             tx.execute_batch(SCHEMA_V2)?;
+            tx.execute_batch(SCHEMA_V3)?;
             tx.execute(
                 "INSERT INTO schema_version (version) VALUES (?1)",
                 [SCHEMA_VERSION],
@@ -295,7 +448,12 @@ fn migrate(conn: &mut Connection) -> Result<()> {
         }
         Some(1) => {
             tx.execute_batch(SCHEMA_V2)?;
-            tx.execute("UPDATE schema_version SET version = ?1", [2])?;
+            tx.execute_batch(SCHEMA_V3)?;
+            tx.execute("UPDATE schema_version SET version = ?1", [SCHEMA_VERSION])?;
+        }
+        Some(2) => {
+            tx.execute_batch(SCHEMA_V3)?;
+            tx.execute("UPDATE schema_version SET version = ?1", [SCHEMA_VERSION])?;
         }
         Some(v) if v == SCHEMA_VERSION => {}
         Some(v) => {
@@ -332,7 +490,8 @@ fn json_col<T: serde::de::DeserializeOwned>(
 }
 
 const PARTICIPANT_COLUMNS: &str = "id, code, name, created_ms, order_kind, scenario_order, \
-     practice, budget, max_waypoints, step, done_ms, recruited_via, study_id, session_id";
+     practice, budget, max_waypoints, step, done_ms, recruited_via, study_id, session_id, \
+     study_version, conditions, consent_ms, withdrawn_ms, withdrawn_by";
 
 fn participant_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ParticipantRow> {
     Ok(ParticipantRow {
@@ -352,6 +511,11 @@ fn participant_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ParticipantRow> {
             study_id: r.get(12)?,
             session_id: r.get(13)?,
         },
+        study_version: r.get(14)?,
+        conditions: json_col(r, 15)?,
+        consent_ms: r.get(16)?,
+        withdrawn_ms: r.get(17)?,
+        withdrawn_by: r.get(18)?,
     })
 }
 
@@ -375,10 +539,13 @@ pub(crate) fn all_participants(conn: &Connection) -> Result<Vec<ParticipantRow>>
 pub(crate) fn insert_participant(conn: &Connection, p: &ParticipantRow) -> Result<ParticipantRow> {
     let order =
         serde_json::to_string(&p.order).map_err(|e| StudyError::Integrity(e.to_string()))?;
+    let conditions =
+        serde_json::to_string(&p.conditions).map_err(|e| StudyError::Integrity(e.to_string()))?;
     conn.execute(
         "INSERT INTO participants (code, name, created_ms, order_kind, scenario_order, practice, \
-         budget, max_waypoints, step, recruited_via, study_id, session_id) \
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, 0, ?9, ?10, ?11)",
+         budget, max_waypoints, step, recruited_via, study_id, session_id, study_version, \
+         conditions, consent_ms) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, 0, ?9, ?10, ?11, ?12, ?13, ?14)",
         params![
             p.code,
             p.name,
@@ -391,6 +558,9 @@ pub(crate) fn insert_participant(conn: &Connection, p: &ParticipantRow) -> Resul
             p.recruitment.via,
             p.recruitment.study_id,
             p.recruitment.session_id,
+            p.study_version,
+            conditions,
+            p.consent_ms,
         ],
     )?;
     participant_by_code(conn, &p.code)?
@@ -444,6 +614,90 @@ pub(crate) fn set_resume_hash(conn: &Connection, id: i64, h: &[u8; 32]) -> Resul
     Ok(())
 }
 
+/// Every study version, oldest first.
+pub(crate) fn study_versions(conn: &Connection) -> Result<Vec<StudyVersion>> {
+    let mut st = conn.prepare(
+        "SELECT version, source, hash, text, created_ms FROM study_versions ORDER BY version",
+    )?;
+    let rows = st.query_map([], |r| {
+        Ok(StudyVersion {
+            version: r.get(0)?,
+            source: r.get(1)?,
+            hash: r.get(2)?,
+            text: r.get(3)?,
+            created_ms: r.get(4)?,
+        })
+    })?;
+    Ok(rows.collect::<rusqlite::Result<_>>()?)
+}
+
+/// Appends an entry to the audit log (withdrawals, deletions, new study versions).
+pub(crate) fn audit(
+    conn: &Connection,
+    action: &str,
+    participant: Option<(i64, &str)>,
+    detail: &str,
+) -> Result<()> {
+    conn.execute(
+        "INSERT INTO audit (t_ms, action, participant_id, code, detail) VALUES (?1, ?2, ?3, ?4, ?5)",
+        params![
+            now_ms(),
+            action,
+            participant.map(|p| p.0),
+            participant.map(|p| p.1),
+            detail
+        ],
+    )?;
+    Ok(())
+}
+
+/// One audit log entry.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AuditEntry {
+    /// When, ms since the Unix epoch.
+    pub t_ms: i64,
+    /// `withdrawn`, `deleted`, `study_version`.
+    pub action: String,
+    /// The participant's code, when it concerns one.
+    pub code: Option<String>,
+    /// What happened, in words.
+    pub detail: String,
+}
+
+/// The audit log, oldest first.
+pub(crate) fn audit_log(conn: &Connection) -> Result<Vec<AuditEntry>> {
+    let mut st = conn.prepare("SELECT t_ms, action, code, detail FROM audit ORDER BY rowid")?;
+    let rows = st.query_map([], |r| {
+        Ok(AuditEntry {
+            t_ms: r.get(0)?,
+            action: r.get(1)?,
+            code: r.get(2)?,
+            detail: r.get(3)?,
+        })
+    })?;
+    Ok(rows.collect::<rusqlite::Result<_>>()?)
+}
+
+/// Removes everything participant `id` gave (clicks, finishes, survey, name, sessions,
+/// resume key) and marks them withdrawn by `by`; the code stays, so it cannot be reused and
+/// the audit log can name it.
+pub(crate) fn withdraw(conn: &Connection, id: i64, by: &str, now: i64) -> Result<()> {
+    for sql in [
+        "DELETE FROM clicks WHERE participant_id = ?1",
+        "DELETE FROM finishes WHERE participant_id = ?1",
+        "DELETE FROM surveys WHERE participant_id = ?1",
+        "DELETE FROM sessions WHERE participant_id = ?1",
+    ] {
+        conn.execute(sql, [id])?;
+    }
+    conn.execute(
+        "UPDATE participants SET withdrawn_ms = ?2, withdrawn_by = ?3, name = NULL, \
+         resume_hash = NULL WHERE id = ?1",
+        params![id, now, by],
+    )?;
+    Ok(())
+}
+
 /// Copies the database at `db` into a new file `out` while it may be in use (`VACUUM INTO`
 /// reads one snapshot, so a running server's writer is not stopped and the copy is
 /// consistent). `out` must not exist.
@@ -490,7 +744,7 @@ pub(crate) fn clicks_of(
     scenario: Option<usize>,
 ) -> Result<Vec<ClickRow>> {
     let mut st = conn.prepare_cached(
-        "SELECT scenario, seq, col, row, t_ms, revealed FROM clicks \
+        "SELECT scenario, seq, col, row, t_ms, revealed, suggestion FROM clicks \
          WHERE participant_id = ?1 AND (?2 IS NULL OR scenario = ?2) ORDER BY scenario, seq",
     )?;
     let rows = st.query_map(params![participant, scenario.map(|s| s as i64)], |r| {
@@ -500,6 +754,10 @@ pub(crate) fn clicks_of(
             cell: Cell::new(usize_col(r, 2)?, usize_col(r, 3)?),
             t_ms: r.get(4)?,
             revealed: json_col(r, 5)?,
+            suggestion: match r.get::<_, Option<String>>(6)? {
+                None => None,
+                Some(_) => Some(json_col(r, 6)?),
+            },
         })
     })?;
     Ok(rows.collect::<rusqlite::Result<_>>()?)
@@ -517,9 +775,14 @@ pub(crate) fn click_count(conn: &Connection, participant: i64, scenario: usize) 
 pub(crate) fn insert_click(conn: &Connection, participant: i64, c: &ClickRow) -> Result<()> {
     let revealed =
         serde_json::to_string(&c.revealed).map_err(|e| StudyError::Integrity(e.to_string()))?;
+    let suggestion = c
+        .suggestion
+        .map(|s| serde_json::to_string(&s))
+        .transpose()
+        .map_err(|e| StudyError::Integrity(e.to_string()))?;
     conn.prepare_cached(
-        "INSERT INTO clicks (participant_id, scenario, seq, col, row, t_ms, revealed) \
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+        "INSERT INTO clicks (participant_id, scenario, seq, col, row, t_ms, revealed, suggestion) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
     )?
     .execute(params![
         participant,
@@ -528,7 +791,8 @@ pub(crate) fn insert_click(conn: &Connection, participant: i64, c: &ClickRow) ->
         c.cell.col as i64,
         c.cell.row as i64,
         c.t_ms,
-        revealed
+        revealed,
+        suggestion
     ])?;
     Ok(())
 }
@@ -557,16 +821,19 @@ pub(crate) fn finishes_of(conn: &Connection, participant: i64) -> Result<Vec<(us
 pub(crate) fn insert_survey(conn: &Connection, participant: i64, s: &SurveyRow) -> Result<()> {
     let strategies =
         serde_json::to_string(&s.strategies).map_err(|e| StudyError::Integrity(e.to_string()))?;
+    let answers =
+        serde_json::to_string(&s.answers).map_err(|e| StudyError::Integrity(e.to_string()))?;
     conn.execute(
-        "INSERT INTO surveys (participant_id, strategy, changed, strategies, other, t_ms) \
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+        "INSERT INTO surveys (participant_id, strategy, changed, strategies, other, t_ms, answers) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
         params![
             participant,
             s.strategy,
             s.changed,
             strategies,
             s.other,
-            s.t_ms
+            s.t_ms,
+            answers
         ],
     )?;
     conn.execute(
@@ -579,7 +846,8 @@ pub(crate) fn insert_survey(conn: &Connection, participant: i64, s: &SurveyRow) 
 pub(crate) fn survey_of(conn: &Connection, participant: i64) -> Result<Option<SurveyRow>> {
     Ok(conn
         .query_row(
-            "SELECT strategy, changed, strategies, other, t_ms FROM surveys WHERE participant_id = ?1",
+            "SELECT strategy, changed, strategies, other, t_ms, answers FROM surveys \
+             WHERE participant_id = ?1",
             [participant],
             |r| {
                 Ok(SurveyRow {
@@ -588,6 +856,7 @@ pub(crate) fn survey_of(conn: &Connection, participant: i64) -> Result<Option<Su
                     strategies: json_col(r, 2)?,
                     other: r.get(3)?,
                     t_ms: r.get(4)?,
+                    answers: json_col(r, 5)?,
                 })
             },
         )

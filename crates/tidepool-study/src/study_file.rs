@@ -2,8 +2,8 @@
 //! rules, survey, conditions — checked before a server starts, every error naming the file,
 //! line and key. [`STUDY_TEMPLATE`] holds the paper's study.
 //!
-//! Not yet wired into `tidepool serve`: this module parses and checks a study file; the
-//! server still runs the built-in paper study.
+//! [`Design`] is what participants meet beyond the fields and rules (texts, survey,
+//! conditions); the built-in [`Design::paper`] is the paper's study without a consent page.
 
 use serde::{Deserialize, Serialize};
 use tidepool_core::io::line_at as line_of;
@@ -87,8 +87,10 @@ pub struct Texts {
     pub format: TextFormat,
     /// The first page.
     pub welcome: String,
-    /// The consent page (a required checkbox follows it).
-    pub consent: String,
+    /// The consent text (a required checkbox follows it); `None`: no consent step (the
+    /// paper's study, whose consent was taken on paper).
+    #[serde(default)]
+    pub consent: Option<String>,
     /// How to play.
     pub instructions: String,
     /// The last page.
@@ -157,6 +159,9 @@ struct QuestionFile {
     kind: QuestionKind,
 }
 
+/// The name of the one condition of a study file that names none (the paper's).
+pub const UNASSISTED: &str = "unassisted";
+
 /// One condition of the study: unassisted, or assisted by a planner's suggestions.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Condition {
@@ -211,13 +216,223 @@ struct StudyFileRaw {
     group_by: Option<Spanned<String>>,
 }
 
-/// A checked study file.
+/// What participants meet beyond the fields and rules: title, texts, survey and conditions.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StudyFile {
+pub struct Design {
     /// The study's title.
     pub title: String,
     /// Its pages' texts.
     pub texts: Texts,
+    /// The survey, in order.
+    pub survey: Vec<Question>,
+    /// The conditions (at least one).
+    pub conditions: Vec<Condition>,
+    /// How participants get them.
+    pub assignment: Assignment,
+    /// The single-choice question the report groups participants by.
+    pub group_by: Option<String>,
+}
+
+/// Survey answers by question id, as checked and stored (JSON values: a string for text and
+/// single choice, a list for multiple choice, a number, a Likert point 1..=points, and
+/// `{"chosen": [...], "other": "..."}` for the strategies question).
+pub type Answers = serde_json::Map<String, serde_json::Value>;
+
+/// Ids of the paper's own survey questions in [`STUDY_TEMPLATE`]; the built-in study asks
+/// only these (the template adds the background questions).
+const PAPER_QUESTIONS: [&str; 3] = ["strategy", "changed", "strategies"];
+
+/// Longest short-text answer, characters.
+pub const MAX_SHORT_TEXT_CHARS: usize = 200;
+
+impl Design {
+    /// The built-in study (no `--study`): the template's title and texts without a consent
+    /// step, the paper's three survey questions and one unassisted condition.
+    pub fn paper() -> Design {
+        let mut d = parse_study_file("(built-in study)", STUDY_TEMPLATE)
+            .expect("the template is a valid study file (tested)")
+            .design;
+        d.texts.consent = None;
+        d.survey
+            .retain(|q| PAPER_QUESTIONS.contains(&q.id.as_str()));
+        d.group_by = None;
+        d
+    }
+
+    /// The condition participant `ordinal` (0-based, joining order) meets on the field at
+    /// `index` of the study's field list. Within participants the conditions rotate over the
+    /// fields and shift by one per participant, so over every C participants each field
+    /// meets each condition equally often; between participants each gets one condition,
+    /// in a fixed cycle that gives every condition its share.
+    pub fn condition_for(&self, ordinal: u64, index: usize) -> &Condition {
+        let n = self.conditions.len() as u64;
+        match self.assignment {
+            Assignment::Within => &self.conditions[((index as u64 + ordinal) % n) as usize],
+            Assignment::Between => {
+                let total: u64 = self.conditions.iter().map(|c| u64::from(c.share)).sum();
+                let mut k = ordinal % total.max(1);
+                for c in &self.conditions {
+                    if k < u64::from(c.share) {
+                        return c;
+                    }
+                    k -= u64::from(c.share);
+                }
+                &self.conditions[0]
+            }
+        }
+    }
+
+    /// The condition called `name`.
+    pub fn condition(&self, name: &str) -> Option<&Condition> {
+        self.conditions.iter().find(|c| c.name == name)
+    }
+
+    /// Checks a participant's survey answers against the questions: every id known, every
+    /// answer of its question's kind (choices among the options, numbers in range, text
+    /// printable and not too long), every required question answered. Unanswered optional
+    /// questions are left out. The error names the question.
+    pub fn check_answers(&self, given: &Answers) -> crate::error::Result<Answers> {
+        use crate::codes::{check_printable, normalise_answer};
+        use crate::error::bad;
+        use serde_json::Value;
+        for id in given.keys() {
+            if !self.survey.iter().any(|q| &q.id == id) {
+                return Err(bad(format!("the survey has no question {id:?}")));
+            }
+        }
+        let text = |id: &str, v: &Value, max: usize| -> crate::error::Result<String> {
+            let s = v
+                .as_str()
+                .ok_or_else(|| bad(format!("question {id:?}: a text answer is expected")))?;
+            let s = normalise_answer(&format!("the answer to {id:?}"), s)?;
+            check_printable(
+                &format!("the answer to {id:?}"),
+                &s,
+                max,
+                max > MAX_SHORT_TEXT_CHARS,
+            )?;
+            Ok(s.trim().to_string())
+        };
+        let choices =
+            |id: &str, v: &Value, options: &[String]| -> crate::error::Result<Vec<String>> {
+                let list = v.as_array().ok_or_else(|| {
+                    bad(format!("question {id:?}: a list of choices is expected"))
+                })?;
+                let mut out: Vec<String> = Vec::new();
+                for c in list {
+                    let c = c
+                        .as_str()
+                        .filter(|c| options.iter().any(|o| o == c))
+                        .ok_or_else(|| {
+                            bad(format!(
+                                "question {id:?}: {c} is not one of its options ({})",
+                                options.join(", ")
+                            ))
+                        })?;
+                    if !out.iter().any(|o| o == c) {
+                        out.push(c.to_string());
+                    }
+                }
+                Ok(out)
+            };
+        let mut out = Answers::new();
+        for q in &self.survey {
+            let id = q.id.as_str();
+            let value = match given.get(id) {
+                None | Some(Value::Null) => None,
+                Some(v) => {
+                    let checked = match &q.kind {
+                        QuestionKind::FreeText => {
+                            Value::from(text(id, v, crate::codes::MAX_TEXT_CHARS)?)
+                        }
+                        QuestionKind::ShortText => Value::from(text(id, v, MAX_SHORT_TEXT_CHARS)?),
+                        QuestionKind::Strategies => {
+                            let options: Vec<String> = crate::session::STRATEGIES
+                                .iter()
+                                .map(|s| s.to_string())
+                                .collect();
+                            let obj = v.as_object().ok_or_else(|| {
+                                bad(format!(
+                                    "question {id:?}: {{\"chosen\": [...], \"other\": \"...\"}} is expected"
+                                ))
+                            })?;
+                            if let Some(k) = obj.keys().find(|k| *k != "chosen" && *k != "other") {
+                                return Err(bad(format!("question {id:?}: unknown part {k:?}")));
+                            }
+                            let chosen = choices(
+                                id,
+                                obj.get("chosen").unwrap_or(&Value::Array(vec![])),
+                                &options,
+                            )?;
+                            let other = match obj.get("other") {
+                                None | Some(Value::Null) => String::new(),
+                                Some(o) => text(id, o, crate::codes::MAX_TEXT_CHARS)?,
+                            };
+                            serde_json::json!({"chosen": chosen, "other": other})
+                        }
+                        QuestionKind::SingleChoice { options } => {
+                            let c = v.as_str().filter(|c| options.iter().any(|o| o == c));
+                            let c = c.ok_or_else(|| {
+                                bad(format!(
+                                    "question {id:?}: {v} is not one of its options ({})",
+                                    options.join(", ")
+                                ))
+                            })?;
+                            Value::from(c)
+                        }
+                        QuestionKind::MultipleChoice { options } => {
+                            Value::from(choices(id, v, options)?)
+                        }
+                        QuestionKind::Number { min, max } => {
+                            let x = v.as_f64().filter(|x| x.is_finite() && x >= min && x <= max);
+                            let x = x.ok_or_else(|| {
+                                bad(format!(
+                                    "question {id:?}: a number from {min} to {max} is expected"
+                                ))
+                            })?;
+                            Value::from(x)
+                        }
+                        QuestionKind::Likert { points, .. } => {
+                            let k = v.as_u64().filter(|k| (1..=*points as u64).contains(k));
+                            let k = k.ok_or_else(|| {
+                                bad(format!(
+                                    "question {id:?}: a point from 1 to {points} is expected"
+                                ))
+                            })?;
+                            Value::from(k)
+                        }
+                    };
+                    let empty = match &checked {
+                        Value::String(s) => s.is_empty(),
+                        Value::Array(a) => a.is_empty(),
+                        Value::Object(o) => {
+                            o["chosen"].as_array().is_some_and(|a| a.is_empty())
+                                && o["other"].as_str().is_some_and(str::is_empty)
+                        }
+                        _ => false,
+                    };
+                    (!empty).then_some(checked)
+                }
+            };
+            match value {
+                Some(v) => {
+                    out.insert(id.to_string(), v);
+                }
+                None if q.required => {
+                    return Err(bad(format!("please answer the question {:?}", q.prompt)));
+                }
+                None => {}
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// A checked study file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyFile {
+    /// Texts, survey and conditions.
+    pub design: Design,
     /// The scenario folder (relative to the study file's folder, or absolute).
     pub scenario_folder: String,
     /// The fields of that folder, by id, in the configured order.
@@ -230,14 +445,6 @@ pub struct StudyFile {
     pub max_waypoints: usize,
     /// The order rule.
     pub order: Order,
-    /// The survey, in order.
-    pub survey: Vec<Question>,
-    /// The conditions (at least one).
-    pub conditions: Vec<Condition>,
-    /// How participants get them.
-    pub assignment: Assignment,
-    /// The single-choice question the report groups participants by.
-    pub group_by: Option<String>,
 }
 
 fn plain_id(s: &str) -> bool {
@@ -361,7 +568,7 @@ pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, String> {
     }
     if conditions.is_empty() {
         conditions.push(Condition {
-            name: "unassisted".into(),
+            name: UNASSISTED.into(),
             assist: None,
             share: 1,
         });
@@ -397,25 +604,35 @@ pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, String> {
             Some(g.into_inner())
         }
     };
+    if let Some(c) = &raw.texts.consent
+        && c.trim().is_empty()
+    {
+        return Err(format!(
+            "{file}: texts.consent: must not be empty (leave the key out for no consent step)"
+        ));
+    }
     Ok(StudyFile {
-        title: raw.title.into_inner(),
-        texts: raw.texts,
+        design: Design {
+            title: raw.title.into_inner(),
+            texts: raw.texts,
+            survey,
+            conditions,
+            assignment,
+            group_by,
+        },
         scenario_folder: raw.scenarios.folder,
         fields: seen,
         practice: raw.scenarios.practice.unwrap_or(false),
         budget,
         max_waypoints,
         order: raw.order.unwrap_or_default(),
-        survey,
-        conditions,
-        assignment,
-        group_by,
     })
 }
 
 /// The paper's study as a study file: what `tidepool study init` writes.
-pub const STUDY_TEMPLATE: &str = r#"# A Tidepool study. `tidepool serve --study study.toml` will run it (not wired yet);
-# every key is checked before the server starts.
+pub const STUDY_TEMPLATE: &str = r#"# A Tidepool study: `tidepool serve --study study.toml` runs it, and every key is checked
+# before the server starts. The database keeps the file and its hash: a server started on
+# that database with a changed file refuses, unless `--new-study-version` is given.
 
 title = "Guiding a sampling robot"
 budget = 190            # cells revealed per field
@@ -436,21 +653,35 @@ from place to place: there are areas with a lot and areas with very little. Your
 guide the robot so that it collects samples from which **the best possible map of the whole
 algae field** can be made.
 """
+# Leave consent out for no consent step (the paper took consent on paper). With it, the
+# start page shows it with a required checkbox, and nothing is stored before it is ticked.
 consent = """
 Taking part is voluntary. We store your participant code, your clicks and your answers to
-the survey; no name is needed. You can withdraw at any time from the last page or later with
-your resume key, and your runs are then removed from the study's data.
+the survey; no name is needed. You can withdraw at any time from the last page, or later
+with your code and resume key, and your runs are then removed from the study's data.
 """
 instructions = """
-You will see the lake as a grid of squares, all black at first. The robot starts in the
-square marked in the top-left corner.
+On the next screens you will see the lake as a grid of squares, all black at first: you do
+not know yet how much algae is anywhere. The robot starts in the square marked in the
+top-left corner.
 
-- Each click on a square sets the robot's **next waypoint**; it travels in a straight line.
-- Every square along that segment is sampled and **revealed**, from dark purple (low algae)
-  to yellow (high algae).
-- The robot can record **190 samples** per scenario; revealed squares do not count again.
+- Each click (or tap) on a square sets the robot's **next waypoint**. The robot travels in a
+  straight line from where it is to that square.
+- Every square along that straight segment is sampled and **revealed**: it shows its colour,
+  from dark purple (low algae content) to yellow (high algae content).
+- The robot can record **190 samples** in each scenario. Squares that are already revealed
+  do not count again. The counters show how many samples you have recorded and how many
+  remain.
+- When no samples are left, or whenever you are satisfied, press *Finish this scenario* to go
+  on to the next one.
+
+There are 12 scenarios, each with a different algae field. Take the time you need. At the
+end we will ask you a few short questions about how you chose your waypoints.
 """
-thanks = "You have completed the study. Thank you!"
+thanks = """
+You have completed the study. Your answers have been saved. Please let the experimenter know
+that you are done.
+"""
 
 [scenarios]
 # A folder written by `tidepool scenarios` (relative to this file), and its fields in order.
@@ -511,10 +742,10 @@ mod tests {
             (s.budget, s.max_waypoints, s.order),
             (190, 1000, Order::Fixed)
         );
-        assert_eq!(s.survey.len(), 5);
-        assert_eq!(s.group_by.as_deref(), Some("background"));
-        assert_eq!(s.conditions.len(), 1);
-        assert_eq!(s.conditions[0].assist, None);
+        assert_eq!(s.design.survey.len(), 5);
+        assert_eq!(s.design.group_by.as_deref(), Some("background"));
+        assert_eq!(s.design.conditions.len(), 1);
+        assert_eq!(s.design.conditions[0].assist, None);
     }
 
     fn with(extra: &str, replace: (&str, &str)) -> Result<StudyFile, String> {
@@ -538,7 +769,8 @@ mod tests {
         assert_eq!(plain, "<p>a &lt;b&gt;</p>\n<p>c &amp; d</p>\n");
         let t = parse_study_file("s", STUDY_TEMPLATE).unwrap();
         assert!(
-            render_text(t.texts.format, &t.texts.welcome).contains("<strong>the best possible map")
+            render_text(t.design.texts.format, &t.design.texts.welcome)
+                .contains("<strong>the best possible map")
         );
     }
 
@@ -549,9 +781,9 @@ mod tests {
             ("", ""),
         )
         .unwrap();
-        assert_eq!(s.conditions.len(), 2);
-        assert_eq!(s.conditions[1].assist.as_deref(), Some("mi"));
-        assert_eq!(s.assignment, Assignment::Within);
+        assert_eq!(s.design.conditions.len(), 2);
+        assert_eq!(s.design.conditions[1].assist.as_deref(), Some("mi"));
+        assert_eq!(s.design.assignment, Assignment::Within);
     }
 
     #[test]

@@ -27,6 +27,8 @@ pub struct Unit<'a> {
     pub conn: &'a Connection,
     /// Missions of open scenarios.
     pub missions: &'a mut Missions,
+    /// The suggestions shown to assisted participants.
+    pub board: &'a crate::assist::Board,
 }
 
 /// The answer of one unit, held until its batch is committed.
@@ -45,11 +47,15 @@ pub(crate) struct Writer {
 
 impl Writer {
     /// Starts the writer thread over `store`.
-    pub(crate) fn start(config: Arc<StudyConfig>, store: Arc<Store>) -> Result<Writer> {
+    pub(crate) fn start(
+        config: Arc<StudyConfig>,
+        store: Arc<Store>,
+        board: Arc<crate::assist::Board>,
+    ) -> Result<Writer> {
         let (jobs, rx) = channel::<Job>();
         std::thread::Builder::new()
             .name("tidepool-writer".into())
-            .spawn(move || run(&config, &store, &rx))
+            .spawn(move || run(&config, &store, &board, &rx))
             .map_err(|e| StudyError::Task(format!("starting the database writer: {e}")))?;
         Ok(Writer { jobs })
     }
@@ -83,7 +89,7 @@ impl Writer {
     }
 }
 
-fn run(config: &StudyConfig, store: &Store, rx: &Receiver<Job>) {
+fn run(config: &StudyConfig, store: &Store, board: &crate::assist::Board, rx: &Receiver<Job>) {
     let mut missions = Missions::default();
     while let Ok(first) = rx.recv() {
         let mut batch = vec![first];
@@ -94,7 +100,7 @@ fn run(config: &StudyConfig, store: &Store, rx: &Receiver<Job>) {
             }
         }
         let mut conn = store.lock();
-        let pending = commit_batch(config, &mut conn, &mut missions, batch);
+        let pending = commit_batch(config, &mut conn, &mut missions, board, batch);
         drop(conn);
         let failed = match &pending {
             Ok(_) => None,
@@ -120,6 +126,7 @@ fn commit_batch(
     config: &StudyConfig,
     conn: &mut Connection,
     missions: &mut Missions,
+    board: &crate::assist::Board,
     batch: Vec<Job>,
 ) -> std::result::Result<Answers, (String, Answers)> {
     let mut answers = Vec::with_capacity(batch.len());
@@ -141,6 +148,7 @@ fn commit_batch(
             config,
             conn: &sp,
             missions,
+            board,
         };
         let p = job(&mut unit);
         if p.ok {
@@ -186,7 +194,7 @@ mod tests {
         let scenarios = vec![crate::StudyScenario { id: 1, field }];
         let config = Arc::new(StudyConfig::new(scenarios, "writer-test-token"));
         let store = Arc::new(Store::open_in_memory().unwrap());
-        let writer = Arc::new(Writer::start(config, store.clone()).unwrap());
+        let writer = Arc::new(Writer::start(config, store.clone(), Default::default()).unwrap());
         let guard = store.lock();
         let mut tasks = Vec::new();
         for (code, refuse) in [("a", false), ("b", true), ("c", false), ("d", true)] {
@@ -218,12 +226,14 @@ mod tests {
                 Err("d refused".to_string())
             ]
         );
-        let codes: Vec<String> = store
+        // The tasks may reach the queue in any order; which units were kept is what counts.
+        let mut codes: Vec<String> = store
             .participants()
             .unwrap()
             .into_iter()
             .map(|p| p.code)
             .collect();
+        codes.sort();
         assert_eq!(codes, ["a", "c"]);
     }
 
@@ -232,7 +242,7 @@ mod tests {
     async fn a_panicking_unit_does_not_stop_the_writer() {
         let config = Arc::new(StudyConfig::new(Vec::new(), "writer-test-token"));
         let store = Arc::new(Store::open_in_memory().unwrap());
-        let writer = Writer::start(config, store).unwrap();
+        let writer = Writer::start(config, store, Default::default()).unwrap();
         let r: Result<()> = writer.run(|_| panic!("boom")).await;
         assert!(r.unwrap_err().to_string().contains("panicked"));
         let n: i64 = writer

@@ -348,7 +348,7 @@ async fn full_session_through_twelve_scenarios_never_leaks_a_value() {
             assert_eq!(s["scenario"], Value::Null);
         }
     }
-    let survey = json!({"strategy": "lines", "changed": "no", "strategies": ["coverage", "maxima"], "other": ""});
+    let survey = json!({"answers": {"strategy": "lines", "changed": "no", "strategies": {"chosen": ["coverage", "maxima"], "other": ""}}});
     let uri = format!("/api/participants/{code}/survey");
     let (st, s) = h.call("POST", &uri, Some(survey.clone())).await;
     assert_eq!(st, StatusCode::OK, "{s}");
@@ -483,13 +483,13 @@ async fn every_refused_request_changes_nothing() {
     h.refused(
         "POST",
         sv,
-        json_body(json!({"strategy": "x"})),
+        json_body(json!({"answers": {"strategy": "x"}})),
         conflict,
         "after the last",
     )
     .await;
-    let wrong = json!({"strategies": ["luck"]});
-    h.refused("POST", sv, json_body(wrong), bad, "unknown strategy")
+    let wrong = json!({"answers": {"strategies": {"chosen": ["luck"]}}});
+    h.refused("POST", sv, json_body(wrong), bad, "not one of its options")
         .await;
     let join = "/api/participants";
     let long = "x".repeat(65);
@@ -709,7 +709,7 @@ async fn sql_and_html_are_stored_inertly_and_shown_escaped() {
         .await;
     assert_eq!(st, StatusCode::OK);
     let text = "<b>bold</b>'; DELETE FROM clicks; --";
-    let survey = json!({"strategy": text, "changed": "=HYPERLINK(\"http://evil.test\",\"x\")", "strategies": ["other"], "other": "+SUM(1)</td><script>x()</script>"});
+    let survey = json!({"answers": {"strategy": text, "changed": "=HYPERLINK(\"http://evil.test\",\"x\")", "strategies": {"chosen": ["other"], "other": "+SUM(1)</td><script>x()</script>"}}});
     let (st, s) = h
         .call(
             "POST",
@@ -753,15 +753,23 @@ async fn sql_and_html_are_stored_inertly_and_shown_escaped() {
         .send_request(uri, get_with(uri, &[("authorization", &bearer)]))
         .await;
     let mut r = csv::Reader::from_reader(csv.as_bytes());
+    let header = r.headers().unwrap().clone();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     let row = r.records().next().unwrap().unwrap();
-    assert_eq!(&row[0], code);
-    assert_eq!(&row[2], text);
-    assert_eq!(&row[3], "'=HYPERLINK(\"http://evil.test\",\"x\")");
-    assert_eq!(&row[5], "'+SUM(1)</td><script>x()</script>");
+    assert_eq!(&row[col("participant")], code);
+    assert_eq!(&row[col("strategy")], text);
+    assert_eq!(
+        &row[col("changed")],
+        "'=HYPERLINK(\"http://evil.test\",\"x\")"
+    );
+    assert_eq!(
+        &row[col("strategies_other")],
+        "'+SUM(1)</td><script>x()</script>"
+    );
     assert!(
-        row[6].parse::<i64>().is_ok(),
+        row[col("t_ms")].parse::<i64>().is_ok(),
         "t_ms stays a number: {:?}",
-        &row[6]
+        &row[col("t_ms")]
     );
 }
 
@@ -992,7 +1000,7 @@ async fn a_second_browser_that_knows_the_code_can_neither_read_nor_act() {
         h.refused(
             "POST",
             &format!("/api/participants/{enc}/survey"),
-            json_body(json!({"strategy": "x"})),
+            json_body(json!({"answers": {"strategy": "x"}})),
             forbidden,
             "no session",
         )
@@ -1321,7 +1329,7 @@ async fn every_answer_carries_the_security_headers_and_there_is_a_favicon() {
     h.refused(
         "POST",
         "/api/participants/p1/survey",
-        json_body(json!({"strategy": long})),
+        json_body(json!({"answers": {"strategy": long}})),
         StatusCode::BAD_REQUEST,
         "at most 4000",
     )
@@ -1429,5 +1437,377 @@ async fn admin_writes_need_the_admin_session_and_the_same_origin() {
         st,
         StatusCode::OK,
         "the cross-origin logout did not log out"
+    );
+}
+
+/// The template study on four fields with two conditions within participants (one assisted)
+/// and the background questions; its text, as a study file would hold it.
+fn two_condition_study() -> String {
+    tidepool_study::study_file::STUDY_TEMPLATE.replace(
+        "fields = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]",
+        "fields = [1, 2, 3, 4]",
+    ) + "\n[[condition]]\nname = \"unassisted\"\n[[condition]]\nname = \"assisted\"\nassist = \"variance_rate\"\n"
+}
+
+fn study_config(text: &str) -> StudyConfig {
+    let file = tidepool_study::study_file::parse_study_file("study.toml", text).unwrap();
+    StudyConfig {
+        design: file.design,
+        source: Some(("study.toml".into(), text.into())),
+        ..config(4)
+    }
+}
+
+/// Joins `code` with consent given; the new participant's state.
+async fn join_consenting(h: &mut Harness, code: &str) -> Value {
+    let (st, s) = h
+        .call(
+            "POST",
+            "/api/participants",
+            Some(json!({"code": code, "consent": true})),
+        )
+        .await;
+    assert_eq!(st, StatusCode::OK, "{s}");
+    s
+}
+
+/// Finishes every scenario of `code` with one click each (checked against a mission of
+/// the test's own).
+async fn play_through(h: &mut Harness, code: &str, fields: &[usize]) {
+    for &id in fields {
+        let field = h.state.config().field(id).unwrap().clone();
+        let mut m = Mission::new(field, h.state.config().mission()).unwrap();
+        click_ok(h, &mut m, code, id, 1, Cell::new(10, 10)).await;
+        let (st, s) = h
+            .call(
+                "POST",
+                &format!("/api/participants/{code}/finish"),
+                Some(json!({"scenario": id})),
+            )
+            .await;
+        assert_eq!(st, StatusCode::OK, "{s}");
+    }
+}
+
+#[tokio::test]
+async fn a_study_file_sets_the_page_consent_conditions_and_survey() {
+    let text = two_condition_study();
+    let mut h = Harness::new(study_config(&text));
+    // The page carries the file's texts (rendered), its consent box and its questions.
+    let (st, page) = h.raw("GET", "/", Body::empty()).await;
+    assert_eq!(st, StatusCode::OK);
+    assert!(
+        page.contains("<title>Guiding a sampling robot</title>"),
+        "{page}"
+    );
+    assert!(page.contains("id=\"consent\""), "{page}");
+    assert!(page.contains("Taking part is voluntary"), "{page}");
+    assert!(page.contains("data-qid=\"background\" data-kind=\"single_choice\""));
+    assert!(page.contains("value=\"oceanography or biology\""));
+    assert!(!page.contains("<!--@"), "every marker is filled");
+    // Without the consent box ticked, nothing is stored.
+    h.refused(
+        "POST",
+        "/api/participants",
+        json_body(json!({"code": "P1"})),
+        StatusCode::BAD_REQUEST,
+        "tick the box",
+    )
+    .await;
+    assert!(h.state.store().participants().unwrap().is_empty());
+    join_consenting(&mut h, "P1").await;
+    h.new_browser();
+    join_consenting(&mut h, "P2").await;
+    let ps = h.state.store().participants().unwrap();
+    assert!(
+        ps.iter()
+            .all(|p| p.consent_ms.is_some() && p.study_version == Some(1))
+    );
+    // Within participants: conditions alternate over the fields and swap between people.
+    let names = |p: &tidepool_study::store::ParticipantRow| -> Vec<String> {
+        (1..=4).map(|id| p.condition(id).to_string()).collect()
+    };
+    assert_eq!(
+        names(&ps[0]),
+        ["unassisted", "assisted", "unassisted", "assisted"]
+    );
+    assert_eq!(
+        names(&ps[1]),
+        ["assisted", "unassisted", "assisted", "unassisted"]
+    );
+    // The survey: the required background, options only, numbers in range.
+    play_through(&mut h, "p2", &[1, 2, 3, 4]).await;
+    let sv = "/api/participants/p2/survey";
+    for (answers, says) in [
+        (
+            json!({"strategy": "lines"}),
+            "Which describes your background best?",
+        ),
+        (json!({"background": "astrology"}), "not one of its options"),
+        (json!({"background": "other", "years": 200}), "from 0 to 80"),
+        (
+            json!({"background": "other", "colour": "red"}),
+            "no question \"colour\"",
+        ),
+    ] {
+        h.refused(
+            "POST",
+            sv,
+            json_body(json!({ "answers": answers })),
+            StatusCode::BAD_REQUEST,
+            says,
+        )
+        .await;
+    }
+    let good = json!({"answers": {"background": "oceanography or biology", "years": 12,
+        "strategies": {"chosen": ["maxima"], "other": ""}}});
+    let (st, s) = h.call("POST", sv, Some(good)).await;
+    assert_eq!((st, &s["stage"]), (StatusCode::OK, &json!("done")), "{s}");
+    let p2 = &h.state.store().participants().unwrap()[1];
+    let stored = h.state.store().survey(p2.id).unwrap().unwrap();
+    assert_eq!(stored.answers["background"], "oceanography or biology");
+    assert_eq!(stored.answers["years"], 12.0);
+    assert_eq!(stored.strategies, ["maxima"]);
+}
+
+#[tokio::test]
+async fn withdrawal_and_admin_deletion_remove_runs_from_the_export_and_are_logged() {
+    let text = two_condition_study();
+    let mut h = Harness::new(study_config(&text));
+    join_consenting(&mut h, "P1").await;
+    play_through(&mut h, "p1", &[1, 2]).await;
+    let p1_browser = h.new_browser();
+    join_consenting(&mut h, "P2").await;
+    play_through(&mut h, "p2", &[1]).await;
+    let p2_browser = h.new_browser();
+    join_consenting(&mut h, "P3").await;
+    play_through(&mut h, "p3", &[1]).await;
+    let scenarios = h.state.config().scenarios.clone();
+    let runs = |h: &Harness| -> Vec<(String, usize)> {
+        tidepool_study::export::gather(h.state.store(), &scenarios)
+            .unwrap()
+            .iter()
+            .map(|p| (p.participant.code.clone(), p.runs.len()))
+            .collect()
+    };
+    assert_eq!(
+        runs(&h),
+        [("p1".to_string(), 2), ("p2".into(), 1), ("p3".into(), 1)]
+    );
+    // Only with the participant's own session, and only when confirmed.
+    h.refused(
+        "POST",
+        "/api/participants/p1/withdraw",
+        json_body(json!({"confirm": true})),
+        StatusCode::FORBIDDEN,
+        "no session",
+    )
+    .await;
+    h.cookies = p1_browser;
+    h.refused(
+        "POST",
+        "/api/participants/p1/withdraw",
+        json_body(json!({"confirm": false})),
+        StatusCode::BAD_REQUEST,
+        "confirm",
+    )
+    .await;
+    let (st, s) = h
+        .call(
+            "POST",
+            "/api/participants/p1/withdraw",
+            Some(json!({"confirm": true})),
+        )
+        .await;
+    assert_eq!(
+        (st, &s["stage"]),
+        (StatusCode::OK, &json!("withdrawn")),
+        "{s}"
+    );
+    // Their session is gone, and the code cannot come back.
+    let (st, _) = h.call("GET", "/api/participants/p1", None).await;
+    assert_eq!(st, StatusCode::FORBIDDEN);
+    h.cookies = p2_browser;
+    h.refused(
+        "POST",
+        "/api/participants",
+        json_body(json!({"code": "P1", "consent": true})),
+        StatusCode::FORBIDDEN,
+        "has withdrawn",
+    )
+    .await;
+    // The admin deletes P3 (confirmed, with the token).
+    let bearer = format!("Bearer {TOKEN}");
+    let uri = "/api/admin/participants/p3/delete";
+    let req = |confirm: bool| {
+        Request::builder()
+            .method("POST")
+            .uri(uri)
+            .header("host", HOST)
+            .header("origin", ORIGIN)
+            .header("content-type", "application/json")
+            .header("authorization", &bearer)
+            .body(Body::from(json!({ "confirm": confirm }).to_string()))
+            .unwrap()
+    };
+    let (st, _) = h.send_request(uri, req(false)).await;
+    assert_eq!(st, StatusCode::BAD_REQUEST);
+    let anonymous = Request::builder()
+        .method("POST")
+        .uri(uri)
+        .header("host", HOST)
+        .header("origin", ORIGIN)
+        .header("content-type", "application/json")
+        .body(Body::from(json!({"confirm": true}).to_string()))
+        .unwrap();
+    let (st, _) = h.send_request(uri, anonymous).await;
+    assert_eq!(st, StatusCode::UNAUTHORIZED);
+    let (st, body) = h.send_request(uri, req(true)).await;
+    assert_eq!(st, StatusCode::OK, "{body}");
+    assert_eq!(runs(&h), [("p2".to_string(), 1)]);
+    let store = h.state.store();
+    for p in store.participants().unwrap() {
+        if p.code != "p2" {
+            assert!(p.withdrawn_ms.is_some() && p.name.is_none(), "{p:?}");
+            assert!(store.clicks(p.id).unwrap().is_empty());
+            assert!(store.finishes(p.id).unwrap().is_empty());
+        }
+    }
+    let log: Vec<(String, Option<String>)> = store
+        .audit_log()
+        .unwrap()
+        .into_iter()
+        .map(|e| (e.action, e.code))
+        .collect();
+    assert_eq!(
+        log,
+        [
+            ("study_version".to_string(), None),
+            ("withdrawn".into(), Some("p1".into())),
+            ("deleted".into(), Some("p3".into())),
+        ]
+    );
+    // The admin's survey and click exports agree.
+    let uri = "/api/admin/export/clicks.csv";
+    let (_, csv) = h
+        .send_request(uri, get_with(uri, &[("authorization", &bearer)]))
+        .await;
+    assert!(!csv.contains("p1,") && !csv.contains("p3,"), "{csv}");
+    assert!(csv.contains("p2,"), "{csv}");
+}
+
+#[test]
+fn a_changed_study_file_on_an_existing_database_is_refused_unless_a_new_version_is_asked() {
+    let dir = std::env::temp_dir().join(format!("tidepool-versions-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let db = dir.join("study.sqlite");
+    let text = two_condition_study();
+    let start = |text: &str, new_version: bool| {
+        let cfg = StudyConfig {
+            new_study_version: new_version,
+            ..study_config(text)
+        };
+        AppState::new(cfg, Store::open(&db).unwrap()).map(|s| s.config().study_version)
+    };
+    assert_eq!(start(&text, false).unwrap(), 1);
+    assert_eq!(start(&text, false).unwrap(), 1, "the same file again");
+    let changed = text.replace("budget = 190", "budget = 150");
+    let e = start(&changed, false).unwrap_err().to_string();
+    assert!(
+        e.contains("study version 1") && e.contains("--new-study-version"),
+        "{e}"
+    );
+    assert_eq!(start(&changed, true).unwrap(), 2);
+    assert_eq!(start(&changed, false).unwrap(), 2);
+    // The built-in study is another study too.
+    let builtin = AppState::new(config(4), Store::open(&db).unwrap());
+    assert!(builtin.unwrap_err().to_string().contains("differs"));
+    let versions = Store::open(&db).unwrap().study_versions().unwrap();
+    assert_eq!(versions.len(), 2);
+    assert_eq!(versions[1].text, changed);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[tokio::test]
+async fn assisted_clicks_get_the_planners_cell_and_record_whether_it_was_taken() {
+    use tidepool_core::planner::{PlannerOpts, by_name};
+    let mut h = Harness::new(study_config(&two_condition_study()));
+    let s = join_consenting(&mut h, "P1").await;
+    // Participant 0: field 1 unassisted, field 2 assisted (variance_rate).
+    assert!(s["scenario"].get("assisted").is_none(), "{s}");
+    assert!(s["scenario"].get("suggestion").is_none(), "{s}");
+    let field = |h: &Harness, id| h.state.config().field(id).unwrap().clone();
+    let mut m1 = Mission::new(field(&h, 1), h.state.config().mission()).unwrap();
+    let a = click_ok(&mut h, &mut m1, "p1", 1, 1, Cell::new(10, 10)).await;
+    assert!(
+        a.get("suggestion").is_none(),
+        "no suggestion unassisted: {a}"
+    );
+    let (_, s) = h
+        .call(
+            "POST",
+            "/api/participants/p1/finish",
+            Some(json!({"scenario": 1})),
+        )
+        .await;
+    assert_eq!(s["scenario"]["id"], 2);
+    assert_eq!(s["scenario"]["assisted"], true);
+    // The suggestion is what the robots' own planner picks in this state, seeded by
+    // participant, scenario and click count: a cell with no value.
+    let pid = h.state.store().participants().unwrap()[0].id as u64;
+    let mut m2 = Mission::new(field(&h, 2), h.state.config().mission()).unwrap();
+    let robot = |m: &Mission| {
+        let mut p = by_name("variance_rate", &PlannerOpts::default()).unwrap();
+        let index = (2u64 << 32) | m.waypoints().len() as u64;
+        let mut rng = tidepool_core::rng::stream(pid, "assist", index);
+        p.next_waypoint(&m.view(), &mut rng).unwrap().waypoint
+    };
+    let cell_of = |v: &Value| {
+        let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
+        assert_eq!(keys, ["col", "row"], "a suggestion is a cell only: {v}");
+        Cell::new(
+            v["col"].as_u64().unwrap() as usize,
+            v["row"].as_u64().unwrap() as usize,
+        )
+    };
+    let first = cell_of(&s["scenario"]["suggestion"]);
+    assert_eq!(first, robot(&m2));
+    // Taken, then declined.
+    let a = click_ok(&mut h, &mut m2, "p1", 2, 1, first).await;
+    let second = cell_of(&a["suggestion"]);
+    assert_eq!(second, robot(&m2));
+    let elsewhere = if second == Cell::new(0, 0) {
+        Cell::new(1, 0)
+    } else {
+        Cell::new(0, 0)
+    };
+    let a = click_ok(&mut h, &mut m2, "p1", 2, 2, elsewhere).await;
+    assert_eq!(cell_of(&a["suggestion"]), robot(&m2));
+    // A reload shows the same suggestion for the same state.
+    let (_, again) = h.call("GET", "/api/participants/p1", None).await;
+    assert_eq!(again["scenario"]["suggestion"], a["suggestion"]);
+    let p = &h.state.store().participants().unwrap()[0];
+    let clicks = h.state.store().clicks(p.id).unwrap();
+    let on2: Vec<_> = clicks.iter().filter(|c| c.scenario == 2).collect();
+    let s1 = on2[0].suggestion.unwrap();
+    assert_eq!((s1.col, s1.row, s1.taken), (first.col, first.row, true));
+    let s2 = on2[1].suggestion.unwrap();
+    assert_eq!((s2.col, s2.row, s2.taken), (second.col, second.row, false));
+    assert!(s1.decide_ms >= 0 && s2.decide_ms >= 0);
+    assert!(
+        clicks
+            .iter()
+            .filter(|c| c.scenario == 1)
+            .all(|c| c.suggestion.is_none())
+    );
+    // The export says which condition each click was in and what was suggested.
+    let all = tidepool_study::export::gather(h.state.store(), &h.state.config().scenarios).unwrap();
+    let csv = tidepool_study::export::clicks_csv(&all).unwrap();
+    let row = format!("p1,2,false,1,{},{},", first.col, first.row);
+    let line = csv.lines().find(|l| l.starts_with(&row)).unwrap();
+    assert!(
+        line.contains(&format!(",assisted,{},{},true,", first.col, first.row)),
+        "{line}"
     );
 }

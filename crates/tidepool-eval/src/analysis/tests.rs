@@ -42,6 +42,8 @@ fn person(code: &str, order: [usize; 4], ticks: Option<&[&str]>) -> ParticipantR
             ..SurveyAnswers::default()
         }),
         recruitment: None,
+        study_version: None,
+        conditions: Default::default(),
     }
 }
 

@@ -113,8 +113,11 @@ pub fn run(a: Args) -> Result<()> {
                 changed: String::new(),
                 strategies: info.survey.iter().map(|s| s.to_string()).collect(),
                 other: String::new(),
+                answers: Default::default(),
             }),
             recruitment: None,
+            study_version: None,
+            conditions: Default::default(),
         });
     }
     write_json(&a.out.join(PARTICIPANTS_FILE), &participants)?;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use tidepool_study::Store;
 
-use super::serve::{StudyFiles, study_scenarios, to_study};
+use super::serve::{StudyFiles, to_study};
 
 /// Arguments of `tidepool export`.
 #[derive(clap::Args, Debug)]
@@ -19,11 +19,11 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let StudyFiles { db, scenarios } = &a.files;
+    let db = &a.files.db;
     if !db.exists() {
         anyhow::bail!("{}: no such study database", db.display());
     }
-    let scenarios = study_scenarios(scenarios)?;
+    let scenarios = a.files.scenarios()?;
     let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
     let summary = tidepool_study::export(&store, &to_study(&scenarios), &a.out)?;
     eprintln!("exported {summary:?} to {}", a.out.display());

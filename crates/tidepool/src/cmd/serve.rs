@@ -3,8 +3,9 @@
 use std::io::Write as _;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use rand::Rng as _;
+use tidepool_study::study_file::{StudyFile, parse_study_file};
 use tidepool_study::{AppState, Order, Roster, ServeOptions, Store, StudyConfig, StudyScenario};
 
 use super::common::{LoadedScenario, MixtureOpts, generate_scenarios, load_scenarios};
@@ -18,6 +19,61 @@ pub struct StudyFiles {
     /// Scenario folder the study runs with; created with the paper set (seed 1) when absent.
     #[arg(long, default_value = "study-scenarios")]
     pub scenarios: PathBuf,
+    /// The study file (`tidepool study init` writes the paper's): texts, fields, rules,
+    /// survey and conditions. Its scenario folder replaces --scenarios.
+    #[arg(long, conflicts_with = "scenarios")]
+    pub study: Option<PathBuf>,
+}
+
+/// A study file with its text and the scenarios it names, in its order.
+pub struct LoadedStudy {
+    /// The checked file.
+    pub file: StudyFile,
+    /// Its name as given and its text (the database keeps both, with the text's hash).
+    pub source: (String, String),
+    /// Its fields, in the file's order.
+    pub scenarios: Vec<LoadedScenario>,
+}
+
+impl StudyFiles {
+    /// The study file named by --study, if any, with its scenarios (its folder is relative
+    /// to the file's own folder, and made with the paper set when absent).
+    pub fn load_study(&self) -> Result<Option<LoadedStudy>> {
+        let Some(path) = &self.study else {
+            return Ok(None);
+        };
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("reading the study file {name}"))?;
+        let file = parse_study_file(&name, &text).map_err(|e| anyhow::anyhow!(e))?;
+        let base = path.parent().unwrap_or(std::path::Path::new("."));
+        let folder = base.join(&file.scenario_folder);
+        let all = study_scenarios(&folder)?;
+        let mut scenarios = Vec::new();
+        for id in &file.fields {
+            let s = all.iter().find(|s| s.id == *id).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "{name}: scenarios.fields: field {id} is not in {} (it has {:?})",
+                    folder.display(),
+                    all.iter().map(|s| s.id).collect::<Vec<_>>()
+                )
+            })?;
+            scenarios.push(s.clone());
+        }
+        Ok(Some(LoadedStudy {
+            file,
+            source: (name, text),
+            scenarios,
+        }))
+    }
+
+    /// The scenarios the study runs on: the study file's, or the --scenarios folder's.
+    pub fn scenarios(&self) -> Result<Vec<LoadedScenario>> {
+        match self.load_study()? {
+            Some(s) => Ok(s.scenarios),
+            None => study_scenarios(&self.scenarios),
+        }
+    }
 }
 
 /// How participants' scenario orders are chosen: shared by `serve` and `agents`, so that
@@ -55,8 +111,12 @@ pub struct Args {
     #[command(flatten)]
     order: OrderArgs,
     /// Offer a practice scenario first (off by default, as in the paper).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "study")]
     practice: bool,
+    /// Start a new study version when the database was run with another study file (the
+    /// export records each participant's version); without it such a start is refused.
+    #[arg(long)]
+    new_study_version: bool,
     /// Only the codes in this file (one a line, `#` comments) may join.
     #[arg(long)]
     roster: Option<PathBuf>,
@@ -116,7 +176,14 @@ pub fn to_study(s: &[LoadedScenario]) -> Vec<StudyScenario> {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let scenarios = study_scenarios(&a.files.scenarios)?;
+    let study = a.files.load_study()?;
+    if study.is_some() && (a.order.order != Order::Fixed || a.order.order_seed != 0) {
+        bail!("--order and --order-seed come from the study file (its `order` key) with --study");
+    }
+    let scenarios = match &study {
+        Some(s) => s.scenarios.clone(),
+        None => study_scenarios(&a.files.scenarios)?,
+    };
     let (token, generated) = match a.admin_token {
         Some(t) => (t, false),
         None => {
@@ -131,6 +198,18 @@ pub fn run(a: Args) -> Result<()> {
     };
     let mut cfg = StudyConfig::new(to_study(&scenarios), token.clone());
     a.order.apply(&mut cfg);
+    cfg.new_study_version = a.new_study_version;
+    let practice = match study {
+        Some(s) => {
+            cfg.order = s.file.order;
+            cfg.budget = s.file.budget;
+            cfg.max_waypoints = s.file.max_waypoints;
+            cfg.design = s.file.design;
+            cfg.source = Some(s.source);
+            s.file.practice
+        }
+        None => a.practice,
+    };
     if let Some(path) = &a.roster {
         let roster = Roster::read(path)?;
         eprintln!("roster {}: {} codes may join", path.display(), roster.len());
@@ -157,7 +236,7 @@ pub fn run(a: Args) -> Result<()> {
         cfg.access.tls = true;
     }
     raise_file_limit(a.max_connections);
-    if a.practice {
+    if practice {
         // A fresh field of the same kind as the study's first, never one of the twelve.
         let practice = generate_scenarios(0xBAD5EED, &MixtureOpts::default())?;
         cfg.practice = Some(practice[0].field.clone());
@@ -194,9 +273,12 @@ pub fn run(a: Args) -> Result<()> {
         }
         let _ = out.flush();
         eprintln!(
-            "database {}; scenarios {}; Ctrl-C stops",
+            "database {}; {}; Ctrl-C stops",
             a.files.db.display(),
-            a.files.scenarios.display()
+            match &a.files.study {
+                Some(s) => format!("study file {}", s.display()),
+                None => format!("scenarios {}", a.files.scenarios.display()),
+            }
         );
         tidepool_study::serve(listener, state, options).await?;
         Ok(())

@@ -1,5 +1,5 @@
-//! `tidepool study`: the study file of a research group's own study (issue 12, in progress:
-//! `init` writes the template and `check` validates a file; `serve` does not read it yet).
+//! `tidepool study`: the study file of a research group's own study: `init` writes the
+//! template (the paper's study) and `check` validates a file (`serve --study` runs it).
 
 use std::path::PathBuf;
 
@@ -45,17 +45,18 @@ pub fn run(a: Args) -> Result<()> {
             println!(
                 "{}: {:?}, {} fields from {}, budget {}, {} survey questions, conditions {} ({:?})",
                 path.display(),
-                s.title,
+                s.design.title,
                 s.fields.len(),
                 s.scenario_folder,
                 s.budget,
-                s.survey.len(),
-                s.conditions
+                s.design.survey.len(),
+                s.design
+                    .conditions
                     .iter()
                     .map(|c| c.name.as_str())
                     .collect::<Vec<_>>()
                     .join(", "),
-                s.assignment
+                s.design.assignment
             );
             Ok(())
         }
