@@ -47,6 +47,19 @@ pub struct StepRecord {
     pub note: Option<String>,
     /// Wall time of the decision, seconds (not reproducible; excluded from comparisons).
     pub seconds: f64,
+    /// In an assisted condition, the suggestion shown before this waypoint and whether it
+    /// was taken (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suggestion: Option<Suggested>,
+}
+
+/// A planner's suggested next waypoint in an assisted condition, and whether it was taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Suggested {
+    /// The suggested cell.
+    pub cell: Cell,
+    /// True when the waypoint set was the suggested cell.
+    pub taken: bool,
 }
 
 /// A complete run over one scenario.
@@ -173,6 +186,7 @@ mod tests {
             fit: None,
             note: None,
             seconds: 0.0,
+            suggestion: None,
         }
     }
 

@@ -45,6 +45,7 @@ pub fn run_mission(
             fit: decision.fit,
             note: decision.note,
             seconds,
+            suggestion: decision.suggestion,
         });
     }
     Ok(RunRecord {

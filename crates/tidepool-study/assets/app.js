@@ -221,8 +221,10 @@
       showDone(s);
       showStage("done");
     } else if (s.stage === "withdrawn") {
+      // Nothing of a withdrawn participant stays in the browser: no key, no code to resume.
       sc = null;
       storeKey(null);
+      storeCode(null);
       showStage("withdrawn");
     } else {
       showStage("welcome");

@@ -1,8 +1,8 @@
 //! Suggestions of the assisted conditions: the condition's planner (the same planner code the
-//! robots use) run on the participant's own revealed samples, through the same Mission, on a
-//! bounded pool of blocking threads, never on the database writer. Each suggestion is seeded
-//! by participant, scenario and click count, so a state always gets the same suggestion (also
-//! after a restart). A suggestion is a cell, never a value.
+//! robots use, by [`suggest`]'s one rule) run on the participant's own revealed samples,
+//! through the same Mission, on a bounded pool of blocking threads, never on the database
+//! writer. A state always gets the same suggestion (also after a restart). A suggestion is a
+//! cell, never a value.
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -10,8 +10,7 @@ use std::time::Instant;
 
 use tidepool_core::Cell;
 use tidepool_core::path::{Mission, MissionConfig};
-use tidepool_core::planner::{PlannerOpts, by_name};
-use tidepool_core::rng::stream;
+use tidepool_core::planner::assisted::suggest;
 
 use crate::StudyConfig;
 use crate::error::{Result, StudyError};
@@ -136,9 +135,11 @@ pub fn suggestion(config: &StudyConfig, job: &AssistJob) -> Result<Option<Cell>>
     if m.is_done() || m.budget_left() == 0 {
         return Ok(None);
     }
-    let mut planner = by_name(&job.planner, &PlannerOpts::default())?;
-    let index = ((job.scenario as u64) << 32) | job.waypoints.len() as u64;
-    let mut rng = stream(job.participant as u64, "assist", index);
-    let d = planner.next_waypoint(&m.view(), &mut rng)?;
-    Ok(Some(d.waypoint))
+    let cell = suggest(
+        &job.planner,
+        &m.view(),
+        job.participant as u64,
+        job.scenario,
+    )?;
+    Ok(Some(cell))
 }

@@ -211,6 +211,10 @@ fn run_record(
             note: None,
             // A person's decision time: since the previous click, or since the scenario opened.
             seconds: (c.t_ms - last).max(0) as f64 / 1000.0,
+            suggestion: c.suggestion.map(|s| tidepool_core::record::Suggested {
+                cell: tidepool_core::Cell::new(s.col, s.row),
+                taken: s.taken,
+            }),
         });
         last = c.t_ms;
     })?;
@@ -602,6 +606,7 @@ mod tests {
             fit: None,
             note: None,
             seconds,
+            suggestion: None,
         };
         let want = RunRecord {
             scenario: 1,

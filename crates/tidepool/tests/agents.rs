@@ -236,3 +236,93 @@ fn bad_arguments_are_refused_with_a_message() {
     fails(&["--order", "sideways"], "sideways");
     assert!(!out_dir.exists(), "nothing is written on bad arguments");
 }
+
+/// A study file rehearsed by agents: each meets the conditions the server would give it, is
+/// shown the server's suggestions in the assisted one and takes them with its probability,
+/// and answers the file's grouping question.
+#[test]
+fn agents_rehearse_a_study_file_with_an_assisted_condition() {
+    let d = tmp("agents-study");
+    let study = d.join("study.toml");
+    let text = tidepool_study::study_file::STUDY_TEMPLATE
+        .replace(
+            "fields = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]",
+            "fields = [1, 2, 3, 4]",
+        )
+        .replace("budget = 190", "budget = 60")
+        + "\n[[condition]]\nname = \"unassisted\"\n[[condition]]\nname = \"assisted\"\nassist = \"variance_rate\"\n";
+    fs::write(&study, text).unwrap();
+    let ag = d.join("ag");
+    ok(&[
+        "agents",
+        "--study",
+        s(&study),
+        "--participants",
+        "2",
+        "--strategies",
+        "coverage,maxima",
+        "--accept",
+        "1",
+        "--accept-for",
+        "maxima=0",
+        "--out",
+        s(&ag),
+    ]);
+    let ps = participants(&ag);
+    let names = |p: &ParticipantRecord| -> Vec<String> { p.conditions.values().cloned().collect() };
+    assert_eq!(
+        names(&ps[0]),
+        ["unassisted", "assisted", "unassisted", "assisted"]
+    );
+    assert_eq!(
+        names(&ps[1]),
+        ["assisted", "unassisted", "assisted", "unassisted"]
+    );
+    let options = ["computer science or robotics", "oceanography or biology"];
+    for (i, p) in ps.iter().enumerate() {
+        let answers = &p.survey.as_ref().unwrap().answers;
+        assert_eq!(answers["background"], options[i], "{answers:?}");
+        for (&id, condition) in &p.conditions {
+            let run: RunRecord = serde_json::from_str(
+                &fs::read_to_string(
+                    ag.join(&p.folder)
+                        .join(format!("scenario_{id:02}_run.json")),
+                )
+                .unwrap(),
+            )
+            .unwrap();
+            assert_eq!(run.samples.len(), 60);
+            let shown: Vec<_> = run.steps.iter().map(|s| s.suggestion).collect();
+            if condition == "unassisted" {
+                assert!(shown.iter().all(Option::is_none), "{}: {id}", p.code);
+                continue;
+            }
+            assert!(shown.iter().all(Option::is_some), "{}: {id}", p.code);
+            let taken = shown.iter().flatten().filter(|s| s.taken).count();
+            if i == 0 {
+                // coverage takes every suggestion: its path is the assistant's.
+                assert_eq!(taken, shown.len());
+                for (step, s) in run.steps.iter().zip(shown.iter().flatten()) {
+                    assert_eq!(step.waypoint, s.cell);
+                }
+            } else {
+                // maxima takes none (it may still land on one by its own choice).
+                assert!(taken <= 1, "{taken}");
+            }
+        }
+    }
+    // Refused: a probability outside [0, 1], an unknown strategy, --order with --study.
+    for (args, says) in [
+        (vec!["--accept", "1.5"], "not a probability"),
+        (vec!["--accept-for", "luck=0.5"], "unknown strategy"),
+        (vec!["--accept-for", "maxima"], "STRATEGY=P"),
+        (vec!["--order", "random"], "cannot be used with"),
+    ] {
+        let mut all = vec!["agents", "--study", s(&study), "--out", s(&ag)];
+        all.extend(args);
+        let out = tidepool(&all);
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{all:?} succeeded");
+        assert!(e.contains(says) && !e.contains("panicked"), "{all:?}: {e}");
+    }
+}

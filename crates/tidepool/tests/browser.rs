@@ -80,6 +80,14 @@ const READ_PAGE: &str = r#"
         cols: +g.dataset.cols || 0, rows: +g.dataset.rows || 0,
         revealed: +g.dataset.revealed || 0, next_seq: +g.dataset.nextSeq || 0};"#;
 
+/// The test's own empty folder.
+fn fresh_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tidepool-browser-{}-{name}", std::process::id()));
+    let _ = fs::remove_dir_all(&dir);
+    fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
 /// A child in its own process group, killed with the whole group on drop, so that no
 /// server, driver or browser outlives a failed test.
 struct Proc(Child);
@@ -139,10 +147,20 @@ impl World {
 
     /// A world whose server gets `extra` arguments.
     async fn with_args(name: &str, extra: &[String]) -> World {
-        let dir =
-            std::env::temp_dir().join(format!("tidepool-browser-{}-{name}", std::process::id()));
-        let _ = fs::remove_dir_all(&dir);
-        fs::create_dir_all(&dir).unwrap();
+        World::in_dir(fresh_dir(name), extra).await
+    }
+
+    /// A world whose server runs the study file `text` (`serve --study`), written as
+    /// `study.toml` into the test's folder; its scenario folder is made there.
+    async fn with_study(name: &str, text: &str) -> World {
+        let dir = fresh_dir(name);
+        let file = dir.join("study.toml");
+        fs::write(&file, text).unwrap();
+        World::in_dir(dir, &["--study".into(), file.display().to_string()]).await
+    }
+
+    /// A world in `dir` (empty) whose server gets `extra` arguments.
+    async fn in_dir(dir: PathBuf, extra: &[String]) -> World {
         let (server, base) = start_server(&dir, extra);
         let (driver, port) = start_driver(&dir);
         let c = browser(port, &dir.join("chromium")).await;
@@ -239,9 +257,13 @@ impl World {
     /// Presses Finish; when the page asks for confirmation, checks the question and accepts.
     async fn finish(&self, expect_confirm: bool) {
         self.el("finish").await.click().await.unwrap();
-        if !expect_confirm {
-            return;
+        if expect_confirm {
+            self.accept_confirm("samples left").await;
         }
+    }
+
+    /// Waits for the page's confirm dialog, checks that it asks about `about`, and accepts.
+    async fn accept_confirm(&self, about: &str) {
         let t0 = Instant::now();
         let text = loop {
             match self.c.get_alert_text().await {
@@ -250,7 +272,7 @@ impl World {
             }
             tokio::time::sleep(Duration::from_millis(20)).await;
         };
-        assert!(text.contains("samples left"), "{text}");
+        assert!(text.contains(about), "{text}");
         self.c.accept_alert().await.unwrap();
     }
 
@@ -317,10 +339,13 @@ fn start_server(dir: &Path, extra: &[String]) -> ((Proc, BufReader<ChildStdout>)
         ADMIN_TOKEN,
         "--db",
     ])
-    .args([dir.join("study.sqlite").as_os_str(), "--scenarios".as_ref()])
-    .arg(dir.join("scenarios"))
-    .stdout(Stdio::piped())
-    .stderr(File::create(dir.join("server.log")).unwrap());
+    .arg(dir.join("study.sqlite"));
+    // A study file names its own scenario folder (clap refuses --scenarios with it).
+    if !extra.iter().any(|a| a == "--study") {
+        cmd.arg("--scenarios").arg(dir.join("scenarios"));
+    }
+    cmd.stdout(Stdio::piped())
+        .stderr(File::create(dir.join("server.log")).unwrap());
     let mut proc = Proc::spawn(&mut cmd);
     // Kept open: the server must never write into a closed pipe.
     let mut out = BufReader::new(proc.0.stdout.take().unwrap());
@@ -853,5 +878,190 @@ async fn a_prolific_link_locks_the_code_and_the_end_goes_to_the_completion_url()
         p["recruitment"],
         json!({"via": "prolific", "study_id": "st-1", "session_id": "se-2"})
     );
+    w.close().await;
+}
+
+/// The planner's suggested cell the canvas names in `data-suggestion`, if any.
+async fn shown_suggestion(w: &World) -> Option<(i64, i64)> {
+    let a = w.el("grid").await.attr("data-suggestion").await.unwrap()?;
+    let (c, r) = a.split_once(',').unwrap_or_else(|| panic!("{a:?}"));
+    Some((c.parse().unwrap(), r.parse().unwrap()))
+}
+
+/// Waits for a suggestion other than `not` (the one already taken).
+async fn next_suggestion(w: &World, not: Option<(i64, i64)>) -> (i64, i64) {
+    let t0 = Instant::now();
+    loop {
+        let s = shown_suggestion(w).await;
+        if let Some(cell) = s.filter(|&c| Some(c) != not) {
+            return cell;
+        }
+        assert!(t0.elapsed() < TIMEOUT, "no new suggestion (shown: {s:?})");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+/// The study database as the server left it (read through the library's own store).
+fn study_db(w: &World) -> tidepool_study::Store {
+    tidepool_study::Store::open(&w.dir.join("study.sqlite")).expect("the study database")
+}
+
+/// `serve --study` with the template, two fields and two conditions within participants: the
+/// page asks for consent before anything is stored, the first participant meets the
+/// unassisted field and then the assisted one (no suggestion, then a suggestion taken and one
+/// ignored, each stored with the click), answers the file's survey, and withdrawing removes
+/// their clicks while keeping the record that they withdrew.
+#[tokio::test]
+async fn a_study_file_participant_consents_meets_both_conditions_answers_and_withdraws() {
+    if !browser_available() {
+        return;
+    }
+    let all_fields = "fields = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]";
+    let template = tidepool_study::study_file::STUDY_TEMPLATE;
+    assert!(template.contains(all_fields));
+    let study = template.replace(all_fields, "fields = [1, 2]")
+        + "\n[[condition]]\nname = \"unassisted\"\n\n\
+           [[condition]]\nname = \"assisted\"\nassist = \"variance_rate\"\n";
+    let w = World::with_study("study-file", &study).await;
+
+    // Welcome: the consent text and its box; Start without the tick is refused by the page,
+    // a join without consent by the server, and neither stores anybody.
+    w.c.goto(&w.base).await.unwrap();
+    w.wait("welcome page", |p| p.stage == "welcome").await;
+    let consent = w.el("consent-box").await.text().await.unwrap();
+    assert!(consent.contains("Taking part is voluntary"), "{consent}");
+    w.el("code").await.send_keys("E2E-STUDY").await.unwrap();
+    w.el("start").await.click().await.unwrap();
+    let t0 = Instant::now();
+    loop {
+        let err = w.el("welcome-error").await.text().await.unwrap();
+        if err.contains("tick the box") {
+            break;
+        }
+        assert!(t0.elapsed() < TIMEOUT, "no consent error shown: {err:?}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    let posted = w.c.execute(
+        "return fetch('/api/participants', {method: 'POST', headers: {'Content-Type': \
+         'application/json'}, body: JSON.stringify({code: 'E2E-STUDY'})}).then(r => r.status);",
+        vec![],
+    );
+    assert_eq!(posted.await.unwrap(), json!(400), "a join without consent");
+    assert_eq!(w.page().await.stage, "welcome");
+    assert!(
+        study_db(&w).participants().unwrap().is_empty(),
+        "nothing is stored before consent"
+    );
+    w.el("consent").await.click().await.unwrap();
+    w.el("start").await.click().await.unwrap();
+
+    // Field 1, unassisted: no suggestion, no hint.
+    let p = w.reach("Scenario 1 of 2").await;
+    assert_eq!((p.cols, p.rows, p.next_seq), (41, 21, 1), "{p:?}");
+    assert!(!w.el("assist-hint").await.is_displayed().await.unwrap());
+    assert_eq!(shown_suggestion(&w).await, None);
+    for (col, row) in [(10, 10), (30, 5)] {
+        w.click_cell(col, row).await;
+        assert_eq!(shown_suggestion(&w).await, None, "after ({col}, {row})");
+    }
+    w.finish(true).await;
+
+    // Field 2, assisted: the suggestion taken, then another square than the next one.
+    w.reach("Scenario 2 of 2").await;
+    let first = next_suggestion(&w, None).await;
+    assert!(w.el("assist-hint").await.is_displayed().await.unwrap());
+    w.click_cell(first.0, first.1).await;
+    let second = next_suggestion(&w, Some(first)).await;
+    let other = [(5, 5), (35, 15), (20, 2)]
+        .into_iter()
+        .find(|&c| c != first && c != second)
+        .unwrap();
+    w.click_cell(other.0, other.1).await;
+    let st = w.server_state("e2e-study").await;
+    let to_cell = |c: &Value| (c["col"].as_i64().unwrap(), c["row"].as_i64().unwrap());
+    let wps: Vec<_> = st["scenario"]["waypoints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(to_cell)
+        .collect();
+    assert_eq!(wps, [first, other]);
+    w.finish(true).await;
+
+    // The file's survey.
+    w.wait("the survey", |p| p.stage == "survey").await;
+    w.el("survey-strategy")
+        .await
+        .send_keys("followed the diamond")
+        .await
+        .unwrap();
+    w.el("survey-background-1").await.click().await.unwrap();
+    w.el("survey-years").await.send_keys("7").await.unwrap();
+    w.el("survey-submit").await.click().await.unwrap();
+    w.wait("the done page", |p| p.stage == "done").await;
+
+    // What the database holds.
+    let db = study_db(&w);
+    let people = db.participants().unwrap();
+    assert_eq!(people.len(), 1, "{people:?}");
+    let me = &people[0];
+    assert_eq!(me.code, "e2e-study");
+    assert!(me.consent_ms.is_some_and(|t| t <= me.created_ms), "{me:?}");
+    assert_eq!(me.withdrawn_ms, None);
+    let conditions: Vec<(usize, &str)> = me
+        .conditions
+        .iter()
+        .map(|(&k, v)| (k, v.as_str()))
+        .collect();
+    assert_eq!(conditions, [(1, "unassisted"), (2, "assisted")]);
+    let clicks = db.clicks(me.id).unwrap();
+    let cell = |c: &tidepool_study::store::ClickRow| (c.cell.col as i64, c.cell.row as i64);
+    let on = |s: usize| clicks.iter().filter(move |c| c.scenario == s);
+    assert_eq!(on(1).map(cell).collect::<Vec<_>>(), [(10, 10), (30, 5)]);
+    assert!(on(1).all(|c| c.suggestion.is_none()), "{clicks:?}");
+    let assisted: Vec<_> = on(2).collect();
+    assert_eq!(
+        assisted.iter().map(|c| cell(c)).collect::<Vec<_>>(),
+        [first, other]
+    );
+    let shown: Vec<_> = assisted
+        .iter()
+        .map(|c| {
+            c.suggestion
+                .unwrap_or_else(|| panic!("no suggestion stored: {c:?}"))
+        })
+        .collect();
+    let seen = |s: &tidepool_study::store::Suggestion| (s.col as i64, s.row as i64, s.taken);
+    assert_eq!(
+        shown.iter().map(seen).collect::<Vec<_>>(),
+        [(first.0, first.1, true), (second.0, second.1, false)]
+    );
+    assert!(shown.iter().all(|s| s.decide_ms >= 0), "{shown:?}");
+    let survey = db.survey(me.id).unwrap().expect("the survey is stored");
+    assert_eq!(survey.answers["strategy"], "followed the diamond");
+    assert_eq!(survey.answers["background"], "oceanography or biology");
+    assert_eq!(survey.answers["years"].as_f64(), Some(7.0), "{survey:?}");
+    drop(db);
+
+    // Withdrawal from the done page: the page asks, then the data are gone.
+    w.c.find(Locator::Css("details.withdraw summary"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+    w.el("withdraw").await.click().await.unwrap();
+    w.accept_confirm("Withdraw from the study").await;
+    w.wait("the withdrawn page", |p| p.stage == "withdrawn")
+        .await;
+    assert!(w.el("withdrawn-page").await.is_displayed().await.unwrap());
+    let db = study_db(&w);
+    let me = db.participants().unwrap().remove(0);
+    assert!(me.withdrawn_ms.is_some(), "{me:?}");
+    assert_eq!(me.withdrawn_by.as_deref(), Some("participant"));
+    assert_eq!(db.clicks(me.id).unwrap(), [], "no clicks left");
+    assert_eq!(db.finishes(me.id).unwrap(), [], "no finishes left");
+    assert_eq!(db.survey(me.id).unwrap(), None, "no survey left");
+    drop(db);
     w.close().await;
 }

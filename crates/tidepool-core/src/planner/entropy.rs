@@ -173,6 +173,7 @@ impl Planner for EntropyPlanner {
             waypoint: view.grid.cell(best),
             fit: Some(gp.report().clone()),
             note: None,
+            suggestion: None,
         })
     }
 }

@@ -212,6 +212,7 @@ impl Planner for Mi {
             return Ok(Decision {
                 waypoint: random_cell(view, rng),
                 fit: Some(gp.report().clone()),
+                suggestion: None,
                 note: Some(format!(
                     "Sigma_BB + sn2 I over {} unrevealed cells not positive definite even \
                      with jitter {:e}; random waypoint",

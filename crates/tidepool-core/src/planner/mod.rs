@@ -3,6 +3,7 @@
 //! [`agents`]). Each sees only a [`MissionView`], never the truth.
 
 pub mod agents;
+pub mod assisted;
 mod entropy;
 mod lawnmower;
 mod mi;
@@ -34,6 +35,9 @@ pub struct Decision {
     pub fit: Option<FitReport>,
     /// Anything unusual (a fallback taken), for the step record.
     pub note: Option<String>,
+    /// In an assisted run, the assistant's suggestion and whether it was taken.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suggestion: Option<crate::record::Suggested>,
 }
 
 impl Decision {
@@ -43,6 +47,7 @@ impl Decision {
             waypoint,
             fit: None,
             note: None,
+            suggestion: None,
         }
     }
 }
@@ -112,10 +117,12 @@ pub fn best_scored(
             waypoint,
             fit: Some(gp.report().clone()),
             note: None,
+            suggestion: None,
         },
         None => Decision {
             waypoint: random_cell(view, rng),
             fit: Some(gp.report().clone()),
+            suggestion: None,
             note: Some(
                 "no candidate reveals a new cell with a finite score; random waypoint".into(),
             ),

@@ -6,12 +6,13 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use tidepool_core::planner::agents::{AGENTS, AgentInfo, agent_info};
-use tidepool_core::planner::{AGENT_STRATEGIES, PlannerOpts, by_name};
+use tidepool_core::planner::assisted::Assisted;
+use tidepool_core::planner::{AGENT_STRATEGIES, Planner, PlannerOpts, by_name};
 use tidepool_core::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, SurveyAnswers};
 use tidepool_core::simulate::run_agent;
 use tidepool_study::StudyConfig;
 
-use super::serve::{OrderArgs, study_scenarios, to_study};
+use super::serve::{LoadedStudy, OrderArgs, study_scenarios, to_study};
 use crate::output::{ensure_dir, write_json};
 
 /// Arguments of `tidepool agents`.
@@ -36,6 +37,85 @@ pub struct Args {
     /// Output folder: <code>/scenario_NN_samples.csv and _run.json, and participants.json.
     #[arg(long, default_value = "out/agents")]
     out: PathBuf,
+    /// Rehearse a study file: its fields, rules, order rule and conditions (instead of
+    /// --scenarios and --order). In an assisted condition each agent is shown the server's
+    /// suggestion at every step and takes it with its acceptance probability.
+    #[arg(long, conflicts_with_all = ["scenarios", "order", "order_seed"])]
+    study: Option<PathBuf>,
+    /// Probability that an agent takes a suggestion (assisted conditions).
+    #[arg(long, default_value_t = 0.5)]
+    accept: f64,
+    /// Per strategy STRATEGY=P (e.g. maxima=0.8,coverage=0.2), overriding --accept.
+    #[arg(long, value_delimiter = ',')]
+    accept_for: Vec<String>,
+}
+
+/// Each strategy's probability of taking a suggestion: `default`, or what `--accept-for`
+/// names for it.
+fn acceptance(default: f64, per: &[String], chosen: &[&AgentInfo]) -> Result<Vec<f64>> {
+    let check = |what: &str, p: f64| {
+        if (0.0..=1.0).contains(&p) {
+            Ok(p)
+        } else {
+            bail!("{what}: {p} is not a probability in [0, 1]")
+        }
+    };
+    let default = check("--accept", default)?;
+    let mut out = vec![default; chosen.len()];
+    for item in per {
+        let Some((name, p)) = item.split_once('=') else {
+            bail!("--accept-for {item:?}: expected STRATEGY=P, e.g. maxima=0.8");
+        };
+        let p: f64 = p
+            .trim()
+            .parse()
+            .with_context(|| format!("--accept-for {item:?}: {p:?} is not a number"))?;
+        let p = check(&format!("--accept-for {item:?}"), p)?;
+        let Some(info) = agent_info(name.trim()) else {
+            bail!("--accept-for {item:?}: unknown strategy {name:?}");
+        };
+        let mut found = false;
+        for (slot, c) in out.iter_mut().zip(chosen) {
+            if c.name == info.name {
+                *slot = p;
+                found = true;
+            }
+        }
+        if !found {
+            bail!("--accept-for {item:?}: {name} is not among the strategies played");
+        }
+    }
+    Ok(out)
+}
+
+/// An agent's answers to a study file's survey: its strategy in the strategies question and
+/// the free text `strategy`, and, as rehearsal stand-ins, participant `i`'s share of every
+/// required or grouping question (option `i` modulo the options, the smallest number, ...).
+fn agent_answers(
+    design: &tidepool_study::study_file::Design,
+    info: &AgentInfo,
+    i: usize,
+) -> tidepool_study::study_file::Answers {
+    use serde_json::{Value, json};
+    use tidepool_study::study_file::QuestionKind as K;
+    let mut out = tidepool_study::study_file::Answers::new();
+    for q in &design.survey {
+        let grouping = design.group_by.as_deref() == Some(q.id.as_str());
+        let v: Option<Value> = match &q.kind {
+            K::Strategies => Some(json!({"chosen": info.survey, "other": ""})),
+            K::FreeText if q.id == "strategy" => Some(json!(info.description)),
+            _ if !(q.required || grouping) => None,
+            K::FreeText | K::ShortText => Some(json!("(a scripted agent)")),
+            K::SingleChoice { options } => Some(json!(options[i % options.len()])),
+            K::MultipleChoice { options } => Some(json!([options[i % options.len()]])),
+            K::Number { min, .. } => Some(json!(min)),
+            K::Likert { points, .. } => Some(json!(i % points + 1)),
+        };
+        if let Some(v) = v {
+            out.insert(q.id.clone(), v);
+        }
+    }
+    out
 }
 
 /// The strategies named on the command line, checked, in order.
@@ -69,10 +149,20 @@ pub fn run(a: Args) -> Result<()> {
         bail!("--participants must be at least 1");
     }
     let chosen = strategies(a.strategies.as_deref())?;
-    let scenarios = study_scenarios(&a.scenarios)?;
-    // The server's configuration, so that orders and rules are those a person would get.
-    let mut cfg = StudyConfig::new(to_study(&scenarios), "virtual-participants");
-    a.order.apply(&mut cfg);
+    let accept = acceptance(a.accept, &a.accept_for, &chosen)?;
+    // The server's configuration, so that orders, rules and conditions are those a person
+    // would get.
+    let study = a.study.as_deref().map(LoadedStudy::read).transpose()?;
+    let mut cfg = match &study {
+        Some(s) => s.config("virtual-participants".into()),
+        None => {
+            let scenarios = study_scenarios(&a.scenarios)?;
+            let mut cfg = StudyConfig::new(to_study(&scenarios), "virtual-participants");
+            a.order.apply(&mut cfg);
+            cfg
+        }
+    };
+    cfg.study_version = 1;
     let order_kind = cfg.order;
     cfg.check().context("the study's scenarios")?;
     let rules = cfg.mission();
@@ -84,12 +174,28 @@ pub fn run(a: Args) -> Result<()> {
         let code = format!("agent-{:02}-{}", i + 1, info.short.replace('_', "-"));
         let dir = a.out.join(&code);
         let order = cfg.order_for(i as u64);
+        let conditions = cfg.conditions_for(i as u64);
         let mut waypoints = 0;
         for &id in &order {
             let field = cfg
                 .field(id)
                 .with_context(|| format!("scenario {id} is not in the study"))?;
-            let mut planner = by_name(info.name, &PlannerOpts::default())?;
+            let own = by_name(info.name, &PlannerOpts::default())?;
+            let assist = cfg
+                .design
+                .condition(&conditions[&id])
+                .and_then(|c| c.assist.as_deref());
+            // The server numbers participants from 1 in joining order: the same suggestions.
+            let mut planner: Box<dyn Planner> = match assist {
+                Some(name) => Box::new(Assisted::new(
+                    own,
+                    name,
+                    accept[i % chosen.len()],
+                    i as u64 + 1,
+                    id,
+                )?),
+                None => own,
+            };
             let run = run_agent(field, id, planner.as_mut(), rules, &code, i, a.seed)
                 .with_context(|| format!("{code} on scenario {id}"))?;
             tidepool_core::io::write_run_files(&dir, &run, field.grid())?;
@@ -113,11 +219,18 @@ pub fn run(a: Args) -> Result<()> {
                 changed: String::new(),
                 strategies: info.survey.iter().map(|s| s.to_string()).collect(),
                 other: String::new(),
-                answers: Default::default(),
+                answers: match &study {
+                    Some(_) => agent_answers(&cfg.design, info, i),
+                    None => Default::default(),
+                },
             }),
             recruitment: None,
             study_version: None,
-            conditions: Default::default(),
+            conditions: if study.is_some() {
+                conditions
+            } else {
+                Default::default()
+            },
         });
     }
     write_json(&a.out.join(PARTICIPANTS_FILE), &participants)?;
@@ -128,6 +241,8 @@ pub fn run(a: Args) -> Result<()> {
             "command": std::env::args().collect::<Vec<_>>(),
             "seed": a.seed, "order": order_kind.name(), "order_seed": a.order.order_seed, "participants": a.participants,
             "strategies": chosen.iter().map(|c| c.name).collect::<Vec<_>>(),
+            "study": study.as_ref().map(|s| &s.source.0),
+            "accept": chosen.iter().zip(&accept).map(|(c, p)| (c.short, *p)).collect::<std::collections::BTreeMap<_, _>>(),
         }),
     )?;
     println!(

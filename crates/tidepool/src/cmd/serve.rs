@@ -36,12 +36,24 @@ pub struct LoadedStudy {
 }
 
 impl StudyFiles {
-    /// The study file named by --study, if any, with its scenarios (its folder is relative
-    /// to the file's own folder, and made with the paper set when absent).
+    /// The study file named by --study, if any (see [`LoadedStudy::read`]).
     pub fn load_study(&self) -> Result<Option<LoadedStudy>> {
-        let Some(path) = &self.study else {
-            return Ok(None);
-        };
+        self.study.as_deref().map(LoadedStudy::read).transpose()
+    }
+
+    /// The scenarios the study runs on: the study file's, or the --scenarios folder's.
+    pub fn scenarios(&self) -> Result<Vec<LoadedScenario>> {
+        match self.load_study()? {
+            Some(s) => Ok(s.scenarios),
+            None => study_scenarios(&self.scenarios),
+        }
+    }
+}
+
+impl LoadedStudy {
+    /// Reads and checks the study file at `path` with its scenarios (its folder is relative
+    /// to the file's own folder, and made with the paper set when absent).
+    pub fn read(path: &std::path::Path) -> Result<LoadedStudy> {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("reading the study file {name}"))?;
@@ -60,18 +72,23 @@ impl StudyFiles {
             })?;
             scenarios.push(s.clone());
         }
-        Ok(Some(LoadedStudy {
+        Ok(LoadedStudy {
             file,
             source: (name, text),
             scenarios,
-        }))
+        })
     }
 
-    /// The scenarios the study runs on: the study file's, or the --scenarios folder's.
-    pub fn scenarios(&self) -> Result<Vec<LoadedScenario>> {
-        match self.load_study()? {
-            Some(s) => Ok(s.scenarios),
-            None => study_scenarios(&self.scenarios),
+    /// The server's configuration of this study: its fields, order rule, rules, texts,
+    /// survey, conditions and source (the practice field is the caller's, when it has one).
+    pub fn config(&self, admin_token: String) -> StudyConfig {
+        StudyConfig {
+            order: self.file.order,
+            budget: self.file.budget,
+            max_waypoints: self.file.max_waypoints,
+            design: self.file.design.clone(),
+            source: Some(self.source.clone()),
+            ..StudyConfig::new(to_study(&self.scenarios), admin_token)
         }
     }
 }
@@ -196,20 +213,15 @@ pub fn run(a: Args) -> Result<()> {
             )
         }
     };
-    let mut cfg = StudyConfig::new(to_study(&scenarios), token.clone());
-    a.order.apply(&mut cfg);
-    cfg.new_study_version = a.new_study_version;
-    let practice = match study {
-        Some(s) => {
-            cfg.order = s.file.order;
-            cfg.budget = s.file.budget;
-            cfg.max_waypoints = s.file.max_waypoints;
-            cfg.design = s.file.design;
-            cfg.source = Some(s.source);
-            s.file.practice
+    let (mut cfg, practice) = match &study {
+        Some(s) => (s.config(token.clone()), s.file.practice),
+        None => {
+            let mut cfg = StudyConfig::new(to_study(&scenarios), token.clone());
+            a.order.apply(&mut cfg);
+            (cfg, a.practice)
         }
-        None => a.practice,
     };
+    cfg.new_study_version = a.new_study_version;
     if let Some(path) = &a.roster {
         let roster = Roster::read(path)?;
         eprintln!("roster {}: {} codes may join", path.display(), roster.len());
