@@ -196,3 +196,64 @@ fn loadtest_counts_no_lost_or_doubled_clicks() {
         .unwrap();
     assert!(!refused.status.success());
 }
+
+/// `loadtest --assisted` against a study with an assisted condition: suggestions come back,
+/// their latency and the stored planner time are reported, and no click is lost.
+#[test]
+fn loadtest_assisted_reports_suggestion_latency_and_loses_no_click() {
+    let d = tmp("load-assisted");
+    let study = d.join("study.toml");
+    let text = tidepool_study::study_file::STUDY_TEMPLATE.replace(
+        "fields = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]",
+        "fields = [1, 2]",
+    ) + "\n[[condition]]\nname = \"assisted\"\nassist = \"entropy\"\n";
+    std::fs::write(&study, text).unwrap();
+    let db = d.join("study.sqlite");
+    let (mut server, addr) = serve_study(&db, &study);
+    let out = tidepool(&[
+        "loadtest",
+        "--addr",
+        &addr,
+        "--db",
+        db.to_str().unwrap(),
+        "--participants",
+        "4",
+        "--scenarios",
+        "1",
+        "--click-rate",
+        "10",
+        "--assisted",
+    ]);
+    server.kill().unwrap();
+    server.wait().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("0 lost, 0 doubled"), "{text}");
+    assert!(text.contains("suggested clicks, latency ms:"), "{text}");
+    assert!(text.contains("planner time per suggestion"), "{text}");
+    // Without an assisted condition, --assisted says so and fails.
+    let db2 = d.join("plain.sqlite");
+    let (mut server, addr) = serve(&db2, &d.join("sc"));
+    let out = tidepool(&[
+        "loadtest",
+        "--addr",
+        &addr,
+        "--db",
+        db2.to_str().unwrap(),
+        "--participants",
+        "2",
+        "--scenarios",
+        "1",
+        "--assisted",
+    ]);
+    server.kill().unwrap();
+    server.wait().unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("no click was answered with a suggestion")
+    );
+}

@@ -37,10 +37,26 @@ pub struct Args {
     /// Seed of the simulated clicks.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Clicks per second each participant makes at most (a quick person makes 2-5; the
-    /// server's default per-address limit is 50 per second).
+    /// Clicks per second each participant makes on average, at random moments (a quick
+    /// person makes 2-5; the server's default per-address limit is 50 per second).
     #[arg(long, default_value_t = 20.0)]
     click_rate: f64,
+    /// Against a study with an assisted condition (`serve --study`): participants take half
+    /// the suggestions, and the report adds the latency of suggested clicks (by samples
+    /// revealed) and the planner time the server stored; fails when no click was assisted.
+    #[arg(long)]
+    assisted: bool,
+}
+
+/// One click as the load generator saw it.
+#[derive(Debug, Clone, Copy)]
+struct Click {
+    /// Request to answer, ms.
+    ms: f64,
+    /// Samples revealed after it.
+    samples: u64,
+    /// True when the answer carried a suggestion (an assisted condition).
+    suggested: bool,
 }
 
 type Client = hyper_util::client::legacy::Client<HttpConnector, Full<Bytes>>;
@@ -101,14 +117,14 @@ async fn participant(
     scenarios: usize,
     seed: u64,
     click_rate: f64,
-) -> Result<Vec<f64>> {
+) -> Result<Vec<Click>> {
     let mut rng = tidepool_core::rng::Rng::seed_from_u64(seed);
     let (st, mut state, cookie) = request(
         &client,
         addr,
         Method::POST,
         "/api/participants",
-        format!(r#"{{"code":"{code}"}}"#),
+        format!(r#"{{"code":"{code}","consent":true}}"#),
         None,
     )
     .await?;
@@ -117,8 +133,10 @@ async fn participant(
     }
     let cookie = cookie.with_context(|| format!("{code}: the join set no session cookie"))?;
     let cookie = Some(cookie.as_str());
-    let gap = Duration::from_secs_f64(1.0 / click_rate);
-    let mut next_click = Instant::now();
+    // People do not click in step: each starts at a random moment of the first gap, and each
+    // gap is drawn uniformly from 0.5..1.5 times the mean (a rate of `click_rate` per second).
+    let gap = 1.0 / click_rate;
+    let mut next_click = Instant::now() + Duration::from_secs_f64(rng.random_range(0.0..gap));
     let clicks_path = format!("/api/participants/{code}/clicks");
     let mut lat = Vec::new();
     for _ in 0..scenarios {
@@ -130,21 +148,33 @@ async fn participant(
         );
         let mut seq = sc["next_seq"].as_u64().unwrap_or(1);
         let mut at = (sc["start"]["col"].as_u64(), sc["start"]["row"].as_u64());
+        let cell = |v: &Value| Some((v["col"].as_u64()?, v["row"].as_u64()?));
+        let mut suggestion = cell(&sc["suggestion"]);
         loop {
-            let (c, r) = (rng.random_range(0..cols), rng.random_range(0..rows));
+            let (c, r) = match suggestion.take() {
+                Some(s) if rng.random_bool(0.5) => s,
+                _ => (rng.random_range(0..cols), rng.random_range(0..rows)),
+            };
             if (Some(c), Some(r)) == at {
                 continue; // the page never sends a click on the robot's own square
             }
             tokio::time::sleep_until(next_click.into()).await;
-            next_click = Instant::now().max(next_click) + gap;
+            next_click = Instant::now().max(next_click)
+                + Duration::from_secs_f64(gap * rng.random_range(0.5..1.5));
             let body = format!(r#"{{"scenario":{id},"seq":{seq},"col":{c},"row":{r}}}"#);
             let t = Instant::now();
             let (st, ans, _) =
                 request(&client, addr, Method::POST, &clicks_path, body, cookie).await?;
-            lat.push(t.elapsed().as_secs_f64() * 1e3);
+            let ms = t.elapsed().as_secs_f64() * 1e3;
             if st != 200 {
                 bail!("{code}: click {seq} answered {st}: {ans}");
             }
+            suggestion = cell(&ans["suggestion"]);
+            lat.push(Click {
+                ms,
+                samples: ans["samples"].as_u64().unwrap_or(0),
+                suggested: suggestion.is_some(),
+            });
             at = (
                 ans["position"]["col"].as_u64(),
                 ans["position"]["row"].as_u64(),
@@ -190,7 +220,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let tag = format!("load-{}-{}", a.seed, std::process::id());
     eprintln!(
-        "loadtest: {} participants x {} scenarios against {}, at most {} clicks/s each",
+        "loadtest: {} participants x {} scenarios against {}, {} clicks/s each on average",
         a.participants, a.scenarios, a.addr, a.click_rate
     );
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -228,26 +258,39 @@ pub fn run(a: Args) -> Result<()> {
         }
         anyhow::Ok(out)
     })?;
-    let mut all = Vec::new();
+    let mut clicks = Vec::new();
     let mut made = Vec::new();
     for (code, lat) in results {
         made.push((code, lat.len()));
-        all.extend(lat);
+        clicks.extend(lat);
     }
     let wall = t0.elapsed().as_secs_f64();
-    all.sort_by(f64::total_cmp);
+    let sorted = |keep: &dyn Fn(&Click) -> bool| {
+        let mut v: Vec<f64> = clicks.iter().filter(|c| keep(c)).map(|c| c.ms).collect();
+        v.sort_by(f64::total_cmp);
+        v
+    };
+    let all = sorted(&|_| true);
     let store = Store::open(&a.db).with_context(|| format!("opening {}", a.db.display()))?;
     let rows = store.participants()?;
     let (mut lost, mut doubled) = (0usize, 0usize);
+    let mut planner_ms = Vec::new();
     for (code, n) in &made {
         let p = rows
             .iter()
             .find(|p| &p.code == code)
             .with_context(|| format!("{code} is not in the database"))?;
-        let stored = store.clicks(p.id)?.len();
-        lost += n.saturating_sub(stored);
-        doubled += stored.saturating_sub(*n);
+        let stored = store.clicks(p.id)?;
+        lost += n.saturating_sub(stored.len());
+        doubled += stored.len().saturating_sub(*n);
+        planner_ms.extend(
+            stored
+                .iter()
+                .filter_map(|c| c.suggestion)
+                .map(|s| s.compute_us as f64 / 1e3),
+        );
     }
+    planner_ms.sort_by(f64::total_cmp);
     println!(
         "clicks {} in {wall:.2} s ({:.0}/s); latency ms: median {:.2}, p90 {:.2}, p99 {:.2}, max {:.2}; \
          stored clicks: {lost} lost, {doubled} doubled",
@@ -258,6 +301,32 @@ pub fn run(a: Args) -> Result<()> {
         percentile(&all, 0.99),
         all.last().copied().unwrap_or(0.0)
     );
+    if a.assisted {
+        let suggested = sorted(&|c| c.suggested);
+        let late = sorted(&|c| c.suggested && c.samples >= 150);
+        if suggested.is_empty() || planner_ms.is_empty() {
+            bail!(
+                "--assisted: no click was answered with a suggestion (is the server running a \
+                 study file with an assisted condition?)"
+            );
+        }
+        let line = |v: &[f64]| match v {
+            [] => "none".to_string(),
+            v => format!(
+                "{} clicks, median {:.2}, p99 {:.2}, max {:.2}",
+                v.len(),
+                percentile(v, 0.5),
+                percentile(v, 0.99),
+                v[v.len() - 1]
+            ),
+        };
+        println!("suggested clicks, latency ms: {}", line(&suggested));
+        println!("  of them at >= 150 samples: {}", line(&late));
+        println!(
+            "planner time per suggestion (stored by the server), ms: {}",
+            line(&planner_ms)
+        );
+    }
     if lost + doubled > 0 {
         bail!("{lost} clicks lost and {doubled} doubled");
     }

@@ -52,6 +52,23 @@ pub fn serve(db: &Path, scenarios: &Path) -> (Child, String) {
 
 /// [`serve`] with `extra` arguments, for a server that prints `listening on <scheme>://`.
 pub fn serve_with(db: &Path, scenarios: &Path, extra: &[&Path], scheme: &str) -> (Child, String) {
+    let mut args: Vec<&std::ffi::OsStr> = vec![db.as_os_str(), "--scenarios".as_ref()];
+    args.push(scenarios.as_os_str());
+    args.extend(extra.iter().map(|p| p.as_os_str()));
+    spawn_serve(&args, scheme)
+}
+
+/// `tidepool serve --study <study>` on a free loopback port, database `db`.
+pub fn serve_study(db: &Path, study: &Path) -> (Child, String) {
+    spawn_serve(
+        &[db.as_os_str(), "--study".as_ref(), study.as_os_str()],
+        "http",
+    )
+}
+
+/// Starts `tidepool serve --bind 127.0.0.1:0 --admin-token .. --db <args>`; the child and
+/// the `host:port` of its first line, `listening on <scheme>://host:port/`.
+fn spawn_serve(args: &[&std::ffi::OsStr], scheme: &str) -> (Child, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_tidepool"))
         .args([
             "serve",
@@ -61,10 +78,7 @@ pub fn serve_with(db: &Path, scenarios: &Path, extra: &[&Path], scheme: &str) ->
             "test-token-123456",
             "--db",
         ])
-        .arg(db)
-        .arg("--scenarios")
-        .arg(scenarios)
-        .args(extra)
+        .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
