@@ -160,6 +160,12 @@ pub struct RunScores {
     pub scores: Vec<Score>,
     /// GP error over time (empty unless asked for).
     pub over_time: Vec<TimePoint>,
+    /// Steps shown a suggestion (an assisted condition) and how many took it.
+    #[serde(default)]
+    pub suggested: usize,
+    /// Of those, steps whose waypoint was the suggested cell.
+    #[serde(default)]
+    pub taken: usize,
 }
 
 fn score(
@@ -286,6 +292,12 @@ pub fn evaluate_run(
         samples: run.samples.len(),
         scores,
         over_time,
+        suggested: run.steps.iter().filter(|s| s.suggestion.is_some()).count(),
+        taken: run
+            .steps
+            .iter()
+            .filter(|s| s.suggestion.is_some_and(|g| g.taken))
+            .count(),
     })
 }
 

@@ -307,6 +307,7 @@ pub fn run_rows(s: &Scored) -> Vec<RunRow> {
         .collect()
 }
 
+mod design;
 mod learning;
 mod seeds;
 mod summary;
@@ -314,6 +315,10 @@ mod tables;
 #[cfg(test)]
 mod tests;
 
+pub use design::{
+    ConditionPair, ConditionRow, GroupRow, GroupTest, condition_of, condition_pairs, conditions,
+    groups,
+};
 pub use learning::{LearningPoint, LearningRow, learning, learning_points, orders_vary};
 pub use seeds::{SeedRow, per_seed, per_seed_text};
 pub use summary::{OverTimeBox, StrategyRow, best_participant, best_robot, over_time, strategies};

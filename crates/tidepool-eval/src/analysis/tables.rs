@@ -177,7 +177,7 @@ pub fn table1_text(rows: &[MeanRow]) -> String {
 }
 
 /// A stable 64-bit mix of strings, so each interval has its own repeatable stream.
-fn hash(parts: &[&str]) -> u64 {
+pub(super) fn hash(parts: &[&str]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for p in parts {
         for b in p.bytes().chain([0xff]) {

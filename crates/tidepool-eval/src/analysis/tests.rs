@@ -26,6 +26,8 @@ fn run(who: &str, kind: RunKind, scenario: usize, gp: f64) -> RunScores {
         // V4 twice the GP, so both reconstructions are checked apart.
         scores: vec![score(V4Deg, 2.0 * gp), score(Gp, gp)],
         over_time: Vec::new(),
+        suggested: 0,
+        taken: 0,
     }
 }
 
@@ -326,4 +328,94 @@ fn versus_pairs_by_scenario_and_divides_by_the_floor_by_hand() {
     assert!((row("variance_rate").times_floor.unwrap() - 3.5 / 1.5).abs() < 1e-12);
     assert_eq!(row("lattice").times_floor, Some(1.0));
     assert!(table1_text(&t1).contains("times the lattice floor"));
+}
+
+/// Four people on two fields, conditions swapped between pairs, two background groups:
+/// GP RMSE (unassisted, assisted) per person: p1 (1.0 | 0.5), p2 (3.0 | 2.0),
+/// p3 (4.0 | 2.5), p4 (3.0 | 1.0); every assisted run was shown 10 suggestions, took 4.
+fn design_study() -> Scored {
+    let plan = [
+        ("p1", "a", [("unassisted", 1.0), ("assisted", 0.5)]),
+        ("p2", "a", [("assisted", 2.0), ("unassisted", 3.0)]),
+        ("p3", "b", [("unassisted", 4.0), ("assisted", 2.5)]),
+        ("p4", "b", [("assisted", 1.0), ("unassisted", 3.0)]),
+    ];
+    let mut runs = Vec::new();
+    let mut people = Vec::new();
+    for (code, group, fields) in plan {
+        let mut p = person(code, [1, 2, 3, 4], Some(&[]));
+        for (i, (condition, gp)) in fields.iter().enumerate() {
+            let mut r = run(code, RunKind::Human, i + 1, *gp);
+            if *condition == "assisted" {
+                (r.suggested, r.taken) = (10, 4);
+            }
+            runs.push(r);
+            p.conditions.insert(i + 1, condition.to_string());
+        }
+        let answers = p.survey.as_mut().unwrap();
+        answers.answers.insert("background".into(), group.into());
+        people.push(p);
+    }
+    Scored::new(runs, people)
+}
+
+#[test]
+fn conditions_split_runs_and_count_accepted_suggestions() {
+    let s = design_study();
+    let rows = conditions(&s, &StatsConfig::default());
+    let gp: Vec<_> = rows.iter().filter(|r| r.reconstruction == Gp).collect();
+    assert_eq!(gp.len(), 2);
+    let (a, u) = (gp[0], gp[1]);
+    assert_eq!(
+        (a.condition.as_str(), u.condition.as_str()),
+        ("assisted", "unassisted")
+    );
+    assert_eq!((a.participants, a.runs, u.runs), (4, 4, 4));
+    assert!((a.mean_rmse - 1.5).abs() < 1e-12, "{}", a.mean_rmse);
+    assert!((u.mean_rmse - 2.75).abs() < 1e-12, "{}", u.mean_rmse);
+    assert_eq!((a.suggested, a.taken), (40, 16));
+    assert!((a.acceptance - 0.4).abs() < 1e-12);
+    assert!(u.acceptance.is_nan() && u.suggested == 0);
+    assert!(a.ci_lo <= a.mean_rmse && a.mean_rmse <= a.ci_hi);
+}
+
+#[test]
+fn assisted_is_paired_with_unassisted_within_each_participant() {
+    let s = design_study();
+    let rows = condition_pairs(&s, &StatsConfig::default());
+    let p = rows.iter().find(|r| r.reconstruction == Gp).unwrap();
+    assert_eq!(
+        (p.condition.as_str(), p.baseline.as_str()),
+        ("assisted", "unassisted")
+    );
+    assert_eq!(p.participants, 4);
+    // differences -0.5, -1, -1.5, -2
+    assert!(
+        (p.mean_difference + 1.25).abs() < 1e-12,
+        "{}",
+        p.mean_difference
+    );
+    // all four negative: W+ = 0, exact two-sided p = 2 / 2^4
+    assert!((p.p_value - 0.125).abs() < 1e-12, "{}", p.p_value);
+    assert!(p.ci_hi < 0.0);
+}
+
+#[test]
+fn participants_are_grouped_by_their_answer_and_compared_by_rank() {
+    let s = design_study();
+    let (rows, tests) = groups(&s, "background", &StatsConfig::default());
+    let gp: Vec<_> = rows.iter().filter(|r| r.reconstruction == Gp).collect();
+    // per-person means: p1 0.75, p2 2.5 (a); p3 3.25, p4 2.0 (b)
+    assert_eq!((gp[0].group.as_str(), gp[0].participants), ("a", 2));
+    assert!((gp[0].mean_rmse - 1.625).abs() < 1e-12);
+    assert!((gp[1].mean_rmse - 2.625).abs() < 1e-12);
+    let t = tests.iter().find(|t| t.reconstruction == Gp).unwrap();
+    // U of a: one of the four (a, b) pairs has a > b (2.5 > 2.0); exact two-sided p = 4/6
+    assert_eq!((t.test.as_str(), t.groups), ("mann_whitney", 2));
+    assert_eq!(t.statistic, 1.0);
+    assert!((t.p_value - 2.0 / 3.0).abs() < 1e-12, "{}", t.p_value);
+    // A question nobody answered: one group, and no test.
+    let (rows, tests) = groups(&s, "years", &StatsConfig::default());
+    assert!(rows.iter().all(|r| r.group == "(no answer)"));
+    assert!(tests.iter().all(|t| t.note.is_some() && t.p_value.is_nan()));
 }

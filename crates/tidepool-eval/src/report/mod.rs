@@ -69,6 +69,9 @@ pub struct ReportConfig {
     pub eval: EvalConfig,
     /// Bootstrap settings.
     pub stats: StatsConfig,
+    /// The single-choice survey question participants are grouped by (a study file's
+    /// `group_by`), if any.
+    pub group_by: Option<String>,
 }
 
 /// What can go wrong while making a report; each names its file or input.
@@ -297,6 +300,20 @@ pub fn build(
     w.table("table2_strategies", &strategies)?;
     w.table("over_time", &ot)?;
     w.table("runs", &analysis::run_rows(&s))?;
+    // A study with conditions (a study file's): the runs by condition, paired within
+    // participants; and the groups of the grouping question.
+    if s.participants.iter().any(|p| !p.conditions.is_empty()) {
+        w.table("conditions", &analysis::conditions(&s, &cfg.stats))?;
+        w.table(
+            "condition_pairs",
+            &analysis::condition_pairs(&s, &cfg.stats),
+        )?;
+    }
+    if let Some(q) = &cfg.group_by {
+        let (rows, tests) = analysis::groups(&s, q, &cfg.stats);
+        w.table("groups", &rows)?;
+        w.table("group_tests", &tests)?;
+    }
 
     let fig_dir = out.to_path_buf();
     let n_fields = s.fields().len();
@@ -517,6 +534,7 @@ mod tests {
             ..robot.clone()
         };
         let cfg = ReportConfig {
+            group_by: None,
             eval: EvalConfig {
                 over_time: false,
                 ..EvalConfig::default()

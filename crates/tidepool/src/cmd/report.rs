@@ -51,6 +51,10 @@ pub struct Args {
     /// Output folder: index.html, figures/, tables/.
     #[arg(long, default_value = "out/report")]
     out: PathBuf,
+    /// Group participants by their answer to this single-choice survey question (a study
+    /// file's `group_by`, e.g. `background`): tables/groups and tables/group_tests.
+    #[arg(long)]
+    group_by: Option<String>,
 }
 
 /// "made by" lines from the `manifest.json` that `reproduce` and `agents` leave in a folder
@@ -195,6 +199,7 @@ pub fn run(a: Args) -> Result<()> {
     let cfg = ReportConfig {
         eval: a.eval.config()?,
         stats,
+        group_by: a.group_by.clone(),
     };
     let prov = Provenance {
         tool: format!("tidepool {VERSION}"),

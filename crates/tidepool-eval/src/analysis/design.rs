@@ -1,0 +1,282 @@
+//! The study design's comparisons: the participants' runs split by condition (unassisted or
+//! assisted by a planner), assisted against unassisted within each participant, and
+//! participants grouped by a single-choice survey question (a study file's `group_by`) with
+//! a rank test between the groups.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::tables::hash;
+use super::{Scored, StatsConfig, reconstructions, rmse_of};
+use crate::evaluation::Reconstruction;
+use crate::stats::{bootstrap_mean_ci, kruskal_wallis, mann_whitney_u, mean, wilcoxon_signed_rank};
+
+/// The condition of a run in a study without conditions (the paper's).
+pub const UNASSISTED: &str = "unassisted";
+
+/// The condition of participant `who`'s run on `scenario`, from their participant record.
+pub fn condition_of<'a>(s: &'a Scored, who: &str, scenario: usize) -> &'a str {
+    s.participants
+        .iter()
+        .find(|p| p.code == who)
+        .and_then(|p| p.conditions.get(&scenario))
+        .map_or(UNASSISTED, String::as_str)
+}
+
+/// One condition's participant runs under one reconstruction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ConditionRow {
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
+    /// The condition's name.
+    pub condition: String,
+    /// Participants with a run in it.
+    pub participants: usize,
+    /// Runs.
+    pub runs: usize,
+    /// Mean true RMSE of the runs.
+    pub mean_rmse: f64,
+    /// Bootstrap interval of that mean.
+    pub ci_lo: f64,
+    /// Upper end.
+    pub ci_hi: f64,
+    /// Steps shown a suggestion.
+    pub suggested: usize,
+    /// Suggestions taken.
+    pub taken: usize,
+    /// taken / suggested (NaN without suggestions).
+    pub acceptance: f64,
+}
+
+/// The participants' runs, by condition, in name order.
+pub fn conditions(s: &Scored, cfg: &StatsConfig) -> Vec<ConditionRow> {
+    let mut rows = Vec::new();
+    for rec in reconstructions(s) {
+        let mut by: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        for i in s.population_runs() {
+            let r = &s.runs[i];
+            by.entry(condition_of(s, &r.who, r.scenario))
+                .or_default()
+                .push(i);
+        }
+        for (name, runs) in by {
+            let v: Vec<f64> = runs
+                .iter()
+                .filter_map(|&i| rmse_of(&s.runs[i], rec))
+                .collect();
+            let m = mean(&v).unwrap_or(f64::NAN);
+            let seed = cfg.seed ^ hash(&["condition", rec.key(), name]);
+            let ci = bootstrap_mean_ci(&v, cfg.resamples, cfg.level, seed);
+            let mut who: Vec<&str> = runs.iter().map(|&i| s.runs[i].who.as_str()).collect();
+            who.sort_unstable();
+            who.dedup();
+            let suggested: usize = runs.iter().map(|&i| s.runs[i].suggested).sum();
+            let taken: usize = runs.iter().map(|&i| s.runs[i].taken).sum();
+            rows.push(ConditionRow {
+                reconstruction: rec,
+                condition: name.to_string(),
+                participants: who.len(),
+                runs: v.len(),
+                mean_rmse: m,
+                ci_lo: ci.as_ref().map_or(m, |c| c.lo),
+                ci_hi: ci.as_ref().map_or(m, |c| c.hi),
+                suggested,
+                taken,
+                acceptance: if suggested == 0 {
+                    f64::NAN
+                } else {
+                    taken as f64 / suggested as f64
+                },
+            });
+        }
+    }
+    rows
+}
+
+/// A condition against another within participants: each participant's mean RMSE in
+/// `condition` minus their mean in `baseline`, over the participants who met both.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ConditionPair {
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
+    /// The condition compared.
+    pub condition: String,
+    /// The condition it is compared with (`unassisted` when the study has it).
+    pub baseline: String,
+    /// Participants who met both.
+    pub participants: usize,
+    /// Mean of the per-participant differences (negative: `condition` reconstructs better).
+    pub mean_difference: f64,
+    /// Bootstrap interval of that mean.
+    pub ci_lo: f64,
+    /// Upper end.
+    pub ci_hi: f64,
+    /// Wilcoxon signed-rank two-sided p-value (NaN when no test could be made).
+    pub p_value: f64,
+    /// Why no test could be made, if so.
+    pub note: Option<String>,
+}
+
+/// Every other condition against the baseline (`unassisted`, else the first by name),
+/// paired within participants.
+pub fn condition_pairs(s: &Scored, cfg: &StatsConfig) -> Vec<ConditionPair> {
+    let mut rows = Vec::new();
+    for rec in reconstructions(s) {
+        // participant -> condition -> their RMSEs there
+        let mut per: BTreeMap<&str, BTreeMap<&str, Vec<f64>>> = BTreeMap::new();
+        for i in s.population_runs() {
+            let r = &s.runs[i];
+            if let Some(v) = rmse_of(r, rec) {
+                per.entry(r.who.as_str())
+                    .or_default()
+                    .entry(condition_of(s, &r.who, r.scenario))
+                    .or_default()
+                    .push(v);
+            }
+        }
+        let mut names: Vec<&str> = per.values().flat_map(|m| m.keys().copied()).collect();
+        names.sort_unstable();
+        names.dedup();
+        let Some(&baseline) = names.iter().find(|n| **n == UNASSISTED).or(names.first()) else {
+            continue;
+        };
+        for &name in names.iter().filter(|n| **n != baseline) {
+            let (mut xs, mut ys) = (Vec::new(), Vec::new());
+            for m in per.values() {
+                if let (Some(a), Some(b)) = (m.get(name), m.get(baseline)) {
+                    xs.push(mean(a).unwrap_or(f64::NAN));
+                    ys.push(mean(b).unwrap_or(f64::NAN));
+                }
+            }
+            let d: Vec<f64> = xs.iter().zip(&ys).map(|(x, y)| x - y).collect();
+            let md = mean(&d).unwrap_or(f64::NAN);
+            let seed = cfg.seed ^ hash(&["condition-pair", rec.key(), name, baseline]);
+            let ci = bootstrap_mean_ci(&d, cfg.resamples, cfg.level, seed);
+            let test = wilcoxon_signed_rank(&xs, &ys);
+            rows.push(ConditionPair {
+                reconstruction: rec,
+                condition: name.to_string(),
+                baseline: baseline.to_string(),
+                participants: d.len(),
+                mean_difference: md,
+                ci_lo: ci.as_ref().map_or(md, |c| c.lo),
+                ci_hi: ci.as_ref().map_or(md, |c| c.hi),
+                p_value: test.as_ref().map_or(f64::NAN, |t| t.p_value),
+                note: test.err().map(|e| e.to_string()),
+            });
+        }
+    }
+    rows
+}
+
+/// One group of participants (an answer to the grouping question) under one reconstruction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupRow {
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
+    /// The grouping question's id.
+    pub question: String,
+    /// The answer that makes the group (`(no answer)` for those who gave none).
+    pub group: String,
+    /// Participants in it.
+    pub participants: usize,
+    /// Mean of the participants' mean RMSE.
+    pub mean_rmse: f64,
+    /// Bootstrap interval of that mean.
+    pub ci_lo: f64,
+    /// Upper end.
+    pub ci_hi: f64,
+}
+
+/// The rank test between the groups of one reconstruction: Mann-Whitney U for two groups,
+/// Kruskal-Wallis H for more, on the participants' mean RMSE.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GroupTest {
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
+    /// The grouping question's id.
+    pub question: String,
+    /// Groups compared (those with an answer).
+    pub groups: usize,
+    /// `mann_whitney` or `kruskal_wallis`.
+    pub test: String,
+    /// U (of the first group by name) or H.
+    pub statistic: f64,
+    /// Two-sided p-value (NaN when no test could be made).
+    pub p_value: f64,
+    /// Why no test could be made, if so.
+    pub note: Option<String>,
+}
+
+/// Participants grouped by their answer to the single-choice question `question`, with each
+/// group's mean and the rank test between the answered groups.
+pub fn groups(s: &Scored, question: &str, cfg: &StatsConfig) -> (Vec<GroupRow>, Vec<GroupTest>) {
+    let (mut rows, mut tests) = (Vec::new(), Vec::new());
+    let answer = |who: &str| -> String {
+        s.participants
+            .iter()
+            .find(|p| p.code == who)
+            .and_then(|p| p.survey.as_ref())
+            .and_then(|sv| sv.answers.get(question))
+            .and_then(|v| v.as_str())
+            .map_or_else(|| "(no answer)".to_string(), str::to_string)
+    };
+    for rec in reconstructions(s) {
+        let mut per: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+        for i in s.population_runs() {
+            if let Some(v) = rmse_of(&s.runs[i], rec) {
+                per.entry(s.runs[i].who.as_str()).or_default().push(v);
+            }
+        }
+        let mut by: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+        for (who, v) in &per {
+            by.entry(answer(who))
+                .or_default()
+                .push(mean(v).unwrap_or(f64::NAN));
+        }
+        for (g, v) in &by {
+            let m = mean(v).unwrap_or(f64::NAN);
+            let seed = cfg.seed ^ hash(&["group", rec.key(), question, g]);
+            let ci = bootstrap_mean_ci(v, cfg.resamples, cfg.level, seed);
+            rows.push(GroupRow {
+                reconstruction: rec,
+                question: question.to_string(),
+                group: g.clone(),
+                participants: v.len(),
+                mean_rmse: m,
+                ci_lo: ci.as_ref().map_or(m, |c| c.lo),
+                ci_hi: ci.as_ref().map_or(m, |c| c.hi),
+            });
+        }
+        let answered: Vec<&[f64]> = by
+            .iter()
+            .filter(|(g, _)| g.as_str() != "(no answer)")
+            .map(|(_, v)| v.as_slice())
+            .collect();
+        let (test, result) = match answered.as_slice() {
+            [a, b] => (
+                "mann_whitney",
+                mann_whitney_u(a, b)
+                    .map(|t| (t.u, t.p_value))
+                    .map_err(|e| e.to_string()),
+            ),
+            _ => (
+                "kruskal_wallis",
+                kruskal_wallis(&answered)
+                    .map(|t| (t.h, t.p_value))
+                    .map_err(|e| e.to_string()),
+            ),
+        };
+        tests.push(GroupTest {
+            reconstruction: rec,
+            question: question.to_string(),
+            groups: answered.len(),
+            test: test.to_string(),
+            statistic: result.as_ref().map_or(f64::NAN, |r| r.0),
+            p_value: result.as_ref().map_or(f64::NAN, |r| r.1),
+            note: result.err(),
+        });
+    }
+    (rows, tests)
+}
