@@ -119,6 +119,32 @@
     });
   }
 
+  // ---------------------------------------------------------------- deletion
+  // Deleting removes the participant's clicks, finishes, survey and sessions (logged on the
+  // server); asked twice, because it cannot be undone.
+  function deleteParticipant(button) {
+    var c = button.getAttribute("data-code");
+    if (!c) return;
+    if (!window.confirm("Delete every click and answer of " + c + "? Their runs leave all exports and reports. This cannot be undone.")) return;
+    var out = note(button, "delete-result");
+    out.textContent = "";
+    button.disabled = true;
+    post("/api/admin/participants/" + encodeURIComponent(c) + "/delete", { confirm: true }).then(function (r) {
+      if (ok(r)) {
+        out.classList.remove("error");
+        out.textContent = "deleted";
+        return;
+      }
+      button.disabled = false;
+      out.classList.add("error");
+      out.textContent = errorText(r, "The participant could not be deleted.");
+    }, function () {
+      button.disabled = false;
+      out.classList.add("error");
+      out.textContent = "The server could not be reached. Please try again.";
+    });
+  }
+
   // ---------------------------------------------------------------- start-up
   function init() {
     if ($("login-form")) $("login-form").addEventListener("submit", login);
@@ -128,6 +154,8 @@
       var t = ev.target;
       var b = t && t.closest ? t.closest("button.resume-link") : null;
       if (b) { ev.preventDefault(); makeResumeLink(b); }
+      var d = t && t.closest ? t.closest("button.delete") : null;
+      if (d) { ev.preventDefault(); deleteParticipant(d); }
     });
     if ($("token")) $("token").focus();
   }

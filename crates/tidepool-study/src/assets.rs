@@ -205,3 +205,38 @@ pub async fn asset(Path(file): Path<String>) -> Response {
 pub async fn favicon() -> Response {
     asset_response("image/svg+xml", FAVICON_SVG)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study_file::{QuestionKind, parse_study_file};
+
+    /// A study file is the researcher's, but what it says reaches every participant's page:
+    /// titles, prompts and options are text, never markup.
+    #[test]
+    fn a_study_files_title_prompts_and_options_cannot_inject_markup() {
+        let mut d = Design::paper();
+        d.title = "<script>alert(1)</script>".into();
+        d.survey = parse_study_file("s", crate::study_file::STUDY_TEMPLATE)
+            .unwrap()
+            .design
+            .survey;
+        d.survey[0].prompt = "<img src=x onerror=alert(1)>".into();
+        d.survey[3].kind = QuestionKind::SingleChoice {
+            options: vec!["\"><script>x()</script>".into(), "b".into()],
+        };
+        d.texts.thanks = "<iframe src=//evil.test></iframe>".into();
+        let page = render_index(&d);
+        for bad in ["<script>alert", "<img src=x", "\"><script>", "<iframe"] {
+            assert!(!page.contains(bad), "{bad} passed into the page");
+        }
+        assert!(page.contains("&lt;script&gt;alert(1)&lt;/script&gt;"));
+        assert!(page.contains("&lt;iframe"));
+        assert!(!page.contains("<!--@"), "every marker is filled");
+        assert_eq!(
+            page.matches("<script").count(),
+            1,
+            "only the page's own script tag"
+        );
+    }
+}
