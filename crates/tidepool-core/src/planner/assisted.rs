@@ -117,11 +117,13 @@ mod tests {
             ..MissionConfig::default()
         };
         let mut m = Mission::new(field(), rules).unwrap();
-        let mut p = Assisted::new(Box::new(RandomPlanner), "variance_rate", accept, 3, 2).unwrap();
+        // A cheap assistant keeps this test quick in the debug profile too; the rule is the
+        // same for every planner (the server's test checks a GP planner's suggestions).
+        let mut p = Assisted::new(Box::new(RandomPlanner), "random", accept, 3, 2).unwrap();
         let mut rng = stream(1, "test", 0);
         let mut out = Vec::new();
         while !m.is_done() {
-            let want = suggest("variance_rate", &m.view(), 3, 2).unwrap();
+            let want = suggest("random", &m.view(), 3, 2).unwrap();
             let d = p.next_waypoint(&m.view(), &mut rng).unwrap();
             let s = d.suggestion.unwrap();
             assert_eq!(s.cell, want, "the suggestion is the server's rule");
