@@ -170,6 +170,10 @@ pub struct ParticipantRecord {
     pub conditions: std::collections::BTreeMap<usize, String>,
 }
 
+/// The condition of a run in a study without conditions (the paper's), and the default
+/// condition of a study file that names none.
+pub const UNASSISTED: &str = "unassisted";
+
 /// The participants file of an export or an agent study.
 pub const PARTICIPANTS_FILE: &str = "participants.json";
 

@@ -312,9 +312,7 @@ impl StudyConfig {
 
     /// The planner that assists on `scenario` for `p`, if their condition there has one.
     pub fn assist_for(&self, p: &crate::store::ParticipantRow, scenario: usize) -> Option<&str> {
-        self.design
-            .condition(p.condition(scenario))
-            .and_then(|c| c.assist.as_deref())
+        self.design.assist(p.condition(scenario))
     }
 
     /// The scenario ids in the order the participant with 0-based `ordinal` sees them.

@@ -463,9 +463,7 @@ pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result
     let grid = m.grid();
     let practice = id == PRACTICE_ID;
     let planner = cfg.assist_for(p, id);
-    let assist = planner
-        .filter(|_| !m.is_done() && m.budget_left() > 0)
-        .map(|planner| assist_job(planner, p, id, &m));
+    let assist = assist_due(cfg, p, id, &m);
     Ok(State {
         stage: Stage::Scenario,
         position: if practice {
@@ -625,9 +623,19 @@ fn answer(seq: usize, revealed: Vec<CellValue>, m: &Mission) -> ClickAnswer {
     }
 }
 
-/// The suggestion to compute for `p` on `scenario` in mission state `m`.
-fn assist_job(planner: &str, p: &ParticipantRow, scenario: usize, m: &Mission) -> AssistJob {
-    AssistJob {
+/// The suggestion to compute for `p` on `scenario` in mission state `m`: in an assisted
+/// condition, while the mission still takes clicks.
+fn assist_due(
+    cfg: &StudyConfig,
+    p: &ParticipantRow,
+    scenario: usize,
+    m: &Mission,
+) -> Option<AssistJob> {
+    let planner = cfg.assist_for(p, scenario)?;
+    if m.is_done() || m.budget_left() == 0 {
+        return None;
+    }
+    Some(AssistJob {
         planner: planner.to_string(),
         participant: p.id,
         scenario,
@@ -637,7 +645,7 @@ fn assist_job(planner: &str, p: &ParticipantRow, scenario: usize, m: &Mission) -
             start: None,
         },
         waypoints: m.waypoints().to_vec(),
-    }
+    })
 }
 
 /// Why `scenario` is not open for clicks or finishing, given the participant's progress.
@@ -692,10 +700,9 @@ pub fn click(
         let m = replay_current(cfg, &p, req.scenario, &clicks[..req.seq])?;
         let mut ans = answer(req.seq, stored.revealed.clone(), &m);
         // A retried last click shows the suggestion for the next one again.
-        ans.assist = cfg
-            .assist_for(&p, req.scenario)
-            .filter(|_| req.seq == made && !m.is_done() && m.budget_left() > 0)
-            .map(|planner| assist_job(planner, &p, req.scenario, &m));
+        if req.seq == made {
+            ans.assist = assist_due(cfg, &p, req.scenario, &m);
+        }
         return Ok(ans);
     }
     if p.done_ms.is_some() || flow.get(p.step) != Some(&req.scenario) {
@@ -745,9 +752,7 @@ pub fn click(
     };
     store::insert_click(conn, p.id, &row)?;
     let mut ans = answer(req.seq, row.revealed, &m);
-    ans.assist = planner
-        .filter(|_| !m.is_done() && m.budget_left() > 0)
-        .map(|planner| assist_job(planner, &p, req.scenario, &m));
+    ans.assist = assist_due(cfg, &p, req.scenario, &m);
     missions.put(p.id, req.scenario, m, made + 1);
     Ok(ans)
 }

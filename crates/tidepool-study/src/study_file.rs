@@ -160,7 +160,7 @@ struct QuestionFile {
 }
 
 /// The name of the one condition of a study file that names none (the paper's).
-pub const UNASSISTED: &str = "unassisted";
+pub use tidepool_core::record::UNASSISTED;
 
 /// One condition of the study: unassisted, or assisted by a planner's suggestions.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -282,9 +282,12 @@ impl Design {
         }
     }
 
-    /// The condition called `name`.
-    pub fn condition(&self, name: &str) -> Option<&Condition> {
-        self.conditions.iter().find(|c| c.name == name)
+    /// The planner that assists in the condition called `name`, if it is an assisted one.
+    pub fn assist(&self, name: &str) -> Option<&str> {
+        self.conditions
+            .iter()
+            .find(|c| c.name == name)
+            .and_then(|c| c.assist.as_deref())
     }
 
     /// Checks a participant's survey answers against the questions: every id known, every

@@ -1100,6 +1100,7 @@ async fn cross_origin_and_non_json_posts_change_nothing() {
     for (ct, origin, want) in attacks {
         for uri in [
             "/api/participants/p01/finish",
+            "/api/participants/p01/withdraw",
             "/api/participants",
             "/api/admin/login",
         ] {
@@ -1408,7 +1409,11 @@ async fn admin_writes_need_the_admin_session_and_the_same_origin() {
         .await;
     assert_eq!(st, StatusCode::NO_CONTENT);
     let admin = h.cookie_header();
-    for uri in [resume, "/api/admin/logout"] {
+    for uri in [
+        resume,
+        "/api/admin/participants/p1/delete",
+        "/api/admin/logout",
+    ] {
         for origin in [Some("http://evil.test"), None] {
             let mut b = Request::builder()
                 .method("POST")

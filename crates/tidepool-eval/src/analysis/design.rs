@@ -12,8 +12,7 @@ use super::{Scored, StatsConfig, reconstructions, rmse_of};
 use crate::evaluation::Reconstruction;
 use crate::stats::{bootstrap_mean_ci, kruskal_wallis, mann_whitney_u, mean, wilcoxon_signed_rank};
 
-/// The condition of a run in a study without conditions (the paper's).
-pub const UNASSISTED: &str = "unassisted";
+use tidepool_core::record::UNASSISTED;
 
 /// The condition of participant `who`'s run on `scenario`, from their participant record.
 pub fn condition_of<'a>(s: &'a Scored, who: &str, scenario: usize) -> &'a str {

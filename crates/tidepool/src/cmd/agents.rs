@@ -181,10 +181,7 @@ pub fn run(a: Args) -> Result<()> {
                 .field(id)
                 .with_context(|| format!("scenario {id} is not in the study"))?;
             let own = by_name(info.name, &PlannerOpts::default())?;
-            let assist = cfg
-                .design
-                .condition(&conditions[&id])
-                .and_then(|c| c.assist.as_deref());
+            let assist = cfg.design.assist(&conditions[&id]);
             // The server numbers participants from 1 in joining order: the same suggestions.
             let mut planner: Box<dyn Planner> = match assist {
                 Some(name) => Box::new(Assisted::new(

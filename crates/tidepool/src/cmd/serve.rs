@@ -197,10 +197,6 @@ pub fn run(a: Args) -> Result<()> {
     if study.is_some() && (a.order.order != Order::Fixed || a.order.order_seed != 0) {
         bail!("--order and --order-seed come from the study file (its `order` key) with --study");
     }
-    let scenarios = match &study {
-        Some(s) => s.scenarios.clone(),
-        None => study_scenarios(&a.files.scenarios)?,
-    };
     let (token, generated) = match a.admin_token {
         Some(t) => (t, false),
         None => {
@@ -216,6 +212,7 @@ pub fn run(a: Args) -> Result<()> {
     let (mut cfg, practice) = match &study {
         Some(s) => (s.config(token.clone()), s.file.practice),
         None => {
+            let scenarios = study_scenarios(&a.files.scenarios)?;
             let mut cfg = StudyConfig::new(to_study(&scenarios), token.clone());
             a.order.apply(&mut cfg);
             (cfg, a.practice)
