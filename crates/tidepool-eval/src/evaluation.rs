@@ -8,7 +8,7 @@ use tidepool_core::metrics::{checkpoints_for, paper_unit, rmse};
 use tidepool_core::reconstruct::{GpMethod, Reconstructor, V4Method};
 use tidepool_core::record::{RunKind, RunRecord};
 use tidepool_core::scenario::Family;
-use tidepool_core::{CoordFrame, Error, Field, Result, Sample};
+use tidepool_core::{CoordFrame, Error, Field, Grid, Result, Sample};
 
 use crate::progress::Observer;
 
@@ -160,12 +160,54 @@ pub struct RunScores {
     pub scores: Vec<Score>,
     /// GP error over time (empty unless asked for).
     pub over_time: Vec<TimePoint>,
-    /// Steps shown a suggestion (an assisted condition) and how many took it.
+    /// The steps shown a suggestion (an assisted condition), in order.
     #[serde(default)]
-    pub suggested: usize,
+    pub suggestions: Vec<SuggestionStep>,
+}
+
+impl RunScores {
+    /// Steps shown a suggestion.
+    pub fn suggested(&self) -> usize {
+        self.suggestions.len()
+    }
+
     /// Of those, steps whose waypoint was the suggested cell.
-    #[serde(default)]
-    pub taken: usize,
+    pub fn taken(&self) -> usize {
+        self.suggestions.iter().filter(|s| s.taken).count()
+    }
+}
+
+/// One step that was shown a suggestion: when in the mission, how far from where the
+/// participant stood, and whether they took it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SuggestionStep {
+    /// Samples collected before the step.
+    pub samples_before: usize,
+    /// Distance from the position before the step (the start or the last waypoint) to the
+    /// suggested cell, metres.
+    pub distance_m: f64,
+    /// True when the waypoint set was the suggested cell.
+    pub taken: bool,
+}
+
+/// The suggestion steps of `run` on `grid`.
+fn suggestion_steps(run: &RunRecord, grid: &Grid) -> Vec<SuggestionStep> {
+    let mut at = run.start;
+    let mut before = 0;
+    let mut out = Vec::new();
+    for st in &run.steps {
+        if let Some(g) = st.suggestion {
+            let ([x0, y0], [x1, y1]) = (grid.xy_m(at), grid.xy_m(g.cell));
+            out.push(SuggestionStep {
+                samples_before: before,
+                distance_m: (x1 - x0).hypot(y1 - y0),
+                taken: g.taken,
+            });
+        }
+        at = st.waypoint;
+        before = st.samples_after;
+    }
+    out
 }
 
 fn score(
@@ -292,12 +334,7 @@ pub fn evaluate_run(
         samples: run.samples.len(),
         scores,
         over_time,
-        suggested: run.steps.iter().filter(|s| s.suggestion.is_some()).count(),
-        taken: run
-            .steps
-            .iter()
-            .filter(|s| s.suggestion.is_some_and(|g| g.taken))
-            .count(),
+        suggestions: suggestion_steps(run, truth.field.grid()),
     })
 }
 

@@ -10,7 +10,8 @@ use tidepool_core::record::RunRecord;
 use tidepool_core::{Cell, Field};
 
 use crate::analysis::{
-    Group, LearningPoint, OverTimeBox, Scored, Subset, population_label, rmse_of,
+    AcceptanceBy, AcceptanceRow, Group, LearningPoint, OverTimeBox, Scored, Subset,
+    population_label, rmse_of,
 };
 use crate::evaluation::{Reconstruction, Truth};
 use crate::plot::{
@@ -150,6 +151,10 @@ fn legend(g: &Group) -> String {
         Group::Human => "humans".into(),
         Group::Agent(a) => format!("{} (agent)", a.strip_prefix("agent_").unwrap_or(a)),
         Group::Robot(p) => format!("robot {p}"),
+        Group::Part(k, name) => match k {
+            tidepool_core::record::RunKind::Human => format!("humans: {name}"),
+            _ => format!("agents: {name}"),
+        },
     }
 }
 
@@ -431,4 +436,63 @@ pub fn run_set_figures(
         written.extend(over_time_boxes(s, &boxes, family, out, &stem)?);
     }
     Ok(written)
+}
+
+/// The acceptance of suggestions per bin (of the mission, or of the suggestion's distance),
+/// one marker per assisted condition and bin.
+pub fn acceptance_figure(
+    rows: &[AcceptanceRow],
+    by: AcceptanceBy,
+    out: &Path,
+    stem: &str,
+) -> Result<Option<Written>, PlotError> {
+    let mine: Vec<&AcceptanceRow> = rows.iter().filter(|r| r.by == by).collect();
+    let mut bins: Vec<(u64, String)> = mine.iter().map(|r| (r.lo as u64, r.bin())).collect();
+    bins.sort();
+    bins.dedup();
+    if bins.is_empty() {
+        return Ok(None);
+    }
+    let mut conditions: Vec<&str> = mine.iter().map(|r| r.condition.as_str()).collect();
+    conditions.dedup();
+    let series: Vec<BoxSeries> = conditions
+        .iter()
+        .enumerate()
+        .map(|(k, c)| BoxSeries {
+            name: (*c).to_string(),
+            style: k,
+            entries: mine
+                .iter()
+                .filter(|r| r.condition == *c)
+                .filter_map(|r| {
+                    let at = bins.iter().position(|b| b.1 == r.bin())?;
+                    Some((at, Entry::Point(r.acceptance)))
+                })
+                .collect(),
+        })
+        .collect();
+    let (what, x_label) = match by {
+        AcceptanceBy::Samples => (
+            "over the mission",
+            "samples collected before the suggestion",
+        ),
+        AcceptanceBy::DistanceM => (
+            "by the suggestion's distance",
+            "distance from the participant's position to the suggestion (m)",
+        ),
+    };
+    let labels = ChartLabels {
+        title: format!("Suggestions taken {what}"),
+        x_label: x_label.into(),
+        y_label: "share of suggestions taken".into(),
+    };
+    let categories: Vec<String> = bins.into_iter().map(|b| b.1).collect();
+    grouped_boxplot(&categories, &series, &labels, &out.join(stem))?;
+    Ok(Some(Written {
+        stem: PathBuf::from(stem),
+        caption: format!(
+            "Share of the shown suggestions that the participants took, {what}, one marker per \
+             assisted condition and bin (counts in the table beside)."
+        ),
+    }))
 }

@@ -311,6 +311,7 @@ fn agents_rehearse_a_study_file_with_an_assisted_condition() {
             }
         }
     }
+    report_shows_conditions_and_groups(&d, &study, &ag, &ps);
     // Refused: a probability outside [0, 1], an unknown strategy, --order with --study.
     for (args, says) in [
         (vec!["--accept", "1.5"], "not a probability"),
@@ -324,5 +325,198 @@ fn agents_rehearse_a_study_file_with_an_assisted_condition() {
         let e = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{all:?} succeeded");
         assert!(e.contains(says) && !e.contains("panicked"), "{all:?}: {e}");
+    }
+}
+
+/// The rehearsal's report, with the assisting planner alone on the same fields at the same
+/// budget: every number of the condition and group tables recomputed here from the run
+/// records and the per-run scores of `tables/runs.json`.
+fn report_shows_conditions_and_groups(d: &Path, study: &Path, ag: &Path, ps: &[ParticipantRecord]) {
+    let robot = d.join("robot");
+    for field in ["1", "2", "3", "4"] {
+        ok(&[
+            "simulate",
+            "--planner",
+            "variance_rate",
+            "--scenarios",
+            s(&d.join("study-scenarios")),
+            "--scenario",
+            field,
+            "--budget",
+            "60",
+            "--out",
+            s(&robot),
+        ]);
+    }
+    let rep = d.join("report");
+    ok(&[
+        "report",
+        "--study",
+        s(study),
+        "--runs",
+        s(ag),
+        s(&robot),
+        "--resamples",
+        "200",
+        "--no-over-time",
+        "--out",
+        s(&rep),
+    ]);
+    let table = |name: &str| -> Vec<serde_json::Value> {
+        serde_json::from_str(&fs::read_to_string(rep.join(format!("tables/{name}.json"))).unwrap())
+            .unwrap()
+    };
+    let gp = |rows: Vec<serde_json::Value>| -> Vec<serde_json::Value> {
+        rows.into_iter()
+            .filter(|r| r["reconstruction"] == "gp")
+            .collect()
+    };
+    // Per-run GP RMSE, (who, field) -> value.
+    let rmse: BTreeMap<(String, u64), f64> = gp(table("runs"))
+        .iter()
+        .map(|r| {
+            let key = (
+                r["who"].as_str().unwrap().to_string(),
+                r["scenario"].as_u64().unwrap(),
+            );
+            (key, r["rmse"].as_f64().unwrap())
+        })
+        .collect();
+    let near = |a: f64, b: f64| (a - b).abs() < 1e-9 * b.abs().max(1.0);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    // The runs of each condition, with their records.
+    let mut by: BTreeMap<&str, Vec<(String, u64, RunRecord)>> = BTreeMap::new();
+    for p in ps {
+        for (&id, condition) in &p.conditions {
+            let path = ag
+                .join(&p.folder)
+                .join(format!("scenario_{id:02}_run.json"));
+            let run: RunRecord = serde_json::from_str(&fs::read_to_string(path).unwrap()).unwrap();
+            by.entry(condition)
+                .or_default()
+                .push((p.code.clone(), id as u64, run));
+        }
+    }
+    let conditions = gp(table("conditions"));
+    assert_eq!(conditions.len(), 2);
+    for row in &conditions {
+        let runs = &by[row["condition"].as_str().unwrap()];
+        let v: Vec<f64> = runs
+            .iter()
+            .map(|(w, f, _)| rmse[&(w.clone(), *f)])
+            .collect();
+        assert!(near(row["mean_rmse"].as_f64().unwrap(), mean(&v)), "{row}");
+        let shown: Vec<_> = runs
+            .iter()
+            .flat_map(|r| r.2.steps.iter().filter_map(|s| s.suggestion))
+            .collect();
+        assert_eq!(row["suggested"], shown.len());
+        assert_eq!(row["taken"], shown.iter().filter(|s| s.taken).count());
+    }
+    // Table 1 by condition holds the same means.
+    let t1 = gp(table("table1_by_condition"));
+    for row in &conditions {
+        let label = format!("agents [{}]", row["condition"].as_str().unwrap());
+        let t = t1
+            .iter()
+            .find(|t| t["method"] == label.as_str() && t["family"] == "all")
+            .unwrap_or_else(|| panic!("{label} not in Table 1 by condition"));
+        assert!(near(
+            t["rmse"].as_f64().unwrap(),
+            row["mean_rmse"].as_f64().unwrap()
+        ));
+    }
+    // Against the planner alone: per field the condition's mean minus the robot's RMSE.
+    let alone = gp(table("planner_alone"));
+    assert_eq!(alone.len(), 2);
+    for row in &alone {
+        assert_eq!(row["planner"], "variance_rate");
+        let runs = &by[row["condition"].as_str().unwrap()];
+        let mut per: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+        for (w, f, _) in runs {
+            per.entry(*f).or_default().push(rmse[&(w.clone(), *f)]);
+        }
+        let robot = |f: u64| rmse[&("variance_rate".to_string(), f)];
+        let d: Vec<f64> = per.iter().map(|(f, v)| mean(v) - robot(*f)).collect();
+        assert_eq!(row["fields"], d.len());
+        assert!(
+            near(row["mean_difference"].as_f64().unwrap(), mean(&d)),
+            "{row}"
+        );
+        let better = runs
+            .iter()
+            .filter(|(w, f, _)| rmse[&(w.clone(), *f)] < robot(*f))
+            .count();
+        assert_eq!(row["runs_better"], better);
+        assert_eq!(row["runs"], runs.len());
+        assert!(row["note"].is_null(), "{row}");
+    }
+    // Acceptance over the mission: bins of 20 samples collected before each suggestion.
+    let mut bins: BTreeMap<u64, (usize, usize)> = BTreeMap::new();
+    for (_, _, run) in &by["assisted"] {
+        let mut before = 0;
+        for st in &run.steps {
+            if let Some(g) = st.suggestion {
+                let e = bins.entry(before as u64 / 20 * 20).or_default();
+                e.0 += 1;
+                e.1 += usize::from(g.taken);
+            }
+            before = st.samples_after;
+        }
+    }
+    let acc: Vec<_> = table("acceptance")
+        .into_iter()
+        .filter(|r| r["by"] == "samples")
+        .collect();
+    assert_eq!(acc.len(), bins.len());
+    for r in &acc {
+        let (shown, taken) = bins[&(r["lo"].as_f64().unwrap() as u64)];
+        assert_eq!(
+            (r["suggested"].clone(), r["taken"].clone()),
+            (shown.into(), taken.into())
+        );
+    }
+    // Groups by the study file's group_by: one agent per background, each its own mean,
+    // and U of the first group (by name) is 1 when its value is the larger.
+    let groups = gp(table("groups"));
+    let person_mean = |code: &str| -> f64 {
+        let v: Vec<f64> = rmse
+            .iter()
+            .filter(|((w, _), _)| w == code)
+            .map(|(_, v)| *v)
+            .collect();
+        mean(&v)
+    };
+    let (a, b) = (person_mean(&ps[0].code), person_mean(&ps[1].code));
+    assert_eq!(groups.len(), 2);
+    assert_eq!(groups[0]["group"], "computer science or robotics");
+    assert!(near(groups[0]["mean_rmse"].as_f64().unwrap(), a));
+    assert!(near(groups[1]["mean_rmse"].as_f64().unwrap(), b));
+    let test = &gp(table("group_tests"))[0];
+    assert_eq!(test["test"], "mann_whitney");
+    assert_eq!(
+        test["statistic"].as_f64().unwrap(),
+        if a > b { 1.0 } else { 0.0 }
+    );
+    assert!(near(test["p_value"].as_f64().unwrap(), 1.0));
+    let html = fs::read_to_string(rep.join("index.html")).unwrap();
+    for says in [
+        "<h2>Conditions</h2>",
+        "Table 1 by condition",
+        "Participants against the planner alone",
+        "Suggestions taken over the mission",
+        "Groups by <code>background</code>",
+        "Table 1 by group",
+        "Per field by group",
+    ] {
+        assert!(html.contains(says), "the report page lacks {says:?}");
+    }
+    for fig in [
+        "fig3_per_field_v4_by_condition",
+        "fig4_per_field_gp_by_condition",
+        "acceptance_over_mission",
+        "acceptance_by_distance",
+    ] {
+        assert!(rep.join(format!("figures/{fig}.svg")).exists(), "{fig}");
     }
 }

@@ -70,8 +70,8 @@ pub fn conditions(s: &Scored, cfg: &StatsConfig) -> Vec<ConditionRow> {
             let mut who: Vec<&str> = runs.iter().map(|&i| s.runs[i].who.as_str()).collect();
             who.sort_unstable();
             who.dedup();
-            let suggested: usize = runs.iter().map(|&i| s.runs[i].suggested).sum();
-            let taken: usize = runs.iter().map(|&i| s.runs[i].taken).sum();
+            let suggested: usize = runs.iter().map(|&i| s.runs[i].suggested()).sum();
+            let taken: usize = runs.iter().map(|&i| s.runs[i].taken()).sum();
             rows.push(ConditionRow {
                 reconstruction: rec,
                 condition: name.to_string(),
@@ -212,15 +212,7 @@ pub struct GroupTest {
 /// group's mean and the rank test between the answered groups.
 pub fn groups(s: &Scored, question: &str, cfg: &StatsConfig) -> (Vec<GroupRow>, Vec<GroupTest>) {
     let (mut rows, mut tests) = (Vec::new(), Vec::new());
-    let answer = |who: &str| -> String {
-        s.participants
-            .iter()
-            .find(|p| p.code == who)
-            .and_then(|p| p.survey.as_ref())
-            .and_then(|sv| sv.answers.get(question))
-            .and_then(|v| v.as_str())
-            .map_or_else(|| "(no answer)".to_string(), str::to_string)
-    };
+    let answer = |who: &str| answer_of(s, who, question);
     for rec in reconstructions(s) {
         let mut per: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
         for i in s.population_runs() {
@@ -250,7 +242,7 @@ pub fn groups(s: &Scored, question: &str, cfg: &StatsConfig) -> (Vec<GroupRow>, 
         }
         let answered: Vec<&[f64]> = by
             .iter()
-            .filter(|(g, _)| g.as_str() != "(no answer)")
+            .filter(|(g, _)| g.as_str() != NO_ANSWER)
             .map(|(_, v)| v.as_slice())
             .collect();
         let (test, result) = match answered.as_slice() {
@@ -278,4 +270,252 @@ pub fn groups(s: &Scored, question: &str, cfg: &StatsConfig) -> (Vec<GroupRow>, 
         });
     }
     (rows, tests)
+}
+
+/// The answer of participant `who` to the single-choice question `question`, or
+/// `(no answer)`.
+pub fn answer_of(s: &Scored, who: &str, question: &str) -> String {
+    s.participants
+        .iter()
+        .find(|p| p.code == who)
+        .and_then(|p| p.survey.as_ref())
+        .and_then(|sv| sv.answers.get(question))
+        .and_then(|v| v.as_str())
+        .map_or_else(|| NO_ANSWER.to_string(), str::to_string)
+}
+
+/// The group of participants who did not answer the grouping question.
+pub const NO_ANSWER: &str = "(no answer)";
+
+/// The study with its participant runs split by condition ([`Scored::split`]).
+pub fn by_condition(s: &Scored) -> Scored {
+    s.split(|r| condition_of(s, &r.who, r.scenario).to_string())
+}
+
+/// The study with its participant runs split by the answer to `question`.
+pub fn by_answer(s: &Scored, question: &str) -> Scored {
+    s.split(|r| answer_of(s, &r.who, question))
+}
+
+/// Samples per bin of the mission in [`acceptance`].
+pub const ACCEPTANCE_SAMPLES_BIN: usize = 20;
+/// Metres per bin of the suggestion's distance in [`acceptance`]; the last bin is open.
+pub const ACCEPTANCE_DISTANCE_BIN_M: f64 = 50.0;
+/// Distance bins below the open last one.
+const DISTANCE_BINS: usize = 4;
+
+/// What an acceptance bin goes by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AcceptanceBy {
+    /// Samples collected before the suggestion (when in the mission).
+    Samples,
+    /// Distance from where the participant stood to the suggested cell, metres.
+    DistanceM,
+}
+
+/// The suggestions of one condition in one bin: how many were shown and taken.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AcceptanceRow {
+    /// The condition.
+    pub condition: String,
+    /// What the bins go by.
+    pub by: AcceptanceBy,
+    /// The bin's lower end (inclusive).
+    pub lo: f64,
+    /// Its upper end (exclusive; none for the open last distance bin).
+    pub hi: Option<f64>,
+    /// Suggestions shown.
+    pub suggested: usize,
+    /// Suggestions taken.
+    pub taken: usize,
+    /// taken / suggested.
+    pub acceptance: f64,
+}
+
+impl AcceptanceRow {
+    /// The bin as text: `0-20`, `200+`.
+    pub fn bin(&self) -> String {
+        match self.hi {
+            Some(hi) => format!("{}-{}", self.lo, hi),
+            None => format!("{}+", self.lo),
+        }
+    }
+}
+
+/// The acceptance of suggestions per condition, over the mission (bins of
+/// [`ACCEPTANCE_SAMPLES_BIN`] samples collected) and against the suggestion's distance
+/// (bins of [`ACCEPTANCE_DISTANCE_BIN_M`]); bins without suggestions are left out.
+pub fn acceptance(s: &Scored) -> Vec<AcceptanceRow> {
+    // (condition, by, bin) -> (shown, taken)
+    let mut acc: BTreeMap<(&str, AcceptanceBy, usize), (usize, usize)> = BTreeMap::new();
+    for i in s.population_runs() {
+        let r = &s.runs[i];
+        let cond = condition_of(s, &r.who, r.scenario);
+        for st in &r.suggestions {
+            let far = (st.distance_m / ACCEPTANCE_DISTANCE_BIN_M).floor() as usize;
+            for key in [
+                (
+                    AcceptanceBy::Samples,
+                    st.samples_before / ACCEPTANCE_SAMPLES_BIN,
+                ),
+                (AcceptanceBy::DistanceM, far.min(DISTANCE_BINS)),
+            ] {
+                let e = acc.entry((cond, key.0, key.1)).or_default();
+                e.0 += 1;
+                e.1 += usize::from(st.taken);
+            }
+        }
+    }
+    acc.into_iter()
+        .map(|((condition, by, bin), (suggested, taken))| {
+            let (lo, hi) = match by {
+                AcceptanceBy::Samples => {
+                    let w = ACCEPTANCE_SAMPLES_BIN as f64;
+                    (bin as f64 * w, Some((bin + 1) as f64 * w))
+                }
+                AcceptanceBy::DistanceM => {
+                    let w = ACCEPTANCE_DISTANCE_BIN_M;
+                    (
+                        bin as f64 * w,
+                        (bin < DISTANCE_BINS).then(|| (bin + 1) as f64 * w),
+                    )
+                }
+            };
+            AcceptanceRow {
+                condition: condition.to_string(),
+                by,
+                lo,
+                hi,
+                suggested,
+                taken,
+                acceptance: taken as f64 / suggested as f64,
+            }
+        })
+        .collect()
+}
+
+/// A condition's participants against a planner working alone on the same fields: the
+/// question the paper motivates, whether people helped by a planner beat the planner.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlannerAloneRow {
+    /// Which reconstruction.
+    pub reconstruction: Reconstruction,
+    /// The participants' condition.
+    pub condition: String,
+    /// The planner alone (a robot run of it on each field).
+    pub planner: String,
+    /// Fields with both.
+    pub fields: usize,
+    /// The condition's runs on those fields.
+    pub runs: usize,
+    /// Of those, runs with a lower RMSE than the planner's on the same field.
+    pub runs_better: usize,
+    /// Mean over fields of (the condition's mean - the planner's RMSE); negative: the
+    /// participants are better.
+    pub mean_difference: f64,
+    /// Bootstrap interval of that mean (over fields).
+    pub ci_lo: f64,
+    /// Upper end.
+    pub ci_hi: f64,
+    /// Wilcoxon signed-rank two-sided p-value over fields (NaN when no test was made).
+    pub p_value: f64,
+    /// Why no comparison or test could be made, if so.
+    pub note: Option<String>,
+}
+
+/// Every condition against each planner that assists in the study (`assists`: condition
+/// -> planner), over all fields: the per-field paired test of [`super::paired_tests`] on
+/// the study split by condition, and the runs that beat the planner.
+pub fn planner_alone(
+    s: &Scored,
+    assists: &BTreeMap<String, String>,
+    cfg: &StatsConfig,
+) -> Vec<PlannerAloneRow> {
+    let split = by_condition(s);
+    let paired = super::paired_tests(&split, cfg);
+    let mut planners: Vec<&str> = assists.values().map(String::as_str).collect();
+    planners.sort_unstable();
+    planners.dedup();
+    let mut rows = Vec::new();
+    for rec in reconstructions(s) {
+        for &planner in &planners {
+            let robot = super::Group::Robot(planner.to_string());
+            let alone: BTreeMap<usize, f64> = s
+                .fields()
+                .into_iter()
+                .filter_map(|(f, _)| {
+                    let v: Vec<f64> = s
+                        .runs_of(&robot)
+                        .filter(|&i| s.runs[i].scenario == f)
+                        .filter_map(|i| rmse_of(&s.runs[i], rec))
+                        .collect();
+                    Some((f, mean(&v)?))
+                })
+                .collect();
+            for part in split
+                .order
+                .iter()
+                .filter(|g| matches!(g, super::Group::Part(..)))
+            {
+                let super::Group::Part(_, condition) = part else {
+                    continue;
+                };
+                let mine: Vec<(usize, f64)> = split
+                    .runs_of(part)
+                    .filter_map(|i| {
+                        let r = &split.runs[i];
+                        Some((r.scenario, rmse_of(r, rec)?))
+                    })
+                    .filter(|(f, _)| alone.contains_key(f))
+                    .collect();
+                let runs_better = mine.iter().filter(|(f, v)| *v < alone[f]).count();
+                let budget = |i: usize| split.runs[i].samples;
+                let theirs: Vec<usize> = split.runs_of(part).map(budget).collect();
+                let its: Vec<usize> = s.runs_of(&robot).map(budget).collect();
+                let unequal = match (theirs.iter().max(), its.iter().max()) {
+                    (Some(a), Some(b)) if a != b => Some(format!(
+                        "unequal budgets: the planner's runs collected up to {b} samples, the \
+                         participants' up to {a}"
+                    )),
+                    _ => None,
+                };
+                let test = paired.iter().find(|p| {
+                    p.reconstruction == rec
+                        && p.robot == planner
+                        && p.population == part.label()
+                        && p.family == super::Subset::All
+                });
+                let mut row = PlannerAloneRow {
+                    reconstruction: rec,
+                    condition: condition.clone(),
+                    planner: planner.to_string(),
+                    fields: test.map_or(0, |t| t.fields),
+                    runs: mine.len(),
+                    runs_better,
+                    mean_difference: f64::NAN,
+                    ci_lo: f64::NAN,
+                    ci_hi: f64::NAN,
+                    p_value: f64::NAN,
+                    note: None,
+                };
+                match test {
+                    Some(t) => {
+                        (row.mean_difference, row.ci_lo, row.ci_hi) =
+                            (t.mean_difference, t.ci_lo, t.ci_hi);
+                        row.p_value = t.p_value;
+                        row.note = unequal.or_else(|| t.note.clone());
+                    }
+                    None => {
+                        row.note = Some(format!(
+                            "no robot run of {planner} on the study's fields: add one (tidepool \
+                             reproduce --planners {planner}) to the report's --runs"
+                        ));
+                    }
+                }
+                rows.push(row);
+            }
+        }
+    }
+    rows
 }

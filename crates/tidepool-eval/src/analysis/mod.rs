@@ -113,6 +113,9 @@ pub enum Group {
     Agent(String),
     /// A robot planner.
     Robot(String),
+    /// The participants (people, or agents standing in) in one part of the study: a
+    /// condition, or the answer to a grouping question (see [`Scored::split`]).
+    Part(RunKind, String),
 }
 
 impl Group {
@@ -123,6 +126,7 @@ impl Group {
             Group::Human => "human".into(),
             Group::Agent(s) => format!("agent:{}", s.strip_prefix("agent_").unwrap_or(s)),
             Group::Robot(p) => p.clone(),
+            Group::Part(k, name) => format!("{} [{name}]", part_prefix(*k)),
         }
     }
 
@@ -131,6 +135,7 @@ impl Group {
         match self {
             Group::Human => (0, 0, String::new()),
             Group::Agent(s) => (1, 0, s.clone()),
+            Group::Part(k, name) => (usize::from(*k != RunKind::Human), 1, name.clone()),
             Group::Robot(p) => (
                 2,
                 PLANNER_ORDER
@@ -140,6 +145,13 @@ impl Group {
                 p.clone(),
             ),
         }
+    }
+}
+
+fn part_prefix(kind: RunKind) -> &'static str {
+    match kind {
+        RunKind::Human => "human",
+        _ => "agents",
     }
 }
 
@@ -201,6 +213,53 @@ impl Scored {
             order,
             participants,
             population,
+        }
+    }
+
+    /// The same runs with the participant runs regrouped by `part` (their condition, say):
+    /// each becomes [`Group::Part`] of its name, so every table and figure that goes by
+    /// group shows the parts side by side with the robots.
+    pub fn split(&self, part: impl Fn(&RunScores) -> String) -> Scored {
+        let groups: Vec<Group> = self
+            .runs
+            .iter()
+            .zip(&self.groups)
+            .map(|(r, g)| {
+                if r.kind == self.population {
+                    Group::Part(self.population, part(r))
+                } else {
+                    g.clone()
+                }
+            })
+            .collect();
+        let mut order = groups.clone();
+        order.sort_by_key(Group::rank);
+        order.dedup();
+        Scored {
+            runs: self.runs.clone(),
+            groups,
+            order,
+            participants: self.participants.clone(),
+            population: self.population,
+        }
+    }
+
+    /// The participant populations compared with the robots, each with its runs: the parts
+    /// of a [`Scored::split`] study, else all participant runs under one label.
+    pub fn populations(&self) -> Vec<(String, Vec<usize>)> {
+        let parts: Vec<(String, Vec<usize>)> = self
+            .order
+            .iter()
+            .filter(|g| matches!(g, Group::Part(..)))
+            .map(|g| (g.label(), self.runs_of(g).collect()))
+            .collect();
+        if parts.is_empty() {
+            vec![(
+                population_label(self.population).to_string(),
+                self.population_runs().collect(),
+            )]
+        } else {
+            parts
         }
     }
 
@@ -316,8 +375,9 @@ mod tables;
 mod tests;
 
 pub use design::{
-    ConditionPair, ConditionRow, GroupRow, GroupTest, condition_of, condition_pairs, conditions,
-    groups,
+    ACCEPTANCE_DISTANCE_BIN_M, ACCEPTANCE_SAMPLES_BIN, AcceptanceBy, AcceptanceRow, ConditionPair,
+    ConditionRow, GroupRow, GroupTest, NO_ANSWER, PlannerAloneRow, acceptance, answer_of,
+    by_answer, by_condition, condition_of, condition_pairs, conditions, groups, planner_alone,
 };
 pub use learning::{LearningPoint, LearningRow, learning, learning_points, orders_vary};
 pub use seeds::{SeedRow, per_seed, per_seed_text};

@@ -5,8 +5,7 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    Group, Scored, StatsConfig, Subset, paper_unit_of, paper_value, population_label,
-    reconstructions, rmse_of,
+    Group, Scored, StatsConfig, Subset, paper_unit_of, paper_value, reconstructions, rmse_of,
 };
 use crate::evaluation::Reconstruction;
 use crate::stats::{bootstrap_mean_ci, box_stats, mean, percentile_among, wilcoxon_signed_rank};
@@ -225,49 +224,64 @@ pub struct FieldRow {
     pub robot_percentile: Option<f64>,
 }
 
-/// Per-field rows: one per reconstruction, field and robot.
+/// A bootstrap stream's name: `base`, plus the population's label in a split study (the
+/// unsplit streams stay as they were).
+fn part_tag<'a>(base: &[&'a str], s: &Scored, pop: &'a str) -> Vec<&'a str> {
+    let mut tag = base.to_vec();
+    if s.order.iter().any(|g| matches!(g, Group::Part(..))) {
+        tag.push(pop);
+    }
+    tag
+}
+
+/// Per-field rows: one per reconstruction, population ([`Scored::populations`]), field and
+/// robot.
 pub fn per_field(s: &Scored, cfg: &StatsConfig) -> Vec<FieldRow> {
     let mut rows = Vec::new();
-    let pop = population_label(s.population).to_string();
+    let populations = s.populations();
     for key in reconstructions(s) {
-        for (field, family) in s.fields() {
-            let people: Vec<(f64, &str)> = s
-                .population_runs()
-                .filter(|&i| s.runs[i].scenario == field)
-                .filter_map(|i| rmse_of(&s.runs[i], key).map(|v| (v, s.runs[i].who.as_str())))
-                .collect();
-            let values: Vec<f64> = people.iter().map(|p| p.0).collect();
-            let bx = box_stats(&values);
-            let best = people.iter().min_by(|a, b| a.0.total_cmp(&b.0));
-            let seed = cfg.seed ^ hash(&["field", key.key(), &field.to_string()]);
-            let ci = bootstrap_mean_ci(&values, cfg.resamples, cfg.level, seed);
-            for g in s.robots() {
-                let mine: Vec<f64> = s
-                    .runs_of(g)
+        for (pop, idx) in &populations {
+            for (field, family) in s.fields() {
+                let people: Vec<(f64, &str)> = idx
+                    .iter()
+                    .copied()
                     .filter(|&i| s.runs[i].scenario == field)
-                    .filter_map(|i| rmse_of(&s.runs[i], key))
+                    .filter_map(|i| rmse_of(&s.runs[i], key).map(|v| (v, s.runs[i].who.as_str())))
                     .collect();
-                let Some(robot_rmse) = mean(&mine) else {
-                    continue;
-                };
-                rows.push(FieldRow {
-                    reconstruction: key,
-                    field,
-                    family: Subset::of(family),
-                    population: pop.clone(),
-                    n: values.len(),
-                    mean: mean(&values),
-                    mean_ci_lo: ci.as_ref().map(|c| c.lo),
-                    mean_ci_hi: ci.as_ref().map(|c| c.hi),
-                    median: bx.as_ref().map(|b| b.median),
-                    q1: bx.as_ref().map(|b| b.q1),
-                    q3: bx.as_ref().map(|b| b.q3),
-                    best: best.map(|b| b.1.to_string()),
-                    best_rmse: best.map(|b| b.0),
-                    robot: g.label(),
-                    robot_rmse,
-                    robot_percentile: percentile_among(robot_rmse, &values),
-                });
+                let values: Vec<f64> = people.iter().map(|p| p.0).collect();
+                let bx = box_stats(&values);
+                let best = people.iter().min_by(|a, b| a.0.total_cmp(&b.0));
+                let f = field.to_string();
+                let seed = cfg.seed ^ hash(&part_tag(&["field", key.key(), &f], s, pop));
+                let ci = bootstrap_mean_ci(&values, cfg.resamples, cfg.level, seed);
+                for g in s.robots() {
+                    let mine: Vec<f64> = s
+                        .runs_of(g)
+                        .filter(|&i| s.runs[i].scenario == field)
+                        .filter_map(|i| rmse_of(&s.runs[i], key))
+                        .collect();
+                    let Some(robot_rmse) = mean(&mine) else {
+                        continue;
+                    };
+                    rows.push(FieldRow {
+                        reconstruction: key,
+                        field,
+                        family: Subset::of(family),
+                        population: pop.clone(),
+                        n: values.len(),
+                        mean: mean(&values),
+                        mean_ci_lo: ci.as_ref().map(|c| c.lo),
+                        mean_ci_hi: ci.as_ref().map(|c| c.hi),
+                        median: bx.as_ref().map(|b| b.median),
+                        q1: bx.as_ref().map(|b| b.q1),
+                        q3: bx.as_ref().map(|b| b.q3),
+                        best: best.map(|b| b.1.to_string()),
+                        best_rmse: best.map(|b| b.0),
+                        robot: g.label(),
+                        robot_rmse,
+                        robot_percentile: percentile_among(robot_rmse, &values),
+                    });
+                }
             }
         }
     }
@@ -309,71 +323,75 @@ pub struct PairedRow {
     pub note: Option<String>,
 }
 
-/// Wilcoxon signed-rank tests: the participants' per-field mean vs each robot's RMSE.
+/// Wilcoxon signed-rank tests: each population's per-field mean vs each robot's RMSE.
 pub fn paired_tests(s: &Scored, cfg: &StatsConfig) -> Vec<PairedRow> {
     let mut rows = Vec::new();
-    let pop = population_label(s.population).to_string();
+    let populations = s.populations();
     for key in reconstructions(s) {
-        for g in s.robots() {
-            for subset in Subset::ALL {
-                let mut xs = Vec::new();
-                let mut ys = Vec::new();
-                for (field, family) in s.fields() {
-                    if !subset.contains(family) {
+        for (pop, idx) in &populations {
+            for g in s.robots() {
+                for subset in Subset::ALL {
+                    let mut xs = Vec::new();
+                    let mut ys = Vec::new();
+                    for (field, family) in s.fields() {
+                        if !subset.contains(family) {
+                            continue;
+                        }
+                        let on = |i: &usize| s.runs[*i].scenario == field;
+                        let people: Vec<f64> = idx
+                            .iter()
+                            .filter(|i| on(i))
+                            .filter_map(|&i| rmse_of(&s.runs[i], key))
+                            .collect();
+                        let robot: Vec<f64> = s
+                            .runs_of(g)
+                            .filter(on)
+                            .filter_map(|i| rmse_of(&s.runs[i], key))
+                            .collect();
+                        if let (Some(p), Some(r)) = (mean(&people), mean(&robot)) {
+                            xs.push(p);
+                            ys.push(r);
+                        }
+                    }
+                    if xs.is_empty() {
                         continue;
                     }
-                    let on = |i: &usize| s.runs[*i].scenario == field;
-                    let people: Vec<f64> = s
-                        .population_runs()
-                        .filter(on)
-                        .filter_map(|i| rmse_of(&s.runs[i], key))
-                        .collect();
-                    let robot: Vec<f64> = s
-                        .runs_of(g)
-                        .filter(on)
-                        .filter_map(|i| rmse_of(&s.runs[i], key))
-                        .collect();
-                    if let (Some(p), Some(r)) = (mean(&people), mean(&robot)) {
-                        xs.push(p);
-                        ys.push(r);
+                    let d: Vec<f64> = xs.iter().zip(&ys).map(|(x, y)| x - y).collect();
+                    let md = mean(&d).unwrap_or(f64::NAN);
+                    let label = g.label();
+                    let tag = part_tag(&["paired", key.key(), &label, subset.name()], s, pop);
+                    let seed = cfg.seed ^ hash(&tag);
+                    let ci = bootstrap_mean_ci(&d, cfg.resamples, cfg.level, seed);
+                    let mut row = PairedRow {
+                        reconstruction: key,
+                        robot: g.label(),
+                        family: subset,
+                        population: pop.clone(),
+                        fields: xs.len(),
+                        mean_difference: md,
+                        ci_lo: ci.as_ref().map_or(md, |c| c.lo),
+                        ci_hi: ci.as_ref().map_or(md, |c| c.hi),
+                        n: 0,
+                        w_plus: f64::NAN,
+                        w_minus: f64::NAN,
+                        statistic: f64::NAN,
+                        p_value: f64::NAN,
+                        method: String::new(),
+                        note: None,
+                    };
+                    match wilcoxon_signed_rank(&xs, &ys) {
+                        Ok(w) => {
+                            row.n = w.n;
+                            row.w_plus = w.w_plus;
+                            row.w_minus = w.w_minus;
+                            row.statistic = w.statistic;
+                            row.p_value = w.p_value;
+                            row.method = format!("{:?}", w.method).to_lowercase();
+                        }
+                        Err(e) => row.note = Some(e.to_string()),
                     }
+                    rows.push(row);
                 }
-                if xs.is_empty() {
-                    continue;
-                }
-                let d: Vec<f64> = xs.iter().zip(&ys).map(|(x, y)| x - y).collect();
-                let md = mean(&d).unwrap_or(f64::NAN);
-                let seed = cfg.seed ^ hash(&["paired", key.key(), &g.label(), subset.name()]);
-                let ci = bootstrap_mean_ci(&d, cfg.resamples, cfg.level, seed);
-                let mut row = PairedRow {
-                    reconstruction: key,
-                    robot: g.label(),
-                    family: subset,
-                    population: pop.clone(),
-                    fields: xs.len(),
-                    mean_difference: md,
-                    ci_lo: ci.as_ref().map_or(md, |c| c.lo),
-                    ci_hi: ci.as_ref().map_or(md, |c| c.hi),
-                    n: 0,
-                    w_plus: f64::NAN,
-                    w_minus: f64::NAN,
-                    statistic: f64::NAN,
-                    p_value: f64::NAN,
-                    method: String::new(),
-                    note: None,
-                };
-                match wilcoxon_signed_rank(&xs, &ys) {
-                    Ok(w) => {
-                        row.n = w.n;
-                        row.w_plus = w.w_plus;
-                        row.w_minus = w.w_minus;
-                        row.statistic = w.statistic;
-                        row.p_value = w.p_value;
-                        row.method = format!("{:?}", w.method).to_lowercase();
-                    }
-                    Err(e) => row.note = Some(e.to_string()),
-                }
-                rows.push(row);
             }
         }
     }

@@ -1,7 +1,7 @@
 //! Hand-computed checks of the report tables on a small made-up study.
 
 use super::*;
-use crate::evaluation::Score;
+use crate::evaluation::{Score, SuggestionStep};
 use Reconstruction::{Gp, V4Deg};
 use tidepool_core::record::SurveyAnswers;
 
@@ -26,8 +26,7 @@ fn run(who: &str, kind: RunKind, scenario: usize, gp: f64) -> RunScores {
         // V4 twice the GP, so both reconstructions are checked apart.
         scores: vec![score(V4Deg, 2.0 * gp), score(Gp, gp)],
         over_time: Vec::new(),
-        suggested: 0,
-        taken: 0,
+        suggestions: Vec::new(),
     }
 }
 
@@ -332,8 +331,14 @@ fn versus_pairs_by_scenario_and_divides_by_the_floor_by_hand() {
 
 /// Four people on two fields, conditions swapped between pairs, two background groups:
 /// GP RMSE (unassisted, assisted) per person: p1 (1.0 | 0.5), p2 (3.0 | 2.0),
-/// p3 (4.0 | 2.5), p4 (3.0 | 1.0); every assisted run was shown 10 suggestions, took 4.
+/// p3 (4.0 | 2.5), p4 (3.0 | 1.0); every assisted run was shown 10 suggestions, the k-th
+/// (k = 0..9) after 19k samples and 30k m away, and took the first 4.
 fn design_study() -> Scored {
+    design_runs(Vec::new())
+}
+
+/// [`design_study`] with robot runs `robots` added.
+fn design_runs(robots: Vec<RunScores>) -> Scored {
     let plan = [
         ("p1", "a", [("unassisted", 1.0), ("assisted", 0.5)]),
         ("p2", "a", [("assisted", 2.0), ("unassisted", 3.0)]),
@@ -347,7 +352,13 @@ fn design_study() -> Scored {
         for (i, (condition, gp)) in fields.iter().enumerate() {
             let mut r = run(code, RunKind::Human, i + 1, *gp);
             if *condition == "assisted" {
-                (r.suggested, r.taken) = (10, 4);
+                r.suggestions = (0..10)
+                    .map(|k| SuggestionStep {
+                        samples_before: 19 * k,
+                        distance_m: 30.0 * k as f64,
+                        taken: k < 4,
+                    })
+                    .collect();
             }
             runs.push(r);
             p.conditions.insert(i + 1, condition.to_string());
@@ -356,6 +367,7 @@ fn design_study() -> Scored {
         answers.answers.insert("background".into(), group.into());
         people.push(p);
     }
+    runs.extend(robots);
     Scored::new(runs, people)
 }
 
@@ -418,4 +430,112 @@ fn participants_are_grouped_by_their_answer_and_compared_by_rank() {
     let (rows, tests) = groups(&s, "years", &StatsConfig::default());
     assert!(rows.iter().all(|r| r.group == "(no answer)"));
     assert!(tests.iter().all(|t| t.note.is_some() && t.p_value.is_nan()));
+}
+
+#[test]
+fn table1_and_per_field_split_by_condition_put_each_condition_beside_the_robots() {
+    let s = design_runs(vec![
+        run("mi", RunKind::Robot, 1, 1.0),
+        run("mi", RunKind::Robot, 2, 2.0),
+    ]);
+    let by = by_condition(&s);
+    let t1 = table1(&by, None);
+    let cell = |m: &str| {
+        t1.iter()
+            .find(|r| r.reconstruction == Gp && r.method == m && r.family == Subset::All)
+            .unwrap()
+    };
+    assert!((cell("human [assisted]").rmse - 1.5).abs() < 1e-12);
+    assert!((cell("human [unassisted]").rmse - 2.75).abs() < 1e-12);
+    assert_eq!(cell("human [unassisted]").n, 4);
+    assert!((cell("mi").rmse - 1.5).abs() < 1e-12);
+    assert!(t1.iter().all(|r| r.method != "human"));
+    // Field 1: assisted runs 2.0 (p2) and 1.0 (p4); the robot's 1.0 ties one, beats none.
+    let pf = per_field(&by, &StatsConfig::default());
+    let f1 = pf
+        .iter()
+        .find(|r| r.reconstruction == Gp && r.field == 1 && r.population == "human [assisted]")
+        .unwrap();
+    assert_eq!(f1.n, 2);
+    assert_eq!(f1.mean, Some(1.5));
+    assert_eq!(f1.robot_percentile, Some(75.0));
+    // Unsplit, one population as before.
+    let pops: Vec<String> = per_field(&s, &StatsConfig::default())
+        .into_iter()
+        .map(|r| r.population)
+        .collect();
+    assert!(pops.iter().all(|p| p == "humans"), "{pops:?}");
+}
+
+#[test]
+fn acceptance_is_counted_per_bin_of_the_mission_and_of_the_distance() {
+    let rows = acceptance(&design_study());
+    let get = |by: AcceptanceBy, lo: f64| {
+        let r = rows.iter().find(|r| r.by == by && r.lo == lo).unwrap();
+        assert_eq!(r.condition, "assisted");
+        (r.suggested, r.taken)
+    };
+    // 19k samples before: bins of 20 hold k = {0,1}, {2}, {3}, ... {9}; four runs each.
+    assert_eq!(get(AcceptanceBy::Samples, 0.0), (8, 8));
+    assert_eq!(get(AcceptanceBy::Samples, 20.0), (4, 4));
+    assert_eq!(get(AcceptanceBy::Samples, 40.0), (4, 4));
+    assert_eq!(get(AcceptanceBy::Samples, 60.0), (4, 0));
+    assert_eq!(get(AcceptanceBy::Samples, 160.0), (4, 0));
+    assert_eq!(
+        rows.iter()
+            .filter(|r| r.by == AcceptanceBy::Samples)
+            .count(),
+        9
+    );
+    // 30k m: bins of 50 m hold k = {0,1}, {2,3}, {4}, {5,6}, and 200+ m {7,8,9}.
+    assert_eq!(get(AcceptanceBy::DistanceM, 0.0), (8, 8));
+    assert_eq!(get(AcceptanceBy::DistanceM, 50.0), (8, 8));
+    assert_eq!(get(AcceptanceBy::DistanceM, 100.0), (4, 0));
+    assert_eq!(get(AcceptanceBy::DistanceM, 150.0), (8, 0));
+    let open = rows
+        .iter()
+        .find(|r| r.by == AcceptanceBy::DistanceM && r.lo == 200.0)
+        .unwrap();
+    assert_eq!((open.suggested, open.taken, open.hi), (12, 0, None));
+    assert_eq!(open.bin(), "200+");
+    // No unassisted rows: nothing was suggested there.
+    assert!(rows.iter().all(|r| r.condition == "assisted"));
+}
+
+#[test]
+fn participants_are_compared_with_the_planner_alone_on_the_same_fields() {
+    // mi alone: field 1 1.0, field 2 2.0.
+    let s = design_runs(vec![
+        run("mi", RunKind::Robot, 1, 1.0),
+        run("mi", RunKind::Robot, 2, 2.0),
+    ]);
+    let assists = [("assisted".to_string(), "mi".to_string())].into();
+    let rows = planner_alone(&s, &assists, &StatsConfig::default());
+    let gp = |c: &str| {
+        rows.iter()
+            .find(|r| r.reconstruction == Gp && r.condition == c)
+            .unwrap()
+    };
+    // Assisted: field 1 (p2 2.0, p4 1.0) mean 1.5 vs 1.0; field 2 (p1 0.5, p3 2.5) 1.5 vs
+    // 2.0: differences +0.5 and -0.5; only p1 beats mi.
+    let a = gp("assisted");
+    assert_eq!(
+        (a.planner.as_str(), a.fields, a.runs, a.runs_better),
+        ("mi", 2, 4, 1)
+    );
+    assert!(a.mean_difference.abs() < 1e-12, "{}", a.mean_difference);
+    // Unassisted: field 1 (1.0, 4.0) 2.5 vs 1.0, field 2 (3.0, 3.0) 3.0 vs 2.0: +1.5, +1.0,
+    // exact two-sided p = 2/4; no run beats mi.
+    let u = gp("unassisted");
+    assert_eq!((u.fields, u.runs, u.runs_better), (2, 4, 0));
+    assert!((u.mean_difference - 1.25).abs() < 1e-12);
+    assert!((u.p_value - 0.5).abs() < 1e-12, "{}", u.p_value);
+    // Without the planner's robot runs: a row that says so.
+    let rows = planner_alone(&design_study(), &assists, &StatsConfig::default());
+    assert!(rows.iter().all(|r| {
+        r.fields == 0
+            && r.note
+                .as_deref()
+                .is_some_and(|n| n.contains("no robot run of mi"))
+    }));
 }

@@ -5,9 +5,11 @@
 //! [`build`] scores the runs (never re-running a planner), computes the tables of
 //! [`crate::analysis`], draws [`crate::figures`] and writes `index.html`.
 
+mod design;
 pub mod html;
 mod page;
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -72,6 +74,9 @@ pub struct ReportConfig {
     /// The single-choice survey question participants are grouped by (a study file's
     /// `group_by`), if any.
     pub group_by: Option<String>,
+    /// The study's assisted conditions and their planners (a study file's conditions), for
+    /// the comparison with the planner alone.
+    pub assists: BTreeMap<String, String>,
 }
 
 /// What can go wrong while making a report; each names its file or input.
@@ -300,20 +305,7 @@ pub fn build(
     w.table("table2_strategies", &strategies)?;
     w.table("over_time", &ot)?;
     w.table("runs", &analysis::run_rows(&s))?;
-    // A study with conditions (a study file's): the runs by condition, paired within
-    // participants; and the groups of the grouping question.
-    if s.participants.iter().any(|p| !p.conditions.is_empty()) {
-        w.table("conditions", &analysis::conditions(&s, &cfg.stats))?;
-        w.table(
-            "condition_pairs",
-            &analysis::condition_pairs(&s, &cfg.stats),
-        )?;
-    }
-    if let Some(q) = &cfg.group_by {
-        let (rows, tests) = analysis::groups(&s, q, &cfg.stats);
-        w.table("groups", &rows)?;
-        w.table("group_tests", &tests)?;
-    }
+    let design_html = design::section(&s, cfg, &mut w, out, progress)?;
 
     let fig_dir = out.to_path_buf();
     let n_fields = s.fields().len();
@@ -471,6 +463,7 @@ pub fn build(
         &fig,
         prov,
         cfg,
+        &design_html,
         &many_html,
     );
     w.text("index.html", &html::page("Tidepool study report", &body))?;
@@ -535,6 +528,7 @@ mod tests {
         };
         let cfg = ReportConfig {
             group_by: None,
+            assists: BTreeMap::new(),
             eval: EvalConfig {
                 over_time: false,
                 ..EvalConfig::default()

@@ -79,6 +79,104 @@ pub(super) fn table1_html(rows: &[MeanRow], caption: &str) -> String {
     out
 }
 
+/// The per-field rows as one HTML table per reconstruction (V4 in degrees, GP): each
+/// population's spread on the field and each robot's RMSE with its percentile among them;
+/// a population column when there are several (a split study).
+pub(super) fn per_field_html(per_field: &[FieldRow], caption: &str) -> String {
+    let mut b = String::new();
+    let mut populations: Vec<&str> = Vec::new();
+    for r in per_field {
+        if !populations.contains(&r.population.as_str()) {
+            populations.push(&r.population);
+        }
+    }
+    let several = populations.len() > 1;
+    for key in [Reconstruction::V4Deg, Reconstruction::Gp] {
+        let name = key.title();
+        let mine: Vec<&FieldRow> = per_field
+            .iter()
+            .filter(|r| r.reconstruction == key)
+            .collect();
+        let mut robots: Vec<&str> = Vec::new();
+        for r in &mine {
+            if !robots.contains(&r.robot.as_str()) {
+                robots.push(&r.robot);
+            }
+        }
+        let mut fields: Vec<(&str, usize)> = Vec::new();
+        for r in &mine {
+            if !fields.contains(&(r.population.as_str(), r.field)) {
+                fields.push((&r.population, r.field));
+            }
+        }
+        let rows: Vec<Vec<String>> = fields
+            .iter()
+            .filter_map(|&(pop, f)| {
+                let here = |r: &&&FieldRow| r.field == f && r.population == pop;
+                let first = mine.iter().find(here)?;
+                let mut line = Vec::new();
+                if several {
+                    line.push(esc(pop));
+                }
+                line.extend([
+                    f.to_string(),
+                    first.family.to_string(),
+                    first.n.to_string(),
+                    format!(
+                        "{} [{}, {}]",
+                        num(first.mean, 3),
+                        num(first.mean_ci_lo, 3),
+                        num(first.mean_ci_hi, 3)
+                    ),
+                    num(first.median, 3),
+                    format!("{} \u{2013} {}", num(first.q1, 3), num(first.q3, 3)),
+                    format!(
+                        "{} ({})",
+                        num(first.best_rmse, 3),
+                        esc(first.best.as_deref().unwrap_or("-"))
+                    ),
+                ]);
+                for robot in &robots {
+                    line.push(match mine.iter().filter(here).find(|r| r.robot == *robot) {
+                        Some(r) => format!(
+                            "{} <small>({}%)</small>",
+                            num(Some(r.robot_rmse), 3),
+                            num(r.robot_percentile, 0)
+                        ),
+                        None => "\u{2013}".into(),
+                    });
+                }
+                Some(line)
+            })
+            .collect();
+        let mut headers: Vec<String> = Vec::new();
+        if several {
+            headers.push("participants".into());
+        }
+        headers.extend(
+            [
+                "field",
+                "family",
+                "n",
+                "mean [95% CI]",
+                "median",
+                "quartiles",
+                "best (who)",
+            ]
+            .iter()
+            .map(|h| h.to_string()),
+        );
+        headers.extend(robots.iter().map(|r| format!("{r} (percentile)")));
+        let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
+        b += &html::table(
+            &format!("{caption}, {} reconstruction", esc(name)),
+            &headers,
+            &rows,
+        );
+    }
+    b
+}
+
 /// The paper's two findings, checked on this data (GP reconstruction).
 pub(super) fn findings(
     s: &Scored,
@@ -184,6 +282,7 @@ pub(super) fn page_body(
     fig: &dyn Fn(&str) -> String,
     prov: &Provenance,
     cfg: &ReportConfig,
+    design_html: &str,
     many_html: &str,
 ) -> String {
     let who = population_label(s.population);
@@ -220,77 +319,7 @@ pub(super) fn page_body(
          whose RMSE on the field is higher than the robot's (ties count half); best: the \
          lowest RMSE among the {who}.</p>"
     );
-    for key in [Reconstruction::V4Deg, Reconstruction::Gp] {
-        let name = key.title();
-        let mine: Vec<&FieldRow> = per_field
-            .iter()
-            .filter(|r| r.reconstruction == key)
-            .collect();
-        let mut robots: Vec<&str> = Vec::new();
-        for r in &mine {
-            if !robots.contains(&r.robot.as_str()) {
-                robots.push(&r.robot);
-            }
-        }
-        let mut fields: Vec<usize> = mine.iter().map(|r| r.field).collect();
-        fields.dedup();
-        let rows: Vec<Vec<String>> = fields
-            .iter()
-            .filter_map(|f| {
-                let first = mine.iter().find(|r| r.field == *f)?;
-                let mut line = vec![
-                    f.to_string(),
-                    first.family.to_string(),
-                    first.n.to_string(),
-                    format!(
-                        "{} [{}, {}]",
-                        num(first.mean, 3),
-                        num(first.mean_ci_lo, 3),
-                        num(first.mean_ci_hi, 3)
-                    ),
-                    num(first.median, 3),
-                    format!("{} \u{2013} {}", num(first.q1, 3), num(first.q3, 3)),
-                    format!(
-                        "{} ({})",
-                        num(first.best_rmse, 3),
-                        esc(first.best.as_deref().unwrap_or("-"))
-                    ),
-                ];
-                for robot in &robots {
-                    line.push(
-                        match mine.iter().find(|r| r.field == *f && r.robot == *robot) {
-                            Some(r) => format!(
-                                "{} <small>({}%)</small>",
-                                num(Some(r.robot_rmse), 3),
-                                num(r.robot_percentile, 0)
-                            ),
-                            None => "\u{2013}".into(),
-                        },
-                    );
-                }
-                Some(line)
-            })
-            .collect();
-        let mut headers: Vec<String> = [
-            "field",
-            "family",
-            "n",
-            "mean [95% CI]",
-            "median",
-            "quartiles",
-            "best (who)",
-        ]
-        .iter()
-        .map(|h| h.to_string())
-        .collect();
-        headers.extend(robots.iter().map(|r| format!("{r} (percentile)")));
-        let headers: Vec<&str> = headers.iter().map(String::as_str).collect();
-        b += &html::table(
-            &format!("Per field, {} reconstruction", esc(name)),
-            &headers,
-            &rows,
-        );
-    }
+    b += &per_field_html(per_field, "Per field");
     let _ = write!(
         b,
         "<h2>Paired tests</h2><p>Wilcoxon signed-rank test over fields of the mean RMSE of the {who} \
@@ -394,6 +423,7 @@ pub(super) fn page_body(
             &rows,
         );
     }
+    b += design_html;
     b += "<h2>Paths</h2>";
     if let (Some(h), Some(r)) = (best, best_robot) {
         let _ = write!(

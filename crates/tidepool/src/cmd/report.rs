@@ -15,7 +15,7 @@ use tidepool_study::Store;
 use super::common::{
     EvalArgs, LoadedScenario, StatsArgs, VERSION, load_runs, load_scenarios, with_threads,
 };
-use super::serve::{study_scenarios, to_study};
+use super::serve::{LoadedStudy, study_scenarios, to_study};
 use crate::progress::Bars;
 
 /// Arguments of `tidepool report`.
@@ -51,10 +51,16 @@ pub struct Args {
     /// Output folder: index.html, figures/, tables/.
     #[arg(long, default_value = "out/report")]
     out: PathBuf,
-    /// Group participants by their answer to this single-choice survey question (a study
-    /// file's `group_by`, e.g. `background`): tables/groups and tables/group_tests.
+    /// Group participants by their answer to this single-choice survey question (e.g.
+    /// `background`): tables/groups, group_tests, table1_by_group and per_field_by_group.
+    /// Default: the study file's `group_by`.
     #[arg(long)]
     group_by: Option<String>,
+    /// The study file the runs were taken under: its fields (unless --scenarios is given),
+    /// its `group_by`, and which planner assists in which condition (for the comparison of
+    /// the participants with the planner alone).
+    #[arg(long)]
+    study: Option<PathBuf>,
 }
 
 /// "made by" lines from the `manifest.json` that `reproduce` and `agents` leave in a folder
@@ -129,11 +135,24 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(db) = a.db.as_ref().filter(|d| !d.exists()) {
         bail!("{}: no such study database", db.display());
     }
-    let fields = fields_folder(a.scenarios.as_deref(), a.db.is_some(), &a.runs)?;
-    let scenarios = study_scenarios(&fields)?;
+    let study_file = a.study.as_deref().map(LoadedStudy::read).transpose()?;
+    let (fields, scenarios) = match (&study_file, &a.scenarios) {
+        (Some(st), None) => (
+            format!("the study file {}", st.source.0),
+            st.scenarios.clone(),
+        ),
+        _ => {
+            let f = fields_folder(a.scenarios.as_deref(), a.db.is_some(), &a.runs)?;
+            let sc = study_scenarios(&f)?;
+            (f.display().to_string(), sc)
+        }
+    };
     let mut runs: Vec<RunRecord> = Vec::new();
     let mut participants: Vec<ParticipantRecord> = Vec::new();
-    let mut sources = vec![format!("fields: {}", fields.display())];
+    let mut sources = vec![format!("fields: {fields}")];
+    if let Some(st) = &study_file {
+        sources.push(format!("study file: {}", st.source.0));
+    }
     if let Some(db) = &a.db {
         let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
         let all = tidepool_study::export::gather(&store, &to_study(&scenarios))?;
@@ -196,10 +215,23 @@ pub fn run(a: Args) -> Result<()> {
         .collect();
     seeds.sort_unstable();
     seeds.dedup();
+    let design = study_file.as_ref().map(|st| &st.file.design);
+    let assists = design
+        .map(|d| {
+            d.conditions
+                .iter()
+                .filter_map(|c| Some((c.name.clone(), c.assist.clone()?)))
+                .collect()
+        })
+        .unwrap_or_default();
     let cfg = ReportConfig {
         eval: a.eval.config()?,
         stats,
-        group_by: a.group_by.clone(),
+        group_by: a
+            .group_by
+            .clone()
+            .or_else(|| design.and_then(|d| d.group_by.clone())),
+        assists,
     };
     let prov = Provenance {
         tool: format!("tidepool {VERSION}"),
