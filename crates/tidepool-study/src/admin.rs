@@ -255,6 +255,10 @@ pub struct Progress {
     pub clicks: usize,
     /// "scenario", "survey", "done" or "withdrawn".
     pub stage: &'static str,
+    /// The study version they joined under (`None`: before study versions existed).
+    pub study_version: Option<i64>,
+    /// Their condition on each field of their flow (practice included), by scenario id.
+    pub conditions: std::collections::BTreeMap<usize, String>,
 }
 
 fn progress(conn: &rusqlite::Connection) -> Result<Vec<Progress>> {
@@ -288,6 +292,8 @@ fn progress_of(p: ParticipantRow, clicks: usize) -> Progress {
         order_kind: p.order_kind,
         order: p.order,
         practice: p.practice,
+        study_version: p.study_version,
+        conditions: p.conditions,
     }
 }
 
@@ -312,20 +318,48 @@ pub async fn page(State(state): State<AppState>, uri: Uri, headers: HeaderMap) -
     if let Some(page) = page_access(&state, &uri, &headers)? {
         return Ok(page);
     }
-    let list = blocking(&state, |s| s.store().snapshot(progress)).await?;
+    let (list, versions) = blocking(&state, |s| {
+        Ok((s.store().snapshot(progress)?, s.store().study_versions()?))
+    })
+    .await?;
+    let cfg = state.config();
+    let current = versions.iter().find(|v| v.version == cfg.study_version);
     let mut h = String::from(PAGE_HEAD);
     let _ = write!(
         h,
-        "<h1>Tidepool study</h1><p><button id=\"logout\" type=\"button\">Log out</button></p>\
+        "<h1>{}</h1><p><button id=\"logout\" type=\"button\">Log out</button></p>\
+         <p id=\"study-version\">Study version {} of {}: {}{}.</p>\
          <p>{} participants. Download: \
          <a href=\"/api/admin/export\">everything (JSON)</a>, \
          <a href=\"/api/admin/export/clicks.csv\">clicks.csv</a>, \
          <a href=\"/api/admin/export/survey.csv\">survey.csv</a>.</p>\
-         <table><tr><th>code</th><th>name</th><th>order</th><th>stage</th><th>finished</th>\
-         <th>clicks</th><th>replay</th><th>resume</th></tr>",
+         <table><tr><th>code</th><th>name</th><th>version</th><th>order</th><th>conditions</th>\
+         <th>stage</th><th>finished</th><th>clicks</th><th>replay</th><th>resume</th></tr>",
+        escape_html(&cfg.design.title),
+        cfg.study_version,
+        versions.len(),
+        escape_html(current.map_or("?", |v| v.source.as_str())),
+        current
+            .filter(|v| !v.hash.is_empty())
+            .map_or(String::new(), |v| format!(
+                " (SHA-256 {})",
+                escape_html(v.hash.get(..12).unwrap_or(&v.hash))
+            )),
         list.len()
     );
     for p in &list {
+        let conditions: Vec<String> = p
+            .conditions
+            .iter()
+            .map(|(id, c)| {
+                let field = if *id == PRACTICE_ID {
+                    "practice".to_string()
+                } else {
+                    id.to_string()
+                };
+                format!("{field}: {}", escape_html(c))
+            })
+            .collect();
         let code = encode_component(&p.code);
         let practice = p.practice.then_some(PRACTICE_ID);
         let links: Vec<String> = practice
@@ -342,14 +376,18 @@ pub async fn page(State(state): State<AppState>, uri: Uri, headers: HeaderMap) -
             .collect();
         let _ = write!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{} {:?}</td><td>{}</td><td>{}/{}</td><td>{}</td><td>{}</td>\
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{} {:?}</td><td class=\"conditions\">{}</td>\
+             <td>{}</td><td>{}/{}</td><td>{}</td><td>{}</td>\
              <td><button type=\"button\" class=\"resume-link\" data-code=\"{}\">resume link</button> \
              <span class=\"resume-out\"></span> \
              <button type=\"button\" class=\"delete\" data-code=\"{}\">delete</button></td></tr>",
             escape_html(&p.code),
             escape_html(p.name.as_deref().unwrap_or("")),
+            p.study_version
+                .map_or("\u{2013}".to_string(), |v| v.to_string()),
             escape_html(&p.order_kind),
             p.order,
+            conditions.join(", "),
             p.stage,
             p.finished,
             p.count,

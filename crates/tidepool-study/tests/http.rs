@@ -1540,6 +1540,23 @@ async fn a_study_file_sets_the_page_consent_conditions_and_survey() {
         names(&ps[1]),
         ["assisted", "unassisted", "assisted", "unassisted"]
     );
+    // The admin page shows the study version and each participant's conditions.
+    let bearer = format!("Bearer {TOKEN}");
+    let (st, page) = h
+        .send_request("/admin", get_with("/admin", &[("authorization", &bearer)]))
+        .await;
+    assert_eq!(st, StatusCode::OK);
+    assert!(
+        page.contains("Study version 1 of 1: study.toml (SHA-256 "),
+        "{page}"
+    );
+    assert!(
+        page.contains(
+            "<td class=\"conditions\">1: unassisted, 2: assisted, 3: unassisted, 4: assisted</td>"
+        ),
+        "{page}"
+    );
+    assert!(page.contains("1: assisted, 2: unassisted, 3: assisted, 4: unassisted"));
     // The survey: the required background, options only, numbers in range.
     play_through(&mut h, "p2", &[1, 2, 3, 4]).await;
     let sv = "/api/participants/p2/survey";
