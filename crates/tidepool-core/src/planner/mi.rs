@@ -4,7 +4,8 @@
 //!
 //! Before each waypoint the planner GP is refitted from the paper's start (as `entropy` and
 //! `variance_rate` do) and its hyperparameters are held fixed for the decision. Let Sigma be
-//! the latent posterior covariance over all grid cells V given the samples so far, sn2 the
+//! the latent posterior covariance given the samples so far (formed over the unrevealed
+//! cells only, the only ones the score reads), sn2 the
 //! fitted noise variance, B the cells not yet revealed and S ⊂ B the cells a candidate
 //! segment newly reveals. The score is the mutual information between noisy observations of
 //! S and of the rest of the unrevealed cells, given the data, per new cell:
@@ -204,11 +205,20 @@ impl Planner for Mi {
             Err(d) => return Ok(*d),
         };
         let grid = view.grid;
-        gp.posterior_covariance_into(&grid.all_coords(CoordFrame::M), &mut self.sigma);
+        // Both S and B lie in the unrevealed cells: Sigma over them only (the revealed
+        // cells' rows would never be read), indexed by their place in `unrevealed`.
+        let unrevealed: Vec<usize> = (0..grid.len()).filter(|&i| !view.revealed[i]).collect();
+        let mut place = vec![usize::MAX; grid.len()];
+        for (k, &i) in unrevealed.iter().enumerate() {
+            place[i] = k;
+        }
+        let all = grid.all_coords(CoordFrame::M);
+        let coords: Vec<[f64; 2]> = unrevealed.iter().map(|&i| all[i]).collect();
+        gp.posterior_covariance_into(&coords, &mut self.sigma);
         let sigma = self.sigma.as_ref();
         let sn2 = gp.hyper().sn2;
-        let unrevealed: Vec<usize> = (0..grid.len()).filter(|&i| !view.revealed[i]).collect();
-        let Some(prec) = Precision::new(sigma, &unrevealed, sn2) else {
+        let b: Vec<usize> = (0..unrevealed.len()).collect();
+        let Some(prec) = Precision::new(sigma, &b, sn2) else {
             return Ok(Decision {
                 waypoint: random_cell(view, rng),
                 fit: Some(gp.report().clone()),
@@ -221,9 +231,14 @@ impl Planner for Mi {
                 )),
             });
         };
-        let scored = paced_candidates(view)
-            .into_iter()
-            .map(|(cell, s)| (cell, prec.score(sigma, &s).unwrap_or(f64::NAN)));
+        let scored = paced_candidates(view).into_iter().map(|(cell, s)| {
+            let local: Option<Vec<usize>> = s
+                .iter()
+                .map(|&i| Some(place[i]).filter(|&k| k != usize::MAX))
+                .collect();
+            let score = local.and_then(|s| prec.score(sigma, &s));
+            (cell, score.unwrap_or(f64::NAN))
+        });
         let mut d = best_scored(scored, &gp, view, rng);
         if prec.jitter > 0.0 {
             let jit = format!(
@@ -444,5 +459,31 @@ mod tests {
     fn an_mi_mission_stays_within_its_budget_and_waypoints() {
         let run = crate::planner::small_mission_keeps_the_rules(&mut Mi::default());
         assert_eq!(run.who, "mi");
+    }
+
+    /// The planner forms Sigma over the unrevealed cells only; every waypoint of a mission
+    /// is still the one the scores over the whole grid's Sigma choose.
+    #[test]
+    fn each_waypoint_is_the_argmax_of_the_scores_over_the_whole_grid() {
+        let run = crate::planner::small_mission_keeps_the_rules(&mut Mi::default());
+        let (field, cfg) = crate::planner::small_mission();
+        let g = *field.grid();
+        let mut m = crate::path::Mission::new(field, cfg).unwrap();
+        let mut rng = crate::rng::stream(0, "unused", 0);
+        m.tell(run.waypoints[0]).unwrap();
+        for &next in &run.waypoints[1..] {
+            let view = m.view();
+            let gp = fit_or_fallback(&view, &GpConfig::planner(), &mut rng).unwrap();
+            let full = gp.posterior_covariance(&g.all_coords(CoordFrame::M));
+            let b: Vec<usize> = (0..g.len()).filter(|&i| !view.revealed[i]).collect();
+            let prec = Precision::new(full.as_ref(), &b, gp.hyper().sn2).unwrap();
+            let scored = paced_candidates(&view)
+                .into_iter()
+                .map(|(cell, s)| (cell, prec.score(full.as_ref(), &s).unwrap_or(f64::NAN)));
+            let want = best_scored(scored, &gp, &view, &mut rng).waypoint;
+            assert_eq!(next, want, "after {} waypoints", view.waypoints.len());
+            m.tell(next).unwrap();
+        }
+        assert!(run.waypoints.len() >= 3, "{:?}", run.waypoints);
     }
 }

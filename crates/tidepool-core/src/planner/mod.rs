@@ -228,22 +228,28 @@ pub const AGENT_STRATEGIES: [&str; 4] = [
     "agent_coverage_boundaries",
 ];
 
-/// A 30-cell mission of `planner` on a small smooth field (12 x 8, at most 10 waypoints),
-/// checked against the rules every planner keeps: the whole budget spent, the waypoint
-/// limit kept, every revealed cell new. Shared by the planners' tests.
+/// The small test mission: a 12 x 8 grid with a smooth field, budget 30, 10 waypoints.
 #[cfg(test)]
-pub(crate) fn small_mission_keeps_the_rules(planner: &mut dyn Planner) -> crate::record::RunRecord {
+pub(crate) fn small_mission() -> (crate::Field, crate::path::MissionConfig) {
     let g = crate::Grid::new(12, 8, 10.0, -118.5, 34.086).unwrap();
     let values: Vec<f64> = g
         .cells()
         .map(|c| (c.col as f64 * 0.6).sin() + (c.row as f64 * 0.4).cos())
         .collect();
-    let field = crate::Field::new(g, values).unwrap();
     let cfg = crate::path::MissionConfig {
         budget: 30,
         max_waypoints: 10,
         start: None,
     };
+    (crate::Field::new(g, values).unwrap(), cfg)
+}
+
+/// A 30-cell mission of `planner` on a small smooth field (12 x 8, at most 10 waypoints),
+/// checked against the rules every planner keeps: the whole budget spent, the waypoint
+/// limit kept, every revealed cell new. Shared by the planners' tests.
+#[cfg(test)]
+pub(crate) fn small_mission_keeps_the_rules(planner: &mut dyn Planner) -> crate::record::RunRecord {
+    let (field, cfg) = small_mission();
     let run = crate::simulate::run_planner(&field, 1, planner, cfg, 3).unwrap();
     assert_eq!(run.samples.len(), 30);
     assert!(run.waypoints.len() <= 10);
