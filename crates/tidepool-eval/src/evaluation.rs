@@ -380,6 +380,48 @@ mod tests {
         run_planner(f, 1, p.as_mut(), MissionConfig::default(), 2).unwrap()
     }
 
+    /// Each suggestion is placed after the samples of the steps before it and measured from
+    /// where the vehicle stood: the start, then each waypoint in turn.
+    #[test]
+    fn suggestions_are_measured_from_the_position_before_their_step() {
+        let f = field(0.0);
+        let mut run = run_on(&f);
+        run.start = Cell::new(0, 0);
+        let at = [
+            Cell::new(5, 0),
+            Cell::new(5, 5),
+            Cell::new(9, 5),
+            Cell::new(9, 8),
+        ];
+        let shown = [
+            Some((Cell::new(3, 4), false)),
+            Some((Cell::new(5, 5), true)),
+            None,
+            Some((Cell::new(12, 9), false)),
+        ];
+        run.steps.truncate(4);
+        for (k, st) in run.steps.iter_mut().enumerate() {
+            st.waypoint = at[k];
+            st.samples_after = 6 + 5 * k;
+            st.suggestion =
+                shown[k].map(|(cell, taken)| tidepool_core::record::Suggested { cell, taken });
+        }
+        let got = suggestion_steps(&run, f.grid());
+        let want = [
+            // from the start (0, 0) to (3, 4): 50 m, before any sample
+            (0, 50.0, false),
+            // from (5, 0) to (5, 5): 50 m, after step 0's 6 samples
+            (6, 50.0, true),
+            // from (9, 5), after step 2's 16 samples, to (12, 9): 50 m
+            (16, 50.0, false),
+        ];
+        assert_eq!(got.len(), want.len());
+        for (g, w) in got.iter().zip(want) {
+            assert_eq!((g.samples_before, g.taken), (w.0, w.2));
+            assert!((g.distance_m - w.1).abs() < 1e-12, "{g:?}");
+        }
+    }
+
     #[test]
     fn over_time_uses_prefixes_in_collection_order_and_ends_at_the_final_score() {
         let f = field(0.0);

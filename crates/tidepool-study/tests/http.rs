@@ -1556,7 +1556,12 @@ async fn a_study_file_sets_the_page_consent_conditions_and_survey() {
         ),
         "{page}"
     );
-    assert!(page.contains("1: assisted, 2: unassisted, 3: assisted, 4: unassisted"));
+    assert!(
+        page.contains(
+            "<td class=\"conditions\">1: assisted, 2: unassisted, 3: assisted, 4: unassisted</td>"
+        ),
+        "{page}"
+    );
     // The survey: the required background, options only, numbers in range.
     play_through(&mut h, "p2", &[1, 2, 3, 4]).await;
     let sv = "/api/participants/p2/survey";

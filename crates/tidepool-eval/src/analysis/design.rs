@@ -48,8 +48,10 @@ pub struct ConditionRow {
     pub acceptance: f64,
 }
 
-/// The participants' runs, by condition, in name order.
+/// The participants' runs, by condition, in name order; the mean and its interval are
+/// those of Table 1 of the study split by condition (all fields), so the two never differ.
 pub fn conditions(s: &Scored, cfg: &StatsConfig) -> Vec<ConditionRow> {
+    let t1 = super::table1(&by_condition(s), Some(cfg));
     let mut rows = Vec::new();
     for rec in reconstructions(s) {
         let mut by: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
@@ -60,13 +62,11 @@ pub fn conditions(s: &Scored, cfg: &StatsConfig) -> Vec<ConditionRow> {
                 .push(i);
         }
         for (name, runs) in by {
-            let v: Vec<f64> = runs
-                .iter()
-                .filter_map(|&i| rmse_of(&s.runs[i], rec))
-                .collect();
-            let m = mean(&v).unwrap_or(f64::NAN);
-            let seed = cfg.seed ^ hash(&["condition", rec.key(), name]);
-            let ci = bootstrap_mean_ci(&v, cfg.resamples, cfg.level, seed);
+            let label = super::Group::Part(s.population, name.to_string()).label();
+            let t = t1.iter().find(|r| {
+                r.reconstruction == rec && r.method == label && r.family == super::Subset::All
+            });
+            let m = t.map_or(f64::NAN, |t| t.rmse);
             let mut who: Vec<&str> = runs.iter().map(|&i| s.runs[i].who.as_str()).collect();
             who.sort_unstable();
             who.dedup();
@@ -76,10 +76,10 @@ pub fn conditions(s: &Scored, cfg: &StatsConfig) -> Vec<ConditionRow> {
                 reconstruction: rec,
                 condition: name.to_string(),
                 participants: who.len(),
-                runs: v.len(),
+                runs: t.map_or(0, |t| t.n),
                 mean_rmse: m,
-                ci_lo: ci.as_ref().map_or(m, |c| c.lo),
-                ci_hi: ci.as_ref().map_or(m, |c| c.hi),
+                ci_lo: t.and_then(|t| t.ci_lo).unwrap_or(m),
+                ci_hi: t.and_then(|t| t.ci_hi).unwrap_or(m),
                 suggested,
                 taken,
                 acceptance: if suggested == 0 {
@@ -504,12 +504,19 @@ pub fn planner_alone(
                         (row.mean_difference, row.ci_lo, row.ci_hi) =
                             (t.mean_difference, t.ci_lo, t.ci_hi);
                         row.p_value = t.p_value;
-                        row.note = unequal.or_else(|| t.note.clone());
+                        let notes: Vec<String> =
+                            unequal.into_iter().chain(t.note.clone()).collect();
+                        row.note = (!notes.is_empty()).then(|| notes.join("; "));
                     }
-                    None => {
+                    None if alone.is_empty() => {
                         row.note = Some(format!(
                             "no robot run of {planner} on the study's fields: add one (tidepool \
                              reproduce --planners {planner}) to the report's --runs"
+                        ));
+                    }
+                    None => {
+                        row.note = Some(format!(
+                            "no run of this condition on a field with a robot run of {planner}"
                         ));
                     }
                 }

@@ -120,7 +120,7 @@ pub enum Group {
 
 impl Group {
     /// The label in tables: `human`, `agent:<strategy>` (without the `agent_` prefix of the
-    /// planner name), or the planner name.
+    /// planner name), the planner name, or `human [<part>]` / `agents [<part>]`.
     pub fn label(&self) -> String {
         match self {
             Group::Human => "human".into(),
@@ -263,7 +263,8 @@ impl Scored {
         }
     }
 
-    /// Style index of a group: its place in the table order (same colour in every figure).
+    /// Style index of a group: its place in the table order (the same colour in every
+    /// figure of one study; a split study orders its parts first, so its colours shift).
     pub fn style(&self, g: &Group) -> usize {
         self.order.iter().position(|o| o == g).unwrap_or(0)
     }

@@ -196,7 +196,7 @@ pub struct FieldRow {
     pub field: usize,
     /// `GP` or `GMM`.
     pub family: Subset,
-    /// `humans` or `agents (scripted)`.
+    /// `humans` or `agents (scripted)`, or a part's label in a split study (`human [x]`).
     pub population: String,
     /// Participant runs on the field.
     pub n: usize,
@@ -297,7 +297,7 @@ pub struct PairedRow {
     pub robot: String,
     /// `all`, `GP` or `GMM`.
     pub family: Subset,
-    /// `humans` or `agents (scripted)`.
+    /// `humans` or `agents (scripted)`, or a part's label in a split study (`human [x]`).
     pub population: String,
     /// Fields paired (with participant runs and a robot run).
     pub fields: usize,

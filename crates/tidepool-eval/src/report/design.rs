@@ -166,7 +166,7 @@ fn conditions(
         progress.tick();
         b += &w.figure(f)?;
     }
-    b += &per_field_html(&per_field, "Per field by condition");
+    b += &per_field_html(&per_field, "Per field by condition", true);
 
     b += "<h3>The participants against the planner alone</h3>";
     if cfg.assists.is_empty() {
@@ -269,9 +269,10 @@ fn groups(
     let _ = write!(
         b,
         "<h2>Groups by <code>{}</code></h2><p>Participants grouped by their answer to the \
-         survey question <code>{}</code>; each participant counts once, by their mean RMSE \
-         over the fields they played. The rank test compares the answered groups \
-         (Mann-Whitney U for two, Kruskal-Wallis H for more).</p>",
+         survey question <code>{}</code>. In the first table and the rank test each \
+         participant counts once, by their mean RMSE over the fields they played (Mann-Whitney \
+         U for two answered groups, Kruskal-Wallis H for more); Table 1 and the per-field \
+         table below count runs.</p>",
         esc(q),
         esc(q)
     );
@@ -317,6 +318,6 @@ fn groups(
         &table,
     );
     b += &table1_html(&t1, "Table 1 by group");
-    b += &per_field_html(&per_field, "Per field by group");
+    b += &per_field_html(&per_field, "Per field by group", true);
     Ok(b)
 }

@@ -81,16 +81,16 @@ pub(super) fn table1_html(rows: &[MeanRow], caption: &str) -> String {
 
 /// The per-field rows as one HTML table per reconstruction (V4 in degrees, GP): each
 /// population's spread on the field and each robot's RMSE with its percentile among them;
-/// a population column when there are several (a split study).
-pub(super) fn per_field_html(per_field: &[FieldRow], caption: &str) -> String {
+/// a population column when `populations` (a split study) or when there are several.
+pub(super) fn per_field_html(per_field: &[FieldRow], caption: &str, populations: bool) -> String {
     let mut b = String::new();
-    let mut populations: Vec<&str> = Vec::new();
+    let mut names: Vec<&str> = Vec::new();
     for r in per_field {
-        if !populations.contains(&r.population.as_str()) {
-            populations.push(&r.population);
+        if !names.contains(&r.population.as_str()) {
+            names.push(&r.population);
         }
     }
-    let several = populations.len() > 1;
+    let several = populations || names.len() > 1;
     for key in [Reconstruction::V4Deg, Reconstruction::Gp] {
         let name = key.title();
         let mine: Vec<&FieldRow> = per_field
@@ -319,7 +319,7 @@ pub(super) fn page_body(
          whose RMSE on the field is higher than the robot's (ties count half); best: the \
          lowest RMSE among the {who}.</p>"
     );
-    b += &per_field_html(per_field, "Per field");
+    b += &per_field_html(per_field, "Per field", false);
     let _ = write!(
         b,
         "<h2>Paired tests</h2><p>Wilcoxon signed-rank test over fields of the mean RMSE of the {who} \

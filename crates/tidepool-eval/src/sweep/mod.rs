@@ -30,8 +30,9 @@ use crate::analysis::{Group, Scored, StatsConfig, run_rows, table1, versus};
 use crate::evaluation::{RunScores, Truth, evaluate_run};
 use crate::progress::Observer;
 
-/// Format version of unit files and of `sweep.json`.
-pub const UNIT_VERSION: u32 = 1;
+/// Format version of unit files and of `sweep.json` (2: run scores list the steps shown a
+/// suggestion instead of counting them, so version-1 units are redone, not misread).
+pub const UNIT_VERSION: u32 = 2;
 
 /// One unit of work: one planner on one scenario of one setting under one seed.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, Serialize, Deserialize)]
