@@ -167,6 +167,10 @@ impl Figure for BoxPlot<'_> {
             })
             .collect();
         draw_legend_rows(&legend, &entries)?;
+        // How to read a box, only when there is one (a chart of markers has none).
+        if !self.series.iter().any(Self::is_boxes) {
+            return Ok(());
+        }
         let font = ("sans-serif", 12).into_font().color(&BLACK.mix(0.7));
         let y0 = 30 + 26 * entries.len() as i32 + 10;
         for (k, line) in ["box: quartiles, median", "whiskers: 1.5 IQR", "o: outliers"]

@@ -252,3 +252,36 @@ fn an_unwritable_path_is_reported_with_the_file() {
     assert!(err.to_string().contains("file"), "{err}");
     assert!(matches!(err, PlotError::Io { .. }), "{err:?}");
 }
+
+/// A grouped boxplot explains boxes in its legend only when it draws some: a chart of
+/// markers alone (the acceptance figures) says nothing about quartiles.
+#[test]
+fn the_box_key_appears_only_beside_boxes() {
+    let dir = OutDir::new("boxkey");
+    let l = labels("Key", "bin");
+    let cats: Vec<String> = ["a", "b"].iter().map(|s| s.to_string()).collect();
+    let points = BoxSeries {
+        name: "share".into(),
+        style: 0,
+        entries: vec![(0, Entry::Point(0.4)), (1, Entry::Point(0.6))],
+    };
+    let stem = dir.0.join("points");
+    grouped_boxplot(&cats, std::slice::from_ref(&points), &l, &stem).unwrap();
+    let texts = svg_texts(&read_both(&stem));
+    assert!(texts.iter().any(|t| t == "share"), "{texts:?}");
+    assert!(!texts.iter().any(|t| t.contains("quartiles")), "{texts:?}");
+    let boxes = BoxSeries {
+        name: "runs".into(),
+        style: 1,
+        entries: vec![(
+            0,
+            Entry::Box(crate::stats::box_stats(&[1.0, 2.0, 3.0, 4.0, 9.0]).unwrap()),
+        )],
+    };
+    let stem = dir.0.join("boxes");
+    grouped_boxplot(&cats, &[boxes, points], &l, &stem).unwrap();
+    assert_has_texts(
+        &read_both(&stem),
+        &["box: quartiles, median", "o: outliers"],
+    );
+}
