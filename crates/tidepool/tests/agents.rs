@@ -244,13 +244,11 @@ fn bad_arguments_are_refused_with_a_message() {
 fn agents_rehearse_a_study_file_with_an_assisted_condition() {
     let d = tmp("agents-study");
     let study = d.join("study.toml");
-    let text = tidepool_study::study_file::STUDY_TEMPLATE
-        .replace(
-            "fields = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]",
-            "fields = [1, 2, 3, 4]",
-        )
-        .replace("budget = 190", "budget = 60")
-        + "\n[[condition]]\nname = \"unassisted\"\n[[condition]]\nname = \"assisted\"\nassist = \"variance_rate\"\n";
+    let text = template_study(
+        "[1, 2, 3, 4]",
+        &[("unassisted", None), ("assisted", Some("variance_rate"))],
+    )
+    .replace("budget = 190", "budget = 60");
     fs::write(&study, text).unwrap();
     let ag = d.join("ag");
     ok(&[

@@ -203,10 +203,7 @@ fn loadtest_counts_no_lost_or_doubled_clicks() {
 fn loadtest_assisted_reports_suggestion_latency_and_loses_no_click() {
     let d = tmp("load-assisted");
     let study = d.join("study.toml");
-    let text = tidepool_study::study_file::STUDY_TEMPLATE.replace(
-        "fields = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]",
-        "fields = [1, 2]",
-    ) + "\n[[condition]]\nname = \"assisted\"\nassist = \"entropy\"\n";
+    let text = template_study("[1, 2]", &[("assisted", Some("entropy"))]);
     std::fs::write(&study, text).unwrap();
     let db = d.join("study.sqlite");
     let (mut server, addr) = serve_study(&db, &study);

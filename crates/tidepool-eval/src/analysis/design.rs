@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use super::tables::hash;
-use super::{Scored, StatsConfig, reconstructions, rmse_of};
+use super::{MeanRow, Scored, StatsConfig, reconstructions, rmse_of};
 use crate::evaluation::Reconstruction;
 use crate::stats::{bootstrap_mean_ci, kruskal_wallis, mann_whitney_u, mean, wilcoxon_signed_rank};
 
@@ -48,30 +48,24 @@ pub struct ConditionRow {
     pub acceptance: f64,
 }
 
-/// The participants' runs, by condition, in name order; the mean and its interval are
-/// those of Table 1 of the study split by condition (all fields), so the two never differ.
-pub fn conditions(s: &Scored, cfg: &StatsConfig) -> Vec<ConditionRow> {
-    let t1 = super::table1(&by_condition(s), Some(cfg));
+/// The participants' runs by condition, in name order, from the study split by condition
+/// (`by`, see [`by_condition`]) and its Table 1 (`t1`): each condition's mean and interval
+/// are Table 1's on all fields, so the two never differ.
+pub fn conditions(by: &Scored, t1: &[MeanRow]) -> Vec<ConditionRow> {
     let mut rows = Vec::new();
-    for rec in reconstructions(s) {
-        let mut by: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
-        for i in s.population_runs() {
-            let r = &s.runs[i];
-            by.entry(condition_of(s, &r.who, r.scenario))
-                .or_default()
-                .push(i);
-        }
-        for (name, runs) in by {
-            let label = super::Group::Part(s.population, name.to_string()).label();
+    for rec in reconstructions(by) {
+        for (part, name) in by.parts() {
+            let runs: Vec<usize> = by.runs_of(part).collect();
+            let label = part.label();
             let t = t1.iter().find(|r| {
                 r.reconstruction == rec && r.method == label && r.family == super::Subset::All
             });
             let m = t.map_or(f64::NAN, |t| t.rmse);
-            let mut who: Vec<&str> = runs.iter().map(|&i| s.runs[i].who.as_str()).collect();
+            let mut who: Vec<&str> = runs.iter().map(|&i| by.runs[i].who.as_str()).collect();
             who.sort_unstable();
             who.dedup();
-            let suggested: usize = runs.iter().map(|&i| s.runs[i].suggested()).sum();
-            let taken: usize = runs.iter().map(|&i| s.runs[i].taken()).sum();
+            let suggested: usize = runs.iter().map(|&i| by.runs[i].suggested()).sum();
+            let taken: usize = runs.iter().map(|&i| by.runs[i].taken()).sum();
             rows.push(ConditionRow {
                 reconstruction: rec,
                 condition: name.to_string(),
@@ -425,15 +419,15 @@ pub struct PlannerAloneRow {
 }
 
 /// Every condition against each planner that assists in the study (`assists`: condition
-/// -> planner), over all fields: the per-field paired test of [`super::paired_tests`] on
-/// the study split by condition, and the runs that beat the planner.
+/// -> planner), over all fields, on the study split by condition (`s`, see
+/// [`by_condition`]): the per-field paired test of [`super::paired_tests`], and the runs
+/// that beat the planner.
 pub fn planner_alone(
     s: &Scored,
     assists: &BTreeMap<String, String>,
     cfg: &StatsConfig,
 ) -> Vec<PlannerAloneRow> {
-    let split = by_condition(s);
-    let paired = super::paired_tests(&split, cfg);
+    let paired = super::paired_tests(s, cfg);
     let mut planners: Vec<&str> = assists.values().map(String::as_str).collect();
     planners.sort_unstable();
     planners.dedup();
@@ -453,25 +447,18 @@ pub fn planner_alone(
                     Some((f, mean(&v)?))
                 })
                 .collect();
-            for part in split
-                .order
-                .iter()
-                .filter(|g| matches!(g, super::Group::Part(..)))
-            {
-                let super::Group::Part(_, condition) = part else {
-                    continue;
-                };
-                let mine: Vec<(usize, f64)> = split
+            for (part, condition) in s.parts() {
+                let mine: Vec<(usize, f64)> = s
                     .runs_of(part)
                     .filter_map(|i| {
-                        let r = &split.runs[i];
+                        let r = &s.runs[i];
                         Some((r.scenario, rmse_of(r, rec)?))
                     })
                     .filter(|(f, _)| alone.contains_key(f))
                     .collect();
                 let runs_better = mine.iter().filter(|(f, v)| *v < alone[f]).count();
-                let budget = |i: usize| split.runs[i].samples;
-                let theirs: Vec<usize> = split.runs_of(part).map(budget).collect();
+                let budget = |i: usize| s.runs[i].samples;
+                let theirs: Vec<usize> = s.runs_of(part).map(budget).collect();
                 let its: Vec<usize> = s.runs_of(&robot).map(budget).collect();
                 let unequal = match (theirs.iter().max(), its.iter().max()) {
                     (Some(a), Some(b)) if a != b => Some(format!(
@@ -488,7 +475,7 @@ pub fn planner_alone(
                 });
                 let mut row = PlannerAloneRow {
                     reconstruction: rec,
-                    condition: condition.clone(),
+                    condition: condition.to_string(),
                     planner: planner.to_string(),
                     fields: test.map_or(0, |t| t.fields),
                     runs: mine.len(),

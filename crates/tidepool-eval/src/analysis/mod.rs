@@ -244,14 +244,21 @@ impl Scored {
         }
     }
 
+    /// The parts of a [`Scored::split`] study in table order, each with its name (none
+    /// when the study is not split).
+    pub fn parts(&self) -> impl Iterator<Item = (&Group, &str)> {
+        self.order.iter().filter_map(|g| match g {
+            Group::Part(_, name) => Some((g, name.as_str())),
+            _ => None,
+        })
+    }
+
     /// The participant populations compared with the robots, each with its runs: the parts
     /// of a [`Scored::split`] study, else all participant runs under one label.
     pub fn populations(&self) -> Vec<(String, Vec<usize>)> {
         let parts: Vec<(String, Vec<usize>)> = self
-            .order
-            .iter()
-            .filter(|g| matches!(g, Group::Part(..)))
-            .map(|g| (g.label(), self.runs_of(g).collect()))
+            .parts()
+            .map(|(g, _)| (g.label(), self.runs_of(g).collect()))
             .collect();
         if parts.is_empty() {
             vec![(

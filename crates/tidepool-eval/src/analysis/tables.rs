@@ -228,7 +228,7 @@ pub struct FieldRow {
 /// unsplit streams stay as they were).
 fn part_tag<'a>(base: &[&'a str], s: &Scored, pop: &'a str) -> Vec<&'a str> {
     let mut tag = base.to_vec();
-    if s.order.iter().any(|g| matches!(g, Group::Part(..))) {
+    if s.parts().next().is_some() {
         tag.push(pop);
     }
     tag

@@ -374,7 +374,8 @@ fn design_runs(robots: Vec<RunScores>) -> Scored {
 #[test]
 fn conditions_split_runs_and_count_accepted_suggestions() {
     let s = design_study();
-    let rows = conditions(&s, &StatsConfig::default());
+    let by = by_condition(&s);
+    let rows = conditions(&by, &table1(&by, Some(&StatsConfig::default())));
     let gp: Vec<_> = rows.iter().filter(|r| r.reconstruction == Gp).collect();
     assert_eq!(gp.len(), 2);
     let (a, u) = (gp[0], gp[1]);
@@ -510,7 +511,7 @@ fn participants_are_compared_with_the_planner_alone_on_the_same_fields() {
         run("mi", RunKind::Robot, 2, 2.0),
     ]);
     let assists = [("assisted".to_string(), "mi".to_string())].into();
-    let rows = planner_alone(&s, &assists, &StatsConfig::default());
+    let rows = planner_alone(&by_condition(&s), &assists, &StatsConfig::default());
     let gp = |c: &str| {
         rows.iter()
             .find(|r| r.reconstruction == Gp && r.condition == c)
@@ -531,7 +532,11 @@ fn participants_are_compared_with_the_planner_alone_on_the_same_fields() {
     assert!((u.mean_difference - 1.25).abs() < 1e-12);
     assert!((u.p_value - 0.5).abs() < 1e-12, "{}", u.p_value);
     // Without the planner's robot runs: a row that says so.
-    let rows = planner_alone(&design_study(), &assists, &StatsConfig::default());
+    let rows = planner_alone(
+        &by_condition(&design_study()),
+        &assists,
+        &StatsConfig::default(),
+    );
     assert!(rows.iter().all(|r| {
         r.fields == 0
             && r.note

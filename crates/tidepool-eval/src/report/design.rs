@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::html::{self, esc, num, pval};
-use super::page::{per_field_html, table1_html};
+use super::page::{per_field_html, shown_rows, table1_html};
 use super::{ReportConfig, ReportError, Writer};
 use crate::analysis::{self, AcceptanceBy, AcceptanceRow, Scored, Subset};
 use crate::evaluation::Reconstruction;
@@ -51,15 +51,15 @@ fn conditions(
     progress: &dyn Observer,
 ) -> Result<String, ReportError> {
     progress.phase("condition figures", 6);
-    let rows = analysis::conditions(s, &cfg.stats);
-    let pairs = analysis::condition_pairs(s, &cfg.stats);
     let by = analysis::by_condition(s);
     let t1 = analysis::table1(&by, Some(&cfg.stats));
+    let rows = analysis::conditions(&by, &t1);
+    let pairs = analysis::condition_pairs(s, &cfg.stats);
     let per_field = analysis::per_field(&by, &cfg.stats);
     let ot_boxes = analysis::over_time(&by);
     let ot: Vec<_> = ot_boxes.iter().map(|(row, _)| row.clone()).collect();
     let accepted = analysis::acceptance(s);
-    let alone = analysis::planner_alone(s, &cfg.assists, &cfg.stats);
+    let alone = analysis::planner_alone(&by, &cfg.assists, &cfg.stats);
     w.table("conditions", &rows)?;
     w.table("condition_pairs", &pairs)?;
     w.table("table1_by_condition", &t1)?;
@@ -73,12 +73,11 @@ fn conditions(
          field (a study file's conditions). RMSE is the true RMSE; intervals are \
          percentile-bootstrap 95% intervals.</p>",
     );
-    let table: Vec<Vec<String>> = rows
-        .iter()
-        .filter(|r| r.reconstruction != Reconstruction::V4M)
-        .map(|r| {
+    let table = shown_rows(
+        &rows,
+        |r| r.reconstruction,
+        |r| {
             vec![
-                r.reconstruction.to_string(),
                 esc(&r.condition),
                 r.participants.to_string(),
                 r.runs.to_string(),
@@ -87,8 +86,8 @@ fn conditions(
                 r.taken.to_string(),
                 num(Some(100.0 * r.acceptance), 1),
             ]
-        })
-        .collect();
+        },
+    );
     b += &html::table(
         "Runs by condition",
         &[
@@ -103,20 +102,19 @@ fn conditions(
         ],
         &table,
     );
-    let table: Vec<Vec<String>> = pairs
-        .iter()
-        .filter(|r| r.reconstruction != Reconstruction::V4M)
-        .map(|r| {
+    let table = shown_rows(
+        &pairs,
+        |r| r.reconstruction,
+        |r| {
             vec![
-                r.reconstruction.to_string(),
                 format!("{} \u{2212} {}", esc(&r.condition), esc(&r.baseline)),
                 r.participants.to_string(),
                 with_ci(r.mean_difference, r.ci_lo, r.ci_hi),
                 pval(r.p_value),
                 esc(r.note.as_deref().unwrap_or("")),
             ]
-        })
-        .collect();
+        },
+    );
     b += "<p>Within participants: each participant's mean RMSE in a condition minus their \
           mean in the baseline, over the participants who met both (negative: the condition \
           is better), with the Wilcoxon signed-rank test.</p>";
@@ -177,12 +175,11 @@ fn conditions(
               run on the same fields: runs with a lower RMSE than the planner's on that \
               field, and over fields the participants' mean minus the planner's RMSE \
               (negative: the participants are better) with the Wilcoxon signed-rank test.</p>";
-        let table: Vec<Vec<String>> = alone
-            .iter()
-            .filter(|r| r.reconstruction != Reconstruction::V4M)
-            .map(|r| {
+        let table = shown_rows(
+            &alone,
+            |r| r.reconstruction,
+            |r| {
                 vec![
-                    r.reconstruction.to_string(),
                     esc(&r.condition),
                     esc(&r.planner),
                     r.fields.to_string(),
@@ -191,8 +188,8 @@ fn conditions(
                     pval(r.p_value),
                     esc(r.note.as_deref().unwrap_or("")),
                 ]
-            })
-            .collect();
+            },
+        );
         b += &html::table(
             "Participants against the planner alone",
             &[
@@ -276,18 +273,17 @@ fn groups(
         esc(q),
         esc(q)
     );
-    let table: Vec<Vec<String>> = rows
-        .iter()
-        .filter(|r| r.reconstruction != Reconstruction::V4M)
-        .map(|r| {
+    let table = shown_rows(
+        &rows,
+        |r| r.reconstruction,
+        |r| {
             vec![
-                r.reconstruction.to_string(),
                 esc(&r.group),
                 r.participants.to_string(),
                 with_ci(r.mean_rmse, r.ci_lo, r.ci_hi),
             ]
-        })
-        .collect();
+        },
+    );
     b += &html::table(
         "Groups",
         &[
@@ -298,20 +294,19 @@ fn groups(
         ],
         &table,
     );
-    let table: Vec<Vec<String>> = tests
-        .iter()
-        .filter(|r| r.reconstruction != Reconstruction::V4M)
-        .map(|r| {
+    let table = shown_rows(
+        &tests,
+        |r| r.reconstruction,
+        |r| {
             vec![
-                r.reconstruction.to_string(),
                 r.groups.to_string(),
                 esc(&r.test),
                 num(Some(r.statistic), 3),
                 pval(r.p_value),
                 esc(r.note.as_deref().unwrap_or("")),
             ]
-        })
-        .collect();
+        },
+    );
     b += &html::table(
         "Rank test between the groups",
         &["reconstruction", "groups", "test", "U or H", "p", "note"],

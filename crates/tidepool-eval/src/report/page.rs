@@ -12,6 +12,24 @@ use crate::analysis::{
 };
 use crate::evaluation::Reconstruction;
 
+/// HTML table rows of `items`, each its reconstruction then `cells`; V4 in metres left out
+/// (the page shows V4 in degrees and the GP).
+pub(super) fn shown_rows<T>(
+    items: &[T],
+    reconstruction: impl Fn(&T) -> Reconstruction,
+    cells: impl Fn(&T) -> Vec<String>,
+) -> Vec<Vec<String>> {
+    items
+        .iter()
+        .filter(|r| reconstruction(r) != Reconstruction::V4M)
+        .map(|r| {
+            let mut line = vec![reconstruction(r).to_string()];
+            line.extend(cells(r));
+            line
+        })
+        .collect()
+}
+
 /// Table 1 of `rows` as one HTML table per reconstruction.
 pub(super) fn table1_html(rows: &[MeanRow], caption: &str) -> String {
     let mut out = String::new();
@@ -328,12 +346,11 @@ pub(super) fn page_body(
          Difference = {who} minus robot, so positive means the robot is better; its \
          interval is a bootstrap over fields.</p>"
     );
-    let rows: Vec<Vec<String>> = paired
-        .iter()
-        .filter(|r| r.reconstruction != Reconstruction::V4M)
-        .map(|r| {
+    let rows = shown_rows(
+        paired,
+        |r| r.reconstruction,
+        |r| {
             vec![
-                r.reconstruction.to_string(),
                 esc(&r.robot),
                 r.family.to_string(),
                 r.fields.to_string(),
@@ -347,8 +364,8 @@ pub(super) fn page_body(
                 pval(r.p_value),
                 esc(r.note.as_deref().unwrap_or(&r.method)),
             ]
-        })
-        .collect();
+        },
+    );
     b += &html::table(
         "Wilcoxon signed-rank tests",
         &[

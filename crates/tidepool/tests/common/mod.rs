@@ -95,3 +95,22 @@ fn spawn_serve(args: &[&std::ffi::OsStr], scheme: &str) -> (Child, String) {
         .to_string();
     (child, addr)
 }
+
+/// The template study (`study init`) on the fields `fields` (e.g. `[1, 2]`) with the
+/// conditions `(name, assisting planner)` appended.
+pub fn template_study(fields: &str, conditions: &[(&str, Option<&str>)]) -> String {
+    let all = "fields = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12]";
+    let template = tidepool_study::study_file::STUDY_TEMPLATE;
+    assert!(
+        template.contains(all),
+        "the template lists its fields as {all:?}"
+    );
+    let mut text = template.replace(all, &format!("fields = {fields}"));
+    for (name, assist) in conditions {
+        text += &format!("\n[[condition]]\nname = \"{name}\"\n");
+        if let Some(p) = assist {
+            text += &format!("assist = \"{p}\"\n");
+        }
+    }
+    text
+}
