@@ -7,6 +7,7 @@ pub mod gp;
 pub mod grid;
 pub mod interp;
 pub mod io;
+mod linalg;
 pub mod metrics;
 pub mod path;
 pub mod planner;

@@ -541,4 +541,104 @@ mod tests {
             .is_err()
         );
     }
+
+    /// One of the optimiser's far cases (see the file's `_about`): points and targets.
+    fn far_case(name: &str) -> (Vec<[f64; 2]>, Vec<f64>) {
+        let all: serde_json::Value =
+            serde_json::from_str(include_str!("../../tests/data/optimiser_far_cases.json"))
+                .unwrap();
+        let case = &all[name];
+        let x = case["x"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+            .collect();
+        let y = case["y"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        (x, y)
+    }
+
+    /// The profile LML (sf2 at its optimum) at (ell, r).
+    fn profile_lml(x: &[[f64; 2]], y: &[f64], ell: f64, r: f64) -> f64 {
+        let mut ws = Workspace::new(x, y, Kernel::Se).unwrap();
+        ws.factor(ell, r, 0.0).unwrap();
+        let t = ws.terms();
+        t.profile(x.len(), ell, r).0
+    }
+
+    /// The best profile LML over the noise ratio at a fixed ell: golden-section search in
+    /// ln r over [1e-6, 1e2] after a coarse scan, an independent 1-D maximisation.
+    fn best_over_r(x: &[[f64; 2]], y: &[f64], ell: f64) -> (f64, f64) {
+        let f = |u: f64| profile_lml(x, y, ell, u.exp());
+        let grid: Vec<f64> = (0..=80).map(|k| -13.8 + k as f64 * 0.23).collect();
+        let k = (0..grid.len())
+            .max_by(|&a, &b| f(grid[a]).total_cmp(&f(grid[b])))
+            .unwrap();
+        let (mut a, mut b) = (grid[k.saturating_sub(1)], grid[(k + 1).min(80)]);
+        let g = 0.5 * (5f64.sqrt() - 1.0);
+        for _ in 0..80 {
+            let (c, d) = (b - g * (b - a), a + g * (b - a));
+            if f(c) > f(d) { b = d } else { a = c }
+        }
+        let u = 0.5 * (a + b);
+        (f(u), u.exp())
+    }
+
+    #[test]
+    fn a_likelihood_rising_without_end_in_ell_is_followed_to_its_asymptote() {
+        let (x, y) = far_case("rising_without_end");
+        let gp = Gp::fit(&x, &y, &GpConfig::evaluation()).unwrap();
+        let r = gp.report();
+        assert!(r.converged, "{r:?}");
+        // Far beyond the data's 248 m: the asymptote is reached, not a Newton walk.
+        assert!(r.hyper.ell > 1e5, "{r:?}");
+        // The likelihood as ell -> infinity (ell = 1e9, the noise ratio maximised on its own)
+        // is no more than the optimiser's tolerance (n * 1e-8) above the fit's.
+        let (at_infinity, _) = best_over_r(&x, &y, 1e9);
+        assert!(
+            r.lml >= at_infinity - 20.0 * 1e-8,
+            "fit {} against the asymptote {at_infinity}",
+            r.lml
+        );
+        // Following the asymptote takes far fewer evaluations than the 37 of Newton steps.
+        assert!(r.evaluations <= 25, "{r:?}");
+    }
+
+    #[test]
+    fn an_optimum_beyond_ten_times_the_data_extent_is_not_jumped_over() {
+        let (x, y) = far_case("optimum_beyond_ten_extents");
+        let gp = Gp::fit(&x, &y, &GpConfig::evaluation()).unwrap();
+        let r = gp.report();
+        assert!(r.converged, "{r:?}");
+        // A scan over ell (each with its best noise ratio) finds the interior optimum near
+        // 7.6 km, above both the asymptote and the fit's neighbourhood's edges.
+        let scan: Vec<(f64, f64)> = (0..=40)
+            .map(|k| {
+                let ell = 2000.0 * 1.1f64.powi(k);
+                (ell, best_over_r(&x, &y, ell).0)
+            })
+            .collect();
+        let (ell_best, lml_best) = scan
+            .iter()
+            .copied()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        let (at_infinity, _) = best_over_r(&x, &y, 1e9);
+        assert!(lml_best > at_infinity + 1e-5, "{lml_best} vs {at_infinity}");
+        assert!(ell_best > 3000.0 && ell_best < 30_000.0, "{ell_best}");
+        assert!(
+            r.lml >= lml_best - 40.0 * 1e-8,
+            "fit {r:?} against the scan's {lml_best}"
+        );
+        assert!(
+            (r.hyper.ell / ell_best).ln().abs() < 0.3,
+            "fit {} against the scan's {ell_best}",
+            r.hyper.ell
+        );
+    }
 }

@@ -13,6 +13,7 @@ use faer::{Mat, Par};
 use super::kernel::{
     Hyper, Kernel, Lattice, OffsetTable, PointTables, check_data, se_corrected, sq_dist,
 };
+use crate::linalg::{dot, mirror_lower, trace_of_square};
 use crate::{Error, Result};
 
 const LN_2PI: f64 = 1.837_877_066_409_345_3;
@@ -134,6 +135,14 @@ impl Workspace {
         })
     }
 
+    /// The largest squared distance between two training points (0 for one point).
+    pub fn max_sq_dist(&self) -> f64 {
+        let n = self.n();
+        (0..n)
+            .flat_map(|j| self.d2.col_as_slice(j)[j..].iter().copied())
+            .fold(0.0, f64::max)
+    }
+
     /// Number of training points.
     pub fn n(&self) -> usize {
         self.x.len()
@@ -182,14 +191,9 @@ impl Workspace {
                 *d = s / l2;
             }
         }
-        for j in 0..n {
-            for i in 0..j {
-                hw.inv_full[(i, j)] = hw.inv_full[(j, i)];
-                hw.bt[(i, j)] = hw.bt[(j, i)];
-            }
-        }
+        mirror_lower(&mut hw.inv_full);
+        mirror_lower(&mut hw.bt);
         let a = self.alpha.col_as_slice(0);
-        let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>();
         // v = C_1 alpha, w = C^-1 alpha, and the R o D^2 / ell^4 part of C_11 = R o D~^2 - 2 C_1
         // (b = R o D, so R o D^2 / ell^4 = b o D / ell^4; symmetric: twice the lower half).
         let v: Vec<f64> = (0..n).map(|j| dot(hw.bt.col_as_slice(j), a)).collect();
@@ -201,36 +205,31 @@ impl Workspace {
             .collect();
         // alpha^T C_11 alpha and tr(C^-1 C_11), C_11 = d^2 R / d(ln ell)^2 (zero diagonal).
         let (mut a_c11_a, mut tr_inv_c11) = (0.0, 0.0);
-        let l4 = l2 * l2;
-        let se = self.kernel == Kernel::Se;
+        let mut c = vec![0.0; n];
         for j in 0..n {
             let (b, d2) = (
                 &self.b.col_as_slice(j)[j + 1..],
                 &self.d2.col_as_slice(j)[j + 1..],
             );
-            let (inv, aj) = (&hw.inv_full.col_as_slice(j)[j + 1..], &a[j + 1..]);
-            let (mut sa, mut si) = (0.0, 0.0);
-            for k in 0..b.len() {
-                let c = if se {
-                    b[k] * d2[k]
-                } else {
-                    self.kernel.c11(d2[k], ell)
-                };
-                sa += aj[k] * c;
-                si += inv[k] * c;
-            }
-            if se {
-                a_c11_a += 2.0 * a[j] * sa / l4;
-                tr_inv_c11 += 2.0 * si / l4;
+            let c = &mut c[..b.len()];
+            if self.kernel == Kernel::Se {
+                for ((c, b), d) in c.iter_mut().zip(b).zip(d2) {
+                    *c = b * d;
+                }
             } else {
-                a_c11_a += 2.0 * a[j] * sa;
-                tr_inv_c11 += 2.0 * si;
+                for (c, &d) in c.iter_mut().zip(d2) {
+                    *c = self.kernel.c11(d, ell);
+                }
             }
+            let inv = &hw.inv_full.col_as_slice(j)[j + 1..];
+            a_c11_a += 2.0 * a[j] * dot(&a[j + 1..], c);
+            tr_inv_c11 += 2.0 * dot(inv, c);
         }
-        if se {
+        if self.kernel == Kernel::Se {
             // C_11 = R o D^2 / ell^4 - 2 C_1: the sums so far are of the first part.
-            a_c11_a -= 2.0 * (t.aba / l2);
-            tr_inv_c11 -= 2.0 * t.tb / l2;
+            let l4 = l2 * l2;
+            a_c11_a = a_c11_a / l4 - 2.0 * (t.aba / l2);
+            tr_inv_c11 = tr_inv_c11 / l4 - 2.0 * t.tb / l2;
         }
         faer::linalg::matmul::matmul(
             hw.m.as_mut(),
@@ -241,16 +240,13 @@ impl Workspace {
             Par::Seq,
         );
         // tr(C^-1 M) = sum of C^-1 o M (C^-1 symmetric); tr(M M) needs M's transpose.
-        let (mut tr_mm, mut tr_im, mut tr_ii) = (0.0, 0.0, 0.0);
+        let (mut tr_im, mut tr_ii) = (0.0, 0.0);
         for j in 0..n {
             let (mc, ic) = (hw.m.col_as_slice(j), hw.inv_full.col_as_slice(j));
             tr_im += dot(mc, ic);
             tr_ii += dot(ic, ic);
-            tr_mm += mc[j] * mc[j];
-            for (i, &mij) in mc.iter().enumerate().skip(j + 1) {
-                tr_mm += 2.0 * mij * hw.m[(j, i)];
-            }
         }
+        let tr_mm = trace_of_square(&hw.m);
         let vinv_v = dot(&v, &inv_v);
         let w_v = dot(&w, &v);
         let a_w = dot(a, &w);
@@ -356,26 +352,19 @@ impl Workspace {
     pub fn terms(&mut self) -> Terms {
         let n = self.n();
         let (logdet, q) = self.value_terms();
-        let a = self.alpha.col(0);
-        let a2: f64 = (0..n).map(|i| a[i] * a[i]).sum();
+        let a = self.alpha.col_as_slice(0);
+        let a2 = dot(a, a);
         let stack = MemStack::new(&mut self.buf);
         llt::inverse::inverse(self.inv.as_mut(), self.chol.as_ref(), Par::Seq, stack);
         let mut t0 = 0.0;
         let mut tb = 0.0;
         let mut aba = 0.0;
         for j in 0..n {
-            t0 += self.inv[(j, j)];
-            let inv_col = self.inv.col(j);
-            let b_col = self.b.col(j);
-            let mut s_inv = 0.0;
-            let mut s_a = 0.0;
-            for i in j + 1..n {
-                let bij = b_col[i];
-                s_inv += inv_col[i] * bij;
-                s_a += a[i] * bij;
-            }
-            tb += 2.0 * s_inv;
-            aba += 2.0 * a[j] * s_a;
+            let (inv_col, b_col) = (self.inv.col_as_slice(j), self.b.col_as_slice(j));
+            t0 += inv_col[j];
+            let b_below = &b_col[j + 1..];
+            tb += 2.0 * dot(&inv_col[j + 1..], b_below);
+            aba += 2.0 * a[j] * dot(&a[j + 1..], b_below);
         }
         Terms {
             logdet,

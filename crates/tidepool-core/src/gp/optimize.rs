@@ -8,15 +8,25 @@
 //! box: the map u -> r is smooth and unbounded.
 //!
 //! Why Newton: the problem has two variables, so the Hessian is a 2 x 2 matrix whose one
-//! costly term, tr(C^-1 C_1 C^-1 C_1), is one n^3 product on top of the gradient's inverse.
-//! The exact Hessian is computed at the start (where the curvature is least like any model
-//! of it) and again only where the BFGS update of the previous one would not stay positive
-//! definite; elsewhere the update costs nothing. From the paper's start this takes about
-//! 9.4 evaluations per planner fit on seed 1 (L-BFGS: 13.7; the exact Hessian at every step:
-//! 7.4, but each step then costs an extra n^3 product). Where the model is not positive
-//! definite (far from an optimum, or along the flat direction at the noise floor) the step
-//! uses it shifted to positive definite, and every step is capped in length, so the line
-//! search starts from a sane point; no step is rescued after the fact.
+//! costly term, tr(C^-1 C_1 C^-1 C_1), is one n^3 product on top of the gradient's inverse
+//! (which it reuses). The exact Hessian is computed at the start (where the curvature is
+//! least like any model of it), where the BFGS update of the previous one would not stay
+//! positive definite, after a step the line search had to cut back (the model was poor),
+//! and once when the gradient first falls below [`NEAR_GRAD`], so that the last steps are
+//! Newton's; elsewhere the BFGS update costs nothing. A rejected trial step is followed by the
+//! minimiser of the quadratic through what is known along the line, not a plain halving.
+//! Where the model is not positive definite (far from an optimum, or along the flat
+//! direction at the noise floor) the step uses it shifted to positive definite, and every
+//! step is capped in length, so the line search starts from a sane point; no step is rescued
+//! after the fact.
+//!
+//! A length scale far beyond the data (see [`far_step`]) is where the likelihood can rise
+//! without end (a field that looks constant or linear at this extent): there the likelihood
+//! has a known asymptote in ell, and the step follows it instead of taking Newton steps of
+//! 1/2 in ln ell towards infinity.
+//!
+//! From the paper's start this takes 8.1 evaluations per planner fit on seed 1 (before these
+//! rules: 9.65; L-BFGS: 13.7).
 
 use std::f64::consts::LN_10;
 
@@ -37,10 +47,15 @@ const TOL_ACCEPT: f64 = 1e-4;
 const MAX_LOG_MOVE: f64 = 30.0;
 /// Longest Newton step, in log units (e^2.5 ~ a factor 12 in the length scale or ratio).
 const MAX_STEP: f64 = 2.5;
+/// The length scale counts as far beyond the data above this many times the points' largest
+/// distance: (d / ell)^2 <= 1e-2 for every pair, so R is 1 - D / (2 ell^2) to 1%.
+const FAR: f64 = 10.0;
 /// Sufficient-decrease constant of the Armijo condition.
 const ARMIJO: f64 = 1e-4;
-/// Halvings of a step before the line search gives up.
-const MAX_HALVINGS: usize = 30;
+/// The line search gives up below this fraction of the step (2^-30, thirty halvings).
+const MIN_STEP_FRACTION: f64 = 9.313_225_746_154_785e-10;
+/// Below this gradient norm the next Hessian is the exact one, once per start.
+const NEAR_GRAD: f64 = 3e-2;
 /// Fixed restart offsets in (ln ell, u); restart k uses offset k mod len, scaled by
 /// 1 + k / len, so restarts never come from entropy.
 /// The offsets: length scale x3 or /3 (ln 3), noise ratio x10 or /10 (ln 10).
@@ -65,6 +80,8 @@ pub(crate) struct Point {
     pub g: [f64; 2],
     /// Hessian w.r.t. p.
     pub h: [[f64; 2]; 2],
+    /// Whether `h` is the exact Hessian (else a model of it).
+    pub exact: bool,
     /// Profiled signal variance there.
     pub sf2: f64,
 }
@@ -85,6 +102,10 @@ struct Evaluator<'w> {
     /// Where the workspace's factorisation is, and whether its inverse (the gradient's and
     /// Hessian's terms) was computed there too.
     at: Option<([f64; 2], bool)>,
+    /// The likelihood's sums where `at` says the inverse was computed.
+    terms: Option<Terms>,
+    /// ln ell beyond which the length scale is far beyond the data (see [`far_step`]).
+    far_ln_ell: f64,
 }
 
 impl Evaluator<'_> {
@@ -127,29 +148,40 @@ impl Evaluator<'_> {
         let (ell, eu) = (p[0].exp(), p[1].exp());
         let r = self.floor + eu;
         let t = self.ws.terms();
-        let h = if hessian {
-            self.ws.profile_hessian(&t, ell, eu)
-        } else {
-            model
-        };
         self.at = Some((p, true));
+        self.terms = Some(t);
         let (_, g) = t.profile(n, ell, r);
         let nf = n as f64;
-        let pt = Point {
+        let mut pt = Point {
             p,
             f,
             g: [-g[0] / nf, -g[1] * (eu / r) / nf],
-            h,
+            h: model,
+            exact: false,
             sf2: t.sf2_hat(n),
         };
-        let finite =
-            pt.g.iter()
-                .chain(pt.h.iter().flatten())
-                .all(|v| v.is_finite());
-        if !finite {
-            return Err("non-finite gradient or Hessian".into());
+        if !pt.g.iter().all(|v| v.is_finite()) {
+            return Err("non-finite gradient".into());
+        }
+        if hessian {
+            pt.h = self.hessian(&pt)?;
+            pt.exact = true;
         }
         Ok(pt)
+    }
+
+    /// The exact Hessian at `pt`, the point the workspace was last factored and inverted at
+    /// (reusing that inverse: one n^3 product).
+    fn hessian(&mut self, pt: &Point) -> Result<[[f64; 2]; 2], String> {
+        let t = match (self.at, self.terms) {
+            (Some((q, true)), Some(t)) if q == pt.p => t,
+            _ => return Err("the Hessian asked for away from the factored point".into()),
+        };
+        let h = self.ws.profile_hessian(&t, pt.p[0].exp(), pt.p[1].exp());
+        if !h.iter().flatten().all(|v| v.is_finite()) {
+            return Err("non-finite Hessian".into());
+        }
+        Ok(h)
     }
 }
 
@@ -179,6 +211,38 @@ fn newton_step(g: [f64; 2], h: [[f64; 2]; 2]) -> [f64; 2] {
         s = [s[0] * MAX_STEP / len, s[1] * MAX_STEP / len];
     }
     s
+}
+
+/// A step where the length scale is far beyond the data (see [`FAR`]) and the likelihood
+/// still rises with it; with whether the point counts as converged.
+///
+/// There f = f_inf + f_1 e^{-2 ln ell} + O(e^{-4 ln ell}) (R = 1 - D / (2 ell^2) + ...), so
+/// the gain still possible along ln ell, all the way to ell = infinity, is -g_ell / 2, and a
+/// Newton step in ln ell is only 1/2 (the curvature is -2 g_ell) however far the optimum.
+/// The step moves ln ell far enough to bring that gain below [`TOL_DECREMENT`] (at most
+/// [`MAX_STEP`]) and takes the Newton step in u alone.
+fn far_step(cur: &Point, floor: f64) -> ([f64; 2], bool) {
+    let gain = -0.5 * cur.g[0];
+    let (gu, huu) = (cur.g[1], cur.h[1][1]);
+    let s_u = if huu > 0.0 {
+        (-gu / huu).clamp(-MAX_STEP, MAX_STEP)
+    } else {
+        -gu.signum() * MAX_STEP.min(1.0)
+    };
+    let settled_u = gu.abs() <= TOL_GRAD
+        && ((huu > 0.0 && 0.5 * gu * gu / huu <= TOL_DECREMENT) || cur.p[1].exp() < floor);
+    let done = gain <= TOL_DECREMENT && settled_u;
+    let s_p = if gain > TOL_DECREMENT {
+        (0.5 * (gain / TOL_DECREMENT).ln() + 0.5).min(MAX_STEP)
+    } else {
+        0.0
+    };
+    let s = [s_p, s_u];
+    if cur.g[0] * s[0] + cur.g[1] * s[1] < 0.0 {
+        (s, done)
+    } else {
+        (newton_step(cur.g, cur.h), done)
+    }
 }
 
 /// The BFGS update of the model Hessian `h` for a step `s` and gradient change `y`; `None`
@@ -249,27 +313,63 @@ fn local(
             return (None, false);
         }
     };
+    // Whether the exact Hessian was taken once the gradient fell below NEAR_GRAD.
+    let mut near_taken = false;
     loop {
-        let s = newton_step(cur.g, cur.h);
-        let slope = cur.g[0] * s[0] + cur.g[1] * s[1];
-        if cur.gnorm() <= TOL_GRAD && (-0.5 * slope <= TOL_DECREMENT || cur.p[1].exp() < ev.floor) {
+        // Far beyond the data (and still rising), check the asymptote with the exact Hessian.
+        let mut far = cur.p[0] > ev.far_ln_ell && cur.g[0] < 0.0;
+        if far && !cur.exact {
+            match ev.hessian(&cur) {
+                Ok(h) => {
+                    cur.h = h;
+                    cur.exact = true;
+                }
+                Err(_) => far = false,
+            }
+        }
+        // The asymptote holds where the curvature along ln ell is that of f_1 e^{-2 ln ell}:
+        // -2 g_ell, to within the 10% that the next term (of relative size 4%) can make.
+        far = far && (1.8..=2.2).contains(&(cur.h[0][0] / -cur.g[0]));
+        let (s, done) = if far {
+            far_step(&cur, ev.floor)
+        } else {
+            let s = newton_step(cur.g, cur.h);
+            let slope = cur.g[0] * s[0] + cur.g[1] * s[1];
+            let done = cur.gnorm() <= TOL_GRAD
+                && (-0.5 * slope <= TOL_DECREMENT || cur.p[1].exp() < ev.floor);
+            (s, done)
+        };
+        if done {
             return (Some(cur), true);
         }
+        let slope = cur.g[0] * s[0] + cur.g[1] * s[1];
         let mut t = 1.0;
+        let mut backtracked = false;
         let mut stop: Option<String> = None;
         let next = loop {
             let p = [cur.p[0] + t * s[0], cur.p[1] + t * s[1]];
-            match ev.value(p) {
+            let next_t = match ev.value(p) {
                 Ok(f) if f <= cur.f + ARMIJO * t * slope => break Some((p, f)),
-                Ok(_) => {}
+                Ok(f) => {
+                    // The minimiser of the quadratic through f(0), f'(0) and f(t), kept
+                    // within [t / 10, t / 2].
+                    let curv = f - cur.f - slope * t;
+                    let tq = if curv > 0.0 {
+                        -slope * t * t / (2.0 * curv)
+                    } else {
+                        0.5 * t
+                    };
+                    tq.clamp(0.1 * t, 0.5 * t)
+                }
                 Err(e) if e.contains("budget") => {
                     stop = Some(e);
                     break None;
                 }
-                Err(_) => {} // outside the sane range or not factorisable: shorter step
-            }
-            t *= 0.5;
-            if t < 0.5f64.powi(MAX_HALVINGS as i32) {
+                Err(_) => 0.5 * t, // outside the sane range or not factorisable: shorter step
+            };
+            backtracked = true;
+            t = next_t;
+            if t < MIN_STEP_FRACTION {
                 stop = Some("no decrease along the Newton direction".into());
                 break None;
             }
@@ -293,15 +393,28 @@ fn local(
         };
         let decrease = cur.f - f;
         // The next model Hessian: a BFGS update of this one from the gradient change, which
-        // costs nothing; the exact Hessian (one n^3 product) only when the update would not
-        // stay positive definite.
+        // costs nothing. The exact Hessian (one n^3 product) where the update would not stay
+        // positive definite, where the model's step had to be cut back (the model was poor),
+        // and once when the gradient first falls below NEAR_GRAD, so that the last steps are
+        // Newton's and converge quadratically.
         let next = match ev.point(p, false, cur.h) {
             Ok(pt) => {
-                let s = [pt.p[0] - cur.p[0], pt.p[1] - cur.p[1]];
-                let y = [pt.g[0] - cur.g[0], pt.g[1] - cur.g[1]];
-                match bfgs(cur.h, s, y) {
+                let near = !near_taken && pt.gnorm() < NEAR_GRAD;
+                near_taken |= near;
+                let update = if backtracked || near {
+                    None
+                } else {
+                    let s = [pt.p[0] - cur.p[0], pt.p[1] - cur.p[1]];
+                    let y = [pt.g[0] - cur.g[0], pt.g[1] - cur.g[1]];
+                    bfgs(cur.h, s, y)
+                };
+                match update {
                     Some(h) => Ok(Point { h, ..pt }),
-                    None => ev.point(p, true, cur.h),
+                    None => ev.hessian(&pt).map(|h| Point {
+                        h,
+                        exact: true,
+                        ..pt
+                    }),
                 }
             }
             Err(e) => Err(e),
@@ -341,6 +454,7 @@ pub(crate) fn optimise(
         floor.ln()
     };
     let base = [ell0.ln(), u0];
+    let far_ln_ell = (FAR * ws.max_sq_dist().sqrt()).ln();
     let mut ev = Evaluator {
         ws,
         floor,
@@ -348,6 +462,8 @@ pub(crate) fn optimise(
         evals: 0,
         budget: max_evals,
         at: None,
+        terms: None,
+        far_ln_ell,
     };
     let mut total = 0usize;
     let mut best: Option<(Point, bool)> = None;

@@ -8,6 +8,7 @@ use faer::{Mat, Par};
 use super::fit::Gp;
 use super::kernel::{Kernel, Lattice, OffsetTable, PointTables, se_corrected, sq_dist};
 use super::warp::Warp;
+use crate::linalg::dot;
 
 /// Points closer than this (squared distance) coincide, as in GPML's covNoise (`tol = eps`).
 const COINCIDE_D2: f64 = f64::EPSILON * f64::EPSILON;
@@ -321,10 +322,6 @@ impl Gp {
             })
             .collect()
     }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// `v`, or 0 when rounding took it below zero; NaN stays NaN (f64::max would make it 0).

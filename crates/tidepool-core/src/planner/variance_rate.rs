@@ -26,6 +26,7 @@ use faer::Mat;
 
 use super::{Decision, Planner, best_scored, fit_or_fallback};
 use crate::gp::GpConfig;
+use crate::linalg::dot;
 use crate::path::{MissionView, newly_revealed};
 use crate::rng::Rng;
 use crate::{Cell, CoordFrame, Grid, Result};
@@ -103,24 +104,6 @@ impl SquareCache {
         }
         self.values[at]
     }
-}
-
-/// a . b with eight partial sums, so that the compiler can keep them in vector registers.
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 8];
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for l in 0..8 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    acc.iter().sum::<f64>() + tail
 }
 
 /// Reductions of growing cell sequences, one appended cell at a time. With
