@@ -7,22 +7,12 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::html::{self, esc, num, pval};
-use super::page::{per_field_html, shown_rows, table1_html};
+use super::page::{per_field_html, reconstruction_table, table1_html, with_ci};
 use super::{ReportConfig, ReportError, Writer};
 use crate::analysis::{self, AcceptanceBy, AcceptanceRow, Scored, Subset};
 use crate::evaluation::Reconstruction;
 use crate::figures;
 use crate::progress::Observer;
-
-/// `mean [lo, hi]` with three decimals.
-fn with_ci(m: f64, lo: f64, hi: f64) -> String {
-    format!(
-        "{} [{}, {}]",
-        num(Some(m), 3),
-        num(Some(lo), 3),
-        num(Some(hi), 3)
-    )
-}
 
 /// Writes the design's tables and figures and returns the section's HTML (empty for a
 /// study without conditions and without a grouping question).
@@ -73,7 +63,17 @@ fn conditions(
          field (a study file's conditions). RMSE is the true RMSE; intervals are \
          percentile-bootstrap 95% intervals.</p>",
     );
-    let table = shown_rows(
+    b += &reconstruction_table(
+        "Runs by condition",
+        &[
+            "condition",
+            "participants",
+            "runs",
+            "mean RMSE [95% CI]",
+            "suggestions shown",
+            "taken",
+            "taken (%)",
+        ],
         &rows,
         |r| r.reconstruction,
         |r| {
@@ -88,21 +88,18 @@ fn conditions(
             ]
         },
     );
-    b += &html::table(
-        "Runs by condition",
+    b += "<p>Within participants: each participant's mean RMSE in a condition minus their \
+          mean in the baseline, over the participants who met both (negative: the condition \
+          is better), with the Wilcoxon signed-rank test.</p>";
+    b += &reconstruction_table(
+        "Conditions compared within participants",
         &[
-            "reconstruction",
-            "condition",
+            "difference",
             "participants",
-            "runs",
-            "mean RMSE [95% CI]",
-            "suggestions shown",
-            "taken",
-            "taken (%)",
+            "mean difference [95% CI]",
+            "p",
+            "note",
         ],
-        &table,
-    );
-    let table = shown_rows(
         &pairs,
         |r| r.reconstruction,
         |r| {
@@ -114,21 +111,6 @@ fn conditions(
                 esc(r.note.as_deref().unwrap_or("")),
             ]
         },
-    );
-    b += "<p>Within participants: each participant's mean RMSE in a condition minus their \
-          mean in the baseline, over the participants who met both (negative: the condition \
-          is better), with the Wilcoxon signed-rank test.</p>";
-    b += &html::table(
-        "Conditions compared within participants",
-        &[
-            "reconstruction",
-            "difference",
-            "participants",
-            "mean difference [95% CI]",
-            "p",
-            "note",
-        ],
-        &table,
     );
     b += &table1_html(&t1, "Table 1 by condition");
     let figs = [
@@ -175,7 +157,17 @@ fn conditions(
               run on the same fields: runs with a lower RMSE than the planner's on that \
               field, and over fields the participants' mean minus the planner's RMSE \
               (negative: the participants are better) with the Wilcoxon signed-rank test.</p>";
-        let table = shown_rows(
+        b += &reconstruction_table(
+            "Participants against the planner alone",
+            &[
+                "condition",
+                "planner alone",
+                "fields",
+                "runs better than the planner",
+                "mean difference [95% CI]",
+                "p",
+                "note",
+            ],
             &alone,
             |r| r.reconstruction,
             |r| {
@@ -189,20 +181,6 @@ fn conditions(
                     esc(r.note.as_deref().unwrap_or("")),
                 ]
             },
-        );
-        b += &html::table(
-            "Participants against the planner alone",
-            &[
-                "reconstruction",
-                "condition",
-                "planner alone",
-                "fields",
-                "runs better than the planner",
-                "mean difference [95% CI]",
-                "p",
-                "note",
-            ],
-            &table,
         );
     }
 
@@ -273,7 +251,13 @@ fn groups(
         esc(q),
         esc(q)
     );
-    let table = shown_rows(
+    b += &reconstruction_table(
+        "Groups",
+        &[
+            "group",
+            "participants",
+            "mean of participant means [95% CI]",
+        ],
         &rows,
         |r| r.reconstruction,
         |r| {
@@ -284,17 +268,9 @@ fn groups(
             ]
         },
     );
-    b += &html::table(
-        "Groups",
-        &[
-            "reconstruction",
-            "group",
-            "participants",
-            "mean of participant means [95% CI]",
-        ],
-        &table,
-    );
-    let table = shown_rows(
+    b += &reconstruction_table(
+        "Rank test between the groups",
+        &["groups", "test", "U or H", "p", "note"],
         &tests,
         |r| r.reconstruction,
         |r| {
@@ -306,11 +282,6 @@ fn groups(
                 esc(r.note.as_deref().unwrap_or("")),
             ]
         },
-    );
-    b += &html::table(
-        "Rank test between the groups",
-        &["reconstruction", "groups", "test", "U or H", "p", "note"],
-        &table,
     );
     b += &table1_html(&t1, "Table 1 by group");
     b += &per_field_html(&per_field, "Per field by group", true);

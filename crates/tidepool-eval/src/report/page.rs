@@ -12,9 +12,32 @@ use crate::analysis::{
 };
 use crate::evaluation::Reconstruction;
 
-/// HTML table rows of `items`, each its reconstruction then `cells`; V4 in metres left out
-/// (the page shows V4 in degrees and the GP).
-pub(super) fn shown_rows<T>(
+/// An HTML table of `items` with a leading reconstruction column, then `headers` and `cells`;
+/// V4 in metres left out (the page shows V4 in degrees and the GP).
+pub(super) fn reconstruction_table<T>(
+    caption: &str,
+    headers: &[&str],
+    items: &[T],
+    reconstruction: impl Fn(&T) -> Reconstruction,
+    cells: impl Fn(&T) -> Vec<String>,
+) -> String {
+    let mut all = vec!["reconstruction"];
+    all.extend_from_slice(headers);
+    html::table(caption, &all, &shown_rows(items, reconstruction, cells))
+}
+
+/// `mean [lo, hi]` with three decimals.
+pub(super) fn with_ci(m: f64, lo: f64, hi: f64) -> String {
+    format!(
+        "{} [{}, {}]",
+        num(Some(m), 3),
+        num(Some(lo), 3),
+        num(Some(hi), 3)
+    )
+}
+
+/// The rows of a [`reconstruction_table`].
+fn shown_rows<T>(
     items: &[T],
     reconstruction: impl Fn(&T) -> Reconstruction,
     cells: impl Fn(&T) -> Vec<String>,
@@ -346,30 +369,9 @@ pub(super) fn page_body(
          Difference = {who} minus robot, so positive means the robot is better; its \
          interval is a bootstrap over fields.</p>"
     );
-    let rows = shown_rows(
-        paired,
-        |r| r.reconstruction,
-        |r| {
-            vec![
-                esc(&r.robot),
-                r.family.to_string(),
-                r.fields.to_string(),
-                format!(
-                    "{} [{}, {}]",
-                    num(Some(r.mean_difference), 3),
-                    num(Some(r.ci_lo), 3),
-                    num(Some(r.ci_hi), 3)
-                ),
-                format!("{} / {}", num(Some(r.w_plus), 1), num(Some(r.w_minus), 1)),
-                pval(r.p_value),
-                esc(r.note.as_deref().unwrap_or(&r.method)),
-            ]
-        },
-    );
-    b += &html::table(
+    b += &reconstruction_table(
         "Wilcoxon signed-rank tests",
         &[
-            "reconstruction",
             "robot",
             "fields",
             "n fields",
@@ -378,7 +380,19 @@ pub(super) fn page_body(
             "p",
             "method",
         ],
-        &rows,
+        paired,
+        |r| r.reconstruction,
+        |r| {
+            vec![
+                esc(&r.robot),
+                r.family.to_string(),
+                r.fields.to_string(),
+                with_ci(r.mean_difference, r.ci_lo, r.ci_hi),
+                format!("{} / {}", num(Some(r.w_plus), 1), num(Some(r.w_minus), 1)),
+                pval(r.p_value),
+                esc(r.note.as_deref().unwrap_or(&r.method)),
+            ]
+        },
     );
     b += "<h2>Figures 5 and 6: RMSE over time</h2>";
     b += &fig("fig5");
