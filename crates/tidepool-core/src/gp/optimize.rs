@@ -99,10 +99,10 @@ struct Evaluator<'w> {
     ln_ell0: f64,
     evals: usize,
     budget: usize,
-    /// Where the workspace's factorisation is, and whether its inverse (the gradient's and
-    /// Hessian's terms) was computed there too.
-    at: Option<([f64; 2], bool)>,
-    /// The likelihood's sums where `at` says the inverse was computed.
+    /// Where the workspace's factorisation is.
+    at: Option<[f64; 2]>,
+    /// The likelihood's sums at `at`, once its inverse (the gradient's and Hessian's terms)
+    /// was computed there.
     terms: Option<Terms>,
     /// ln ell beyond which the length scale is far beyond the data (see [`far_step`]).
     far_ln_ell: f64,
@@ -117,17 +117,18 @@ impl Evaluator<'_> {
         {
             return Err(format!("step left the sane range: {p:?}"));
         }
-        if self.at.is_none_or(|(q, _)| q != p) {
+        if self.at != Some(p) {
             if self.evals >= self.budget {
                 return Err("evaluation budget exhausted".into());
             }
             self.evals += 1;
             self.at = None;
+            self.terms = None;
             let r = self.floor + p[1].exp();
             self.ws
                 .factor(p[0].exp(), r, 0.0)
                 .map_err(|e| e.to_string())?;
-            self.at = Some((p, false));
+            self.at = Some(p);
         }
         let (logdet, q) = self.ws.value_terms();
         if !(q > 0.0 && q.is_finite()) {
@@ -148,7 +149,6 @@ impl Evaluator<'_> {
         let (ell, eu) = (p[0].exp(), p[1].exp());
         let r = self.floor + eu;
         let t = self.ws.terms();
-        self.at = Some((p, true));
         self.terms = Some(t);
         let (_, g) = t.profile(n, ell, r);
         let nf = n as f64;
@@ -174,7 +174,7 @@ impl Evaluator<'_> {
     /// (reusing that inverse: one n^3 product).
     fn hessian(&mut self, pt: &Point) -> Result<[[f64; 2]; 2], String> {
         let t = match (self.at, self.terms) {
-            (Some((q, true)), Some(t)) if q == pt.p => t,
+            (Some(q), Some(t)) if q == pt.p => t,
             _ => return Err("the Hessian asked for away from the factored point".into()),
         };
         let h = self.ws.profile_hessian(&t, pt.p[0].exp(), pt.p[1].exp());
@@ -330,19 +330,20 @@ fn local(
         // The asymptote holds where the curvature along ln ell is that of f_1 e^{-2 ln ell}:
         // -2 g_ell, to within the 10% that the next term (of relative size 4%) can make.
         far = far && (1.8..=2.2).contains(&(cur.h[0][0] / -cur.g[0]));
-        let (s, done) = if far {
+        let (s, far_done) = if far {
             far_step(&cur, ev.floor)
         } else {
-            let s = newton_step(cur.g, cur.h);
-            let slope = cur.g[0] * s[0] + cur.g[1] * s[1];
-            let done = cur.gnorm() <= TOL_GRAD
-                && (-0.5 * slope <= TOL_DECREMENT || cur.p[1].exp() < ev.floor);
-            (s, done)
+            (newton_step(cur.g, cur.h), false)
+        };
+        let slope = cur.g[0] * s[0] + cur.g[1] * s[1];
+        let done = if far {
+            far_done
+        } else {
+            cur.gnorm() <= TOL_GRAD && (-0.5 * slope <= TOL_DECREMENT || cur.p[1].exp() < ev.floor)
         };
         if done {
             return (Some(cur), true);
         }
-        let slope = cur.g[0] * s[0] + cur.g[1] * s[1];
         let mut t = 1.0;
         let mut backtracked = false;
         let mut stop: Option<String> = None;
@@ -503,7 +504,7 @@ pub(crate) fn optimise(
         }
     }
     let (best, converged) = best?;
-    let factored_best = ev.at == Some((best.p, true));
+    let factored_best = ev.at == Some(best.p) && ev.terms.is_some();
     // Within twice the floor, the floor and not the data sets the noise: say so.
     if best.p[1].exp() < floor {
         notes.push(format!(
