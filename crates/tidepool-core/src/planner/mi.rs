@@ -27,21 +27,25 @@
 //! mutual information, and the decision's note says so; if no jitter helps, the waypoint is
 //! random, with the reason.
 //!
-//! P is formed once per waypoint (one Cholesky and one inverse of order |B| <= 861, by
-//! faer); each candidate then needs only two |S| x |S| log-determinants. Candidates keep
+//! P is formed once per waypoint. When the samples are exactly the revealed cells (the
+//! missions' rule), P is the unrevealed block of the inverse of the noisy prior covariance
+//! over the whole grid, which the SE kernel's Kronecker structure gives from two small
+//! eigendecompositions ([`GridForm`]); otherwise by one Cholesky and one inverse of order
+//! |B| <= 861 (faer). Each candidate then needs only two |S| x |S| log-determinants. Candidates keep
 //! `variance_rate`'s pace (at least ceil(budget left / waypoints left) new cells), ties go
 //! to the first candidate in cell order, and the first waypoint (no data yet) is random.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt;
-use faer::{Mat, MatRef, Par};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef, Par};
 
 use super::variance_rate::paced_candidates;
 use super::{Decision, Planner, best_scored, fit_or_fallback, random_cell};
-use crate::gp::GpConfig;
+use crate::gp::{Gp, GpConfig, Kernel};
 use crate::path::MissionView;
 use crate::rng::Rng;
-use crate::{CoordFrame, Result};
+use crate::{CoordFrame, Grid, Result};
 
 /// Plans by mutual information with the unrevealed cells per newly revealed cell (see the
 /// module documentation).
@@ -134,6 +138,40 @@ impl Precision {
         None
     }
 
+    /// P by the grid's structure instead of a Cholesky of order |B| (see [`GridForm`]):
+    /// `unrevealed` are B's cells (flat indices, in flat order) and `gp` the fit on the
+    /// samples; `None` when the conditions of the identity do not hold.
+    fn on_grid(grid: &Grid, gp: &Gp, unrevealed: &[usize], revealed: &[bool]) -> Option<Precision> {
+        let form = GridForm::new(grid, gp, revealed)?;
+        let nb = unrevealed.len();
+        let (cols, rows) = (grid.cols(), grid.rows());
+        // B's cells of each row: (place in B, column).
+        let mut by_row: Vec<Vec<(usize, usize)>> = vec![Vec::new(); rows];
+        for (k, &i) in unrevealed.iter().enumerate() {
+            by_row[i / cols].push((k, i % cols));
+        }
+        let mut p = Mat::<f64>::zeros(nb, nb);
+        let blocks = form.row_blocks();
+        for r1 in 0..rows {
+            for r2 in 0..=r1 {
+                let m = blocks.col_as_slice(pair_index(r1, r2));
+                for &(k1, c1) in &by_row[r1] {
+                    for &(k2, c2) in &by_row[r2] {
+                        if k2 <= k1 {
+                            p[(k1, k2)] = m[c1 + c2 * cols];
+                        }
+                    }
+                }
+            }
+        }
+        Some(Precision {
+            pos: (0..nb).collect(),
+            p,
+            noise: gp.hyper().sn2,
+            jitter: 0.0,
+        })
+    }
+
     /// I(y_S; y_{B\S} | data) for the cells `s` (flat indices, all in B, distinct);
     /// `None` if a cell is not in B or a small factorisation fails.
     fn mutual_information(&self, sigma: MatRef<'_, f64>, s: &[usize]) -> Option<f64> {
@@ -166,6 +204,135 @@ impl Precision {
         self.mutual_information(sigma, s)
             .map(|mi| mi / s.len() as f64)
     }
+}
+
+/// Below this sn2 / sf2 the grid form is not used: the error of its eigenvalues, about
+/// 1e-13 of sf2, would no longer be small beside the noise (the planner GP's noise floor is
+/// 1e-6, so its fits all qualify).
+const GRID_FORM_MIN_NOISE_RATIO: f64 = 5e-7;
+
+/// The grid form of P. When the samples are exactly the revealed cells (one each, at the
+/// cell centres, no jitter in the fit), the data and the unrevealed cells B together are
+/// the whole grid, so P = (Sigma_BB + sn2 I)^-1, the inverse of a Schur complement, is the
+/// B block of J^-1 with J = sf2 R + sn2 I over the whole grid: it does not depend on which
+/// cells are revealed. The SE correlation on the grid's lattice is a Kronecker product
+/// R = R_rows (x) R_cols, so with the eigendecompositions R_cols = Qc diag(mu) Qc^T and
+/// R_rows = Qr diag(lam) Qr^T,
+///
+///   J^-1[(c1, r1), (c2, r2)] = sum_q Qr[r1, q] Qr[r2, q] N_q[c1, c2],
+///   N_q = Qc diag(1 / (sf2 mu_p lam_q + sn2)) Qc^T,
+///
+/// which costs a few million flops against a Cholesky and an inverse of order |B| <= 861.
+struct GridForm {
+    /// Qc: eigenvectors of the correlation between columns.
+    qc: Mat<f64>,
+    /// Qr: eigenvectors of the correlation between rows.
+    qr: Mat<f64>,
+    /// 1 / (sf2 mu_p lam_q + sn2) at (p, q).
+    inv_d: Mat<f64>,
+}
+
+impl GridForm {
+    /// The eigendecompositions for `gp`'s hyperparameters, or `None` when the identity does
+    /// not apply: a kernel other than SE, jitter in the fit, noise below
+    /// [`GRID_FORM_MIN_NOISE_RATIO`], or training points other than the revealed cells.
+    fn new(grid: &Grid, gp: &Gp, revealed: &[bool]) -> Option<GridForm> {
+        let h = gp.hyper();
+        if gp.kernel != Kernel::Se
+            || gp.report().jitter != 0.0
+            || h.sn2 < GRID_FORM_MIN_NOISE_RATIO * h.sf2
+            || !samples_are_the_revealed_cells(grid, &gp.x, revealed)
+        {
+            return None;
+        }
+        let eig = |n: usize| -> Option<(Mat<f64>, Vec<f64>)> {
+            let r = Mat::from_fn(n, n, |i, j| {
+                let d = (i as f64 - j as f64) * grid.spacing_m();
+                Kernel::Se.corr(d * d, h.ell)
+            });
+            let e = r.self_adjoint_eigen(faer::Side::Lower).ok()?;
+            let values = e.S().column_vector().iter().copied().collect();
+            Some((e.U().to_owned(), values))
+        };
+        let (qc, mu) = eig(grid.cols())?;
+        let (qr, lam) = eig(grid.rows())?;
+        let inv_d = Mat::from_fn(mu.len(), lam.len(), |p, q| {
+            1.0 / (h.sf2 * mu[p] * lam[q] + h.sn2)
+        });
+        // Rounding can leave an eigenvalue a little below zero, never by as much as this.
+        if !inv_d
+            .col_iter()
+            .flat_map(|c| c.iter())
+            .all(|&v| v.is_finite() && v > 0.0 && v <= 2.0 / h.sn2)
+        {
+            return None;
+        }
+        Some(GridForm { qc, qr, inv_d })
+    }
+
+    /// The blocks J^-1[(., r1), (., r2)] for r1 >= r2, each column-major cols x cols in the
+    /// column [`pair_index`]`(r1, r2)`, as two products: N = X inv_d, with X's row
+    /// (c1, c2) holding Qc[c1, p] Qc[c2, p] (so N's column q is N_q), then N times the row
+    /// weights Qr[r1, q] Qr[r2, q].
+    fn row_blocks(&self) -> Mat<f64> {
+        let (cols, rows) = (self.qc.nrows(), self.qr.nrows());
+        let x = Mat::from_fn(cols * cols, cols, |k, p| {
+            self.qc[(k % cols, p)] * self.qc[(k / cols, p)]
+        });
+        let mut n = Mat::<f64>::zeros(cols * cols, rows);
+        matmul(
+            n.as_mut(),
+            Accum::Replace,
+            x.as_ref(),
+            self.inv_d.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let pairs = rows * (rows + 1) / 2;
+        let mut w = Mat::<f64>::zeros(rows, pairs);
+        for r1 in 0..rows {
+            for r2 in 0..=r1 {
+                let col = w.col_as_slice_mut(pair_index(r1, r2));
+                for (q, c) in col.iter_mut().enumerate() {
+                    *c = self.qr[(r1, q)] * self.qr[(r2, q)];
+                }
+            }
+        }
+        let mut blocks = Mat::<f64>::zeros(cols * cols, pairs);
+        matmul(
+            blocks.as_mut(),
+            Accum::Replace,
+            n.as_ref(),
+            w.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        blocks
+    }
+}
+
+/// The column of the row pair (r1, r2), r1 >= r2, in [`GridForm::row_blocks`].
+fn pair_index(r1: usize, r2: usize) -> usize {
+    r1 * (r1 + 1) / 2 + r2
+}
+
+/// True when the training points `x` are the centres of exactly the revealed cells, each
+/// once (then data and unrevealed cells partition the grid).
+fn samples_are_the_revealed_cells(grid: &Grid, x: &[[f64; 2]], revealed: &[bool]) -> bool {
+    let mut seen = vec![false; grid.len()];
+    for p in x {
+        let s = grid.spacing_m();
+        let (c, r) = ((p[0] / s).round(), (p[1] / s).round());
+        let Some(cell) = grid.checked_cell(c as i64, r as i64) else {
+            return false;
+        };
+        let i = grid.index(cell);
+        if grid.xy_m(cell) != *p || !revealed[i] || seen[i] {
+            return false;
+        }
+        seen[i] = true;
+    }
+    x.len() == revealed.iter().filter(|&&r| r).count()
 }
 
 /// log det of the k x k symmetric positive definite matrix with entries `a(i, j)` (only
@@ -218,7 +385,9 @@ impl Planner for Mi {
         let sigma = self.sigma.as_ref();
         let sn2 = gp.hyper().sn2;
         let b: Vec<usize> = (0..unrevealed.len()).collect();
-        let Some(prec) = Precision::new(sigma, &b, sn2) else {
+        let prec = Precision::on_grid(grid, &gp, &unrevealed, view.revealed)
+            .or_else(|| Precision::new(sigma, &b, sn2));
+        let Some(prec) = prec else {
             return Ok(Decision {
                 waypoint: random_cell(view, rng),
                 fit: Some(gp.report().clone()),
@@ -389,6 +558,126 @@ mod tests {
             );
             assert!(mi > 0.0);
         }
+    }
+
+    /// The samples of the test grid's missions: these cells, with values.
+    fn grid_case(
+        seen: &[(usize, usize)],
+        h: crate::gp::Hyper,
+    ) -> (crate::Grid, Vec<bool>, Vec<[f64; 2]>, Vec<f64>, GpConfig) {
+        let g = crate::Grid::new(9, 6, 10.0, -118.5, 34.086).unwrap();
+        let mut revealed = vec![false; g.len()];
+        let x: Vec<[f64; 2]> = seen
+            .iter()
+            .map(|&(c, r)| {
+                revealed[g.index(crate::Cell::new(c, r))] = true;
+                g.xy_m(crate::Cell::new(c, r))
+            })
+            .collect();
+        let y: Vec<f64> = (0..x.len()).map(|i| (i as f64 * 0.9).cos() * 2.0).collect();
+        let fixed = GpConfig {
+            tuning: crate::gp::Tuning::Fixed,
+            init: h,
+            ..GpConfig::planner()
+        };
+        (g, revealed, x, y, fixed)
+    }
+
+    /// The grid form's P (the B block of J^-1 over the whole grid, by Kronecker eigenvectors)
+    /// equals the inverse of Sigma_BB + sn2 I formed from the posterior by a Cholesky.
+    #[test]
+    fn the_grid_form_of_p_equals_the_inverse_of_the_noisy_posterior_covariance() {
+        let seen = [(0, 5), (1, 4), (2, 3), (6, 1), (8, 0), (4, 4), (5, 2)];
+        for h in [
+            crate::gp::Hyper {
+                ell: 25.0,
+                sf2: 4.0,
+                sn2: 0.05,
+            },
+            crate::gp::Hyper {
+                ell: 55.0,
+                sf2: 2.7,
+                sn2: 2.7e-5,
+            },
+            crate::gp::Hyper {
+                ell: 8.0,
+                sf2: 1.0,
+                sn2: 0.3,
+            },
+        ] {
+            let (g, revealed, x, y, cfg) = grid_case(&seen, h);
+            let gp = Gp::fit(&x, &y, &cfg).unwrap();
+            let b: Vec<usize> = (0..g.len()).filter(|&i| !revealed[i]).collect();
+            let coords: Vec<[f64; 2]> = b.iter().map(|&i| g.xy_m(g.cell(i))).collect();
+            let sigma = gp.posterior_covariance(&coords);
+            let local: Vec<usize> = (0..b.len()).collect();
+            let direct = Precision::new(sigma.as_ref(), &local, h.sn2).unwrap();
+            let grid = Precision::on_grid(&g, &gp, &b, &revealed).expect("grid form applies");
+            let scale = (0..b.len()).map(|k| direct.p[(k, k)]).fold(0.0, f64::max);
+            for k2 in 0..b.len() {
+                for k1 in k2..b.len() {
+                    let (a, d) = (grid.p[(k1, k2)], direct.p[(k1, k2)]);
+                    assert!(
+                        (a - d).abs() <= 1e-8 * scale,
+                        "{h:?} ({k1}, {k2}): grid {a} vs direct {d}"
+                    );
+                }
+            }
+            for s in [vec![0], vec![3, 4, 5], vec![10, 20, 30, 40]] {
+                let (a, d) = (
+                    grid.score(sigma.as_ref(), &s).unwrap(),
+                    direct.score(sigma.as_ref(), &s).unwrap(),
+                );
+                assert!(
+                    (a - d).abs() <= 1e-8 * d.abs().max(1.0),
+                    "{h:?} {s:?}: {a} vs {d}"
+                );
+            }
+        }
+    }
+
+    /// The identity needs the samples to be the revealed cells, once each, under SE and
+    /// without jitter: otherwise the planner takes the Cholesky.
+    #[test]
+    fn the_grid_form_is_refused_where_its_identity_does_not_hold() {
+        let h = crate::gp::Hyper {
+            ell: 25.0,
+            sf2: 4.0,
+            sn2: 0.05,
+        };
+        let seen = [(0, 5), (1, 4), (2, 3), (6, 1)];
+        let (g, revealed, x, y, cfg) = grid_case(&seen, h);
+        let b: Vec<usize> = (0..g.len()).filter(|&i| !revealed[i]).collect();
+        let gp = Gp::fit(&x, &y, &cfg).unwrap();
+        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_some());
+        // A cell sampled twice.
+        let (mut x2, mut y2) = (x.clone(), y.clone());
+        x2.push(x[1]);
+        y2.push(0.5);
+        let gp = Gp::fit(&x2, &y2, &cfg).unwrap();
+        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_none());
+        // A revealed cell without its sample.
+        let gp = Gp::fit(&x[..3], &y[..3], &cfg).unwrap();
+        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_none());
+        // A sample off the cell centres.
+        let mut x3 = x.clone();
+        x3[2][0] += 0.5;
+        let gp = Gp::fit(&x3, &y, &cfg).unwrap();
+        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_none());
+        // A Matern kernel does not factorise over the axes.
+        let matern = GpConfig {
+            kernel: Kernel::Matern52,
+            ..cfg
+        };
+        let gp = Gp::fit(&x, &y, &matern).unwrap();
+        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_none());
+        // Noise too small beside the signal for the eigenvalues' rounding.
+        let tiny = GpConfig {
+            init: crate::gp::Hyper { sn2: 1e-7, ..h },
+            ..cfg
+        };
+        let gp = Gp::fit(&x, &y, &tiny).unwrap();
+        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_none());
     }
 
     #[test]
