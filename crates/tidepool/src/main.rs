@@ -63,7 +63,26 @@ pub struct RunOpts {
     pub out: Option<PathBuf>,
 }
 
+/// Keeps freed memory in the process for the next allocation instead of handing it back to
+/// the system. The planners allocate matrices of several MB per decision; glibc's defaults
+/// return such blocks (mmap, heap trimming) and fault them in again on the next decision,
+/// which on the 2-core VMs here was about 40% of an assisted `mi` suggestion
+/// (docs/results/issue12). The process keeps its peak heap instead.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn keep_freed_memory() {
+    // SAFETY: mallopt only sets the allocator's parameters; it runs before any other thread.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+        libc::mallopt(libc::M_TOP_PAD, 64 << 20);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn keep_freed_memory() {}
+
 fn main() {
+    keep_freed_memory();
     let cli = Cli::parse();
     // The libraries log through `tracing` (the study server's internal errors, failed
     // accepts): one line each on stderr, with time, level and target.
