@@ -31,9 +31,10 @@
 //! missions' rule), P is the unrevealed block of the inverse of the noisy prior covariance
 //! over the whole grid, which the SE kernel's Kronecker structure gives from two small
 //! eigendecompositions ([`GridForm`]); otherwise by one Cholesky and one inverse of order
-//! |B| <= 861 (faer). Each candidate then needs only two |S| x |S| log-determinants. Candidates keep
-//! `variance_rate`'s pace (at least ceil(budget left / waypoints left) new cells), ties go
-//! to the first candidate in cell order, and the first waypoint (no data yet) is random.
+//! |B| <= 861 (faer). Each candidate then needs only two |S| x |S| log-determinants.
+//! Candidates keep `variance_rate`'s pace (at least ceil(budget left / waypoints left) new
+//! cells), ties go to the first candidate in cell order, and the first waypoint (no data
+//! yet) is random.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt;
