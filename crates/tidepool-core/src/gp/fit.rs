@@ -542,25 +542,24 @@ mod tests {
         );
     }
 
-    /// One of the optimiser's far cases (see the file's `_about`): points and targets.
-    fn far_case(name: &str) -> (Vec<[f64; 2]>, Vec<f64>) {
+    /// One of the optimiser's far cases (see the file's `_about`): points and targets, and
+    /// the evaluation GP's fit to them, which must have converged.
+    fn far_fit(name: &str) -> (Vec<[f64; 2]>, Vec<f64>, FitReport) {
+        #[derive(serde::Deserialize)]
+        struct Case {
+            x: Vec<[f64; 2]>,
+            y: Vec<f64>,
+        }
         let all: serde_json::Value =
             serde_json::from_str(include_str!("../../tests/data/optimiser_far_cases.json"))
                 .unwrap();
-        let case = &all[name];
-        let x = case["x"]
-            .as_array()
+        let Case { x, y } = serde_json::from_value(all[name].clone()).unwrap();
+        let r = Gp::fit(&x, &y, &GpConfig::evaluation())
             .unwrap()
-            .iter()
-            .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
-            .collect();
-        let y = case["y"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_f64().unwrap())
-            .collect();
-        (x, y)
+            .report()
+            .clone();
+        assert!(r.converged, "{r:?}");
+        (x, y, r)
     }
 
     /// The profile LML (sf2 at its optimum) at (ell, r).
@@ -591,10 +590,7 @@ mod tests {
 
     #[test]
     fn a_likelihood_rising_without_end_in_ell_is_followed_to_its_asymptote() {
-        let (x, y) = far_case("rising_without_end");
-        let gp = Gp::fit(&x, &y, &GpConfig::evaluation()).unwrap();
-        let r = gp.report();
-        assert!(r.converged, "{r:?}");
+        let (x, y, r) = far_fit("rising_without_end");
         // Far beyond the data's 248 m: the asymptote is reached, not a Newton walk.
         assert!(r.hyper.ell > 1e5, "{r:?}");
         // The likelihood as ell -> infinity (ell = 1e9, the noise ratio maximised on its own)
@@ -611,10 +607,7 @@ mod tests {
 
     #[test]
     fn an_optimum_beyond_ten_times_the_data_extent_is_not_jumped_over() {
-        let (x, y) = far_case("optimum_beyond_ten_extents");
-        let gp = Gp::fit(&x, &y, &GpConfig::evaluation()).unwrap();
-        let r = gp.report();
-        assert!(r.converged, "{r:?}");
+        let (x, y, r) = far_fit("optimum_beyond_ten_extents");
         // A scan over ell (each with its best noise ratio) finds the interior optimum near
         // 7.6 km, above both the asymptote and the fit's neighbourhood's edges.
         let scan: Vec<(f64, f64)> = (0..=40)

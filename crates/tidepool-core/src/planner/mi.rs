@@ -321,8 +321,8 @@ fn pair_index(r1: usize, r2: usize) -> usize {
 /// once (then data and unrevealed cells partition the grid).
 fn samples_are_the_revealed_cells(grid: &Grid, x: &[[f64; 2]], revealed: &[bool]) -> bool {
     let mut seen = vec![false; grid.len()];
+    let s = grid.spacing_m();
     for p in x {
-        let s = grid.spacing_m();
         let (c, r) = ((p[0] / s).round(), (p[1] / s).round());
         let Some(cell) = grid.checked_cell(c as i64, r as i64) else {
             return false;
