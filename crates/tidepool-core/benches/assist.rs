@@ -1,6 +1,7 @@
 //! One assisted-condition suggestion (`planner::assisted::suggest`: a fresh planner, its GP
 //! fit and its choice) late in a participant's mission, at 170-odd of 190 samples, for
-//! each planner a study may name as the assistant.
+//! each planner a study may name as the assistant (lookahead at its defaults, depth 2 and
+//! beam 5).
 
 use std::hint::black_box;
 
@@ -37,7 +38,7 @@ fn bench(c: &mut Criterion) {
     let view = m.view();
     let mut group = c.benchmark_group("assist");
     group.sample_size(20);
-    for planner in ["entropy", "variance_rate", "mi"] {
+    for planner in ["entropy", "variance_rate", "mi", "lookahead"] {
         group.bench_function(format!("{planner}/{}", view.samples.len()), |b| {
             b.iter(|| black_box(suggest(planner, &view, 1, 1).unwrap()))
         });
