@@ -5,6 +5,7 @@ use faer::Mat;
 
 /// a . b with eight partial sums, so that the compiler keeps them in vector registers (a
 /// plain fold is one chain of dependent additions). `a` and `b` must have equal lengths.
+#[inline]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
     let mut acc = [0.0; 8];

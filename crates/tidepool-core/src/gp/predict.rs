@@ -213,14 +213,38 @@ impl Gp {
     /// [`Gp::posterior_covariance`] into `cov`, resized to `xq.len()` squared (so a caller
     /// that asks again and again reuses one allocation).
     pub fn posterior_covariance_into(&self, xq: &[[f64; 2]], cov: &mut Mat<f64>) {
-        let h = self.report.hyper;
-        let (n, m) = (self.x.len(), xq.len());
+        let v = self.posterior_factor(xq);
+        self.posterior_covariance_from_factor(xq, &v, cov);
+    }
+
+    /// V = L^-1 C(x, xq) (n x `xq.len()`): the posterior covariance is sf2 (R_qq - V^T V).
+    /// A planner that needs more than the covariance itself (its square, say) uses this
+    /// rank-n form beside it.
+    pub fn posterior_factor(&self, xq: &[[f64; 2]]) -> Mat<f64> {
         let plan = self.plan(xq);
-        let mut v = Mat::<f64>::zeros(n, m);
-        for j in 0..m {
+        let mut v = Mat::<f64>::zeros(self.x.len(), xq.len());
+        for j in 0..xq.len() {
             self.cross_column(&plan, xq, j, v.col_as_slice_mut(j));
         }
         solve_lower_triangular_in_place(self.chol.as_ref(), v.as_mut(), Par::Seq);
+        v
+    }
+
+    /// [`Gp::posterior_covariance_into`] from the factor `v` that
+    /// [`Gp::posterior_factor`] gave for the same `xq`.
+    pub fn posterior_covariance_from_factor(
+        &self,
+        xq: &[[f64; 2]],
+        v: &Mat<f64>,
+        cov: &mut Mat<f64>,
+    ) {
+        let h = self.report.hyper;
+        let m = xq.len();
+        assert_eq!(
+            (v.nrows(), v.ncols()),
+            (self.x.len(), m),
+            "the factor is not of this GP and these queries"
+        );
         if cov.nrows() != m || cov.ncols() != m {
             *cov = Mat::<f64>::zeros(m, m);
         }
@@ -300,11 +324,7 @@ impl Gp {
             -h.sf2,
             Par::Seq,
         );
-        for j in 0..m {
-            for i in 0..j {
-                cov[(i, j)] = cov[(j, i)];
-            }
-        }
+        crate::linalg::mirror_lower(cov);
     }
 
     /// Posterior mean only: skips the triangular solve that the variance needs (NaN at a

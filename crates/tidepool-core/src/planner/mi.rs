@@ -42,7 +42,7 @@ use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
 
 use super::variance_rate::paced_candidates;
-use super::{Decision, Planner, best_scored, fit_or_fallback, random_cell};
+use super::{Decision, Planner, best_scored, fit_or_fallback, random_cell, se_axis_correlation};
 use crate::gp::{Gp, GpConfig, Kernel};
 use crate::path::MissionView;
 use crate::rng::Rng;
@@ -247,10 +247,7 @@ impl GridForm {
             return None;
         }
         let eig = |n: usize| -> Option<(Mat<f64>, Vec<f64>)> {
-            let r = Mat::from_fn(n, n, |i, j| {
-                let d = (i as f64 - j as f64) * grid.spacing_m();
-                Kernel::Se.corr(d * d, h.ell)
-            });
+            let r = se_axis_correlation(n, grid.spacing_m(), h.ell);
             let e = r.self_adjoint_eigen(faer::Side::Lower).ok()?;
             let values = e.S().column_vector().iter().copied().collect();
             Some((e.U().to_owned(), values))

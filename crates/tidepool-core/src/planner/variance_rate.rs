@@ -13,19 +13,23 @@
 //! cells (5 at the start of the paper's mission), the pace at which the budget is spent by
 //! the last waypoint. When no candidate reveals that many, those revealing the most compete.
 //!
-//! Sigma is formed once per waypoint; the entries of Sigma^2 a candidate needs are dot
-//! products of Sigma's columns, each computed once per waypoint; candidates are scored
-//! incrementally, cell by cell, sharing the work of common prefixes ([`Growing`]).
+//! Sigma is formed once per waypoint. Early in a mission all of Sigma^2 is formed too, from
+//! the grid's Kronecker structure ([`square_on_grid`]); later, the entries of Sigma^2 a
+//! candidate needs are dot products of Sigma's columns, each computed once per waypoint.
+//! Candidates are scored incrementally, cell by cell, sharing the work of common prefixes
+//! ([`Growing`]).
 //!
 //! `lookahead` is the same planner scoring plans of several waypoints: a plan's score is
 //! the reduction of all the cells it reveals over their number, the planner follows the
 //! `beam` best steps at each level beyond the first, and it executes the first waypoint of
 //! the best plan, then replans.
 
-use faer::Mat;
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
+use multiversion::multiversion;
 
-use super::{Decision, Planner, best_scored, fit_or_fallback};
-use crate::gp::GpConfig;
+use super::{Decision, Planner, best_scored, fit_or_fallback, se_axis_correlation};
+use crate::gp::{Gp, GpConfig, Kernel};
 use crate::linalg::dot;
 use crate::path::{MissionView, newly_revealed};
 use crate::rng::Rng;
@@ -71,19 +75,24 @@ impl Default for VarianceRate {
     }
 }
 
-/// Entries of Sigma^2 computed on demand, once each per Sigma (symmetric, column-major);
-/// an entry is current when its stamp equals the generation, so nothing is cleared between
-/// waypoints.
+/// Entries of Sigma^2: all of them from [`square_on_grid`] early in a mission, else computed
+/// on demand, once each per Sigma (symmetric, column-major); an entry is current when its
+/// stamp equals the generation, so nothing is cleared between waypoints.
 #[derive(Debug, Clone, Default)]
 struct SquareCache {
+    full: Option<Mat<f64>>,
     values: Vec<f64>,
     stamp: Vec<u32>,
     generation: u32,
 }
 
 impl SquareCache {
-    /// Forgets every entry: a new Sigma of order `m`.
-    fn reset(&mut self, m: usize) {
+    /// Forgets every entry: a new Sigma of order `m`, whose square is `full` if known.
+    fn reset(&mut self, m: usize, full: Option<Mat<f64>>) {
+        self.full = full;
+        if self.full.is_some() {
+            return;
+        }
         if self.values.len() != m * m || self.generation == u32::MAX {
             self.values = vec![0.0; m * m];
             self.stamp = vec![0; m * m];
@@ -93,7 +102,11 @@ impl SquareCache {
     }
 
     /// (Sigma^2)_ij = sum_k Sigma_ik Sigma_kj = column i . column j.
+    #[inline(always)]
     fn get(&mut self, sigma: &Mat<f64>, i: usize, j: usize) -> f64 {
+        if let Some(full) = &self.full {
+            return full[(i, j)];
+        }
         let m = sigma.nrows();
         let (a, b) = if i <= j { (i, j) } else { (j, i) };
         let at = a * m + b;
@@ -104,6 +117,59 @@ impl SquareCache {
         }
         self.values[at]
     }
+}
+
+/// Samples up to which [`square_on_grid`] forms all of Sigma^2 (its cost grows with n; the
+/// on-demand dot products' with the budget left).
+const FULL_SQUARE_MAX_SAMPLES: usize = 60;
+
+/// All of Sigma^2 for `gp`'s posterior `sigma` = sf2 (R - V^T V) over every cell of `grid`
+/// (factor `v`), as sf2 (R Sigma - V^T (V Sigma)), where under the SE kernel the grid's
+/// correlation R = Rr (x) Rc is the Kronecker product of its rows' and columns' ones: about
+/// 46 M + 2 n |grid|^2 multiply-adds in matrix products, in place of the dot products of
+/// 861-long columns (|grid| per entry, from memory) that early in a mission are most of the
+/// scoring's time. `None` for another kernel or a grid of another shape.
+fn square_on_grid(grid: &Grid, gp: &Gp, v: &Mat<f64>, sigma: &Mat<f64>) -> Option<Mat<f64>> {
+    let (cols, rows, m) = (grid.cols(), grid.rows(), grid.len());
+    if gp.kernel != Kernel::Se || sigma.nrows() != m || v.ncols() != m {
+        return None;
+    }
+    let h = gp.hyper();
+    let rc = se_axis_correlation(cols, grid.spacing_m(), h.ell);
+    let rr = se_axis_correlation(rows, grid.spacing_m(), h.ell);
+    // Cell i = row * cols + col, so a column of Sigma is a cols x rows matrix X (column-
+    // major), and that column of R Sigma is Rc X Rr.
+    let mut sq = Mat::<f64>::zeros(m, m);
+    let mut y = Mat::<f64>::zeros(cols, rows);
+    for j in 0..m {
+        matmul(
+            y.as_mut(),
+            Accum::Replace,
+            &rc,
+            MatRef::from_column_major_slice(sigma.col_as_slice(j), cols, rows),
+            1.0,
+            Par::Seq,
+        );
+        matmul(
+            MatMut::from_column_major_slice_mut(sq.col_as_slice_mut(j), cols, rows),
+            Accum::Replace,
+            &y,
+            &rr,
+            h.sf2,
+            Par::Seq,
+        );
+    }
+    let mut vs = Mat::<f64>::zeros(v.nrows(), m);
+    matmul(vs.as_mut(), Accum::Replace, v, sigma, 1.0, Par::Seq);
+    matmul(
+        sq.as_mut(),
+        Accum::Add,
+        v.transpose(),
+        &vs,
+        -h.sf2,
+        Par::Seq,
+    );
+    Some(sq)
 }
 
 /// Reductions of growing cell sequences, one appended cell at a time. With
@@ -147,6 +213,7 @@ impl Growing {
     }
 
     /// Appends cell `c`; `None` (and nothing appended) if A would lose positive definiteness.
+    #[inline(always)]
     fn push(&mut self, sigma: &Mat<f64>, sq: &mut SquareCache, c: usize, sn2: f64) -> Option<f64> {
         let (k, cap) = (self.path.len(), self.cap);
         self.z.clear();
@@ -191,6 +258,9 @@ impl Growing {
 
 /// Delta of every sequence (`None` where A is not positive definite), visiting them in
 /// lexicographic order so that each shares the work of its common prefix with the last.
+/// Its short dot products and substitutions run in AVX2 where the processor has it: the
+/// same operations in the same order, so the same numbers, at about twice the speed.
+#[multiversion(targets("x86_64+avx+avx2"))]
 fn reductions(
     sigma: &Mat<f64>,
     sq: &mut SquareCache,
@@ -345,10 +415,15 @@ impl Planner for VarianceRate {
             Err(d) => return Ok(*d),
         };
         let grid = view.grid;
-        gp.posterior_covariance_into(&grid.all_coords(CoordFrame::M), &mut self.sigma);
+        let coords = grid.all_coords(CoordFrame::M);
+        let v = gp.posterior_factor(&coords);
+        gp.posterior_covariance_from_factor(&coords, &v, &mut self.sigma);
+        let full = (view.samples.len() <= FULL_SQUARE_MAX_SAMPLES)
+            .then(|| square_on_grid(grid, &gp, &v, &self.sigma))
+            .flatten();
+        self.square.reset(self.sigma.nrows(), full);
         let sigma = &self.sigma;
         let sn2 = gp.hyper().sn2;
-        self.square.reset(sigma.nrows());
         let root = Node {
             position: view.position,
             revealed: view.revealed.to_vec(),
@@ -454,7 +529,7 @@ mod tests {
         ] {
             let s: Vec<usize> = new.iter().map(|c| g.index(*c)).collect();
             let mut sq = SquareCache::default();
-            sq.reset(sigma.nrows());
+            sq.reset(sigma.nrows(), None);
             let delta = reduction(&sigma, &mut sq, &s, h.sn2).unwrap();
             // The incremental form, with its prefixes shared with other sequences, agrees.
             let mut prefix = s.clone();
@@ -480,6 +555,52 @@ mod tests {
                 "{new:?}: brute force {} vs {delta}",
                 before - after
             );
+        }
+    }
+
+    /// Sigma^2 by the grid's Kronecker structure equals the dot products of Sigma's columns,
+    /// on the paper's grid with few samples and many, and at a long length scale.
+    #[test]
+    fn sigma_squared_on_the_grid_equals_the_products_of_sigmas_columns() {
+        let g = Grid::paper();
+        let coords = g.all_coords(CoordFrame::M);
+        for (n, ell) in [(3usize, None), (40, None), (40, Some(800.0)), (190, None)] {
+            let x: Vec<[f64; 2]> = (0..n).map(|i| coords[(i * 397) % g.len()]).collect();
+            let y: Vec<f64> = x
+                .iter()
+                .map(|&[a, b]| 10.0 + 5.0 * (a / 80.0).sin() * (b / 60.0).cos())
+                .collect();
+            let cfg = match ell {
+                Some(ell) => GpConfig {
+                    tuning: Tuning::Fixed,
+                    init: Hyper {
+                        ell,
+                        sf2: 3.0,
+                        sn2: 1e-3,
+                    },
+                    ..GpConfig::planner()
+                },
+                None => GpConfig::planner(),
+            };
+            let gp = Gp::fit(&x, &y, &cfg).unwrap();
+            let v = gp.posterior_factor(&coords);
+            let sigma = gp.posterior_covariance(&coords);
+            let full = square_on_grid(&g, &gp, &v, &sigma).unwrap();
+            // Both forms round Sigma's entries, each good to about eps sf2, so an entry of
+            // Sigma^2 is good to about eps sf2 |Sigma_j|_1 (its column's 1-norm).
+            let cols: Vec<&[f64]> = (0..g.len()).map(|i| sigma.col_as_slice(i)).collect();
+            let norm1 = cols
+                .iter()
+                .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
+                .fold(0.0, f64::max);
+            let unit = f64::EPSILON * gp.hyper().sf2 * norm1;
+            let mut worst = 0.0f64;
+            for i in (0..g.len()).step_by(7) {
+                for j in (0..g.len()).step_by(5) {
+                    worst = worst.max((full[(i, j)] - dot(cols[i], cols[j])).abs() / unit);
+                }
+            }
+            assert!(worst <= 64.0, "n = {n}, ell {ell:?}: {worst} units");
         }
     }
 
