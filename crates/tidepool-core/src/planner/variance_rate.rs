@@ -22,7 +22,8 @@
 //! `lookahead` is the same planner scoring plans of several waypoints: a plan's score is
 //! the reduction of all the cells it reveals over their number, the planner follows the
 //! `beam` best steps at each level beyond the first, and it executes the first waypoint of
-//! the best plan, then replans.
+//! the best plan, then replans. A plan's later steps are scored given its earlier cells
+//! observed ([`Conditioned`]), at the order of their own cells.
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
@@ -172,6 +173,195 @@ fn square_on_grid(grid: &Grid, gp: &Gp, v: &Mat<f64>, sigma: &Mat<f64>) -> Optio
     Some(sq)
 }
 
+/// What the scoring reads: entries of a posterior covariance Sigma and of Sigma^2.
+trait Entries {
+    /// Readies what entries in column `c` need (called before a cell is appended).
+    fn prepare(&mut self, c: usize);
+    /// Sigma_pc.
+    fn cov(&mut self, p: usize, c: usize) -> f64;
+    /// (Sigma^2)_pc.
+    fn square(&mut self, p: usize, c: usize) -> f64;
+    /// Sigma_pc and (Sigma^2)_pc for every p of `path`, into `cov` and `sq` (cleared first).
+    fn column(&mut self, path: &[usize], c: usize, cov: &mut Vec<f64>, sq: &mut Vec<f64>);
+}
+
+/// The posterior at the mission's present state.
+struct Posterior<'a> {
+    sigma: &'a Mat<f64>,
+    square: &'a mut SquareCache,
+}
+
+impl Entries for Posterior<'_> {
+    #[inline(always)]
+    fn prepare(&mut self, _c: usize) {}
+
+    #[inline(always)]
+    fn cov(&mut self, p: usize, c: usize) -> f64 {
+        self.sigma[(p, c)]
+    }
+
+    #[inline(always)]
+    fn square(&mut self, p: usize, c: usize) -> f64 {
+        self.square.get(self.sigma, p, c)
+    }
+
+    #[inline(always)]
+    fn column(&mut self, path: &[usize], c: usize, cov: &mut Vec<f64>, sq: &mut Vec<f64>) {
+        cov.clear();
+        sq.clear();
+        for &p in path {
+            cov.push(self.sigma[(p, c)]);
+            sq.push(self.square.get(self.sigma, p, c));
+        }
+    }
+}
+
+/// The posterior once a plan's earlier cells S are observed too (noise sn2 each), so that
+/// a plan's later steps are scored at the order of their own cells, not of all the plan's:
+/// with A = Sigma_SS + sn2 I = L L^T, Z = L^-1 Sigma_{S,.}, R = Z Sigma = L^-1 (Sigma^2)_{S,.}
+/// and M = Z Z^T = L^-1 (Sigma^2)_SS L^-T,
+/// Sigma' = Sigma - Z^T Z and Sigma'^2 = Sigma^2 - R^T Z - Z^T R + Z^T M Z, so
+/// Sigma'_pc = Sigma_pc - z_p . z_c and (Sigma'^2)_pc = (Sigma^2)_pc + [z_p; r_p] . [M z_c - r_c; -z_c];
+/// and Delta(S + X) = Delta(S) + Delta'(X), Delta' the reduction under Sigma'.
+/// A cell's columns are formed when it is first appended (O(k^2), k = |S|).
+struct Conditioned<'a> {
+    base: Posterior<'a>,
+    /// S.
+    cells: Vec<usize>,
+    /// L, row-major k x k.
+    l: Vec<f64>,
+    /// M, row-major k x k.
+    m: Vec<f64>,
+    /// [z_c; r_c] as column c (length 2k).
+    left: Vec<f64>,
+    /// [M z_c - r_c; -z_c] as column c.
+    right: Vec<f64>,
+    ready: Vec<bool>,
+    /// [z_p; r_p] for the cells p of the path last asked for, row by row (contiguous, so
+    /// that a column's entries are dot products over one small block).
+    block: Vec<f64>,
+    block_cells: Vec<usize>,
+}
+
+impl<'a> Conditioned<'a> {
+    /// `base` given the cells `cells` observed, or `None` if Sigma_SS + sn2 I is not
+    /// positive definite.
+    fn new(mut base: Posterior<'a>, cells: &[usize], sn2: f64) -> Option<Conditioned<'a>> {
+        let k = cells.len();
+        let order = base.sigma.nrows();
+        let a = Mat::from_fn(k, k, |i, j| {
+            base.sigma[(cells[i], cells[j])] + if i == j { sn2 } else { 0.0 }
+        });
+        let factor = a.llt(faer::Side::Lower).ok()?;
+        let lower = factor.L();
+        let l: Vec<f64> = (0..k * k).map(|at| lower[(at / k, at % k)]).collect();
+        // M = L^-1 G L^-T, G = (Sigma^2)_SS: solve L Y = G, then M = (L^-1 Y^T)^T = L^-1 Y^T
+        // (Y^T = G L^-T, and M is symmetric).
+        let mut y = vec![0.0; k * k];
+        for j in 0..k {
+            let mut col: Vec<f64> = cells.iter().map(|&p| base.square(p, cells[j])).collect();
+            forward(&l, k, &mut col);
+            for i in 0..k {
+                y[i * k + j] = col[i];
+            }
+        }
+        // Row i of Y is column i of Y^T; L^-1 Y^T column by column.
+        let mut m = vec![0.0; k * k];
+        for i in 0..k {
+            let mut col = y[i * k..(i + 1) * k].to_vec();
+            forward(&l, k, &mut col);
+            for (r, v) in col.iter().enumerate() {
+                m[r * k + i] = *v;
+            }
+        }
+        Some(Conditioned {
+            base,
+            cells: cells.to_vec(),
+            l,
+            m,
+            left: vec![0.0; 2 * k * order],
+            right: vec![0.0; 2 * k * order],
+            ready: vec![false; order],
+            block: Vec::new(),
+            block_cells: Vec::new(),
+        })
+    }
+}
+
+/// x <- L^-1 x for L lower, row-major k x k.
+#[inline(always)]
+fn forward(l: &[f64], k: usize, x: &mut [f64]) {
+    for i in 0..k {
+        x[i] = (x[i] - dot(&l[i * k..i * k + i], &x[..i])) / l[i * k + i];
+    }
+}
+
+impl Entries for Conditioned<'_> {
+    #[inline(always)]
+    fn prepare(&mut self, c: usize) {
+        if self.ready[c] {
+            return;
+        }
+        let k = self.cells.len();
+        let (left, right) = (
+            &mut self.left[2 * k * c..][..2 * k],
+            &mut self.right[2 * k * c..][..2 * k],
+        );
+        for (i, &p) in self.cells.iter().enumerate() {
+            left[i] = self.base.cov(p, c);
+            left[k + i] = self.base.square(p, c);
+        }
+        forward(&self.l, k, &mut left[..k]);
+        forward(&self.l, k, &mut left[k..]);
+        for i in 0..k {
+            right[i] = dot(&self.m[i * k..(i + 1) * k], &left[..k]) - left[k + i];
+            right[k + i] = -left[i];
+        }
+        self.ready[c] = true;
+    }
+
+    #[inline(always)]
+    fn cov(&mut self, p: usize, c: usize) -> f64 {
+        let k = self.cells.len();
+        self.base.cov(p, c) - dot(&self.left[2 * k * p..][..k], &self.left[2 * k * c..][..k])
+    }
+
+    #[inline(always)]
+    fn square(&mut self, p: usize, c: usize) -> f64 {
+        let k = self.cells.len();
+        self.base.square(p, c)
+            + dot(
+                &self.left[2 * k * p..][..2 * k],
+                &self.right[2 * k * c..][..2 * k],
+            )
+    }
+
+    #[inline(always)]
+    fn column(&mut self, path: &[usize], c: usize, cov: &mut Vec<f64>, sq: &mut Vec<f64>) {
+        let w = 2 * self.cells.len();
+        let k = w / 2;
+        // The rows still valid are those of the path's unchanged prefix.
+        let keep = self
+            .block_cells
+            .iter()
+            .zip(path)
+            .take_while(|(a, b)| a == b)
+            .count();
+        self.block_cells.truncate(keep);
+        self.block.truncate(keep * w);
+        for &p in &path[keep..] {
+            self.block_cells.push(p);
+            self.block.extend_from_slice(&self.left[w * p..][..w]);
+        }
+        self.base.column(path, c, cov, sq);
+        let (zc, right) = (&self.left[w * c..][..k], &self.right[w * c..][..w]);
+        for (i, row) in self.block.chunks_exact(w).enumerate() {
+            cov[i] -= dot(&row[..k], zc);
+            sq[i] += dot(row, right);
+        }
+    }
+}
+
 /// Reductions of growing cell sequences, one appended cell at a time. With
 /// A = Sigma_SS + sn2 I = L L^T and G = (Sigma^2)_SS, appending cell c, where
 /// a = Sigma_Sc, u = A^-1 a, s = Sigma_cc + sn2 - a^T u and g = (Sigma^2)_Sc, gives by the
@@ -182,6 +372,8 @@ fn square_on_grid(grid: &Grid, gp: &Gp, v: &Mat<f64>, sigma: &Mat<f64>) -> Optio
 struct Growing {
     /// Rows of L, row-major with stride `cap`.
     l: Vec<f64>,
+    /// 1 / L_ii.
+    inv: Vec<f64>,
     /// G, row-major with stride `cap` (lower triangle and diagonal kept).
     g: Vec<f64>,
     /// Delta after each prefix length (index k: the first k cells).
@@ -214,17 +406,17 @@ impl Growing {
 
     /// Appends cell `c`; `None` (and nothing appended) if A would lose positive definiteness.
     #[inline(always)]
-    fn push(&mut self, sigma: &Mat<f64>, sq: &mut SquareCache, c: usize, sn2: f64) -> Option<f64> {
+    fn push<E: Entries>(&mut self, e: &mut E, c: usize, sn2: f64) -> Option<f64> {
         let (k, cap) = (self.path.len(), self.cap);
-        self.z.clear();
-        self.gcol.clear();
-        for (i, &p) in self.path.iter().enumerate() {
-            let a = sigma[(p, c)];
-            let zi = (a - dot(&self.l[i * cap..i * cap + i], &self.z[..i])) / self.l[i * cap + i];
-            self.z.push(zi);
-            self.gcol.push(sq.get(sigma, p, c));
+        e.prepare(c);
+        e.column(&self.path, c, &mut self.z, &mut self.gcol);
+        // z = L^-1 a in place, a = Sigma_Sc (by the diagonal's reciprocals: a division's
+        // latency would stall each row's substitution).
+        for i in 0..k {
+            self.z[i] =
+                (self.z[i] - dot(&self.l[i * cap..i * cap + i], &self.z[..i])) * self.inv[i];
         }
-        let s = sigma[(c, c)] + sn2 - dot(&self.z, &self.z);
+        let s = e.cov(c, c) + sn2 - dot(&self.z, &self.z);
         if s.is_nan() || s <= 0.0 {
             return None;
         }
@@ -232,7 +424,7 @@ impl Growing {
         self.u.clear();
         self.u.extend_from_slice(&self.z);
         for i in (0..k).rev() {
-            self.u[i] /= self.l[i * cap + i];
+            self.u[i] *= self.inv[i];
             let ui = self.u[i];
             for (x, li) in self.u[..i].iter_mut().zip(&self.l[i * cap..i * cap + i]) {
                 *x -= li * ui;
@@ -244,10 +436,12 @@ impl Growing {
             let row = &self.g[i * cap..i * cap + i];
             ugu += self.u[i] * (2.0 * dot(row, &self.u[..i]) + self.g[i * cap + i] * self.u[i]);
         }
-        let gamma = sq.get(sigma, c, c);
+        let gamma = e.square(c, c);
         let d = self.delta[k] + (ugu - 2.0 * dot(&self.u, &self.gcol) + gamma) / s;
         self.l[k * cap..k * cap + k].copy_from_slice(&self.z);
         self.l[k * cap + k] = s.sqrt();
+        self.inv.truncate(k);
+        self.inv.push(1.0 / s.sqrt());
         self.g[k * cap..k * cap + k].copy_from_slice(&self.gcol);
         self.g[k * cap + k] = gamma;
         self.path.push(c);
@@ -261,9 +455,8 @@ impl Growing {
 /// Its short dot products and substitutions run in AVX2 where the processor has it: the
 /// same operations in the same order, so the same numbers, at about twice the speed.
 #[multiversion(targets("x86_64+avx+avx2"))]
-fn reductions(
-    sigma: &Mat<f64>,
-    sq: &mut SquareCache,
+fn reductions<E: Entries>(
+    e: &mut E,
     grow: &mut Growing,
     seqs: &[Vec<usize>],
     sn2: f64,
@@ -284,7 +477,7 @@ fn reductions(
         grow.truncate(common);
         let mut ok = true;
         for &c in &seq[common..] {
-            if grow.push(sigma, sq, c, sn2).is_none() {
+            if grow.push(e, c, sn2).is_none() {
                 ok = false;
                 break;
             }
@@ -305,6 +498,8 @@ struct Node {
     budget_left: usize,
     waypoints_left: usize,
     seq: Vec<usize>,
+    /// Delta(seq).
+    delta: f64,
 }
 
 /// The next waypoints from the mission's present state with the cells (flat indices) each
@@ -317,6 +512,7 @@ pub(super) fn paced_candidates(view: &MissionView<'_>) -> Vec<(Cell, Vec<usize>)
         budget_left: view.budget_left,
         waypoints_left: view.waypoints_left,
         seq: Vec::new(),
+        delta: 0.0,
     };
     expansions(view.grid, &node)
 }
@@ -357,15 +553,31 @@ impl Search<'_> {
     /// (by their own rate) are looked into, and only they are returned.
     fn scored(&mut self, node: &Node, depth: usize) -> Vec<(Cell, f64)> {
         let cands = expansions(self.grid, node);
-        let seqs: Vec<Vec<usize>> = cands
-            .iter()
-            .map(|(_, s)| node.seq.iter().chain(s).copied().collect())
-            .collect();
-        let deltas = reductions(self.sigma, self.square, self.grow, &seqs, self.sn2);
+        let seqs: Vec<Vec<usize>> = cands.iter().map(|(_, s)| s.clone()).collect();
+        let base = Posterior {
+            sigma: self.sigma,
+            square: self.square,
+        };
+        // The new cells' reductions given the plan's earlier cells, Delta(seq + s) - Delta(seq).
+        let deltas = if node.seq.is_empty() {
+            reductions(&mut { base }, self.grow, &seqs, self.sn2)
+        } else {
+            match Conditioned::new(base, &node.seq, self.sn2) {
+                Some(mut given) => reductions(&mut given, self.grow, &seqs, self.sn2),
+                None => vec![None; seqs.len()],
+            }
+        };
         let rates: Vec<(usize, f64)> = deltas
             .iter()
             .enumerate()
-            .filter_map(|(i, d)| d.map(|d| (i, d / seqs[i].len() as f64)))
+            .filter_map(|(i, d)| {
+                d.map(|d| {
+                    (
+                        i,
+                        (node.delta + d) / (node.seq.len() + seqs[i].len()) as f64,
+                    )
+                })
+            })
             .filter(|(_, r)| r.is_finite())
             .collect();
         if depth <= 1 {
@@ -386,7 +598,8 @@ impl Search<'_> {
                 child.position = *cell;
                 child.budget_left -= s.len();
                 child.waypoints_left -= 1;
-                child.seq = seqs[i].clone();
+                child.seq.extend_from_slice(s);
+                child.delta = node.delta + deltas[i].unwrap_or(f64::NAN);
                 // The plan's score is that of its best continuation; a step after which
                 // nothing is left to plan is scored alone.
                 let deeper = self
@@ -397,6 +610,28 @@ impl Search<'_> {
                 (*cell, if deeper.is_finite() { deeper } else { own })
             })
             .collect()
+    }
+}
+
+/// Relative difference below which two plans' scores count as equal.
+const PLAN_TIE: f64 = 1e-10;
+
+/// Gives every score within [`PLAN_TIE`] of the best the best's value, so that the first
+/// such step in cell order wins. Two first steps that lead to the same cells (one's segment
+/// passing through the other's waypoint) score the same plan, but each scores it given its
+/// own first step ([`Conditioned`]), and rounding may split them.
+fn tie_near_best(scored: &mut [(Cell, f64)]) {
+    let best = scored
+        .iter()
+        .map(|x| x.1)
+        .filter(|v| v.is_finite())
+        .fold(f64::NEG_INFINITY, f64::max);
+    if best.is_finite() {
+        for (_, v) in scored.iter_mut() {
+            if *v >= best - PLAN_TIE * best.abs() {
+                *v = best;
+            }
+        }
     }
 }
 
@@ -430,6 +665,7 @@ impl Planner for VarianceRate {
             budget_left: view.budget_left,
             waypoints_left: view.waypoints_left,
             seq: Vec::new(),
+            delta: 0.0,
         };
         let mut search = Search {
             grid,
@@ -439,7 +675,10 @@ impl Planner for VarianceRate {
             grow: &mut self.grow,
             beam: self.beam,
         };
-        let scored = search.scored(&root, self.depth.max(1));
+        let mut scored = search.scored(&root, self.depth.max(1));
+        if self.depth > 1 {
+            tie_near_best(&mut scored);
+        }
         Ok(best_scored(scored, &gp, view, rng))
     }
 }
@@ -536,8 +775,28 @@ mod tests {
             prefix.pop();
             let seqs = vec![s.clone(), prefix, vec![s[0], g.index(Cell::new(7, 2))]];
             let mut grow = Growing::default();
-            let inc = reductions(&sigma, &mut sq, &mut grow, &seqs, h.sn2);
+            let mut post = Posterior {
+                sigma: &sigma,
+                square: &mut sq,
+            };
+            let inc = reductions(&mut post, &mut grow, &seqs, h.sn2);
             assert!((inc[0].unwrap() - delta).abs() <= 1e-12 * before, "{new:?}");
+            // Given its first half observed, the rest removes what the whole removes beyond it.
+            let half = s.len().div_ceil(2);
+            let first = reduction(&sigma, &mut sq, &s[..half], h.sn2).unwrap();
+            let post = Posterior {
+                sigma: &sigma,
+                square: &mut sq,
+            };
+            let mut given = Conditioned::new(post, &s[..half], h.sn2).unwrap();
+            let rest = reductions(&mut given, &mut grow, &[s[half..].to_vec()], h.sn2)[0];
+            if s.len() > half {
+                let rest = rest.unwrap();
+                assert!(
+                    (first + rest - delta).abs() <= 1e-12 * before,
+                    "{new:?}: {first} + {rest} vs {delta}"
+                );
+            }
             let mut x2 = x.clone();
             let mut y2 = y.clone();
             for c in &new {
@@ -626,6 +885,20 @@ mod tests {
         assert_eq!(la2.samples.len(), 24);
         assert!(la2.waypoints.len() <= 8);
         assert_eq!(la2.who, "lookahead");
+    }
+
+    #[test]
+    fn plans_whose_scores_differ_by_rounding_tie_and_the_first_in_cell_order_wins() {
+        let (a, b, c) = (Cell::new(1, 0), Cell::new(2, 0), Cell::new(3, 0));
+        let mut scored = vec![(a, 2.7), (b, 2.7 * (1.0 + 4e-15)), (c, 2.7 * (1.0 + 1e-6))];
+        tie_near_best(&mut scored);
+        // c is ahead by far more than rounding: it stays the one best.
+        assert_eq!(scored[2].1, 2.7 * (1.0 + 1e-6));
+        assert!(scored[0].1 < scored[2].1 && scored[1].1 < scored[2].1);
+        let mut scored = vec![(a, 2.7), (b, 2.7 * (1.0 + 4e-15)), (c, 1.0)];
+        tie_near_best(&mut scored);
+        assert_eq!(scored[0].1, scored[1].1);
+        assert_eq!(scored[2].1, 1.0);
     }
 
     #[test]
