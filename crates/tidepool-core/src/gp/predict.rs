@@ -270,13 +270,15 @@ impl Gp {
         } else {
             Lattice::detect(xq).filter(|l| l.exact)
         };
+        // The prior's lower triangle only: the product below updates only that, and the
+        // mirror fills the rest.
         match (axes, offsets) {
             (_, Some(lat)) => {
                 let mut t = OffsetTable::default();
                 t.fill(&lat, self.kernel, h.ell);
                 for j in 0..m {
-                    let col = cov.col_as_slice_mut(j);
-                    for (i, c) in col.iter_mut().enumerate() {
+                    let col = &mut cov.col_as_slice_mut(j)[j..];
+                    for (i, c) in (j..).zip(col.iter_mut()) {
                         *c = h.sf2 * t.corr(lat.idx[i], lat.idx[j]);
                     }
                 }
@@ -296,17 +298,17 @@ impl Gp {
                 let (tx, ty) = (table(&vx), table(&vy));
                 let (wx, wy) = (vx.len(), vy.len());
                 for j in 0..m {
-                    let col = cov.col_as_slice_mut(j);
+                    let col = &mut cov.col_as_slice_mut(j)[j..];
                     let (rx, ry) = (&tx[ix[j] * wx..][..wx], &ty[iy[j] * wy..][..wy]);
-                    for (i, c) in col.iter_mut().enumerate() {
+                    for (i, c) in (j..).zip(col.iter_mut()) {
                         *c = h.sf2 * (rx[ix[i]] * ry[iy[i]]);
                     }
                 }
             }
             _ => {
                 for j in 0..m {
-                    let col = cov.col_as_slice_mut(j);
-                    for (i, c) in col.iter_mut().enumerate() {
+                    let col = &mut cov.col_as_slice_mut(j)[j..];
+                    for (i, c) in (j..).zip(col.iter_mut()) {
                         *c = h.sf2 * self.kernel.corr(sq_dist(xq[i], xq[j]), h.ell);
                     }
                 }

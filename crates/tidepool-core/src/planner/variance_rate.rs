@@ -77,8 +77,8 @@ impl Default for VarianceRate {
 }
 
 /// Entries of Sigma^2: all of them from [`square_on_grid`] early in a mission, else computed
-/// on demand, once each per Sigma (symmetric, column-major); an entry is current when its
-/// stamp equals the generation, so nothing is cleared between waypoints.
+/// on demand, once each per Sigma (symmetric: each unordered pair kept once); an entry is
+/// current when its stamp equals the generation, so nothing is cleared between waypoints.
 #[derive(Debug, Clone, Default)]
 struct SquareCache {
     full: Option<Mat<f64>>,
@@ -94,9 +94,10 @@ impl SquareCache {
         if self.full.is_some() {
             return;
         }
-        if self.values.len() != m * m || self.generation == u32::MAX {
-            self.values = vec![0.0; m * m];
-            self.stamp = vec![0; m * m];
+        let pairs = m * (m + 1) / 2;
+        if self.values.len() != pairs || self.generation == u32::MAX {
+            self.values = vec![0.0; pairs];
+            self.stamp = vec![0; pairs];
             self.generation = 0;
         }
         self.generation += 1;
@@ -108,9 +109,9 @@ impl SquareCache {
         if let Some(full) = &self.full {
             return full[(i, j)];
         }
-        let m = sigma.nrows();
+        // Each unordered pair once: (a, b), a <= b, at b (b + 1) / 2 + a.
         let (a, b) = if i <= j { (i, j) } else { (j, i) };
-        let at = a * m + b;
+        let at = b * (b + 1) / 2 + a;
         if self.stamp[at] != self.generation {
             let (ca, cb) = (sigma.col_as_slice(a), sigma.col_as_slice(b));
             self.values[at] = dot(ca, cb);
