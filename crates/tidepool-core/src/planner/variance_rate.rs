@@ -888,6 +888,86 @@ mod tests {
         assert_eq!(la2.who, "lookahead");
     }
 
+    /// Depth 2 with a beam wider than the candidates scores every first step by its best
+    /// two-step plan: checked against each plan's batch reduction over all its cells.
+    #[test]
+    fn two_step_plan_scores_equal_the_batch_reduction_of_each_plan() {
+        let g = Grid::new(7, 5, 10.0, -118.5, 34.086).unwrap();
+        let cells_xy: Vec<[f64; 2]> = g.cells().map(|c| g.xy_m(c)).collect();
+        let seen = [(0, 4), (1, 3), (2, 2), (5, 1)];
+        let x: Vec<[f64; 2]> = seen.iter().map(|&(c, r)| g.xy_m(Cell::new(c, r))).collect();
+        let y: Vec<f64> = (0..x.len()).map(|i| (i as f64 * 0.9).cos() * 2.0).collect();
+        let fixed = GpConfig {
+            tuning: Tuning::Fixed,
+            init: Hyper {
+                ell: 22.0,
+                sf2: 3.0,
+                sn2: 0.02,
+            },
+            ..GpConfig::planner()
+        };
+        let gp = Gp::fit(&x, &y, &fixed).unwrap();
+        let sigma = gp.posterior_covariance(&cells_xy);
+        let sn2 = gp.hyper().sn2;
+        let mut revealed = vec![false; g.len()];
+        for &(c, r) in &seen {
+            revealed[g.index(Cell::new(c, r))] = true;
+        }
+        let root = Node {
+            position: Cell::new(5, 1),
+            revealed,
+            budget_left: 9,
+            waypoints_left: 4,
+            seq: Vec::new(),
+            delta: 0.0,
+        };
+        let (mut square, mut grow) = (SquareCache::default(), Growing::default());
+        square.reset(sigma.nrows(), None);
+        let mut search = Search {
+            grid: &g,
+            sigma: &sigma,
+            sn2,
+            square: &mut square,
+            grow: &mut grow,
+            beam: usize::MAX,
+        };
+        let scored = search.scored(&root, 2);
+        let firsts = expansions(&g, &root);
+        assert_eq!(scored.len(), firsts.len());
+        let mut sq = SquareCache::default();
+        sq.reset(sigma.nrows(), None);
+        let mut seconds_seen = 0;
+        for ((cell, score), (first, s1)) in scored.iter().zip(&firsts) {
+            assert_eq!(cell, first);
+            let mut child = root.clone();
+            for &q in s1 {
+                child.revealed[q] = true;
+            }
+            child.position = *first;
+            child.budget_left -= s1.len();
+            child.waypoints_left -= 1;
+            let seconds = expansions(&g, &child);
+            seconds_seen += seconds.len();
+            let want = seconds
+                .iter()
+                .map(|(_, s2)| {
+                    let plan: Vec<usize> = s1.iter().chain(s2).copied().collect();
+                    reduction(&sigma, &mut sq, &plan, sn2).unwrap() / plan.len() as f64
+                })
+                .fold(f64::NEG_INFINITY, f64::max);
+            let want = if want.is_finite() {
+                want
+            } else {
+                reduction(&sigma, &mut sq, s1, sn2).unwrap() / s1.len() as f64
+            };
+            assert!(
+                (score - want).abs() <= 1e-10 * want.abs(),
+                "first step {first:?}: {score} vs {want}"
+            );
+        }
+        assert!(seconds_seen > 100, "{seconds_seen} second steps");
+    }
+
     #[test]
     fn plans_whose_scores_differ_by_rounding_tie_and_the_first_in_cell_order_wins() {
         let (a, b, c) = (Cell::new(1, 0), Cell::new(2, 0), Cell::new(3, 0));
