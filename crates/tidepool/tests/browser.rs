@@ -132,12 +132,24 @@ async fn browser(port: u16, profile: &Path) -> Client {
         "goog:chromeOptions": {"binary": CHROMIUM, "args": args},
         "unhandledPromptBehavior": "ignore",
     });
-    let connector = hyper_util::client::legacy::connect::HttpConnector::new();
-    ClientBuilder::new(connector)
-        .capabilities(caps.as_object().unwrap().clone())
-        .connect(&format!("http://127.0.0.1:{port}"))
-        .await
-        .expect("a chromedriver session")
+    // A loaded machine has once reset the first session request (CI, 2026-12-22, while a
+    // build ran beside it): ask up to three times before failing the test.
+    let mut last = None;
+    for attempt in 0..3 {
+        if attempt > 0 {
+            tokio::time::sleep(Duration::from_secs(1)).await;
+        }
+        let connector = hyper_util::client::legacy::connect::HttpConnector::new();
+        match ClientBuilder::new(connector)
+            .capabilities(caps.as_object().unwrap().clone())
+            .connect(&format!("http://127.0.0.1:{port}"))
+            .await
+        {
+            Ok(client) => return client,
+            Err(e) => last = Some(e),
+        }
+    }
+    panic!("no chromedriver session after 3 tries: {:?}", last.unwrap())
 }
 
 impl World {
