@@ -1,7 +1,9 @@
 //! One assisted-condition suggestion (`planner::assisted::suggest`: a fresh planner, its GP
 //! fit and its choice) late in a participant's mission, at 170-odd of 190 samples, for
 //! each planner a study may name as the assistant (lookahead at its defaults, depth 2 and
-//! beam 5).
+//! beam 5); and lookahead earlier in the same mission (the first states past 12, 85 and
+//! 135 samples: 15, 108 and 137), where long segments make its two-waypoint plans costlier
+//! than late.
 
 use std::hint::black_box;
 
@@ -26,22 +28,30 @@ fn bench(c: &mut Criterion) {
     .unwrap();
     let mut m = Mission::new(field, HUMAN_RULES).unwrap();
     let mut rng = stream(3, "bench-assist", 0);
-    while m.samples().len() < 170 {
-        let to = Cell {
-            col: rng.random_range(0..g.cols()),
-            row: rng.random_range(0..g.rows()),
-        };
-        if to != m.position() && m.view().would_reveal(to).len() <= 190 - m.samples().len() - 10 {
-            m.tell(to).unwrap();
-        }
-    }
-    let view = m.view();
     let mut group = c.benchmark_group("assist");
     group.sample_size(20);
-    for planner in ["entropy", "variance_rate", "mi", "lookahead"] {
-        group.bench_function(format!("{planner}/{}", view.samples.len()), |b| {
-            b.iter(|| black_box(suggest(planner, &view, 1, 1).unwrap()))
-        });
+    for target in [12, 85, 135, 170] {
+        while m.samples().len() < target {
+            let to = Cell {
+                col: rng.random_range(0..g.cols()),
+                row: rng.random_range(0..g.rows()),
+            };
+            if to != m.position() && m.view().would_reveal(to).len() <= 190 - m.samples().len() - 10
+            {
+                m.tell(to).unwrap();
+            }
+        }
+        let view = m.view();
+        let planners: &[&str] = if target == 170 {
+            &["entropy", "variance_rate", "mi", "lookahead"]
+        } else {
+            &["lookahead"]
+        };
+        for planner in planners {
+            group.bench_function(format!("{planner}/{}", view.samples.len()), |b| {
+                b.iter(|| black_box(suggest(planner, &view, 1, 1).unwrap()))
+            });
+        }
     }
     group.finish();
 }
