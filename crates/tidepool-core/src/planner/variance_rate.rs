@@ -503,19 +503,40 @@ struct Node {
     delta: f64,
 }
 
+impl Node {
+    /// The mission's present state: nothing planned yet.
+    fn root(view: &MissionView<'_>) -> Node {
+        Node {
+            position: view.position,
+            revealed: view.revealed.to_vec(),
+            budget_left: view.budget_left,
+            waypoints_left: view.waypoints_left,
+            seq: Vec::new(),
+            delta: 0.0,
+        }
+    }
+
+    /// The state after the next waypoint `cell`, which reveals `new`, the whole plan then
+    /// removing `delta`.
+    fn after(&self, cell: Cell, new: &[usize], delta: f64) -> Node {
+        let mut child = self.clone();
+        for &q in new {
+            child.revealed[q] = true;
+        }
+        child.position = cell;
+        child.budget_left -= new.len();
+        child.waypoints_left -= 1;
+        child.seq.extend_from_slice(new);
+        child.delta = delta;
+        child
+    }
+}
+
 /// The next waypoints from the mission's present state with the cells (flat indices) each
 /// would reveal, those that keep the pace (see the module documentation), in cell order.
 /// Shared by the planners that score segments.
 pub(super) fn paced_candidates(view: &MissionView<'_>) -> Vec<(Cell, Vec<usize>)> {
-    let node = Node {
-        position: view.position,
-        revealed: view.revealed.to_vec(),
-        budget_left: view.budget_left,
-        waypoints_left: view.waypoints_left,
-        seq: Vec::new(),
-        delta: 0.0,
-    };
-    expansions(view.grid, &node)
+    expansions(view.grid, &Node::root(view))
 }
 
 /// The next waypoints from `node` with the cells each would reveal, those that keep the pace.
@@ -592,15 +613,7 @@ impl Search<'_> {
             .into_iter()
             .map(|(i, own)| {
                 let (cell, s) = &cands[i];
-                let mut child = node.clone();
-                for &q in s {
-                    child.revealed[q] = true;
-                }
-                child.position = *cell;
-                child.budget_left -= s.len();
-                child.waypoints_left -= 1;
-                child.seq.extend_from_slice(s);
-                child.delta = node.delta + deltas[i].unwrap_or(f64::NAN);
+                let child = node.after(*cell, s, node.delta + deltas[i].unwrap_or(f64::NAN));
                 // The plan's score is that of its best continuation; a step after which
                 // nothing is left to plan is scored alone.
                 let deeper = self
@@ -660,14 +673,7 @@ impl Planner for VarianceRate {
         self.square.reset(self.sigma.nrows(), full);
         let sigma = &self.sigma;
         let sn2 = gp.hyper().sn2;
-        let root = Node {
-            position: view.position,
-            revealed: view.revealed.to_vec(),
-            budget_left: view.budget_left,
-            waypoints_left: view.waypoints_left,
-            seq: Vec::new(),
-            delta: 0.0,
-        };
+        let root = Node::root(view);
         let mut search = Search {
             grid,
             sigma,
@@ -939,13 +945,7 @@ mod tests {
         let mut seconds_seen = 0;
         for ((cell, score), (first, s1)) in scored.iter().zip(&firsts) {
             assert_eq!(cell, first);
-            let mut child = root.clone();
-            for &q in s1 {
-                child.revealed[q] = true;
-            }
-            child.position = *first;
-            child.budget_left -= s1.len();
-            child.waypoints_left -= 1;
+            let child = root.after(*first, s1, f64::NAN);
             let seconds = expansions(&g, &child);
             seconds_seen += seconds.len();
             let want = seconds
