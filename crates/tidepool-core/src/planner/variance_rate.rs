@@ -81,7 +81,9 @@ impl Default for VarianceRate {
 /// current when its stamp equals the generation, so nothing is cleared between waypoints.
 #[derive(Debug, Clone, Default)]
 struct SquareCache {
-    full: Option<Mat<f64>>,
+    /// All of Sigma^2, column-major.
+    full: Option<Vec<f64>>,
+    order: usize,
     values: Vec<f64>,
     stamp: Vec<u32>,
     generation: u32,
@@ -89,8 +91,9 @@ struct SquareCache {
 
 impl SquareCache {
     /// Forgets every entry: a new Sigma of order `m`, whose square is `full` if known.
-    fn reset(&mut self, m: usize, full: Option<Mat<f64>>) {
+    fn reset(&mut self, m: usize, full: Option<Vec<f64>>) {
         self.full = full;
+        self.order = m;
         if self.full.is_some() {
             return;
         }
@@ -107,7 +110,7 @@ impl SquareCache {
     #[inline(always)]
     fn get(&mut self, sigma: &Mat<f64>, i: usize, j: usize) -> f64 {
         if let Some(full) = &self.full {
-            return full[(i, j)];
+            return full[i + self.order * j];
         }
         // Each unordered pair once: (a, b), a <= b, at b (b + 1) / 2 + a.
         let (a, b) = if i <= j { (i, j) } else { (j, i) };
@@ -126,48 +129,60 @@ impl SquareCache {
 const FULL_SQUARE_MAX_SAMPLES: usize = 60;
 
 /// All of Sigma^2 for `gp`'s posterior `sigma` = sf2 (R - V^T V) over every cell of `grid`
-/// (factor `v`), as sf2 (R Sigma - V^T (V Sigma)), where under the SE kernel the grid's
-/// correlation R = Rr (x) Rc is the Kronecker product of its rows' and columns' ones: about
-/// 46 M + 2 n |grid|^2 multiply-adds in matrix products, in place of the dot products of
-/// 861-long columns (|grid| per entry, from memory) that early in a mission are most of the
-/// scoring's time. `None` for another kernel or a grid of another shape.
-fn square_on_grid(grid: &Grid, gp: &Gp, v: &Mat<f64>, sigma: &Mat<f64>) -> Option<Mat<f64>> {
+/// (factor `v`), as sf2 (Sigma R - (Sigma V^T) V), column-major (entry (i, j) at i + m j).
+/// Under the SE kernel the grid's correlation R = Rr (x) Rc is the Kronecker product of its
+/// rows' and columns' ones, so Sigma R = (Sigma (I (x) Rc)) (Rr (x) I): one product by Rc
+/// per grid row's block of columns, then one by Rr. About 38 M + 2 n |grid|^2 multiply-adds
+/// in a few large matrix products (many small ones cost more in their calls than in their
+/// arithmetic), in place of the dot products of 861-long columns (|grid| per entry, from
+/// memory) that early in a mission are most of the scoring's time. `None` for another
+/// kernel or a grid of another shape.
+fn square_on_grid(grid: &Grid, gp: &Gp, v: &Mat<f64>, sigma: &Mat<f64>) -> Option<Vec<f64>> {
     let (cols, rows, m) = (grid.cols(), grid.rows(), grid.len());
-    if gp.kernel != Kernel::Se || sigma.nrows() != m || v.ncols() != m {
+    if gp.kernel != Kernel::Se || sigma.nrows() != m || sigma.ncols() != m || v.ncols() != m {
         return None;
     }
     let h = gp.hyper();
     let rc = se_axis_correlation(cols, grid.spacing_m(), h.ell);
     let rr = se_axis_correlation(rows, grid.spacing_m(), h.ell);
-    // Cell i = row * cols + col, so a column of Sigma is a cols x rows matrix X (column-
-    // major), and that column of R Sigma is Rc X Rr.
-    let mut sq = Mat::<f64>::zeros(m, m);
-    let mut y = Mat::<f64>::zeros(cols, rows);
-    for j in 0..m {
+    // Cell i = row * cols + col: the columns of grid row r are the block r cols..(r+1) cols.
+    let mut q = vec![0.0; m * m];
+    for (r, block) in q.chunks_exact_mut(m * cols).enumerate() {
         matmul(
-            y.as_mut(),
+            MatMut::from_column_major_slice_mut(block, m, cols),
             Accum::Replace,
+            sigma.subcols(r * cols, cols),
             &rc,
-            MatRef::from_column_major_slice(sigma.col_as_slice(j), cols, rows),
             1.0,
             Par::Seq,
         );
-        matmul(
-            MatMut::from_column_major_slice_mut(sq.col_as_slice_mut(j), cols, rows),
-            Accum::Replace,
-            &y,
-            &rr,
-            h.sf2,
-            Par::Seq,
-        );
     }
-    let mut vs = Mat::<f64>::zeros(v.nrows(), m);
-    matmul(vs.as_mut(), Accum::Replace, v, sigma, 1.0, Par::Seq);
+    // Q's entry (i, r cols + c) sits at (i + m c) + (m cols) r: row i + m c, column r.
+    let mut sq = vec![0.0; m * m];
     matmul(
-        sq.as_mut(),
-        Accum::Add,
+        MatMut::from_column_major_slice_mut(&mut sq, m * cols, rows),
+        Accum::Replace,
+        MatRef::from_column_major_slice(&q, m * cols, rows),
+        &rr,
+        h.sf2,
+        Par::Seq,
+    );
+    // (V Sigma)^T = Sigma V^T, Sigma being symmetric: the large factor on the left, where
+    // the product reads it by columns.
+    let mut sv = Mat::<f64>::zeros(m, v.nrows());
+    matmul(
+        sv.as_mut(),
+        Accum::Replace,
+        sigma,
         v.transpose(),
-        &vs,
+        1.0,
+        Par::Seq,
+    );
+    matmul(
+        MatMut::from_column_major_slice_mut(&mut sq, m, m),
+        Accum::Add,
+        &sv,
+        v,
         -h.sf2,
         Par::Seq,
     );
@@ -863,7 +878,8 @@ mod tests {
             let mut worst = 0.0f64;
             for i in (0..g.len()).step_by(7) {
                 for j in (0..g.len()).step_by(5) {
-                    worst = worst.max((full[(i, j)] - dot(cols[i], cols[j])).abs() / unit);
+                    let entry = full[i + g.len() * j];
+                    worst = worst.max((entry - dot(cols[i], cols[j])).abs() / unit);
                 }
             }
             assert!(worst <= 64.0, "n = {n}, ell {ell:?}: {worst} units");
