@@ -232,6 +232,21 @@ fn loadtest_assisted_reports_suggestion_latency_and_loses_no_click() {
     assert!(text.contains("0 lost, 0 doubled"), "{text}");
     assert!(text.contains("suggested clicks, latency ms:"), "{text}");
     assert!(text.contains("planner time per suggestion"), "{text}");
+    // The late planner times are a subset of all of them, so never more clicks.
+    let counts: Vec<usize> = text
+        .lines()
+        .skip_while(|l| !l.starts_with("planner time per suggestion"))
+        .take(2)
+        .map(|l| {
+            let at = l.rfind(": ").expect("a count") + 2;
+            match l[at..].split(' ').next().unwrap() {
+                "none" => 0,
+                n => n.parse().expect("a number"),
+            }
+        })
+        .collect();
+    assert_eq!(counts.len(), 2, "{text}");
+    assert!(counts[1] <= counts[0], "{text}");
     // Without an assisted condition, --assisted says so and fails.
     let db2 = d.join("plain.sqlite");
     let (mut server, addr) = serve(&db2, &d.join("sc"));

@@ -5,6 +5,7 @@
 //! people; click latency percentiles, then a count of the clicks in the study database (none
 //! lost, none doubled).
 
+use std::collections::HashMap;
 use std::net::{IpAddr, Ipv4Addr, SocketAddr};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -18,6 +19,7 @@ use hyper_util::rt::TokioExecutor;
 use rand::{Rng as _, SeedableRng};
 use serde_json::Value;
 use tidepool_study::Store;
+use tidepool_study::store::ClickRow;
 
 /// Arguments of `tidepool loadtest`.
 #[derive(clap::Args, Debug)]
@@ -43,7 +45,8 @@ pub struct Args {
     click_rate: f64,
     /// Against a study with an assisted condition (`serve --study`): participants take half
     /// the suggestions, and the report adds the latency of suggested clicks (by samples
-    /// revealed) and the planner time the server stored; fails when no click was assisted.
+    /// revealed) and the planner time the server stored (all, and at >= 150 samples); fails
+    /// when no click was assisted.
     #[arg(long)]
     assisted: bool,
 }
@@ -274,7 +277,7 @@ pub fn run(a: Args) -> Result<()> {
     let store = Store::open(&a.db).with_context(|| format!("opening {}", a.db.display()))?;
     let rows = store.participants()?;
     let (mut lost, mut doubled) = (0usize, 0usize);
-    let mut planner_ms = Vec::new();
+    let (mut planner_ms, mut planner_late_ms) = (Vec::new(), Vec::new());
     for (code, n) in &made {
         let p = rows
             .iter()
@@ -283,14 +286,25 @@ pub fn run(a: Args) -> Result<()> {
         let stored = store.clicks(p.id)?;
         lost += n.saturating_sub(stored.len());
         doubled += stored.len().saturating_sub(*n);
-        planner_ms.extend(
-            stored
-                .iter()
-                .filter_map(|c| c.suggestion)
-                .map(|s| s.compute_us as f64 / 1e3),
-        );
+        // The suggestion stored with a click was computed on the samples of the clicks
+        // before it in its scenario.
+        let mut seen: HashMap<usize, usize> = HashMap::new();
+        let mut in_order: Vec<&ClickRow> = stored.iter().collect();
+        in_order.sort_by_key(|c| (c.scenario, c.seq));
+        for c in in_order {
+            let samples = seen.entry(c.scenario).or_default();
+            if let Some(s) = c.suggestion {
+                let ms = s.compute_us as f64 / 1e3;
+                planner_ms.push(ms);
+                if *samples >= 150 {
+                    planner_late_ms.push(ms);
+                }
+            }
+            *samples += c.revealed.len();
+        }
     }
     planner_ms.sort_by(f64::total_cmp);
+    planner_late_ms.sort_by(f64::total_cmp);
     println!(
         "clicks {} in {wall:.2} s ({:.0}/s); latency ms: median {:.2}, p90 {:.2}, p99 {:.2}, max {:.2}; \
          stored clicks: {lost} lost, {doubled} doubled",
@@ -326,6 +340,7 @@ pub fn run(a: Args) -> Result<()> {
             "planner time per suggestion (stored by the server), ms: {}",
             line(&planner_ms)
         );
+        println!("  of them at >= 150 samples: {}", line(&planner_late_ms));
     }
     if lost + doubled > 0 {
         bail!("{lost} clicks lost and {doubled} doubled");
