@@ -19,7 +19,10 @@ use hyper_util::rt::TokioExecutor;
 use rand::{Rng as _, SeedableRng};
 use serde_json::Value;
 use tidepool_study::Store;
-use tidepool_study::store::ClickRow;
+
+/// Samples from which a suggestion counts as late in a mission (the goal is stated at the
+/// budget's end), for the report's late lines.
+const LATE_SAMPLES: usize = 150;
 
 /// Arguments of `tidepool loadtest`.
 #[derive(clap::Args, Debug)]
@@ -287,16 +290,14 @@ pub fn run(a: Args) -> Result<()> {
         lost += n.saturating_sub(stored.len());
         doubled += stored.len().saturating_sub(*n);
         // The suggestion stored with a click was computed on the samples of the clicks
-        // before it in its scenario.
+        // before it in its scenario (the store gives them by scenario, then in order).
         let mut seen: HashMap<usize, usize> = HashMap::new();
-        let mut in_order: Vec<&ClickRow> = stored.iter().collect();
-        in_order.sort_by_key(|c| (c.scenario, c.seq));
-        for c in in_order {
+        for c in &stored {
             let samples = seen.entry(c.scenario).or_default();
             if let Some(s) = c.suggestion {
                 let ms = s.compute_us as f64 / 1e3;
                 planner_ms.push(ms);
-                if *samples >= 150 {
+                if *samples >= LATE_SAMPLES {
                     planner_late_ms.push(ms);
                 }
             }
@@ -317,7 +318,7 @@ pub fn run(a: Args) -> Result<()> {
     );
     if a.assisted {
         let suggested = sorted(&|c| c.suggested);
-        let late = sorted(&|c| c.suggested && c.samples >= 150);
+        let late = sorted(&|c| c.suggested && c.samples >= LATE_SAMPLES as u64);
         if suggested.is_empty() || planner_ms.is_empty() {
             bail!(
                 "--assisted: no click was answered with a suggestion (is the server running a \
@@ -335,12 +336,15 @@ pub fn run(a: Args) -> Result<()> {
             ),
         };
         println!("suggested clicks, latency ms: {}", line(&suggested));
-        println!("  of them at >= 150 samples: {}", line(&late));
+        println!("  of them at >= {LATE_SAMPLES} samples: {}", line(&late));
         println!(
             "planner time per suggestion (stored by the server), ms: {}",
             line(&planner_ms)
         );
-        println!("  of them at >= 150 samples: {}", line(&planner_late_ms));
+        println!(
+            "  of them at >= {LATE_SAMPLES} samples: {}",
+            line(&planner_late_ms)
+        );
     }
     if lost + doubled > 0 {
         bail!("{lost} clicks lost and {doubled} doubled");
