@@ -70,12 +70,15 @@ impl ParticipantExport {
     }
 }
 
-/// A folder name for `code`: the code itself when it is plainly safe, else a cleaned form
-/// with the row id appended (so codes such as `../x` or `a/b` cannot leave the export folder).
-/// Codes joined since issue 8 are normalised and always plain; older databases may hold any.
+/// A folder name for `code`: the code itself when it is plainly safe on every common file
+/// system, else a cleaned form with the row id appended (so codes such as `../x` or `a/b`
+/// cannot leave the export folder, and `con`, `aux.txt` or `a.` still make a folder on
+/// Windows). Codes joined since issue 8 are normalised; older databases may hold any.
 fn folder_name(code: &str, id: i64) -> String {
     let plain = !code.is_empty()
         && !code.starts_with('.')
+        && !code.ends_with('.')
+        && !windows_reserved(code)
         && code
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
@@ -88,6 +91,19 @@ fn folder_name(code: &str, id: i64) -> String {
         .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
         .collect();
     format!("{clean}-p{id}")
+}
+
+/// True when Windows reserves `name` for a device: `con`, `prn`, `aux`, `nul`, `com0`-`com9`,
+/// `lpt0`-`lpt9`, in any case and with any extension (`nul.txt`, `aux.tar.gz`).
+fn windows_reserved(name: &str) -> bool {
+    let stem = name.split('.').next().unwrap_or("").to_ascii_lowercase();
+    match stem.as_str() {
+        "con" | "prn" | "aux" | "nul" => true,
+        s => s
+            .strip_prefix("com")
+            .or_else(|| s.strip_prefix("lpt"))
+            .is_some_and(|n| n.len() == 1 && n.as_bytes()[0].is_ascii_digit()),
+    }
 }
 
 /// The files [`export`] writes beside the participants' folders.
@@ -131,22 +147,29 @@ fn unique_folders(participants: &[ParticipantRow]) -> Vec<String> {
 /// through a Mission over `scenarios`: a field that differs from the one the participant saw
 /// is an error, not a silently different score.
 pub fn gather(store: &Store, scenarios: &[StudyScenario]) -> Result<Vec<ParticipantExport>> {
-    let rows = store.snapshot(|conn| {
+    let (everyone, rows) = store.snapshot(|conn| {
+        let everyone = store::all_participants(conn)?;
         let mut rows = Vec::new();
         // A withdrawn or deleted participant has no data left, and no place in an export.
-        let present = store::all_participants(conn)?
-            .into_iter()
-            .filter(|p| p.withdrawn_ms.is_none());
-        for p in present {
+        for p in everyone.iter().filter(|p| p.withdrawn_ms.is_none()) {
             let clicks = store::clicks_of(conn, p.id, None)?;
             let finishes = store::finishes_of(conn, p.id)?;
             let survey = store::survey_of(conn, p.id)?;
-            rows.push((p, clicks, finishes, survey));
+            rows.push((p.clone(), clicks, finishes, survey));
         }
-        Ok(rows)
+        Ok((everyone, rows))
     })?;
-    let participants: Vec<ParticipantRow> = rows.iter().map(|r| r.0.clone()).collect();
-    let folders = unique_folders(&participants);
+    // Folder names are given over everyone who ever joined, withdrawn included, so a name
+    // stays with its participant in every export and a withdrawal never frees one for another.
+    let mut folders: std::collections::HashMap<i64, String> = everyone
+        .iter()
+        .map(|p| p.id)
+        .zip(unique_folders(&everyone))
+        .collect();
+    let folders: Vec<String> = rows
+        .iter()
+        .map(|r| folders.remove(&r.0.id).unwrap_or_default())
+        .collect();
     let mut out: Vec<ParticipantExport> = Vec::new();
     for ((p, clicks, finishes, survey), folder) in rows.into_iter().zip(folders) {
         let mut runs = Vec::new();
@@ -452,14 +475,141 @@ fn mkdir(path: &Path) -> Result<PathBuf> {
     Ok(path.to_path_buf())
 }
 
-/// Writes the export into `out_dir`: `<code>/scenario_NN_samples.csv` and
-/// `<code>/scenario_NN_run.json` per run, and `clicks.csv`, `clicks.json`, `survey.csv`,
-/// `survey.json` and `participants.json` (a list of [`ParticipantRecord`]) at the top.
+/// Writes the export into `out_dir`, which afterwards holds exactly this export:
+/// `<folder>/scenario_NN_samples.csv` and `<folder>/scenario_NN_run.json` per run, and
+/// `clicks.csv`, `clicks.json`, `survey.csv`, `survey.json` and `participants.json` (a list of
+/// [`ParticipantRecord`]) at the top. The export is written into a new folder beside
+/// `out_dir` and then put in its place, so nothing of an earlier export (a participant who
+/// has withdrawn since) survives. `out_dir` must be absent, empty, or an earlier export;
+/// anything else in it is an error, never deleted.
 pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Result<ExportSummary> {
     let all = gather(store, scenarios)?;
-    mkdir(out_dir)?;
+    check_replaceable(out_dir)?;
+    let staging = sibling(out_dir, "new")?;
+    let summary = write_export(store, scenarios, &all, &staging);
+    if summary.is_err() {
+        let _ = std::fs::remove_dir_all(&staging);
+    }
+    let summary = summary?;
+    replace_dir(out_dir, &staging)?;
+    Ok(summary)
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> StudyError + '_ {
+    move |source| StudyError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// A fresh hidden folder beside `dir` (same file system, so a rename moves it), named for
+/// `dir`, `what` and this process.
+fn sibling(dir: &Path, what: &str) -> Result<PathBuf> {
+    let name = dir
+        .file_name()
+        .and_then(|n| n.to_str())
+        .filter(|n| !matches!(*n, "." | ".."))
+        .ok_or_else(|| {
+            StudyError::Config(format!(
+                "{}: an export needs a folder of its own (a path that ends in a name)",
+                dir.display()
+            ))
+        })?;
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    mkdir(&parent)?;
+    for k in 0.. {
+        let path = parent.join(format!(".{name}.{what}-{}-{k}", std::process::id()));
+        match std::fs::create_dir(&path) {
+            Ok(()) => return Ok(path),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(io_err(&path)(e)),
+        }
+    }
+    unreachable!("an unbounded range ends")
+}
+
+/// True for the file names an export writes inside a participant's folder.
+fn run_file_name(name: &str) -> bool {
+    let Some(rest) = name.strip_prefix("scenario_") else {
+        return false;
+    };
+    let Some(digits) = rest
+        .strip_suffix("_samples.csv")
+        .or_else(|| rest.strip_suffix("_run.json"))
+    else {
+        return false;
+    };
+    !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit())
+}
+
+/// Checks that `dir` is absent, empty, or holds only what an export writes (so replacing it
+/// loses nothing else); the error names the first thing that does not belong.
+fn check_replaceable(dir: &Path) -> Result<()> {
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(io_err(dir)(e)),
+    };
+    let foreign = |path: &Path| {
+        Err(StudyError::Config(format!(
+            "{}: the export folder holds {}, which no export writes; export into a new or \
+             empty folder, or into an earlier export (which is replaced whole)",
+            dir.display(),
+            path.display()
+        )))
+    };
+    for entry in entries {
+        let entry = entry.map_err(io_err(dir))?;
+        let path = entry.path();
+        let name = entry.file_name();
+        let name = name.to_str().unwrap_or("");
+        let kind = entry.file_type().map_err(io_err(&path))?;
+        if kind.is_file() && TOP_LEVEL_FILES.contains(&name) {
+            continue;
+        }
+        if !kind.is_dir() {
+            return foreign(&path);
+        }
+        for inner in std::fs::read_dir(&path).map_err(io_err(&path))? {
+            let inner = inner.map_err(io_err(&path))?;
+            let is_file = inner.file_type().map_err(io_err(&inner.path()))?.is_file();
+            if !is_file || !run_file_name(inner.file_name().to_str().unwrap_or("")) {
+                return foreign(&inner.path());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Puts the complete folder `new` where `dir` is: the old one (if any) is moved aside, the
+/// new one renamed into place, then the old one removed.
+fn replace_dir(dir: &Path, new: &Path) -> Result<()> {
+    if std::fs::symlink_metadata(dir).is_err() {
+        return std::fs::rename(new, dir).map_err(io_err(dir));
+    }
+    let old = sibling(dir, "old")?;
+    // `old` is an empty folder, which rename replaces.
+    std::fs::rename(dir, &old).map_err(io_err(dir))?;
+    if let Err(e) = std::fs::rename(new, dir) {
+        // Put the earlier export back rather than leave no export at all.
+        let _ = std::fs::rename(&old, dir);
+        return Err(io_err(dir)(e));
+    }
+    std::fs::remove_dir_all(&old).map_err(io_err(&old))
+}
+
+/// Writes the files of an export of `all` into the empty folder `out_dir`.
+fn write_export(
+    store: &Store,
+    scenarios: &[StudyScenario],
+    all: &[ParticipantExport],
+    out_dir: &Path,
+) -> Result<ExportSummary> {
     let mut runs = 0;
-    for p in &all {
+    for p in all {
         if p.runs.is_empty() {
             continue;
         }
@@ -479,16 +629,13 @@ pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Res
             runs += 1;
         }
     }
-    write(&out_dir.join("clicks.csv"), &clicks_csv(&all)?)?;
-    write(
-        &out_dir.join("clicks.json"),
-        &json(&click_rows(&all, true))?,
-    )?;
+    write(&out_dir.join("clicks.csv"), &clicks_csv(all)?)?;
+    write(&out_dir.join("clicks.json"), &json(&click_rows(all, true))?)?;
     write(
         &out_dir.join("survey.csv"),
-        &survey_csv(&all, &question_order(store)?)?,
+        &survey_csv(all, &question_order(store)?)?,
     )?;
-    write(&out_dir.join("survey.json"), &json(&survey_rows(&all))?)?;
+    write(&out_dir.join("survey.json"), &json(&survey_rows(all))?)?;
     let participants: Vec<ParticipantRecord> = all.iter().map(ParticipantExport::record).collect();
     write(&out_dir.join(PARTICIPANTS_FILE), &json(&participants)?)?;
     Ok(ExportSummary {
@@ -809,5 +956,174 @@ mod tests {
         assert_eq!(folders, ["participants.json-p1", "Clicks.CSV-p2", "p1"]);
         assert!(out.join("clicks.csv").is_file());
         std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    /// Joins `code` as an old database could hold it, with one click at `cell` on scenario 1.
+    fn legacy_with_click(
+        cfg: &crate::StudyConfig,
+        c: &rusqlite::Connection,
+        missions: &mut session::Missions,
+        code: &str,
+        cell: Cell,
+    ) -> ParticipantRow {
+        let p = legacy_participant(cfg, c, code, 1_000);
+        let s = crate::auth::hash(code);
+        store::insert_session(c, p.id, &s, store::now_ms()).unwrap();
+        let r = ClickRequest {
+            scenario: 1,
+            seq: 1,
+            col: cell.col as i64,
+            row: cell.row as i64,
+        };
+        session::click(
+            cfg,
+            c,
+            missions,
+            &Default::default(),
+            code,
+            Some(&s),
+            &r,
+            2_000,
+        )
+        .unwrap();
+        p
+    }
+
+    /// Every file under `dir`, as paths relative to it, sorted.
+    fn files_under(dir: &Path) -> Vec<String> {
+        let mut out = Vec::new();
+        for e in std::fs::read_dir(dir).unwrap() {
+            let e = e.unwrap();
+            let name = e.file_name().into_string().unwrap();
+            if e.file_type().unwrap().is_dir() {
+                out.extend(
+                    files_under(&e.path())
+                        .into_iter()
+                        .map(|f| format!("{name}/{f}")),
+                );
+            } else {
+                out.push(name);
+            }
+        }
+        out.sort();
+        out
+    }
+
+    /// The issue's case: `Case` and `case` (an old database) export to `Case` and `case-p2`;
+    /// `Case` withdraws; the same export again holds only `case-p2`, and `CASE`, joining
+    /// after, gets a name of its own rather than the withdrawn person's.
+    #[test]
+    fn a_re_export_after_a_withdrawal_is_exactly_the_export_and_reuses_no_folder() {
+        let cfg = crate::StudyConfig::new(scenarios(), "export-test-token");
+        let store = Store::open_in_memory().unwrap();
+        let mut missions = session::Missions::default();
+        let first = {
+            let c = store.lock();
+            let p = legacy_with_click(&cfg, &c, &mut missions, "Case", Cell::new(3, 20));
+            legacy_with_click(&cfg, &c, &mut missions, "case", Cell::new(0, 5));
+            p
+        };
+        let out = std::env::temp_dir().join(format!("tidepool-reexport-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        export(&store, &cfg.scenarios, &out).unwrap();
+        assert_eq!(
+            files_under(&out),
+            [
+                "Case/scenario_01_run.json",
+                "Case/scenario_01_samples.csv",
+                "case-p2/scenario_01_run.json",
+                "case-p2/scenario_01_samples.csv",
+                "clicks.csv",
+                "clicks.json",
+                "participants.json",
+                "survey.csv",
+                "survey.json",
+            ]
+        );
+        {
+            let c = store.lock();
+            session::remove(&c, &first, "participant", 3_000).unwrap();
+            legacy_with_click(&cfg, &c, &mut missions, "CASE", Cell::new(9, 9));
+        }
+        let sum = export(&store, &cfg.scenarios, &out).unwrap();
+        assert_eq!((sum.participants, sum.runs), (2, 2));
+        assert_eq!(
+            files_under(&out),
+            [
+                "CASE-p3/scenario_01_run.json",
+                "CASE-p3/scenario_01_samples.csv",
+                "case-p2/scenario_01_run.json",
+                "case-p2/scenario_01_samples.csv",
+                "clicks.csv",
+                "clicks.json",
+                "participants.json",
+                "survey.csv",
+                "survey.json",
+            ]
+        );
+        let roster: Vec<ParticipantRecord> =
+            serde_json::from_str(&std::fs::read_to_string(out.join(PARTICIPANTS_FILE)).unwrap())
+                .unwrap();
+        let pairs: Vec<(&str, &str)> = roster
+            .iter()
+            .map(|r| (r.code.as_str(), r.folder.as_str()))
+            .collect();
+        assert_eq!(pairs, [("case", "case-p2"), ("CASE", "CASE-p3")]);
+        for r in &roster {
+            let run: RunRecord = serde_json::from_str(
+                &std::fs::read_to_string(out.join(&r.folder).join("scenario_01_run.json")).unwrap(),
+            )
+            .unwrap();
+            assert_eq!(run.who, r.code);
+        }
+        let clicks = std::fs::read_to_string(out.join("clicks.csv")).unwrap();
+        assert!(!clicks.contains("Case,"), "{clicks}");
+        // Nothing is left beside the export either (no staging or old folder).
+        let parent = out.parent().unwrap();
+        let stem = out.file_name().unwrap().to_str().unwrap();
+        let leftovers: Vec<String> = std::fs::read_dir(parent)
+            .unwrap()
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .filter(|n| n.starts_with(&format!(".{stem}.")))
+            .collect();
+        assert!(leftovers.is_empty(), "{leftovers:?}");
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    #[test]
+    fn an_export_folder_holding_other_files_is_refused_and_left_as_it_was() {
+        let cfg = crate::StudyConfig::new(scenarios(), "export-test-token");
+        let store = Store::open_in_memory().unwrap();
+        {
+            let c = store.lock();
+            let mut missions = session::Missions::default();
+            legacy_with_click(&cfg, &c, &mut missions, "p1", Cell::new(3, 20));
+        }
+        let out = std::env::temp_dir().join(format!("tidepool-foreign-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&out);
+        std::fs::create_dir_all(out.join("p1")).unwrap();
+        std::fs::write(out.join("p1").join("notes.txt"), "mine").unwrap();
+        let e = export(&store, &cfg.scenarios, &out)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("notes.txt") && e.contains("no export writes"),
+            "{e}"
+        );
+        assert_eq!(files_under(&out), ["p1/notes.txt"]);
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+
+    #[test]
+    fn codes_windows_reserves_get_folders_windows_can_make() {
+        assert_eq!(folder_name("con", 1), "con-p1");
+        assert_eq!(folder_name("Nul", 2), "Nul-p2");
+        assert_eq!(folder_name("aux.txt", 3), "aux_txt-p3");
+        assert_eq!(folder_name("com1", 4), "com1-p4");
+        assert_eq!(folder_name("lpt9.tar.gz", 5), "lpt9_tar_gz-p5");
+        assert_eq!(folder_name("a.", 6), "a_-p6");
+        for plain in ["console", "com10", "comx", "nullx", "prn1", "a.b"] {
+            assert_eq!(folder_name(plain, 7), plain);
+        }
     }
 }
