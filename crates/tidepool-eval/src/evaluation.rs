@@ -307,23 +307,36 @@ pub struct RunError {
     pub source: Error,
 }
 
+impl RunError {
+    /// `source`, said of `run`.
+    fn of(run: &RunRecord, source: Error) -> RunError {
+        RunError {
+            who: run.who.clone(),
+            kind: run.kind,
+            scenario: run.scenario,
+            source,
+        }
+    }
+}
+
+/// The truth of `run`, checked: a field of its number whose values its samples carry.
+fn truth_of<'t, 'a>(run: &RunRecord, truths: &'t [Truth<'a>]) -> Result<&'t Truth<'a>, RunError> {
+    let truth = truths
+        .iter()
+        .find(|t| t.id == run.scenario)
+        .ok_or_else(|| RunError::of(run, Error::invalid("scenario", "no field has this number")))?;
+    check_run_against(&run.samples, truth.field).map_err(|e| RunError::of(run, e))?;
+    Ok(truth)
+}
+
 /// Scores one run after checking it against its truth; errors name the run.
 pub fn evaluate_run(
     run: &RunRecord,
     truths: &[Truth<'_>],
     cfg: &EvalConfig,
 ) -> Result<RunScores, RunError> {
-    let context = |source: Error| RunError {
-        who: run.who.clone(),
-        kind: run.kind,
-        scenario: run.scenario,
-        source,
-    };
-    let truth = truths
-        .iter()
-        .find(|t| t.id == run.scenario)
-        .ok_or_else(|| context(Error::invalid("scenario", "no field has this number")))?;
-    check_run_against(&run.samples, truth.field).map_err(context)?;
+    let context = |source: Error| RunError::of(run, source);
+    let truth = truth_of(run, truths)?;
     let (scores, over_time) = evaluate_samples(&run.samples, truth.field, cfg).map_err(context)?;
     Ok(RunScores {
         scenario: run.scenario,
@@ -336,6 +349,78 @@ pub fn evaluate_run(
         over_time,
         suggestions: suggestion_steps(run, truth.field.grid()),
     })
+}
+
+/// A run that could not be scored (a participant who finished a field with no samples, or
+/// too few to reconstruct from), with the reason: listed and counted, never dropped silently.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Excluded {
+    /// Participant code or planner.
+    pub who: String,
+    /// `human`, `agent` or `robot`.
+    pub kind: String,
+    /// Field id.
+    pub scenario: usize,
+    /// Samples the run collected.
+    pub samples: usize,
+    /// Why it could not be scored.
+    pub reason: String,
+}
+
+/// The runs that could be scored with their scores (same order), and those left out.
+#[derive(Debug, Clone)]
+pub struct ScoredRuns {
+    /// The runs scored.
+    pub runs: Vec<RunRecord>,
+    /// Their scores, in the same order.
+    pub scores: Vec<RunScores>,
+    /// The runs left out, with why.
+    pub excluded: Vec<Excluded>,
+}
+
+/// Scores `runs` as a study's runs are scored (`evaluate` and the report alike). A run
+/// without a field of its number, or whose samples are not its field's, is an error (wrong
+/// inputs); a run that cannot be reconstructed is left out and listed in
+/// [`ScoredRuns::excluded`].
+pub fn score_runs(
+    runs: Vec<RunRecord>,
+    truths: &[Truth<'_>],
+    cfg: &EvalConfig,
+    progress: &dyn Observer,
+) -> Result<ScoredRuns, RunError> {
+    for r in &runs {
+        truth_of(r, truths)?;
+    }
+    progress.phase("evaluation", runs.len());
+    let results: Vec<_> = runs
+        .par_iter()
+        .map(|r| {
+            let x = evaluate_run(r, truths, cfg);
+            progress.tick();
+            x
+        })
+        .collect();
+    let mut out = ScoredRuns {
+        runs: Vec::new(),
+        scores: Vec::new(),
+        excluded: Vec::new(),
+    };
+    for (r, x) in runs.into_iter().zip(results) {
+        match x {
+            Ok(sc) => {
+                out.runs.push(r);
+                out.scores.push(sc);
+            }
+            Err(e) => out.excluded.push(Excluded {
+                who: r.who.clone(),
+                kind: r.kind.name().to_string(),
+                scenario: r.scenario,
+                samples: r.samples.len(),
+                reason: e.to_string(),
+            }),
+        }
+    }
+    Ok(out)
 }
 
 /// Scores all runs in parallel, keeping their order.

@@ -16,14 +16,11 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use tidepool_core::record::{ParticipantRecord, RunRecord};
 
-use rayon::prelude::*;
-
 use crate::analysis::{
     self, FieldRow, LearningRow, MeanRow, PairedRow, Scored, StatsConfig, StrategyRow, Subset,
 };
-use crate::evaluation::{
-    EvalConfig, Reconstruction, RunScores, Truth, check_run_against, evaluate_run,
-};
+pub use crate::evaluation::Excluded;
+use crate::evaluation::{EvalConfig, Reconstruction, ScoredRuns, Truth, score_runs};
 use crate::figures::{self, Written};
 use crate::plot::PlotError;
 use crate::progress::Observer;
@@ -85,6 +82,9 @@ pub enum ReportError {
     /// Scoring failed (a run that does not belong to its field, ...).
     #[error(transparent)]
     Core(#[from] tidepool_core::Error),
+    /// A run does not belong to the given fields (no field of its number, other samples).
+    #[error(transparent)]
+    Run(#[from] crate::evaluation::RunError),
     /// A figure could not be drawn.
     #[error(transparent)]
     Plot(#[from] PlotError),
@@ -183,87 +183,6 @@ impl Writer<'_> {
     }
 }
 
-/// A run the report could not score, with the reason (listed on the page, not dropped
-/// silently).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Excluded {
-    /// Participant code or planner.
-    pub who: String,
-    /// `human`, `agent` or `robot`.
-    pub kind: String,
-    /// Field id.
-    pub scenario: usize,
-    /// Samples the run collected.
-    pub samples: usize,
-    /// Why it could not be scored.
-    pub reason: String,
-}
-
-/// The runs that could be scored with their scores (same order), and those left out.
-struct ScoredRuns {
-    runs: Vec<RunRecord>,
-    scores: Vec<RunScores>,
-    excluded: Vec<Excluded>,
-}
-
-/// Scores `runs`. A run whose field is missing or whose samples are not the field's is an
-/// error (wrong inputs); a run that cannot be reconstructed (a participant who finished a
-/// field with no or too few samples) is left out and listed.
-fn score(
-    truths: &[Truth<'_>],
-    runs: Vec<RunRecord>,
-    cfg: &ReportConfig,
-    progress: &dyn Observer,
-) -> Result<ScoredRuns, ReportError> {
-    for r in &runs {
-        let truth = truths.iter().find(|t| t.id == r.scenario).ok_or_else(|| {
-            tidepool_core::Error::invalid(
-                "run",
-                format!(
-                    "{} on scenario {}: no field has this number",
-                    r.who, r.scenario
-                ),
-            )
-        })?;
-        check_run_against(&r.samples, truth.field).map_err(|e| {
-            tidepool_core::Error::invalid(
-                "run",
-                format!("{} on scenario {}: {e}", r.who, r.scenario),
-            )
-        })?;
-    }
-    progress.phase("evaluation", runs.len());
-    let results: Vec<_> = runs
-        .par_iter()
-        .map(|r| {
-            let x = evaluate_run(r, truths, &cfg.eval);
-            progress.tick();
-            x
-        })
-        .collect();
-    let (mut kept, mut scores, mut excluded) = (Vec::new(), Vec::new(), Vec::new());
-    for (r, x) in runs.into_iter().zip(results) {
-        match x {
-            Ok(sc) => {
-                kept.push(r);
-                scores.push(sc);
-            }
-            Err(e) => excluded.push(Excluded {
-                who: r.who.clone(),
-                kind: r.kind.name().to_string(),
-                scenario: r.scenario,
-                samples: r.samples.len(),
-                reason: e.to_string(),
-            }),
-        }
-    }
-    Ok(ScoredRuns {
-        runs: kept,
-        scores,
-        excluded,
-    })
-}
-
 /// Makes the report of `study` (and `many`, if given) in `out`: `index.html`, figures in
 /// `figures/` and tables in `tables/`. Progress goes to `progress`.
 pub fn build(
@@ -285,7 +204,7 @@ pub fn build(
         runs,
         scores,
         mut excluded,
-    } = score(&study.truths, study.runs.clone(), cfg, progress)?;
+    } = score_runs(study.runs.clone(), &study.truths, &cfg.eval, progress)?;
     let s = Scored::new(scores, study.participants.clone());
     progress.phase("tables", 1);
     let t1 = analysis::table1(&s, Some(&cfg.stats));
@@ -396,7 +315,7 @@ pub fn build(
     let mut many_t1 = Vec::new();
     let mut many_html = String::new();
     if let Some(m) = many {
-        let many_scored = score(&m.truths, m.runs.clone(), cfg, progress)?;
+        let many_scored = score_runs(m.runs.clone(), &m.truths, &cfg.eval, progress)?;
         excluded.extend(many_scored.excluded);
         let ms = Scored::new(many_scored.scores, Vec::new());
         many_t1 = analysis::table1(&ms, Some(&cfg.stats));
@@ -579,7 +498,7 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("random on scenario 1"), "{e}");
+        assert!(e.contains("random (robot) on scenario 1"), "{e}");
         std::fs::remove_dir_all(&out).unwrap();
     }
 }

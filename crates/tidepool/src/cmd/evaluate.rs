@@ -7,7 +7,7 @@ use tidepool_core::record::RunKind;
 use tidepool_eval::analysis::{
     OverTimeBox, Scored, StatsConfig, over_time, run_rows, table1, table1_text,
 };
-use tidepool_eval::evaluation::{Truth, evaluate_runs};
+use tidepool_eval::evaluation::{Truth, score_runs};
 
 use super::common::{EvalArgs, LoadedScenario, StatsArgs, load_runs, load_scenarios, with_threads};
 use crate::output::{ensure_dir, write_csv, write_json, write_text};
@@ -61,12 +61,27 @@ pub fn run(a: Args) -> Result<()> {
     let truths: Vec<Truth<'_>> = scenarios.iter().map(Truth::from).collect();
     let cfg = a.eval.config()?;
     let bars = Bars::new();
-    let scores = with_threads(a.threads, || evaluate_runs(&runs, &truths, &cfg, &bars))??;
+    let scored = with_threads(a.threads, || score_runs(runs, &truths, &cfg, &bars))??;
     bars.finish();
-    let n = scores.len();
-    let scored = Scored::new(scores, set.participants);
+    let n = scored.scores.len();
+    let excluded = scored.excluded;
+    let scored = Scored::new(scored.scores, set.participants);
     let text = write_results(&a.out, &scored, a.stats.config().as_ref())?;
+    // Runs that cannot be reconstructed (a field finished without a sample) are left out as
+    // the report leaves them out, and listed beside the results.
+    write_csv(&a.out.join("excluded_runs.csv"), &excluded)?;
+    write_json(&a.out.join("excluded_runs.json"), &excluded)?;
     print!("{text}");
-    eprintln!("scored {n} runs; results in {}", a.out.display());
+    for e in &excluded {
+        eprintln!(
+            "left out: {} ({}) on scenario {}, {} samples: {}",
+            e.who, e.kind, e.scenario, e.samples, e.reason
+        );
+    }
+    eprintln!(
+        "scored {n} runs ({} left out, listed in excluded_runs.csv); results in {}",
+        excluded.len(),
+        a.out.display()
+    );
     Ok(())
 }
