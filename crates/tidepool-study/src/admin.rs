@@ -187,7 +187,7 @@ pub async fn delete_participant(
     }
     let now = store::now_ms();
     let code = state
-        .db(move |u| {
+        .db_erasing(move |u| {
             let p = store::participant_by_code(u.conn, &code)?.ok_or_else(|| {
                 StudyError::NotFound(format!("no participant with code {code:?}"))
             })?;

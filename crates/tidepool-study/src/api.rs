@@ -149,15 +149,29 @@ async fn post_state<R: DeserializeOwned + Send + 'static>(
     code: Result<Path<String>, PathRejection>,
     body: Result<Bytes, BytesRejection>,
     f: StateFn<R>,
+    erases: Erases,
 ) -> Result<Json<session::State>> {
+    let erases = erases == Erases::Yes;
     let code = path_param(code)?;
     let req: R = json_body(body)?;
     let sess = session_of(headers);
     let now = now_ms();
-    let s = state
-        .db(move |u| f(u.config, u.conn, &code, sess.as_ref(), &req, now))
-        .await?;
+    let work =
+        move |u: &mut crate::writer::Unit<'_>| f(u.config, u.conn, &code, sess.as_ref(), &req, now);
+    let s = if erases {
+        state.db_erasing(work).await?
+    } else {
+        state.db(work).await?
+    };
     Ok(Json(with_suggestion(state, s).await))
+}
+
+/// Whether a [`post_state`] request deletes a person's data (then it is answered only once
+/// the deleted bytes are gone from the write-ahead log too).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Erases {
+    No,
+    Yes,
 }
 
 /// What [`post_state`] runs: config, connection, code, session, request, time.
@@ -177,7 +191,7 @@ pub async fn finish(
     code: Result<Path<String>, PathRejection>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<session::State>> {
-    post_state::<FinishRequest>(&state, &headers, code, body, session::finish).await
+    post_state::<FinishRequest>(&state, &headers, code, body, session::finish, Erases::No).await
 }
 
 /// `POST /api/participants/{code}/survey`.
@@ -187,7 +201,7 @@ pub async fn survey(
     code: Result<Path<String>, PathRejection>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<session::State>> {
-    post_state::<SurveyRequest>(&state, &headers, code, body, session::survey).await
+    post_state::<SurveyRequest>(&state, &headers, code, body, session::survey, Erases::No).await
 }
 
 /// `POST /api/participants/{code}/withdraw` with `{"confirm": true}`.
@@ -197,7 +211,8 @@ pub async fn withdraw(
     code: Result<Path<String>, PathRejection>,
     body: Result<Bytes, BytesRejection>,
 ) -> Result<Json<session::State>> {
-    post_state::<session::WithdrawRequest>(&state, &headers, code, body, session::withdraw).await
+    let f = session::withdraw;
+    post_state::<session::WithdrawRequest>(&state, &headers, code, body, f, Erases::Yes).await
 }
 
 /// Any other address.

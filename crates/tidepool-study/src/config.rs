@@ -59,6 +59,10 @@ pub struct Access {
     pub behind_proxy: bool,
     /// Where a participant is sent after the survey (a recruitment site's completion link).
     pub completion_url: Option<String>,
+    /// Host names the server answers to besides IP addresses, `localhost` and the public
+    /// URL's host (a lab machine's own name, say); requests for any other name are refused,
+    /// so a DNS-rebinding page cannot talk to the server through a visitor's browser.
+    pub hosts: Vec<String>,
 }
 
 impl Access {

@@ -146,6 +146,50 @@ pub(crate) fn own_origin(access: &Access, headers: &HeaderMap) -> Option<String>
     Some(format!("{scheme}://{}", host.to_ascii_lowercase()))
 }
 
+/// The host part of a `Host` header or URL authority, lower case, without port or brackets
+/// (`[::1]:80` gives `::1`).
+fn host_name(authority: &str) -> String {
+    let a = authority.trim().to_ascii_lowercase();
+    if let Some(rest) = a.strip_prefix('[') {
+        return rest.split(']').next().unwrap_or("").to_string();
+    }
+    match a.rsplit_once(':') {
+        Some((h, port)) if port.bytes().all(|b| b.is_ascii_digit()) => h.to_string(),
+        _ => a,
+    }
+}
+
+/// The DNS-rebinding rule: a request's `Host` must be a name the server knows: an IP address
+/// (a rebinding page has a domain name, never an address), `localhost`, the public URL's host
+/// or one of [`Access::hosts`]. A request without `Host` (no browser sends one) passes.
+pub fn check_host(access: &Access, headers: &HeaderMap) -> Result<()> {
+    let Some(value) = headers.get(HOST) else {
+        return Ok(());
+    };
+    let name = host_name(value.to_str().unwrap_or("\u{fffd}"));
+    let public = access
+        .public_url
+        .as_deref()
+        .and_then(|u| u.split_once("://"))
+        .map(|(_, rest)| host_name(rest.split(['/', '?', '#']).next().unwrap_or("")));
+    let known = name.parse::<IpAddr>().is_ok()
+        || name == "localhost"
+        || public.as_deref() == Some(name.as_str())
+        || access.hosts.iter().any(|h| host_name(h) == name);
+    if known {
+        Ok(())
+    } else {
+        Err(StudyError::Http {
+            status: StatusCode::MISDIRECTED_REQUEST,
+            message: format!(
+                "this server does not answer to the host name {:?}: reach it by its address, \
+                 localhost, or a name it was configured with",
+                name.chars().take(64).collect::<String>()
+            ),
+        })
+    }
+}
+
 /// The same-origin rule for requests that change state: JSON only (a form or a `text/plain`
 /// body, which another site may send without a preflight, is refused) and an `Origin` equal to
 /// the study's own, or `Sec-Fetch-Site: same-origin` from a browser that sends no `Origin`.
@@ -189,7 +233,16 @@ pub fn check_same_origin(access: &Access, method: &Method, headers: &HeaderMap) 
     }
 }
 
-/// Middleware form of [`check_same_origin`].
+/// Middleware form of [`check_host`], for every request.
+pub async fn known_host(State(state): State<AppState>, req: Request, next: Next) -> Response {
+    match check_host(&state.config().access, req.headers()) {
+        Ok(()) => next.run(req).await,
+        Err(e) => e.into_response(),
+    }
+}
+
+/// Middleware form of [`check_same_origin`], for requests that reached a handler's method (a
+/// method the route lacks is answered 405 with `Allow` before this runs).
 pub async fn same_origin(State(state): State<AppState>, req: Request, next: Next) -> Response {
     match check_same_origin(&state.config().access, req.method(), req.headers()) {
         Ok(()) => next.run(req).await,

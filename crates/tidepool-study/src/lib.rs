@@ -24,13 +24,14 @@ use std::sync::Arc;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
+use axum::handler::Handler;
 use axum::http::header::{
     CACHE_CONTROL, CONTENT_SECURITY_POLICY, REFERRER_POLICY, STRICT_TRANSPORT_SECURITY,
     X_CONTENT_TYPE_OPTIONS, X_FRAME_OPTIONS,
 };
 use axum::http::{HeaderValue, StatusCode};
 use axum::middleware::from_fn_with_state;
-use axum::routing::{get, post};
+use axum::routing::{MethodRouter, get};
 use tower_http::set_header::SetResponseHeaderLayer;
 use tower_http::timeout::TimeoutLayer;
 
@@ -149,10 +150,32 @@ impl AppState {
     {
         self.inner.writer.run(f).await
     }
+
+    /// [`AppState::db`] for work that deletes a person's data: answers once the deleted
+    /// bytes are in no file (the write-ahead log emptied after the commit).
+    pub(crate) async fn db_erasing<T, F>(&self, f: F) -> Result<T>
+    where
+        T: Send + 'static,
+        F: FnOnce(&mut writer::Unit<'_>) -> Result<T> + Send + 'static,
+    {
+        self.inner.writer.run_erasing(f).await
+    }
+}
+
+/// A POST route behind the same-origin rule ([`guard::same_origin`]). The rule is layered on
+/// the route's own method rather than on the router, so a method the route lacks is answered
+/// 405 with `Allow`. Every route that changes state is made with this (the others are GETs).
+fn post<H, T>(state: &AppState, handler: H) -> MethodRouter<AppState>
+where
+    H: Handler<T, AppState>,
+    T: 'static,
+{
+    axum::routing::post(handler).route_layer(from_fn_with_state(state.clone(), guard::same_origin))
 }
 
 /// The study's router: pages, assets, the participant API and the admin API, behind the
-/// same-origin rule, per-address rate limits, deadlines and the security headers.
+/// known-host and same-origin rules, per-address rate limits, deadlines and the security
+/// headers.
 pub fn app(state: AppState) -> Router {
     let limits = state.config().limits.clone();
     let timeout = |d| TimeoutLayer::with_status_code(StatusCode::REQUEST_TIMEOUT, d);
@@ -160,33 +183,36 @@ pub fn app(state: AppState) -> Router {
         SetResponseHeaderLayer::if_not_present(CACHE_CONTROL, HeaderValue::from_static("no-store"))
     };
     let joins = Router::new()
-        .route("/api/participants", post(api::join))
-        .route("/api/admin/login", post(admin::login))
+        .route("/api/participants", post(&state, api::join))
+        .route("/api/admin/login", post(&state, admin::login))
         .route_layer(from_fn_with_state(state.clone(), guard::limit_joins))
         .layer(no_store())
         .layer(timeout(limits.request_timeout));
     let participant = Router::new()
         .route("/api/study", get(api::study))
         .route("/api/participants/{code}", get(api::get_state))
-        .route("/api/participants/{code}/clicks", post(api::click))
-        .route("/api/participants/{code}/finish", post(api::finish))
-        .route("/api/participants/{code}/survey", post(api::survey))
-        .route("/api/participants/{code}/withdraw", post(api::withdraw))
+        .route("/api/participants/{code}/clicks", post(&state, api::click))
+        .route("/api/participants/{code}/finish", post(&state, api::finish))
+        .route("/api/participants/{code}/survey", post(&state, api::survey))
+        .route(
+            "/api/participants/{code}/withdraw",
+            post(&state, api::withdraw),
+        )
         .route_layer(from_fn_with_state(state.clone(), guard::limit_requests))
         .layer(no_store())
         .layer(timeout(limits.request_timeout));
     let admin = Router::new()
         .route("/admin", get(admin::page))
         .route("/admin/replay/{code}/{scenario}", get(admin::replay_page))
-        .route("/api/admin/logout", post(admin::logout))
+        .route("/api/admin/logout", post(&state, admin::logout))
         .route("/api/admin/participants", get(admin::participants))
         .route(
             "/api/admin/participants/{code}/resume",
-            post(admin::resume_link),
+            post(&state, admin::resume_link),
         )
         .route(
             "/api/admin/participants/{code}/delete",
-            post(admin::delete_participant),
+            post(&state, admin::delete_participant),
         )
         .route("/api/admin/export", get(admin::export_json))
         .route("/api/admin/export/clicks.csv", get(admin::clicks_csv))
@@ -207,7 +233,7 @@ pub fn app(state: AppState) -> Router {
         .merge(admin)
         .merge(pages)
         .fallback(api::not_found)
-        .layer(from_fn_with_state(state.clone(), guard::same_origin))
+        .layer(from_fn_with_state(state.clone(), guard::known_host))
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
         .layer(header(CONTENT_SECURITY_POLICY, CSP))
         .layer(header(X_FRAME_OPTIONS, "DENY"))

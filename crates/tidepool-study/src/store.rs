@@ -14,7 +14,7 @@ use tidepool_core::{Cell, Sample};
 use crate::error::{Result, StudyError};
 
 /// The schema version this code writes; older databases are migrated on open.
-pub const SCHEMA_VERSION: i64 = 3;
+pub const SCHEMA_VERSION: i64 = 4;
 
 const SCHEMA_V1: &str = "
 CREATE TABLE participants (
@@ -97,6 +97,11 @@ CREATE TABLE audit (
     detail         TEXT NOT NULL
 );
 ";
+
+/// Version 4 (issue 24): no tables change; deleted bytes are overwritten from now on
+/// (`secure_delete`), and the file is rebuilt once on migration ([`migrate`] runs `VACUUM`)
+/// so that what earlier withdrawals deleted is gone from its free space too.
+const SCHEMA_V4: &str = "";
 
 /// A cell with its value, as sent to the browser and stored with each click.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -285,10 +290,22 @@ impl Store {
     }
 
     fn setup(mut conn: Connection, path: Option<std::path::PathBuf>) -> Result<Store> {
+        // secure_delete: deleted rows and freed pages are overwritten with zeros, so a
+        // withdrawal leaves no readable bytes in the file; temp_store: sorts and statement
+        // journals stay in memory, never in a temporary file.
         conn.execute_batch(
-            "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 5000;",
+            "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 5000; \
+             PRAGMA secure_delete = ON; PRAGMA temp_store = MEMORY;",
         )?;
+        let secure: i64 = conn.query_row("PRAGMA secure_delete", [], |r| r.get(0))?;
+        if secure != 1 {
+            return Err(StudyError::Config(
+                "this SQLite build cannot overwrite deleted data (secure_delete)".into(),
+            ));
+        }
         migrate(&mut conn)?;
+        // A WAL left by a killed server may still hold deleted pages: fold it in and empty it.
+        erase_wal(&conn)?;
         Ok(Store {
             conn: Mutex::new(conn),
             path,
@@ -441,19 +458,23 @@ fn migrate(conn: &mut Connection) -> Result<()> {
             tx.execute_batch(SCHEMA_V1)?;
             tx.execute_batch(SCHEMA_V2)?;
             tx.execute_batch(SCHEMA_V3)?;
+            tx.execute_batch(SCHEMA_V4)?;
             tx.execute(
                 "INSERT INTO schema_version (version) VALUES (?1)",
                 [SCHEMA_VERSION],
             )?;
         }
-        Some(1) => {
-            tx.execute_batch(SCHEMA_V2)?;
-            tx.execute_batch(SCHEMA_V3)?;
+        Some(v @ 1..=3) => {
+            let steps = [SCHEMA_V2, SCHEMA_V3, SCHEMA_V4];
+            for sql in &steps[(v - 1) as usize..] {
+                tx.execute_batch(sql)?;
+            }
             tx.execute("UPDATE schema_version SET version = ?1", [SCHEMA_VERSION])?;
-        }
-        Some(2) => {
-            tx.execute_batch(SCHEMA_V3)?;
-            tx.execute("UPDATE schema_version SET version = ?1", [SCHEMA_VERSION])?;
+            tx.commit()?;
+            // Bytes deleted before secure_delete was on may sit in free pages and in the
+            // free space of live pages: rebuild the file once.
+            conn.execute_batch("VACUUM")?;
+            return Ok(());
         }
         Some(v) if v == SCHEMA_VERSION => {}
         Some(v) => {
@@ -679,7 +700,7 @@ pub(crate) fn audit_log(conn: &Connection) -> Result<Vec<AuditEntry>> {
 }
 
 /// Removes everything participant `id` gave (clicks, finishes, survey, name, sessions,
-/// resume key) and marks them withdrawn by `by`; the code stays, so it cannot be reused and
+/// resume key, recruitment ids) and marks them withdrawn by `by`; the code stays, so it cannot be reused and
 /// the audit log can name it.
 pub(crate) fn withdraw(conn: &Connection, id: i64, by: &str, now: i64) -> Result<()> {
     for sql in [
@@ -692,9 +713,27 @@ pub(crate) fn withdraw(conn: &Connection, id: i64, by: &str, now: i64) -> Result
     }
     conn.execute(
         "UPDATE participants SET withdrawn_ms = ?2, withdrawn_by = ?3, name = NULL, \
-         resume_hash = NULL WHERE id = ?1",
+         resume_hash = NULL, study_id = NULL, session_id = NULL WHERE id = ?1",
         params![id, now, by],
     )?;
+    Ok(())
+}
+
+/// Moves everything in the write-ahead log into the database file and truncates the log to
+/// zero bytes (`wal_checkpoint(TRUNCATE)`): the log's older frames hold page images from
+/// before a deletion, which the database file, written with `secure_delete`, no longer has.
+/// Waits for readers up to the busy timeout; an error when one still holds the log.
+pub(crate) fn erase_wal(conn: &Connection) -> Result<()> {
+    let (busy, log, done): (i64, i64, i64) =
+        conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |r| {
+            Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+        })?;
+    if busy != 0 || log != done {
+        return Err(StudyError::Task(format!(
+            "the write-ahead log could not be emptied: a reader held it ({done} of {log} \
+             frames copied)"
+        )));
+    }
     Ok(())
 }
 
@@ -925,6 +964,49 @@ mod tests {
         drop(s);
         let e = Store::open(&path).unwrap_err().to_string();
         assert!(e.contains("schema version 99"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A database of schema 3 kept what earlier withdrawals deleted in its free space (no
+    /// secure_delete then): opening it with this version rebuilds the file, and the bytes go.
+    #[test]
+    fn migrating_from_schema_3_removes_bytes_deleted_before() {
+        let dir = std::env::temp_dir().join(format!("tidepool-scrub-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("s.sqlite");
+        let _ = std::fs::remove_file(&path);
+        let needle = "Bartholomew Fennimore-Quayle";
+        drop(Store::open(&path).unwrap());
+        {
+            // As version 3 did it: a name stored, then deleted without overwriting.
+            let c = Connection::open(&path).unwrap();
+            c.execute_batch("PRAGMA secure_delete = OFF; UPDATE schema_version SET version = 3")
+                .unwrap();
+            for (code, name) in [("p1", "Kept"), ("p2", needle)] {
+                c.execute(
+                    "INSERT INTO participants (code, name, created_ms, order_kind, \
+                     scenario_order, practice, budget, max_waypoints) \
+                     VALUES (?1, ?2, 0, 'fixed', '[1]', 0, 190, 40)",
+                    [code, name],
+                )
+                .unwrap();
+            }
+            c.execute("DELETE FROM participants WHERE code = 'p2'", [])
+                .unwrap();
+            let _: (i64, i64, i64) = c
+                .query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |r| {
+                    Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+                })
+                .unwrap();
+        }
+        let raw = || std::fs::read(&path).unwrap();
+        let holds = |b: &[u8]| b.windows(needle.len()).any(|w| w == needle.as_bytes());
+        assert!(holds(&raw()), "version 3 left the deleted name in the file");
+        let s = Store::open(&path).unwrap();
+        assert_eq!(s.schema_version().unwrap(), SCHEMA_VERSION);
+        assert_eq!(s.participants().unwrap().len(), 1);
+        drop(s);
+        assert!(!holds(&raw()), "the deleted name survived the migration");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -6,7 +6,8 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
-use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
+use std::time::Duration;
 
 use rusqlite::{Connection, TransactionBehavior};
 
@@ -34,6 +35,8 @@ pub struct Unit<'a> {
 /// The answer of one unit, held until its batch is committed.
 struct Pending {
     ok: bool,
+    /// The unit deleted a person's data: the write-ahead log is emptied before answering.
+    erase: bool,
     deliver: Box<dyn FnOnce(Option<String>) + Send>,
 }
 
@@ -66,12 +69,32 @@ impl Writer {
         T: Send + 'static,
         F: FnOnce(&mut Unit<'_>) -> Result<T> + Send + 'static,
     {
+        self.submit(false, f).await
+    }
+
+    /// Like [`Writer::run`] for work that deletes a person's data: after the commit the
+    /// write-ahead log is folded into the database and truncated ([`store::erase_wal`]), so
+    /// the answer comes when no file holds the deleted bytes any more.
+    pub(crate) async fn run_erasing<T, F>(&self, f: F) -> Result<T>
+    where
+        T: Send + 'static,
+        F: FnOnce(&mut Unit<'_>) -> Result<T> + Send + 'static,
+    {
+        self.submit(true, f).await
+    }
+
+    async fn submit<T, F>(&self, erase: bool, f: F) -> Result<T>
+    where
+        T: Send + 'static,
+        F: FnOnce(&mut Unit<'_>) -> Result<T> + Send + 'static,
+    {
         let (tx, rx) = tokio::sync::oneshot::channel::<Result<T>>();
         let job: Job = Box::new(move |unit| {
             let r = catch_unwind(AssertUnwindSafe(|| f(unit)))
                 .unwrap_or_else(|_| Err(StudyError::Task("database work panicked".into())));
             Pending {
                 ok: r.is_ok(),
+                erase,
                 deliver: Box::new(move |failed| {
                     let r = match failed {
                         Some(msg) if r.is_ok() => Err(StudyError::Task(msg)),
@@ -89,9 +112,31 @@ impl Writer {
     }
 }
 
+/// How long the writer waits for new work while an emptying of the log is still owed.
+const ERASE_RETRY: Duration = Duration::from_secs(1);
+
 fn run(config: &StudyConfig, store: &Store, board: &crate::assist::Board, rx: &Receiver<Job>) {
     let mut missions = Missions::default();
-    while let Ok(first) = rx.recv() {
+    // True while a deletion is committed but the log could not be emptied yet (a reader held
+    // it past the busy timeout): retried after every batch and every second until it works.
+    let mut erase_owed = false;
+    loop {
+        let first = if erase_owed {
+            match rx.recv_timeout(ERASE_RETRY) {
+                Ok(j) => Some(j),
+                Err(RecvTimeoutError::Timeout) => None,
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+        } else {
+            match rx.recv() {
+                Ok(j) => Some(j),
+                Err(_) => break,
+            }
+        };
+        let Some(first) = first else {
+            erase_owed = !try_erase(store);
+            continue;
+        };
         let mut batch = vec![first];
         while batch.len() < MAX_BATCH {
             match rx.try_recv() {
@@ -106,6 +151,12 @@ fn run(config: &StudyConfig, store: &Store, board: &crate::assist::Board, rx: &R
             Ok(_) => None,
             Err((msg, _)) => Some(msg.clone()),
         };
+        if let Ok(answers) = &pending {
+            erase_owed |= answers.iter().any(|p| p.ok && p.erase);
+        }
+        if erase_owed {
+            erase_owed = !try_erase(store);
+        }
         if failed.is_some() {
             missions.clear();
         }
@@ -119,6 +170,17 @@ fn run(config: &StudyConfig, store: &Store, board: &crate::assist::Board, rx: &R
 }
 
 type Answers = Vec<Pending>;
+
+/// Empties the write-ahead log after a deletion; false (logged) when a reader still held it.
+fn try_erase(store: &Store) -> bool {
+    match crate::store::erase_wal(&store.lock()) {
+        Ok(()) => true,
+        Err(e) => {
+            tracing::warn!("deleted data are still in the write-ahead log, retrying: {e}");
+            false
+        }
+    }
+}
 
 /// Runs `batch` in one transaction, each job in a savepoint; the answers, and the reason the
 /// commit failed, if it did (then every successful job is answered with that failure).

@@ -32,7 +32,10 @@ fn config(n: usize) -> StudyConfig {
             field: field(id),
         })
         .collect();
-    StudyConfig::new(scenarios, TOKEN)
+    let mut cfg = StudyConfig::new(scenarios, TOKEN);
+    // The harness's requests name the server `study.test`, as a lab machine's own name would.
+    cfg.access.hosts = vec![HOST.into()];
+    cfg
 }
 
 /// The server under test plus the test's own view of what has been revealed.
@@ -1837,4 +1840,141 @@ async fn assisted_clicks_get_the_planners_cell_and_record_whether_it_was_taken()
         line.contains(&format!(",assisted,{},{},true,", first.col, first.row)),
         "{line}"
     );
+}
+
+/// A request with the given `Host` and a matching `Origin`, as a DNS-rebinding page's
+/// browser would send it; status, headers and body.
+async fn from_host(
+    app: &Router,
+    host: &str,
+    method: &str,
+    uri: &str,
+    body: Option<Value>,
+) -> (StatusCode, axum::http::HeaderMap, String) {
+    let req = Request::builder()
+        .method(method)
+        .uri(uri)
+        .header("host", host)
+        .header("origin", format!("http://{host}"))
+        .header("content-type", "application/json")
+        .body(body.map_or_else(Body::empty, |b| Body::from(b.to_string())))
+        .unwrap();
+    let resp = app.clone().oneshot(req).await.unwrap();
+    let (status, headers) = (resp.status(), resp.headers().clone());
+    let bytes = resp.into_body().collect().await.unwrap().to_bytes();
+    (
+        status,
+        headers,
+        String::from_utf8_lossy(&bytes).into_owned(),
+    )
+}
+
+/// The rebinding request (`Host: rebind.example:1` with its own `Origin`) creates
+/// no participant and no session, with or without a public URL; addresses, `localhost`,
+/// the public URL's host and configured names are served.
+#[tokio::test]
+async fn requests_for_a_host_name_the_server_does_not_know_are_refused() {
+    let join = || Some(json!({"code": "rebound"}));
+    for public in [None, Some("https://study.example.org")] {
+        let mut cfg = config(1);
+        cfg.access.hosts.clear();
+        cfg.access.public_url = public.map(str::to_string);
+        let state = AppState::new(cfg, Store::open_in_memory().unwrap()).unwrap();
+        let router = app(state.clone());
+        for (method, uri, body) in [
+            ("POST", "/api/participants", join()),
+            ("GET", "/api/study", None),
+            ("GET", "/", None),
+        ] {
+            let (st, h, text) = from_host(&router, "rebind.example:1", method, uri, body).await;
+            assert_eq!(
+                st,
+                StatusCode::MISDIRECTED_REQUEST,
+                "{method} {uri}: {text}"
+            );
+            assert!(h.get("set-cookie").is_none());
+            assert!(text.contains("does not answer to the host name"), "{text}");
+        }
+        // A name that only ends like a known one is still unknown.
+        let (st, _, _) = from_host(&router, "localhost.rebind.example", "GET", "/", None).await;
+        assert_eq!(st, StatusCode::MISDIRECTED_REQUEST);
+        assert!(state.store().participants().unwrap().is_empty());
+        for host in ["127.0.0.1:8080", "localhost:8080", "[::1]:8080", "10.1.2.3"] {
+            let (st, _, text) = from_host(&router, host, "GET", "/api/study", None).await;
+            assert_eq!(st, StatusCode::OK, "{host}: {text}");
+        }
+        if let Some(url) = public {
+            let host = url.strip_prefix("https://").unwrap();
+            let (st, _, text) = from_host(&router, host, "GET", "/api/study", None).await;
+            assert_eq!(st, StatusCode::OK, "{host}: {text}");
+        }
+    }
+    // A lab machine's own name, once configured, joins like an address does.
+    let state = AppState::new(config(1), Store::open_in_memory().unwrap()).unwrap();
+    let router = app(state.clone());
+    let (st, h, text) = from_host(
+        &router,
+        "study.test:8080",
+        "POST",
+        "/api/participants",
+        join(),
+    )
+    .await;
+    assert_eq!(st, StatusCode::OK, "{text}");
+    assert!(h.get("set-cookie").is_some());
+    let (st, _, _) = from_host(&router, "127.0.0.1:9", "POST", "/api/participants", join()).await;
+    assert_ne!(st, StatusCode::MISDIRECTED_REQUEST);
+}
+
+/// A method a route lacks is 405 with `Allow`, before any other check (not the 415 of the
+/// same-origin rule); the same-origin rule still holds for the methods a route has.
+#[tokio::test]
+async fn a_method_a_route_lacks_is_answered_405_with_allow() {
+    let state = AppState::new(config(1), Store::open_in_memory().unwrap()).unwrap();
+    let router = app(state.clone());
+    let bare = |method: &str, uri: &str| {
+        let req = Request::builder()
+            .method(method)
+            .uri(uri)
+            .header("host", HOST)
+            .body(Body::empty())
+            .unwrap();
+        router.clone().oneshot(req)
+    };
+    let gets = ["/api/study", "/", "/admin", "/api/participants/p1"];
+    let posts = ["/api/participants", "/api/participants/p1/withdraw"];
+    for (uri, allowed) in gets
+        .iter()
+        .map(|u| (u, "GET"))
+        .chain(posts.iter().map(|u| (u, "POST")))
+    {
+        for method in ["DELETE", "PUT", "PATCH"] {
+            let resp = bare(method, uri).await.unwrap();
+            assert_eq!(
+                resp.status(),
+                StatusCode::METHOD_NOT_ALLOWED,
+                "{method} {uri}"
+            );
+            let allow = resp
+                .headers()
+                .get("allow")
+                .map(|v| v.to_str().unwrap().to_string());
+            assert!(
+                allow.as_deref().is_some_and(|a| a.contains(allowed)),
+                "{method} {uri}: Allow {allow:?}"
+            );
+        }
+    }
+    // A form POST is still refused by the same-origin rule.
+    let req = Request::builder()
+        .method("POST")
+        .uri("/api/participants")
+        .header("host", HOST)
+        .header("origin", ORIGIN)
+        .header("content-type", "application/x-www-form-urlencoded")
+        .body(Body::from("code=p1"))
+        .unwrap();
+    let resp = router.clone().oneshot(req).await.unwrap();
+    assert_eq!(resp.status(), StatusCode::UNSUPPORTED_MEDIA_TYPE);
+    assert!(state.store().participants().unwrap().is_empty());
 }

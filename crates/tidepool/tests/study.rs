@@ -269,3 +269,269 @@ fn loadtest_assisted_reports_suggestion_latency_and_loses_no_click() {
         String::from_utf8_lossy(&out.stderr).contains("no click was answered with a suggestion")
     );
 }
+
+/// The database and its write-ahead and shared-memory files, as raw bytes (what `strings`
+/// or a disk image would show).
+fn raw_store(db: &std::path::Path) -> Vec<u8> {
+    let mut bytes = fs::read(db).unwrap();
+    for ext in ["-wal", "-shm"] {
+        let mut p = db.as_os_str().to_owned();
+        p.push(ext);
+        if let Ok(b) = fs::read(std::path::PathBuf::from(p)) {
+            bytes.extend(b);
+        }
+    }
+    bytes
+}
+
+fn holds(hay: &[u8], needle: &str) -> bool {
+    hay.windows(needle.len()).any(|w| w == needle.as_bytes())
+}
+
+/// Joins `code` with `name`, clicks `cell` on scenario 1, finishes all 12 fields and answers
+/// the survey with texts made from `tag`: what the store must hold of them, and their cookie.
+fn take_part(
+    addr: &str,
+    code: &str,
+    name: &str,
+    cell: (usize, usize),
+    tag: &str,
+) -> (Vec<String>, String) {
+    let mut jar = String::new();
+    let join = format!(r#"{{"code":"{code}","name":"{name}"}}"#);
+    assert_eq!(
+        http_in(&mut jar, addr, "POST", "/api/participants", &join).0,
+        200
+    );
+    let body = format!(
+        r#"{{"scenario":1,"seq":1,"col":{},"row":{}}}"#,
+        cell.0, cell.1
+    );
+    let (st, answer) = http_in(
+        &mut jar,
+        addr,
+        "POST",
+        &format!("/api/participants/{code}/clicks"),
+        &body,
+    );
+    assert_eq!(st, 200, "{answer}");
+    // The store keeps the revealed cells as the answer's JSON array (same serialiser); a
+    // short one, so that the row sits whole in one page (a long one spills to an overflow
+    // page and would not be found as one run of bytes).
+    let revealed = serde_json::to_string(&json(&answer)["revealed"]).unwrap();
+    assert!(revealed.len() > 40, "{revealed}");
+    for k in 1..=12 {
+        let f = format!(r#"{{"scenario":{k}}}"#);
+        let (st, b) = http_in(
+            &mut jar,
+            addr,
+            "POST",
+            &format!("/api/participants/{code}/finish"),
+            &f,
+        );
+        assert_eq!(st, 200, "finish {k}: {b}");
+    }
+    let answers = [
+        format!("spiralled in from the {tag} kelp bed"),
+        format!("only near the {tag} reef edge"),
+        format!("followed the {tag} turquoise gradient"),
+    ];
+    let survey = serde_json::json!({"answers": {
+        "strategy": answers[0], "changed": answers[1],
+        "strategies": {"chosen": ["other"], "other": answers[2]},
+    }});
+    let (st, b) = http_in(
+        &mut jar,
+        addr,
+        "POST",
+        &format!("/api/participants/{code}/survey"),
+        &survey.to_string(),
+    );
+    assert_eq!(st, 200, "{b}");
+    let mut needles = vec![name.to_string(), revealed];
+    needles.extend(answers);
+    (needles, jar)
+}
+
+/// The issue's check, on a real server and its files: after a participant withdraws and
+/// after an admin deletes another, neither the database nor its log holds a byte of their
+/// name, answers or revealed values, while the server runs and after it is killed. Before,
+/// the same bytes are found there (so the search can see them).
+#[test]
+fn withdrawn_and_deleted_people_leave_no_bytes_in_the_database_or_its_log() {
+    let d = tmp("erase");
+    let (db, scen) = (d.join("study.sqlite"), d.join("scenarios"));
+    let (mut server, addr) = serve(&db, &scen);
+    let (gone, mut jar) = take_part(&addr, "wd01", "Zebediah Quillfeather", (8, 20), "wd01");
+    let bytes = raw_store(&db);
+    for n in &gone {
+        assert!(
+            holds(&bytes, n),
+            "the store should hold {n:?} before the withdrawal"
+        );
+    }
+    let (st, b) = http_in(
+        &mut jar,
+        &addr,
+        "POST",
+        "/api/participants/wd01/withdraw",
+        r#"{"confirm":true}"#,
+    );
+    assert_eq!(
+        (st, json(&b)["stage"].as_str()),
+        (200, Some("withdrawn")),
+        "{b}"
+    );
+    let bytes = raw_store(&db);
+    for n in &gone {
+        assert!(
+            !holds(&bytes, n),
+            "{n:?} is still on disk after the withdrawal"
+        );
+    }
+
+    let (deleted, _) = take_part(&addr, "del02", "Ottoline Brackenbury", (0, 12), "del02");
+    let bytes = raw_store(&db);
+    for n in &deleted {
+        assert!(
+            holds(&bytes, n),
+            "the store should hold {n:?} before the deletion"
+        );
+    }
+    let mut s = TcpStream::connect(&addr).unwrap();
+    let body = r#"{"confirm":true}"#;
+    write!(
+        s,
+        "POST /api/admin/participants/del02/delete HTTP/1.1\r\nHost: {addr}\r\n\
+         Origin: http://{addr}\r\nAuthorization: Bearer test-token-123456\r\n\
+         Content-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    )
+    .unwrap();
+    let mut resp = String::new();
+    s.read_to_string(&mut resp).unwrap();
+    assert!(resp.starts_with("HTTP/1.1 200"), "{resp}");
+    let bytes = raw_store(&db);
+    for n in gone.iter().chain(&deleted) {
+        assert!(
+            !holds(&bytes, n),
+            "{n:?} is still on disk after the deletion"
+        );
+    }
+    // A later participant's clicks and a stop without shutdown bring nothing back.
+    take_part(&addr, "p03", "Someone Else", (10, 0), "p03");
+    server.kill().unwrap();
+    server.wait().unwrap();
+    let bytes = raw_store(&db);
+    for n in gone.iter().chain(&deleted) {
+        assert!(
+            !holds(&bytes, n),
+            "{n:?} is on disk after the server stopped"
+        );
+    }
+}
+
+/// A participant who finished a field without clicking: `evaluate` and `report` score the
+/// same runs and leave out the same empty run, listed with its reason, instead of failing.
+#[test]
+fn evaluate_and_report_leave_out_the_same_unscorable_runs() {
+    let d = tmp("skipped");
+    let (db, scen) = (d.join("study.sqlite"), d.join("scenarios"));
+    let (mut server, addr) = serve(&db, &scen);
+    let mut jar = String::new();
+    assert_eq!(
+        http_in(
+            &mut jar,
+            &addr,
+            "POST",
+            "/api/participants",
+            r#"{"code":"sk01"}"#
+        )
+        .0,
+        200
+    );
+    let click = r#"{"scenario":1,"seq":1,"col":40,"row":0}"#;
+    assert_eq!(
+        http_in(
+            &mut jar,
+            &addr,
+            "POST",
+            "/api/participants/sk01/clicks",
+            click
+        )
+        .0,
+        200
+    );
+    for k in 1..=2 {
+        let f = format!(r#"{{"scenario":{k}}}"#);
+        assert_eq!(
+            http_in(&mut jar, &addr, "POST", "/api/participants/sk01/finish", &f).0,
+            200
+        );
+    }
+    server.kill().unwrap();
+    server.wait().unwrap();
+    let export = d.join("export");
+    ok(&[
+        "export",
+        "--db",
+        s(&db),
+        "--scenarios",
+        s(&scen),
+        "--out",
+        s(&export),
+    ]);
+    let eval = d.join("eval");
+    let out = ok(&[
+        "evaluate",
+        "--scenarios",
+        s(&scen),
+        "--runs",
+        s(&export),
+        "--no-over-time",
+        "--out",
+        s(&eval),
+    ]);
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(said.contains("1 left out"), "{said}");
+    let report = d.join("report");
+    ok(&[
+        "report",
+        "--scenarios",
+        s(&scen),
+        "--runs",
+        s(&export),
+        "--no-over-time",
+        "--out",
+        s(&report),
+    ]);
+    let excluded = fs::read_to_string(eval.join("excluded_runs.csv")).unwrap();
+    assert_eq!(
+        excluded,
+        fs::read_to_string(report.join("tables/excluded_runs.csv")).unwrap()
+    );
+    let rows: Vec<&str> = excluded.lines().collect();
+    assert_eq!(rows.len(), 2, "{excluded}");
+    assert!(rows[1].starts_with("sk01,human,2,0,"), "{excluded}");
+    let scored = |p: &std::path::Path| -> Vec<(String, u64)> {
+        let v = json(&fs::read_to_string(p).unwrap());
+        let mut runs: Vec<(String, u64)> = v
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                (
+                    r["who"].as_str().unwrap().to_string(),
+                    r["scenario"].as_u64().unwrap(),
+                )
+            })
+            .collect();
+        runs.sort();
+        runs
+    };
+    assert_eq!(scored(&eval.join("scores.json")), [("sk01".to_string(), 1)]);
+    assert_eq!(
+        fs::read_to_string(eval.join("runs.csv")).unwrap(),
+        fs::read_to_string(report.join("tables/runs.csv")).unwrap()
+    );
+}

@@ -141,6 +141,11 @@ pub struct Args {
     /// state-changing requests must come from, and `Secure` cookies when it is https.
     #[arg(long)]
     public_url: Option<String>,
+    /// A host name participants reach this server by, besides its IP addresses, `localhost`
+    /// and the --public-url (a lab machine's own name, e.g. `labpc.local`); repeatable.
+    /// Requests for any other name are refused, against DNS rebinding.
+    #[arg(long = "host", value_name = "NAME")]
+    hosts: Vec<String>,
     /// Certificate chain (PEM) to serve HTTPS directly, with --tls-key.
     #[arg(long, requires = "tls_key")]
     tls_cert: Option<PathBuf>,
@@ -229,6 +234,17 @@ pub fn run(a: Args) -> Result<()> {
         .as_deref()
         .map(|u| tidepool_study::config::check_url("--public-url", u, true))
         .transpose()?;
+    for h in &a.hosts {
+        let name = h.trim();
+        let plain = !name.is_empty()
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | ':' | '[' | ']'));
+        if !plain {
+            bail!("--host {h:?}: give a host name such as labpc.local (letters, digits, '.', '-')");
+        }
+        cfg.access.hosts.push(name.to_ascii_lowercase());
+    }
     cfg.access.completion_url = a.completion_url.clone();
     cfg.access.behind_proxy = a.behind_proxy;
     cfg.limits.joins_per_minute = a.joins_per_minute;
