@@ -351,8 +351,8 @@ pub fn evaluate_run(
     })
 }
 
-/// A run that could not be scored (a participant who finished a field with no samples, or
-/// too few to reconstruct from), with the reason: listed and counted, never dropped silently.
+/// A run that could not be scored (a participant who finished a field with no samples), with
+/// the reason: listed and counted, never dropped silently.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Excluded {
     /// Participant code or planner.
@@ -378,49 +378,35 @@ pub struct ScoredRuns {
     pub excluded: Vec<Excluded>,
 }
 
-/// Scores `runs` as a study's runs are scored (`evaluate` and the report alike). A run
-/// without a field of its number, or whose samples are not its field's, is an error (wrong
-/// inputs); a run that cannot be reconstructed is left out and listed in
-/// [`ScoredRuns::excluded`].
+/// Scores `runs` as a study's runs are scored (`evaluate` and the report alike): a run with
+/// no samples (a field finished without a click, which the study allows) is left out and
+/// listed in [`ScoredRuns::excluded`]; every other run must score. A run without a field of
+/// its number, whose samples are not its field's, or that fails to reconstruct is an error.
 pub fn score_runs(
     runs: Vec<RunRecord>,
     truths: &[Truth<'_>],
     cfg: &EvalConfig,
     progress: &dyn Observer,
 ) -> Result<ScoredRuns, RunError> {
-    for r in &runs {
+    let (empty, runs): (Vec<RunRecord>, Vec<RunRecord>) =
+        runs.into_iter().partition(|r| r.samples.is_empty());
+    let mut excluded = Vec::with_capacity(empty.len());
+    for r in &empty {
         truth_of(r, truths)?;
+        excluded.push(Excluded {
+            who: r.who.clone(),
+            kind: r.kind.name().to_string(),
+            scenario: r.scenario,
+            samples: 0,
+            reason: "no samples to reconstruct from (the field was finished without one)".into(),
+        });
     }
-    progress.phase("evaluation", runs.len());
-    let results: Vec<_> = runs
-        .par_iter()
-        .map(|r| {
-            let x = evaluate_run(r, truths, cfg);
-            progress.tick();
-            x
-        })
-        .collect();
-    let mut out = ScoredRuns {
-        runs: Vec::new(),
-        scores: Vec::new(),
-        excluded: Vec::new(),
-    };
-    for (r, x) in runs.into_iter().zip(results) {
-        match x {
-            Ok(sc) => {
-                out.runs.push(r);
-                out.scores.push(sc);
-            }
-            Err(e) => out.excluded.push(Excluded {
-                who: r.who.clone(),
-                kind: r.kind.name().to_string(),
-                scenario: r.scenario,
-                samples: r.samples.len(),
-                reason: e.to_string(),
-            }),
-        }
-    }
-    Ok(out)
+    let scores = evaluate_runs(&runs, truths, cfg, progress)?;
+    Ok(ScoredRuns {
+        runs,
+        scores,
+        excluded,
+    })
 }
 
 /// Scores all runs in parallel, keeping their order.

@@ -166,10 +166,14 @@ pub fn gather(store: &Store, scenarios: &[StudyScenario]) -> Result<Vec<Particip
         .map(|p| p.id)
         .zip(unique_folders(&everyone))
         .collect();
-    let folders: Vec<String> = rows
+    let folders = rows
         .iter()
-        .map(|r| folders.remove(&r.0.id).unwrap_or_default())
-        .collect();
+        .map(|r| {
+            folders.remove(&r.0.id).ok_or_else(|| {
+                StudyError::Integrity(format!("participant {:?} has no folder", r.0.code))
+            })
+        })
+        .collect::<Result<Vec<String>>>()?;
     let mut out: Vec<ParticipantExport> = Vec::new();
     for ((p, clicks, finishes, survey), folder) in rows.into_iter().zip(folders) {
         let mut runs = Vec::new();
@@ -461,38 +465,12 @@ pub fn export_json(all: &[ParticipantExport]) -> Result<String> {
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).map_err(|source| StudyError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::write(path, text).map_err(io_err(path))
 }
 
 fn mkdir(path: &Path) -> Result<PathBuf> {
-    std::fs::create_dir_all(path).map_err(|source| StudyError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    std::fs::create_dir_all(path).map_err(io_err(path))?;
     Ok(path.to_path_buf())
-}
-
-/// Writes the export into `out_dir`, which afterwards holds exactly this export:
-/// `<folder>/scenario_NN_samples.csv` and `<folder>/scenario_NN_run.json` per run, and
-/// `clicks.csv`, `clicks.json`, `survey.csv`, `survey.json` and `participants.json` (a list of
-/// [`ParticipantRecord`]) at the top. The export is written into a new folder beside
-/// `out_dir` and then put in its place, so nothing of an earlier export (a participant who
-/// has withdrawn since) survives. `out_dir` must be absent, empty, or an earlier export;
-/// anything else in it is an error, never deleted.
-pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Result<ExportSummary> {
-    let all = gather(store, scenarios)?;
-    check_replaceable(out_dir)?;
-    let staging = sibling(out_dir, "new")?;
-    let summary = write_export(store, scenarios, &all, &staging);
-    if summary.is_err() {
-        let _ = std::fs::remove_dir_all(&staging);
-    }
-    let summary = summary?;
-    replace_dir(out_dir, &staging)?;
-    Ok(summary)
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> StudyError + '_ {
@@ -502,9 +480,35 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> StudyError + '_ {
     }
 }
 
-/// A fresh hidden folder beside `dir` (same file system, so a rename moves it), named for
-/// `dir`, `what` and this process.
-fn sibling(dir: &Path, what: &str) -> Result<PathBuf> {
+/// Writes the export into `out_dir`, which afterwards holds exactly this export:
+/// `<folder>/scenario_NN_samples.csv` and `<folder>/scenario_NN_run.json` per run, and
+/// `clicks.csv`, `clicks.json`, `survey.csv`, `survey.json` and `participants.json` (a list of
+/// [`ParticipantRecord`]) at the top. The export is written into a new folder beside
+/// `out_dir` and then put in its place, so nothing of an earlier export (a participant who
+/// has withdrawn since) survives. `out_dir` must be absent, empty, or an earlier export (a
+/// real folder, not a link); anything else in it is an error, never deleted. Two exports
+/// into one folder at the same time are not supported.
+pub fn export(store: &Store, scenarios: &[StudyScenario], out_dir: &Path) -> Result<ExportSummary> {
+    let all = gather(store, scenarios)?;
+    check_replaceable(out_dir)?;
+    let (parent, name) = parent_and_name(out_dir)?;
+    // Folders an interrupted export left beside this one hold participants' data: remove.
+    for stale in siblings(&parent, &name)? {
+        std::fs::remove_dir_all(&stale).map_err(io_err(&stale))?;
+    }
+    let staging = free_sibling(&parent, &name, "new")?;
+    mkdir(&staging)?;
+    let done = write_export(store, scenarios, &all, &staging)
+        .and_then(|summary| replace_dir(out_dir, &staging, &parent, &name).map(|()| summary));
+    if done.is_err() {
+        let _ = std::fs::remove_dir_all(&staging);
+    }
+    done
+}
+
+/// The folder `dir` is in, and its name; an error for a path that ends in no name (`.`,
+/// `..`, `/`).
+fn parent_and_name(dir: &Path) -> Result<(PathBuf, String)> {
     let name = dir
         .file_name()
         .and_then(|n| n.to_str())
@@ -520,15 +524,39 @@ fn sibling(dir: &Path, what: &str) -> Result<PathBuf> {
         _ => PathBuf::from("."),
     };
     mkdir(&parent)?;
-    for k in 0.. {
-        let path = parent.join(format!(".{name}.{what}-{}-{k}", std::process::id()));
-        match std::fs::create_dir(&path) {
-            Ok(()) => return Ok(path),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-            Err(e) => return Err(io_err(&path)(e)),
+    Ok((parent, name.to_string()))
+}
+
+/// The hidden prefix of the folders an export of `name` works in beside it.
+fn sibling_prefix(name: &str) -> String {
+    format!(".{name}.tidepool-export-")
+}
+
+/// The work folders an earlier export of `name` left in `parent` (interrupted).
+fn siblings(parent: &Path, name: &str) -> Result<Vec<PathBuf>> {
+    let prefix = sibling_prefix(name);
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(parent).map_err(io_err(parent))? {
+        let e = e.map_err(io_err(parent))?;
+        let is_dir = e.file_type().map_err(io_err(&e.path()))?.is_dir();
+        if is_dir
+            && e.file_name()
+                .to_str()
+                .is_some_and(|n| n.starts_with(&prefix))
+        {
+            out.push(e.path());
         }
     }
-    unreachable!("an unbounded range ends")
+    Ok(out)
+}
+
+/// A path beside `name` in `parent` that does not exist yet, for `what` (`new`, `old`).
+fn free_sibling(parent: &Path, name: &str, what: &str) -> Result<PathBuf> {
+    let prefix = sibling_prefix(name);
+    (0..)
+        .map(|k| parent.join(format!("{prefix}{what}-{}-{k}", std::process::id())))
+        .find(|p| std::fs::symlink_metadata(p).is_err())
+        .ok_or_else(|| StudyError::Integrity("no free folder name".into()))
 }
 
 /// True for the file names an export writes inside a participant's folder.
@@ -545,14 +573,25 @@ fn run_file_name(name: &str) -> bool {
     !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit())
 }
 
+/// Files a desktop's file browser leaves in any folder it shows; replacing the export may
+/// drop them.
+const DESKTOP_FILES: [&str; 3] = [".DS_Store", "Thumbs.db", "desktop.ini"];
+
 /// Checks that `dir` is absent, empty, or holds only what an export writes (so replacing it
-/// loses nothing else); the error names the first thing that does not belong.
+/// loses nothing else), and is a real folder, not a link; the error names the first thing
+/// that does not belong.
 fn check_replaceable(dir: &Path) -> Result<()> {
-    let entries = match std::fs::read_dir(dir) {
-        Ok(e) => e,
+    match std::fs::symlink_metadata(dir) {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
         Err(e) => return Err(io_err(dir)(e)),
-    };
+        Ok(m) if m.file_type().is_symlink() => {
+            return Err(StudyError::Config(format!(
+                "{}: is a link; give the folder it points to, or a new folder",
+                dir.display()
+            )));
+        }
+        Ok(_) => {}
+    }
     let foreign = |path: &Path| {
         Err(StudyError::Config(format!(
             "{}: the export folder holds {}, which no export writes; export into a new or \
@@ -561,13 +600,14 @@ fn check_replaceable(dir: &Path) -> Result<()> {
             path.display()
         )))
     };
-    for entry in entries {
+    let desktop = |name: &str| DESKTOP_FILES.contains(&name);
+    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
         let entry = entry.map_err(io_err(dir))?;
         let path = entry.path();
         let name = entry.file_name();
         let name = name.to_str().unwrap_or("");
         let kind = entry.file_type().map_err(io_err(&path))?;
-        if kind.is_file() && TOP_LEVEL_FILES.contains(&name) {
+        if kind.is_file() && (TOP_LEVEL_FILES.contains(&name) || desktop(name)) {
             continue;
         }
         if !kind.is_dir() {
@@ -576,7 +616,9 @@ fn check_replaceable(dir: &Path) -> Result<()> {
         for inner in std::fs::read_dir(&path).map_err(io_err(&path))? {
             let inner = inner.map_err(io_err(&path))?;
             let is_file = inner.file_type().map_err(io_err(&inner.path()))?.is_file();
-            if !is_file || !run_file_name(inner.file_name().to_str().unwrap_or("")) {
+            let inner_name = inner.file_name();
+            let inner_name = inner_name.to_str().unwrap_or("");
+            if !is_file || !(run_file_name(inner_name) || desktop(inner_name)) {
                 return foreign(&inner.path());
             }
         }
@@ -584,20 +626,28 @@ fn check_replaceable(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Puts the complete folder `new` where `dir` is: the old one (if any) is moved aside, the
-/// new one renamed into place, then the old one removed.
-fn replace_dir(dir: &Path, new: &Path) -> Result<()> {
+/// Puts the complete folder `new` where `dir` (named `name` in `parent`) is: the old one, if
+/// any, is moved aside, the new one renamed into place, and the old one removed after it is
+/// checked again (nothing but an export may be deleted, even if something was added
+/// meanwhile).
+fn replace_dir(dir: &Path, new: &Path, parent: &Path, name: &str) -> Result<()> {
     if std::fs::symlink_metadata(dir).is_err() {
         return std::fs::rename(new, dir).map_err(io_err(dir));
     }
-    let old = sibling(dir, "old")?;
-    // `old` is an empty folder, which rename replaces.
+    let old = free_sibling(parent, name, "old")?;
     std::fs::rename(dir, &old).map_err(io_err(dir))?;
     if let Err(e) = std::fs::rename(new, dir) {
         // Put the earlier export back rather than leave no export at all.
         let _ = std::fs::rename(&old, dir);
         return Err(io_err(dir)(e));
     }
+    check_replaceable(&old).map_err(|e| {
+        StudyError::Config(format!(
+            "the new export is in place, but the earlier one, kept at {}, changed meanwhile: \
+             {e}",
+            old.display()
+        ))
+    })?;
     std::fs::remove_dir_all(&old).map_err(io_err(&old))
 }
 

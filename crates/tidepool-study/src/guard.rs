@@ -159,35 +159,41 @@ fn host_name(authority: &str) -> String {
     }
 }
 
-/// The DNS-rebinding rule: a request's `Host` must be a name the server knows: an IP address
-/// (a rebinding page has a domain name, never an address), `localhost`, the public URL's host
-/// or one of [`Access::hosts`]. A request without `Host` (no browser sends one) passes.
-pub fn check_host(access: &Access, headers: &HeaderMap) -> Result<()> {
-    let Some(value) = headers.get(HOST) else {
-        return Ok(());
-    };
-    let name = host_name(value.to_str().unwrap_or("\u{fffd}"));
+/// The DNS-rebinding rule: a request's host (its `Host` header, and the authority of an
+/// absolute-form target) must be a name the server knows: an IP address (a rebinding page
+/// has a domain name, never an address), `localhost`, the public URL's host or one of
+/// [`Access::hosts`]. A request naming no host at all (no browser sends one) passes.
+pub fn check_host(access: &Access, headers: &HeaderMap, uri: &axum::http::Uri) -> Result<()> {
+    let header = headers
+        .get(HOST)
+        .map(|v| v.to_str().unwrap_or("\u{fffd}").to_string());
+    let target = uri.authority().map(|a| a.as_str().to_string());
+    for name in header.iter().chain(target.iter()).map(|h| host_name(h)) {
+        if !is_known_host(access, &name) {
+            return Err(StudyError::Http {
+                status: StatusCode::MISDIRECTED_REQUEST,
+                message: format!(
+                    "this server does not answer to the host name {:?}: reach it by its \
+                     address, localhost, or a name it was configured with",
+                    name.chars().take(64).collect::<String>()
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// True for an IP address, `localhost`, the public URL's host and [`Access::hosts`].
+fn is_known_host(access: &Access, name: &str) -> bool {
     let public = access
         .public_url
         .as_deref()
         .and_then(|u| u.split_once("://"))
         .map(|(_, rest)| host_name(rest.split(['/', '?', '#']).next().unwrap_or("")));
-    let known = name.parse::<IpAddr>().is_ok()
+    name.parse::<IpAddr>().is_ok()
         || name == "localhost"
-        || public.as_deref() == Some(name.as_str())
-        || access.hosts.iter().any(|h| host_name(h) == name);
-    if known {
-        Ok(())
-    } else {
-        Err(StudyError::Http {
-            status: StatusCode::MISDIRECTED_REQUEST,
-            message: format!(
-                "this server does not answer to the host name {:?}: reach it by its address, \
-                 localhost, or a name it was configured with",
-                name.chars().take(64).collect::<String>()
-            ),
-        })
-    }
+        || public.as_deref() == Some(name)
+        || access.hosts.iter().any(|h| host_name(h) == name)
 }
 
 /// The same-origin rule for requests that change state: JSON only (a form or a `text/plain`
@@ -235,7 +241,7 @@ pub fn check_same_origin(access: &Access, method: &Method, headers: &HeaderMap) 
 
 /// Middleware form of [`check_host`], for every request.
 pub async fn known_host(State(state): State<AppState>, req: Request, next: Next) -> Response {
-    match check_host(&state.config().access, req.headers()) {
+    match check_host(&state.config().access, req.headers(), req.uri()) {
         Ok(()) => next.run(req).await,
         Err(e) => e.into_response(),
     }

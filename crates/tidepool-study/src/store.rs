@@ -294,9 +294,10 @@ impl Store {
         // withdrawal leaves no readable bytes in the file; temp_store: sorts and statement
         // journals stay in memory, never in a temporary file.
         conn.execute_batch(
-            "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; PRAGMA busy_timeout = 5000; \
+            "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON; \
              PRAGMA secure_delete = ON; PRAGMA temp_store = MEMORY;",
         )?;
+        conn.busy_timeout(BUSY_TIMEOUT)?;
         let secure: i64 = conn.query_row("PRAGMA secure_delete", [], |r| r.get(0))?;
         if secure != 1 {
             return Err(StudyError::Config(
@@ -305,7 +306,11 @@ impl Store {
         }
         migrate(&mut conn)?;
         // A WAL left by a killed server may still hold deleted pages: fold it in and empty it.
-        erase_wal(&conn)?;
+        // A reader may hold it (a server running while `export` opens the file): then the
+        // server's writer empties it (it tries from its start until it succeeds).
+        if let Err(e) = erase_wal(&conn, BUSY_TIMEOUT) {
+            tracing::warn!("{e}");
+        }
         Ok(Store {
             conn: Mutex::new(conn),
             path,
@@ -324,7 +329,7 @@ impl Store {
                     rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY
                         | rusqlite::OpenFlags::SQLITE_OPEN_NO_MUTEX,
                 )?;
-                conn.busy_timeout(std::time::Duration::from_secs(5))?;
+                conn.busy_timeout(BUSY_TIMEOUT)?;
                 let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Deferred)?;
                 let out = f(&tx)?;
                 tx.commit()?;
@@ -448,6 +453,25 @@ impl Store {
 }
 
 fn migrate(conn: &mut Connection) -> Result<()> {
+    let stored = || -> Result<Option<i64>> {
+        let has_table: bool = conn.query_row(
+            "SELECT count(*) > 0 FROM sqlite_master WHERE name = 'schema_version'",
+            [],
+            |r| r.get(0),
+        )?;
+        if !has_table {
+            return Ok(None);
+        }
+        Ok(conn
+            .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
+            .optional()?)
+    };
+    // Bytes deleted before secure_delete was on (schema 3 and older) may sit in free pages
+    // and in the free space of live pages: rebuild the file first, and record the new
+    // version only once that has worked (a failed rebuild is tried again at the next open).
+    if stored()?.is_some_and(|v| (1..=3).contains(&v)) {
+        conn.execute_batch("VACUUM")?;
+    }
     let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
     tx.execute_batch("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)")?;
     let version: Option<i64> = tx
@@ -455,10 +479,9 @@ fn migrate(conn: &mut Connection) -> Result<()> {
         .optional()?;
     match version {
         None => {
-            tx.execute_batch(SCHEMA_V1)?;
-            tx.execute_batch(SCHEMA_V2)?;
-            tx.execute_batch(SCHEMA_V3)?;
-            tx.execute_batch(SCHEMA_V4)?;
+            for sql in [SCHEMA_V1, SCHEMA_V2, SCHEMA_V3, SCHEMA_V4] {
+                tx.execute_batch(sql)?;
+            }
             tx.execute(
                 "INSERT INTO schema_version (version) VALUES (?1)",
                 [SCHEMA_VERSION],
@@ -470,11 +493,6 @@ fn migrate(conn: &mut Connection) -> Result<()> {
                 tx.execute_batch(sql)?;
             }
             tx.execute("UPDATE schema_version SET version = ?1", [SCHEMA_VERSION])?;
-            tx.commit()?;
-            // Bytes deleted before secure_delete was on may sit in free pages and in the
-            // free space of live pages: rebuild the file once.
-            conn.execute_batch("VACUUM")?;
-            return Ok(());
         }
         Some(v) if v == SCHEMA_VERSION => {}
         Some(v) => {
@@ -719,15 +737,24 @@ pub(crate) fn withdraw(conn: &Connection, id: i64, by: &str, now: i64) -> Result
     Ok(())
 }
 
+/// How long a statement waits for another connection's lock before it fails.
+pub(crate) const BUSY_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(5);
+
 /// Moves everything in the write-ahead log into the database file and truncates the log to
 /// zero bytes (`wal_checkpoint(TRUNCATE)`): the log's older frames hold page images from
 /// before a deletion, which the database file, written with `secure_delete`, no longer has.
-/// Waits for readers up to the busy timeout; an error when one still holds the log.
-pub(crate) fn erase_wal(conn: &Connection) -> Result<()> {
-    let (busy, log, done): (i64, i64, i64) =
-        conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |r| {
-            Ok((r.get(0)?, r.get(1)?, r.get(2)?))
-        })?;
+/// Waits up to `wait` for readers still using the log; an error when one still does.
+pub(crate) fn erase_wal(conn: &Connection, wait: std::time::Duration) -> Result<()> {
+    conn.busy_timeout(wait)?;
+    let r = conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |r| {
+        Ok((
+            r.get::<_, i64>(0)?,
+            r.get::<_, i64>(1)?,
+            r.get::<_, i64>(2)?,
+        ))
+    });
+    conn.busy_timeout(BUSY_TIMEOUT)?;
+    let (busy, log, done) = r?;
     if busy != 0 || log != done {
         return Err(StudyError::Task(format!(
             "the write-ahead log could not be emptied: a reader held it ({done} of {log} \
@@ -754,7 +781,7 @@ pub fn backup(db: &Path, out: &Path) -> Result<()> {
         )));
     }
     let conn = Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)?;
-    conn.busy_timeout(std::time::Duration::from_secs(5))?;
+    conn.busy_timeout(BUSY_TIMEOUT)?;
     let target = out.to_str().ok_or_else(|| {
         StudyError::Config(format!("{}: the path is not valid UTF-8", out.display()))
     })?;

@@ -7,7 +7,7 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use rusqlite::{Connection, TransactionBehavior};
 
@@ -112,17 +112,52 @@ impl Writer {
     }
 }
 
-/// How long the writer waits for new work while an emptying of the log is still owed.
-const ERASE_RETRY: Duration = Duration::from_secs(1);
+/// How often the writer tries again to empty the log while a reader holds it.
+const ERASE_RETRY: Duration = Duration::from_millis(200);
+
+/// The answers of deletions, held until the write-ahead log no longer has the deleted bytes;
+/// and whether the log must be emptied (a deletion committed, or a log left by a killed
+/// server that opening could not empty).
+struct Erasure {
+    held: Vec<Pending>,
+    owed: bool,
+    next_try: Instant,
+}
+
+impl Erasure {
+    /// Tries to empty the log now if it is owed and due; on success delivers the held
+    /// answers. Never waits for a reader: the writer goes on, and tries again later.
+    fn attempt(&mut self, store: &Store, now: Instant) {
+        if !self.owed || now < self.next_try {
+            return;
+        }
+        match crate::store::erase_wal(&store.lock(), Duration::ZERO) {
+            Ok(()) => {
+                self.owed = false;
+                for p in self.held.drain(..) {
+                    (p.deliver)(None);
+                }
+            }
+            Err(e) => {
+                tracing::debug!("a reader holds the write-ahead log; emptying it later: {e}");
+                self.next_try = now + ERASE_RETRY;
+            }
+        }
+    }
+}
 
 fn run(config: &StudyConfig, store: &Store, board: &crate::assist::Board, rx: &Receiver<Job>) {
     let mut missions = Missions::default();
-    // True while a deletion is committed but the log could not be emptied yet (a reader held
-    // it past the busy timeout): retried after every batch and every second until it works.
-    let mut erase_owed = false;
+    let mut erasure = Erasure {
+        held: Vec::new(),
+        owed: true,
+        next_try: Instant::now(),
+    };
+    erasure.attempt(store, Instant::now());
     loop {
-        let first = if erase_owed {
-            match rx.recv_timeout(ERASE_RETRY) {
+        let first = if erasure.owed {
+            let wait = erasure.next_try.saturating_duration_since(Instant::now());
+            match rx.recv_timeout(wait) {
                 Ok(j) => Some(j),
                 Err(RecvTimeoutError::Timeout) => None,
                 Err(RecvTimeoutError::Disconnected) => break,
@@ -134,7 +169,7 @@ fn run(config: &StudyConfig, store: &Store, board: &crate::assist::Board, rx: &R
             }
         };
         let Some(first) = first else {
-            erase_owed = !try_erase(store);
+            erasure.attempt(store, Instant::now());
             continue;
         };
         let mut batch = vec![first];
@@ -151,36 +186,42 @@ fn run(config: &StudyConfig, store: &Store, board: &crate::assist::Board, rx: &R
             Ok(_) => None,
             Err((msg, _)) => Some(msg.clone()),
         };
-        if let Ok(answers) = &pending {
-            erase_owed |= answers.iter().any(|p| p.ok && p.erase);
-        }
-        if erase_owed {
-            erase_owed = !try_erase(store);
-        }
         if failed.is_some() {
             missions.clear();
         }
         let answers = match pending {
             Ok(p) | Err((_, p)) => p,
         };
+        let mut erased_now = false;
         for p in answers {
-            (p.deliver)(failed.clone());
+            if p.ok && p.erase && failed.is_none() {
+                // Answered once the log no longer holds what this unit deleted.
+                erasure.held.push(p);
+                erased_now = true;
+            } else {
+                (p.deliver)(failed.clone());
+            }
+        }
+        if erased_now {
+            erasure.owed = true;
+            erasure.next_try = Instant::now();
+        }
+        erasure.attempt(store, Instant::now());
+    }
+    // Stopping: one last try, waiting for readers as long as the busy timeout allows; the
+    // held deletions are committed either way, and the next open empties the log.
+    if erasure.owed {
+        let r = crate::store::erase_wal(&store.lock(), crate::store::BUSY_TIMEOUT);
+        if let Err(e) = &r {
+            tracing::warn!("deleted data remain in the write-ahead log until the next start: {e}");
+        }
+        for p in erasure.held.drain(..) {
+            (p.deliver)(r.as_ref().err().map(|e| e.to_string()));
         }
     }
 }
 
 type Answers = Vec<Pending>;
-
-/// Empties the write-ahead log after a deletion; false (logged) when a reader still held it.
-fn try_erase(store: &Store) -> bool {
-    match crate::store::erase_wal(&store.lock()) {
-        Ok(()) => true,
-        Err(e) => {
-            tracing::warn!("deleted data are still in the write-ahead log, retrying: {e}");
-            false
-        }
-    }
-}
 
 /// Runs `batch` in one transaction, each job in a savepoint; the answers, and the reason the
 /// commit failed, if it did (then every successful job is answered with that failure).
@@ -238,6 +279,17 @@ mod tests {
     use crate::session::{self, JoinRequest};
     use std::time::Duration;
 
+    /// A study of one flat field on the paper's grid.
+    fn one_field_config() -> Arc<StudyConfig> {
+        let field = tidepool_core::Field::new(
+            tidepool_core::Grid::paper(),
+            vec![1.0; tidepool_core::Grid::paper().len()],
+        )
+        .unwrap();
+        let scenarios = vec![crate::StudyScenario { id: 1, field }];
+        Arc::new(StudyConfig::new(scenarios, "writer-test-token"))
+    }
+
     fn join(code: &str) -> JoinRequest {
         JoinRequest {
             code: code.into(),
@@ -248,13 +300,7 @@ mod tests {
     /// Units queued behind a held lock share one batch; the refused one rolls back alone.
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn a_refused_unit_rolls_back_alone_in_its_batch() {
-        let field = tidepool_core::Field::new(
-            tidepool_core::Grid::paper(),
-            vec![1.0; tidepool_core::Grid::paper().len()],
-        )
-        .unwrap();
-        let scenarios = vec![crate::StudyScenario { id: 1, field }];
-        let config = Arc::new(StudyConfig::new(scenarios, "writer-test-token"));
+        let config = one_field_config();
         let store = Arc::new(Store::open_in_memory().unwrap());
         let writer = Arc::new(Writer::start(config, store.clone(), Default::default()).unwrap());
         let guard = store.lock();
@@ -315,5 +361,58 @@ mod tests {
             .await
             .unwrap();
         assert_eq!(n, 0);
+    }
+
+    /// A deletion while a reader holds the log (an export, a backup) is answered only once
+    /// the log is empty, and the writer does not wait meanwhile: another unit committed
+    /// after it is answered first.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_deletion_is_answered_when_the_log_is_empty_and_others_go_on_meanwhile() {
+        let dir = std::env::temp_dir().join(format!("tidepool-erase-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("s.sqlite");
+        let config = one_field_config();
+        let store = Arc::new(Store::open(&path).unwrap());
+        let writer = Arc::new(Writer::start(config, store, Default::default()).unwrap());
+        for code in ["a", "b"] {
+            writer
+                .run(move |u| session::join(u.config, u.conn, &join(code), None, 1).map(|_| ()))
+                .await
+                .unwrap();
+        }
+        // A reader in the middle of a snapshot that reads from the log.
+        let reader = rusqlite::Connection::open(&path).unwrap();
+        reader.execute_batch("BEGIN").unwrap();
+        let n: i64 = reader
+            .query_row("SELECT COUNT(*) FROM participants", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(n, 2);
+        let w = writer.clone();
+        let deletion = tokio::spawn(async move {
+            w.run_erasing(|u| {
+                let p = crate::store::participant_by_code(u.conn, "a")?.unwrap();
+                session::remove(u.conn, &p, "admin", 2)
+            })
+            .await
+        });
+        // Another unit, queued after the deletion, is committed and answered.
+        tokio::time::sleep(Duration::from_millis(50)).await;
+        let joined = writer
+            .run(|u| session::join(u.config, u.conn, &join("c"), None, 3).map(|_| ()))
+            .await;
+        assert!(joined.is_ok(), "{joined:?}");
+        assert!(
+            !deletion.is_finished(),
+            "answered while the reader held the log"
+        );
+        let wal = dir.join("s.sqlite-wal");
+        assert!(std::fs::metadata(&wal).unwrap().len() > 0);
+        reader.execute_batch("COMMIT").unwrap();
+        drop(reader);
+        let answered = tokio::time::timeout(Duration::from_secs(30), deletion).await;
+        assert!(answered.unwrap().unwrap().is_ok());
+        assert_eq!(std::fs::metadata(&wal).map_or(0, |m| m.len()), 0);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

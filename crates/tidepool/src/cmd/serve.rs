@@ -245,6 +245,13 @@ pub fn run(a: Args) -> Result<()> {
         }
         cfg.access.hosts.push(name.to_ascii_lowercase());
     }
+    if a.behind_proxy && cfg.access.public_url.is_none() && cfg.access.hosts.is_empty() {
+        bail!(
+            "--behind-proxy needs --public-url (the address participants use, e.g. \
+             https://study.example.org): the proxy passes that host name on, and a server \
+             answers only to names it knows"
+        );
+    }
     cfg.access.completion_url = a.completion_url.clone();
     cfg.access.behind_proxy = a.behind_proxy;
     cfg.limits.joins_per_minute = a.joins_per_minute;
