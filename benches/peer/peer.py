@@ -1,7 +1,7 @@
 """The numpy/scipy peer of Tidepool's robot study: the numerical parts.
 
-Everything here follows ../../README.md ("What reproduce does", "Choices where the paper
-leaves room") and ../../../shared/SPEC.md; `study.py` drives it. Import this module only
+Everything here follows ../../docs/guide/methods.md (the reproduced study's facts and
+"Choices where the paper leaves room"); `study.py` drives it. Import this module only
 after the BLAS thread count is set (study.py does that).
 
 Grid: 41 x 21 cells, 10 m spacing; cell index = 41 * row + col, row 0 at the south edge.
@@ -25,7 +25,7 @@ BUDGET, MAX_WAYPOINTS = 190, 40
 CHECKPOINTS = (20, 40, 60, 80, 100, 120, 140, 160, 180, 190)
 LN_2PI = math.log(2.0 * math.pi)
 
-# The paper's two GPs in metres (README "Planner GP", "Evaluation GP"). With sf2 profiled
+# The paper's two GPs in metres (docs/guide/methods.md, "Planner GP", "Evaluation GP"). With sf2 profiled
 # out only ell and the ratio r = sn2 / sf2 of the start matter.
 PLANNER_START = dict(ell=55.0, sf2=math.e, sn2=math.exp(2.0) + math.exp(-2.0))
 EVAL_START = dict(ell=55.0, sf2=math.exp(3.0), sn2=math.exp(-2.0))
@@ -334,7 +334,7 @@ def entropy(var):
 
 
 def _scale(v):
-    """Sign-safe normaliser: max(v) when positive, else max|v| (README "Entropy + mean")."""
+    """Sign-safe normaliser: max(v) when positive, else max|v| (docs/guide/methods.md, "Entropy + mean")."""
     m = float(np.max(v))
     return m if m > 0.0 else float(np.max(np.abs(v)))
 

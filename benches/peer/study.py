@@ -81,7 +81,7 @@ def main(argv=None):
         # Set before numpy is first imported (forked workers inherit it). With OpenBLAS's
         # default (a thread per core) a 190 x 190 Cholesky is 1.7x slower on the 2-core VM,
         # the study keeps both cores busy for no gain, and on a shared machine it took 40x
-        # longer (README.md): the waiting threads spin.
+        # longer (docs/guide/performance.md): the waiting threads spin.
         for v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ[v] = str(a.blas_threads)
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))

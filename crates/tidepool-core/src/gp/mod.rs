@@ -22,8 +22,9 @@
 //!   noise sd >= 0.1% of the signal sd) smoothly, with no box for the optimiser to hit; a fit that
 //!   ends on the floor says so in [`FitReport::notes`]. The floor is relative, so it means
 //!   the same in metres and in degrees (scikit-learn's default bound is an absolute 1e-5).
-//! * **Fallbacks.** A line-search stop is accepted only if the gradient is small there;
-//!   otherwise L-BFGS is resumed from its best point. A Cholesky that fails at the final
+//! * **Fallbacks.** A line-search stop is accepted as converged only if the gradient is
+//!   small there; otherwise that start is reported as not converged (in the notes) and the
+//!   best point over all starts is kept. A Cholesky that fails at the final
 //!   hyperparameters gets escalating jitter. Every such step is written to the notes; an
 //!   error is returned only when nothing works.
 //! * **`coincident_noise`.** `false` (default for both paper models): scikit-learn's

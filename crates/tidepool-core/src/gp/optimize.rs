@@ -25,8 +25,11 @@
 //! has a known asymptote in ell, and the step follows it instead of taking Newton steps of
 //! 1/2 in ln ell towards infinity.
 //!
-//! From the paper's start this takes 8.1 evaluations per planner fit on seed 1 (before these
-//! rules: 9.65; L-BFGS: 13.7).
+//! Each rule is there because it saves likelihood evaluations (each one a Cholesky and an
+//! inverse, the fit's whole cost) without lowering the likelihood reached: the fit is most
+//! of a study's time, and it runs before every waypoint and at every checkpoint. The counts
+//! per fit, against the rules before and against L-BFGS, are measured in
+//! docs/results/issue9-performance.md.
 
 use std::f64::consts::LN_10;
 

@@ -1,5 +1,5 @@
-//! Waypoint selectors behind one trait: random, GP maximum entropy, entropy + mean,
-//! a lawnmower baseline, and the virtual participants (scripted human strategies, see
+//! Waypoint selectors behind one trait, [`Planner`]; [`by_name`] lists every one (the
+//! paper's and those past it) and the virtual participants (scripted human strategies, see
 //! [`agents`]). Each sees only a [`MissionView`], never the truth.
 
 pub mod agents;

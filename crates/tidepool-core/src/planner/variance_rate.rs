@@ -124,8 +124,10 @@ impl SquareCache {
     }
 }
 
-/// Samples up to which [`square_on_grid`] forms all of Sigma^2 (its cost grows with n; the
-/// on-demand dot products' with the budget left).
+/// Samples up to which [`square_on_grid`] forms all of Sigma^2: its cost grows with n, the
+/// on-demand dot products' with the budget left (longer plans need more entries), so the
+/// full square pays early in a mission and not late. The crossover was measured
+/// (docs/results/issue12/README.md); remeasure before moving it.
 const FULL_SQUARE_MAX_SAMPLES: usize = 60;
 
 /// All of Sigma^2 for `gp`'s posterior `sigma` = sf2 (R - V^T V) over every cell of `grid`
@@ -468,8 +470,9 @@ impl Growing {
 
 /// Delta of every sequence (`None` where A is not positive definite), visiting them in
 /// lexicographic order so that each shares the work of its common prefix with the last.
-/// Its short dot products and substitutions run in AVX2 where the processor has it: the
-/// same operations in the same order, so the same numbers, at about twice the speed.
+/// Its short dot products and substitutions run in AVX2 where the processor has it (the
+/// portable build would run them in SSE2, and they are most of a suggestion's time): the
+/// same operations in the same order, so the same numbers.
 #[multiversion(targets("x86_64+avx+avx2"))]
 fn reductions<E: Entries>(
     e: &mut E,
