@@ -1,4 +1,4 @@
-## golden_v4.m -- golden outputs of griddata(..., "v4") for crates/tidepool-core/tests/v4_golden.rs.
+## golden_v4.m -- golden outputs of griddata(..., "v4") for crates/tidepool-core/tests/it/v4_golden.rs.
 ##
 ## Run from the repository root with GNU Octave 7.3:
 ##   octave-cli -q scripts/golden_v4.m

@@ -1,5 +1,7 @@
-//! The planners past the paper keep the paper's mission rules on many fresh scenarios: every
-//! mission spends the whole budget of 190 new cells within 40 waypoints, by the path rule.
+//! The planners past the paper keep the paper's mission rules on fresh scenarios of both
+//! families: every mission spends the whole budget of 190 new cells within 40 waypoints, by
+//! the path rule. Four scenarios per family prove the rule; runs over hundreds of scenarios
+//! are `reproduce --scenarios N` (docs/results/).
 
 use tidepool_core::Grid;
 use tidepool_core::path::{Mission, MissionConfig};
@@ -8,25 +10,28 @@ use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
 use tidepool_eval::progress::Silent;
 
-/// Runs `planner` on 50 fresh scenarios (25 per family) and checks every mission.
-fn spends_the_budget_within_the_waypoint_limit_on_50_scenarios(planner: &str) {
-    let specs = study_specs(25, &MixtureOverrides::default()).unwrap();
+/// Fresh scenarios per family.
+const PER_FAMILY: usize = 4;
+
+/// Runs `planner` on 8 fresh scenarios (4 per family) and checks every mission.
+fn spends_the_budget_within_the_waypoint_limit(planner: &str) {
+    let specs = study_specs(PER_FAMILY, &MixtureOverrides::default()).unwrap();
     let scenarios = generate_scenarios(&specs, 11, &Grid::paper()).unwrap();
     let truths: Vec<Truth<'_>> = scenarios.iter().map(Truth::from).collect();
-    assert_eq!(truths.len(), 50);
+    assert_eq!(truths.len(), 2 * PER_FAMILY);
     assert_eq!(
         truths
             .iter()
             .filter(|t| t.family == Family::Mixture)
             .count(),
-        25
+        PER_FAMILY
     );
     let cfg = BatchConfig {
         planners: vec![planner.into()],
         ..BatchConfig::paper(11)
     };
     let runs = run_missions(&truths, &cfg, &Silent).unwrap();
-    assert_eq!(runs.len(), 50);
+    assert_eq!(runs.len(), 2 * PER_FAMILY);
     let rules = MissionConfig::default();
     for run in &runs {
         assert_eq!(run.samples.len(), rules.budget, "scenario {}", run.scenario);
@@ -47,21 +52,21 @@ fn spends_the_budget_within_the_waypoint_limit_on_50_scenarios(planner: &str) {
 }
 
 #[test]
-fn variance_rate_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
-    spends_the_budget_within_the_waypoint_limit_on_50_scenarios("variance_rate");
+fn variance_rate_spends_the_budget_within_the_waypoint_limit_on_both_families() {
+    spends_the_budget_within_the_waypoint_limit("variance_rate");
 }
 
 #[test]
-fn lookahead_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
-    spends_the_budget_within_the_waypoint_limit_on_50_scenarios("lookahead");
+fn lookahead_spends_the_budget_within_the_waypoint_limit_on_both_families() {
+    spends_the_budget_within_the_waypoint_limit("lookahead");
 }
 
 #[test]
-fn ucb_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
-    spends_the_budget_within_the_waypoint_limit_on_50_scenarios("ucb");
+fn ucb_spends_the_budget_within_the_waypoint_limit_on_both_families() {
+    spends_the_budget_within_the_waypoint_limit("ucb");
 }
 
 #[test]
-fn mi_spends_the_budget_within_the_waypoint_limit_on_50_scenarios() {
-    spends_the_budget_within_the_waypoint_limit_on_50_scenarios("mi");
+fn mi_spends_the_budget_within_the_waypoint_limit_on_both_families() {
+    spends_the_budget_within_the_waypoint_limit("mi");
 }

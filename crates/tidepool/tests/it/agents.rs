@@ -1,8 +1,7 @@
 //! End-to-end tests of `tidepool agents`: virtual participants written in the export's
 //! layout, scored by `tidepool evaluate`, repeatable by seed, refusing bad arguments.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::collections::BTreeMap;
 use std::fs;

@@ -1,7 +1,6 @@
 //! End-to-end tests of the `tidepool` binary: files in, files out, errors on bad input.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::fs;
 use std::path::Path;

@@ -2,8 +2,7 @@
 //! half-sent requests are cut off while others are served, HTTPS with `Secure` cookies, and a
 //! backup taken mid-session that exports the same runs as the live database.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::fs;
 use std::io::{Read, Write};

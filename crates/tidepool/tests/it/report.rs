@@ -2,8 +2,7 @@
 //! server, scripted agents, robots) whose tables are checked against numbers computed here
 //! independently from the report's own per-run scores.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::collections::BTreeMap;
 use std::fs;

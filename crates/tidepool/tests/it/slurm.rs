@@ -1,13 +1,13 @@
 //! A real single-node Slurm cluster (issue 11), as the sweep tests will use it: started by
-//! scripts/slurm-cluster through tests/common/slurm.rs, it runs a job array, cancels one
+//! scripts/slurm-cluster through tests/it/common/slurm.rs, it runs a job array, cancels one
 //! task of another, and is stopped even when the test panics.
 //!
-//! Needs root and Debian's slurmctld, slurmd, slurm-client and munge (installed with apt-get
-//! when missing). TIDEPOOL_SKIP_SLURM=1 skips these tests on purpose.
+//! Needs root and Debian's slurmctld, slurmd, slurm-client and munge (./scripts/test installs
+//! them with apt-get when missing; a test never installs). TIDEPOOL_SKIP_SLURM=1 skips these
+//! tests on purpose.
 
-mod common;
-#[path = "common/slurm.rs"]
-mod slurm;
+use crate::common;
+use crate::common::slurm;
 
 use std::fs;
 use std::panic::{AssertUnwindSafe, catch_unwind};

@@ -4,7 +4,7 @@
 //! depend on floating-point detail (random, lawnmower), so the per-field scores must
 //! match: V4 (a direct solve) to 1e-9 relative, the GP (an optimiser that stops at a
 //! gradient tolerance, so the last digits move with the CPU's rounding and with the
-//! optimiser) to 1e-5. Regenerate with `TIDEPOOL_BLESS=1 cargo test --release --test
+//! optimiser) to 1e-5. Regenerate with `TIDEPOOL_BLESS=1 cargo test --release --test it
 //! snapshot` and say why in the commit message.
 
 use std::fs;

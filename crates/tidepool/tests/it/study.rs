@@ -1,8 +1,7 @@
 //! End-to-end tests of `tidepool serve` as a real process: a participant's clicks survive
 //! SIGKILL (nothing lost, nothing doubled), and exported runs score with `evaluate`.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::fs;
 use std::io::{Read, Write};

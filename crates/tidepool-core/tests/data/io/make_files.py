@@ -1,4 +1,4 @@
-"""Writes the small example files of tests/io_files.rs (run once from this folder; the
+"""Writes the small example files of tests/it/io_files.rs (run once from this folder; the
 Rust tests only read the output). A 4 x 3 grid at the paper's origin, 10 m apart,
 coordinates printed with 10 decimals as in the original study's files."""
 

@@ -1,5 +1,6 @@
 //! Helpers shared by the end-to-end tests of the `tidepool` binary.
-#![allow(dead_code)] // each test file uses its own subset
+
+pub mod slurm;
 
 use std::fs;
 use std::io::{BufRead, BufReader};
@@ -25,13 +26,13 @@ pub fn ok(args: &[&str]) -> Output {
     out
 }
 
-/// A fresh, empty folder for this test binary, process and `name`.
+/// A fresh, empty folder for this process, the calling test file (all files run in one
+/// harness, so two files may use the same `name`) and `name`.
+#[track_caller]
 pub fn tmp(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let suite = exe
+    let suite = Path::new(std::panic::Location::caller().file())
         .file_stem()
         .and_then(|s| s.to_str())
-        .and_then(|s| s.split('-').next())
         .unwrap_or("test")
         .to_string();
     let d = std::env::temp_dir().join(format!("tidepool-{suite}-{}-{name}", std::process::id()));

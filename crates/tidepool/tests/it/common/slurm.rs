@@ -13,10 +13,6 @@
 //! a cluster in DNS and fail. Dropping the `Cluster` stops it, also when the test panics; a test
 //! process killed outright is covered by the script's watchdog (`start --owner`).
 //!
-//! Self-contained (no use of the rest of `common`), so that a test file can include it either
-//! as `#[path = "common/slurm.rs"] mod slurm;` or, if `common/mod.rs` declares it, as
-//! `common::slurm`.
-#![allow(dead_code)] // each test file uses its own subset
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -50,10 +46,12 @@ fn text(out: &Output) -> String {
 }
 
 impl Cluster {
-    /// Installs Slurm when missing (`scripts/slurm-cluster install`, apt-get) and starts a
-    /// cluster in a fresh folder; returns once the node is idle (about 1.5 s). `None` only
-    /// when TIDEPOOL_SKIP_SLURM=1 asks to skip, said loudly on stderr; any failure to install
-    /// or start panics with the script's output, so that a test that never ran never reads "ok".
+    /// Starts a cluster in a fresh folder; returns once the node is idle (about 1.5 s).
+    /// `None` only when TIDEPOOL_SKIP_SLURM=1 asks to skip, said loudly on stderr. Tests never
+    /// install anything: a missing Slurm fails with the script's message naming the command
+    /// that installs it (`scripts/slurm-cluster install`, which ./scripts/test runs); any
+    /// failure to start panics with the script's output, so that a test that never ran never
+    /// reads "ok".
     pub fn start() -> Option<Cluster> {
         if std::env::var("TIDEPOOL_SKIP_SLURM").is_ok_and(|v| v == "1") {
             eprintln!(
@@ -61,13 +59,6 @@ impl Cluster {
             );
             return None;
         }
-        let out = run_script(&["install"]);
-        assert!(
-            out.status.success(),
-            "slurm-cluster install failed\n{}",
-            text(&out)
-        );
-
         static NEXT: AtomicUsize = AtomicUsize::new(0);
         let dir = std::env::temp_dir().join(format!(
             "tidepool-slurm-{}-{}",
@@ -100,11 +91,6 @@ impl Cluster {
     /// The cluster's folder (config, state, spool, logs under `log/`).
     pub fn dir(&self) -> &Path {
         &self.dir
-    }
-
-    /// What a client needs in its environment (`SLURM_CONF`).
-    pub fn env(&self) -> &[(String, String)] {
-        &self.env
     }
 
     /// `program` with the cluster's environment, and none of the `SLURM_*` variables of the

@@ -1,0 +1,6 @@
+//! The integration tests of tidepool-core against independent references (scikit-learn,
+//! Octave, files written by other tools), one harness so the crate links once.
+
+mod gp_golden;
+mod io_files;
+mod v4_golden;
