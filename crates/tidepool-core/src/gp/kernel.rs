@@ -185,6 +185,43 @@ impl Hyper {
     }
 }
 
+/// `ell=55,sf2=20,sn2=0.1` (the keys in any order, each once, every value finite and > 0),
+/// as the command line and scripts give fixed hyperparameters.
+impl std::str::FromStr for Hyper {
+    type Err = Error;
+
+    fn from_str(text: &str) -> Result<Hyper> {
+        let bad = |message: String| Error::invalid("hyper", message);
+        let (mut ell, mut sf2, mut sn2) = (None, None, None);
+        for part in text.split(',') {
+            let (k, v) = part
+                .split_once('=')
+                .ok_or_else(|| bad(format!("expected key=value, got {part:?}")))?;
+            let v: f64 = v
+                .trim()
+                .parse()
+                .map_err(|_| bad(format!("{} is not a number: {v:?}", k.trim())))?;
+            let slot = match k.trim() {
+                "ell" => &mut ell,
+                "sf2" => &mut sf2,
+                "sn2" => &mut sn2,
+                other => return Err(bad(format!("unknown key {other:?} (ell, sf2, sn2)"))),
+            };
+            if slot.replace(v).is_some() {
+                return Err(bad(format!("{} given twice", k.trim())));
+            }
+        }
+        let missing = |name: &str| bad(format!("{name} missing (give ell, sf2 and sn2)"));
+        let h = Hyper {
+            ell: ell.ok_or_else(|| missing("ell"))?,
+            sf2: sf2.ok_or_else(|| missing("sf2"))?,
+            sn2: sn2.ok_or_else(|| missing("sn2"))?,
+        };
+        h.check()?;
+        Ok(h)
+    }
+}
+
 /// Squared Euclidean distance between two points.
 #[inline]
 pub(crate) fn sq_dist(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -369,6 +406,23 @@ pub(crate) fn check_data(x: &[[f64; 2]], y: &[f64]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hyperparameters_read_from_key_value_text_and_bad_text_is_refused() {
+        let h: Hyper = "ell=55,sf2=2.5, sn2=0.1".parse().unwrap();
+        assert_eq!((h.ell, h.sf2, h.sn2), (55.0, 2.5, 0.1));
+        for (text, says) in [
+            ("ell=55,sf2=2.5", "sn2 missing"),
+            ("ell=-1,sf2=2.5,sn2=0.1", "hyper.ell"),
+            ("ell=x,sf2=2.5,sn2=0.1", "ell is not a number"),
+            ("foo=1,ell=55,sf2=2.5,sn2=0.1", "unknown key \"foo\""),
+            ("ell=1,ell=2,sf2=2.5,sn2=0.1", "ell given twice"),
+            ("ell", "expected key=value"),
+        ] {
+            let e = text.parse::<Hyper>().unwrap_err().to_string();
+            assert!(e.contains(says), "{text}: {e}");
+        }
+    }
 
     fn grid(scale: f64, offset: [f64; 2]) -> Vec<[f64; 2]> {
         (0..21)

@@ -189,6 +189,92 @@ impl Default for PlannerOpts {
     }
 }
 
+/// A setting of [`PlannerOpts`] that has a rule.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlannerOption {
+    /// `entropy_mean`'s mean weight.
+    Alpha,
+    /// `ucb`'s standard-deviation weight.
+    Beta,
+    /// `lookahead`'s plan length.
+    Depth,
+    /// `lookahead`'s beam.
+    Beam,
+}
+
+impl PlannerOption {
+    /// The option's name, as the command line (`--alpha`) and the sweep plan spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlannerOption::Alpha => "alpha",
+            PlannerOption::Beta => "beta",
+            PlannerOption::Depth => "depth",
+            PlannerOption::Beam => "beam",
+        }
+    }
+}
+
+impl std::fmt::Display for PlannerOption {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A planner setting that breaks its rule: the option, the rule, and the value given.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{option} {rule}, got {value}")]
+pub struct OptsError {
+    /// Which setting.
+    pub option: PlannerOption,
+    /// What the value must be, e.g. `must be at least 1`.
+    pub rule: &'static str,
+    /// The value given.
+    pub value: String,
+}
+
+impl PlannerOpts {
+    /// Checks every setting against its rule: the one place the rules are written (the
+    /// command line and the sweep plan both call it, each naming the option its own way).
+    pub fn check(&self) -> std::result::Result<(), OptsError> {
+        let bad = |option, rule, value: String| {
+            Err(OptsError {
+                option,
+                rule,
+                value,
+            })
+        };
+        if !self.alpha.is_finite() {
+            return bad(
+                PlannerOption::Alpha,
+                "must be a finite number",
+                self.alpha.to_string(),
+            );
+        }
+        if !(self.beta.is_finite() && self.beta >= 0.0) {
+            return bad(
+                PlannerOption::Beta,
+                "must be a finite number >= 0",
+                self.beta.to_string(),
+            );
+        }
+        if self.depth == 0 {
+            return bad(
+                PlannerOption::Depth,
+                "must be at least 1",
+                self.depth.to_string(),
+            );
+        }
+        if self.beam == 0 {
+            return bad(
+                PlannerOption::Beam,
+                "must be at least 1",
+                self.beam.to_string(),
+            );
+        }
+        Ok(())
+    }
+}
+
 /// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`,
 /// `lawnmower`, `variance_rate`, `lookahead`, `ucb` and `mi` (past the paper), and the
 /// virtual participants of [`AGENT_STRATEGIES`].
@@ -269,4 +355,35 @@ pub(crate) fn small_mission_keeps_the_rules(planner: &mut dyn Planner) -> crate:
     cells.dedup();
     assert_eq!(cells.len(), 30, "every revealed cell is new");
     run
+}
+
+#[cfg(test)]
+mod opts_tests {
+    use super::*;
+
+    #[test]
+    fn check_names_the_first_setting_that_breaks_its_rule() {
+        assert_eq!(PlannerOpts::default().check(), Ok(()));
+        type Spoil = fn(&mut PlannerOpts);
+        let cases: [(Spoil, PlannerOption); 5] = [
+            (|o| o.alpha = f64::NAN, PlannerOption::Alpha),
+            (|o| o.beta = -0.5, PlannerOption::Beta),
+            (|o| o.beta = f64::INFINITY, PlannerOption::Beta),
+            (|o| o.depth = 0, PlannerOption::Depth),
+            (|o| o.beam = 0, PlannerOption::Beam),
+        ];
+        for (spoil, option) in cases {
+            let mut o = PlannerOpts::default();
+            spoil(&mut o);
+            assert_eq!(o.check().unwrap_err().option, option);
+        }
+        let e = PlannerOpts {
+            depth: 0,
+            ..PlannerOpts::default()
+        };
+        assert_eq!(
+            e.check().unwrap_err().to_string(),
+            "depth must be at least 1, got 0"
+        );
+    }
 }

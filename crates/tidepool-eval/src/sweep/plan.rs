@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use tidepool_core::CoordFrame;
 use tidepool_core::gp::{Kernel, Warp};
 use tidepool_core::path::MissionConfig;
-use tidepool_core::planner::{Candidates, MeanScale, PlannerOpts};
+use tidepool_core::planner::{Candidates, MeanScale, PlannerOption, PlannerOpts};
 use tidepool_core::scenario::Family;
 use tidepool_core::scenario::{
     CountRange, GpDrawSpec, Interval, MixtureSpec, PAPER_LOG_ELL_DEG, PAPER_NOISE_FRAC,
@@ -39,7 +39,7 @@ struct PlanFile {
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PlannerSection {
-    alpha: Option<f64>,
+    alpha: Option<Spanned<f64>>,
     beta: Option<Spanned<f64>>,
     depth: Option<Spanned<usize>>,
     beam: Option<Spanned<usize>>,
@@ -200,8 +200,8 @@ fn apply_options(
     opts: &mut PlannerOpts,
     err: &ErrAt<'_>,
 ) -> Result<f64, String> {
-    if let Some(a) = p.alpha {
-        opts.alpha = a;
+    if let Some(a) = &p.alpha {
+        opts.alpha = *a.get_ref();
     }
     if let Some(c) = p.candidates {
         opts.candidates = c;
@@ -210,29 +210,27 @@ fn apply_options(
         opts.mean_scale = m;
     }
     if let Some(b) = &p.beta {
-        if !(b.get_ref().is_finite() && *b.get_ref() >= 0.0) {
-            return Err(err(
-                b.span(),
-                &format!("{table}.beta"),
-                "must be a finite number >= 0",
-            ));
-        }
         opts.beta = *b.get_ref();
     }
-    for (key, v, slot) in [
-        ("depth", &p.depth, &mut opts.depth),
-        ("beam", &p.beam, &mut opts.beam),
-    ] {
-        if let Some(v) = v {
-            if *v.get_ref() == 0 {
-                return Err(err(
-                    v.span(),
-                    &format!("{table}.{key}"),
-                    "must be at least 1",
-                ));
-            }
-            *slot = *v.get_ref();
-        }
+    if let Some(d) = &p.depth {
+        opts.depth = *d.get_ref();
+    }
+    if let Some(b) = &p.beam {
+        opts.beam = *b.get_ref();
+    }
+    if let Err(e) = opts.check() {
+        // Only a value this table sets can break a rule (the rest were checked where set).
+        let span = match e.option {
+            PlannerOption::Alpha => p.alpha.as_ref().map(Spanned::span),
+            PlannerOption::Beta => p.beta.as_ref().map(Spanned::span),
+            PlannerOption::Depth => p.depth.as_ref().map(Spanned::span),
+            PlannerOption::Beam => p.beam.as_ref().map(Spanned::span),
+        };
+        return Err(err(
+            span.unwrap_or_default(),
+            &format!("{table}.{}", e.option),
+            e.rule,
+        ));
     }
     match &p.warp_offset {
         Some(o) if !(o.get_ref().is_finite() && *o.get_ref() > 0.0) => Err(err(
@@ -719,6 +717,16 @@ mod tests {
                 "scenarios = 2\nplanners = [\"random\"]\n[planner]\ndepth = 0\n",
                 "sweep.toml:4: planner.depth",
                 "at least 1",
+            ),
+            (
+                "scenarios = 2\nplanners = [\"random\"]\n[planner]\nalpha = nan\n",
+                "sweep.toml:4: planner.alpha",
+                "finite",
+            ),
+            (
+                "scenarios = 2\nplanners = [\"random\"]\n[planner]\n\nbeta = -1.0\n",
+                "sweep.toml:5: planner.beta",
+                ">= 0",
             ),
             (
                 "scenarios = 2\nplanners = [\"random\"]\nfamilies = [\"gp\", \"sea\"]\n",

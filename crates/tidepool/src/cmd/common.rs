@@ -192,20 +192,11 @@ impl WarpKind {
 impl PlannerArgs {
     /// The library's planner settings, validated.
     pub fn opts(&self) -> Result<PlannerOpts> {
-        if !self.alpha.is_finite() {
-            bail!("--alpha must be a finite number, got {}", self.alpha);
-        }
-        if !(self.beta.is_finite() && self.beta >= 0.0) {
-            bail!("--beta must be a finite number >= 0, got {}", self.beta);
-        }
-        if self.depth == 0 || self.beam == 0 {
-            bail!("--depth and --beam must be at least 1");
-        }
         let mut gp = GpConfig::planner();
         gp.coincident_noise = self.coincident_noise;
         gp.kernel = self.kernel;
         gp.warp = self.warp.warp(self.warp_offset, "--warp-offset")?;
-        Ok(PlannerOpts {
+        let opts = PlannerOpts {
             alpha: self.alpha,
             mean_scale: self.mean_scale,
             gp,
@@ -213,7 +204,9 @@ impl PlannerArgs {
             depth: self.depth,
             beam: self.beam,
             beta: self.beta,
-        })
+        };
+        opts.check().map_err(|e| anyhow::anyhow!("--{}", e))?;
+        Ok(opts)
     }
 }
 

@@ -45,34 +45,6 @@ pub struct Args {
     out: PathBuf,
 }
 
-/// Parses `ell=..,sf2=..,sn2=..` (all three required).
-pub fn parse_hyper(text: &str) -> Result<Hyper> {
-    let (mut ell, mut sf2, mut sn2) = (None, None, None);
-    for part in text.split(',') {
-        let (k, v) = part
-            .split_once('=')
-            .with_context(|| format!("--hyper: expected key=value, got {part:?}"))?;
-        let v: f64 = v
-            .trim()
-            .parse()
-            .with_context(|| format!("--hyper: {k} is not a number: {v:?}"))?;
-        if !(v.is_finite() && v > 0.0) {
-            bail!("--hyper: {k} must be a positive number, got {v}");
-        }
-        match k.trim() {
-            "ell" => ell = Some(v),
-            "sf2" => sf2 = Some(v),
-            "sn2" => sn2 = Some(v),
-            other => bail!("--hyper: unknown key {other:?} (ell, sf2, sn2)"),
-        }
-    }
-    Ok(Hyper {
-        ell: ell.context("--hyper: ell missing")?,
-        sf2: sf2.context("--hyper: sf2 missing")?,
-        sn2: sn2.context("--hyper: sn2 missing")?,
-    })
-}
-
 pub fn run(a: Args) -> Result<()> {
     let field = read_field_csv(&a.grid)?;
     let grid = field.grid();
@@ -104,7 +76,7 @@ pub fn run(a: Args) -> Result<()> {
                 ..GpMethod::default()
             };
             if let Some(h) = &a.hyper {
-                m.config.init = parse_hyper(h)?;
+                m.config.init = h.parse::<Hyper>().context("--hyper")?;
                 m.config.tuning = Tuning::Fixed;
             }
             let est = m.reconstruct(&samples, grid)?;
@@ -123,24 +95,4 @@ pub fn run(a: Args) -> Result<()> {
     }
     eprintln!("wrote {} and {}", a.out.display(), json_path.display());
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn hyper_parsing() {
-        let h = parse_hyper("ell=55,sf2=2.5,sn2=0.1").unwrap();
-        assert_eq!((h.ell, h.sf2, h.sn2), (55.0, 2.5, 0.1));
-        assert!(parse_hyper("ell=55,sf2=2.5").is_err());
-        assert!(parse_hyper("ell=-1,sf2=2.5,sn2=0.1").is_err());
-        assert!(
-            parse_hyper("ell=x,sf2=2.5,sn2=0.1")
-                .unwrap_err()
-                .to_string()
-                .contains("ell")
-        );
-        assert!(parse_hyper("foo=1,ell=55,sf2=2.5,sn2=0.1").is_err());
-    }
 }
