@@ -151,17 +151,15 @@ async fn post_state<R: DeserializeOwned + Send + 'static>(
     f: StateFn<R>,
     erases: Erases,
 ) -> Result<Json<session::State>> {
-    let erases = erases == Erases::Yes;
     let code = path_param(code)?;
     let req: R = json_body(body)?;
     let sess = session_of(headers);
     let now = now_ms();
     let work =
         move |u: &mut crate::writer::Unit<'_>| f(u.config, u.conn, &code, sess.as_ref(), &req, now);
-    let s = if erases {
-        state.db_erasing(work).await?
-    } else {
-        state.db(work).await?
+    let s = match erases {
+        Erases::Yes => state.db_erasing(work).await?,
+        Erases::No => state.db(work).await?,
     };
     Ok(Json(with_suggestion(state, s).await))
 }

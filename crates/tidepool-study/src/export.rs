@@ -147,35 +147,27 @@ fn unique_folders(participants: &[ParticipantRow]) -> Vec<String> {
 /// through a Mission over `scenarios`: a field that differs from the one the participant saw
 /// is an error, not a silently different score.
 pub fn gather(store: &Store, scenarios: &[StudyScenario]) -> Result<Vec<ParticipantExport>> {
-    let (everyone, rows) = store.snapshot(|conn| {
+    let rows = store.snapshot(|conn| {
         let everyone = store::all_participants(conn)?;
+        // Folder names are given over everyone who ever joined, withdrawn included, so a
+        // name stays with its participant in every export and a withdrawal never frees one
+        // for another.
+        let folders = unique_folders(&everyone);
         let mut rows = Vec::new();
-        // A withdrawn or deleted participant has no data left, and no place in an export.
-        for p in everyone.iter().filter(|p| p.withdrawn_ms.is_none()) {
+        for (p, folder) in everyone.into_iter().zip(folders) {
+            // A withdrawn or deleted participant has no data left, and no place in an export.
+            if p.withdrawn_ms.is_some() {
+                continue;
+            }
             let clicks = store::clicks_of(conn, p.id, None)?;
             let finishes = store::finishes_of(conn, p.id)?;
             let survey = store::survey_of(conn, p.id)?;
-            rows.push((p.clone(), clicks, finishes, survey));
+            rows.push((p, folder, clicks, finishes, survey));
         }
-        Ok((everyone, rows))
+        Ok(rows)
     })?;
-    // Folder names are given over everyone who ever joined, withdrawn included, so a name
-    // stays with its participant in every export and a withdrawal never frees one for another.
-    let mut folders: std::collections::HashMap<i64, String> = everyone
-        .iter()
-        .map(|p| p.id)
-        .zip(unique_folders(&everyone))
-        .collect();
-    let folders = rows
-        .iter()
-        .map(|r| {
-            folders.remove(&r.0.id).ok_or_else(|| {
-                StudyError::Integrity(format!("participant {:?} has no folder", r.0.code))
-            })
-        })
-        .collect::<Result<Vec<String>>>()?;
     let mut out: Vec<ParticipantExport> = Vec::new();
-    for ((p, clicks, finishes, survey), folder) in rows.into_iter().zip(folders) {
+    for (p, folder, clicks, finishes, survey) in rows {
         let mut runs = Vec::new();
         for (at, &id) in p.order.iter().enumerate() {
             let mine: Vec<ClickRow> = clicks

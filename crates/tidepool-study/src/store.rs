@@ -452,33 +452,35 @@ impl Store {
     }
 }
 
+/// The schema version the database records, `None` for a new database.
+fn stored_version(conn: &Connection) -> Result<Option<i64>> {
+    let has_table: bool = conn.query_row(
+        "SELECT count(*) > 0 FROM sqlite_master WHERE name = 'schema_version'",
+        [],
+        |r| r.get(0),
+    )?;
+    if !has_table {
+        return Ok(None);
+    }
+    Ok(conn
+        .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
+        .optional()?)
+}
+
 fn migrate(conn: &mut Connection) -> Result<()> {
-    let stored = || -> Result<Option<i64>> {
-        let has_table: bool = conn.query_row(
-            "SELECT count(*) > 0 FROM sqlite_master WHERE name = 'schema_version'",
-            [],
-            |r| r.get(0),
-        )?;
-        if !has_table {
-            return Ok(None);
-        }
-        Ok(conn
-            .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
-            .optional()?)
-    };
     // Bytes deleted before secure_delete was on (schema 3 and older) may sit in free pages
     // and in the free space of live pages: rebuild the file first, and record the new
     // version only once that has worked (a failed rebuild is tried again at the next open).
-    if stored()?.is_some_and(|v| (1..=3).contains(&v)) {
+    if stored_version(conn)?.is_some_and(|v| (1..=3).contains(&v)) {
         conn.execute_batch("VACUUM")?;
     }
     let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
-    tx.execute_batch("CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)")?;
-    let version: Option<i64> = tx
-        .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
-        .optional()?;
+    let version = stored_version(&tx)?;
     match version {
         None => {
+            tx.execute_batch(
+                "CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL)",
+            )?;
             for sql in [SCHEMA_V1, SCHEMA_V2, SCHEMA_V3, SCHEMA_V4] {
                 tx.execute_batch(sql)?;
             }

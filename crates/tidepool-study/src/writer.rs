@@ -125,6 +125,13 @@ struct Erasure {
 }
 
 impl Erasure {
+    /// Holds the answer of a committed deletion until the log is empty, trying at once.
+    fn hold(&mut self, p: Pending) {
+        self.held.push(p);
+        self.owed = true;
+        self.next_try = Instant::now();
+    }
+
     /// Tries to empty the log now if it is owed and due; on success delivers the held
     /// answers. Never waits for a reader: the writer goes on, and tries again later.
     fn attempt(&mut self, store: &Store, now: Instant) {
@@ -192,19 +199,13 @@ fn run(config: &StudyConfig, store: &Store, board: &crate::assist::Board, rx: &R
         let answers = match pending {
             Ok(p) | Err((_, p)) => p,
         };
-        let mut erased_now = false;
         for p in answers {
             if p.ok && p.erase && failed.is_none() {
                 // Answered once the log no longer holds what this unit deleted.
-                erasure.held.push(p);
-                erased_now = true;
+                erasure.hold(p);
             } else {
                 (p.deliver)(failed.clone());
             }
-        }
-        if erased_now {
-            erasure.owed = true;
-            erasure.next_try = Instant::now();
         }
         erasure.attempt(store, Instant::now());
     }
