@@ -30,7 +30,7 @@
 //! P is formed once per waypoint. When the samples are exactly the revealed cells (the
 //! missions' rule), P is the unrevealed block of the inverse of the noisy prior covariance
 //! over the whole grid, which the SE kernel's Kronecker structure gives from two small
-//! eigendecompositions ([`GridForm`]); otherwise by one Cholesky and one inverse of order
+//! eigendecompositions ([`GridInverse`]); otherwise by one Cholesky and one inverse of order
 //! |B| <= 861 (faer). Each candidate then needs only two |S| x |S| log-determinants.
 //! Candidates keep `variance_rate`'s pace (at least ceil(budget left / waypoints left) new
 //! cells), ties go to the first candidate in cell order, and the first waypoint (no data
@@ -38,11 +38,13 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt;
-use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Mat, MatRef, Par};
 
+use super::algebra::cholesky::logdet_spd;
+use super::algebra::kronecker::{AxisCorrelations, GridInverse};
+use super::algebra::pair_index;
 use super::variance_rate::paced_candidates;
-use super::{Decision, Planner, best_scored, fit_or_fallback, random_cell, se_axis_correlation};
+use super::{Decision, Planner, best_scored, fit_or_fallback, random_cell};
 use crate::gp::{Gp, GpConfig, Kernel};
 use crate::path::MissionView;
 use crate::rng::Rng;
@@ -139,11 +141,23 @@ impl Precision {
         None
     }
 
-    /// P by the grid's structure instead of a Cholesky of order |B| (see [`GridForm`]):
-    /// `unrevealed` are B's cells (flat indices, in flat order) and `gp` the fit on the
-    /// samples; `None` when the conditions of the identity do not hold.
+    /// P by the grid's structure instead of a Cholesky of order |B|. When the samples are
+    /// exactly the revealed cells (one each, at the cell centres, no jitter in the fit), the
+    /// data and B together are the whole grid, so P = (Sigma_BB + sn2 I)^-1, the inverse of
+    /// a Schur complement, is the B block of J^-1 with J = sf2 R + sn2 I over the whole grid
+    /// ([`GridInverse`]): it does not depend on which cells are revealed. `unrevealed` are
+    /// B's cells (flat indices, in flat order) and `gp` the fit on the samples; `None` when
+    /// the identity does not apply (a kernel other than SE, jitter in the fit, training
+    /// points other than the revealed cells) or [`GridInverse::new`] refuses.
     fn on_grid(grid: &Grid, gp: &Gp, unrevealed: &[usize], revealed: &[bool]) -> Option<Precision> {
-        let form = GridForm::new(grid, gp, revealed)?;
+        let h = gp.hyper();
+        if gp.kernel != Kernel::Se
+            || gp.report().jitter != 0.0
+            || !samples_are_the_revealed_cells(grid, &gp.x, revealed)
+        {
+            return None;
+        }
+        let inverse = GridInverse::new(&AxisCorrelations::se(grid, h.ell), h.sf2, h.sn2)?;
         let nb = unrevealed.len();
         let (cols, rows) = (grid.cols(), grid.rows());
         // B's cells of each row: (place in B, column).
@@ -152,7 +166,7 @@ impl Precision {
             by_row[i / cols].push((k, i % cols));
         }
         let mut p = Mat::<f64>::zeros(nb, nb);
-        let blocks = form.row_blocks();
+        let blocks = inverse.row_blocks();
         for r1 in 0..rows {
             for r2 in 0..=r1 {
                 let m = blocks.col_as_slice(pair_index(r1, r2));
@@ -207,113 +221,6 @@ impl Precision {
     }
 }
 
-/// Below this sn2 / sf2 the grid form is not used: the error of its eigenvalues, about
-/// 1e-13 of sf2, would no longer be small beside the noise (the planner GP's noise floor is
-/// 1e-6, so its fits all qualify).
-const GRID_FORM_MIN_NOISE_RATIO: f64 = 5e-7;
-
-/// The grid form of P. When the samples are exactly the revealed cells (one each, at the
-/// cell centres, no jitter in the fit), the data and the unrevealed cells B together are
-/// the whole grid, so P = (Sigma_BB + sn2 I)^-1, the inverse of a Schur complement, is the
-/// B block of J^-1 with J = sf2 R + sn2 I over the whole grid: it does not depend on which
-/// cells are revealed. The SE correlation on the grid's lattice is a Kronecker product
-/// R = R_rows (x) R_cols, so with the eigendecompositions R_cols = Qc diag(mu) Qc^T and
-/// R_rows = Qr diag(lam) Qr^T,
-///
-///   J^-1[(c1, r1), (c2, r2)] = sum_q Qr[r1, q] Qr[r2, q] N_q[c1, c2],
-///   N_q = Qc diag(1 / (sf2 mu_p lam_q + sn2)) Qc^T,
-///
-/// which costs a few million flops against a Cholesky and an inverse of order |B| <= 861.
-struct GridForm {
-    /// Qc: eigenvectors of the correlation between columns.
-    qc: Mat<f64>,
-    /// Qr: eigenvectors of the correlation between rows.
-    qr: Mat<f64>,
-    /// 1 / (sf2 mu_p lam_q + sn2) at (p, q).
-    inv_d: Mat<f64>,
-}
-
-impl GridForm {
-    /// The eigendecompositions for `gp`'s hyperparameters, or `None` when the identity does
-    /// not apply: a kernel other than SE, jitter in the fit, noise below
-    /// [`GRID_FORM_MIN_NOISE_RATIO`], or training points other than the revealed cells.
-    fn new(grid: &Grid, gp: &Gp, revealed: &[bool]) -> Option<GridForm> {
-        let h = gp.hyper();
-        if gp.kernel != Kernel::Se
-            || gp.report().jitter != 0.0
-            || h.sn2 < GRID_FORM_MIN_NOISE_RATIO * h.sf2
-            || !samples_are_the_revealed_cells(grid, &gp.x, revealed)
-        {
-            return None;
-        }
-        let eig = |n: usize| -> Option<(Mat<f64>, Vec<f64>)> {
-            let r = se_axis_correlation(n, grid.spacing_m(), h.ell);
-            let e = r.self_adjoint_eigen(faer::Side::Lower).ok()?;
-            let values = e.S().column_vector().iter().copied().collect();
-            Some((e.U().to_owned(), values))
-        };
-        let (qc, mu) = eig(grid.cols())?;
-        let (qr, lam) = eig(grid.rows())?;
-        let inv_d = Mat::from_fn(mu.len(), lam.len(), |p, q| {
-            1.0 / (h.sf2 * mu[p] * lam[q] + h.sn2)
-        });
-        // Rounding can leave an eigenvalue a little below zero, never by as much as this.
-        if !inv_d
-            .col_iter()
-            .flat_map(|c| c.iter())
-            .all(|&v| v.is_finite() && v > 0.0 && v <= 2.0 / h.sn2)
-        {
-            return None;
-        }
-        Some(GridForm { qc, qr, inv_d })
-    }
-
-    /// The blocks J^-1[(., r1), (., r2)] for r1 >= r2, each column-major cols x cols in the
-    /// column [`pair_index`]`(r1, r2)`, as two products: N = X inv_d, with X's row
-    /// (c1, c2) holding Qc[c1, p] Qc[c2, p] (so N's column q is N_q), then N times the row
-    /// weights Qr[r1, q] Qr[r2, q].
-    fn row_blocks(&self) -> Mat<f64> {
-        let (cols, rows) = (self.qc.nrows(), self.qr.nrows());
-        let x = Mat::from_fn(cols * cols, cols, |k, p| {
-            self.qc[(k % cols, p)] * self.qc[(k / cols, p)]
-        });
-        let mut n = Mat::<f64>::zeros(cols * cols, rows);
-        matmul(
-            n.as_mut(),
-            Accum::Replace,
-            x.as_ref(),
-            self.inv_d.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        let pairs = rows * (rows + 1) / 2;
-        let mut w = Mat::<f64>::zeros(rows, pairs);
-        for r1 in 0..rows {
-            for r2 in 0..=r1 {
-                let col = w.col_as_slice_mut(pair_index(r1, r2));
-                for (q, c) in col.iter_mut().enumerate() {
-                    *c = self.qr[(r1, q)] * self.qr[(r2, q)];
-                }
-            }
-        }
-        let mut blocks = Mat::<f64>::zeros(cols * cols, pairs);
-        matmul(
-            blocks.as_mut(),
-            Accum::Replace,
-            n.as_ref(),
-            w.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        blocks
-    }
-}
-
-/// The column of the row pair (r1, r2), r1 >= r2, in [`GridForm::row_blocks`].
-fn pair_index(r1: usize, r2: usize) -> usize {
-    r1 * (r1 + 1) / 2 + r2
-}
-
 /// True when the training points `x` are the centres of exactly the revealed cells, each
 /// once (then data and unrevealed cells partition the grid).
 fn samples_are_the_revealed_cells(grid: &Grid, x: &[[f64; 2]], revealed: &[bool]) -> bool {
@@ -331,32 +238,6 @@ fn samples_are_the_revealed_cells(grid: &Grid, x: &[[f64; 2]], revealed: &[bool]
         seen[i] = true;
     }
     x.len() == revealed.iter().filter(|&&r| r).count()
-}
-
-/// log det of the k x k symmetric positive definite matrix with entries `a(i, j)` (only
-/// i >= j asked), by a Cholesky in `work`; `None` if it is not numerically positive definite.
-fn logdet_spd(k: usize, a: impl Fn(usize, usize) -> f64, work: &mut Vec<f64>) -> Option<f64> {
-    work.clear();
-    work.resize(k * k, 0.0);
-    let l = work;
-    let mut logdet = 0.0;
-    for i in 0..k {
-        for j in 0..=i {
-            let dot: f64 = (0..j).map(|m| l[i * k + m] * l[j * k + m]).sum();
-            let v = a(i, j) - dot;
-            if i == j {
-                if v.is_nan() || v <= 0.0 {
-                    return None;
-                }
-                let d = v.sqrt();
-                l[i * k + i] = d;
-                logdet += 2.0 * d.ln();
-            } else {
-                l[i * k + j] = v / l[j * k + j];
-            }
-        }
-    }
-    Some(logdet)
 }
 
 impl Planner for Mi {

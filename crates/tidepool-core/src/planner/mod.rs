@@ -3,6 +3,7 @@
 //! [`agents`]). Each sees only a [`MissionView`], never the truth.
 
 pub mod agents;
+pub(crate) mod algebra;
 pub mod assisted;
 mod entropy;
 mod lawnmower;
@@ -71,17 +72,6 @@ pub fn random_cell(view: &MissionView<'_>, rng: &mut Rng) -> Cell {
         i += 1;
     }
     view.grid.cell(i)
-}
-
-/// The SE correlation between the `n` cells of one grid axis, `spacing` m apart, at length
-/// scale `ell`. The SE correlation of a grid's cells is the Kronecker product of its rows'
-/// and its columns' ones, which `mi` and `variance_rate` use in place of order-|grid|
-/// matrices.
-pub(crate) fn se_axis_correlation(n: usize, spacing: f64, ell: f64) -> faer::Mat<f64> {
-    faer::Mat::from_fn(n, n, |i, j| {
-        let d = (i as f64 - j as f64) * spacing;
-        crate::gp::Kernel::Se.corr(d * d, ell)
-    })
 }
 
 /// The planner GP refitted on every sample seen (from `cfg`'s start, as the paper's planner

@@ -25,12 +25,13 @@
 //! the best plan, then replans. A plan's later steps are scored given its earlier cells
 //! observed ([`Conditioned`]), at the order of their own cells.
 
-use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatMut, MatRef, Par};
-use multiversion::multiversion;
+use faer::Mat;
 
-use super::{Decision, Planner, best_scored, fit_or_fallback, se_axis_correlation};
-use crate::gp::{Gp, GpConfig, Kernel};
+use super::algebra::cholesky::{Entries, Growing, forward, reductions};
+use super::algebra::kronecker::square_on_grid;
+use super::algebra::{pair_count, pair_index};
+use super::{Decision, Planner, best_scored, fit_or_fallback};
+use crate::gp::GpConfig;
 use crate::linalg::dot;
 use crate::path::{MissionView, newly_revealed};
 use crate::rng::Rng;
@@ -97,7 +98,7 @@ impl SquareCache {
         if self.full.is_some() {
             return;
         }
-        let pairs = m * (m + 1) / 2;
+        let pairs = pair_count(m);
         if self.values.len() != pairs || self.generation == u32::MAX {
             self.values = vec![0.0; pairs];
             self.stamp = vec![0; pairs];
@@ -112,9 +113,9 @@ impl SquareCache {
         if let Some(full) = &self.full {
             return full[i + self.order * j];
         }
-        // Each unordered pair once: (a, b), a <= b, at b (b + 1) / 2 + a.
+        // Each unordered pair once: (a, b), a <= b.
         let (a, b) = if i <= j { (i, j) } else { (j, i) };
-        let at = b * (b + 1) / 2 + a;
+        let at = pair_index(b, a);
         if self.stamp[at] != self.generation {
             let (ca, cb) = (sigma.col_as_slice(a), sigma.col_as_slice(b));
             self.values[at] = dot(ca, cb);
@@ -129,79 +130,6 @@ impl SquareCache {
 /// full square pays early in a mission and not late. The crossover was measured
 /// (docs/results/issue12/README.md); remeasure before moving it.
 const FULL_SQUARE_MAX_SAMPLES: usize = 60;
-
-/// All of Sigma^2 for `gp`'s posterior `sigma` = sf2 (R - V^T V) over every cell of `grid`
-/// (factor `v`), as sf2 (Sigma R - (Sigma V^T) V), column-major (entry (i, j) at i + m j).
-/// Under the SE kernel the grid's correlation R = Rr (x) Rc is the Kronecker product of its
-/// rows' and columns' ones, so Sigma R = (Sigma (I (x) Rc)) (Rr (x) I): one product by Rc
-/// per grid row's block of columns, then one by Rr. About 38 M + 2 n |grid|^2 multiply-adds
-/// in a few large matrix products (many small ones cost more in their calls than in their
-/// arithmetic), in place of the dot products of 861-long columns (|grid| per entry, from
-/// memory) that early in a mission are most of the scoring's time. `None` for another
-/// kernel or a grid of another shape.
-fn square_on_grid(grid: &Grid, gp: &Gp, v: &Mat<f64>, sigma: &Mat<f64>) -> Option<Vec<f64>> {
-    let (cols, rows, m) = (grid.cols(), grid.rows(), grid.len());
-    if gp.kernel != Kernel::Se || sigma.nrows() != m || sigma.ncols() != m || v.ncols() != m {
-        return None;
-    }
-    let h = gp.hyper();
-    let rc = se_axis_correlation(cols, grid.spacing_m(), h.ell);
-    let rr = se_axis_correlation(rows, grid.spacing_m(), h.ell);
-    // Cell i = row * cols + col: the columns of grid row r are the block r cols..(r+1) cols.
-    let mut q = vec![0.0; m * m];
-    for (r, block) in q.chunks_exact_mut(m * cols).enumerate() {
-        matmul(
-            MatMut::from_column_major_slice_mut(block, m, cols),
-            Accum::Replace,
-            sigma.subcols(r * cols, cols),
-            &rc,
-            1.0,
-            Par::Seq,
-        );
-    }
-    // Q's entry (i, r cols + c) sits at (i + m c) + (m cols) r: row i + m c, column r.
-    let mut sq = vec![0.0; m * m];
-    matmul(
-        MatMut::from_column_major_slice_mut(&mut sq, m * cols, rows),
-        Accum::Replace,
-        MatRef::from_column_major_slice(&q, m * cols, rows),
-        &rr,
-        h.sf2,
-        Par::Seq,
-    );
-    // (V Sigma)^T = Sigma V^T, Sigma being symmetric: the large factor on the left, where
-    // the product reads it by columns.
-    let mut sv = Mat::<f64>::zeros(m, v.nrows());
-    matmul(
-        sv.as_mut(),
-        Accum::Replace,
-        sigma,
-        v.transpose(),
-        1.0,
-        Par::Seq,
-    );
-    matmul(
-        MatMut::from_column_major_slice_mut(&mut sq, m, m),
-        Accum::Add,
-        &sv,
-        v,
-        -h.sf2,
-        Par::Seq,
-    );
-    Some(sq)
-}
-
-/// What the scoring reads: entries of a posterior covariance Sigma and of Sigma^2.
-trait Entries {
-    /// Readies what entries in column `c` need (called before a cell is appended).
-    fn prepare(&mut self, c: usize);
-    /// Sigma_pc.
-    fn cov(&mut self, p: usize, c: usize) -> f64;
-    /// (Sigma^2)_pc.
-    fn square(&mut self, p: usize, c: usize) -> f64;
-    /// Sigma_pc and (Sigma^2)_pc for every p of `path`, into `cov` and `sq` (cleared first).
-    fn column(&mut self, path: &[usize], c: usize, cov: &mut Vec<f64>, sq: &mut Vec<f64>);
-}
 
 /// The posterior at the mission's present state.
 struct Posterior<'a> {
@@ -306,14 +234,6 @@ impl<'a> Conditioned<'a> {
     }
 }
 
-/// x <- L^-1 x for L lower, row-major k x k.
-#[inline(always)]
-fn forward(l: &[f64], k: usize, x: &mut [f64]) {
-    for i in 0..k {
-        x[i] = (x[i] - dot(&l[i * k..i * k + i], &x[..i])) / l[i * k + i];
-    }
-}
-
 impl Entries for Conditioned<'_> {
     #[inline(always)]
     fn prepare(&mut self, c: usize) {
@@ -378,134 +298,6 @@ impl Entries for Conditioned<'_> {
             sq[i] += dot(row, right);
         }
     }
-}
-
-/// Reductions of growing cell sequences, one appended cell at a time. With
-/// A = Sigma_SS + sn2 I = L L^T and G = (Sigma^2)_SS, appending cell c, where
-/// a = Sigma_Sc, u = A^-1 a, s = Sigma_cc + sn2 - a^T u and g = (Sigma^2)_Sc, gives by the
-/// block inverse Delta(S + c) = Delta(S) + (u^T G u - 2 u^T g + (Sigma^2)_cc) / s:
-/// O(k^2) per cell instead of O(k^3) per sequence, and sequences that share a prefix share
-/// its work.
-#[derive(Debug, Clone, Default)]
-struct Growing {
-    /// Rows of L, row-major with stride `cap`.
-    l: Vec<f64>,
-    /// 1 / L_ii.
-    inv: Vec<f64>,
-    /// G, row-major with stride `cap` (lower triangle and diagonal kept).
-    g: Vec<f64>,
-    /// Delta after each prefix length (index k: the first k cells).
-    delta: Vec<f64>,
-    /// The cells of the current sequence.
-    path: Vec<usize>,
-    cap: usize,
-    z: Vec<f64>,
-    u: Vec<f64>,
-    gcol: Vec<f64>,
-}
-
-impl Growing {
-    fn reset(&mut self, cap: usize) {
-        if self.cap < cap {
-            self.cap = cap;
-            self.l = vec![0.0; cap * cap];
-            self.g = vec![0.0; cap * cap];
-        }
-        self.path.clear();
-        self.delta.clear();
-        self.delta.push(0.0);
-    }
-
-    /// Keeps the first `k` cells.
-    fn truncate(&mut self, k: usize) {
-        self.path.truncate(k);
-        self.delta.truncate(k + 1);
-    }
-
-    /// Appends cell `c`; `None` (and nothing appended) if A would lose positive definiteness.
-    #[inline(always)]
-    fn push<E: Entries>(&mut self, e: &mut E, c: usize, sn2: f64) -> Option<f64> {
-        let (k, cap) = (self.path.len(), self.cap);
-        e.prepare(c);
-        e.column(&self.path, c, &mut self.z, &mut self.gcol);
-        // z = L^-1 a in place, a = Sigma_Sc (by the diagonal's reciprocals: a division's
-        // latency would stall each row's substitution).
-        for i in 0..k {
-            self.z[i] =
-                (self.z[i] - dot(&self.l[i * cap..i * cap + i], &self.z[..i])) * self.inv[i];
-        }
-        let s = e.cov(c, c) + sn2 - dot(&self.z, &self.z);
-        if s.is_nan() || s <= 0.0 {
-            return None;
-        }
-        // u = L^-T z.
-        self.u.clear();
-        self.u.extend_from_slice(&self.z);
-        for i in (0..k).rev() {
-            self.u[i] *= self.inv[i];
-            let ui = self.u[i];
-            for (x, li) in self.u[..i].iter_mut().zip(&self.l[i * cap..i * cap + i]) {
-                *x -= li * ui;
-            }
-        }
-        // u^T G u with G symmetric, lower triangle stored by rows.
-        let mut ugu = 0.0;
-        for i in 0..k {
-            let row = &self.g[i * cap..i * cap + i];
-            ugu += self.u[i] * (2.0 * dot(row, &self.u[..i]) + self.g[i * cap + i] * self.u[i]);
-        }
-        let gamma = e.square(c, c);
-        let d = self.delta[k] + (ugu - 2.0 * dot(&self.u, &self.gcol) + gamma) / s;
-        self.l[k * cap..k * cap + k].copy_from_slice(&self.z);
-        self.l[k * cap + k] = s.sqrt();
-        self.inv.truncate(k);
-        self.inv.push(1.0 / s.sqrt());
-        self.g[k * cap..k * cap + k].copy_from_slice(&self.gcol);
-        self.g[k * cap + k] = gamma;
-        self.path.push(c);
-        self.delta.push(d);
-        Some(d)
-    }
-}
-
-/// Delta of every sequence (`None` where A is not positive definite), visiting them in
-/// lexicographic order so that each shares the work of its common prefix with the last.
-/// Its short dot products and substitutions run in AVX2 where the processor has it (the
-/// portable build would run them in SSE2, and they are most of a suggestion's time): the
-/// same operations in the same order, so the same numbers.
-#[multiversion(targets("x86_64+avx+avx2"))]
-fn reductions<E: Entries>(
-    e: &mut E,
-    grow: &mut Growing,
-    seqs: &[Vec<usize>],
-    sn2: f64,
-) -> Vec<Option<f64>> {
-    let mut order: Vec<usize> = (0..seqs.len()).collect();
-    order.sort_by(|&a, &b| seqs[a].cmp(&seqs[b]));
-    let cap = seqs.iter().map(Vec::len).max().unwrap_or(0);
-    grow.reset(cap);
-    let mut out = vec![None; seqs.len()];
-    for j in order {
-        let seq = &seqs[j];
-        let common = grow
-            .path
-            .iter()
-            .zip(seq)
-            .take_while(|(a, b)| a == b)
-            .count();
-        grow.truncate(common);
-        let mut ok = true;
-        for &c in &seq[common..] {
-            if grow.push(e, c, sn2).is_none() {
-                ok = false;
-                break;
-            }
-        }
-        if ok && !seq.is_empty() {
-            out[j] = Some(grow.delta[seq.len()]);
-        }
-    }
-    out
 }
 
 /// A plan's state after some waypoints: where it is, what is seen, what is left, and the
@@ -839,53 +631,6 @@ mod tests {
                 "{new:?}: brute force {} vs {delta}",
                 before - after
             );
-        }
-    }
-
-    /// Sigma^2 by the grid's Kronecker structure equals the dot products of Sigma's columns,
-    /// on the paper's grid with few samples and many, and at a long length scale.
-    #[test]
-    fn sigma_squared_on_the_grid_equals_the_products_of_sigmas_columns() {
-        let g = Grid::paper();
-        let coords = g.all_coords(CoordFrame::M);
-        for (n, ell) in [(3usize, None), (40, None), (40, Some(800.0)), (190, None)] {
-            let x: Vec<[f64; 2]> = (0..n).map(|i| coords[(i * 397) % g.len()]).collect();
-            let y: Vec<f64> = x
-                .iter()
-                .map(|&[a, b]| 10.0 + 5.0 * (a / 80.0).sin() * (b / 60.0).cos())
-                .collect();
-            let cfg = match ell {
-                Some(ell) => GpConfig {
-                    tuning: Tuning::Fixed,
-                    init: Hyper {
-                        ell,
-                        sf2: 3.0,
-                        sn2: 1e-3,
-                    },
-                    ..GpConfig::planner()
-                },
-                None => GpConfig::planner(),
-            };
-            let gp = Gp::fit(&x, &y, &cfg).unwrap();
-            let v = gp.posterior_factor(&coords);
-            let sigma = gp.posterior_covariance(&coords);
-            let full = square_on_grid(&g, &gp, &v, &sigma).unwrap();
-            // Both forms round Sigma's entries, each good to about eps sf2, so an entry of
-            // Sigma^2 is good to about eps sf2 |Sigma_j|_1 (its column's 1-norm).
-            let cols: Vec<&[f64]> = (0..g.len()).map(|i| sigma.col_as_slice(i)).collect();
-            let norm1 = cols
-                .iter()
-                .map(|c| c.iter().map(|v| v.abs()).sum::<f64>())
-                .fold(0.0, f64::max);
-            let unit = f64::EPSILON * gp.hyper().sf2 * norm1;
-            let mut worst = 0.0f64;
-            for i in (0..g.len()).step_by(7) {
-                for j in (0..g.len()).step_by(5) {
-                    let entry = full[i + g.len() * j];
-                    worst = worst.max((entry - dot(cols[i], cols[j])).abs() / unit);
-                }
-            }
-            assert!(worst <= 64.0, "n = {n}, ell {ell:?}: {worst} units");
         }
     }
 
