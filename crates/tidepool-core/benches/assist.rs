@@ -10,6 +10,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::Rng as _;
 use tidepool_core::path::{HUMAN_RULES, Mission};
+use tidepool_core::planner::PlannerKind;
 use tidepool_core::planner::assisted::suggest;
 use tidepool_core::rng::stream;
 use tidepool_core::{Cell, Field, Grid};
@@ -42,12 +43,17 @@ fn bench(c: &mut Criterion) {
             }
         }
         let view = m.view();
-        let planners: &[&str] = if target == 170 {
-            &["entropy", "variance_rate", "mi", "lookahead"]
+        let planners: &[PlannerKind] = if target == 170 {
+            &[
+                PlannerKind::Entropy,
+                PlannerKind::VarianceRate,
+                PlannerKind::Mi,
+                PlannerKind::Lookahead,
+            ]
         } else {
-            &["lookahead"]
+            &[PlannerKind::Lookahead]
         };
-        for planner in planners {
+        for &planner in planners {
             group.bench_function(format!("{planner}/{}", view.samples.len()), |b| {
                 b.iter(|| black_box(suggest(planner, &view, 1, 1).unwrap()))
             });

@@ -141,6 +141,39 @@ pub struct Recruitment {
     pub session_id: Option<String>,
 }
 
+/// How the scenarios are ordered for each participant (the order is stored per participant).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
+pub enum Order {
+    /// The configured order for everyone (the paper).
+    #[default]
+    Fixed,
+    /// A shuffle per participant, seeded by the study seed and the participant's ordinal.
+    Random,
+    /// Rows of a Williams Latin square by participant ordinal: every scenario appears in every
+    /// position, and (for an even count) follows every other scenario, equally often.
+    Counterbalanced,
+}
+
+impl Order {
+    /// The name stored in the database and shown to the admin.
+    pub fn name(self) -> &'static str {
+        match self {
+            Order::Fixed => "fixed",
+            Order::Random => "random",
+            Order::Counterbalanced => "counterbalanced",
+        }
+    }
+
+    /// The rule called `name` (see [`Order::name`]).
+    pub fn from_name(name: &str) -> Option<Order> {
+        [Order::Fixed, Order::Random, Order::Counterbalanced]
+            .into_iter()
+            .find(|o| o.name() == name)
+    }
+}
+
 /// One participant of a study, a person or a scripted agent: the facts the report needs
 /// beside their runs (the order they met the scenarios in, and their survey).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -153,8 +186,8 @@ pub struct ParticipantRecord {
     pub folder: String,
     /// Scenario ids in the order they played them (practice excluded).
     pub order: Vec<usize>,
-    /// How the order was chosen: `fixed`, `random`, `counterbalanced`, or an agent's rule.
-    pub order_kind: String,
+    /// How the order was chosen.
+    pub order_kind: Order,
     /// For an agent, the strategy it follows (its planner name); `None` for people.
     pub strategy: Option<String>,
     /// Survey answers, when given (agents answer with their own strategy).

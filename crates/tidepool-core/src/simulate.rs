@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use crate::path::{Mission, MissionConfig};
-use crate::planner::{Planner, PlannerOpts};
+use crate::planner::{Planner, PlannerOpts, Robot};
 use crate::record::{RunKind, RunRecord, StepRecord};
 use crate::rng::{self, Rng};
 use crate::{Cell, Error, Field, Grid, Result, Sample};
@@ -80,9 +80,6 @@ pub fn run_planner(
     run_mission(truth, scenario, planner, config, &mut r, id)
 }
 
-/// The name of the lattice reference in records and tables.
-pub const LATTICE: &str = "lattice";
-
 /// The cells of the lattice reference for `budget` samples on `grid`: `a` x `b` cells
 /// (`a * b = budget`, the factor pair whose aspect is nearest the grid's; 19 x 10 for 190
 /// on the paper's 41 x 21 grid), spread evenly from edge to edge, row by row from the south.
@@ -130,7 +127,7 @@ pub fn lattice_run(truth: &Field, scenario: usize, budget: usize, seed: u64) -> 
         .collect();
     Ok(RunRecord {
         scenario,
-        who: LATTICE.into(),
+        who: Robot::Lattice.to_string(),
         kind: RunKind::Robot,
         seed,
         start: grid.top_left(),
@@ -141,30 +138,21 @@ pub fn lattice_run(truth: &Field, scenario: usize, budget: usize, seed: u64) -> 
     })
 }
 
-/// Checks a robot name before any work: a planner [`by_name`](crate::planner::by_name)
-/// knows, or [`LATTICE`].
-pub fn check_robot(name: &str, opts: &PlannerOpts) -> Result<()> {
-    if name != LATTICE {
-        crate::planner::by_name(name, opts)?;
-    }
-    Ok(())
-}
-
-/// The run of robot `name` on `truth`: the named planner through the mission
-/// ([`run_planner`]), its options recorded in the run, or the lattice reference
-/// ([`lattice_run`]) for [`LATTICE`].
+/// The run of `robot` on `truth`: its planner through the mission ([`run_planner`]), the
+/// options recorded in the run, or the lattice reference ([`lattice_run`]).
 pub fn run_robot(
-    name: &str,
+    robot: Robot,
     opts: &PlannerOpts,
     truth: &Field,
     scenario: usize,
     config: MissionConfig,
     seed: u64,
 ) -> Result<RunRecord> {
-    if name == LATTICE {
-        return lattice_run(truth, scenario, config.budget, seed);
-    }
-    let mut p = crate::planner::by_name(name, opts)?;
+    let kind = match robot {
+        Robot::Lattice => return lattice_run(truth, scenario, config.budget, seed),
+        Robot::Planner(kind) => kind,
+    };
+    let mut p = kind.build(opts);
     let mut run = run_planner(truth, scenario, p.as_mut(), config, seed)?;
     run.planner = Some(opts.clone());
     Ok(run)
@@ -228,7 +216,7 @@ mod tests {
         assert!(run.samples.iter().all(|s| s.value == field.at(s.cell)));
     }
     use crate::Grid;
-    use crate::planner::{PlannerOpts, by_name};
+    use crate::planner::{PlannerKind, PlannerOpts};
 
     fn smooth() -> Field {
         let g = Grid::paper();
@@ -246,7 +234,7 @@ mod tests {
     fn gp_planner_mission_follows_the_paper_rules() {
         let truth = smooth();
         let opts = PlannerOpts::default();
-        let mut p = by_name("entropy", &opts).unwrap();
+        let mut p = PlannerKind::Entropy.build(&opts);
         let run = run_planner(&truth, 3, p.as_mut(), MissionConfig::default(), 9).unwrap();
         assert_eq!(run.samples.len(), 190);
         assert!(run.steps.len() <= 40);
@@ -267,16 +255,16 @@ mod tests {
             assert_eq!(s.value, truth.at(s.cell));
         }
         // Paired first waypoint across planners, and a repeatable run.
-        let mut r = by_name("random", &opts).unwrap();
+        let mut r = PlannerKind::Random.build(&opts);
         let rr = run_planner(&truth, 3, r.as_mut(), MissionConfig::default(), 9).unwrap();
         assert_eq!(rr.waypoints[0], run.waypoints[0]);
-        let mut p2 = by_name("entropy", &opts).unwrap();
+        let mut p2 = PlannerKind::Entropy.build(&opts);
         let again = run_planner(&truth, 3, p2.as_mut(), MissionConfig::default(), 9).unwrap();
         assert_eq!(again.waypoints, run.waypoints);
         let other = run_planner(
             &truth,
             4,
-            by_name("random", &opts).unwrap().as_mut(),
+            PlannerKind::Random.build(&opts).as_mut(),
             MissionConfig::default(),
             9,
         )
@@ -291,7 +279,7 @@ mod tests {
             max_waypoints: 3,
             ..MissionConfig::default()
         };
-        let mut p = by_name("entropy_mean", &PlannerOpts::default()).unwrap();
+        let mut p = PlannerKind::EntropyMean.build(&PlannerOpts::default());
         let run = run_planner(&truth, 1, p.as_mut(), cfg, 1).unwrap();
         assert_eq!(run.waypoints.len(), 3);
     }
@@ -303,7 +291,7 @@ mod tests {
     #[test]
     fn entropy_mean_keeps_exploring_when_every_entropy_is_negative_seed18_field12() {
         let s = &crate::scenario::paper_scenarios(18, &Grid::paper()).unwrap()[11];
-        let mut p = by_name("entropy_mean", &PlannerOpts::default()).unwrap();
+        let mut p = PlannerKind::EntropyMean.build(&PlannerOpts::default());
         let run = run_planner(&s.field, 12, p.as_mut(), MissionConfig::default(), 18).unwrap();
         assert!(
             run.steps.iter().all(|st| st.revealed > 0),

@@ -5,7 +5,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use tidepool_core::Grid;
 use tidepool_core::path::MissionConfig;
-use tidepool_core::planner::{self, PlannerOpts};
+use tidepool_core::planner::{PlannerKind, PlannerOpts};
 use tidepool_core::scenario::paper_scenarios;
 use tidepool_core::simulate::run_planner;
 use tidepool_eval::batch::{BatchConfig, run_missions};
@@ -16,28 +16,29 @@ fn missions(c: &mut Criterion) {
     let scenarios = paper_scenarios(1, &Grid::paper()).unwrap();
     let mut g = c.benchmark_group("mission");
     g.sample_size(20);
+    use PlannerKind::{Entropy, EntropyMean, Lookahead, Mi, Random, VarianceRate};
     for (name, id) in [
-        ("entropy", 1usize),
-        ("entropy_mean", 1),
-        ("entropy", 7),
-        ("random", 1),
-        ("variance_rate", 1),
-        ("variance_rate", 7),
-        ("lookahead", 1),
-        ("mi", 1),
-        ("mi", 7),
+        (Entropy, 1usize),
+        (EntropyMean, 1),
+        (Entropy, 7),
+        (Random, 1),
+        (VarianceRate, 1),
+        (VarianceRate, 7),
+        (Lookahead, 1),
+        (Mi, 1),
+        (Mi, 7),
     ] {
         let field = &scenarios[id - 1].field;
         g.bench_function(format!("{name}_scenario{id}"), |b| {
             b.iter(|| {
-                let mut p = planner::by_name(name, &PlannerOpts::default()).unwrap();
+                let mut p = name.build(&PlannerOpts::default());
                 black_box(run_planner(field, id, p.as_mut(), MissionConfig::default(), 1).unwrap())
             })
         });
     }
     // Scoring one finished run: V4 (deg and m) and the GP at 20, 40, ..., 190 samples.
     let field = &scenarios[0].field;
-    let mut p = planner::by_name("random", &PlannerOpts::default()).unwrap();
+    let mut p = Random.build(&PlannerOpts::default());
     let run = run_planner(field, 1, p.as_mut(), MissionConfig::default(), 1).unwrap();
     g.bench_function("evaluate_one_run", |b| {
         b.iter(|| black_box(evaluate_samples(&run.samples, field, &EvalConfig::default()).unwrap()))

@@ -5,9 +5,9 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tidepool_core::Result;
 use tidepool_core::path::MissionConfig;
-use tidepool_core::planner::{self, PlannerOpts};
+use tidepool_core::planner::{PlannerKind, PlannerOpts, Robot};
 use tidepool_core::record::RunRecord;
-use tidepool_core::simulate::{check_robot, run_robot};
+use tidepool_core::simulate::run_robot;
 
 use crate::evaluation::Truth;
 use crate::progress::Observer;
@@ -17,9 +17,9 @@ use crate::progress::Observer;
 pub struct BatchConfig {
     /// Master seed of the missions' random streams.
     pub seed: u64,
-    /// Planner names (see `tidepool_core::planner::by_name`), or `lattice` for the
-    /// unreachable lattice reference (`tidepool_core::simulate::lattice_run`).
-    pub planners: Vec<String>,
+    /// The robots to run: planners, or the unreachable lattice reference
+    /// (`tidepool_core::simulate::lattice_run`).
+    pub planners: Vec<Robot>,
     /// Settings of the named planners (alpha, mean scale, GP).
     pub planner: PlannerOpts,
     /// Budget, waypoint limit and start.
@@ -29,11 +29,8 @@ pub struct BatchConfig {
 impl BatchConfig {
     /// The paper's robot study plus the lawnmower baseline.
     pub fn paper(seed: u64) -> Self {
-        let mut planners: Vec<String> = planner::PAPER_PLANNERS
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        planners.push("lawnmower".into());
+        let mut planners: Vec<Robot> = PlannerKind::PAPER.map(Robot::from).to_vec();
+        planners.push(PlannerKind::Lawnmower.into());
         BatchConfig {
             seed,
             planners,
@@ -50,18 +47,14 @@ pub fn run_missions(
     cfg: &BatchConfig,
     progress: &dyn Observer,
 ) -> Result<Vec<RunRecord>> {
-    // Validate the planner names before any work starts.
-    for name in &cfg.planners {
-        check_robot(name, &cfg.planner)?;
-    }
-    let jobs: Vec<(&Truth<'_>, &str)> = truths
+    let jobs: Vec<(&Truth<'_>, Robot)> = truths
         .iter()
-        .flat_map(|s| cfg.planners.iter().map(move |p| (s, p.as_str())))
+        .flat_map(|s| cfg.planners.iter().map(move |p| (s, *p)))
         .collect();
     progress.phase("missions", jobs.len());
     jobs.par_iter()
-        .map(|(s, name)| {
-            let run = run_robot(name, &cfg.planner, s.field, s.id, cfg.mission, cfg.seed);
+        .map(|&(s, robot)| {
+            let run = run_robot(robot, &cfg.planner, s.field, s.id, cfg.mission, cfg.seed);
             progress.tick();
             run
         })

@@ -430,7 +430,7 @@ pub fn evaluate_runs(
 mod tests {
     use super::*;
     use tidepool_core::path::MissionConfig;
-    use tidepool_core::planner::{PlannerOpts, by_name};
+    use tidepool_core::planner::{PlannerKind, PlannerOpts};
     use tidepool_core::simulate::run_planner;
     use tidepool_core::{Cell, Grid};
 
@@ -447,7 +447,7 @@ mod tests {
     }
 
     fn run_on(f: &Field) -> RunRecord {
-        let mut p = by_name("random", &PlannerOpts::default()).unwrap();
+        let mut p = PlannerKind::Random.build(&PlannerOpts::default());
         run_planner(f, 1, p.as_mut(), MissionConfig::default(), 2).unwrap()
     }
 

@@ -5,6 +5,7 @@
 
 use tidepool_core::Grid;
 use tidepool_core::path::{Mission, MissionConfig};
+use tidepool_core::planner::PlannerKind;
 use tidepool_core::scenario::{Family, MixtureOverrides, generate_scenarios, study_specs};
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
@@ -14,7 +15,7 @@ use tidepool_eval::progress::Silent;
 const PER_FAMILY: usize = 4;
 
 /// Runs `planner` on 8 fresh scenarios (4 per family) and checks every mission.
-fn spends_the_budget_within_the_waypoint_limit(planner: &str) {
+fn spends_the_budget_within_the_waypoint_limit(planner: PlannerKind) {
     let specs = study_specs(PER_FAMILY, &MixtureOverrides::default()).unwrap();
     let scenarios = generate_scenarios(&specs, 11, &Grid::paper()).unwrap();
     let truths: Vec<Truth<'_>> = scenarios.iter().map(Truth::from).collect();
@@ -53,20 +54,20 @@ fn spends_the_budget_within_the_waypoint_limit(planner: &str) {
 
 #[test]
 fn variance_rate_spends_the_budget_within_the_waypoint_limit_on_both_families() {
-    spends_the_budget_within_the_waypoint_limit("variance_rate");
+    spends_the_budget_within_the_waypoint_limit(PlannerKind::VarianceRate);
 }
 
 #[test]
 fn lookahead_spends_the_budget_within_the_waypoint_limit_on_both_families() {
-    spends_the_budget_within_the_waypoint_limit("lookahead");
+    spends_the_budget_within_the_waypoint_limit(PlannerKind::Lookahead);
 }
 
 #[test]
 fn ucb_spends_the_budget_within_the_waypoint_limit_on_both_families() {
-    spends_the_budget_within_the_waypoint_limit("ucb");
+    spends_the_budget_within_the_waypoint_limit(PlannerKind::Ucb);
 }
 
 #[test]
 fn mi_spends_the_budget_within_the_waypoint_limit_on_both_families() {
-    spends_the_budget_within_the_waypoint_limit("mi");
+    spends_the_budget_within_the_waypoint_limit(PlannerKind::Mi);
 }

@@ -241,8 +241,8 @@ pub struct Progress {
     pub name: Option<String>,
     /// Joined, ms since the Unix epoch.
     pub created_ms: i64,
-    /// Order kind.
-    pub order_kind: String,
+    /// Order rule.
+    pub order_kind: crate::config::Order,
     /// Their scenario order.
     pub order: Vec<usize>,
     /// Whether they have the practice field.
@@ -385,7 +385,7 @@ pub async fn page(State(state): State<AppState>, uri: Uri, headers: HeaderMap) -
             escape_html(p.name.as_deref().unwrap_or("")),
             p.study_version
                 .map_or("\u{2013}".to_string(), |v| v.to_string()),
-            escape_html(&p.order_kind),
+            p.order_kind.name(),
             p.order,
             conditions.join(", "),
             p.stage,

@@ -18,8 +18,8 @@ use crate::error::{Result, StudyError};
 /// What a suggestion is computed from: the planner, whose scenario, and the waypoints so far.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AssistJob {
-    /// The planner named by the participant's condition.
-    pub planner: String,
+    /// The planner of the participant's condition.
+    pub planner: tidepool_core::planner::PlannerKind,
     /// The participant's row id.
     pub participant: i64,
     /// The scenario.
@@ -135,11 +135,6 @@ pub fn suggestion(config: &StudyConfig, job: &AssistJob) -> Result<Option<Cell>>
     if m.is_done() || m.budget_left() == 0 {
         return Ok(None);
     }
-    let cell = suggest(
-        &job.planner,
-        &m.view(),
-        job.participant as u64,
-        job.scenario,
-    )?;
+    let cell = suggest(job.planner, &m.view(), job.participant as u64, job.scenario)?;
     Ok(Some(cell))
 }

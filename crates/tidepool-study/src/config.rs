@@ -2,7 +2,6 @@
 //! field, the mission rules and the admin token.
 
 use rand::Rng as _;
-use serde::{Deserialize, Serialize};
 use tidepool_core::path::{HUMAN_RULES, MissionConfig};
 use tidepool_core::rng::stream;
 use tidepool_core::{Field, Grid};
@@ -116,31 +115,7 @@ pub struct StudyScenario {
     pub field: Field,
 }
 
-/// How the scenarios are ordered for each participant (the order is stored per participant).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
-#[serde(rename_all = "lowercase")]
-pub enum Order {
-    /// The configured order for everyone (the paper).
-    #[default]
-    Fixed,
-    /// A shuffle per participant, seeded by the study seed and the participant's ordinal.
-    Random,
-    /// Rows of a Williams Latin square by participant ordinal: every scenario appears in every
-    /// position, and (for an even count) follows every other scenario, equally often.
-    Counterbalanced,
-}
-
-impl Order {
-    /// The name stored in the database and shown to the admin.
-    pub fn name(self) -> &'static str {
-        match self {
-            Order::Fixed => "fixed",
-            Order::Random => "random",
-            Order::Counterbalanced => "counterbalanced",
-        }
-    }
-}
+pub use tidepool_core::record::Order;
 
 /// The whole study configuration, checked by [`StudyConfig::check`] before the server starts.
 #[derive(Debug, Clone)]
@@ -315,7 +290,11 @@ impl StudyConfig {
     }
 
     /// The planner that assists on `scenario` for `p`, if their condition there has one.
-    pub fn assist_for(&self, p: &crate::store::ParticipantRow, scenario: usize) -> Option<&str> {
+    pub fn assist_for(
+        &self,
+        p: &crate::store::ParticipantRow,
+        scenario: usize,
+    ) -> Option<tidepool_core::planner::PlannerKind> {
         self.design.assist(p.condition(scenario))
     }
 

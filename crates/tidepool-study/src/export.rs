@@ -54,7 +54,7 @@ impl ParticipantExport {
             kind: RunKind::Human,
             folder: self.folder.clone(),
             order: self.participant.order.clone(),
-            order_kind: self.participant.order_kind.clone(),
+            order_kind: self.participant.order_kind,
             strategy: None,
             survey: self.survey.as_ref().map(|s| SurveyAnswers {
                 strategy: s.strategy.clone(),
@@ -888,7 +888,7 @@ mod tests {
             code: code.into(),
             name: Some("Eve".into()),
             created_ms: now,
-            order_kind: "fixed".into(),
+            order_kind: crate::config::Order::Fixed,
             order: cfg.order_for(0),
             practice: false,
             budget: cfg.budget,

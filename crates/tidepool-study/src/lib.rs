@@ -15,7 +15,9 @@ pub mod error;
 pub mod export;
 pub mod guard;
 pub mod net;
+pub mod rehearsal;
 pub mod session;
+pub mod source;
 pub mod store;
 pub mod study_file;
 mod writer;
@@ -121,7 +123,7 @@ impl AppState {
     /// The suggestion for `job`, from the planner pool (`None` when the mission is over).
     /// A failing planner is logged and gives no suggestion: the click it follows is stored.
     pub async fn suggest(&self, job: assist::AssistJob) -> Option<tidepool_core::Cell> {
-        let (planner, scenario) = (job.planner.clone(), job.scenario);
+        let (planner, scenario) = (job.planner, job.scenario);
         match self
             .inner
             .assistant
@@ -130,7 +132,7 @@ impl AppState {
         {
             Ok(c) => c,
             Err(e) => {
-                tracing::warn!(planner, scenario, "no suggestion: {e}");
+                tracing::warn!(planner = planner.name(), scenario, "no suggestion: {e}");
                 None
             }
         }

@@ -526,7 +526,7 @@ pub fn join(
             code,
             name,
             created_ms: now,
-            order_kind: cfg.order.name().to_string(),
+            order_kind: cfg.order,
             order: cfg.order_for(ordinal),
             practice: cfg.practice.is_some(),
             budget: cfg.budget,
@@ -636,7 +636,7 @@ fn assist_due(
         return None;
     }
     Some(AssistJob {
-        planner: planner.to_string(),
+        planner,
         participant: p.id,
         scenario,
         rules: MissionConfig {

@@ -144,8 +144,8 @@ pub struct ParticipantRow {
     pub name: Option<String>,
     /// When they joined, ms since the Unix epoch.
     pub created_ms: i64,
-    /// The order kind in force when they joined.
-    pub order_kind: String,
+    /// The order rule in force when they joined.
+    pub order_kind: crate::config::Order,
     /// Their scenario ids in order (practice excluded).
     pub order: Vec<usize>,
     /// True when their flow begins with the practice field.
@@ -520,6 +520,14 @@ fn usize_col(r: &rusqlite::Row<'_>, i: usize) -> rusqlite::Result<usize> {
     usize::try_from(v).map_err(|_| rusqlite::Error::IntegralValueOutOfRange(i, v))
 }
 
+fn order_col(r: &rusqlite::Row<'_>, i: usize) -> rusqlite::Result<crate::config::Order> {
+    let text: String = r.get(i)?;
+    crate::config::Order::from_name(&text).ok_or_else(|| {
+        let e = format!("unknown order rule {text:?} (fixed, random, counterbalanced)");
+        rusqlite::Error::FromSqlConversionFailure(i, rusqlite::types::Type::Text, e.into())
+    })
+}
+
 fn json_col<T: serde::de::DeserializeOwned>(
     r: &rusqlite::Row<'_>,
     i: usize,
@@ -540,7 +548,7 @@ fn participant_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<ParticipantRow> {
         code: r.get(1)?,
         name: r.get(2)?,
         created_ms: r.get(3)?,
-        order_kind: r.get(4)?,
+        order_kind: order_col(r, 4)?,
         order: json_col(r, 5)?,
         practice: r.get(6)?,
         budget: usize_col(r, 7)?,
@@ -591,7 +599,7 @@ pub(crate) fn insert_participant(conn: &Connection, p: &ParticipantRow) -> Resul
             p.code,
             p.name,
             p.created_ms,
-            p.order_kind,
+            p.order_kind.name(),
             order,
             p.practice,
             p.budget as i64,

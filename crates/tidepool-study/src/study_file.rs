@@ -7,7 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 use tidepool_core::io::line_at as line_of;
-use tidepool_core::planner::{PlannerOpts, by_name};
+use tidepool_core::planner::PlannerKind;
 use toml::Spanned;
 
 use crate::config::Order;
@@ -168,7 +168,7 @@ pub struct Condition {
     /// Its name in the export and the report.
     pub name: String,
     /// The planner whose suggested next waypoint the page shows, if any.
-    pub assist: Option<String>,
+    pub assist: Option<PlannerKind>,
     /// Relative share of participants, when assignment is between participants.
     pub share: u32,
 }
@@ -283,11 +283,11 @@ impl Design {
     }
 
     /// The planner that assists in the condition called `name`, if it is an assisted one.
-    pub fn assist(&self, name: &str) -> Option<&str> {
+    pub fn assist(&self, name: &str) -> Option<PlannerKind> {
         self.conditions
             .iter()
             .find(|c| c.name == name)
-            .and_then(|c| c.assist.as_deref())
+            .and_then(|c| c.assist)
     }
 
     /// Checks a participant's survey answers against the questions: every id known, every
@@ -550,10 +550,14 @@ pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, String> {
             "condition.name",
             "name",
         )?;
-        if let Some(a) = &c.assist {
-            by_name(a.get_ref(), &PlannerOpts::default())
-                .map_err(|e| err(a.span(), "condition.assist", &e.to_string()))?;
-        }
+        let assist = match &c.assist {
+            Some(a) => Some(
+                a.get_ref()
+                    .parse::<PlannerKind>()
+                    .map_err(|e| err(a.span(), "condition.assist", &e.to_string()))?,
+            ),
+            None => None,
+        };
         let share = c.share.as_ref().map_or(1, |s| *s.get_ref());
         if share == 0 {
             let span = c.share.as_ref().map_or(c.name.span(), |s| s.span());
@@ -565,7 +569,7 @@ pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, String> {
         }
         conditions.push(Condition {
             name: name.clone(),
-            assist: c.assist.map(|a| a.into_inner()),
+            assist,
             share,
         });
     }
@@ -785,7 +789,7 @@ mod tests {
         )
         .unwrap();
         assert_eq!(s.design.conditions.len(), 2);
-        assert_eq!(s.design.conditions[1].assist.as_deref(), Some("mi"));
+        assert_eq!(s.design.conditions[1].assist, Some(PlannerKind::Mi));
         assert_eq!(s.design.assignment, Assignment::Within);
     }
 

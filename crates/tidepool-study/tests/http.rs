@@ -1761,7 +1761,7 @@ fn a_changed_study_file_on_an_existing_database_is_refused_unless_a_new_version_
 
 #[tokio::test]
 async fn assisted_clicks_get_the_planners_cell_and_record_whether_it_was_taken() {
-    use tidepool_core::planner::{PlannerOpts, by_name};
+    use tidepool_core::planner::{PlannerKind, PlannerOpts};
     let mut h = Harness::new(study_config(&two_condition_study()));
     let s = join_consenting(&mut h, "P1").await;
     // Participant 0: field 1 unassisted, field 2 assisted (variance_rate).
@@ -1788,7 +1788,7 @@ async fn assisted_clicks_get_the_planners_cell_and_record_whether_it_was_taken()
     let pid = h.state.store().participants().unwrap()[0].id as u64;
     let mut m2 = Mission::new(field(&h, 2), h.state.config().mission()).unwrap();
     let robot = |m: &Mission| {
-        let mut p = by_name("variance_rate", &PlannerOpts::default()).unwrap();
+        let mut p = PlannerKind::VarianceRate.build(&PlannerOpts::default());
         let index = (2u64 << 32) | m.waypoints().len() as u64;
         let mut rng = tidepool_core::rng::stream(pid, "assist", index);
         p.next_waypoint(&m.view(), &mut rng).unwrap().waypoint

@@ -5,7 +5,7 @@
 
 use rand::Rng as _;
 
-use super::{Decision, Planner, PlannerOpts, by_name};
+use super::{Decision, Planner, PlannerKind, PlannerOpts};
 use crate::path::MissionView;
 use crate::record::Suggested;
 use crate::rng::{Rng, stream};
@@ -22,16 +22,16 @@ pub fn assist_stream(participant: u64, scenario: usize, clicks: usize) -> Rng {
     )
 }
 
-/// The next waypoint the planner `assistant` (a name of [`by_name`], default options)
+/// The next waypoint the planner `assistant` (with default options)
 /// suggests in `view`, for `participant` on `scenario`. A fresh planner each time, so the
 /// suggestion depends on the state only, never on what was suggested before.
 pub fn suggest(
-    assistant: &str,
+    assistant: PlannerKind,
     view: &MissionView<'_>,
     participant: u64,
     scenario: usize,
 ) -> Result<Cell> {
-    let mut planner = by_name(assistant, &PlannerOpts::default())?;
+    let mut planner = assistant.build(&PlannerOpts::default());
     let mut rng = assist_stream(participant, scenario, view.waypoints.len());
     Ok(planner.next_waypoint(view, &mut rng)?.waypoint)
 }
@@ -40,24 +40,23 @@ pub fn suggest(
 /// suggestion and takes it with probability `accept`; otherwise its own strategy decides.
 pub struct Assisted {
     agent: Box<dyn Planner>,
-    assistant: String,
+    assistant: PlannerKind,
     accept: f64,
     participant: u64,
     scenario: usize,
 }
 
 impl Assisted {
-    /// `agent` working with the planner named `assistant` (checked here), taking each
+    /// `agent` working with the planner `assistant`, taking each
     /// suggestion with probability `accept` (0..=1), as participant `participant` (1-based)
     /// on `scenario`.
     pub fn new(
         agent: Box<dyn Planner>,
-        assistant: &str,
+        assistant: PlannerKind,
         accept: f64,
         participant: u64,
         scenario: usize,
     ) -> Result<Assisted> {
-        by_name(assistant, &PlannerOpts::default())?;
         if !(0.0..=1.0).contains(&accept) {
             return Err(crate::Error::invalid(
                 "accept",
@@ -66,7 +65,7 @@ impl Assisted {
         }
         Ok(Assisted {
             agent,
-            assistant: assistant.to_string(),
+            assistant,
             accept,
             participant,
             scenario,
@@ -80,7 +79,7 @@ impl Planner for Assisted {
     }
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
-        let cell = suggest(&self.assistant, view, self.participant, self.scenario)?;
+        let cell = suggest(self.assistant, view, self.participant, self.scenario)?;
         // The draw comes from the agent's own stream, so the agent's choices stay repeatable.
         if rng.random::<f64>() < self.accept {
             let mut d = Decision::plain(cell);
@@ -119,11 +118,12 @@ mod tests {
         let mut m = Mission::new(field(), rules).unwrap();
         // A cheap assistant keeps this test quick in the debug profile too; the rule is the
         // same for every planner (the server's test checks a GP planner's suggestions).
-        let mut p = Assisted::new(Box::new(RandomPlanner), "random", accept, 3, 2).unwrap();
+        let mut p =
+            Assisted::new(Box::new(RandomPlanner), PlannerKind::Random, accept, 3, 2).unwrap();
         let mut rng = stream(1, "test", 0);
         let mut out = Vec::new();
         while !m.is_done() {
-            let want = suggest("random", &m.view(), 3, 2).unwrap();
+            let want = suggest(PlannerKind::Random, &m.view(), 3, 2).unwrap();
             let d = p.next_waypoint(&m.view(), &mut rng).unwrap();
             let s = d.suggestion.unwrap();
             assert_eq!(s.cell, want, "the suggestion is the server's rule");
@@ -147,11 +147,11 @@ mod tests {
     }
 
     #[test]
-    fn an_unknown_assistant_or_a_probability_outside_0_1_is_refused() {
+    fn a_probability_outside_0_1_is_refused() {
         let e = |r: Result<Assisted>| r.err().unwrap().to_string();
-        assert!(e(Assisted::new(Box::new(RandomPlanner), "oracle", 0.5, 1, 1)).contains("oracle"));
-        assert!(
-            e(Assisted::new(Box::new(RandomPlanner), "mi", 1.5, 1, 1)).contains("not in [0, 1]")
-        );
+        for bad in [1.5, -0.1, f64::NAN] {
+            let r = Assisted::new(Box::new(RandomPlanner), PlannerKind::Mi, bad, 1, 1);
+            assert!(e(r).contains("not in [0, 1]"));
+        }
     }
 }

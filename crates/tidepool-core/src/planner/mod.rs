@@ -1,4 +1,4 @@
-//! Waypoint selectors behind one trait, [`Planner`]; [`by_name`] lists every one (the
+//! Waypoint selectors behind one trait, [`Planner`]; [`PlannerKind`] names every one (the
 //! paper's and those past it) and the virtual participants (scripted human strategies, see
 //! [`agents`]). Each sees only a [`MissionView`], never the truth.
 
@@ -6,6 +6,7 @@ pub mod agents;
 pub(crate) mod algebra;
 pub mod assisted;
 mod entropy;
+mod kind;
 mod lawnmower;
 mod mi;
 mod random;
@@ -13,6 +14,7 @@ mod ucb;
 mod variance_rate;
 
 pub use entropy::{Acquisition, Candidates, EntropyPlanner, MeanScale};
+pub use kind::{PlannerKind, Robot, UnknownPlanner};
 pub use lawnmower::Lawnmower;
 pub use mi::Mi;
 pub use random::RandomPlanner;
@@ -264,56 +266,6 @@ impl PlannerOpts {
         Ok(())
     }
 }
-
-/// The planners the study compares, by name: `random`, `entropy`, `entropy_mean`,
-/// `lawnmower`, `variance_rate`, `lookahead`, `ucb` and `mi` (past the paper), and the
-/// virtual participants of [`AGENT_STRATEGIES`].
-pub fn by_name(name: &str, opts: &PlannerOpts) -> Result<Box<dyn Planner>> {
-    let gp_planner = |acquisition| {
-        let mut p = EntropyPlanner::with_gp(acquisition, opts.gp);
-        p.candidates = opts.candidates;
-        Box::new(p)
-    };
-    Ok(match name {
-        "random" => Box::new(RandomPlanner),
-        "entropy" => gp_planner(Acquisition::Entropy),
-        "entropy_mean" => gp_planner(Acquisition::EntropyMean {
-            alpha: opts.alpha,
-            scale: opts.mean_scale,
-        }),
-        "lawnmower" => Box::new(Lawnmower::default()),
-        "variance_rate" => Box::new(VarianceRate::new(opts.gp)),
-        "lookahead" => Box::new(VarianceRate::lookahead(opts.gp, opts.depth, opts.beam)),
-        "ucb" => Box::new(Ucb::new(opts.gp, opts.beta)),
-        "mi" => Box::new(Mi::new(opts.gp)),
-        "agent_coverage" => Box::new(agents::CoverageAgent::default()),
-        "agent_maxima" => Box::new(agents::MaximaAgent::default()),
-        "agent_boundaries" => Box::new(agents::BoundaryAgent),
-        "agent_coverage_boundaries" => Box::new(agents::CoverageBoundaryAgent::default()),
-        other => {
-            return Err(crate::Error::invalid(
-                "planner",
-                format!(
-                    "unknown planner {other:?} (random, entropy, entropy_mean, lawnmower, \
-                     variance_rate, lookahead, ucb, mi, {})",
-                    AGENT_STRATEGIES.join(", ")
-                ),
-            ));
-        }
-    })
-}
-
-/// The planner names of the paper's robot study, in table order.
-pub const PAPER_PLANNERS: [&str; 3] = ["entropy", "entropy_mean", "random"];
-
-/// The virtual participants' strategies (planner names), in the order of the paper's
-/// survey: coverage, find maxima, find boundaries, and coverage then boundaries.
-pub const AGENT_STRATEGIES: [&str; 4] = [
-    "agent_coverage",
-    "agent_maxima",
-    "agent_boundaries",
-    "agent_coverage_boundaries",
-];
 
 /// The small test mission: a 12 x 8 grid with a smooth field, budget 30, 10 waypoints.
 #[cfg(test)]

@@ -7,6 +7,7 @@
 use std::collections::{BTreeMap, HashMap};
 
 use serde::{Deserialize, Serialize};
+use tidepool_core::planner::{PlannerKind, Robot};
 use tidepool_core::record::{ParticipantRecord, RunKind};
 use tidepool_core::scenario::Family;
 
@@ -101,8 +102,13 @@ impl std::fmt::Display for Subset {
     }
 }
 
-/// The paper's robots in its table order; other planners follow by name.
-const PLANNER_ORDER: [&str; 4] = ["entropy", "entropy_mean", "random", "lawnmower"];
+/// The paper's robots in its table order, then the lawnmower; other robots follow by name.
+const TABLE_FIRST: [PlannerKind; 4] = [
+    PlannerKind::Entropy,
+    PlannerKind::EntropyMean,
+    PlannerKind::Random,
+    PlannerKind::Lawnmower,
+];
 
 /// Who made a run, as the report groups them.
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -111,7 +117,7 @@ pub enum Group {
     Human,
     /// Scripted agents following one strategy (never counted as people).
     Agent(String),
-    /// A robot planner.
+    /// A robot, by the name in its runs: a [`Robot`]'s name, or a sweep variant's.
     Robot(String),
     /// The participants (people, or agents standing in) in one part of the study: a
     /// condition, or the answer to a grouping question (see [`Scored::split`]).
@@ -138,13 +144,25 @@ impl Group {
             Group::Part(k, name) => (usize::from(*k != RunKind::Human), 1, name.clone()),
             Group::Robot(p) => (
                 2,
-                PLANNER_ORDER
+                TABLE_FIRST
                     .iter()
-                    .position(|o| o == p)
-                    .unwrap_or(PLANNER_ORDER.len()),
+                    .position(|k| k.name() == p)
+                    .unwrap_or(TABLE_FIRST.len()),
                 p.clone(),
             ),
         }
+    }
+}
+
+impl From<Robot> for Group {
+    fn from(r: Robot) -> Group {
+        Group::Robot(r.name().to_string())
+    }
+}
+
+impl From<PlannerKind> for Group {
+    fn from(k: PlannerKind) -> Group {
+        Robot::Planner(k).into()
     }
 }
 

@@ -73,7 +73,7 @@ pub fn per_seed_text(rows: &[SeedRow]) -> String {
         }
     }
     groups.sort_by_key(|g| (g.0, g.1));
-    let random = Group::Robot("random".into()).label();
+    let random = Group::from(tidepool_core::planner::PlannerKind::Random).label();
     for (rec, fam, m) in groups {
         let mine = |method: &str| -> Vec<&SeedRow> {
             rows.iter()

@@ -91,7 +91,7 @@ pub fn table1(s: &Scored, intervals: Option<&StatsConfig>) -> Vec<MeanRow> {
             }
         }
     }
-    let floor = Group::Robot(tidepool_core::simulate::LATTICE.into()).label();
+    let floor = Group::from(tidepool_core::planner::Robot::Lattice).label();
     let floors: Vec<(Reconstruction, Subset, f64)> = rows
         .iter()
         .filter(|r| r.method == floor)

@@ -36,7 +36,7 @@ fn person(code: &str, order: [usize; 4], ticks: Option<&[&str]>) -> ParticipantR
         kind: RunKind::Human,
         folder: code.into(),
         order: order.to_vec(),
-        order_kind: "fixed".into(),
+        order_kind: tidepool_core::record::Order::Fixed,
         strategy: None,
         survey: ticks.map(|t| SurveyAnswers {
             strategies: t.iter().map(|s| s.to_string()).collect(),
@@ -208,7 +208,7 @@ fn learning_points_survey_counts_and_best_by_hand() {
     );
     assert!(t2.iter().all(|r| r.respondents == 2 && r.kind == "human"));
     assert_eq!(best_participant(&s).as_deref(), Some("h1"));
-    assert_eq!(best_robot(&s), Some(Group::Robot("entropy".into())));
+    assert_eq!(best_robot(&s), Some(Group::from(PlannerKind::Entropy)));
 }
 
 #[test]
@@ -297,8 +297,8 @@ fn versus_pairs_by_scenario_and_divides_by_the_floor_by_hand() {
         }
     }
     let s = Scored::new(runs, Vec::new());
-    let entropy = Group::Robot("entropy".into());
-    let floor = Group::Robot("lattice".into());
+    let entropy = Group::from(PlannerKind::Entropy);
+    let floor = Group::from(Robot::Lattice);
     let rows = versus(&s, &entropy, Some(&floor), Some(&cfg()));
     let get = |m: &str, fam: Subset| {
         rows.iter()
@@ -510,7 +510,7 @@ fn participants_are_compared_with_the_planner_alone_on_the_same_fields() {
         run("mi", RunKind::Robot, 1, 1.0),
         run("mi", RunKind::Robot, 2, 2.0),
     ]);
-    let assists = [("assisted".to_string(), "mi".to_string())].into();
+    let assists = [("assisted".to_string(), PlannerKind::Mi)].into();
     let rows = planner_alone(&by_condition(&s), &assists, &StatsConfig::default());
     let gp = |c: &str| {
         rows.iter()
@@ -521,7 +521,7 @@ fn participants_are_compared_with_the_planner_alone_on_the_same_fields() {
     // 2.0: differences +0.5 and -0.5; only p1 beats mi.
     let a = gp("assisted");
     assert_eq!(
-        (a.planner.as_str(), a.fields, a.runs, a.runs_better),
+        (a.planner.name(), a.fields, a.runs, a.runs_better),
         ("mi", 2, 4, 1)
     );
     assert!(a.mean_difference.abs() < 1e-12, "{}", a.mean_difference);

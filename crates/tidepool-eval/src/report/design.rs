@@ -173,7 +173,7 @@ fn conditions(
             |r| {
                 vec![
                     esc(&r.condition),
-                    esc(&r.planner),
+                    esc(r.planner.name()),
                     r.fields.to_string(),
                     format!("{} of {}", r.runs_better, r.runs),
                     with_ci(r.mean_difference, r.ci_lo, r.ci_hi),

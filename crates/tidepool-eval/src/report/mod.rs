@@ -73,7 +73,7 @@ pub struct ReportConfig {
     pub group_by: Option<String>,
     /// The study's assisted conditions and their planners (a study file's conditions), for
     /// the comparison with the planner alone.
-    pub assists: BTreeMap<String, String>,
+    pub assists: BTreeMap<String, tidepool_core::planner::PlannerKind>,
 }
 
 /// What can go wrong while making a report; each names its file or input.
@@ -408,7 +408,7 @@ pub fn build(
 mod tests {
     use super::*;
     use tidepool_core::path::MissionConfig;
-    use tidepool_core::planner::{PlannerOpts, by_name};
+    use tidepool_core::planner::{PlannerKind, PlannerOpts};
     use tidepool_core::record::RunKind;
     use tidepool_core::scenario::Family;
     use tidepool_core::simulate::run_planner;
@@ -434,7 +434,7 @@ mod tests {
             family: Family::Gp,
             field: &field,
         }];
-        let mut p = by_name("random", &PlannerOpts::default()).unwrap();
+        let mut p = PlannerKind::Random.build(&PlannerOpts::default());
         let robot = run_planner(&field, 1, p.as_mut(), MissionConfig::default(), 1).unwrap();
         let empty = RunRecord {
             who: "P1".into(),

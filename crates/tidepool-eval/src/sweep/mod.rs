@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use tidepool_core::Grid;
+use tidepool_core::planner::{PlannerKind, Robot};
 use tidepool_core::record::RunRecord;
 use tidepool_core::scenario::{
     Family, GpDrawSpec, GpSampler, Scenario, ScenarioSpec, generate_scenario,
@@ -215,13 +216,16 @@ fn run_unit(plan: &Plan, unit: &Unit, fields: &Fields) -> Result<UnitResult, Str
     let setting = &plan.settings[unit.setting];
     let family = family_of(plan, unit.scenario);
     let sc = fields.scenario(plan, unit, &grid)?;
-    let (name, mut opts) = match plan.variants.iter().find(|v| v.name == unit.planner) {
-        Some(v) => (v.planner.as_str(), v.options.clone()),
-        None => (unit.planner.as_str(), plan.planner.clone()),
+    let (robot, mut opts) = match plan.variants.iter().find(|v| v.name == unit.planner) {
+        Some(v) => (v.planner, v.options.clone()),
+        None => (
+            unit.planner.parse().map_err(|e| format!("{e}"))?,
+            plan.planner.clone(),
+        ),
     };
     opts.gp.kernel = setting.kernel;
     opts.gp.warp = setting.warp;
-    let mut run = run_robot(name, &opts, &sc.field, sc.id, plan.mission, unit.seed)
+    let mut run = run_robot(robot, &opts, &sc.field, sc.id, plan.mission, unit.seed)
         .map_err(|e| e.to_string())?;
     // A variant's runs carry its own name, so tables keep it apart from its planner.
     run.who.clone_from(&unit.planner);
@@ -515,10 +519,10 @@ pub fn merge(plan: &Plan, dir: &Path, stats: &StatsConfig) -> Result<Merged, Str
         for r in table1(&scored, Some(stats)) {
             t1.push(&cols, &r)?;
         }
-        let floor = Group::Robot(tidepool_core::simulate::LATTICE.into());
+        let floor = Group::from(Robot::Lattice);
         let floor = scored.order.contains(&floor).then_some(&floor);
-        for reference in ["entropy", "random"] {
-            let g = Group::Robot(reference.into());
+        for reference in [PlannerKind::Entropy, PlannerKind::Random] {
+            let g = Group::from(reference);
             if scored.order.contains(&g) {
                 for r in versus(&scored, &g, floor, Some(stats)) {
                     vs.push(&cols, &r)?;

@@ -5,13 +5,12 @@ use serde::{Deserialize, Serialize};
 use tidepool_core::CoordFrame;
 use tidepool_core::gp::{Kernel, Warp};
 use tidepool_core::path::MissionConfig;
-use tidepool_core::planner::{Candidates, MeanScale, PlannerOption, PlannerOpts};
+use tidepool_core::planner::{Candidates, MeanScale, PlannerOption, PlannerOpts, Robot};
 use tidepool_core::scenario::Family;
 use tidepool_core::scenario::{
     CountRange, GpDrawSpec, Interval, MixtureSpec, PAPER_LOG_ELL_DEG, PAPER_NOISE_FRAC,
     ScenarioSpec,
 };
-use tidepool_core::simulate::check_robot;
 use toml::Spanned;
 
 use crate::evaluation::EvalConfig;
@@ -63,8 +62,8 @@ struct VariantFile {
 pub struct Variant {
     /// The name in `planners`, tables and figures.
     pub name: String,
-    /// The planner it runs.
-    pub planner: String,
+    /// The robot it runs.
+    pub planner: Robot,
     /// Its options.
     pub options: PlannerOpts,
 }
@@ -315,7 +314,7 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
     for v in raw.variant {
         let key = "variant.name";
         let name = v.name.get_ref().clone();
-        let taken = check_robot(&name, &planner).is_ok() || variants.iter().any(|w| w.name == name);
+        let taken = name.parse::<Robot>().is_ok() || variants.iter().any(|w| w.name == name);
         if taken || name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
         {
             return Err(err(
@@ -326,11 +325,16 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
         }
         let mut opts = planner.clone();
         apply_options(&v.options, "variant", &mut opts, &err)?;
-        check_robot(v.planner.get_ref(), &opts)
-            .map_err(|e| err(v.planner.span(), "variant.planner", &e.to_string()))?;
+        let robot: Robot =
+            v.planner
+                .get_ref()
+                .parse()
+                .map_err(|e: tidepool_core::planner::UnknownPlanner| {
+                    err(v.planner.span(), "variant.planner", &e.to_string())
+                })?;
         variants.push(Variant {
             name,
-            planner: v.planner.into_inner(),
+            planner: robot,
             options: opts,
         });
     }
@@ -343,7 +347,8 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
     let mut planners = Vec::new();
     for name in raw.planners.into_inner() {
         if !variants.iter().any(|v| &v.name == name.get_ref()) {
-            check_robot(name.get_ref(), &planner)
+            name.get_ref()
+                .parse::<Robot>()
                 .map_err(|e| err(name.span(), "planners", &e.to_string()))?;
         }
         if planners.contains(name.get_ref()) {
@@ -648,7 +653,7 @@ mod tests {
         assert_eq!(p.variants.len(), 1);
         let v = &p.variants[0];
         assert_eq!(
-            (v.planner.as_str(), v.options.depth, v.options.beam),
+            (v.planner.name(), v.options.depth, v.options.beam),
             ("lookahead", 3, 4)
         );
         assert_eq!((p.planner.depth, p.planner.beam), (2, 4));

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use tidepool_study::Store;
 
-use super::serve::{StudyFiles, to_study};
+use tidepool_study::source::to_study;
+
+use super::serve::StudyFiles;
 
 /// Arguments of `tidepool export`.
 #[derive(clap::Args, Debug)]

@@ -15,7 +15,9 @@ use tidepool_study::Store;
 use super::common::{
     EvalArgs, LoadedScenario, StatsArgs, VERSION, load_runs, load_scenarios, with_threads,
 };
-use super::serve::{LoadedStudy, study_scenarios, to_study};
+use tidepool_study::source::to_study;
+
+use super::serve::{read_study, study_scenarios};
 use crate::progress::Bars;
 
 /// Arguments of `tidepool report`.
@@ -135,7 +137,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(db) = a.db.as_ref().filter(|d| !d.exists()) {
         bail!("{}: no such study database", db.display());
     }
-    let study_file = a.study.as_deref().map(LoadedStudy::read).transpose()?;
+    let study_file = read_study(a.study.as_deref())?;
     let (fields, scenarios) = match (&study_file, &a.scenarios) {
         (Some(st), None) => (
             format!("the study file {}", st.source.0),
@@ -220,7 +222,7 @@ pub fn run(a: Args) -> Result<()> {
         .map(|d| {
             d.conditions
                 .iter()
-                .filter_map(|c| Some((c.name.clone(), c.assist.clone()?)))
+                .filter_map(|c| Some((c.name.clone(), c.assist?)))
                 .collect()
         })
         .unwrap_or_default();

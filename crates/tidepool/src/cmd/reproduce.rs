@@ -5,8 +5,8 @@ use std::time::Instant;
 
 use anyhow::{Result, bail};
 use serde_json::json;
+use tidepool_core::planner::{PlannerKind, Robot};
 use tidepool_core::record::RunRecord;
-use tidepool_core::simulate::LATTICE;
 use tidepool_eval::analysis::{
     Group, Scored, SeedRow, per_seed, per_seed_text, versus, versus_text,
 };
@@ -33,9 +33,10 @@ pub struct Args {
     /// only: run files and figures are written for a single seed).
     #[arg(long, default_value_t = 1)]
     repeats: u64,
-    /// Planners, comma-separated (default: entropy, entropy_mean, random, lawnmower).
+    /// Robots, comma-separated: planners, or `lattice` (the floor); default: entropy,
+    /// entropy_mean, random, lawnmower.
     #[arg(long, value_delimiter = ',')]
-    planners: Option<Vec<String>>,
+    planners: Option<Vec<Robot>>,
     #[command(flatten)]
     planner_args: PlannerArgs,
     #[command(flatten)]
@@ -158,8 +159,8 @@ pub fn run(a: Args) -> Result<()> {
     let intervals = a.stats.config();
     let text = write_results(&out.join("results"), &scored, intervals.as_ref())?;
     // Every other robot against the paper's planner, paired by scenario, and against the floor.
-    let entropy = Group::Robot("entropy".into());
-    let floor = Group::Robot(LATTICE.into());
+    let entropy = Group::from(PlannerKind::Entropy);
+    let floor = Group::from(Robot::Lattice);
     let vs_text = if scored.order.contains(&entropy) && scored.robots().len() > 1 {
         let floor = scored.order.contains(&floor).then_some(&floor);
         let rows = versus(&scored, &entropy, floor, intervals.as_ref());

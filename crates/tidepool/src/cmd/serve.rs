@@ -5,10 +5,10 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use rand::Rng as _;
-use tidepool_study::study_file::{StudyFile, parse_study_file};
-use tidepool_study::{AppState, Order, Roster, ServeOptions, Store, StudyConfig, StudyScenario};
+use tidepool_study::source::{LoadedStudy, to_study};
+use tidepool_study::{AppState, Order, Roster, ServeOptions, Store, StudyConfig};
 
-use super::common::{LoadedScenario, MixtureOpts, generate_scenarios, load_scenarios};
+use super::common::{LoadedScenario, MixtureOpts, generate_scenarios};
 
 /// Where a study keeps its data: shared by `serve` and `export`.
 #[derive(clap::Args, Debug)]
@@ -25,20 +25,10 @@ pub struct StudyFiles {
     pub study: Option<PathBuf>,
 }
 
-/// A study file with its text and the scenarios it names, in its order.
-pub struct LoadedStudy {
-    /// The checked file.
-    pub file: StudyFile,
-    /// Its name as given and its text (the database keeps both, with the text's hash).
-    pub source: (String, String),
-    /// Its fields, in the file's order.
-    pub scenarios: Vec<LoadedScenario>,
-}
-
 impl StudyFiles {
     /// The study file named by --study, if any (see [`LoadedStudy::read`]).
     pub fn load_study(&self) -> Result<Option<LoadedStudy>> {
-        self.study.as_deref().map(LoadedStudy::read).transpose()
+        read_study(self.study.as_deref())
     }
 
     /// The scenarios the study runs on: the study file's, or the --scenarios folder's.
@@ -46,49 +36,6 @@ impl StudyFiles {
         match self.load_study()? {
             Some(s) => Ok(s.scenarios),
             None => study_scenarios(&self.scenarios),
-        }
-    }
-}
-
-impl LoadedStudy {
-    /// Reads and checks the study file at `path` with its scenarios (its folder is relative
-    /// to the file's own folder, and made with the paper set when absent).
-    pub fn read(path: &std::path::Path) -> Result<LoadedStudy> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading the study file {name}"))?;
-        let file = parse_study_file(&name, &text).map_err(|e| anyhow::anyhow!(e))?;
-        let base = path.parent().unwrap_or(std::path::Path::new("."));
-        let folder = base.join(&file.scenario_folder);
-        let all = study_scenarios(&folder)?;
-        let mut scenarios = Vec::new();
-        for id in &file.fields {
-            let s = all.iter().find(|s| s.id == *id).ok_or_else(|| {
-                anyhow::anyhow!(
-                    "{name}: scenarios.fields: field {id} is not in {} (it has {:?})",
-                    folder.display(),
-                    all.iter().map(|s| s.id).collect::<Vec<_>>()
-                )
-            })?;
-            scenarios.push(s.clone());
-        }
-        Ok(LoadedStudy {
-            file,
-            source: (name, text),
-            scenarios,
-        })
-    }
-
-    /// The server's configuration of this study: its fields, order rule, rules, texts,
-    /// survey, conditions and source (the practice field is the caller's, when it has one).
-    pub fn config(&self, admin_token: String) -> StudyConfig {
-        StudyConfig {
-            order: self.file.order,
-            budget: self.file.budget,
-            max_waypoints: self.file.max_waypoints,
-            design: self.file.design.clone(),
-            source: Some(self.source.clone()),
-            ..StudyConfig::new(to_study(&self.scenarios), admin_token)
         }
     }
 }
@@ -174,27 +121,21 @@ pub struct Args {
     requests_per_second: u32,
 }
 
-/// The scenarios of a study folder, made with the paper's defaults when it does not exist.
-pub fn study_scenarios(dir: &std::path::Path) -> Result<Vec<LoadedScenario>> {
-    if !dir.exists() {
-        let s = generate_scenarios(1, &MixtureOpts::default())?;
-        tidepool_core::io::write_scenario_set(dir, &s, Some(1))?;
-        eprintln!(
-            "wrote the paper's scenario set (seed 1) to {}",
-            dir.display()
-        );
+/// The study file at `path`, if given, showing what reading its scenarios noticed.
+pub fn read_study(path: Option<&std::path::Path>) -> Result<Option<LoadedStudy>> {
+    let study = path.map(LoadedStudy::read).transpose()?;
+    for n in study.iter().flat_map(|s| &s.notes) {
+        eprintln!("{n}");
     }
-    load_scenarios(dir)
+    Ok(study)
 }
 
-/// The scenarios as the study crate wants them.
-pub fn to_study(s: &[LoadedScenario]) -> Vec<StudyScenario> {
-    s.iter()
-        .map(|s| StudyScenario {
-            id: s.id,
-            field: s.field.clone(),
-        })
-        .collect()
+/// The scenarios of a study folder (the paper's set is written there when it does not
+/// exist), showing what the reader noticed.
+pub fn study_scenarios(dir: &std::path::Path) -> Result<Vec<LoadedScenario>> {
+    let set = tidepool_study::source::study_scenarios(dir)?;
+    set.notes.iter().for_each(|n| eprintln!("{n}"));
+    Ok(set.scenarios)
 }
 
 pub fn run(a: Args) -> Result<()> {

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 use tidepool_core::path::MissionConfig;
+use tidepool_core::planner::{Robot, UnknownPlanner};
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
 
@@ -14,9 +15,9 @@ use crate::progress::Bars;
 /// Arguments of `tidepool simulate`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Planner: random, entropy, entropy_mean, lawnmower, or all.
-    #[arg(long, default_value = "all")]
-    planner: String,
+    /// A planner (or `lattice`, the floor), or `all`: the paper's three and the lawnmower.
+    #[arg(long, default_value = "all", value_parser = robot_or_all)]
+    planner: Choice,
     /// Scenario folder (from `tidepool scenarios`); default: generate from --seed.
     #[arg(long)]
     scenarios: Option<PathBuf>,
@@ -37,6 +38,20 @@ pub struct Args {
     mixture: MixtureOpts,
 }
 
+/// `--planner`: one robot, or the batch's default set.
+#[derive(Debug, Clone, Copy)]
+enum Choice {
+    All,
+    One(Robot),
+}
+
+fn robot_or_all(s: &str) -> Result<Choice, UnknownPlanner> {
+    match s {
+        "all" => Ok(Choice::All),
+        _ => s.parse().map(Choice::One),
+    }
+}
+
 pub fn run(a: Args) -> Result<()> {
     let out = a
         .run
@@ -53,8 +68,8 @@ pub fn run(a: Args) -> Result<()> {
     }
     let truths: Vec<Truth<'_>> = chosen.iter().map(|s| Truth::from(*s)).collect();
     let mut cfg = BatchConfig::paper(a.run.seed);
-    if a.planner != "all" {
-        cfg.planners = vec![a.planner.clone()];
+    if let Choice::One(robot) = a.planner {
+        cfg.planners = vec![robot];
     }
     cfg.planner = a.planner_args.opts()?;
     cfg.mission = MissionConfig {

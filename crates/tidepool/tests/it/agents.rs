@@ -73,7 +73,7 @@ fn agents_play_the_study_and_evaluate_scores_them() {
     let mut runs = 0;
     for p in &ps {
         assert_eq!(p.kind, RunKind::Agent);
-        assert_eq!(p.order_kind, "fixed");
+        assert_eq!(p.order_kind, tidepool_study::Order::Fixed);
         assert_eq!(p.order, (1..=12).collect::<Vec<_>>());
         for id in &p.order {
             let f = ag
@@ -164,7 +164,10 @@ fn orders_are_the_servers_and_strategies_cycle() {
     // Rows of the Williams square the server gives its participants 0, 1, 2.
     assert_eq!(ps[0].order, [1, 2, 12, 3, 11, 4, 10, 5, 9, 6, 8, 7]);
     assert_eq!(ps[1].order, [2, 3, 1, 4, 12, 5, 11, 6, 10, 7, 9, 8]);
-    assert!(ps.iter().all(|p| p.order_kind == "counterbalanced"));
+    assert!(
+        ps.iter()
+            .all(|p| p.order_kind == tidepool_study::Order::Counterbalanced)
+    );
     // The run files are named by scenario, whatever the order.
     assert!(ag.join("agent-03-maxima/scenario_12_run.json").exists());
 

@@ -21,7 +21,7 @@ pub use plan::{boustrophedon, sawtooth};
 
 use rand::Rng as _;
 
-use super::{Decision, random_cell};
+use super::{Decision, PlannerKind, random_cell};
 use crate::path::{MissionView, segment};
 use crate::rng::Rng;
 use crate::{Cell, Grid};
@@ -29,12 +29,12 @@ use crate::{Cell, Grid};
 /// The mission rules of the human study, which agents play under.
 pub use crate::path::HUMAN_RULES;
 
-/// What a virtual participant says about itself: its planner name, a short form for
+/// What a virtual participant says about itself: its planner, a short form for
 /// participant codes, the survey boxes its strategy corresponds to and a one-line answer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct AgentInfo {
-    /// The planner name (`agent_coverage`, ...), stable in records and tables.
-    pub name: &'static str,
+    /// The planner (its name `agent_coverage`, ... is stable in records and tables).
+    pub kind: PlannerKind,
     /// The name without the `agent_` prefix (`coverage`, ...).
     pub short: &'static str,
     /// The survey's strategy boxes it would tick (`coverage`, `maxima`, `boundaries`).
@@ -43,28 +43,28 @@ pub struct AgentInfo {
     pub description: &'static str,
 }
 
-/// The four strategies in the order of [`AGENT_STRATEGIES`](super::AGENT_STRATEGIES).
+/// The four strategies in the order of [`PlannerKind::AGENTS`].
 pub const AGENTS: [AgentInfo; 4] = [
     AgentInfo {
-        name: "agent_coverage",
+        kind: PlannerKind::AgentCoverage,
         short: "coverage",
         survey: &["coverage"],
         description: "A zigzag over the whole field, lanes spaced so that the budget covers it.",
     },
     AgentInfo {
-        name: "agent_maxima",
+        kind: PlannerKind::AgentMaxima,
         short: "maxima",
         survey: &["maxima"],
         description: "Climbed towards the highest values seen; jumped to unexplored areas at a peak.",
     },
     AgentInfo {
-        name: "agent_boundaries",
+        kind: PlannerKind::AgentBoundaries,
         short: "boundaries",
         survey: &["boundaries"],
         description: "Followed the edges between high and low values; explored when none was known.",
     },
     AgentInfo {
-        name: "agent_coverage_boundaries",
+        kind: PlannerKind::AgentCoverageBoundaries,
         short: "coverage_boundaries",
         survey: &["coverage", "boundaries"],
         description: "A sparse zigzag with half the budget, then followed the edges it had crossed.",
@@ -73,7 +73,16 @@ pub const AGENTS: [AgentInfo; 4] = [
 
 /// The agent of planner name `name` or short name `short` (`agent_maxima` or `maxima`).
 pub fn agent_info(name: &str) -> Option<&'static AgentInfo> {
-    AGENTS.iter().find(|a| a.name == name || a.short == name)
+    AGENTS
+        .iter()
+        .find(|a| a.kind.name() == name || a.short == name)
+}
+
+impl AgentInfo {
+    /// The planner name (`agent_coverage`, ...).
+    pub fn name(&self) -> &'static str {
+        self.kind.name()
+    }
 }
 
 /// True when `cell` has not been revealed yet.

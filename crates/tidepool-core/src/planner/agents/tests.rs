@@ -2,17 +2,17 @@
 
 use super::*;
 use crate::path::MissionConfig;
-use crate::planner::{AGENT_STRATEGIES, Planner, PlannerOpts, RandomPlanner, by_name};
+use crate::planner::{Planner, PlannerKind, PlannerOpts, RandomPlanner};
 use crate::record::{RunKind, RunRecord};
 use crate::scenario::paper_scenarios;
 use crate::simulate::{run_agent, run_planner};
 use crate::{Field, Grid};
 
-fn agent(name: &str) -> Box<dyn Planner> {
-    by_name(name, &PlannerOpts::default()).unwrap()
+fn agent(kind: PlannerKind) -> Box<dyn Planner> {
+    kind.build(&PlannerOpts::default())
 }
 
-fn play(field: &Field, name: &str, participant: usize, seed: u64) -> RunRecord {
+fn play(field: &Field, name: PlannerKind, participant: usize, seed: u64) -> RunRecord {
     let mut p = agent(name);
     run_agent(field, 1, p.as_mut(), HUMAN_RULES, "a", participant, seed).unwrap()
 }
@@ -51,7 +51,7 @@ fn largest_gap_of(run: &RunRecord, grid: &Grid) -> f64 {
 fn every_agent_spends_the_whole_budget_on_the_paper_scenarios() {
     let scenarios = paper_scenarios(1, &Grid::paper()).unwrap();
     for s in &scenarios {
-        for (k, name) in AGENT_STRATEGIES.iter().enumerate() {
+        for (k, name) in PlannerKind::AGENTS.into_iter().enumerate() {
             let mut p = agent(name);
             let run = run_agent(&s.field, s.id, p.as_mut(), HUMAN_RULES, "x", k, 5).unwrap();
             let what = format!("{name} on scenario {}", s.id);
@@ -77,7 +77,7 @@ fn every_agent_spends_the_whole_budget_on_the_paper_scenarios() {
 fn agents_repeat_for_a_seed_and_differ_for_another() {
     let scenarios = paper_scenarios(2, &Grid::paper()).unwrap();
     for s in [&scenarios[0], &scenarios[8]] {
-        for name in AGENT_STRATEGIES {
+        for name in PlannerKind::AGENTS {
             let a = play(&s.field, name, 0, 7);
             let b = play(&s.field, name, 0, 7);
             assert_eq!(a, b, "{name}");
@@ -103,7 +103,7 @@ fn every_agent_finishes_on_a_flat_field_from_any_start() {
             start: Some(start),
             ..HUMAN_RULES
         };
-        for name in AGENT_STRATEGIES {
+        for name in PlannerKind::AGENTS {
             let mut p = agent(name);
             let run = run_agent(&flat, 1, p.as_mut(), cfg, "x", 0, 3).unwrap();
             assert_eq!(run.samples.len(), 190, "{name} from {start}");
@@ -118,7 +118,7 @@ fn every_agent_finishes_on_a_flat_field_from_any_start() {
         },
         MissionConfig::default(),
     ] {
-        for name in AGENT_STRATEGIES {
+        for name in PlannerKind::AGENTS {
             let mut p = agent(name);
             let run = run_agent(&bump(), 1, p.as_mut(), cfg, "x", 0, 3).unwrap();
             assert!(run.samples.len() <= cfg.budget && run.waypoints.len() <= cfg.max_waypoints);
@@ -132,7 +132,7 @@ fn maxima_samples_clearly_higher_values_than_random() {
     let (mut agent_mean, mut random_mean) = (0.0, 0.0);
     for seed in 0..16 {
         agent_mean += mean(
-            play(&f, "agent_maxima", 0, seed)
+            play(&f, PlannerKind::AgentMaxima, 0, seed)
                 .samples
                 .iter()
                 .map(|s| s.value),
@@ -150,7 +150,7 @@ fn boundaries_sample_nearer_the_mid_level_than_random() {
     let off = |run: &RunRecord| mean(run.samples.iter().map(|s| (s.value - 10.0).abs()));
     let (mut a, mut r) = (0.0, 0.0);
     for seed in 0..16 {
-        a += off(&play(&f, "agent_boundaries", 0, seed)) / 16.0;
+        a += off(&play(&f, PlannerKind::AgentBoundaries, 0, seed)) / 16.0;
         r += off(&random_run(&f, seed)) / 16.0;
     }
     println!("mean |v - 10|: boundaries {a:.2}, random {r:.2}");
@@ -162,7 +162,7 @@ fn coverage_leaves_smaller_gaps_than_random() {
     let f = bump();
     let (mut a, mut r) = (0.0f64, 0.0f64);
     for seed in 0..16 {
-        let gap = largest_gap_of(&play(&f, "agent_coverage", 0, seed), f.grid());
+        let gap = largest_gap_of(&play(&f, PlannerKind::AgentCoverage, 0, seed), f.grid());
         assert!(gap <= 4.5, "seed {seed}: largest gap {gap:.2} cells");
         a += gap / 16.0;
         r += largest_gap_of(&random_run(&f, seed), f.grid()) / 16.0;
@@ -177,7 +177,7 @@ fn coverage_boundaries_zigzags_with_half_the_budget_then_follows_the_contour() {
     let off = |s: &[crate::Sample]| mean(s.iter().map(|s| (s.value - 10.0).abs()));
     let (mut zig_gap, mut late, mut random_off) = (0.0, 0.0, 0.0);
     for seed in 0..16 {
-        let run = play(&f, "agent_coverage_boundaries", 0, seed);
+        let run = play(&f, PlannerKind::AgentCoverageBoundaries, 0, seed);
         // The first half spans the field ...
         let first = &run.samples[..95];
         let cols = first.iter().map(|s| s.cell.col);
@@ -209,24 +209,18 @@ fn coverage_boundaries_zigzags_with_half_the_budget_then_follows_the_contour() {
 
 #[test]
 fn agents_are_registered_with_their_survey_boxes() {
-    for (name, info) in AGENT_STRATEGIES.iter().zip(&AGENTS) {
-        assert_eq!(agent(name).name(), *name);
-        assert_eq!(info.name, *name);
+    for (kind, info) in PlannerKind::AGENTS.into_iter().zip(&AGENTS) {
+        assert_eq!(agent(kind).name(), kind.name());
+        assert_eq!(info.kind, kind);
         assert_eq!(agent_info(info.short), Some(info));
-        assert_eq!(format!("agent_{}", info.short), info.name);
+        assert_eq!(agent_info(kind.name()), Some(info));
+        assert_eq!(format!("agent_{}", info.short), info.name());
     }
     assert_eq!(
         agent_info("coverage_boundaries").unwrap().survey,
         ["coverage", "boundaries"]
     );
     assert!(agent_info("zigzag").is_none());
-    let err = by_name("agent_zigzag", &PlannerOpts::default())
-        .err()
-        .unwrap();
-    assert!(
-        err.to_string().contains("agent_coverage_boundaries"),
-        "{err}"
-    );
 }
 
 /// Noise around a constant: no boundary worth following.
@@ -245,7 +239,7 @@ fn boundaries_explore_instead_of_following_noise() {
     let f = noise();
     let (mut a, mut r) = (0.0, 0.0);
     for seed in 0..16 {
-        a += largest_gap_of(&play(&f, "agent_boundaries", 0, seed), f.grid()) / 16.0;
+        a += largest_gap_of(&play(&f, PlannerKind::AgentBoundaries, 0, seed), f.grid()) / 16.0;
         r += largest_gap_of(&random_run(&f, seed), f.grid()) / 16.0;
     }
     println!("noise field, largest gap: boundaries {a:.2}, random {r:.2}");
