@@ -14,6 +14,7 @@ pub mod config;
 pub mod error;
 pub mod export;
 pub mod guard;
+pub mod loadtest;
 pub mod net;
 pub mod rehearsal;
 pub mod session;
