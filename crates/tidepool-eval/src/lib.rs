@@ -8,5 +8,6 @@ pub mod figures;
 pub mod plot;
 pub mod progress;
 pub mod report;
+pub mod results;
 pub mod stats;
 pub mod sweep;

@@ -3,7 +3,6 @@
 
 mod cmd;
 mod figures;
-mod output;
 mod progress;
 
 use std::path::PathBuf;

@@ -12,7 +12,6 @@ use tidepool_study::rehearsal::{self, AcceptFor, Cast, Manifest};
 use tidepool_study::source::to_study;
 
 use super::serve::{OrderArgs, study_scenarios};
-use crate::output::ensure_dir;
 
 /// Arguments of `tidepool agents`.
 #[derive(clap::Args, Debug)]
@@ -90,7 +89,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     cfg.study_version = 1;
     cfg.check().context("the study's scenarios")?;
-    ensure_dir(&a.out)?;
+    tidepool_core::io::create_dir(&a.out)?;
     let mut participants = Vec::with_capacity(cast.participants);
     let mut runs = 0;
     for i in 0..cast.participants {

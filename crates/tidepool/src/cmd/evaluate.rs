@@ -1,16 +1,14 @@
 //! `tidepool evaluate`: any runs against any fields, both reconstructions.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Result;
 use tidepool_core::record::RunKind;
-use tidepool_eval::analysis::{
-    OverTimeBox, Scored, StatsConfig, over_time, run_rows, table1, table1_text,
-};
+use tidepool_eval::analysis::Scored;
 use tidepool_eval::evaluation::{Truth, score_runs};
+use tidepool_eval::results::{write_results, write_table};
 
 use super::common::{EvalArgs, LoadedScenario, StatsArgs, load_runs, load_scenarios, with_threads};
-use crate::output::{ensure_dir, write_csv, write_json, write_text};
 use crate::progress::Bars;
 
 /// Arguments of `tidepool evaluate`.
@@ -37,23 +35,6 @@ pub struct Args {
     out: PathBuf,
 }
 
-/// Writes scores.json, runs.csv, table1.{csv,json,txt} and over_time.{csv,json}: the
-/// analysis every command shares. Returns Table 1 as text.
-pub fn write_results(dir: &Path, s: &Scored, intervals: Option<&StatsConfig>) -> Result<String> {
-    ensure_dir(dir)?;
-    write_json(&dir.join("scores.json"), &s.runs)?;
-    write_csv(&dir.join("runs.csv"), &run_rows(s))?;
-    let t1 = table1(s, intervals);
-    write_csv(&dir.join("table1.csv"), &t1)?;
-    write_json(&dir.join("table1.json"), &t1)?;
-    let text = table1_text(&t1);
-    write_text(&dir.join("table1.txt"), &text)?;
-    let ot: Vec<OverTimeBox> = over_time(s).into_iter().map(|(b, _)| b).collect();
-    write_csv(&dir.join("over_time.csv"), &ot)?;
-    write_json(&dir.join("over_time.json"), &ot)?;
-    Ok(text)
-}
-
 pub fn run(a: Args) -> Result<()> {
     let scenarios: Vec<LoadedScenario> = load_scenarios(&a.scenarios)?;
     let set = load_runs(&a.runs, &scenarios, a.samples_kind)?;
@@ -69,8 +50,7 @@ pub fn run(a: Args) -> Result<()> {
     let text = write_results(&a.out, &scored, a.stats.config().as_ref())?;
     // Runs that cannot be reconstructed (a field finished without a sample) are left out as
     // the report leaves them out, and listed beside the results.
-    write_csv(&a.out.join("excluded_runs.csv"), &excluded)?;
-    write_json(&a.out.join("excluded_runs.json"), &excluded)?;
+    write_table(&a.out, "excluded_runs", &excluded)?;
     print!("{text}");
     for e in &excluded {
         eprintln!(

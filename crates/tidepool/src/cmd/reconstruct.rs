@@ -11,7 +11,7 @@ use tidepool_core::io::{
 };
 use tidepool_core::reconstruct::{GpMethod, Reconstructor, V4Method};
 
-use crate::output::write_json;
+use tidepool_eval::results::write_json;
 
 /// The reconstructions `tidepool reconstruct` can make.
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]

@@ -2,7 +2,6 @@
 //! scripted agents, robots), and optionally robots on many fresh scenarios.
 
 use std::collections::HashSet;
-use std::fs;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -10,6 +9,7 @@ use tidepool_core::io::scenarios_beside;
 use tidepool_core::record::{ParticipantRecord, RunKind, RunRecord};
 use tidepool_eval::evaluation::Truth;
 use tidepool_eval::report::{ManySet, Provenance, ReportConfig, StudySet, build};
+use tidepool_eval::results::MadeBy;
 use tidepool_study::Store;
 
 use super::common::{
@@ -65,25 +65,15 @@ pub struct Args {
     study: Option<PathBuf>,
 }
 
-/// "made by" lines from the `manifest.json` that `reproduce` and `agents` leave in a folder
-/// (or its parent, for `reproduce`'s `runs/`): the commands and versions behind the runs.
+/// The "made by" line of a folder of runs, from its manifest.
 fn made_by(p: &Path) -> Option<String> {
-    [p.join("manifest.json"), p.join("../manifest.json")]
-        .iter()
-        .find_map(|m| {
-            let v: serde_json::Value = serde_json::from_str(&fs::read_to_string(m).ok()?).ok()?;
-            let cmd: Vec<&str> = v["command"]
-                .as_array()?
-                .iter()
-                .filter_map(|c| c.as_str())
-                .collect();
-            Some(format!(
-                "{} made by `{}` (tidepool {})",
-                p.display(),
-                cmd.join(" "),
-                v["version"].as_str().unwrap_or("?")
-            ))
-        })
+    let m = MadeBy::of(p)?;
+    Some(format!(
+        "{} made by `{}` (tidepool {})",
+        p.display(),
+        m.command.join(" "),
+        m.version
+    ))
 }
 
 fn truths(s: &[LoadedScenario]) -> Vec<Truth<'_>> {

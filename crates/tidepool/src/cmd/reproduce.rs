@@ -4,24 +4,22 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Result, bail};
-use serde_json::json;
 use tidepool_core::planner::{PlannerKind, Robot};
-use tidepool_core::record::RunRecord;
 use tidepool_eval::analysis::{
     Group, Scored, SeedRow, per_seed, per_seed_text, versus, versus_text,
 };
-use tidepool_eval::batch::{BatchConfig, run_missions};
-use tidepool_eval::evaluation::{EvalConfig, RunScores, Truth, evaluate_runs};
+use tidepool_eval::batch::BatchConfig;
+use tidepool_eval::evaluation::{RunScores, Truth};
 use tidepool_eval::figures::{run_set_figures, summary_figures};
-use tidepool_eval::progress::Observer;
+use tidepool_eval::results::{
+    Replication, ReproduceManifest, Seconds, replicate, write_csv, write_json, write_results,
+    write_table, write_text,
+};
 
 use super::common::{
-    EvalArgs, LoadedScenario, MixtureOpts, PAPER_PER_FAMILY, PlannerArgs, StatsArgs, VERSION,
-    generate_scenario_set, with_threads,
+    EvalArgs, MixtureOpts, PAPER_PER_FAMILY, PlannerArgs, StatsArgs, VERSION, with_threads,
 };
-use super::evaluate::write_results;
 use crate::RunOpts;
-use crate::output::{write_csv, write_json, write_text};
 use crate::progress::Bars;
 
 /// Arguments of `tidepool reproduce`.
@@ -57,44 +55,6 @@ pub struct Args {
     scenarios: usize,
 }
 
-/// One study: its scenarios, runs, scores and the seconds of each phase.
-struct Study {
-    scenarios: Vec<LoadedScenario>,
-    runs: Vec<RunRecord>,
-    scores: Vec<RunScores>,
-    seconds: [f64; 3],
-}
-
-fn study(
-    seed: u64,
-    mix: &MixtureOpts,
-    per_family: usize,
-    cfg: &BatchConfig,
-    eval: &EvalConfig,
-    progress: &dyn Observer,
-) -> Result<Study> {
-    let t = Instant::now();
-    let scenarios = generate_scenario_set(seed, mix, per_family)?;
-    let t_scen = t.elapsed().as_secs_f64();
-    let truths: Vec<Truth<'_>> = scenarios.iter().map(Truth::from).collect();
-    let cfg = BatchConfig {
-        seed,
-        ..cfg.clone()
-    };
-    let t = Instant::now();
-    let runs = run_missions(&truths, &cfg, progress)?;
-    let t_miss = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let scores = evaluate_runs(&runs, &truths, eval, progress)?;
-    let t_eval = t.elapsed().as_secs_f64();
-    Ok(Study {
-        scenarios,
-        runs,
-        scores,
-        seconds: [t_scen, t_miss, t_eval],
-    })
-}
-
 pub fn run(a: Args) -> Result<()> {
     if a.repeats == 0 {
         bail!("--repeats must be at least 1");
@@ -125,11 +85,12 @@ pub fn run(a: Args) -> Result<()> {
         );
     };
     let seeds: Vec<u64> = (a.run.seed..end).collect();
-    let studies = with_threads(a.run.threads, || -> Result<Vec<Study>> {
+    let specs = a.mixture.specs_per_family(a.scenarios)?;
+    let studies = with_threads(a.run.threads, || {
         seeds
             .iter()
-            .map(|&s| study(s, &a.mixture, a.scenarios, &cfg, &eval, &bars))
-            .collect()
+            .map(|&s| replicate(s, &specs, &cfg, &eval, &bars))
+            .collect::<Result<Vec<Replication>, _>>()
     })??;
     bars.finish();
     let compute = t0.elapsed().as_secs_f64();
@@ -164,8 +125,7 @@ pub fn run(a: Args) -> Result<()> {
     let vs_text = if scored.order.contains(&entropy) && scored.robots().len() > 1 {
         let floor = scored.order.contains(&floor).then_some(&floor);
         let rows = versus(&scored, &entropy, floor, intervals.as_ref());
-        write_csv(&out.join("results/versus_entropy.csv"), &rows)?;
-        write_json(&out.join("results/versus_entropy.json"), &rows)?;
+        write_table(&out.join("results"), "versus_entropy", &rows)?;
         versus_text(&rows)
     } else {
         String::new()
@@ -191,17 +151,27 @@ pub fn run(a: Args) -> Result<()> {
     let evals: usize = steps()
         .filter_map(|s| s.fit.as_ref().map(|f| f.evaluations))
         .sum();
-    write_json(
-        &out.join("manifest.json"),
-        &json!({
-            "tool": "tidepool", "version": VERSION, "command": std::env::args().collect::<Vec<_>>(),
-            "seeds": seeds, "scenario_specs": a.mixture.specs_per_family(a.scenarios)?, "scenarios_per_family": a.scenarios, "planners": cfg.planners, "planner": cfg.planner,
-            "mission": cfg.mission, "evaluation": eval, "intervals": intervals,
-            "seconds": {"per_seed_scenarios_missions_evaluation": seconds,
-                        "compute_total": compute, "writing": t_write},
-            "planner_gp_fits": fits, "planner_lml_evaluations": evals,
-        }),
-    )?;
+    let manifest = ReproduceManifest {
+        tool: "tidepool".into(),
+        version: VERSION.into(),
+        command: std::env::args().collect(),
+        seeds: seeds.clone(),
+        scenario_specs: specs,
+        scenarios_per_family: a.scenarios,
+        planners: cfg.planners.clone(),
+        planner: cfg.planner.clone(),
+        mission: cfg.mission,
+        evaluation: eval,
+        intervals,
+        seconds: Seconds {
+            per_seed_scenarios_missions_evaluation: seconds.clone(),
+            compute_total: compute,
+            writing: t_write,
+        },
+        planner_gp_fits: fits,
+        planner_lml_evaluations: evals,
+    };
+    write_json(&out.join("manifest.json"), &manifest)?;
     print!("{text}");
     if scored.order.contains(&floor) {
         println!(
