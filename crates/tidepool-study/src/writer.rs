@@ -73,7 +73,7 @@ impl Writer {
     }
 
     /// Like [`Writer::run`] for work that deletes a person's data: after the commit the
-    /// write-ahead log is folded into the database and truncated ([`store::erase_wal`]), so
+    /// write-ahead log is folded into the database and truncated ([`crate::store::erase_wal`]), so
     /// the answer comes when no file holds the deleted bytes any more.
     pub(crate) async fn run_erasing<T, F>(&self, f: F) -> Result<T>
     where
