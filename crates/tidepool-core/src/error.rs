@@ -23,6 +23,14 @@ pub enum Error {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// A file or folder given as input does not exist.
+    #[error("invalid {what}: {}: no such file or folder", .path.display())]
+    Missing {
+        /// What it was given as (e.g. `runs`).
+        what: &'static str,
+        /// The path given.
+        path: PathBuf,
+    },
     /// A parameter or argument is out of its allowed range.
     #[error("invalid {field}: {message}")]
     Invalid {
@@ -126,6 +134,79 @@ fn cholesky_detail(pivot: Option<usize>, jitter_tried: &[f64]) -> String {
     });
     format!("{at}with relative jitter {}", list.join(", "))
 }
+
+/// A mistake in a file a person wrote (a sweep plan, a study file): the file, the line and
+/// the key where they are known, and what is wrong; shown as `file:line: key: message`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FileError {
+    /// The file's name as given.
+    pub file: String,
+    /// The 1-based line, when the mistake is at one place.
+    pub line: Option<usize>,
+    /// The key at fault (e.g. `variant.planner`), when one is.
+    pub key: Option<String>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl FileError {
+    /// What is wrong with `key` at byte `offset` of `text`, the text of `file`.
+    pub fn at(
+        file: &str,
+        text: &str,
+        offset: usize,
+        key: &str,
+        message: impl Into<String>,
+    ) -> Self {
+        FileError {
+            file: file.to_string(),
+            line: Some(crate::io::line_at(text, offset)),
+            key: Some(key.to_string()),
+            message: message.into(),
+        }
+    }
+
+    /// What is wrong with `key` as a whole (no one line to name).
+    pub fn key(file: &str, key: &str, message: impl Into<String>) -> Self {
+        FileError {
+            file: file.to_string(),
+            line: None,
+            key: Some(key.to_string()),
+            message: message.into(),
+        }
+    }
+
+    /// A syntax or type error of the file's format, at byte `offset` of `text` when the
+    /// parser knows where (no key: the parser's message names it).
+    pub fn syntax(
+        file: &str,
+        text: &str,
+        offset: Option<usize>,
+        message: impl Into<String>,
+    ) -> Self {
+        FileError {
+            file: file.to_string(),
+            line: offset.map(|o| crate::io::line_at(text, o)),
+            key: None,
+            message: message.into(),
+        }
+    }
+}
+
+impl std::fmt::Display for FileError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.file)?;
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+        }
+        if let Some(k) = &self.key {
+            write!(f, ": {k}")?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for FileError {}
 
 /// Result with the core [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -46,6 +46,9 @@ pub enum StudyError {
     /// The study configuration cannot run.
     #[error("study configuration: {0}")]
     Config(String),
+    /// The study file has a mistake (its file, line and key).
+    #[error("study configuration: {0}")]
+    StudyFile(#[from] tidepool_core::error::FileError),
     /// The stored data contradicts itself or the configured fields.
     #[error("inconsistent study data: {0}")]
     Integrity(String),

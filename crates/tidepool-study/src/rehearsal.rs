@@ -100,15 +100,24 @@ impl Cast {
     }
 }
 
-/// A strategy by its name, with or without the `agent_` prefix; the error lists the known.
-pub fn strategy(name: &str) -> std::result::Result<&'static AgentInfo, String> {
-    agent_info(name.trim()).ok_or_else(|| {
-        let known: Vec<&str> = AGENTS.iter().map(|a| a.short).collect();
-        format!(
-            "unknown strategy {:?} (known: {})",
-            name.trim(),
-            known.join(", ")
-        )
+/// A name that is no agent strategy; its message lists the known ones.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown strategy {name:?} (known: {})", known_strategies())]
+pub struct UnknownStrategy {
+    /// The name given (trimmed).
+    pub name: String,
+}
+
+/// The strategies' short names, for [`UnknownStrategy`]'s message.
+fn known_strategies() -> String {
+    let known: Vec<&str> = AGENTS.iter().map(|a| a.short).collect();
+    known.join(", ")
+}
+
+/// A strategy by its name, with or without the `agent_` prefix.
+pub fn strategy(name: &str) -> std::result::Result<&'static AgentInfo, UnknownStrategy> {
+    agent_info(name.trim()).ok_or_else(|| UnknownStrategy {
+        name: name.trim().to_string(),
     })
 }
 
@@ -278,4 +287,21 @@ pub fn write_records(
     tidepool_core::io::write_json_file(&dir.join(PARTICIPANTS_FILE), participants)?;
     tidepool_core::io::write_json_file(&dir.join("manifest.json"), manifest)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_strategy_is_found_by_its_name_and_an_unknown_one_is_named() {
+        assert_eq!(strategy(" agent_maxima ").unwrap().short, "maxima");
+        assert_eq!(strategy("maxima").unwrap().short, "maxima");
+        let e = strategy(" luck ").unwrap_err();
+        assert_eq!(e.name, "luck");
+        assert_eq!(
+            e.to_string(),
+            "unknown strategy \"luck\" (known: coverage, maxima, boundaries, coverage_boundaries)"
+        );
+    }
 }

@@ -5,6 +5,7 @@
 use std::path::Path;
 
 use tidepool_core::Grid;
+use tidepool_core::error::FileError;
 use tidepool_core::io::{self, LoadedScenario};
 use tidepool_core::scenario::{MixtureOverrides, study_specs};
 
@@ -74,18 +75,22 @@ impl LoadedStudy {
             path: path.to_path_buf(),
             source,
         })?;
-        let file = parse_study_file(&name, &text).map_err(StudyError::Config)?;
+        let file = parse_study_file(&name, &text)?;
         let base = path.parent().unwrap_or(Path::new("."));
         let folder = base.join(&file.scenario_folder);
         let all = study_scenarios(&folder)?;
         let mut scenarios = Vec::new();
         for id in &file.fields {
             let s = all.scenarios.iter().find(|s| s.id == *id).ok_or_else(|| {
-                StudyError::Config(format!(
-                    "{name}: scenarios.fields: field {id} is not in {} (it has {:?})",
-                    folder.display(),
-                    all.scenarios.iter().map(|s| s.id).collect::<Vec<_>>()
-                ))
+                FileError::key(
+                    &name,
+                    "scenarios.fields",
+                    format!(
+                        "field {id} is not in {} (it has {:?})",
+                        folder.display(),
+                        all.scenarios.iter().map(|s| s.id).collect::<Vec<_>>()
+                    ),
+                )
             })?;
             scenarios.push(s.clone());
         }

@@ -6,7 +6,7 @@
 //! conditions); the built-in [`Design::paper`] is the paper's study without a consent page.
 
 use serde::{Deserialize, Serialize};
-use tidepool_core::io::line_at as line_of;
+use tidepool_core::error::FileError;
 use tidepool_core::planner::PlannerKind;
 use toml::Spanned;
 
@@ -454,14 +454,12 @@ fn plain_id(s: &str) -> bool {
     !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
-/// Parses and checks a study file; `file` names it in errors.
-pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, String> {
-    let raw: StudyFileRaw = toml::from_str(text).map_err(|e| match e.span() {
-        Some(s) => format!("{file}:{}: {}", line_of(text, s.start), e.message()),
-        None => format!("{file}: {}", e.message()),
-    })?;
+/// Parses and checks a study file; `file` names it in errors, which carry the line and key.
+pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, FileError> {
+    let raw: StudyFileRaw = toml::from_str(text)
+        .map_err(|e| FileError::syntax(file, text, e.span().map(|s| s.start), e.message()))?;
     let err = |span: std::ops::Range<usize>, key: &str, msg: &str| {
-        format!("{file}:{}: {key}: {msg}", line_of(text, span.start))
+        FileError::at(file, text, span.start, key, msg)
     };
     if raw.title.get_ref().trim().is_empty() {
         return Err(err(raw.title.span(), "title", "must not be empty"));
@@ -614,8 +612,10 @@ pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, String> {
     if let Some(c) = &raw.texts.consent
         && c.trim().is_empty()
     {
-        return Err(format!(
-            "{file}: texts.consent: must not be empty (leave the key out for no consent step)"
+        return Err(FileError::key(
+            file,
+            "texts.consent",
+            "must not be empty (leave the key out for no consent step)",
         ));
     }
     Ok(StudyFile {
@@ -755,7 +755,7 @@ mod tests {
         assert_eq!(s.design.conditions[0].assist, None);
     }
 
-    fn with(extra: &str, replace: (&str, &str)) -> Result<StudyFile, String> {
+    fn with(extra: &str, replace: (&str, &str)) -> Result<StudyFile, FileError> {
         let text = STUDY_TEMPLATE.replace(replace.0, replace.1) + extra;
         parse_study_file("study.toml", &text)
     }
@@ -798,17 +798,26 @@ mod tests {
         let line_of_key =
             |text: &str, key: &str| text.lines().position(|l| l.starts_with(key)).unwrap() + 1;
         let t = STUDY_TEMPLATE;
-        let cases: Vec<(Result<StudyFile, String>, String, &str)> = vec![
+        // (result, line (None: wherever the TOML parser points), key, words of the message)
+        type Case<'a> = (
+            Result<StudyFile, FileError>,
+            Option<usize>,
+            Option<&'a str>,
+            &'a str,
+        );
+        let cases: Vec<Case> = vec![
             // unknown key
             (
                 with("", ("budget = 190", "budget = 190\ncolour = 1")),
-                format!("study.toml:{}:", line_of_key(t, "budget") + 1),
+                Some(line_of_key(t, "budget") + 1),
+                None,
                 "colour",
             ),
             // wrong type
             (
                 with("", ("budget = 190", "budget = \"many\"")),
-                format!("study.toml:{}:", line_of_key(t, "budget")),
+                Some(line_of_key(t, "budget")),
+                None,
                 "invalid type",
             ),
             // empty scenario list
@@ -820,7 +829,8 @@ mod tests {
                         "fields = []",
                     ),
                 ),
-                format!("study.toml:{}: scenarios.fields", line_of_key(t, "fields")),
+                Some(line_of_key(t, "fields")),
+                Some("scenarios.fields"),
                 "at least one field",
             ),
             // a planner that does not exist
@@ -829,7 +839,8 @@ mod tests {
                     "\n[[condition]]\nname = \"a\"\nassist = \"oracle\"\n",
                     ("", ""),
                 ),
-                format!("study.toml:{}: condition.assist", t.lines().count() + 4),
+                Some(t.lines().count() + 4),
+                Some("condition.assist"),
                 "oracle",
             ),
             // a condition no participant can get (between: share 0)
@@ -838,7 +849,8 @@ mod tests {
                     "\n[[condition]]\nname = \"a\"\n[[condition]]\nname = \"b\"\nshare = 0\n",
                     ("assignment = \"within\"", "assignment = \"between\""),
                 ),
-                format!("study.toml:{}: condition.share", t.lines().count() + 6),
+                Some(t.lines().count() + 6),
+                Some("condition.share"),
                 "no participant",
             ),
             // ... or more conditions within participants than fields
@@ -850,7 +862,8 @@ mod tests {
                         "fields = [3]",
                     ),
                 ),
-                format!("study.toml:{}: condition", line_of_key(t, "fields")),
+                Some(line_of_key(t, "fields")),
+                Some("condition"),
                 "reach no participant",
             ),
             // unknown key inside a survey question
@@ -862,22 +875,46 @@ mod tests {
                         "prompt = \"Years\"\nunit = \"y\"",
                     ),
                 ),
-                "study.toml:".to_string(),
+                None,
+                None,
                 "unit",
             ),
             // group_by naming something else
             (
                 with("", ("group_by = \"background\"", "group_by = \"years\"")),
-                format!("study.toml:{}: group_by", line_of_key(t, "group_by")),
+                Some(line_of_key(t, "group_by")),
+                Some("group_by"),
                 "single-choice",
             ),
         ];
-        for (got, at, what) in cases {
+        for (got, line, key, what) in cases {
             let e = got.unwrap_err();
+            assert_eq!(e.file, "study.toml", "{e}");
             assert!(
-                e.starts_with(&at) && e.contains(what),
-                "want {at} .. {what}: {e}"
+                e.line.is_some() && line.is_none_or(|l| e.line == Some(l)),
+                "want {line:?}: {e}"
             );
+            assert_eq!(e.key.as_deref(), key, "{e}");
+            assert!(e.message.contains(what), "want {what}: {e}");
+            let at = match key {
+                Some(k) => format!("study.toml:{}: {k}: ", e.line.unwrap()),
+                None => format!("study.toml:{}: ", e.line.unwrap()),
+            };
+            assert_eq!(e.to_string(), format!("{at}{}", e.message));
         }
+        // A mistake without one line names the file and key.
+        let open = t.find("consent = \"\"\"").unwrap() + "consent = ".len();
+        let close = open + 3 + t[open + 3..].find("\"\"\"").unwrap() + 3;
+        let blank = format!("{}\" \"{}", &t[..open], &t[close..]);
+        let e = parse_study_file("study.toml", &blank).unwrap_err();
+        assert_eq!(
+            (e.line, e.key.as_deref()),
+            (None, Some("texts.consent")),
+            "{e}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "study.toml: texts.consent: must not be empty (leave the key out for no consent step)"
+        );
     }
 }

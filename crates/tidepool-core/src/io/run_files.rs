@@ -67,7 +67,10 @@ fn twin_or_self(p: &Path) -> PathBuf {
 }
 
 fn missing(p: &Path) -> Error {
-    Error::invalid("runs", format!("{}: no such file or folder", p.display()))
+    Error::Missing {
+        what: "runs",
+        path: p.to_path_buf(),
+    }
 }
 
 /// Run files below a folder; a `_samples.csv` whose `_run.json` twin is there is skipped.

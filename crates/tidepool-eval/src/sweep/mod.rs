@@ -4,10 +4,12 @@
 //! not complete. [`merge`] turns the units into tables that are byte-identical however the
 //! units were sharded, and names what is missing instead of reporting on part of a sweep.
 
+mod error;
 mod figures;
 mod plan;
 pub mod slurm;
 
+pub use error::{MissingUnit, SweepError};
 pub use figures::{RatioPoint, draw_ratio_figures, ratio_to_random};
 pub use plan::{EXAMPLE_PLAN, Plan, Setting, Variant, parse_plan};
 
@@ -179,18 +181,17 @@ struct Fields {
 
 impl Fields {
     /// Scenario `id` of `setting` under `seed`, drawn once per process.
-    fn scenario(&self, plan: &Plan, unit: &Unit, grid: &Grid) -> Result<Arc<Scenario>, String> {
+    fn scenario(&self, plan: &Plan, unit: &Unit, grid: &Grid) -> Result<Arc<Scenario>, SweepError> {
         let key = (unit.setting, unit.seed, unit.scenario);
         if let Some(s) = self.scenarios.lock().expect("scenario cache").get(&key) {
             return Ok(s.clone());
         }
         let spec = plan.settings[unit.setting].spec(family_of(plan, unit.scenario));
         let sampler = match &spec {
-            ScenarioSpec::GpDraw(s) => Some(self.sampler(s, grid).map_err(|e| e.to_string())?),
+            ScenarioSpec::GpDraw(s) => Some(self.sampler(s, grid)?),
             ScenarioSpec::Mixture(_) => None,
         };
-        let sc = generate_scenario(&spec, unit.scenario, unit.seed, grid, sampler.as_deref())
-            .map_err(|e| e.to_string())?;
+        let sc = generate_scenario(&spec, unit.scenario, unit.seed, grid, sampler.as_deref())?;
         let sc = Arc::new(sc);
         self.scenarios
             .lock()
@@ -211,22 +212,18 @@ impl Fields {
 }
 
 /// Runs one unit: its scenario generated from (seed, id), the planner's mission, the scores.
-fn run_unit(plan: &Plan, unit: &Unit, fields: &Fields) -> Result<UnitResult, String> {
+fn run_unit(plan: &Plan, unit: &Unit, fields: &Fields) -> Result<UnitResult, SweepError> {
     let grid = Grid::paper();
     let setting = &plan.settings[unit.setting];
     let family = family_of(plan, unit.scenario);
     let sc = fields.scenario(plan, unit, &grid)?;
     let (robot, mut opts) = match plan.variants.iter().find(|v| v.name == unit.planner) {
         Some(v) => (v.planner, v.options.clone()),
-        None => (
-            unit.planner.parse().map_err(|e| format!("{e}"))?,
-            plan.planner.clone(),
-        ),
+        None => (unit.planner.parse()?, plan.planner.clone()),
     };
     opts.gp.kernel = setting.kernel;
     opts.gp.warp = setting.warp;
-    let mut run = run_robot(robot, &opts, &sc.field, sc.id, plan.mission, unit.seed)
-        .map_err(|e| e.to_string())?;
+    let mut run = run_robot(robot, &opts, &sc.field, sc.id, plan.mission, unit.seed)?;
     // A variant's runs carry its own name, so tables keep it apart from its planner.
     run.who.clone_from(&unit.planner);
     for s in &mut run.steps {
@@ -239,7 +236,7 @@ fn run_unit(plan: &Plan, unit: &Unit, fields: &Fields) -> Result<UnitResult, Str
     }];
     let mut evaluation = plan.evaluation.clone();
     evaluation.gp.config.kernel = setting.eval_kernel;
-    let scores = evaluate_run(&run, &truth, &evaluation).map_err(|e| e.to_string())?;
+    let scores = evaluate_run(&run, &truth, &evaluation)?;
     Ok(UnitResult { scores, run })
 }
 
@@ -286,7 +283,7 @@ pub struct SweepRecord {
 }
 
 /// Writes `DIR/sweep.json` for `plan`, or checks that the folder's plan is this one.
-pub fn claim_folder(dir: &Path, plan: &Plan) -> Result<(), String> {
+pub fn claim_folder(dir: &Path, plan: &Plan) -> Result<(), SweepError> {
     let path = dir.join("sweep.json");
     let rec = SweepRecord {
         version: UNIT_VERSION,
@@ -295,30 +292,44 @@ pub fn claim_folder(dir: &Path, plan: &Plan) -> Result<(), String> {
     };
     match std::fs::read(&path) {
         Ok(bytes) => {
-            let old: SweepRecord =
-                serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+            let old: SweepRecord = serde_json::from_slice(&bytes).map_err(json_error(&path))?;
             if old != rec {
-                return Err(format!(
-                    "{} holds another plan; use a new folder for a new plan",
-                    dir.display()
-                ));
+                return Err(SweepError::AnotherPlan {
+                    dir: dir.to_path_buf(),
+                });
             }
             Ok(())
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             let mut text = serde_json::to_vec_pretty(&rec).expect("plan serialises");
             text.push(b'\n');
-            write_atomic(&path, &text).map_err(|e| format!("{}: {e}", path.display()))
+            write_atomic(&path, &text).map_err(io_error(&path))
         }
-        Err(e) => Err(format!("{}: {e}", path.display())),
+        Err(e) => Err(io_error(&path)(e)),
+    }
+}
+
+/// An I/O error, said of `path`.
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+    move |source| SweepError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// A JSON error, said of `path`.
+fn json_error(path: &Path) -> impl FnOnce(serde_json::Error) -> SweepError + '_ {
+    move |source| SweepError::Json {
+        path: path.to_path_buf(),
+        source,
     }
 }
 
 /// Reads `DIR/sweep.json`.
-pub fn read_folder(dir: &Path) -> Result<SweepRecord, String> {
+pub fn read_folder(dir: &Path) -> Result<SweepRecord, SweepError> {
     let path = dir.join("sweep.json");
-    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", path.display()))
+    let bytes = std::fs::read(&path).map_err(io_error(&path))?;
+    serde_json::from_slice(&bytes).map_err(json_error(&path))
 }
 
 /// Runs the units of `todo` that are not complete in `dir` (on the current rayon pool),
@@ -345,7 +356,7 @@ pub fn run_units(plan: &Plan, dir: &Path, todo: &[Unit], progress: &dyn Observer
     }
     progress.phase("units", work.len());
     let fields = Fields::default();
-    let outcomes: Vec<(f64, Result<(), String>)> = work
+    let outcomes: Vec<(f64, Result<(), SweepError>)> = work
         .par_iter()
         .map(|u| {
             let t = Instant::now();
@@ -358,9 +369,9 @@ pub fn run_units(plan: &Plan, dir: &Path, todo: &[Unit], progress: &dyn Observer
                     result,
                     seconds,
                 };
-                let bytes = serde_json::to_vec(&file).map_err(|e| e.to_string())?;
-                write_atomic(&u.path(dir), &bytes)
-                    .map_err(|e| format!("{}: {e}", u.path(dir).display()))
+                let bytes = serde_json::to_vec(&file).expect("a unit file serialises");
+                let path = u.path(dir);
+                write_atomic(&path, &bytes).map_err(io_error(&path))
             });
             progress.tick();
             (t.elapsed().as_secs_f64(), r)
@@ -370,7 +381,7 @@ pub fn run_units(plan: &Plan, dir: &Path, todo: &[Unit], progress: &dyn Observer
         summary.unit_seconds += secs;
         match r {
             Ok(()) => summary.ran += 1,
-            Err(e) => summary.failed.push(((*u).clone(), e)),
+            Err(e) => summary.failed.push(((*u).clone(), e.to_string())),
         }
     }
     summary.wall_seconds = t0.elapsed().as_secs_f64();
@@ -431,9 +442,8 @@ struct SettingCols {
 }
 
 /// One record (header and values) of `value`, every cell safe in a spreadsheet.
-fn csv_record<T: Serialize>(value: &T) -> Result<(String, String), String> {
-    let text = tidepool_core::io::spreadsheet_csv(std::slice::from_ref(value), &[])
-        .map_err(|e| e.to_string())?;
+fn csv_record<T: Serialize>(value: &T) -> Result<(String, String), csv::Error> {
+    let text = tidepool_core::io::spreadsheet_csv(std::slice::from_ref(value), &[])?;
     let (head, body) = text.split_once('\n').unwrap_or((&text, ""));
     Ok((head.to_string(), body.to_string()))
 }
@@ -443,7 +453,7 @@ fn csv_record<T: Serialize>(value: &T) -> Result<(String, String), String> {
 struct SettingTable(Vec<u8>);
 
 /// A setting's columns as a CSV record (header, values).
-fn setting_record(s: &Setting) -> Result<(String, String), String> {
+fn setting_record(s: &Setting) -> Result<(String, String), csv::Error> {
     csv_record(&SettingCols {
         setting: s.label(),
         mixture_sd_min: s.mixture_sd[0],
@@ -462,7 +472,7 @@ fn setting_record(s: &Setting) -> Result<(String, String), String> {
 
 impl SettingTable {
     /// Appends `row` after the setting's columns `cols` (from [`setting_record`]).
-    fn push<T: Serialize>(&mut self, cols: &(String, String), row: &T) -> Result<(), String> {
+    fn push<T: Serialize>(&mut self, cols: &(String, String), row: &T) -> Result<(), csv::Error> {
         let (sh, sv) = cols;
         let (rh, rv) = csv_record(row)?;
         if self.0.is_empty() {
@@ -475,7 +485,7 @@ impl SettingTable {
 }
 
 /// Merges a sweep: `Err` with the missing (or corrupt) units named when it is incomplete.
-pub fn merge(plan: &Plan, dir: &Path, stats: &StatsConfig) -> Result<Merged, String> {
+pub fn merge(plan: &Plan, dir: &Path, stats: &StatsConfig) -> Result<Merged, SweepError> {
     let all = units(plan);
     let states: Vec<UnitState> = all.par_iter().map(|u| read_unit(dir, u)).collect();
     let mut missing = Vec::new();
@@ -487,24 +497,26 @@ pub fn merge(plan: &Plan, dir: &Path, stats: &StatsConfig) -> Result<Merged, Str
                 unit_seconds += secs;
                 by_setting.entry(u.setting).or_default().push(r.scores);
             }
-            UnitState::Missing => missing.push(format!("{} (missing)", u.path(dir).display())),
-            UnitState::Corrupt(why) => missing.push(format!("{why} (corrupt)")),
+            UnitState::Missing => missing.push(MissingUnit {
+                unit: u.clone(),
+                path: u.path(dir),
+                corrupt: None,
+            }),
+            UnitState::Corrupt(why) => missing.push(MissingUnit {
+                unit: u.clone(),
+                path: u.path(dir),
+                corrupt: Some(why),
+            }),
         }
     }
     if !missing.is_empty() {
-        let shown: Vec<&str> = missing.iter().take(10).map(String::as_str).collect();
-        return Err(format!(
-            "{} of {} units are not complete; rerun the sweep (or its shards) first:\n  {}{}",
-            missing.len(),
-            all.len(),
-            shown.join("\n  "),
-            if missing.len() > 10 { "\n  ..." } else { "" }
-        ));
+        return Err(SweepError::Incomplete {
+            total: all.len(),
+            missing,
+        });
     }
     let ratios = ratio_to_random(plan, &by_setting, stats);
-    let ratio_csv = tidepool_core::io::spreadsheet_csv(&ratios, &["axis"])
-        .map_err(|e| e.to_string())?
-        .into_bytes();
+    let ratio_csv = tidepool_core::io::spreadsheet_csv(&ratios, &["axis"])?.into_bytes();
     let (mut runs, mut t1, mut vs) = (
         SettingTable::default(),
         SettingTable::default(),

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 use tidepool_core::CoordFrame;
+use tidepool_core::error::FileError;
 use tidepool_core::gp::{Kernel, Warp};
 use tidepool_core::path::MissionConfig;
 use tidepool_core::planner::{Candidates, MeanScale, PlannerOption, PlannerOpts, Robot};
@@ -189,7 +190,7 @@ pub struct Plan {
     pub settings: Vec<Setting>,
 }
 
-type ErrAt<'a> = dyn Fn(std::ops::Range<usize>, &str, &str) -> String + 'a;
+type ErrAt<'a> = dyn Fn(std::ops::Range<usize>, &str, &str) -> FileError + 'a;
 
 /// Applies a planner-options table (`[planner]` or a `[[variant]]`) to `opts`; returns
 /// the warp offset it sets (1 by default).
@@ -198,7 +199,7 @@ fn apply_options(
     table: &str,
     opts: &mut PlannerOpts,
     err: &ErrAt<'_>,
-) -> Result<f64, String> {
+) -> Result<f64, FileError> {
     if let Some(a) = &p.alpha {
         opts.alpha = *a.get_ref();
     }
@@ -242,29 +243,13 @@ fn apply_options(
     }
 }
 
-/// An error in a plan: the file, line and key, and what is wrong.
-fn plan_error(
-    file: &str,
-    text: &str,
-    span: std::ops::Range<usize>,
-    key: &str,
-    msg: &str,
-) -> String {
-    let line = tidepool_core::io::line_at(text, span.start);
-    format!("{file}:{line}: {key}: {msg}")
-}
-
-/// Parses and checks a plan; `file` names it in errors.
-pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
-    let raw: PlanFile = toml::from_str(text).map_err(|e| {
-        let line = e.span().map(|s| tidepool_core::io::line_at(text, s.start));
-        match line {
-            Some(l) => format!("{file}:{l}: {}", e.message()),
-            None => format!("{file}: {}", e.message()),
-        }
-    })?;
-    let err =
-        |span: std::ops::Range<usize>, key: &str, msg: &str| plan_error(file, text, span, key, msg);
+/// Parses and checks a plan; `file` names it in errors, which carry the line and key.
+pub fn parse_plan(file: &str, text: &str) -> Result<Plan, FileError> {
+    let raw: PlanFile = toml::from_str(text)
+        .map_err(|e| FileError::syntax(file, text, e.span().map(|s| s.start), e.message()))?;
+    let err = |span: std::ops::Range<usize>, key: &str, msg: &str| {
+        FileError::at(file, text, span.start, key, msg)
+    };
     let nonempty = |span: std::ops::Range<usize>, key: &str, len: usize| {
         if len == 0 {
             Err(err(span, key, "must not be empty"))
@@ -398,15 +383,15 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
         v: Option<Spanned<Vec<T>>>,
         key: &str,
         default: T,
-        err: &dyn Fn(std::ops::Range<usize>, &str, &str) -> String,
-    ) -> Result<Vec<T>, String> {
+        err: &ErrAt<'_>,
+    ) -> Result<Vec<T>, FileError> {
         match v {
             None => Ok(vec![default]),
             Some(s) if s.get_ref().is_empty() => Err(err(s.span(), key, "must not be empty")),
             Some(s) => Ok(s.into_inner()),
         }
     }
-    let range_ok = |v: &Spanned<Vec<[f64; 2]>>, key: &str, low: f64| -> Result<(), String> {
+    let range_ok = |v: &Spanned<Vec<[f64; 2]>>, key: &str, low: f64| -> Result<(), FileError> {
         for r in v.get_ref() {
             if !(r[0].is_finite() && r[1].is_finite() && r[0] >= low && r[0] <= r[1]) {
                 return Err(err(
@@ -550,7 +535,7 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, String> {
         for f in &families {
             s.spec(*f)
                 .validate()
-                .map_err(|e| format!("{file}: grid: {}: {e}", s.describe()))?;
+                .map_err(|e| FileError::key(file, "grid", format!("{}: {e}", s.describe())))?;
         }
     }
     Ok(Plan {
@@ -619,6 +604,18 @@ mixture_sd = [[8.0, 30.0], [20.0, 80.0]]   # blob size ranges, metres
 mod tests {
     use super::*;
 
+    /// Parses `text` as `file`: it must be refused at `line`, naming `key` (`None`: a TOML
+    /// error, whose message names it), with `what` in the message.
+    fn assert_refused(file: &str, text: &str, line: usize, key: Option<&str>, what: &str) {
+        let e = parse_plan(file, text).unwrap_err();
+        assert_eq!(
+            (e.file.as_str(), e.line, e.key.as_deref()),
+            (file, Some(line), key),
+            "{text:?}: {e}"
+        );
+        assert!(e.message.contains(what), "{text:?}: {e}");
+    }
+
     #[test]
     fn the_example_plan_parses_into_two_settings() {
         let p = parse_plan("sweep.toml", EXAMPLE_PLAN).unwrap();
@@ -657,31 +654,34 @@ mod tests {
             ("lookahead", 3, 4)
         );
         assert_eq!((p.planner.depth, p.planner.beam), (2, 4));
-        for (bad, at, what) in [
+        for (bad, line, key, what) in [
             (
                 "name = \"mi\"\nplanner = \"lookahead\"\n",
-                "p:4: variant.name",
+                4,
+                Some("variant.name"),
                 "new name",
             ),
             (
                 "name = \"x\"\nplanner = \"nope\"\n",
-                "p:5: variant.planner",
+                5,
+                Some("variant.planner"),
                 "nope",
             ),
             (
                 "name = \"x\"\nplanner = \"mi\"\noptions = { depth = 0 }\n",
-                "p:6: variant.depth",
+                6,
+                Some("variant.depth"),
                 "at least 1",
             ),
             (
                 "name = \"x\"\nplanner = \"mi\"\noptions = { colour = 1 }\n",
-                "p:6",
+                6,
+                None,
                 "colour",
             ),
         ] {
             let text = format!("scenarios = 1\nplanners = [\"mi\"]\n[[variant]]\n{bad}");
-            let e = parse_plan("p", &text).unwrap_err();
-            assert!(e.starts_with(at) && e.contains(what), "{bad:?}: {e}");
+            assert_refused("p", &text, line, key, what);
         }
     }
 
@@ -690,58 +690,86 @@ mod tests {
         let cases = [
             (
                 "scenarios = 2\nplanners = [\"entropy\"]\ncolour = 3\n",
-                "sweep.toml:3:",
+                3,
+                None,
                 "colour",
             ),
             (
                 "scenarios = 2\nplanners = [\"entropy\",\n  \"nope\"]\n",
-                "sweep.toml:3: planners",
+                3,
+                Some("planners"),
                 "nope",
             ),
             (
                 "scenarios = 0\nplanners = [\"entropy\"]\n",
-                "sweep.toml:1: scenarios",
+                1,
+                Some("scenarios"),
                 "at least 1",
             ),
             (
                 "scenarios = 2\nplanners = []\n",
-                "sweep.toml:2: planners",
+                2,
+                Some("planners"),
                 "empty",
             ),
             (
                 "scenarios = 2\nplanners = [\"random\"]\n[grid]\nmixture_sd = []\n",
-                "sweep.toml:4: grid.mixture_sd",
+                4,
+                Some("grid.mixture_sd"),
                 "empty",
             ),
             (
                 "scenarios = 2\nplanners = [\"random\"]\n[grid]\n\nmixture_sd = [[30.0, 8.0]]\n",
-                "sweep.toml:5: grid.mixture_sd",
+                5,
+                Some("grid.mixture_sd"),
                 "range",
             ),
             (
                 "scenarios = 2\nplanners = [\"random\"]\n[planner]\ndepth = 0\n",
-                "sweep.toml:4: planner.depth",
+                4,
+                Some("planner.depth"),
                 "at least 1",
             ),
             (
                 "scenarios = 2\nplanners = [\"random\"]\n[planner]\nalpha = nan\n",
-                "sweep.toml:4: planner.alpha",
+                4,
+                Some("planner.alpha"),
                 "finite",
             ),
             (
                 "scenarios = 2\nplanners = [\"random\"]\n[planner]\n\nbeta = -1.0\n",
-                "sweep.toml:5: planner.beta",
+                5,
+                Some("planner.beta"),
                 ">= 0",
             ),
             (
                 "scenarios = 2\nplanners = [\"random\"]\nfamilies = [\"gp\", \"sea\"]\n",
-                "sweep.toml:3: families",
+                3,
+                Some("families"),
                 "sea",
             ),
         ];
-        for (text, at, what) in cases {
-            let e = parse_plan("sweep.toml", text).unwrap_err();
-            assert!(e.starts_with(at) && e.contains(what), "{text:?}: {e}");
+        for (text, line, key, what) in cases {
+            assert_refused("sweep.toml", text, line, key, what);
         }
+    }
+
+    #[test]
+    fn a_plan_error_reads_file_line_key_message() {
+        let e = parse_plan("sweep.toml", "scenarios = 0\nplanners = [\"entropy\"]\n").unwrap_err();
+        assert_eq!(e.to_string(), "sweep.toml:1: scenarios: must be at least 1");
+        let e = parse_plan(
+            "sweep.toml",
+            "scenarios = 2\nplanners = [\"entropy\"]\ncolour = 3\n",
+        )
+        .unwrap_err();
+        assert_eq!(e.to_string(), format!("sweep.toml:3: {}", e.message));
+        // A setting the generator refuses has no one line: the key is the grid.
+        let text = "scenarios = 1\nplanners = [\"random\"]\nfamilies = [\"gp\"]\n[grid]\n\
+                    gp_log_ell_deg = [20.0]\n";
+        let e = parse_plan("sweep.toml", text).unwrap_err();
+        assert_eq!((e.line, e.key.as_deref()), (None, Some("grid")));
+        assert!(e.message.contains("gp.log_ell_deg"), "{e}");
+        assert_eq!(e.to_string(), format!("sweep.toml: grid: {}", e.message));
     }
 }

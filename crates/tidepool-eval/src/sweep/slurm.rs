@@ -20,16 +20,85 @@ pub struct SlurmOptions {
     pub max_parallel: Option<usize>,
 }
 
+/// One of the [`SlurmOptions`], to name it in an error (the binary maps it to its flag).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SlurmOption {
+    /// [`SlurmOptions::shards`].
+    Shards,
+    /// [`SlurmOptions::cpus_per_task`].
+    CpusPerTask,
+    /// [`SlurmOptions::max_parallel`].
+    MaxParallel,
+    /// [`SlurmOptions::partition`].
+    Partition,
+    /// [`SlurmOptions::time`].
+    Time,
+    /// [`SlurmOptions::mem`].
+    Mem,
+}
+
+impl SlurmOption {
+    /// The option's name in messages (`shards`, `cpus per task`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            SlurmOption::Shards => "shards",
+            SlurmOption::CpusPerTask => "cpus per task",
+            SlurmOption::MaxParallel => "tasks at once",
+            SlurmOption::Partition => "partition",
+            SlurmOption::Time => "time",
+            SlurmOption::Mem => "mem",
+        }
+    }
+}
+
+impl std::fmt::Display for SlurmOption {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// What is wrong with a Slurm option's value.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SlurmProblem {
+    /// A count that must be at least 1 is 0.
+    #[error("must be at least 1")]
+    Zero,
+    /// A value bound for an `#SBATCH` line with characters other than the plain ones (or
+    /// empty).
+    #[error("{0:?}: only letters, digits and : - _ . , are allowed")]
+    Unsafe(String),
+}
+
+/// A Slurm option the scripts cannot take: which one and why (`partition "a b": only
+/// letters, ...`); the binary says it of its own flag.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{option} {problem}")]
+pub struct SlurmError {
+    /// The option at fault.
+    pub option: SlurmOption,
+    /// What is wrong with it.
+    pub problem: SlurmProblem,
+}
+
 impl SlurmOptions {
     /// Checks the options; values go into `#SBATCH` lines, so only plain characters pass.
-    pub fn check(&self) -> Result<(), String> {
-        if self.shards == 0 || self.cpus_per_task == 0 || self.max_parallel == Some(0) {
-            return Err("--shards, --cpus-per-task and --max-parallel must be at least 1".into());
+    pub fn check(&self) -> Result<(), SlurmError> {
+        for (option, zero) in [
+            (SlurmOption::Shards, self.shards == 0),
+            (SlurmOption::CpusPerTask, self.cpus_per_task == 0),
+            (SlurmOption::MaxParallel, self.max_parallel == Some(0)),
+        ] {
+            if zero {
+                return Err(SlurmError {
+                    option,
+                    problem: SlurmProblem::Zero,
+                });
+            }
         }
-        for (flag, v) in [
-            ("--partition", &self.partition),
-            ("--time", &self.time),
-            ("--mem", &self.mem),
+        for (option, v) in [
+            (SlurmOption::Partition, &self.partition),
+            (SlurmOption::Time, &self.time),
+            (SlurmOption::Mem, &self.mem),
         ] {
             if let Some(v) = v
                 && (v.is_empty()
@@ -37,9 +106,10 @@ impl SlurmOptions {
                         .chars()
                         .all(|c| c.is_ascii_alphanumeric() || ":-_.,".contains(c)))
             {
-                return Err(format!(
-                    "{flag} {v:?}: only letters, digits and : - _ . , are allowed"
-                ));
+                return Err(SlurmError {
+                    option,
+                    problem: SlurmProblem::Unsafe(v.clone()),
+                });
             }
         }
         Ok(())

@@ -1,4 +1,6 @@
-use super::slurm::{SlurmOptions, array_script, resubmit_list};
+use super::slurm::{
+    SlurmError, SlurmOption, SlurmOptions, SlurmProblem, array_script, resubmit_list,
+};
 use super::*;
 use crate::progress::Silent;
 
@@ -74,13 +76,28 @@ fn sharded_and_resumed_sweeps_merge_to_the_same_bytes_and_a_gap_is_named() {
     // Shard 1 has not run: the merge refuses and names a unit of it.
     let missing = shard(units(&plan), 1, 3);
     let e = merge(&plan, &parts, &stats()).unwrap_err();
+    let SweepError::Incomplete {
+        total,
+        missing: gaps,
+    } = &e
+    else {
+        panic!("{e}");
+    };
+    assert_eq!(*total, 8);
+    assert_eq!(
+        gaps.iter().map(|g| &g.unit).collect::<Vec<_>>(),
+        missing.iter().collect::<Vec<_>>()
+    );
+    assert!(gaps.iter().all(|g| g.corrupt.is_none()), "{e}");
+    assert_eq!(gaps[0].path, missing[0].path(&parts));
+    let text = e.to_string();
     assert!(
-        e.starts_with("3 of 8 units") && e.contains("missing"),
-        "{e}"
+        text.starts_with("3 of 8 units") && text.contains("missing"),
+        "{text}"
     );
     assert!(
-        e.contains(&missing[0].path(&parts).display().to_string()),
-        "{e}"
+        text.contains(&missing[0].path(&parts).display().to_string()),
+        "{text}"
     );
     assert_eq!(status(&plan, &parts, 3), vec![(3, 0), (0, 3), (2, 0)]);
     assert_eq!(
@@ -151,11 +168,12 @@ fn a_folder_keeps_its_plan() {
     claim_folder(&d, &plan).unwrap();
     claim_folder(&d, &plan).unwrap();
     let other = parse_plan("p", &PLAN.replace("scenarios = 1", "scenarios = 2")).unwrap();
+    let e = claim_folder(&d, &other).unwrap_err();
     assert!(
-        claim_folder(&d, &other)
-            .unwrap_err()
-            .contains("another plan")
+        matches!(&e, SweepError::AnotherPlan { dir } if *dir == d),
+        "{e}"
     );
+    assert!(e.to_string().contains("another plan"), "{e}");
     let _ = std::fs::remove_dir_all(d);
 }
 
@@ -182,8 +200,25 @@ fn the_array_script_runs_shard_i_of_k_with_the_tasks_cpus_and_refuses_odd_values
             partition: Some(bad.into()),
             ..o.clone()
         };
-        assert!(o.check().unwrap_err().contains("--partition"));
+        assert_eq!(
+            o.check().unwrap_err(),
+            SlurmError {
+                option: SlurmOption::Partition,
+                problem: SlurmProblem::Unsafe(bad.into())
+            }
+        );
     }
+    let zero = SlurmOptions {
+        cpus_per_task: 0,
+        ..o.clone()
+    };
+    let e = zero.check().unwrap_err();
+    assert_eq!(
+        (e.option, &e.problem),
+        (SlurmOption::CpusPerTask, &SlurmProblem::Zero)
+    );
+    // The library's message names the option, not a command-line flag.
+    assert_eq!(e.to_string(), "cpus per task must be at least 1");
 }
 
 #[test]

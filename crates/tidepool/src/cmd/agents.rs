@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use tidepool_core::planner::agents::AgentInfo;
 use tidepool_study::StudyConfig;
-use tidepool_study::rehearsal::{self, AcceptFor, Cast, Manifest};
+use tidepool_study::rehearsal::{self, AcceptFor, Cast, Manifest, UnknownStrategy};
 use tidepool_study::source::to_study;
 
 use super::serve::{OrderArgs, study_scenarios};
@@ -48,7 +48,7 @@ pub struct Args {
     accept_for: Vec<AcceptFor>,
 }
 
-fn strategy(s: &str) -> Result<&'static AgentInfo, String> {
+fn strategy(s: &str) -> Result<&'static AgentInfo, UnknownStrategy> {
     rehearsal::strategy(s)
 }
 
@@ -61,7 +61,7 @@ fn accept_for(item: &str) -> Result<AcceptFor, String> {
         .parse()
         .map_err(|_| format!("{:?} is not a number", p.trim()))?;
     Ok(AcceptFor {
-        strategy: rehearsal::strategy(name)?,
+        strategy: rehearsal::strategy(name).map_err(|e| e.to_string())?,
         p,
     })
 }

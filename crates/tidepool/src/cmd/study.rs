@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use tidepool_study::study_file::{STUDY_TEMPLATE, parse_study_file};
 
 #[derive(clap::Args, Debug)]
@@ -41,7 +41,7 @@ pub fn run(a: Args) -> Result<()> {
         Sub::Check { path } => {
             let text = std::fs::read_to_string(&path)
                 .with_context(|| format!("reading {}", path.display()))?;
-            let s = parse_study_file(&path.display().to_string(), &text).map_err(|e| anyhow!(e))?;
+            let s = parse_study_file(&path.display().to_string(), &text)?;
             println!(
                 "{}: {:?}, {} fields from {}, budget {}, {} survey questions, conditions {} ({:?})",
                 path.display(),

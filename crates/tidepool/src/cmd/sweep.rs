@@ -9,7 +9,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use serde_json::json;
 use tidepool_eval::analysis::StatsConfig;
 use tidepool_eval::sweep::slurm::{
-    SlurmOptions, array_script, merge_script, resubmit_list, shell_quote,
+    SlurmError, SlurmOption, SlurmOptions, array_script, merge_script, resubmit_list, shell_quote,
 };
 use tidepool_eval::sweep::{
     EXAMPLE_PLAN, Plan, claim_folder, draw_ratio_figures, merge, parse_plan, read_folder,
@@ -139,7 +139,7 @@ fn parse_shard(s: &str) -> Result<(usize, usize)> {
 fn load_plan(path: &Path) -> Result<(Plan, String)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let plan = parse_plan(&path.display().to_string(), &text).map_err(|e| anyhow!(e))?;
+    let plan = parse_plan(&path.display().to_string(), &text)?;
     Ok((plan, text))
 }
 
@@ -155,7 +155,7 @@ fn run_cmd(a: RunArgs) -> Result<()> {
     let (plan, text) = load_plan(plan_path)?;
     let shard_of = a.shard.as_deref().map(parse_shard).transpose()?;
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    claim_folder(&dir, &plan).map_err(|e| anyhow!(e))?;
+    claim_folder(&dir, &plan)?;
     let copy = dir.join("plan.toml");
     if !copy.exists() {
         write_atomic(&copy, text.as_bytes())
@@ -207,8 +207,8 @@ fn run_cmd(a: RunArgs) -> Result<()> {
 
 /// Merges the sweep in `dir` into `dir/merged` (tables, figures); `report --sweep` too.
 pub fn merge_cmd(dir: &Path) -> Result<()> {
-    let rec = read_folder(dir).map_err(|e| anyhow!(e))?;
-    let m = merge(&rec.plan, dir, &stats()).map_err(|e| anyhow!(e))?;
+    let rec = read_folder(dir)?;
+    let m = merge(&rec.plan, dir, &stats())?;
     let out = dir.join("merged");
     for (name, bytes) in [
         ("runs.csv", &m.runs_csv),
@@ -235,7 +235,7 @@ pub fn merge_cmd(dir: &Path) -> Result<()> {
 }
 
 fn status_cmd(dir: &Path, shards: Option<usize>) -> Result<()> {
-    let rec = read_folder(dir).map_err(|e| anyhow!(e))?;
+    let rec = read_folder(dir)?;
     let k = match shards {
         Some(k) if k > 0 => k,
         Some(_) => bail!("--shards must be at least 1"),
@@ -265,6 +265,19 @@ fn status_cmd(dir: &Path, shards: Option<usize>) -> Result<()> {
     Ok(())
 }
 
+/// A Slurm option's error said of the flag that set it (`--partition "a b": only ...`).
+fn with_flag(e: &SlurmError) -> String {
+    let flag = match e.option {
+        SlurmOption::Shards => "--shards",
+        SlurmOption::CpusPerTask => "--cpus-per-task",
+        SlurmOption::MaxParallel => "--max-parallel",
+        SlurmOption::Partition => "--partition",
+        SlurmOption::Time => "--time",
+        SlurmOption::Mem => "--mem",
+    };
+    format!("{flag} {}", e.problem)
+}
+
 fn slurm(a: &RunArgs, dir: &Path, plan: &Plan) -> Result<()> {
     let o = SlurmOptions {
         shards: a.shards,
@@ -274,7 +287,7 @@ fn slurm(a: &RunArgs, dir: &Path, plan: &Plan) -> Result<()> {
         cpus_per_task: a.cpus_per_task,
         max_parallel: a.max_parallel,
     };
-    o.check().map_err(|e| anyhow!(e))?;
+    o.check().map_err(|e| anyhow!(with_flag(&e)))?;
     let n = units(plan).len();
     if o.shards > n {
         bail!("--shards {} is more than the sweep's {n} units", o.shards);

@@ -278,3 +278,57 @@ fn a_sweep_on_slurm_merges_to_the_local_bytes_even_after_a_cancelled_task_is_res
     assert_eq!(merged(&cut), reference);
     let _ = fs::remove_dir_all(&root);
 }
+
+/// The binary's refusals (no cluster needed): a plan's mistake by file, line and key; a
+/// Slurm option by the flag that set it; an incomplete sweep by what is missing.
+#[test]
+fn sweep_errors_name_the_plan_line_the_flag_and_the_missing_units() {
+    let root = tmp("sweep-errors");
+    let plan = root.join("sweep.toml");
+    fs::write(
+        &plan,
+        "scenarios = 1\nplanners = [\"random\",\n  \"nope\"]\n",
+    )
+    .unwrap();
+    let out = common::tidepool(&["sweep", "--plan", s(&plan), "--out", s(&root.join("a"))]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&format!(
+            "{}:3: planners: unknown planner \"nope\"",
+            plan.display()
+        )),
+        "{err}"
+    );
+    fs::write(&plan, "scenarios = 1\nplanners = [\"random\"]\n").unwrap();
+    let out_dir = root.join("b");
+    for (extra, says) in [
+        (
+            &["--partition", "b c"][..],
+            "--partition \"b c\": only letters, digits and : - _ . , are allowed",
+        ),
+        (
+            &["--cpus-per-task", "0"],
+            "--cpus-per-task must be at least 1",
+        ),
+        (
+            &["--max-parallel", "0"],
+            "--max-parallel must be at least 1",
+        ),
+    ] {
+        let mut args = vec!["sweep", "--plan", s(&plan), "--out", s(&out_dir), "--slurm"];
+        args.extend_from_slice(extra);
+        let out = common::tidepool(&args);
+        assert!(!out.status.success(), "{extra:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(says), "{extra:?}: {err}");
+    }
+    let out = common::tidepool(&["sweep", "merge", s(&out_dir)]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("2 of 2 units are not complete") && err.contains("(missing)"),
+        "{err}"
+    );
+    let _ = fs::remove_dir_all(&root);
+}
