@@ -53,6 +53,9 @@ pub enum SweepError {
     /// A merged table could not be written as CSV.
     #[error(transparent)]
     Csv(#[from] csv::Error),
+    /// A merged figure could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
 }
 
 /// A unit that a merge needs and does not have: its file is missing or corrupt.

@@ -6,11 +6,16 @@
 
 mod error;
 mod figures;
+mod folder;
 mod plan;
 pub mod slurm;
 
 pub use error::{MissingUnit, SweepError};
 pub use figures::{RatioPoint, draw_ratio_figures, ratio_to_random};
+pub use folder::{
+    RunLog, SlurmRecord, SlurmScripts, SubmitError, prepare_folder, write_merged,
+    write_slurm_scripts,
+};
 pub use plan::{EXAMPLE_PLAN, Plan, Setting, Variant, parse_plan};
 
 use std::collections::HashMap;
@@ -241,7 +246,7 @@ fn run_unit(plan: &Plan, unit: &Unit, fields: &Fields) -> Result<UnitResult, Swe
 }
 
 /// What a sweep run did.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct RunSummary {
     /// Units in this shard.
     pub units: usize,

@@ -3,17 +3,15 @@
 //! same tables however they were sharded.
 
 use std::path::{Path, PathBuf};
-use std::process::Command as Process;
 
 use anyhow::{Context, Result, anyhow, bail};
-use serde_json::json;
 use tidepool_eval::analysis::StatsConfig;
 use tidepool_eval::sweep::slurm::{
-    SlurmError, SlurmOption, SlurmOptions, array_script, merge_script, resubmit_list, shell_quote,
+    SlurmError, SlurmOption, SlurmOptions, resubmit_list, shell_quote,
 };
 use tidepool_eval::sweep::{
-    EXAMPLE_PLAN, Plan, claim_folder, draw_ratio_figures, merge, parse_plan, read_folder,
-    run_units, shard, status, units, write_atomic,
+    EXAMPLE_PLAN, Plan, RunLog, SlurmRecord, merge, parse_plan, prepare_folder, read_folder,
+    run_units, shard, status, units, write_merged, write_slurm_scripts,
 };
 
 use super::common::with_threads;
@@ -154,13 +152,7 @@ fn run_cmd(a: RunArgs) -> Result<()> {
         .ok_or_else(|| anyhow!("--out DIR is required"))?;
     let (plan, text) = load_plan(plan_path)?;
     let shard_of = a.shard.as_deref().map(parse_shard).transpose()?;
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    claim_folder(&dir, &plan)?;
-    let copy = dir.join("plan.toml");
-    if !copy.exists() {
-        write_atomic(&copy, text.as_bytes())
-            .with_context(|| format!("writing {}", copy.display()))?;
-    }
+    prepare_folder(&dir, &plan, &text)?;
     if a.slurm {
         return slurm(&a, &dir, &plan);
     }
@@ -187,12 +179,7 @@ fn run_cmd(a: RunArgs) -> Result<()> {
         summary.threads,
         per_core
     );
-    let log = dir
-        .join("logs")
-        .join(format!("run_{}.json", label.replace('/', "of")));
-    let record = json!({"shard": label, "summary": summary, "units_per_second_per_core": per_core});
-    write_atomic(&log, format!("{record:#}\n").as_bytes())
-        .with_context(|| format!("writing {}", log.display()))?;
+    RunLog::write(&dir, &label, &summary)?;
     if let Some((u, e)) = summary.failed.first() {
         bail!(
             "{} units failed; the first, {u:?}: {e}",
@@ -209,21 +196,10 @@ fn run_cmd(a: RunArgs) -> Result<()> {
 pub fn merge_cmd(dir: &Path) -> Result<()> {
     let rec = read_folder(dir)?;
     let m = merge(&rec.plan, dir, &stats())?;
+    for figure in write_merged(dir, &m)? {
+        println!("figure: {}", figure.display());
+    }
     let out = dir.join("merged");
-    for (name, bytes) in [
-        ("runs.csv", &m.runs_csv),
-        ("table1.csv", &m.table1_csv),
-        ("versus.csv", &m.versus_csv),
-        ("ratio_random.csv", &m.ratio_csv),
-    ] {
-        let p = out.join(name);
-        write_atomic(&p, bytes).with_context(|| format!("writing {}", p.display()))?;
-    }
-    let figures = out.join("figures");
-    std::fs::create_dir_all(&figures).with_context(|| format!("creating {}", figures.display()))?;
-    for stem in draw_ratio_figures(&m.ratios, &figures)? {
-        println!("figure: {}", figures.join(stem).display());
-    }
     println!(
         "merged {} units of {} settings into {} (unit time {:.1} s)",
         rec.units,
@@ -239,11 +215,7 @@ fn status_cmd(dir: &Path, shards: Option<usize>) -> Result<()> {
     let k = match shards {
         Some(k) if k > 0 => k,
         Some(_) => bail!("--shards must be at least 1"),
-        None => std::fs::read_to_string(dir.join("slurm.json"))
-            .ok()
-            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-            .and_then(|v| v["shards"].as_u64())
-            .map_or(1, |k| k as usize),
+        None => SlurmRecord::read(dir).map_or(1, |r| r.shards),
     };
     let st = status(&rec.plan, dir, k);
     let (done, missing): (usize, usize) = st.iter().fold((0, 0), |a, s| (a.0 + s.0, a.1 + s.1));
@@ -294,19 +266,12 @@ fn slurm(a: &RunArgs, dir: &Path, plan: &Plan) -> Result<()> {
     }
     let exe = std::env::current_exe().context("finding this program's path")?;
     let dir = std::path::absolute(dir).context("making the folder absolute")?;
-    std::fs::create_dir_all(dir.join("logs")).context("creating the log folder")?;
-    let (array, merge) = (dir.join("sweep.sbatch"), dir.join("merge.sbatch"));
-    write_atomic(&array, array_script(&exe, &dir, &o).as_bytes())?;
-    write_atomic(&merge, merge_script(&exe, &dir, &o).as_bytes())?;
-    write_atomic(
-        &dir.join("slurm.json"),
-        format!("{:#}\n", json!({"shards": o.shards})).as_bytes(),
-    )?;
+    let scripts = write_slurm_scripts(&dir, &exe, &o)?;
     println!(
         "wrote {} ({} tasks) and {}",
-        array.display(),
+        scripts.array.display(),
         o.shards,
-        merge.display()
+        scripts.merge.display()
     );
     if !a.submit {
         println!(
@@ -315,26 +280,7 @@ fn slurm(a: &RunArgs, dir: &Path, plan: &Plan) -> Result<()> {
         );
         return Ok(());
     }
-    let sbatch = |args: &[&str]| -> Result<String> {
-        let out = Process::new("sbatch")
-            .args(args)
-            .output()
-            .context("running sbatch (is Slurm installed and SLURM_CONF set?)")?;
-        if !out.status.success() {
-            bail!(
-                "sbatch {args:?}: {}",
-                String::from_utf8_lossy(&out.stderr).trim()
-            );
-        }
-        let id = String::from_utf8_lossy(&out.stdout).trim().to_string();
-        Ok(id.split(';').next().unwrap_or("").to_string())
-    };
-    let array_id = sbatch(&["--parsable", &array.display().to_string()])?;
-    let merge_id = sbatch(&[
-        "--parsable",
-        &format!("--dependency=afterok:{array_id}"),
-        &merge.display().to_string(),
-    ])?;
+    let (array_id, merge_id) = scripts.submit()?;
     println!("submitted: array job {array_id}, merge job {merge_id} (after the array succeeds)");
     Ok(())
 }
