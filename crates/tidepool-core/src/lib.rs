@@ -9,6 +9,7 @@ pub mod interp;
 pub mod io;
 mod linalg;
 pub mod metrics;
+mod note_text;
 pub mod path;
 pub mod planner;
 pub mod reconstruct;

@@ -44,7 +44,7 @@ pub struct StepRecord {
     /// The planner's GP fit behind this waypoint (hyperparameters, LML, evaluations).
     pub fit: Option<FitReport>,
     /// A fallback or anything unusual.
-    pub note: Option<String>,
+    pub note: Option<crate::planner::StepNote>,
     /// Wall time of the decision, seconds (not reproducible; excluded from comparisons).
     pub seconds: f64,
     /// In an assisted condition, the suggestion shown before this waypoint and whether it
@@ -248,5 +248,122 @@ mod tests {
         assert_eq!(run.sampled_path(), [c(0, 20), c(10, 20), c(10, 18)]);
         run.steps[1].truncated = false;
         assert_eq!(run.sampled_path(), [c(0, 20), c(10, 20), c(10, 0)]);
+    }
+
+    /// A run record (steps with a failed fit, no finite score, a jitter rescue and zero
+    /// targets) and two fit reports (the optimiser's starts; the noise floor), as written
+    /// before notes were data (e5bca16, notes as free text).
+    const OLD_RUN: &str = r#"{"scenario":1,"who":"entropy","kind":"robot","seed":1,"start":{"col":0,"row":7},"waypoints":[{"col":5,"row":5}],"samples":[{"cell":{"col":0,"row":7},"value":1.0577776593313417},{"cell":{"col":1,"row":7},"value":1.622420132726377},{"cell":{"col":2,"row":6},"value":2.1946453704259805},{"cell":{"col":3,"row":6},"value":2.2364539153369494},{"cell":{"col":4,"row":5},"value":2.2593163440040085},{"cell":{"col":5,"row":5},"value":1.7249731715127248}],"steps":[{"waypoint":{"col":5,"row":5},"revealed":6,"samples_after":6,"truncated":false,"fit":null,"note":"GP fit failed (invalid noise_floor: must lie in (0, 1), got 0); random waypoint instead","seconds":0.0},{"waypoint":{"col":5,"row":5},"revealed":6,"samples_after":6,"truncated":false,"fit":{"hyper":{"ell":41.87421569454902,"sf2":2.546642900023313,"sn2":0.0015600797059704798},"lml":-2.563903373679551,"evaluations":4,"converged":true,"jitter":0.0,"restarts":0,"notes":[]},"note":"no candidate reveals a new cell with a finite score; random waypoint","seconds":0.0},{"waypoint":{"col":5,"row":5},"revealed":6,"samples_after":6,"truncated":false,"fit":{"hyper":{"ell":30.0,"sf2":2.0,"sn2":1e-300},"lml":-312499967.6155653,"evaluations":0,"converged":true,"jitter":2e-10,"restarts":0,"notes":["GP correlation matrix R + r I (3x3) is not positive definite: Cholesky pivot 2 not positive with relative jitter 0e0","used jitter 2.000e-10 on the diagonal of K"]},"note":null,"seconds":0.0},{"waypoint":{"col":5,"row":5},"revealed":6,"samples_after":6,"truncated":false,"fit":{"hyper":{"ell":55.0,"sf2":2.718281828459045,"sn2":7.524391382167263},"lml":-4.1291530798620615,"evaluations":0,"converged":true,"jitter":0.0,"restarts":0,"notes":["all targets are zero: hyperparameters left at init"]},"note":null,"seconds":0.0}]}"#;
+    const OLD_FITS: &str = r#"[
+  {
+    "hyper": {
+      "ell": 31.2363873979884,
+      "sf2": 34.80362649793262,
+      "sn2": 0.0015443588634141664
+    },
+    "lml": -90.99168976757227,
+    "evaluations": 48,
+    "converged": true,
+    "jitter": 0.0,
+    "restarts": 3,
+    "notes": [
+      "start: not converged (evaluation budget exhausted); gradient norm 2.95e-1 after 12 evaluations",
+      "restart 1: not converged (evaluation budget exhausted); gradient norm 1.59e-3 after 12 evaluations",
+      "restart 1 improved the LML from -92.935396 to -90.995700",
+      "restart 2: stopped (evaluation budget exhausted); accepted, gradient norm 4.84e-5",
+      "restart 2 improved the LML from -90.995700 to -90.991690",
+      "restart 3: not converged (evaluation budget exhausted); gradient norm 1.44e-3 after 12 evaluations"
+    ]
+  },
+  {
+    "hyper": {
+      "ell": 44.66493922735475,
+      "sf2": 1.8260345293503264,
+      "sn2": 3.470938991189303e-6
+    },
+    "lml": -4.8820434128428145,
+    "evaluations": 4,
+    "converged": true,
+    "jitter": 0.0,
+    "restarts": 0,
+    "notes": [
+      "initial noise ratio 3.679e-10 at or below the floor 1.0e-6; started at twice the floor",
+      "noise floor active: sn2/sf2 = 1.901e-6 (floor 1.0e-6)"
+    ]
+  }
+]"#;
+
+    #[test]
+    fn records_written_before_notes_were_data_read_back_equal_and_write_the_same_bytes() {
+        use crate::gp::{FitNote, Gp, GpConfig, Hyper, StopReason};
+        use crate::planner::StepNote;
+        let run: RunRecord = serde_json::from_str(OLD_RUN).unwrap();
+        assert_eq!(serde_json::to_string(&run).unwrap(), OLD_RUN);
+        let again: RunRecord = serde_json::from_str(OLD_RUN).unwrap();
+        assert_eq!(again, run);
+        match &run.steps[0].note {
+            Some(StepNote::FitFailed { error }) => {
+                assert_eq!(error, "invalid noise_floor: must lie in (0, 1), got 0");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(matches!(
+            run.steps[1].note,
+            Some(StepNote::NoFiniteCandidate)
+        ));
+        assert!(run.steps[2..].iter().all(|s| s.note.is_none()));
+        // The fits read back equal to the same fits made now.
+        let h = Hyper {
+            ell: 30.0,
+            sf2: 2.0,
+            sn2: 1e-300,
+        };
+        let x = [[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]];
+        let jit = Gp::fit(&x, &[1.0, 2.0, 1.5], &GpConfig::fixed(h)).unwrap();
+        assert_eq!(run.steps[2].fit.as_ref(), Some(jit.report()));
+        assert!(matches!(
+            run.steps[2].fit.as_ref().unwrap().notes[..],
+            [
+                FitNote::NotPositiveDefinite {
+                    size: 3,
+                    pivot: Some(2),
+                    ..
+                },
+                FitNote::Jitter { jitter }
+            ] if jitter == 2e-10
+        ));
+        let zero = Gp::fit(&x[..2], &[0.0, 0.0], &GpConfig::planner()).unwrap();
+        assert_eq!(run.steps[3].fit.as_ref(), Some(zero.report()));
+        assert!(matches!(zero.report().notes[..], [FitNote::AllTargetsZero]));
+
+        let fits: Vec<FitReport> = serde_json::from_str(OLD_FITS).unwrap();
+        assert_eq!(serde_json::to_string_pretty(&fits).unwrap(), OLD_FITS);
+        let budget = StopReason::Budget;
+        assert!(
+            matches!(
+                fits[0].notes[..],
+                [
+                    FitNote::NotConverged { start: 0, reason: r0, evaluations: 12, .. },
+                    FitNote::NotConverged { start: 1, .. },
+                    FitNote::Improved { start: 1, .. },
+                    FitNote::Stopped { start: 2, reason: r2, .. },
+                    FitNote::Improved { start: 2, from, to },
+                    FitNote::NotConverged { start: 3, .. },
+                ] if r0 == budget && r2 == budget && (from, to) == (-90.9957, -90.99169)
+            ),
+            "{:?}",
+            fits[0].notes
+        );
+        assert!(
+            matches!(
+                fits[1].notes[..],
+                [
+                    FitNote::InitialRatioAtFloor { floor: 1e-6, .. },
+                    FitNote::NoiseFloor { ratio, floor: 1e-6 },
+                ] if ratio == 1.901e-6
+            ),
+            "{:?}",
+            fits[1].notes
+        );
     }
 }

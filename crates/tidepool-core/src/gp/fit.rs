@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::kernel::{Hyper, Kernel};
 use super::lml::{GP_MATRIX, Workspace};
+use super::note::FitNote;
 use super::optimize::optimise;
 use super::warp::Warp;
 use crate::{Error, Result};
@@ -134,8 +135,8 @@ pub struct FitReport {
     pub jitter: f64,
     /// Restarts run after the first start.
     pub restarts: usize,
-    /// Visible record of fallbacks taken and noteworthy conditions.
-    pub notes: Vec<String>,
+    /// Visible record of fallbacks taken and noteworthy conditions, in order.
+    pub notes: Vec<FitNote>,
 }
 
 /// A fitted GP: the Cholesky factor of R + r I and the weights for prediction.
@@ -180,7 +181,7 @@ impl Gp {
         } = cfg.tuning
         {
             if y.iter().all(|&v| v == 0.0) {
-                notes.push("all targets are zero: hyperparameters left at init".to_string());
+                notes.push(FitNote::AllTargetsZero);
             } else {
                 let r0 = cfg.init.sn2 / cfg.init.sf2;
                 match optimise(&mut ws, cfg.init.ell, r0, cfg.noise_floor, max_evals, want) {
@@ -201,10 +202,7 @@ impl Gp {
                     }
                     None => {
                         converged = false;
-                        notes.push(
-                            "optimisation failed from every start: hyperparameters left at init"
-                                .to_string(),
-                        );
+                        notes.push(FitNote::OptimisationFailed);
                     }
                 }
             }
@@ -221,10 +219,10 @@ impl Gp {
                             break;
                         }
                         Err(e) => {
+                            notes.push(FitNote::factor_failed(&e, j));
                             if let Error::NotPositiveDefinite { pivot: p, .. } = e {
                                 pivot = p;
                             }
-                            notes.push(e.to_string());
                         }
                     }
                 }
@@ -242,7 +240,7 @@ impl Gp {
         };
         let jitter = j * hyper.sf2;
         if j > 0.0 {
-            notes.push(format!("used jitter {jitter:.3e} on the diagonal of K"));
+            notes.push(FitNote::Jitter { jitter });
         }
         let alpha = (0..n).map(|i| ws.alpha[(i, 0)]).collect();
         let inv_diag = ws.inv_diag();
@@ -401,7 +399,9 @@ mod tests {
             "{r:?}"
         );
         assert!(
-            r.notes.iter().any(|n| n.contains("noise floor active")),
+            r.notes.iter().any(
+                |n| matches!(n, FitNote::NoiseFloor { floor, .. } if *floor == DEFAULT_NOISE_FLOOR)
+            ),
             "{r:?}"
         );
     }
@@ -419,7 +419,12 @@ mod tests {
         let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
         let r = gp.report();
         assert!(r.jitter > 0.0, "{r:?}");
-        assert!(r.notes.iter().any(|n| n.contains("jitter")));
+        assert!(
+            r.notes
+                .iter()
+                .any(|n| matches!(n, FitNote::Jitter { jitter } if *jitter == r.jitter)),
+            "{r:?}"
+        );
         assert!(gp.predict(&[[5.0, 0.0]]).mean[0].is_finite());
     }
 
@@ -465,7 +470,7 @@ mod tests {
     fn degenerate_targets_are_handled() {
         let x = [[0.0, 0.0], [10.0, 0.0]];
         let gp = Gp::fit(&x, &[0.0, 0.0], &GpConfig::planner()).unwrap();
-        assert!(gp.report().notes[0].contains("all targets are zero"));
+        assert!(matches!(gp.report().notes[0], FitNote::AllTargetsZero));
         assert_eq!(gp.predict_mean(&[[5.0, 5.0]]), vec![0.0]);
         // One sample: still fits (the likelihood is flat in ell) and predicts.
         let gp = Gp::fit(&[[30.0, 40.0]], &[7.0], &GpConfig::planner()).unwrap();
@@ -486,8 +491,24 @@ mod tests {
         let gp = Gp::fit(&x, &[1.0, 2.0, 1.5], &GpConfig::fixed(h)).unwrap();
         let r = gp.report();
         assert_eq!(r.jitter, 1e-10 * h.sf2);
+        assert!(
+            matches!(
+                r.notes[..],
+                [
+                    FitNote::NotPositiveDefinite {
+                        size: 3,
+                        pivot: Some(2),
+                        jitter: 0.0
+                    },
+                    FitNote::Jitter { jitter }
+                ] if jitter == 2e-10
+            ),
+            "{:?}",
+            r.notes
+        );
+        let text: Vec<String> = r.notes.iter().map(|n| n.to_string()).collect();
         assert_eq!(
-            r.notes,
+            text,
             [
                 "GP correlation matrix R + r I (3x3) is not positive definite: \
                  Cholesky pivot 2 not positive with relative jitter 0e0",

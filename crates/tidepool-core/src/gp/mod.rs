@@ -49,6 +49,7 @@
 mod fit;
 mod kernel;
 mod lml;
+mod note;
 mod optimize;
 mod predict;
 mod warp;
@@ -56,6 +57,7 @@ mod warp;
 pub use fit::{DEFAULT_MAX_EVALS, DEFAULT_NOISE_FLOOR, FitReport, Gp, GpConfig, Tuning};
 pub use kernel::{Hyper, Kernel};
 pub use lml::log_marginal_likelihood;
+pub use note::{FitNote, StopReason};
 pub use predict::Prediction;
 pub use warp::Warp;
 

@@ -34,6 +34,7 @@
 use std::f64::consts::LN_10;
 
 use super::lml::{Terms, Workspace};
+use super::note::{FitNote, StopReason};
 
 /// Stop when the gradient of -LML / n (w.r.t. the log variables) is below this norm.
 const TOL_GRAD: f64 = 3e-5;
@@ -95,6 +96,35 @@ impl Point {
     }
 }
 
+/// Why an evaluation of the objective failed; a start's notes say it.
+#[derive(Debug, thiserror::Error)]
+enum EvalError {
+    /// The point is outside the range the optimiser trusts.
+    #[error("step left the sane range: {0:?}")]
+    OutOfRange([f64; 2]),
+    /// The start's evaluations are spent.
+    #[error("evaluation budget exhausted")]
+    Budget,
+    /// The factorisation failed.
+    #[error(transparent)]
+    Factor(crate::Error),
+    /// y^T K^-1 y is not a positive finite number.
+    #[error("y^T K^-1 y = {0}")]
+    Quadratic(f64),
+    /// The likelihood is not finite.
+    #[error("non-finite likelihood")]
+    Likelihood,
+    /// The gradient is not finite.
+    #[error("non-finite gradient")]
+    Gradient,
+    /// The exact Hessian was asked for at a point the workspace does not hold.
+    #[error("the Hessian asked for away from the factored point")]
+    HessianAway,
+    /// The Hessian is not finite.
+    #[error("non-finite Hessian")]
+    Hessian,
+}
+
 /// The objective over the workspace, counting factorisations (each one LML evaluation).
 struct Evaluator<'w> {
     ws: &'w mut Workspace,
@@ -113,16 +143,16 @@ struct Evaluator<'w> {
 
 impl Evaluator<'_> {
     /// Factorises at `p` (unless the workspace already holds it); f there.
-    fn value(&mut self, p: [f64; 2]) -> Result<f64, String> {
+    fn value(&mut self, p: [f64; 2]) -> Result<f64, EvalError> {
         if !(p[0].is_finite() && p[1].is_finite())
             || (p[0] - self.ln_ell0).abs() > MAX_LOG_MOVE
             || p[1].abs() > 2.0 * MAX_LOG_MOVE
         {
-            return Err(format!("step left the sane range: {p:?}"));
+            return Err(EvalError::OutOfRange(p));
         }
         if self.at != Some(p) {
             if self.evals >= self.budget {
-                return Err("evaluation budget exhausted".into());
+                return Err(EvalError::Budget);
             }
             self.evals += 1;
             self.at = None;
@@ -130,23 +160,28 @@ impl Evaluator<'_> {
             let r = self.floor + p[1].exp();
             self.ws
                 .factor(p[0].exp(), r, 0.0)
-                .map_err(|e| e.to_string())?;
+                .map_err(EvalError::Factor)?;
             self.at = Some(p);
         }
         let (logdet, q) = self.ws.value_terms();
         if !(q > 0.0 && q.is_finite()) {
-            return Err(format!("y^T K^-1 y = {q}"));
+            return Err(EvalError::Quadratic(q));
         }
         let n = self.ws.n();
         let f = -Terms::profile_value(n, logdet, q) / n as f64;
         if !f.is_finite() {
-            return Err("non-finite likelihood".into());
+            return Err(EvalError::Likelihood);
         }
         Ok(f)
     }
 
     /// f and its gradient at `p`, with the exact Hessian when `hessian` (else `model`).
-    fn point(&mut self, p: [f64; 2], hessian: bool, model: [[f64; 2]; 2]) -> Result<Point, String> {
+    fn point(
+        &mut self,
+        p: [f64; 2],
+        hessian: bool,
+        model: [[f64; 2]; 2],
+    ) -> Result<Point, EvalError> {
         let f = self.value(p)?;
         let n = self.ws.n();
         let (ell, eu) = (p[0].exp(), p[1].exp());
@@ -164,7 +199,7 @@ impl Evaluator<'_> {
             sf2: t.sf2_hat(n),
         };
         if !pt.g.iter().all(|v| v.is_finite()) {
-            return Err("non-finite gradient".into());
+            return Err(EvalError::Gradient);
         }
         if hessian {
             pt.h = self.hessian(&pt)?;
@@ -175,14 +210,14 @@ impl Evaluator<'_> {
 
     /// The exact Hessian at `pt`, the point the workspace was last factored and inverted at
     /// (reusing that inverse: one n^3 product).
-    fn hessian(&mut self, pt: &Point) -> Result<[[f64; 2]; 2], String> {
+    fn hessian(&mut self, pt: &Point) -> Result<[[f64; 2]; 2], EvalError> {
         let t = match (self.at, self.terms) {
             (Some(q), Some(t)) if q == pt.p => t,
-            _ => return Err("the Hessian asked for away from the factored point".into()),
+            _ => return Err(EvalError::HessianAway),
         };
         let h = self.ws.profile_hessian(&t, pt.p[0].exp(), pt.p[1].exp());
         if !h.iter().flatten().all(|v| v.is_finite()) {
-            return Err("non-finite Hessian".into());
+            return Err(EvalError::Hessian);
         }
         Ok(h)
     }
@@ -284,7 +319,7 @@ pub(crate) struct Optimum {
     /// Restarts actually run.
     pub restarts: usize,
     /// Fallbacks and observations, in order.
-    pub notes: Vec<String>,
+    pub notes: Vec<FitNote>,
     /// Whether the workspace still holds the factorisation and inverse at `best`.
     pub factored_best: bool,
 }
@@ -301,18 +336,21 @@ impl Optimum {
     }
 }
 
-/// One local Newton run from `start`: the last point reached (if any evaluation succeeded)
-/// and whether it is stationary.
+/// One local Newton run from `from`, start number `start` (0: the first): the last point
+/// reached (if any evaluation succeeded) and whether it is stationary.
 fn local(
     ev: &mut Evaluator<'_>,
-    start: [f64; 2],
-    label: &str,
-    notes: &mut Vec<String>,
+    from: [f64; 2],
+    start: usize,
+    notes: &mut Vec<FitNote>,
 ) -> (Option<Point>, bool) {
-    let mut cur = match ev.point(start, true, [[0.0; 2]; 2]) {
+    let mut cur = match ev.point(from, true, [[0.0; 2]; 2]) {
         Ok(pt) => pt,
         Err(e) => {
-            notes.push(format!("{label}: no successful evaluation ({e})"));
+            notes.push(FitNote::StartFailed {
+                start,
+                error: e.to_string(),
+            });
             return (None, false);
         }
     };
@@ -349,11 +387,10 @@ fn local(
         }
         let mut t = 1.0;
         let mut backtracked = false;
-        let mut stop: Option<String> = None;
         let next = loop {
             let p = [cur.p[0] + t * s[0], cur.p[1] + t * s[1]];
             let next_t = match ev.value(p) {
-                Ok(f) if f <= cur.f + ARMIJO * t * slope => break Some((p, f)),
+                Ok(f) if f <= cur.f + ARMIJO * t * slope => break Ok((p, f)),
                 Ok(f) => {
                     // The minimiser of the quadratic through f(0), f'(0) and f(t), kept
                     // within [t / 10, t / 2].
@@ -365,35 +402,35 @@ fn local(
                     };
                     tq.clamp(0.1 * t, 0.5 * t)
                 }
-                Err(e) if e.contains("budget") => {
-                    stop = Some(e);
-                    break None;
-                }
+                Err(EvalError::Budget) => break Err(StopReason::Budget),
                 Err(_) => 0.5 * t, // outside the sane range or not factorisable: shorter step
             };
             backtracked = true;
             t = next_t;
             if t < MIN_STEP_FRACTION {
-                stop = Some("no decrease along the Newton direction".into());
-                break None;
+                break Err(StopReason::NoDecrease);
             }
         };
-        let Some((p, f)) = next else {
-            let reason = stop.unwrap_or_default();
-            let ok = cur.gnorm() <= TOL_ACCEPT;
-            notes.push(if ok {
-                format!(
-                    "{label}: stopped ({reason}); accepted, gradient norm {:.2e}",
-                    cur.gnorm()
-                )
-            } else {
-                format!(
-                    "{label}: not converged ({reason}); gradient norm {:.2e} after {} evaluations",
-                    cur.gnorm(),
-                    ev.evals
-                )
-            });
-            return (Some(cur), ok);
+        let (p, f) = match next {
+            Ok(pf) => pf,
+            Err(reason) => {
+                let ok = cur.gnorm() <= TOL_ACCEPT;
+                notes.push(if ok {
+                    FitNote::Stopped {
+                        start,
+                        reason,
+                        gradient_norm: cur.gnorm(),
+                    }
+                } else {
+                    FitNote::NotConverged {
+                        start,
+                        reason,
+                        gradient_norm: cur.gnorm(),
+                        evaluations: ev.evals,
+                    }
+                });
+                return (Some(cur), ok);
+            }
         };
         let decrease = cur.f - f;
         // The next model Hessian: a BFGS update of this one from the gradient change, which
@@ -426,9 +463,10 @@ fn local(
         match next {
             Ok(pt) => cur = pt,
             Err(e) => {
-                notes.push(format!(
-                    "{label}: gradient failed at an accepted point ({e})"
-                ));
+                notes.push(FitNote::GradientFailed {
+                    start,
+                    error: e.to_string(),
+                });
                 return (Some(cur), cur.gnorm() <= TOL_ACCEPT);
             }
         }
@@ -452,9 +490,7 @@ pub(crate) fn optimise(
     let u0 = if r0 > 2.0 * floor {
         (r0 - floor).ln()
     } else {
-        notes.push(format!(
-            "initial noise ratio {r0:.3e} at or below the floor {floor:.1e}; started at twice the floor"
-        ));
+        notes.push(FitNote::InitialRatioAtFloor { ratio: r0, floor });
         floor.ln()
     };
     let base = [ell0.ln(), u0];
@@ -480,12 +516,7 @@ pub(crate) fn optimise(
             [base[0] + s * o[0], base[1] + s * o[1]]
         };
         ev.evals = 0;
-        let label = if k == 0 {
-            "start".to_string()
-        } else {
-            format!("restart {k}")
-        };
-        let (pt, conv) = local(&mut ev, start, &label, &mut notes);
+        let (pt, conv) = local(&mut ev, start, k, &mut notes);
         total += ev.evals;
         if let Some(pt) = pt {
             match best {
@@ -494,11 +525,11 @@ pub(crate) fn optimise(
                     // Only a real improvement is news; ties at the stopping tolerance are not.
                     if b.f - pt.f > 1e-6 * b.f.abs().max(1.0) {
                         let n = ev.ws.n() as f64;
-                        notes.push(format!(
-                            "{label} improved the LML from {:.6} to {:.6}",
-                            -b.f * n,
-                            -pt.f * n
-                        ));
+                        notes.push(FitNote::Improved {
+                            start: k,
+                            from: -b.f * n,
+                            to: -pt.f * n,
+                        });
                     }
                     best = Some((pt, conv));
                 }
@@ -510,10 +541,10 @@ pub(crate) fn optimise(
     let factored_best = ev.at == Some(best.p) && ev.terms.is_some();
     // Within twice the floor, the floor and not the data sets the noise: say so.
     if best.p[1].exp() < floor {
-        notes.push(format!(
-            "noise floor active: sn2/sf2 = {:.3e} (floor {floor:.1e})",
-            floor + best.p[1].exp()
-        ));
+        notes.push(FitNote::NoiseFloor {
+            ratio: floor + best.p[1].exp(),
+            floor,
+        });
     }
     Some(Optimum {
         best,

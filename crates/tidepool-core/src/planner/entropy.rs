@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Decision, Planner, fit_or_fallback, random_cell};
+use super::{Decision, Planner, StepNote, fit_or_fallback, random_cell};
 use crate::gp::GpConfig;
 use crate::path::MissionView;
 use crate::rng::Rng;
@@ -163,9 +163,7 @@ impl Planner for EntropyPlanner {
         // With every cell revealed (a budget as large as the grid) fall back to any cell.
         let Some(best) = best.or_else(|| argmax_where(&s, |i| i != here)) else {
             let mut d = Decision::plain(random_cell(view, rng));
-            d.note = Some(
-                "no candidate has a finite score (NaN predictions); random waypoint instead".into(),
-            );
+            d.note = Some(StepNote::NanPredictions);
             d.fit = Some(gp.report().clone());
             return Ok(d);
         };

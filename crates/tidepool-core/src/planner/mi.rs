@@ -44,7 +44,7 @@ use super::algebra::cholesky::logdet_spd;
 use super::algebra::kronecker::{AxisCorrelations, GridInverse};
 use super::algebra::pair_index;
 use super::variance_rate::paced_candidates;
-use super::{Decision, Planner, best_scored, fit_or_fallback, random_cell};
+use super::{Decision, Planner, StepNote, best_scored, fit_or_fallback, random_cell};
 use crate::gp::{Gp, GpConfig, Kernel};
 use crate::path::MissionView;
 use crate::rng::Rng;
@@ -271,12 +271,10 @@ impl Planner for Mi {
                 waypoint: random_cell(view, rng),
                 fit: Some(gp.report().clone()),
                 suggestion: None,
-                note: Some(format!(
-                    "Sigma_BB + sn2 I over {} unrevealed cells not positive definite even \
-                     with jitter {:e}; random waypoint",
-                    unrevealed.len(),
-                    JITTERS[JITTERS.len() - 1]
-                )),
+                note: Some(StepNote::PrecisionFailed {
+                    cells: unrevealed.len(),
+                    jitter: JITTERS[JITTERS.len() - 1],
+                }),
             });
         };
         let scored = paced_candidates(view).into_iter().map(|(cell, s)| {
@@ -289,13 +287,10 @@ impl Planner for Mi {
         });
         let mut d = best_scored(scored, &gp, view, rng);
         if prec.jitter > 0.0 {
-            let jit = format!(
-                "Sigma_BB + sn2 I needed jitter {:.3e} on top of sn2 {sn2:.3e}",
-                prec.jitter
-            );
-            d.note = Some(match d.note {
-                Some(n) => format!("{jit}; {n}"),
-                None => jit,
+            d.note = Some(StepNote::PrecisionJitter {
+                jitter: prec.jitter,
+                sn2,
+                then: d.note.take().map(Box::new),
             });
         }
         Ok(d)

@@ -9,6 +9,7 @@ mod entropy;
 mod kind;
 mod lawnmower;
 mod mi;
+mod note;
 mod random;
 mod ucb;
 mod variance_rate;
@@ -17,6 +18,7 @@ pub use entropy::{Acquisition, Candidates, EntropyPlanner, MeanScale};
 pub use kind::{PlannerKind, Robot, UnknownPlanner};
 pub use lawnmower::Lawnmower;
 pub use mi::Mi;
+pub use note::StepNote;
 pub use random::RandomPlanner;
 pub use ucb::Ucb;
 pub use variance_rate::VarianceRate;
@@ -37,7 +39,7 @@ pub struct Decision {
     /// The GP fit behind the choice, for model-based planners.
     pub fit: Option<FitReport>,
     /// Anything unusual (a fallback taken), for the step record.
-    pub note: Option<String>,
+    pub note: Option<StepNote>,
     /// In an assisted run, the assistant's suggestion and whether it was taken.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub suggestion: Option<crate::record::Suggested>,
@@ -95,7 +97,9 @@ pub fn fit_or_fallback(
     let y: Vec<f64> = view.samples.iter().map(|s| s.value).collect();
     Gp::fit(&x, &y, cfg).map_err(|e| {
         let mut d = Decision::plain(random_cell(view, rng));
-        d.note = Some(format!("GP fit failed ({e}); random waypoint instead"));
+        d.note = Some(StepNote::FitFailed {
+            error: e.to_string(),
+        });
         Box::new(d)
     })
 }
@@ -126,9 +130,7 @@ pub fn best_scored(
             waypoint: random_cell(view, rng),
             fit: Some(gp.report().clone()),
             suggestion: None,
-            note: Some(
-                "no candidate reveals a new cell with a finite score; random waypoint".into(),
-            ),
+            note: Some(StepNote::NoFiniteCandidate),
         },
     }
 }
@@ -327,5 +329,34 @@ mod opts_tests {
             e.check().unwrap_err().to_string(),
             "depth must be at least 1, got 0"
         );
+    }
+}
+
+#[cfg(test)]
+mod note_tests {
+    use super::*;
+    use crate::path::Mission;
+
+    #[test]
+    fn a_failed_fit_and_no_finite_score_fall_back_with_their_notes() {
+        let (field, cfg) = small_mission();
+        let mut m = Mission::new(field, cfg).unwrap();
+        m.tell(Cell::new(5, 5)).unwrap();
+        let mut rng = crate::rng::stream(1, "notes", 0);
+        let bad = GpConfig {
+            noise_floor: 0.0,
+            ..GpConfig::planner()
+        };
+        let d = fit_or_fallback(&m.view(), &bad, &mut rng).unwrap_err();
+        let error = bad.check().unwrap_err().to_string();
+        match &d.note {
+            Some(StepNote::FitFailed { error: said }) => assert_eq!(*said, error),
+            other => panic!("{other:?}"),
+        }
+        assert!(d.fit.is_none());
+        let gp = fit_or_fallback(&m.view(), &GpConfig::planner(), &mut rng).unwrap();
+        let d = best_scored([(Cell::new(0, 0), f64::NAN)], &gp, &m.view(), &mut rng);
+        assert!(matches!(d.note, Some(StepNote::NoFiniteCandidate)), "{d:?}");
+        assert_eq!(d.fit.as_ref(), Some(gp.report()));
     }
 }

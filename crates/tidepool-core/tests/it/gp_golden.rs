@@ -7,7 +7,9 @@
 //! median; std and likelihood of the warped targets).
 
 use serde_json::Value;
-use tidepool_core::gp::{Gp, GpConfig, Hyper, Kernel, Tuning, Warp, log_marginal_likelihood};
+use tidepool_core::gp::{
+    FitNote, Gp, GpConfig, Hyper, Kernel, Tuning, Warp, log_marginal_likelihood,
+};
 
 const CASES: [&str; 13] = [
     "n5",
@@ -189,7 +191,10 @@ fn fitted_likelihood_is_no_lower_than_sklearn() {
                 // our optimum must be on the floor, and with the floor lowered below
                 // sklearn's point we must again reach at least its likelihood.
                 assert!(
-                    r.notes.iter().any(|n| n.contains("noise floor active")),
+                    r.notes.iter().any(|n| matches!(
+                        n,
+                        FitNote::NoiseFloor { floor, .. } if *floor == cfg.noise_floor
+                    )),
                     "{r:?}"
                 );
                 let low = GpConfig {

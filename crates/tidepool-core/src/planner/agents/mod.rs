@@ -21,7 +21,7 @@ pub use plan::{boustrophedon, sawtooth};
 
 use rand::Rng as _;
 
-use super::{Decision, PlannerKind, random_cell};
+use super::{Decision, PlannerKind, StepNote, random_cell};
 use crate::path::{MissionView, segment};
 use crate::rng::Rng;
 use crate::{Cell, Grid};
@@ -198,7 +198,7 @@ fn decide(view: &MissionView<'_>, wanted: Option<Cell>, rng: &mut Rng) -> Decisi
         Some(w) if reveals_something(view, w) => Decision::plain(w),
         _ => {
             let mut d = Decision::plain(random_unrevealed(view, rng));
-            d.note = Some("no move by the rule; a random unrevealed cell".into());
+            d.note = Some(StepNote::NoMove);
             d
         }
     }
