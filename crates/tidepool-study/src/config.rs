@@ -213,17 +213,18 @@ impl StudyConfig {
             return bad("max_waypoints must be at least 1".into());
         }
         if let Some(u) = &self.access.public_url {
-            check_url("--public-url", u, true)?;
+            check_url("the public URL", u, true)?;
         }
         if self.access.behind_proxy && self.access.public_url.is_none() {
             return bad(
-                "--behind-proxy needs --public-url (the address participants use), so that \
-                 same-origin checks and resume links do not depend on the proxy's Host header"
+                "a server behind a proxy needs its public URL (the address participants use), \
+                 so that same-origin checks and resume links do not depend on the proxy's Host \
+                 header"
                     .into(),
             );
         }
         if let Some(u) = &self.access.completion_url {
-            check_url("--completion-url", u, false)?;
+            check_url("the completion URL", u, false)?;
         }
         let d = &self.design;
         if d.conditions.is_empty() {
@@ -426,7 +427,7 @@ mod tests {
             c.check()
                 .unwrap_err()
                 .to_string()
-                .contains("needs --public-url")
+                .contains("needs its public URL")
         );
         let mut c = config(2, Order::Fixed);
         c.budget = 862;

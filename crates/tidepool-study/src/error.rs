@@ -46,6 +46,21 @@ pub enum StudyError {
     /// The study configuration cannot run.
     #[error("study configuration: {0}")]
     Config(String),
+    /// The database was run with another study file than the one given: starting a new
+    /// study version is the caller's decision (the export records each participant's).
+    #[error(
+        "the database runs study version {version} from {was}; {now} differs: start version \
+         {} (the export records each participant's version), restore the old file, or use \
+         another database", .version + 1
+    )]
+    StudyChanged {
+        /// The database's latest study version.
+        version: i64,
+        /// The file (name and hash) it was run with.
+        was: String,
+        /// The file given now.
+        now: String,
+    },
     /// The study file has a mistake (its file, line and key).
     #[error("study configuration: {0}")]
     StudyFile(#[from] tidepool_core::error::FileError),

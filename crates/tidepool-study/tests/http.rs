@@ -12,7 +12,7 @@ use serde_json::{Value, json};
 use tidepool_core::path::{Mission, MissionConfig};
 use tidepool_core::{Cell, Field, Grid};
 use tidepool_study::admin::encode_component;
-use tidepool_study::{AppState, Store, StudyConfig, StudyScenario, app};
+use tidepool_study::{AppState, Store, StudyConfig, StudyError, StudyScenario, app};
 use tower::ServiceExt;
 
 const TOKEN: &str = "admin-token-for-tests";
@@ -1743,9 +1743,10 @@ fn a_changed_study_file_on_an_existing_database_is_refused_unless_a_new_version_
     assert_eq!(start(&text, false).unwrap(), 1);
     assert_eq!(start(&text, false).unwrap(), 1, "the same file again");
     let changed = text.replace("budget = 190", "budget = 150");
-    let e = start(&changed, false).unwrap_err().to_string();
+    let e = start(&changed, false).unwrap_err();
     assert!(
-        e.contains("study version 1") && e.contains("--new-study-version"),
+        matches!(&e, StudyError::StudyChanged { version: 1, was, now }
+            if was.contains("study.toml") && now.contains("study.toml")),
         "{e}"
     );
     assert_eq!(start(&changed, true).unwrap(), 2);

@@ -45,15 +45,11 @@ impl Store {
                     text: String::new(),
                     created_ms: 0,
                 };
-                return Err(StudyError::Config(format!(
-                    "the database runs study version {} from {}; {} differs. Give \
-                     --new-study-version to start version {} (the export records each \
-                     participant's version), restore the old file, or use another --db",
-                    last.version,
-                    what(last),
-                    what(&now),
-                    last.version + 1
-                )));
+                return Err(StudyError::StudyChanged {
+                    version: last.version,
+                    was: what(last),
+                    now: what(&now),
+                });
             }
         }
         let version = versions.last().map_or(1, |v| v.version + 1);

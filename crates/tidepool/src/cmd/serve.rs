@@ -186,12 +186,15 @@ pub fn run(a: Args) -> Result<()> {
         }
         cfg.access.hosts.push(name.to_ascii_lowercase());
     }
-    if a.behind_proxy && cfg.access.public_url.is_none() && cfg.access.hosts.is_empty() {
+    if a.behind_proxy && cfg.access.public_url.is_none() {
         bail!(
             "--behind-proxy needs --public-url (the address participants use, e.g. \
              https://study.example.org): the proxy passes that host name on, and a server \
              answers only to names it knows"
         );
+    }
+    if let Some(u) = &a.completion_url {
+        tidepool_study::config::check_url("--completion-url", u, false)?;
     }
     cfg.access.completion_url = a.completion_url.clone();
     cfg.access.behind_proxy = a.behind_proxy;
@@ -217,7 +220,14 @@ pub fn run(a: Args) -> Result<()> {
     let db = &a.files.db;
     let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
     let cfg_public = cfg.access.public_url.clone();
-    let state = AppState::new(cfg, store)?;
+    let state = AppState::new(cfg, store).map_err(|e| match e {
+        tidepool_study::StudyError::StudyChanged { version, .. } => anyhow::anyhow!(
+            "{e}\nto start version {}, give --new-study-version; or give the old file with \
+             --study, or another --db",
+            version + 1
+        ),
+        e => e.into(),
+    })?;
     let rt = tokio::runtime::Runtime::new().context("starting the async runtime")?;
     rt.block_on(async move {
         let listener = tokio::net::TcpListener::bind(&a.bind)
