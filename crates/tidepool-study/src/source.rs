@@ -7,7 +7,7 @@ use std::path::Path;
 use tidepool_core::Grid;
 use tidepool_core::error::FileError;
 use tidepool_core::io::{self, LoadedScenario};
-use tidepool_core::scenario::{MixtureOverrides, study_specs};
+use tidepool_core::scenario::paper_specs;
 
 use crate::config::{StudyConfig, StudyScenario};
 use crate::error::{Result, StudyError};
@@ -27,8 +27,7 @@ pub struct StudyScenarios {
 pub fn study_scenarios(dir: &Path) -> Result<StudyScenarios> {
     let mut notes = Vec::new();
     if !dir.exists() {
-        let specs = study_specs(6, &MixtureOverrides::default())?;
-        let set = io::generate_scenario_set(&specs, 1, &Grid::paper())?;
+        let set = io::generate_scenario_set(&paper_specs(), 1, &Grid::paper())?;
         io::write_scenario_set(dir, &set, Some(1))?;
         notes.push(format!(
             "wrote the paper's scenario set (seed 1) to {}",

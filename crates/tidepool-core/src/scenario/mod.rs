@@ -10,6 +10,6 @@ pub use gp_draw::{GpDrawSpec, GpSampler, PAPER_LOG_ELL_DEG, PAPER_LOG_SF2, PAPER
 pub use mixture::{Component, CountRange, Interval, MAX_COMPONENTS, MixtureSpec};
 pub use post::{VALUE_MAX, VALUE_MIN, add_uniform_noise, scale_to_range};
 pub use spec::{
-    Family, GenerationInfo, MixtureOverrides, Scenario, ScenarioSpec, generate_scenario,
-    generate_scenarios, paper_scenarios, paper_specs, study_specs,
+    Family, GenerationInfo, MixtureOverrides, PAPER_PER_FAMILY, Scenario, ScenarioSpec,
+    generate_scenario, generate_scenarios, paper_scenarios, paper_specs, study_specs,
 };

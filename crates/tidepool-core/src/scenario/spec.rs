@@ -111,10 +111,13 @@ fn finish(
     Ok((Field::new(*grid, values)?, info))
 }
 
+/// Scenarios per family in the paper (fields 1-6 GP draws, 7-12 mixtures).
+pub const PAPER_PER_FAMILY: usize = 6;
+
 /// The paper's twelve specs: six GP draws, then six mixtures, all with defaults.
 pub fn paper_specs() -> Vec<ScenarioSpec> {
-    let gp = (0..6).map(|_| ScenarioSpec::GpDraw(GpDrawSpec::default()));
-    let mix = (0..6).map(|_| ScenarioSpec::Mixture(MixtureSpec::default()));
+    let gp = (0..PAPER_PER_FAMILY).map(|_| ScenarioSpec::GpDraw(GpDrawSpec::default()));
+    let mix = (0..PAPER_PER_FAMILY).map(|_| ScenarioSpec::Mixture(MixtureSpec::default()));
     gp.chain(mix).collect()
 }
 

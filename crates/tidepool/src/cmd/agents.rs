@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use tidepool_core::planner::agents::AgentInfo;
 use tidepool_study::StudyConfig;
-use tidepool_study::rehearsal::{self, AcceptFor, Cast, Manifest, UnknownStrategy};
+use tidepool_study::rehearsal::{self, AcceptFor, Cast, Manifest};
 use tidepool_study::source::to_study;
 
 use super::serve::{OrderArgs, study_scenarios};
@@ -24,7 +24,7 @@ pub struct Args {
     participants: u64,
     /// Strategies, comma-separated, with or without the `agent_` prefix (default: all four:
     /// coverage, maxima, boundaries, coverage_boundaries).
-    #[arg(long, value_delimiter = ',', value_parser = strategy)]
+    #[arg(long, value_delimiter = ',', value_parser = rehearsal::strategy)]
     strategies: Vec<&'static AgentInfo>,
     /// Scenario orders, chosen as the server would choose them.
     #[command(flatten)]
@@ -46,10 +46,6 @@ pub struct Args {
     /// Per strategy STRATEGY=P (e.g. maxima=0.8,coverage=0.2), overriding --accept.
     #[arg(long, value_delimiter = ',', value_parser = accept_for)]
     accept_for: Vec<AcceptFor>,
-}
-
-fn strategy(s: &str) -> Result<&'static AgentInfo, UnknownStrategy> {
-    rehearsal::strategy(s)
 }
 
 fn accept_for(item: &str) -> Result<AcceptFor, String> {

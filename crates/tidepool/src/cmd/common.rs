@@ -63,8 +63,7 @@ impl MixtureOpts {
     }
 }
 
-/// Scenarios per family in the paper (fields 1-6 GP draws, 7-12 mixtures).
-pub const PAPER_PER_FAMILY: usize = 6;
+pub use tidepool_core::scenario::PAPER_PER_FAMILY;
 
 /// The paper's 12 scenarios generated from `seed`, with `mix`'s mixture parameters.
 pub fn generate_scenarios(seed: u64, mix: &MixtureOpts) -> Result<Vec<LoadedScenario>> {
