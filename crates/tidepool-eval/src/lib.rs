@@ -8,6 +8,8 @@ pub mod figures;
 pub mod plot;
 pub mod progress;
 pub mod report;
+pub mod reproduce;
 pub mod results;
+pub mod runs;
 pub mod stats;
 pub mod sweep;

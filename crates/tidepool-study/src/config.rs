@@ -65,6 +65,23 @@ pub struct Access {
 }
 
 impl Access {
+    /// Adds a host name the server answers to (lower-cased); refuses anything but a plain
+    /// name (letters, digits, '.', '-', and an IPv6 literal's ':' '[' ']').
+    pub fn add_host(&mut self, name: &str) -> Result<()> {
+        let name = name.trim();
+        let plain = !name.is_empty()
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | ':' | '[' | ']'));
+        if !plain {
+            return Err(StudyError::Config(format!(
+                "host {name:?}: give a host name such as labpc.local (letters, digits, '.', '-')"
+            )));
+        }
+        self.hosts.push(name.to_ascii_lowercase());
+        Ok(())
+    }
+
     /// True when cookies must be `Secure`: served over TLS, or publicly at an https address.
     pub fn https(&self) -> bool {
         self.tls
@@ -102,6 +119,29 @@ pub fn check_url(what: &str, url: &str, origin_only: bool) -> Result<String> {
 
 /// Shortest admin token accepted (the generated one has 32 hex digits, 128 bits).
 pub const MIN_TOKEN_CHARS: usize = 16;
+
+/// A fresh admin token: 32 hex digits from the system's random source.
+pub fn generate_token() -> String {
+    let mut r = rand::rng();
+    (0..32)
+        .map(|_| format!("{:x}", r.random_range(0..16u8)))
+        .collect()
+}
+
+impl Limits {
+    /// The defaults with `joins_per_minute` joins per address at once and then per minute,
+    /// and `requests_per_second` participant requests per second after a burst of four
+    /// times that.
+    pub fn per_address(joins_per_minute: u32, requests_per_second: u32) -> Limits {
+        Limits {
+            join_burst: joins_per_minute,
+            joins_per_minute,
+            request_burst: requests_per_second.saturating_mul(4),
+            requests_per_second,
+            ..Limits::default()
+        }
+    }
+}
 
 /// Scenario id of the practice field (real scenarios are numbered from 1).
 pub const PRACTICE_ID: usize = 0;

@@ -274,3 +274,25 @@ pub async fn shutdown_signal() {
         () = term => {},
     }
 }
+
+/// Raises the soft limit on open files towards the hard one, so that `max_connections`
+/// sockets (plus the database and some slack) fit. Returns the limit and the number wanted
+/// when it is still too low.
+pub fn raise_file_limit(max_connections: usize) -> Option<(u64, u64)> {
+    let want = max_connections as u64 + 256;
+    let mut lim = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: plain system calls with a valid pointer to a local struct.
+    unsafe {
+        if libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim) != 0 {
+            return None;
+        }
+        if lim.rlim_cur < want {
+            lim.rlim_cur = want.min(lim.rlim_max);
+            libc::setrlimit(libc::RLIMIT_NOFILE, &lim);
+        }
+    }
+    (lim.rlim_cur < want).then_some((lim.rlim_cur, want))
+}

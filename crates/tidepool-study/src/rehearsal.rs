@@ -43,6 +43,36 @@ pub struct AcceptFor {
     pub p: f64,
 }
 
+/// A strategy's probability written other than `STRATEGY=P`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum AcceptForError {
+    /// No `=`.
+    #[error("expected STRATEGY=P, e.g. maxima=0.8")]
+    Form,
+    /// P is not a number.
+    #[error("{0:?} is not a number")]
+    NotANumber(String),
+    /// STRATEGY is none of the agents'.
+    #[error(transparent)]
+    Strategy(#[from] UnknownStrategy),
+}
+
+impl std::str::FromStr for AcceptFor {
+    type Err = AcceptForError;
+
+    /// `maxima=0.8`: the strategy with or without its `agent_` prefix, then the probability
+    /// (its range is checked by [`Cast::new`]).
+    fn from_str(item: &str) -> std::result::Result<AcceptFor, AcceptForError> {
+        let (name, p) = item.split_once('=').ok_or(AcceptForError::Form)?;
+        let p = p.trim();
+        Ok(AcceptFor {
+            strategy: strategy(name)?,
+            p: p.parse()
+                .map_err(|_| AcceptForError::NotANumber(p.to_string()))?,
+        })
+    }
+}
+
 impl Cast {
     /// `strategies` (all four when empty) with probability `accept` of taking a suggestion,
     /// except where `accept_for` names a strategy's own; checked: probabilities in [0, 1],
@@ -277,6 +307,27 @@ pub fn write_played(dir: &Path, cfg: &StudyConfig, played: &Played) -> Result<()
     Ok(())
 }
 
+/// Plays every participant of `cast` through `cfg` (see [`play`]) and writes each one's run
+/// files into `dir` as soon as they are played, telling `played` of each; returns the
+/// participant records for [`write_records`].
+pub fn rehearse(
+    dir: &Path,
+    cfg: &StudyConfig,
+    cast: &Cast,
+    survey: bool,
+    mut played: impl FnMut(&Played),
+) -> Result<Vec<ParticipantRecord>> {
+    tidepool_core::io::create_dir(dir)?;
+    let mut participants = Vec::with_capacity(cast.participants);
+    for i in 0..cast.participants {
+        let p = play(cfg, cast, i, survey)?;
+        write_played(dir, cfg, &p)?;
+        played(&p);
+        participants.push(p.participant);
+    }
+    Ok(participants)
+}
+
 /// Writes `participants.json` and `manifest.json` into `dir`, after every participant's
 /// runs.
 pub fn write_records(
@@ -303,5 +354,20 @@ mod tests {
             e.to_string(),
             "unknown strategy \"luck\" (known: coverage, maxima, boundaries, coverage_boundaries)"
         );
+    }
+
+    #[test]
+    fn an_acceptance_is_read_as_strategy_equals_p_and_a_bad_one_says_which_part() {
+        let a: AcceptFor = " agent_maxima = 0.8".parse().unwrap();
+        assert_eq!((a.strategy.short, a.p), ("maxima", 0.8));
+        assert_eq!("maxima".parse::<AcceptFor>(), Err(AcceptForError::Form));
+        assert_eq!(
+            "maxima=most".parse::<AcceptFor>(),
+            Err(AcceptForError::NotANumber("most".into()))
+        );
+        assert!(matches!(
+            "luck=0.5".parse::<AcceptFor>(),
+            Err(AcceptForError::Strategy(UnknownStrategy { .. }))
+        ));
     }
 }

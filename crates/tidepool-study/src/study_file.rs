@@ -259,6 +259,15 @@ impl Design {
         d
     }
 
+    /// The assisted conditions and their planners, by condition name (the report compares
+    /// each with its planner alone).
+    pub fn assists(&self) -> std::collections::BTreeMap<String, PlannerKind> {
+        self.conditions
+            .iter()
+            .filter_map(|c| Some((c.name.clone(), c.assist?)))
+            .collect()
+    }
+
     /// The condition participant `ordinal` (0-based, joining order) meets on the field at
     /// `index` of the study's field list. Within participants the conditions rotate over the
     /// fields and shift by one per participant, so over every C participants each field

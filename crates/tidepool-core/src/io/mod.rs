@@ -1,6 +1,6 @@
 //! Reading and writing the study's original file layouts (field and sample CSV files), a
 //! JSON form of fields and samples, and the folders they make up (scenario sets with their
-//! manifest, run folders). Text in, text out; `read_*`/`write_*`/`load_*` add the files.
+//! manifest, a run's files). Text in, text out; `read_*`/`write_*`/`load_*` add the files.
 
 mod check;
 mod field_csv;
@@ -23,7 +23,7 @@ pub use json::{
     field_json, parse_field_json, parse_samples_json, read_field_json, read_samples_json,
     samples_json, write_field_json, write_samples_json,
 };
-pub use run_files::{RunSet, load_runs, scenarios_beside, write_run_files};
+pub use run_files::write_run_files;
 pub use samples_csv::{
     SAMPLES_HEADER, duplicate_cells, parse_samples_csv, read_samples_csv, samples_csv,
     write_samples_csv,

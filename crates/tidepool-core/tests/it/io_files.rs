@@ -10,7 +10,6 @@ use tidepool_core::io::{
     parse_samples_json, read_field_csv, read_field_json, read_samples_csv, read_samples_json,
     samples_csv, samples_json, write_field_csv, write_field_json, write_samples_csv,
 };
-use tidepool_core::record::RunKind;
 use tidepool_core::rng::stream;
 use tidepool_core::{Cell, Error, Field, Grid, Sample};
 
@@ -212,23 +211,6 @@ fn a_bad_json_value_names_its_line_and_a_missing_file_its_path() {
             assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
         }
         other => panic!("expected an I/O error, got {other:?}"),
-    }
-    // Runs named at a path that is not there: the error carries the path.
-    match tidepool_core::io::load_runs(std::slice::from_ref(&missing), &[], RunKind::Human) {
-        Err(e @ Error::Missing { what: "runs", .. }) => {
-            assert_eq!(
-                e.to_string(),
-                format!(
-                    "invalid runs: {}: no such file or folder",
-                    missing.display()
-                )
-            );
-            let Error::Missing { path, .. } = e else {
-                unreachable!()
-            };
-            assert_eq!(path, missing);
-        }
-        other => panic!("expected a missing-file error, got {other:?}"),
     }
 }
 

@@ -7,7 +7,10 @@
 
 mod design;
 pub mod html;
+mod inputs;
 mod page;
+
+pub use inputs::{Gathered, ManyRuns};
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -107,6 +110,32 @@ pub enum ReportError {
     /// Nothing to report.
     #[error("nothing to report: {0}")]
     Empty(String),
+    /// The same run was given twice (a database and its own export, say).
+    #[error(
+        "the {} run of {who:?} on scenario {scenario} (seed {seed}) was given twice; pass a \
+         database or its export, not both", .kind.name()
+    )]
+    RunTwice {
+        /// Its kind.
+        kind: tidepool_core::record::RunKind,
+        /// Whose.
+        who: String,
+        /// Its scenario.
+        scenario: usize,
+        /// Its seed.
+        seed: u64,
+    },
+    /// The same participant code was given twice.
+    #[error("participant {0:?} is listed twice (a database and its export?)")]
+    ParticipantTwice(String),
+    /// A folder given as robots on many scenarios has no scenario set.
+    #[error("{}: expected a `tidepool reproduce --scenarios N` folder: {source}", .dir.display())]
+    NotReproduced {
+        /// The folder.
+        dir: PathBuf,
+        /// Why its `scenarios/` could not be read.
+        source: tidepool_core::Error,
+    },
 }
 
 /// What a report holds, for callers and tests.

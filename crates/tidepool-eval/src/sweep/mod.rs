@@ -93,12 +93,61 @@ pub fn units(plan: &Plan) -> Vec<Unit> {
     out
 }
 
-/// The units of shard `i` of `k` (0-based): every k-th unit from the i-th.
-pub fn shard(units: Vec<Unit>, i: usize, k: usize) -> Vec<Unit> {
+/// One shard of a sweep, written `I/K`: every K-th unit from the I-th (0-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// I, in `0..count`.
+    pub index: usize,
+    /// K, at least 1.
+    pub count: usize,
+}
+
+/// A shard written other than `I/K` with `0 <= I < K`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{text:?}: {problem}")]
+pub struct ShardError {
+    /// What was written.
+    pub text: String,
+    /// What is wrong with it.
+    pub problem: &'static str,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = ShardError;
+
+    fn from_str(s: &str) -> Result<Shard, ShardError> {
+        let bad = |problem| ShardError {
+            text: s.to_string(),
+            problem,
+        };
+        let (i, k) = s.split_once('/').ok_or(bad("expected I/K, e.g. 0/4"))?;
+        let index = i
+            .trim()
+            .parse()
+            .map_err(|_| bad("I is not a whole number"))?;
+        let count = k
+            .trim()
+            .parse()
+            .map_err(|_| bad("K is not a whole number"))?;
+        if count == 0 || index >= count {
+            return Err(bad("need 0 <= I < K"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// The units of `shard`: every K-th unit from the I-th.
+pub fn shard(units: Vec<Unit>, shard: Shard) -> Vec<Unit> {
     units
         .into_iter()
         .enumerate()
-        .filter(|(n, _)| n % k == i)
+        .filter(|(n, _)| n % shard.count == shard.index)
         .map(|(_, u)| u)
         .collect()
 }

@@ -36,6 +36,28 @@ fn tables(m: &Merged) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
 }
 
 #[test]
+fn a_shard_is_read_as_i_of_k_and_anything_else_is_refused_naming_why() {
+    assert_eq!("2/8".parse(), Ok(Shard { index: 2, count: 8 }));
+    assert_eq!(
+        " 0 / 1 ".parse::<Shard>().map(|s| s.to_string()),
+        Ok("0/1".into())
+    );
+    for (text, problem) in [
+        ("3", "expected I/K, e.g. 0/4"),
+        ("a/4", "I is not a whole number"),
+        ("1/-4", "K is not a whole number"),
+        ("4/4", "need 0 <= I < K"),
+        ("0/0", "need 0 <= I < K"),
+    ] {
+        assert_eq!(
+            text.parse::<Shard>().unwrap_err().problem,
+            problem,
+            "{text}"
+        );
+    }
+}
+
+#[test]
 fn shards_partition_the_units_in_one_order() {
     let plan = parse_plan("p", PLAN).unwrap();
     let all = units(&plan);
@@ -45,7 +67,7 @@ fn shards_partition_the_units_in_one_order() {
     assert_eq!(family_of(&plan, 2), Family::Mixture);
     // Each of 2 shards gets both planners' units.
     for i in 0..2 {
-        let mine = shard(all.clone(), i, 2);
+        let mine = shard(all.clone(), Shard { index: i, count: 2 });
         for p in ["random", "lawnmower"] {
             assert_eq!(
                 mine.iter().filter(|u| u.planner == p).count(),
@@ -54,7 +76,9 @@ fn shards_partition_the_units_in_one_order() {
             );
         }
     }
-    let mut back: Vec<Unit> = (0..3).flat_map(|i| shard(all.clone(), i, 3)).collect();
+    let mut back: Vec<Unit> = (0..3)
+        .flat_map(|i| shard(all.clone(), Shard { index: i, count: 3 }))
+        .collect();
     back.sort_by_key(|u| all.iter().position(|v| v == u).unwrap());
     assert_eq!(back, all);
 }
@@ -71,10 +95,15 @@ fn sharded_and_resumed_sweeps_merge_to_the_same_bytes_and_a_gap_is_named() {
     let parts = tmp("parts");
     claim_folder(&parts, &plan).unwrap();
     for i in [2, 0] {
-        run_units(&plan, &parts, &shard(units(&plan), i, 3), &Silent);
+        run_units(
+            &plan,
+            &parts,
+            &shard(units(&plan), Shard { index: i, count: 3 }),
+            &Silent,
+        );
     }
     // Shard 1 has not run: the merge refuses and names a unit of it.
-    let missing = shard(units(&plan), 1, 3);
+    let missing = shard(units(&plan), Shard { index: 1, count: 3 });
     let e = merge(&plan, &parts, &stats()).unwrap_err();
     let SweepError::Incomplete {
         total,

@@ -44,22 +44,8 @@ pub struct Args {
     #[arg(long, default_value_t = 0.5)]
     accept: f64,
     /// Per strategy STRATEGY=P (e.g. maxima=0.8,coverage=0.2), overriding --accept.
-    #[arg(long, value_delimiter = ',', value_parser = accept_for)]
+    #[arg(long, value_delimiter = ',')]
     accept_for: Vec<AcceptFor>,
-}
-
-fn accept_for(item: &str) -> Result<AcceptFor, String> {
-    let Some((name, p)) = item.split_once('=') else {
-        return Err("expected STRATEGY=P, e.g. maxima=0.8".into());
-    };
-    let p: f64 = p
-        .trim()
-        .parse()
-        .map_err(|_| format!("{:?} is not a number", p.trim()))?;
-    Ok(AcceptFor {
-        strategy: rehearsal::strategy(name).map_err(|e| e.to_string())?,
-        p,
-    })
 }
 
 /// Runs every virtual participant on every scenario of the study and writes their files.
@@ -85,12 +71,8 @@ pub fn run(a: Args) -> Result<()> {
     };
     cfg.study_version = 1;
     cfg.check().context("the study's scenarios")?;
-    tidepool_core::io::create_dir(&a.out)?;
-    let mut participants = Vec::with_capacity(cast.participants);
     let mut runs = 0;
-    for i in 0..cast.participants {
-        let played = rehearsal::play(&cfg, &cast, i, study.is_some())?;
-        rehearsal::write_played(&a.out, &cfg, &played)?;
+    let participants = rehearsal::rehearse(&a.out, &cfg, &cast, study.is_some(), |played| {
         let clicks: usize = played.runs.iter().map(|r| r.waypoints.len()).sum();
         eprintln!(
             "{}: {} scenarios ({} order), {clicks} clicks",
@@ -99,8 +81,7 @@ pub fn run(a: Args) -> Result<()> {
             cfg.order.name()
         );
         runs += played.runs.len();
-        participants.push(played.participant);
-    }
+    })?;
     let manifest = Manifest::new(
         &cfg,
         &cast,

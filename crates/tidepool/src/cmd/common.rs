@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use tidepool_core::gp::{GpConfig, Kernel, Tuning, Warp};
-use tidepool_core::io::{self, RunSet};
+use tidepool_core::io;
 use tidepool_core::planner::{Candidates, MeanScale, PlannerOpts};
 use tidepool_core::record::RunKind;
 use tidepool_core::scenario::{CountRange, Interval, MixtureOverrides, ScenarioSpec, study_specs};
@@ -12,7 +12,7 @@ use tidepool_core::{CoordFrame, Grid};
 use tidepool_eval::analysis::StatsConfig;
 use tidepool_eval::evaluation::EvalConfig;
 
-pub use tidepool_core::io::{LoadedScenario, VERSION};
+pub use tidepool_core::io::LoadedScenario;
 
 /// Parameters of the mixture scenarios (7-12) that the paper left open.
 #[derive(clap::Args, Debug, Clone, Default)]
@@ -110,8 +110,8 @@ pub fn load_runs(
     paths: &[PathBuf],
     scenarios: &[LoadedScenario],
     samples_kind: RunKind,
-) -> Result<RunSet> {
-    let set = io::load_runs(paths, scenarios, samples_kind)?;
+) -> Result<tidepool_eval::runs::RunSet> {
+    let set = tidepool_eval::runs::load_runs(paths, scenarios, samples_kind)?;
     for n in &set.notes {
         eprintln!("warning: {n}");
     }

@@ -1,21 +1,15 @@
 //! `tidepool report`: the study report from a study database and/or run folders (people,
 //! scripted agents, robots), and optionally robots on many fresh scenarios.
 
-use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use tidepool_core::io::scenarios_beside;
-use tidepool_core::record::{ParticipantRecord, RunKind, RunRecord};
-use tidepool_eval::evaluation::Truth;
-use tidepool_eval::report::{ManySet, Provenance, ReportConfig, StudySet, build};
-use tidepool_eval::results::MadeBy;
+use tidepool_eval::report::{Gathered, ManyRuns, Provenance, ReportConfig, build};
+use tidepool_eval::runs::scenarios_beside;
 use tidepool_study::Store;
-
-use super::common::{
-    EvalArgs, LoadedScenario, StatsArgs, VERSION, load_runs, load_scenarios, with_threads,
-};
 use tidepool_study::source::to_study;
+
+use super::common::{EvalArgs, StatsArgs, with_threads};
 
 use super::serve::{read_study, study_scenarios};
 use crate::progress::Bars;
@@ -65,39 +59,6 @@ pub struct Args {
     study: Option<PathBuf>,
 }
 
-/// The "made by" line of a folder of runs, from its manifest.
-fn made_by(p: &Path) -> Option<String> {
-    let m = MadeBy::of(p)?;
-    Some(format!(
-        "{} made by `{}` (tidepool {})",
-        p.display(),
-        m.command.join(" "),
-        m.version
-    ))
-}
-
-fn truths(s: &[LoadedScenario]) -> Vec<Truth<'_>> {
-    s.iter().map(Truth::from).collect()
-}
-
-/// Refuses a run that appears twice (e.g. a database and its own export both given).
-fn check_unique(runs: &[RunRecord]) -> Result<()> {
-    let mut seen = HashSet::new();
-    for r in runs {
-        let kind = r.kind.name();
-        if !seen.insert((r.who.clone(), kind, r.scenario, r.seed)) {
-            bail!(
-                "the {kind} run of {:?} on scenario {} (seed {}) was given twice; \
-                 pass a database or its export, not both",
-                r.who,
-                r.scenario,
-                r.seed
-            );
-        }
-    }
-    Ok(())
-}
-
 /// The scenario folder the report scores on: `given`; else, without a database, the
 /// `scenarios/` folder beside `runs/` of the --runs folders that come from `tidepool
 /// reproduce`; else `study-scenarios`.
@@ -139,83 +100,32 @@ pub fn run(a: Args) -> Result<()> {
             (f.display().to_string(), sc)
         }
     };
-    let mut runs: Vec<RunRecord> = Vec::new();
-    let mut participants: Vec<ParticipantRecord> = Vec::new();
-    let mut sources = vec![format!("fields: {fields}")];
+    let mut given = Gathered::new(&fields);
     if let Some(st) = &study_file {
-        sources.push(format!("study file: {}", st.source.0));
+        given.sources.push(format!("study file: {}", st.source.0));
     }
     if let Some(db) = &a.db {
         let store = Store::open(db).with_context(|| format!("opening {}", db.display()))?;
         let all = tidepool_study::export::gather(&store, &to_study(&scenarios))?;
-        for p in &all {
-            participants.push(p.record());
-            runs.extend(p.runs.iter().cloned());
-        }
-        sources.push(format!(
+        let source = format!(
             "study database: {} ({} participants)",
             db.display(),
             all.len()
-        ));
+        );
+        given.add_participants(source, all.into_iter().map(|p| (p.record(), p.runs)));
     }
     if !a.runs.is_empty() {
-        for p in &a.runs {
-            sources.push(format!("runs: {}", p.display()));
-            sources.extend(made_by(p));
-        }
-        let set = load_runs(&a.runs, &scenarios, RunKind::Human)?;
-        runs.extend(set.runs);
-        participants.extend(set.participants);
+        given.add_folders(&a.runs, &scenarios)?;
     }
-    check_unique(&runs)?;
-    let mut codes = HashSet::new();
-    for p in &participants {
-        if !codes.insert(p.code.clone()) {
-            bail!(
-                "participant {:?} is listed twice (a database and its export?)",
-                p.code
-            );
-        }
+    given.check_unique()?;
+    let many = a.many.as_deref().map(ManyRuns::read).transpose()?;
+    for n in given.notes.iter().chain(many.iter().flat_map(|m| &m.notes)) {
+        eprintln!("warning: {n}");
     }
-    let many_scenarios = match &a.many {
-        Some(d) => Some(load_scenarios(&d.join("scenarios")).with_context(|| {
-            format!(
-                "{}: expected a `tidepool reproduce --scenarios N` folder",
-                d.display()
-            )
-        })?),
-        None => None,
-    };
-    let many_runs = match (&a.many, &many_scenarios) {
-        (Some(d), Some(sc)) => {
-            let r = load_runs(&[d.join("runs")], sc, RunKind::Robot)?.runs;
-            sources.push(format!(
-                "many scenarios: {} ({} runs)",
-                d.display(),
-                r.len()
-            ));
-            sources.extend(made_by(d));
-            Some(r)
-        }
-        _ => None,
-    };
-    let mut seeds: Vec<u64> = runs
-        .iter()
-        .chain(many_runs.iter().flatten())
-        .filter(|r| r.kind == RunKind::Robot)
-        .map(|r| r.seed)
-        .collect();
-    seeds.sort_unstable();
-    seeds.dedup();
+    given
+        .sources
+        .extend(many.iter().flat_map(ManyRuns::sources));
     let design = study_file.as_ref().map(|st| &st.file.design);
-    let assists = design
-        .map(|d| {
-            d.conditions
-                .iter()
-                .filter_map(|c| Some((c.name.clone(), c.assist?)))
-                .collect()
-        })
-        .unwrap_or_default();
     let cfg = ReportConfig {
         eval: a.eval.config()?,
         stats,
@@ -223,27 +133,12 @@ pub fn run(a: Args) -> Result<()> {
             .group_by
             .clone()
             .or_else(|| design.and_then(|d| d.group_by.clone())),
-        assists,
+        assists: design.map(|d| d.assists()).unwrap_or_default(),
     };
-    let prov = Provenance {
-        tool: format!("tidepool {VERSION}"),
-        command: std::env::args().collect(),
-        sources,
-        seeds,
-    };
-    let study = StudySet {
-        truths: truths(&scenarios),
-        runs,
-        participants,
-    };
-    let many = match (&a.many, &many_scenarios, many_runs) {
-        (Some(d), Some(sc), Some(r)) => Some(ManySet {
-            truths: truths(sc),
-            runs: r,
-            source: d.display().to_string(),
-        }),
-        _ => None,
-    };
+    let robots = given.runs.iter().chain(many.iter().flat_map(|m| &m.runs));
+    let prov = Provenance::of(std::env::args().collect(), given.sources.clone(), robots);
+    let study = given.into_set(&scenarios);
+    let many = many.as_ref().map(ManyRuns::set);
     let bars = Bars::new();
     let summary = with_threads(a.threads, || {
         build(&study, many.as_ref(), &cfg, &prov, &a.out, &bars)

@@ -4,20 +4,12 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Result, bail};
-use tidepool_core::planner::{PlannerKind, Robot};
-use tidepool_eval::analysis::{
-    Group, Scored, SeedRow, per_seed, per_seed_text, versus, versus_text,
-};
+use tidepool_core::planner::Robot;
 use tidepool_eval::batch::BatchConfig;
-use tidepool_eval::evaluation::{RunScores, Truth};
-use tidepool_eval::figures::{run_set_figures, summary_figures};
-use tidepool_eval::results::{
-    Replication, ReproduceManifest, Seconds, replicate, write_csv, write_json, write_results,
-    write_table, write_text,
-};
+use tidepool_eval::reproduce::{Figures, Reproduce};
 
 use super::common::{
-    EvalArgs, MixtureOpts, PAPER_PER_FAMILY, PlannerArgs, StatsArgs, VERSION, with_threads,
+    EvalArgs, MixtureOpts, PAPER_PER_FAMILY, PlannerArgs, StatsArgs, with_threads,
 };
 use crate::RunOpts;
 use crate::progress::Bars;
@@ -74,9 +66,6 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     cfg.planner = a.planner_args.opts()?;
-    let eval = a.eval.config()?;
-    let bars = Bars::new();
-    let t0 = Instant::now();
     let Some(end) = a.run.seed.checked_add(a.repeats) else {
         bail!(
             "--seed {} with --repeats {} runs past the largest seed",
@@ -84,112 +73,54 @@ pub fn run(a: Args) -> Result<()> {
             a.repeats
         );
     };
-    let seeds: Vec<u64> = (a.run.seed..end).collect();
-    let specs = a.mixture.specs_per_family(a.scenarios)?;
-    let studies = with_threads(a.run.threads, || {
-        seeds
-            .iter()
-            .map(|&s| replicate(s, &specs, &cfg, &eval, &bars))
-            .collect::<Result<Vec<Replication>, _>>()
-    })??;
+    let plan = Reproduce {
+        seeds: (a.run.seed..end).collect(),
+        specs: a.mixture.specs_per_family(a.scenarios)?,
+        per_family: a.scenarios,
+        batch: cfg,
+        eval: a.eval.config()?,
+        intervals: a.stats.config(),
+        figures: if a.summary_figures {
+            Figures::Summary
+        } else if a.no_figures {
+            Figures::None
+        } else {
+            Figures::All
+        },
+    };
+    let bars = Bars::new();
+    let t0 = Instant::now();
+    let studies = with_threads(a.run.threads, || plan.run(&bars))??;
     bars.finish();
     let compute = t0.elapsed().as_secs_f64();
-    let seconds: Vec<[f64; 3]> = studies.iter().map(|s| s.seconds).collect();
-
     let t = Instant::now();
-    let first = &studies[0];
-    if a.repeats == 1 {
-        tidepool_core::io::write_scenario_set(
-            &out.join("scenarios"),
-            &first.scenarios,
-            Some(a.run.seed),
-        )?;
-        for r in &first.runs {
-            tidepool_core::io::write_run_files(
-                &out.join("runs").join(&r.who),
-                r,
-                first.scenarios[0].field.grid(),
-            )?;
-        }
-    }
-    let all_scores: Vec<RunScores> = studies
-        .iter()
-        .flat_map(|s| s.scores.iter().cloned())
-        .collect();
-    let scored = Scored::new(all_scores, Vec::new());
-    let intervals = a.stats.config();
-    let text = write_results(&out.join("results"), &scored, intervals.as_ref())?;
-    // Every other robot against the paper's planner, paired by scenario, and against the floor.
-    let entropy = Group::from(PlannerKind::Entropy);
-    let floor = Group::from(Robot::Lattice);
-    let vs_text = if scored.order.contains(&entropy) && scored.robots().len() > 1 {
-        let floor = scored.order.contains(&floor).then_some(&floor);
-        let rows = versus(&scored, &entropy, floor, intervals.as_ref());
-        write_table(&out.join("results"), "versus_entropy", &rows)?;
-        versus_text(&rows)
-    } else {
-        String::new()
-    };
-    // Per-seed means only say something over several seeds.
-    let mut seed_text = String::new();
-    if a.repeats > 1 {
-        let seed_rows: Vec<SeedRow> = per_seed(&scored);
-        seed_text = per_seed_text(&seed_rows);
-        write_csv(&out.join("results/per_seed.csv"), &seed_rows)?;
-        write_text(&out.join("results/per_seed.txt"), &seed_text)?;
-    }
-    if a.summary_figures {
-        summary_figures(&scored, &out, "figures")?;
-    } else if !a.no_figures && a.repeats == 1 {
-        let truths: Vec<_> = first.scenarios.iter().map(Truth::from).collect();
-        // One seed: its scores are all of `scored`.
-        run_set_figures(&scored, &first.runs, &truths, &out, "figures")?;
-    }
+    let texts = plan.write(&out, &studies, std::env::args().collect(), compute)?;
     let t_write = t.elapsed().as_secs_f64();
-    let steps = || studies.iter().flat_map(|s| &s.runs).flat_map(|r| &r.steps);
-    let fits = steps().filter(|s| s.fit.is_some()).count();
-    let evals: usize = steps()
-        .filter_map(|s| s.fit.as_ref().map(|f| f.evaluations))
-        .sum();
-    let manifest = ReproduceManifest {
-        tool: "tidepool".into(),
-        version: VERSION.into(),
-        command: std::env::args().collect(),
-        seeds: seeds.clone(),
-        scenario_specs: specs,
-        scenarios_per_family: a.scenarios,
-        planners: cfg.planners.clone(),
-        planner: cfg.planner.clone(),
-        mission: cfg.mission,
-        evaluation: eval,
-        intervals,
-        seconds: Seconds {
-            per_seed_scenarios_missions_evaluation: seconds.clone(),
-            compute_total: compute,
-            writing: t_write,
-        },
-        planner_gp_fits: fits,
-        planner_lml_evaluations: evals,
-    };
-    write_json(&out.join("manifest.json"), &manifest)?;
-    print!("{text}");
-    if scored.order.contains(&floor) {
+    print!("{}", texts.table1);
+    if plan.batch.planners.contains(&Robot::Lattice) {
         println!(
             "lattice: 190 cells on a 19 x 10 lattice revealed without a path (unreachable; a floor)"
         );
     }
-    print!("{vs_text}{seed_text}");
+    print!("{}{}", texts.versus, texts.per_seed);
+    let fits: usize = studies
+        .iter()
+        .flat_map(|s| &s.runs)
+        .flat_map(|r| &r.steps)
+        .filter(|s| s.fit.is_some())
+        .count();
+    let (first, s0) = (&studies[0], studies[0].seconds);
     eprintln!(
         "reproduce: {} seed(s) x {} scenarios x {} planners in {compute:.3} s compute \
          (seed {}: scenarios {:.3} s, missions {:.3} s, evaluation {:.3} s); {fits} planner GP fits; \
          files {t_write:.2} s; results in {}",
-        seeds.len(),
+        plan.seeds.len(),
         first.scenarios.len(),
-        cfg.planners.len(),
-        seeds[0],
-        seconds[0][0],
-        seconds[0][1],
-        seconds[0][2],
+        plan.batch.planners.len(),
+        plan.seeds[0],
+        s0[0],
+        s0[1],
+        s0[2],
         out.display()
     );
     Ok(())

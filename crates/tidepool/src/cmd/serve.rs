@@ -4,9 +4,8 @@ use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use rand::Rng as _;
 use tidepool_study::source::{LoadedStudy, to_study};
-use tidepool_study::{AppState, Order, Roster, ServeOptions, Store, StudyConfig};
+use tidepool_study::{AppState, Limits, Order, Roster, ServeOptions, Store, StudyConfig};
 
 use super::common::{LoadedScenario, MixtureOpts, generate_scenarios};
 
@@ -143,18 +142,10 @@ pub fn run(a: Args) -> Result<()> {
     if study.is_some() && (a.order.order != Order::Fixed || a.order.order_seed != 0) {
         bail!("--order and --order-seed come from the study file (its `order` key) with --study");
     }
-    let (token, generated) = match a.admin_token {
-        Some(t) => (t, false),
-        None => {
-            let mut r = rand::rng();
-            (
-                (0..32)
-                    .map(|_| format!("{:x}", r.random_range(0..16u8)))
-                    .collect(),
-                true,
-            )
-        }
-    };
+    let generated = a.admin_token.is_none();
+    let token = a
+        .admin_token
+        .unwrap_or_else(tidepool_study::config::generate_token);
     let (mut cfg, practice) = match &study {
         Some(s) => (s.config(token.clone()), s.file.practice),
         None => {
@@ -176,15 +167,7 @@ pub fn run(a: Args) -> Result<()> {
         .map(|u| tidepool_study::config::check_url("--public-url", u, true))
         .transpose()?;
     for h in &a.hosts {
-        let name = h.trim();
-        let plain = !name.is_empty()
-            && name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | ':' | '[' | ']'));
-        if !plain {
-            bail!("--host {h:?}: give a host name such as labpc.local (letters, digits, '.', '-')");
-        }
-        cfg.access.hosts.push(name.to_ascii_lowercase());
+        cfg.access.add_host(h).context("--host")?;
     }
     if a.behind_proxy && cfg.access.public_url.is_none() {
         bail!(
@@ -198,10 +181,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     cfg.access.completion_url = a.completion_url.clone();
     cfg.access.behind_proxy = a.behind_proxy;
-    cfg.limits.joins_per_minute = a.joins_per_minute;
-    cfg.limits.join_burst = a.joins_per_minute;
-    cfg.limits.requests_per_second = a.requests_per_second;
-    cfg.limits.request_burst = a.requests_per_second.saturating_mul(4);
+    cfg.limits = Limits::per_address(a.joins_per_minute, a.requests_per_second);
     let mut options = ServeOptions {
         max_connections: a.max_connections,
         max_per_address: (!a.behind_proxy).then_some(a.max_connections_per_address),
@@ -211,7 +191,12 @@ pub fn run(a: Args) -> Result<()> {
         options.tls = Some(tidepool_study::tls_config(cert, key)?);
         cfg.access.tls = true;
     }
-    raise_file_limit(a.max_connections);
+    if let Some((have, want)) = tidepool_study::net::raise_file_limit(a.max_connections) {
+        eprintln!(
+            "warning: the open-file limit is {have}; --max-connections {} needs about {want}",
+            a.max_connections
+        );
+    }
     if practice {
         // A fresh field of the same kind as the study's first, never one of the twelve.
         let practice = generate_scenarios(0xBAD5EED, &MixtureOpts::default())?;
@@ -266,30 +251,4 @@ pub fn run(a: Args) -> Result<()> {
         tidepool_study::serve(listener, state, options).await?;
         Ok(())
     })
-}
-
-/// Raises the soft limit on open files towards the hard one, so that `max_connections`
-/// sockets (plus the database and some slack) fit; says so when they cannot.
-fn raise_file_limit(max_connections: usize) {
-    let want = max_connections as u64 + 256;
-    let mut lim = libc::rlimit {
-        rlim_cur: 0,
-        rlim_max: 0,
-    };
-    // SAFETY: plain system calls with a valid pointer to a local struct.
-    unsafe {
-        if libc::getrlimit(libc::RLIMIT_NOFILE, &mut lim) != 0 {
-            return;
-        }
-        if lim.rlim_cur < want {
-            lim.rlim_cur = want.min(lim.rlim_max);
-            libc::setrlimit(libc::RLIMIT_NOFILE, &lim);
-        }
-    }
-    if lim.rlim_cur < want {
-        eprintln!(
-            "warning: the open-file limit is {}; --max-connections {max_connections} needs about {want}",
-            lim.rlim_cur
-        );
-    }
 }

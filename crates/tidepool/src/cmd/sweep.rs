@@ -10,7 +10,7 @@ use tidepool_eval::sweep::slurm::{
     SlurmError, SlurmOption, SlurmOptions, resubmit_list, shell_quote,
 };
 use tidepool_eval::sweep::{
-    EXAMPLE_PLAN, Plan, RunLog, SlurmRecord, merge, parse_plan, prepare_folder, read_folder,
+    EXAMPLE_PLAN, Plan, RunLog, Shard, SlurmRecord, merge, parse_plan, prepare_folder, read_folder,
     run_units, shard, status, units, write_merged, write_slurm_scripts,
 };
 
@@ -59,7 +59,7 @@ struct RunArgs {
     out: Option<PathBuf>,
     /// Run only shard I of K (0-based), e.g. 2/8: every K-th unit from the I-th.
     #[arg(long, value_name = "I/K")]
-    shard: Option<String>,
+    shard: Option<Shard>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -116,24 +116,6 @@ fn stats() -> StatsConfig {
     StatsConfig::default()
 }
 
-fn parse_shard(s: &str) -> Result<(usize, usize)> {
-    let (i, k) = s
-        .split_once('/')
-        .ok_or_else(|| anyhow!("--shard {s:?}: expected I/K, e.g. 0/4"))?;
-    let (i, k): (usize, usize) = (
-        i.trim()
-            .parse()
-            .with_context(|| format!("--shard {s:?}: I"))?,
-        k.trim()
-            .parse()
-            .with_context(|| format!("--shard {s:?}: K"))?,
-    );
-    if k == 0 || i >= k {
-        bail!("--shard {s:?}: need 0 <= I < K");
-    }
-    Ok((i, k))
-}
-
 fn load_plan(path: &Path) -> Result<(Plan, String)> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
@@ -151,21 +133,20 @@ fn run_cmd(a: RunArgs) -> Result<()> {
         .clone()
         .ok_or_else(|| anyhow!("--out DIR is required"))?;
     let (plan, text) = load_plan(plan_path)?;
-    let shard_of = a.shard.as_deref().map(parse_shard).transpose()?;
     prepare_folder(&dir, &plan, &text)?;
     if a.slurm {
         return slurm(&a, &dir, &plan);
     }
     let all = units(&plan);
     let total = all.len();
-    let todo = match shard_of {
-        Some((i, k)) => shard(all, i, k),
+    let todo = match a.shard {
+        Some(s) => shard(all, s),
         None => all,
     };
     let bars = Bars::new();
     let summary = with_threads(a.threads, || run_units(&plan, &dir, &todo, &bars))?;
     bars.finish();
-    let label = a.shard.clone().unwrap_or_else(|| "all".into());
+    let label = a.shard.map_or_else(|| "all".into(), |s| s.to_string());
     let per_core = summary.units_per_second_per_core();
     println!(
         "sweep {}: shard {label}: {} units, {} ran ({} redone), {} already complete, {} failed; {:.3} s wall on {} threads, {:.3} units/s/core; {total} units in the sweep",
@@ -186,7 +167,7 @@ fn run_cmd(a: RunArgs) -> Result<()> {
             summary.failed.len()
         );
     }
-    if shard_of.is_none() {
+    if a.shard.is_none() {
         merge_cmd(&dir)?;
     }
     Ok(())
