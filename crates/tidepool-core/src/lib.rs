@@ -19,4 +19,4 @@ pub mod scenario;
 pub mod simulate;
 
 pub use error::{Error, Result};
-pub use grid::{Cell, CoordFrame, Field, Grid, Sample};
+pub use grid::{Cell, CoordFrame, Field, GRID_UNITS_PER_CELL, Grid, Metric, Sample};

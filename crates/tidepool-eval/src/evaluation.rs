@@ -54,14 +54,17 @@ pub enum Reconstruction {
     Gp,
     /// V4 in metres.
     V4M,
+    /// V4 in grid units (10 per cell, whatever their size): unit-free.
+    V4Grid,
 }
 
 impl Reconstruction {
     /// Every reconstruction in the order tables show them.
-    pub const ALL: [Reconstruction; 3] = [
+    pub const ALL: [Reconstruction; 4] = [
         Reconstruction::V4Deg,
         Reconstruction::Gp,
         Reconstruction::V4M,
+        Reconstruction::V4Grid,
     ];
 
     /// V4 in coordinate frame `coords`.
@@ -69,15 +72,17 @@ impl Reconstruction {
         match coords {
             CoordFrame::Deg => Reconstruction::V4Deg,
             CoordFrame::M => Reconstruction::V4M,
+            CoordFrame::Grid => Reconstruction::V4Grid,
         }
     }
 
-    /// The key in file names and table cells: `v4_deg`, `gp`, `v4_m`.
+    /// The key in file names and table cells: `v4_deg`, `gp`, `v4_m`, `v4_grid`.
     pub fn key(self) -> &'static str {
         match self {
             Reconstruction::V4Deg => "v4_deg",
             Reconstruction::Gp => "gp",
             Reconstruction::V4M => "v4_m",
+            Reconstruction::V4Grid => "v4_grid",
         }
     }
 
@@ -87,6 +92,7 @@ impl Reconstruction {
             Reconstruction::V4Deg => "V4 (degrees, as the paper)",
             Reconstruction::Gp => "GP",
             Reconstruction::V4M => "V4 (metres)",
+            Reconstruction::V4Grid => "V4 (grid units)",
         }
     }
 }

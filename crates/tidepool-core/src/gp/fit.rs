@@ -51,7 +51,8 @@ pub const DEFAULT_NOISE_FLOOR: f64 = 1e-6;
 pub const DEFAULT_MAX_EVALS: usize = 500;
 
 impl GpConfig {
-    /// The paper's planner GP in metres: ell 55 m, sf2 = e^1, sn2 = e^2 (covNoise) + e^-2 (likGauss).
+    /// The paper's planner GP: ell 55 grid units (the paper's 55 m on its 10 m cells: 5.5
+    /// cells on any grid), sf2 = e^1, sn2 = e^2 (covNoise) + e^-2 (likGauss).
     pub fn planner() -> Self {
         GpConfig {
             kernel: Kernel::Se,
@@ -70,7 +71,7 @@ impl GpConfig {
         }
     }
 
-    /// The paper's evaluation GP in metres: ell 55 m, sf2 = e^3, sn2 = e^-2.
+    /// The paper's evaluation GP: ell 55 grid units (5.5 cells), sf2 = e^3, sn2 = e^-2.
     pub fn evaluation() -> Self {
         GpConfig {
             kernel: Kernel::Se,

@@ -4,7 +4,8 @@
 //! exponential exp(-d^2 / (2 ell^2)) or a Matern 3/2 or 5/2 ([`Kernel`], as scikit-learn's
 //! `RBF` and `Matern`).
 //!
-//! Coordinates are `[f64; 2]` in the caller's units (the planner: metres on the grid).
+//! Coordinates are `[f64; 2]` in the caller's units (the planners and the reconstruction:
+//! grid units, `CoordFrame::Grid`, which are the paper's metres on its 10 m cells).
 //! With a [`Warp`] the GP models ln(y + c) and predicts the median back in y's units.
 //!
 //! * **Fitting.** [`Gp::fit`] uses the hyperparameters of [`GpConfig::init`]

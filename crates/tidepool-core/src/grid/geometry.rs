@@ -32,8 +32,9 @@ impl std::fmt::Display for Cell {
     }
 }
 
-/// Which coordinates a computation sees: metres, or the original lon/lat degrees.
-/// V4 interpolation depends on this choice (it is not unit-free; SPEC.md).
+/// Which coordinates a computation sees: metres, the original lon/lat degrees, or the
+/// grid's own lattice. V4 interpolation depends on this choice (it is not unit-free;
+/// SPEC.md); the GP models always work on the lattice ([`CoordFrame::Grid`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "lowercase")]
@@ -43,14 +44,26 @@ pub enum CoordFrame {
     M,
     /// Longitude and latitude in degrees, as in the original files.
     Deg,
+    /// Grid units: [`GRID_UNITS_PER_CELL`] per cell along both axes, whatever the cells'
+    /// size in metres. On the paper's 10 m cells these are its metres, so its runs are the
+    /// same; on any other grid a model started at the paper's 55 units (5.5 cells) sees the
+    /// same numbers, so results do not depend on the unit of length.
+    Grid,
 }
 
+/// Grid units per cell (the paper's 10 m cells keep their metres).
+pub const GRID_UNITS_PER_CELL: f64 = 10.0;
+
 impl CoordFrame {
-    /// The name used on the command line and in outputs (`m` or `deg`).
+    /// Every frame, in the order of the command line's list.
+    pub const ALL: [CoordFrame; 3] = [CoordFrame::M, CoordFrame::Deg, CoordFrame::Grid];
+
+    /// The name used on the command line and in outputs (`m`, `deg` or `grid`).
     pub fn name(self) -> &'static str {
         match self {
             CoordFrame::M => "m",
             CoordFrame::Deg => "deg",
+            CoordFrame::Grid => "grid",
         }
     }
 }
@@ -58,60 +71,163 @@ impl CoordFrame {
 impl std::str::FromStr for CoordFrame {
     type Err = Error;
     fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "m" => Ok(CoordFrame::M),
-            "deg" => Ok(CoordFrame::Deg),
-            other => Err(Error::invalid(
-                "coords",
-                format!("expected m or deg, got {other:?}"),
-            )),
-        }
+        CoordFrame::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| Error::invalid("coords", format!("expected m, deg or grid, got {s:?}")))
     }
 }
 
-/// A regular lon/lat grid with square cells of `spacing_m` metres. Its fields are private so
-/// that every grid is valid: at least one cell, a countable number of them, a finite positive
-/// spacing and a finite origin ([`Grid::new`] checks; deserialising goes through it).
+/// Metres per degree of longitude and of latitude: the local metric a grid's lon/lat and
+/// metres are converted with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Metric {
+    /// Metres per degree of longitude.
+    pub lon_deg_m: f64,
+    /// Metres per degree of latitude.
+    pub lat_deg_m: f64,
+}
+
+/// WGS84's semi-major axis, metres.
+pub const WGS84_A: f64 = 6_378_137.0;
+/// WGS84's flattening.
+pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
+
+impl Metric {
+    /// The paper's factors (SPEC.md), fixed at 34.086 N: the metric of every grid written
+    /// before grids carried their own, and of the paper's grid.
+    pub const PAPER: Metric = Metric {
+        lon_deg_m: LON_DEG_M,
+        lat_deg_m: LAT_DEG_M,
+    };
+
+    /// The WGS84 ellipsoid's local metric at latitude `lat` degrees: a degree of latitude is
+    /// pi/180 of the meridian's radius of curvature M, a degree of longitude pi/180 of the
+    /// parallel's radius N cos(lat). Errors outside -89..=89 degrees, where a degree of
+    /// longitude shrinks to nothing.
+    pub fn wgs84_at(lat: f64) -> Result<Metric> {
+        if !(lat.is_finite() && lat.abs() <= 89.0) {
+            return Err(Error::invalid(
+                "latitude",
+                format!("{lat} degrees: a local metric needs a latitude within 89 of the equator"),
+            ));
+        }
+        let e2 = WGS84_F * (2.0 - WGS84_F);
+        let (sin, cos) = lat.to_radians().sin_cos();
+        let w2 = 1.0 - e2 * sin * sin;
+        let n = WGS84_A / w2.sqrt();
+        let m = WGS84_A * (1.0 - e2) / (w2 * w2.sqrt());
+        let per_rad = std::f64::consts::PI / 180.0;
+        Ok(Metric {
+            lon_deg_m: per_rad * n * cos,
+            lat_deg_m: per_rad * m,
+        })
+    }
+
+    /// Checks that both factors are finite and positive.
+    pub fn check(&self) -> Result<()> {
+        for (name, v) in [("lon_deg_m", self.lon_deg_m), ("lat_deg_m", self.lat_deg_m)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::invalid(
+                    "grid",
+                    format!("{name} {v}: expected metres per degree above 0"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A regular lon/lat grid of `cols` x `rows` cells, `dx_m` metres apart east-west and `dy_m`
+/// north-south, converted to degrees by its own [`Metric`]. Its fields are private so that
+/// every grid is valid: at least one cell, a countable number of them, finite positive cell
+/// sizes and metric and a finite origin ([`Grid::with_metric`] checks; deserialising goes
+/// through it).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "GridParts", into = "GridParts")]
 pub struct Grid {
     cols: usize,
     rows: usize,
-    spacing_m: f64,
+    dx_m: f64,
+    dy_m: f64,
     lon0: f64,
     lat0: f64,
+    metric: Metric,
 }
 
-/// A grid as serialised, before its checks.
+/// A grid as serialised, before its checks. A square grid in the paper's metric is written
+/// as it always was (`spacing_m`, no metric), so older readers and files stay as they were.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 struct GridParts {
     /// Number of columns (east-west).
     cols: usize,
     /// Number of rows (south-north).
     rows: usize,
-    /// Distance between neighbouring cell centres, metres.
-    spacing_m: f64,
+    /// Distance between neighbouring cell centres of a square grid, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    spacing_m: Option<f64>,
+    /// Cell width east-west, metres (with `dy_m`, instead of `spacing_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    dx_m: Option<f64>,
+    /// Cell height south-north, metres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    dy_m: Option<f64>,
     /// Longitude of the south-west cell, degrees.
     lon0: f64,
     /// Latitude of the south-west cell, degrees.
     lat0: f64,
+    /// Metres per degree of longitude (absent: the paper's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    lon_deg_m: Option<f64>,
+    /// Metres per degree of latitude (absent: the paper's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    lat_deg_m: Option<f64>,
 }
 
 impl TryFrom<GridParts> for Grid {
     type Error = Error;
     fn try_from(p: GridParts) -> Result<Grid> {
-        Grid::new(p.cols, p.rows, p.spacing_m, p.lon0, p.lat0)
+        let cell = match (p.spacing_m, p.dx_m, p.dy_m) {
+            (Some(s), None, None) => [s, s],
+            (None, Some(dx), Some(dy)) => [dx, dy],
+            _ => {
+                return Err(Error::invalid(
+                    "grid",
+                    "give either spacing_m (square cells) or both dx_m and dy_m",
+                ));
+            }
+        };
+        let metric = match (p.lon_deg_m, p.lat_deg_m) {
+            (None, None) => Metric::PAPER,
+            (Some(lon_deg_m), Some(lat_deg_m)) => Metric {
+                lon_deg_m,
+                lat_deg_m,
+            },
+            _ => {
+                return Err(Error::invalid(
+                    "grid",
+                    "give both lon_deg_m and lat_deg_m, or neither (the paper's metric)",
+                ));
+            }
+        };
+        Grid::with_metric(p.cols, p.rows, cell, p.lon0, p.lat0, metric)
     }
 }
 
 impl From<Grid> for GridParts {
     fn from(g: Grid) -> GridParts {
+        let classic = g.is_square() && g.metric == Metric::PAPER;
+        let metric = (g.metric != Metric::PAPER).then_some(g.metric);
         GridParts {
             cols: g.cols,
             rows: g.rows,
-            spacing_m: g.spacing_m,
+            spacing_m: classic.then_some(g.dx_m),
+            dx_m: (!classic).then_some(g.dx_m),
+            dy_m: (!classic).then_some(g.dy_m),
             lon0: g.lon0,
             lat0: g.lat0,
+            lon_deg_m: metric.map(|m| m.lon_deg_m),
+            lat_deg_m: metric.map(|m| m.lat_deg_m),
         }
     }
 }
@@ -127,9 +243,40 @@ impl Default for Grid {
 }
 
 impl Grid {
-    /// A grid of `cols` x `rows` cells `spacing_m` metres apart whose south-west cell is at
-    /// (`lon0`, `lat0`) degrees; errors name the bad value.
+    /// A grid of `cols` x `rows` square cells `spacing_m` metres apart whose south-west cell
+    /// is at (`lon0`, `lat0`) degrees, in the paper's metric (as every grid was before grids
+    /// carried their own; [`Grid::local`] for a real area). Errors name the bad value.
     pub fn new(cols: usize, rows: usize, spacing_m: f64, lon0: f64, lat0: f64) -> Result<Grid> {
+        Grid::with_metric(
+            cols,
+            rows,
+            [spacing_m, spacing_m],
+            lon0,
+            lat0,
+            Metric::PAPER,
+        )
+    }
+
+    /// A grid of cells `cell_m` = [east-west, north-south] metres with the WGS84 metric at
+    /// its own middle latitude: a real area anywhere.
+    pub fn local(cols: usize, rows: usize, cell_m: [f64; 2], lon0: f64, lat0: f64) -> Result<Grid> {
+        // Checked first, so a bad size is named as such rather than as a bad latitude.
+        Grid::with_metric(cols, rows, cell_m, lon0, lat0, Metric::PAPER)?;
+        let half_height = (rows - 1) as f64 * cell_m[1] / 2.0;
+        let mid = lat0 + half_height / Metric::wgs84_at(lat0)?.lat_deg_m;
+        Grid::with_metric(cols, rows, cell_m, lon0, lat0, Metric::wgs84_at(mid)?)
+    }
+
+    /// The general grid: `cell_m` = [east-west, north-south] metres, converted to degrees
+    /// by `metric`. Errors name the bad value.
+    pub fn with_metric(
+        cols: usize,
+        rows: usize,
+        cell_m: [f64; 2],
+        lon0: f64,
+        lat0: f64,
+        metric: Metric,
+    ) -> Result<Grid> {
         if cols == 0 || rows == 0 {
             return Err(Error::invalid(
                 "grid",
@@ -142,11 +289,13 @@ impl Grid {
                 format!("{cols} x {rows} cells is more than the {MAX_CELLS} a grid may have"),
             ));
         }
-        if !(spacing_m.is_finite() && spacing_m > 0.0) {
-            return Err(Error::invalid(
-                "grid",
-                format!("spacing {spacing_m} m: expected a finite number above 0"),
-            ));
+        for (axis, d) in [("east-west", cell_m[0]), ("north-south", cell_m[1])] {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(Error::invalid(
+                    "grid",
+                    format!("{axis} spacing {d} m: expected a finite number above 0"),
+                ));
+            }
         }
         if !(lon0.is_finite() && lat0.is_finite()) {
             return Err(Error::invalid(
@@ -154,12 +303,15 @@ impl Grid {
                 format!("origin ({lon0}, {lat0}): expected finite degrees"),
             ));
         }
+        metric.check()?;
         Ok(Grid {
             cols,
             rows,
-            spacing_m,
+            dx_m: cell_m[0],
+            dy_m: cell_m[1],
             lon0,
             lat0,
+            metric,
         })
     }
 
@@ -173,9 +325,24 @@ impl Grid {
         self.rows
     }
 
-    /// Distance between neighbouring cell centres, metres.
-    pub fn spacing_m(&self) -> f64 {
-        self.spacing_m
+    /// Distance between neighbouring cell centres east-west, metres.
+    pub fn dx_m(&self) -> f64 {
+        self.dx_m
+    }
+
+    /// Distance between neighbouring cell centres north-south, metres.
+    pub fn dy_m(&self) -> f64 {
+        self.dy_m
+    }
+
+    /// True when the cells are as tall as they are wide.
+    pub fn is_square(&self) -> bool {
+        self.dx_m == self.dy_m
+    }
+
+    /// The metric that turns metres into degrees.
+    pub fn metric(&self) -> Metric {
+        self.metric
     }
 
     /// Longitude of the south-west cell, degrees.
@@ -193,9 +360,11 @@ impl Grid {
         Grid {
             cols: 41,
             rows: 21,
-            spacing_m: 10.0,
+            dx_m: 10.0,
+            dy_m: 10.0,
             lon0: -118.5,
             lat0: 34.086,
+            metric: Metric::PAPER,
         }
     }
 
@@ -255,16 +424,24 @@ impl Grid {
 
     /// Metres east and north of the south-west cell.
     pub fn xy_m(&self, cell: Cell) -> [f64; 2] {
-        [
-            cell.col as f64 * self.spacing_m,
-            cell.row as f64 * self.spacing_m,
-        ]
+        [cell.col as f64 * self.dx_m, cell.row as f64 * self.dy_m]
     }
 
     /// Longitude and latitude of the cell centre, degrees.
     pub fn lonlat(&self, cell: Cell) -> [f64; 2] {
         let [x, y] = self.xy_m(cell);
-        [self.lon0 + x / LON_DEG_M, self.lat0 + y / LAT_DEG_M]
+        [
+            self.lon0 + x / self.metric.lon_deg_m,
+            self.lat0 + y / self.metric.lat_deg_m,
+        ]
+    }
+
+    /// Grid units east and north of the south-west cell ([`CoordFrame::Grid`]).
+    pub fn xy_grid(&self, cell: Cell) -> [f64; 2] {
+        [
+            cell.col as f64 * GRID_UNITS_PER_CELL,
+            cell.row as f64 * GRID_UNITS_PER_CELL,
+        ]
     }
 
     /// The coordinates of `cell` in `frame`.
@@ -272,6 +449,7 @@ impl Grid {
         match frame {
             CoordFrame::M => self.xy_m(cell),
             CoordFrame::Deg => self.lonlat(cell),
+            CoordFrame::Grid => self.xy_grid(cell),
         }
     }
 
@@ -282,8 +460,7 @@ impl Grid {
 
     /// The cell whose centre is within a tenth of a cell of (`lon`, `lat`), if any.
     pub fn cell_at_lonlat(&self, lon: f64, lat: f64) -> Option<Cell> {
-        let fc = (lon - self.lon0) * LON_DEG_M / self.spacing_m;
-        let fr = (lat - self.lat0) * LAT_DEG_M / self.spacing_m;
+        let [fc, fr] = self.fractional_cell(lon, lat);
         let (c, r) = (fc.round(), fr.round());
         if !fc.is_finite() || !fr.is_finite() || (fc - c).abs() > 0.1 || (fr - r).abs() > 0.1 {
             return None;
@@ -291,9 +468,26 @@ impl Grid {
         self.checked_cell(c as i64, r as i64)
     }
 
-    /// A grid with the same shape and spacing whose south-west cell is at (`lon0`, `lat0`).
+    /// (`lon`, `lat`) in cells east and north of the south-west cell's centre (not rounded):
+    /// where an off-grid point such as a vehicle's logged position falls.
+    pub fn fractional_cell(&self, lon: f64, lat: f64) -> [f64; 2] {
+        [
+            (lon - self.lon0) * self.metric.lon_deg_m / self.dx_m,
+            (lat - self.lat0) * self.metric.lat_deg_m / self.dy_m,
+        ]
+    }
+
+    /// A grid with the same shape, cells and metric whose south-west cell is at (`lon0`,
+    /// `lat0`).
     pub fn with_origin(&self, lon0: f64, lat0: f64) -> Result<Grid> {
-        Grid::new(self.cols, self.rows, self.spacing_m, lon0, lat0)
+        Grid::with_metric(
+            self.cols,
+            self.rows,
+            [self.dx_m, self.dy_m],
+            lon0,
+            lat0,
+            self.metric,
+        )
     }
 }
 
@@ -340,5 +534,72 @@ mod tests {
         assert!((d[1] - o[1] - 9.01518e-5).abs() < 1e-10);
         assert_eq!(g.cell_at_lonlat(o[0] + 0.5e-4, o[1]), None);
         assert_eq!(g.cell_at_lonlat(o[0] - 1.08357e-4, o[1]), None);
+    }
+
+    #[test]
+    fn a_grid_of_oblong_cells_in_its_own_metric_converts_and_round_trips() {
+        let m = Metric::wgs84_at(49.0).unwrap();
+        let g = Grid::with_metric(5, 4, [12.5, 10.0], -4.2, 49.0, m).unwrap();
+        assert!(!g.is_square());
+        assert_eq!(g.xy_m(Cell::new(4, 3)), [50.0, 30.0]);
+        let [lon, lat] = g.lonlat(Cell::new(2, 1));
+        assert!((lon - (-4.2 + 25.0 / m.lon_deg_m)).abs() < 1e-15);
+        assert!((lat - (49.0 + 10.0 / m.lat_deg_m)).abs() < 1e-15);
+        for c in g.cells() {
+            let [lon, lat] = g.lonlat(c);
+            assert_eq!(g.cell_at_lonlat(lon, lat), Some(c));
+        }
+        assert_eq!(g.xy_grid(Cell::new(4, 3)), [40.0, 30.0]);
+    }
+
+    #[test]
+    fn at_49_north_the_papers_degree_of_longitude_is_26_percent_too_long() {
+        // The issue's example: the paper's fixed factors are 26% wrong in longitude at 49 N.
+        let m = Metric::wgs84_at(49.0).unwrap();
+        let wrong = LON_DEG_M / m.lon_deg_m - 1.0;
+        assert!((0.25..0.27).contains(&wrong), "{wrong}");
+        // Near the paper's latitude the two agree to about 5e-5 (the paper's are not WGS84's).
+        let near = Metric::wgs84_at(34.086).unwrap();
+        assert!((near.lon_deg_m / LON_DEG_M - 1.0).abs() < 1e-4);
+        assert!((near.lat_deg_m / LAT_DEG_M - 1.0).abs() < 1e-5);
+        assert!(Metric::wgs84_at(89.5).is_err());
+        assert!(Metric::wgs84_at(f64::NAN).is_err());
+    }
+
+    #[test]
+    fn a_local_grid_takes_the_metric_of_its_middle_latitude() {
+        let g = Grid::local(11, 201, [500.0, 500.0], 5.0, 60.0).unwrap();
+        let mid = 60.0 + 100.0 * 500.0 / g.metric().lat_deg_m;
+        let want = Metric::wgs84_at(mid).unwrap();
+        assert!((g.metric().lon_deg_m / want.lon_deg_m - 1.0).abs() < 1e-6);
+        assert!(Grid::local(3, 3, [0.0, 1.0], 0.0, 0.0).is_err());
+    }
+
+    #[test]
+    fn square_paper_metric_grids_serialise_as_before_and_others_carry_cells_and_metric() {
+        let json = serde_json::to_string(&Grid::paper()).unwrap();
+        assert_eq!(
+            json,
+            r#"{"cols":41,"rows":21,"spacing_m":10.0,"lon0":-118.5,"lat0":34.086}"#
+        );
+        let m = Metric {
+            lon_deg_m: 70000.0,
+            lat_deg_m: 111000.0,
+        };
+        let g = Grid::with_metric(3, 2, [20.0, 10.0], 1.0, 2.0, m).unwrap();
+        let json = serde_json::to_string(&g).unwrap();
+        assert_eq!(
+            json,
+            r#"{"cols":3,"rows":2,"dx_m":20.0,"dy_m":10.0,"lon0":1.0,"lat0":2.0,"lon_deg_m":70000.0,"lat_deg_m":111000.0}"#
+        );
+        assert_eq!(serde_json::from_str::<Grid>(&json).unwrap(), g);
+        for bad in [
+            r#"{"cols":3,"rows":2,"spacing_m":1,"dx_m":1,"dy_m":1,"lon0":0,"lat0":0}"#,
+            r#"{"cols":3,"rows":2,"dx_m":1,"lon0":0,"lat0":0}"#,
+            r#"{"cols":3,"rows":2,"spacing_m":1,"lon0":0,"lat0":0,"lon_deg_m":1}"#,
+            r#"{"cols":3,"rows":2,"dx_m":1,"dy_m":-1,"lon0":0,"lat0":0}"#,
+        ] {
+            assert!(serde_json::from_str::<Grid>(bad).is_err(), "{bad}");
+        }
     }
 }

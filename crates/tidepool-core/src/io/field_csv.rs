@@ -7,9 +7,16 @@
 //! cols=41,rows=21,spacing_m=10,lon0=-118.5,lat0=34.086
 //! Longitude,Latitude,Value
 //! ```
-//! The grid is inferred from the coordinates alone, so files of the original study read too;
+//! That is the header of a grid of square cells in the paper's metric (the original world);
+//! any other grid declares its cells and its metric on line 2:
+//! ```text
+//! cols=201,rows=101,dx_m=12.5,dy_m=10,lon0=-4.2,lat0=48.3,lon_deg_m=74102.3,lat_deg_m=111219.6
+//! ```
+//! Without `dx_m`/`dy_m` the grid is inferred from the coordinates alone (square cells, in
+//! the paper's metric unless line 2 gives another), so files of the original study read too;
 //! when line 2 has the `cols=...` form written here, the shape it declares is checked as well
-//! (that catches a file cut short at the end of a latitude row).
+//! (that catches a file cut short at the end of a latitude row). With them, the declared
+//! grid is the grid and every row must sit on its cell.
 //!
 //! Coordinates and values are written with `{}` (shortest exact f64), so a field reads back
 //! bit-exactly whenever its spacing is a whole number of micrometres (the reader rounds the
@@ -22,7 +29,7 @@ use std::path::Path;
 use super::text::{
     looks_like_data, numbered_lines, parse_row, quote, read_text, source_name, write_text,
 };
-use crate::grid::{LAT_DEG_M, LON_DEG_M};
+use crate::grid::Metric;
 use crate::{Error, Field, Grid, Result};
 
 /// Line 1 of a written field file.
@@ -125,15 +132,24 @@ pub fn write_field_csv_with_variance(path: &Path, field: &Field, var: &[f64]) ->
     write_text(path, &field_csv_with_variance(field, var)?)
 }
 
-/// The three header lines.
+/// The three header lines: the original world's form for square cells in the paper's
+/// metric, else the cells and the metric declared.
 fn header(title: &str, grid: &Grid, columns: &str) -> String {
+    let (cols, rows, lon0, lat0) = (grid.cols(), grid.rows(), grid.lon0(), grid.lat0());
+    if grid.is_square() && grid.metric() == Metric::PAPER {
+        let spacing = grid.dx_m();
+        return format!(
+            "{title}\ncols={cols},rows={rows},spacing_m={spacing},lon0={lon0},lat0={lat0}\n{columns}\n"
+        );
+    }
+    let m = grid.metric();
     format!(
-        "{title}\ncols={},rows={},spacing_m={},lon0={},lat0={}\n{columns}\n",
-        grid.cols(),
-        grid.rows(),
-        grid.spacing_m(),
-        grid.lon0(),
-        grid.lat0()
+        "{title}\ncols={cols},rows={rows},dx_m={},dy_m={},lon0={lon0},lat0={lat0},\
+         lon_deg_m={},lat_deg_m={}\n{columns}\n",
+        grid.dx_m(),
+        grid.dy_m(),
+        m.lon_deg_m,
+        m.lat_deg_m
     )
 }
 
@@ -148,6 +164,12 @@ struct Declared {
     cols: Option<usize>,
     rows: Option<usize>,
     spacing_m: Option<f64>,
+    dx_m: Option<f64>,
+    dy_m: Option<f64>,
+    lon0: Option<f64>,
+    lat0: Option<f64>,
+    lon_deg_m: Option<f64>,
+    lat_deg_m: Option<f64>,
 }
 
 fn parse_declared(source: &str, line_no: usize, line: &str) -> Result<Declared> {
@@ -171,11 +193,68 @@ fn parse_declared(source: &str, line_no: usize, line: &str) -> Result<Declared> 
         match key {
             "cols" => d.cols = Some(value.parse().map_err(|_| bad("a whole number"))?),
             "rows" => d.rows = Some(value.parse().map_err(|_| bad("a whole number"))?),
-            "spacing_m" => d.spacing_m = Some(value.parse().map_err(|_| bad("a number"))?),
+            "spacing_m" | "dx_m" | "dy_m" | "lon0" | "lat0" | "lon_deg_m" | "lat_deg_m" => {
+                let v: f64 = value.parse().map_err(|_| bad("a number"))?;
+                let slot = match key {
+                    "spacing_m" => &mut d.spacing_m,
+                    "dx_m" => &mut d.dx_m,
+                    "dy_m" => &mut d.dy_m,
+                    "lon0" => &mut d.lon0,
+                    "lat0" => &mut d.lat0,
+                    "lon_deg_m" => &mut d.lon_deg_m,
+                    _ => &mut d.lat_deg_m,
+                };
+                *slot = Some(v);
+            }
             _ => {}
         }
     }
     Ok(d)
+}
+
+impl Declared {
+    /// The metric line 2 declares (the paper's when it declares none).
+    fn metric(&self, source: &str, line_no: usize) -> Result<Metric> {
+        let m = match (self.lon_deg_m, self.lat_deg_m) {
+            (None, None) => return Ok(Metric::PAPER),
+            (Some(lon_deg_m), Some(lat_deg_m)) => Metric {
+                lon_deg_m,
+                lat_deg_m,
+            },
+            _ => {
+                return Err(Error::parse(
+                    source,
+                    line_no,
+                    "give both lon_deg_m and lat_deg_m, or neither (the paper's metric)",
+                ));
+            }
+        };
+        m.check()
+            .map_err(|e| Error::parse(source, line_no, e.to_string()))?;
+        Ok(m)
+    }
+
+    /// The grid line 2 declares in full (`dx_m` and `dy_m` with the shape), if it does; the
+    /// origin, when not declared, is the first row's point.
+    fn grid(&self, source: &str, line_no: usize, first: [f64; 2]) -> Result<Option<Grid>> {
+        let bad = |m: &str| Err(Error::parse(source, line_no, m.to_string()));
+        let (dx, dy) = match (self.dx_m, self.dy_m) {
+            (None, None) => return Ok(None),
+            (Some(dx), Some(dy)) => (dx, dy),
+            _ => return bad("give both dx_m and dy_m, or spacing_m for square cells"),
+        };
+        if self.spacing_m.is_some() {
+            return bad("give spacing_m or dx_m and dy_m, not both");
+        }
+        let (Some(cols), Some(rows)) = (self.cols, self.rows) else {
+            return bad("a grid declared with dx_m and dy_m also needs cols and rows");
+        };
+        let metric = self.metric(source, line_no)?;
+        let (lon0, lat0) = (self.lon0.unwrap_or(first[0]), self.lat0.unwrap_or(first[1]));
+        Grid::with_metric(cols, rows, [dx, dy], lon0, lat0, metric)
+            .map(Some)
+            .map_err(|e| Error::parse(source, line_no, e.to_string()))
+    }
 }
 
 /// The grid and the data rows of a field-layout file with `N` columns called `names`.
@@ -216,7 +295,14 @@ fn parse_layout<const N: usize>(
         .iter()
         .map(|&(no, line)| parse_row(source, no, line, names))
         .collect::<Result<Vec<_>>>()?;
-    let grid = infer_grid(source, &rows, declared.spacing_m)?;
+    let first = [rows[0][0], rows[0][1]];
+    let (grid, inferred) = match declared.grid(source, lines[1].0, first)? {
+        Some(g) => (g, false),
+        None => {
+            let metric = declared.metric(source, lines[1].0)?;
+            (infer_grid(source, &rows, declared.spacing_m, metric)?, true)
+        }
+    };
     let n = rows.len();
 
     if let Some(cols) = declared.cols.filter(|&c| c != grid.cols()) {
@@ -264,25 +350,25 @@ fn parse_layout<const N: usize>(
             ),
         ));
     }
-    if let Some(want) = declared.rows.filter(|&r| r != grid.rows()) {
+    let found_rows = n / grid.cols();
+    if let Some(want) = declared.rows.filter(|&r| r != found_rows) {
         return Err(Error::parse(
             source,
-            line_of(want.min(grid.rows()) * grid.cols()),
+            line_of(want.min(found_rows) * grid.cols()),
             format!(
-                "line 2 says rows={want}, found {} latitude rows of {} cells",
-                grid.rows(),
+                "line 2 says rows={want}, found {found_rows} latitude rows of {} cells",
                 grid.cols()
             ),
         ));
     }
-    let off = |s: &f64| !s.is_finite() || (s - grid.spacing_m()).abs() > 1e-6;
-    if let Some(s) = declared.spacing_m.filter(off) {
+    let off = |s: &f64| !s.is_finite() || (s - grid.dx_m()).abs() > 1e-6;
+    if let Some(s) = declared.spacing_m.filter(off).filter(|_| inferred) {
         return Err(Error::parse(
             source,
             lines[1].0,
             format!(
                 "line 2 says spacing_m={s}, but the cells are {} m apart",
-                grid.spacing_m()
+                grid.dx_m()
             ),
         ));
     }
@@ -295,6 +381,7 @@ fn infer_grid<const N: usize>(
     source: &str,
     rows: &[[f64; N]],
     declared_spacing: Option<f64>,
+    metric: Metric,
 ) -> Result<Grid> {
     let (lon0, lat0) = (rows[0][0], rows[0][1]);
     let (raw, cols) = match rows.get(1) {
@@ -310,8 +397,8 @@ fn infer_grid<const N: usize>(
             (s, 1)
         }
         Some(second) => {
-            let east = (second[0] - lon0) * LON_DEG_M;
-            let north = (second[1] - lat0) * LAT_DEG_M;
+            let east = (second[0] - lon0) * metric.lon_deg_m;
+            let north = (second[1] - lat0) * metric.lat_deg_m;
             let step = if east.abs() >= north.abs() {
                 east
             } else {
@@ -325,13 +412,13 @@ fn infer_grid<const N: usize>(
                      along a latitude row) or, on a one-column grid, north of it",
                 ));
             }
-            let cols = count_first_row(rows, step);
+            let cols = count_first_row(rows, step, metric);
             // The span of many cells averages away the rounding of printed coordinates
             // (10 decimals in the original files), unless a bad row makes it disagree.
             let span = if cols >= 2 {
-                (rows[cols - 1][0] - lon0) * LON_DEG_M / (cols - 1) as f64
+                (rows[cols - 1][0] - lon0) * metric.lon_deg_m / (cols - 1) as f64
             } else {
-                (rows[rows.len() - 1][1] - lat0) * LAT_DEG_M / (rows.len() - 1) as f64
+                (rows[rows.len() - 1][1] - lat0) * metric.lat_deg_m / (rows.len() - 1) as f64
             };
             let raw = if (span - step).abs() <= step * 1e-3 {
                 span
@@ -349,15 +436,16 @@ fn infer_grid<const N: usize>(
             format!("grid spacing {raw} m: expected a finite number above 0 at 1e-6 m"),
         ));
     }
-    Grid::new(cols, rows.len().div_ceil(cols), spacing_m, lon0, lat0)
+    let cell = [spacing_m, spacing_m];
+    Grid::with_metric(cols, rows.len().div_ceil(cols), cell, lon0, lat0, metric)
         .map_err(|e| Error::parse(source, line_of(1), e.to_string()))
 }
 
 /// How many leading rows share the first latitude (within half a cell of `step` metres).
-fn count_first_row<const N: usize>(rows: &[[f64; N]], step: f64) -> usize {
+fn count_first_row<const N: usize>(rows: &[[f64; N]], step: f64, metric: Metric) -> usize {
     let lat0 = rows[0][1];
     rows.iter()
-        .take_while(|r| ((r[1] - lat0) * LAT_DEG_M).abs() < step / 2.0)
+        .take_while(|r| ((r[1] - lat0) * metric.lat_deg_m).abs() < step / 2.0)
         .count()
 }
 
@@ -416,11 +504,7 @@ mod tests {
             (3, 2, -118.5, 34.086)
         );
         // Three 10-decimal longitudes only pin the spacing to a few micrometres.
-        assert!(
-            (f.grid().spacing_m() - 10.0).abs() < 5e-6,
-            "{}",
-            f.grid().spacing_m()
-        );
+        assert!((f.grid().dx_m() - 10.0).abs() < 5e-6, "{}", f.grid().dx_m());
         assert_eq!(f.values(), vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
         let spaced = ORIGINAL_STYLE.replace(',', " , ").replace('\n', " \r\n") + "\n\n";
         assert_eq!(parse_field_csv(&spaced, "o.csv").unwrap(), f);
@@ -449,6 +533,56 @@ mod tests {
 
     fn err_of(text: &str) -> String {
         parse_field_csv(text, "f").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_grid_of_oblong_cells_in_its_own_metric_round_trips_with_its_declared_header() {
+        let g = Grid::local(7, 5, [12.5, 10.0], -4.2, 48.3).unwrap();
+        let f = random_field(g, 3);
+        let text = field_csv(&f);
+        let m = g.metric();
+        assert_eq!(
+            text.lines().nth(1).unwrap(),
+            format!(
+                "cols=7,rows=5,dx_m=12.5,dy_m=10,lon0=-4.2,lat0=48.3,lon_deg_m={},lat_deg_m={}",
+                m.lon_deg_m, m.lat_deg_m
+            )
+        );
+        let back = parse_field_csv(&text, "f.csv").unwrap();
+        assert_eq!(*back.grid(), g);
+        assert_eq!(back, f);
+        // A square grid in a metric of its own keeps the metric too.
+        let sq = Grid::local(3, 2, [10.0, 10.0], 140.0, -33.0).unwrap();
+        let f = random_field(sq, 4);
+        assert_eq!(*parse_field_csv(&field_csv(&f), "f").unwrap().grid(), sq);
+    }
+
+    #[test]
+    fn a_declared_grid_is_checked_against_its_rows() {
+        let g = Grid::local(3, 2, [20.0, 10.0], 2.0, 50.0).unwrap();
+        let text = field_csv(&random_field(g, 5));
+        let line2 = text.lines().nth(1).unwrap().to_string();
+        let with2 = |l: &str| text.replacen(&line2, l, 1);
+        assert!(
+            err_of(&with2(&line2.replace("dy_m=10,", "")))
+                .starts_with("f:2: give both dx_m and dy_m")
+        );
+        assert!(
+            err_of(&with2(&line2.replace(",lat_deg_m=", ",x=")))
+                .starts_with("f:2: give both lon_deg_m and lat_deg_m")
+        );
+        assert!(
+            err_of(&with2(&line2.replace("rows=2,", "")))
+                .starts_with("f:2: a grid declared with dx_m and dy_m also needs cols and rows")
+        );
+        // The rows sit 20 m apart east-west: declared as 10 m, the second cell is off the grid.
+        let e = err_of(&with2(&line2.replace("dx_m=20", "dx_m=10")));
+        assert!(e.starts_with("f:5: expected cell (col 1, row 0)"), "{e}");
+        let e = err_of(&with2(&line2.replace("rows=2", "rows=3")));
+        assert!(
+            e.contains("line 2 says rows=3, found 2 latitude rows"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -153,7 +153,7 @@ impl Planner for EntropyPlanner {
             Ok(gp) => gp,
             Err(d) => return Ok(*d),
         };
-        let pred = gp.predict(&view.grid.all_coords(CoordFrame::M));
+        let pred = gp.predict(&view.grid.all_coords(CoordFrame::Grid));
         let s = scores(self.acquisition, &pred.mean, &pred.var);
         let here = view.grid.index(view.position);
         let best = match self.candidates {

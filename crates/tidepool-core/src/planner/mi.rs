@@ -225,14 +225,14 @@ impl Precision {
 /// once (then data and unrevealed cells partition the grid).
 fn samples_are_the_revealed_cells(grid: &Grid, x: &[[f64; 2]], revealed: &[bool]) -> bool {
     let mut seen = vec![false; grid.len()];
-    let s = grid.spacing_m();
+    let s = crate::GRID_UNITS_PER_CELL;
     for p in x {
         let (c, r) = ((p[0] / s).round(), (p[1] / s).round());
         let Some(cell) = grid.checked_cell(c as i64, r as i64) else {
             return false;
         };
         let i = grid.index(cell);
-        if grid.xy_m(cell) != *p || !revealed[i] || seen[i] {
+        if grid.xy_grid(cell) != *p || !revealed[i] || seen[i] {
             return false;
         }
         seen[i] = true;
@@ -258,7 +258,7 @@ impl Planner for Mi {
         for (k, &i) in unrevealed.iter().enumerate() {
             place[i] = k;
         }
-        let all = grid.all_coords(CoordFrame::M);
+        let all = grid.all_coords(CoordFrame::Grid);
         let coords: Vec<[f64; 2]> = unrevealed.iter().map(|&i| all[i]).collect();
         gp.posterior_covariance_into(&coords, &mut self.sigma);
         let sigma = self.sigma.as_ref();
@@ -381,7 +381,7 @@ mod tests {
     fn mi_equals_the_entropy_drop_of_a_fresh_posterior_on_the_rest() {
         use crate::gp::{Gp, Hyper, Tuning};
         let g = crate::Grid::new(9, 6, 10.0, -118.5, 34.086).unwrap();
-        let xy: Vec<[f64; 2]> = g.cells().map(|c| g.xy_m(c)).collect();
+        let xy: Vec<[f64; 2]> = g.cells().map(|c| g.xy_grid(c)).collect();
         let seen: Vec<usize> = [(0, 5), (1, 4), (2, 3), (6, 1), (8, 0)]
             .iter()
             .map(|&(c, r)| g.index(crate::Cell::new(c, r)))
@@ -445,7 +445,7 @@ mod tests {
             .iter()
             .map(|&(c, r)| {
                 revealed[g.index(crate::Cell::new(c, r))] = true;
-                g.xy_m(crate::Cell::new(c, r))
+                g.xy_grid(crate::Cell::new(c, r))
             })
             .collect();
         let y: Vec<f64> = (0..x.len()).map(|i| (i as f64 * 0.9).cos() * 2.0).collect();
@@ -482,7 +482,7 @@ mod tests {
             let (g, revealed, x, y, cfg) = grid_case(&seen, h);
             let gp = Gp::fit(&x, &y, &cfg).unwrap();
             let b: Vec<usize> = (0..g.len()).filter(|&i| !revealed[i]).collect();
-            let coords: Vec<[f64; 2]> = b.iter().map(|&i| g.xy_m(g.cell(i))).collect();
+            let coords: Vec<[f64; 2]> = b.iter().map(|&i| g.xy_grid(g.cell(i))).collect();
             let sigma = gp.posterior_covariance(&coords);
             let local: Vec<usize> = (0..b.len()).collect();
             let direct = Precision::new(sigma.as_ref(), &local, h.sn2).unwrap();
@@ -637,7 +637,7 @@ mod tests {
         for &next in &run.waypoints[1..] {
             let view = m.view();
             let gp = fit_or_fallback(&view, &GpConfig::planner(), &mut rng).unwrap();
-            let full = gp.posterior_covariance(&g.all_coords(CoordFrame::M));
+            let full = gp.posterior_covariance(&g.all_coords(CoordFrame::Grid));
             let b: Vec<usize> = (0..g.len()).filter(|&i| !view.revealed[i]).collect();
             let prec = Precision::new(full.as_ref(), &b, gp.hyper().sn2).unwrap();
             let scored = paced_candidates(&view)

@@ -92,7 +92,7 @@ pub fn fit_or_fallback(
     let x: Vec<[f64; 2]> = view
         .samples
         .iter()
-        .map(|s| view.grid.xy_m(s.cell))
+        .map(|s| view.grid.xy_grid(s.cell))
         .collect();
     let y: Vec<f64> = view.samples.iter().map(|s| s.value).collect();
     Gp::fit(&x, &y, cfg).map_err(|e| {

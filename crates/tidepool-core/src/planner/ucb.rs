@@ -46,7 +46,7 @@ impl Planner for Ucb {
             Err(d) => return Ok(*d),
         };
         let upper = gp
-            .predict(&view.grid.all_coords(CoordFrame::M))
+            .predict(&view.grid.all_coords(CoordFrame::Grid))
             .upper(self.beta);
         let scored = paced_candidates(view)
             .into_iter()

@@ -474,7 +474,7 @@ impl Planner for VarianceRate {
             Err(d) => return Ok(*d),
         };
         let grid = view.grid;
-        let coords = grid.all_coords(CoordFrame::M);
+        let coords = grid.all_coords(CoordFrame::Grid);
         let v = gp.posterior_factor(&coords);
         gp.posterior_covariance_from_factor(&coords, &v, &mut self.sigma);
         let full = (view.samples.len() <= FULL_SQUARE_MAX_SAMPLES)
@@ -556,9 +556,12 @@ mod tests {
     #[test]
     fn variance_reduction_equals_a_fresh_posterior() {
         let g = Grid::new(9, 6, 10.0, -118.5, 34.086).unwrap();
-        let cells_xy: Vec<[f64; 2]> = g.cells().map(|c| g.xy_m(c)).collect();
+        let cells_xy: Vec<[f64; 2]> = g.cells().map(|c| g.xy_grid(c)).collect();
         let seen = [(0, 5), (1, 4), (2, 3), (6, 1), (8, 0)];
-        let x: Vec<[f64; 2]> = seen.iter().map(|&(c, r)| g.xy_m(Cell::new(c, r))).collect();
+        let x: Vec<[f64; 2]> = seen
+            .iter()
+            .map(|&(c, r)| g.xy_grid(Cell::new(c, r)))
+            .collect();
         let y: Vec<f64> = (0..x.len()).map(|i| (i as f64 * 0.7).sin() * 3.0).collect();
         let h = Hyper {
             ell: 25.0,
@@ -617,7 +620,7 @@ mod tests {
             let mut x2 = x.clone();
             let mut y2 = y.clone();
             for c in &new {
-                x2.push(g.xy_m(*c));
+                x2.push(g.xy_grid(*c));
                 y2.push(0.0);
             }
             let after: f64 = Gp::fit(&x2, &y2, &fixed)
@@ -663,9 +666,12 @@ mod tests {
     #[test]
     fn two_step_plan_scores_equal_the_batch_reduction_of_each_plan() {
         let g = Grid::new(7, 5, 10.0, -118.5, 34.086).unwrap();
-        let cells_xy: Vec<[f64; 2]> = g.cells().map(|c| g.xy_m(c)).collect();
+        let cells_xy: Vec<[f64; 2]> = g.cells().map(|c| g.xy_grid(c)).collect();
         let seen = [(0, 4), (1, 3), (2, 2), (5, 1)];
-        let x: Vec<[f64; 2]> = seen.iter().map(|&(c, r)| g.xy_m(Cell::new(c, r))).collect();
+        let x: Vec<[f64; 2]> = seen
+            .iter()
+            .map(|&(c, r)| g.xy_grid(Cell::new(c, r)))
+            .collect();
         let y: Vec<f64> = (0..x.len()).map(|i| (i as f64 * 0.9).cos() * 2.0).collect();
         let fixed = GpConfig {
             tuning: Tuning::Fixed,

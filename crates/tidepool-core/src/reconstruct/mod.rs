@@ -63,7 +63,8 @@ impl Reconstructor for V4Method {
     }
 }
 
-/// GP regression with hyperparameters fitted on the samples (or fixed), in metres.
+/// GP regression with hyperparameters fitted on the samples (or fixed), in grid units
+/// ([`CoordFrame::Grid`]: the paper's metres on its 10 m cells, 10 per cell on any grid).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GpMethod {
     /// The GP configuration (the paper's evaluation GP by default).
@@ -87,9 +88,9 @@ impl Reconstructor for GpMethod {
     }
 
     fn reconstruct(&self, samples: &[Sample], grid: &Grid) -> Result<Estimate> {
-        let (x, y) = split(samples, grid, CoordFrame::M)?;
+        let (x, y) = split(samples, grid, CoordFrame::Grid)?;
         let gp = Gp::fit(&x, &y, &self.config)?;
-        let q = grid.all_coords(CoordFrame::M);
+        let q = grid.all_coords(CoordFrame::Grid);
         let (mean, var) = if self.with_variance {
             let p = gp.predict(&q);
             (p.mean, Some(p.var))
@@ -100,7 +101,7 @@ impl Reconstructor for GpMethod {
             field: Field::new(*grid, mean)?,
             var,
             fit: Some(gp.report().clone()),
-            coords: CoordFrame::M,
+            coords: CoordFrame::Grid,
         })
     }
 }

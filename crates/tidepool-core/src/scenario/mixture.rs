@@ -171,8 +171,8 @@ impl MixtureSpec {
         if grid.is_empty() {
             return Err(Error::invalid("grid", "has no cells"));
         }
-        let extent = Interval::new(0.0, (grid.cols() - 1) as f64 * grid.spacing_m());
-        let north = Interval::new(0.0, (grid.rows() - 1) as f64 * grid.spacing_m());
+        let extent = Interval::new(0.0, (grid.cols() - 1) as f64 * grid.dx_m());
+        let north = Interval::new(0.0, (grid.rows() - 1) as f64 * grid.dy_m());
         let angle = Interval::new(0.0, std::f64::consts::PI);
         let k = rng.random_range(self.components.min..=self.components.max);
         Ok((0..k)

@@ -81,7 +81,7 @@ fn the_example_files_read_and_agree_with_each_other() {
         (4, 3, -118.5, 34.086)
     );
     // Four 10-decimal longitudes pin the spacing to about a micrometre.
-    assert!((g.spacing_m() - 10.0).abs() <= 2e-6, "{}", g.spacing_m());
+    assert!((g.dx_m() - 10.0).abs() <= 2e-6, "{}", g.dx_m());
     let expected: Vec<f64> = (0..12).map(|i| 1.5 * i as f64 + 0.25).collect();
     assert_eq!(field.values(), expected);
 

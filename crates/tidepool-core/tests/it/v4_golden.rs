@@ -159,7 +159,7 @@ fn lattice_and_off_lattice_batches_both_match_octave() {
         let gap = max_abs_diff(&est[..861], &fit.evaluate(&q[..861])) / scale;
         println!("{}: |direct - lattice| / scale = {gap:.2e}", c.name);
         match c.frame {
-            CoordFrame::M => assert_eq!(gap, 0.0, "{}", c.name),
+            CoordFrame::M | CoordFrame::Grid => assert_eq!(gap, 0.0, "{}", c.name),
             CoordFrame::Deg => assert!(gap <= 1e-11, "{}: {gap:e}", c.name),
         }
     }

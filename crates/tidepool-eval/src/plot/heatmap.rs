@@ -57,10 +57,10 @@ type MapChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedC
 
 /// Extent of a grid's squares in metres, `[x0, x1, y0, y1]`.
 fn extent(g: &tidepool_core::Grid) -> [f64; 4] {
-    let h = g.spacing_m() / 2.0;
-    let x1 = (g.cols() - 1) as f64 * g.spacing_m() + h;
-    let y1 = (g.rows() - 1) as f64 * g.spacing_m() + h;
-    [-h, x1, -h, y1]
+    let (hx, hy) = (g.dx_m() / 2.0, g.dy_m() / 2.0);
+    let x1 = (g.cols() - 1) as f64 * g.dx_m() + hx;
+    let y1 = (g.rows() - 1) as f64 * g.dy_m() + hy;
+    [-hx, x1, -hy, y1]
 }
 
 /// The field as an RGB bitmap of `w` x `h` pixels over its extent (north up), each pixel
@@ -98,7 +98,6 @@ fn draw_overlays<DB: DrawingBackend>(
     raster_samples: bool,
 ) -> DrawResult<DB> {
     let g = field.grid();
-    let h = g.spacing_m() / 2.0;
     let centre = |c: Cell| {
         let [x, y] = g.xy_m(c);
         (x, y)
@@ -112,15 +111,12 @@ fn draw_overlays<DB: DrawingBackend>(
         (xr.end - xr.start).max(1) as u32,
         (yr.end - yr.start).max(1) as u32,
     );
-    let (x0, y1) = (-h, (g.rows() - 1) as f64 * g.spacing_m() + h);
-    let (span_x, span_y) = (
-        g.cols() as f64 * g.spacing_m(),
-        g.rows() as f64 * g.spacing_m(),
-    );
+    let [x0, _, _, y1] = extent(g);
+    let (span_x, span_y) = (g.cols() as f64 * g.dx_m(), g.rows() as f64 * g.dy_m());
     let mut buf = field_bitmap(field, vmin, vmax, w, hgt);
     if raster_samples {
         // A black dot in a white ring at each sample's centre, in bitmap pixels.
-        let rad = (3.0 * scale * w as f64 / (span_x / g.spacing_m() * 10.0)).max(1.5);
+        let rad = (3.0 * scale * w as f64 / (g.cols() as f64 * 10.0)).max(1.5);
         for s in &fig.samples {
             let [x, y] = g.xy_m(*s);
             let (cx, cy) = ((x - x0) / span_x * w as f64, (y1 - y) / span_y * hgt as f64);
@@ -260,7 +256,7 @@ impl Figure for FieldPlot<'_> {
 /// Draws `field` as a map with `fig`'s overlays and writes `stem.svg` and `stem.png`.
 pub fn field_figure(field: &Field, fig: &FieldFigure, stem: &Path) -> Result<(), PlotError> {
     let g = field.grid();
-    if g.is_empty() || !(g.spacing_m().is_finite() && g.spacing_m() > 0.0) {
+    if g.is_empty() {
         return Err(PlotError::invalid(
             "field",
             "grid has no cells or no spacing",

@@ -80,7 +80,7 @@ pub struct ScenarioState {
     pub cols: usize,
     /// Grid rows.
     pub rows: usize,
-    /// Cell spacing, metres.
+    /// Cell width east-west, metres (the page's scale bar).
     pub spacing_m: f64,
     /// Cells that may be revealed in total.
     pub budget: usize,
@@ -183,7 +183,7 @@ pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result
             id,
             cols: grid.cols(),
             rows: grid.rows(),
-            spacing_m: grid.spacing_m(),
+            spacing_m: grid.dx_m(),
             budget: p.budget,
             start: m.start().into(),
             samples: m.samples().iter().map(|&s| s.into()).collect(),

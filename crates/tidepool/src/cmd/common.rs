@@ -245,8 +245,8 @@ pub struct EvalArgs {
     /// Skip the GP refits after 20, 40, ..., 190 samples.
     #[arg(long)]
     pub no_over_time: bool,
-    /// The reconstruction GP: evaluation (the paper's: SE with starting values ell 55 m,
-    /// sf2 e^3, sn2 e^-2) or planner (the planner's starting values, ell 55 m, sf2 e,
+    /// The reconstruction GP: evaluation (the paper's: SE with starting values ell 5.5 cells,
+    /// sf2 e^3, sn2 e^-2) or planner (the planner's starting values, ell 5.5 cells, sf2 e,
     /// sn2 e^2 + e^-2).
     #[arg(long, value_enum, default_value_t = EvalGp::Evaluation)]
     pub eval_gp: EvalGp,
@@ -265,9 +265,9 @@ pub struct EvalArgs {
 /// Which starting values the reconstruction GP is fitted from.
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EvalGp {
-    /// The paper's evaluation GP (ell 55 m, sf2 e^3, sn2 e^-2).
+    /// The paper's evaluation GP (ell 5.5 cells, sf2 e^3, sn2 e^-2).
     Evaluation,
-    /// The planner's starting values (ell 55 m, sf2 e, sn2 e^2 + e^-2).
+    /// The planner's starting values (ell 5.5 cells, sf2 e, sn2 e^2 + e^-2).
     Planner,
 }
 

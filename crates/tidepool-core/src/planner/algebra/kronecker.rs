@@ -8,8 +8,8 @@ use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 use super::{pair_count, pair_index};
-use crate::Grid;
 use crate::gp::{Gp, Kernel};
+use crate::{GRID_UNITS_PER_CELL, Grid};
 
 /// The SE correlation between the `n` cells of one grid axis, `spacing` m apart, at length
 /// scale `ell`.
@@ -34,8 +34,8 @@ impl AxisCorrelations {
     /// The axes' SE correlations on `grid` at length scale `ell`.
     pub(crate) fn se(grid: &Grid, ell: f64) -> AxisCorrelations {
         AxisCorrelations {
-            cols: se_axis_correlation(grid.cols(), grid.spacing_m(), ell),
-            rows: se_axis_correlation(grid.rows(), grid.spacing_m(), ell),
+            cols: se_axis_correlation(grid.cols(), GRID_UNITS_PER_CELL, ell),
+            rows: se_axis_correlation(grid.rows(), GRID_UNITS_PER_CELL, ell),
         }
     }
 
@@ -215,7 +215,7 @@ mod tests {
     #[test]
     fn sigma_squared_on_the_grid_equals_the_products_of_sigmas_columns() {
         let g = Grid::paper();
-        let coords = g.all_coords(CoordFrame::M);
+        let coords = g.all_coords(CoordFrame::Grid);
         for (n, ell) in [(3usize, None), (40, None), (40, Some(800.0)), (190, None)] {
             let x: Vec<[f64; 2]> = (0..n).map(|i| coords[(i * 397) % g.len()]).collect();
             let y: Vec<f64> = x
