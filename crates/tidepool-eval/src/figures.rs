@@ -98,7 +98,16 @@ pub fn family_boxes(
     out: &Path,
     stem: &str,
 ) -> Result<Option<Written>, PlotError> {
-    let families = [Subset::Gp, Subset::Gmm];
+    // The paper's two families side by side whenever either is there; fields of one's own
+    // beside them when there are any.
+    let has = |f: Subset| s.runs.iter().any(|r| f.contains(r.family));
+    let mut families = Vec::new();
+    if has(Subset::Gp) || has(Subset::Gmm) {
+        families.extend([Subset::Gp, Subset::Gmm]);
+    }
+    if has(Subset::Field) {
+        families.push(Subset::Field);
+    }
     let mut series = Vec::new();
     for g in &s.order {
         let entries: Vec<(usize, Entry)> = families
@@ -431,7 +440,7 @@ pub fn run_set_figures(
         written.extend(per_field_boxes(s, key, out, &stem)?);
     }
     let boxes = crate::analysis::over_time(s);
-    for family in [Subset::Gp, Subset::Gmm] {
+    for family in [Subset::Gp, Subset::Gmm, Subset::Field] {
         let stem = format!("{dir}/over_time_{}_fields", family.name().to_lowercase());
         written.extend(over_time_boxes(s, &boxes, family, out, &stem)?);
     }

@@ -18,7 +18,9 @@ pub enum ScenarioSpec {
     Mixture(MixtureSpec),
 }
 
-/// The two families of fields the paper compares (it reports them apart).
+/// What kind of field a scenario is: the paper's two generated families (it reports them
+/// apart), or a field of one's own (an imported raster, a survey), reported as itself and
+/// never by the paper's "1-6 GP, 7-12 GMM" numbering.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Family {
@@ -26,6 +28,8 @@ pub enum Family {
     Gp,
     /// Gaussian mixtures.
     Mixture,
+    /// A field that was not generated (imported from a raster or a file of one's own).
+    Field,
 }
 
 impl std::fmt::Display for Family {
@@ -33,6 +37,7 @@ impl std::fmt::Display for Family {
         f.write_str(match self {
             Family::Gp => "GP",
             Family::Mixture => "GMM",
+            Family::Field => "field",
         })
     }
 }

@@ -67,17 +67,22 @@ pub enum Subset {
     /// The Gaussian-mixture fields.
     #[serde(rename = "GMM")]
     Gmm,
+    /// Fields of one's own (imported).
+    #[serde(rename = "field")]
+    Field,
 }
 
 impl Subset {
-    /// All fields, then each family: the columns of every table.
-    pub const ALL: [Subset; 3] = [Subset::All, Subset::Gp, Subset::Gmm];
+    /// All fields, then each family: the columns of every table (a family's column only
+    /// where it has fields).
+    pub const ALL: [Subset; 4] = [Subset::All, Subset::Gp, Subset::Gmm, Subset::Field];
 
     /// The subset of one family's fields.
     pub fn of(family: Family) -> Subset {
         match family {
             Family::Gp => Subset::Gp,
             Family::Mixture => Subset::Gmm,
+            Family::Field => Subset::Field,
         }
     }
 
@@ -86,12 +91,13 @@ impl Subset {
         self == Subset::All || self == Subset::of(family)
     }
 
-    /// The name in tables: `all`, `GP`, `GMM`.
+    /// The name in tables: `all`, `GP`, `GMM`, `field`.
     pub fn name(self) -> &'static str {
         match self {
             Subset::All => "all",
             Subset::Gp => "GP",
             Subset::Gmm => "GMM",
+            Subset::Field => "field",
         }
     }
 }

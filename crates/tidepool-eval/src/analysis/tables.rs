@@ -149,11 +149,21 @@ pub fn table1_text(rows: &[MeanRow]) -> String {
             ""
         }
     );
-    let _ = writeln!(
-        out,
-        "{:<8} {:<16} {:<width$} {:<width$} {:<width$} {:>6}",
-        "model", "method", "all fields", "GP fields", "GMM fields", "paper"
-    );
+    // The paper's two families side by side whenever either is there (as the paper); fields
+    // of one's own in a column of their own when there are any.
+    let has = |f: Subset| rows.iter().any(|r| r.family == f);
+    let mut columns = vec![(Subset::All, "all fields")];
+    if has(Subset::Gp) || has(Subset::Gmm) {
+        columns.extend([(Subset::Gp, "GP fields"), (Subset::Gmm, "GMM fields")]);
+    }
+    if has(Subset::Field) {
+        columns.push((Subset::Field, "own fields"));
+    }
+    let mut head = format!("{:<8} {:<16}", "model", "method");
+    for (_, title) in &columns {
+        let _ = write!(head, " {title:<width$}");
+    }
+    let _ = writeln!(out, "{head} {:>6}", "paper");
     for (rec, m) in &keys {
         let paper = rows
             .iter()
@@ -161,16 +171,11 @@ pub fn table1_text(rows: &[MeanRow]) -> String {
             .and_then(|r| r.paper)
             .map(|v| format!("{v:.3}"))
             .unwrap_or_else(|| "-".into());
-        let _ = writeln!(
-            out,
-            "{:<8} {:<16} {:<width$} {:<width$} {:<width$} {:>6}",
-            rec.key(),
-            m,
-            cell(*rec, m, Subset::All),
-            cell(*rec, m, Subset::Gp),
-            cell(*rec, m, Subset::Gmm),
-            paper
-        );
+        let mut line = format!("{:<8} {:<16}", rec.key(), m);
+        for (subset, _) in &columns {
+            let _ = write!(line, " {:<width$}", cell(*rec, m, *subset));
+        }
+        let _ = writeln!(out, "{line} {paper:>6}");
     }
     out
 }

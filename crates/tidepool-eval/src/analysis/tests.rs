@@ -119,6 +119,42 @@ fn table1_means_by_hand() {
 }
 
 #[test]
+fn fields_of_ones_own_are_their_own_subset_and_column_never_gp_or_gmm() {
+    // The made-up study with fields 3-4 imported instead of generated.
+    let mut s = study();
+    for r in &mut s.runs {
+        if r.scenario > 2 {
+            r.family = Family::Field;
+        }
+    }
+    let rows = table1(&s, None);
+    let get = |method: &str, f: Subset| {
+        rows.iter()
+            .find(|r| r.reconstruction == Gp && r.method == method && r.family == f)
+            .map(|r| r.rmse)
+    };
+    // Fields 3 and 4 (GP RMSE of the robot 2 and 4) are the own fields' mean; GMM has none.
+    assert_eq!(get("entropy", Subset::Field), Some(3.0));
+    assert_eq!(get("entropy", Subset::Gp), Some(1.25));
+    assert_eq!(get("entropy", Subset::Gmm), None);
+    let text = table1_text(&rows);
+    let head = text.lines().nth(1).unwrap();
+    for col in ["all fields", "GP fields", "GMM fields", "own fields"] {
+        assert!(head.contains(col), "{head}");
+    }
+    // Only fields of one's own: the paper's family columns go.
+    for r in &mut s.runs {
+        r.family = Family::Field;
+    }
+    let text = table1_text(&table1(&s, None));
+    let head = text.lines().nth(1).unwrap();
+    assert!(
+        head.contains("own fields") && !head.contains("GP fields"),
+        "{head}"
+    );
+}
+
+#[test]
 fn per_field_quartiles_percentiles_and_best_by_hand() {
     let s = study();
     let rows = per_field(&s, &cfg());

@@ -240,7 +240,13 @@ impl Fields {
         if let Some(s) = self.scenarios.lock().expect("scenario cache").get(&key) {
             return Ok(s.clone());
         }
-        let spec = plan.settings[unit.setting].spec(family_of(plan, unit.scenario));
+        let family = family_of(plan, unit.scenario);
+        let spec = plan.settings[unit.setting].spec(family).ok_or_else(|| {
+            tidepool_core::Error::invalid(
+                "families",
+                format!("a sweep generates gp and mixture fields, not {family} fields"),
+            )
+        })?;
         let sampler = match &spec {
             ScenarioSpec::GpDraw(s) => Some(self.sampler(s, grid)?),
             ScenarioSpec::Mixture(_) => None,

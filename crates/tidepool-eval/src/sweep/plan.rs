@@ -144,9 +144,10 @@ impl Setting {
         )
     }
 
-    /// The generator's spec of a field of `family` under this setting.
-    pub fn spec(&self, family: Family) -> ScenarioSpec {
-        match family {
+    /// The generator's spec of a field of `family` under this setting; `None` for fields
+    /// that are not generated (a plan's families are only `gp` and `mixture`).
+    pub fn spec(&self, family: Family) -> Option<ScenarioSpec> {
+        Some(match family {
             Family::Gp => ScenarioSpec::GpDraw(GpDrawSpec {
                 log_ell_deg: self.gp_log_ell_deg,
                 noise_frac: self.noise,
@@ -162,7 +163,8 @@ impl Setting {
                 noise_frac: self.noise,
                 ..MixtureSpec::default()
             }),
-        }
+            Family::Field => return None,
+        })
     }
 }
 
@@ -532,9 +534,8 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, FileError> {
         s.index = i;
     }
     for s in &settings {
-        for f in &families {
-            s.spec(*f)
-                .validate()
+        for spec in families.iter().filter_map(|f| s.spec(*f)) {
+            spec.validate()
                 .map_err(|e| FileError::key(file, "grid", format!("{}: {e}", s.describe())))?;
         }
     }
