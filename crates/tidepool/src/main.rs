@@ -21,6 +21,8 @@ struct Cli {
 enum Command {
     /// Write the 12 scenario fields (original CSV layout), a manifest and a picture of each.
     Scenarios(cmd::scenarios::Args),
+    /// A real raster (GeoTIFF, NetCDF) to a scenario folder: windows, bands, cells.
+    Import(cmd::import::Args),
     /// Run planners on scenarios; write sample files, waypoints and per-step records.
     Simulate(cmd::simulate::Args),
     /// Score sample files or run records against fields with both reconstructions.
@@ -92,6 +94,7 @@ fn main() {
         .init();
     let result = match cli.command {
         Command::Scenarios(a) => cmd::scenarios::run(a),
+        Command::Import(a) => cmd::import::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Evaluate(a) => cmd::evaluate::run(a),
         Command::Reconstruct(a) => cmd::reconstruct::run(a),

@@ -4,6 +4,7 @@ pub mod agents;
 pub mod common;
 pub mod evaluate;
 pub mod export;
+pub mod import;
 pub mod loadtest;
 pub mod reconstruct;
 pub mod report;

@@ -7,6 +7,8 @@ mod agents;
 mod browser;
 mod cli;
 mod docs;
+#[cfg(feature = "gdal")]
+mod import;
 mod online;
 mod report;
 mod slurm;
