@@ -7,8 +7,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use tidepool_core::io::{
-    LoadedScenario, SCENARIO_MANIFEST, duplicate_cells, read_json_file, read_samples_csv,
-    samples_problem,
+    LoadedScenario, SCENARIO_MANIFEST, duplicate_cells, read_json_file, read_log_csv,
+    read_samples_csv, samples_problem,
 };
 use tidepool_core::record::{PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord};
 use tidepool_core::{Error, Result};
@@ -81,6 +81,7 @@ fn collect_run_files(p: &Path, out: &mut Vec<PathBuf>) -> Result<()> {
             .strip_suffix("_samples.csv")
             .map(|stem| p.with_file_name(format!("{stem}_run.json")));
         if name.ends_with("_run.json")
+            || name.ends_with("_log.csv")
             || (name.ends_with("_samples.csv") && !twin.is_some_and(|t| t.exists()))
         {
             out.push(p.to_path_buf());
@@ -126,32 +127,51 @@ fn scenario_of<'a>(
     })
 }
 
-fn read_one(f: &Path, scenarios: &[LoadedScenario], samples_kind: RunKind) -> Result<RunRecord> {
+/// A run from one file, and for a vehicle log what its binning did.
+fn read_one(
+    f: &Path,
+    scenarios: &[LoadedScenario],
+    samples_kind: RunKind,
+) -> Result<(RunRecord, Option<String>)> {
     if file_name(f).ends_with("_run.json") {
         let run: RunRecord = read_json_file(f)?;
         let sc = scenario_of(scenarios, run.scenario, f)?;
         if let Some(msg) = samples_problem(sc.field.grid(), &run.samples) {
             return Err(Error::invalid("runs", format!("{}: {msg}", f.display())));
         }
-        return Ok(run);
+        return Ok((run, None));
     }
     let id = scenario_number(f).ok_or_else(|| {
         Error::invalid(
             "runs",
             format!(
-                "{}: cannot tell the scenario: name sample files scenario_NN_samples.csv",
+                "{}: cannot tell the scenario: name sample files scenario_NN_samples.csv \
+                 (vehicle logs scenario_NN_log.csv)",
                 f.display()
             ),
         )
     })?;
     let sc = scenario_of(scenarios, id, f)?;
-    let samples = read_samples_csv(f, sc.field.grid())?;
+    let (samples, note) = if file_name(f).ends_with("_log.csv") {
+        let log = read_log_csv(f, sc.field.grid())?;
+        let note = format!(
+            "{}: {} log rows binned into {} cells (the mean of each cell's rows; the farthest \
+             row {:.2} cells from its cell's centre)",
+            f.display(),
+            log.rows,
+            log.samples.len(),
+            log.farthest_cells
+        );
+        (log.samples, Some(note))
+    } else {
+        (read_samples_csv(f, sc.field.grid())?, None)
+    };
     let who = f
         .parent()
         .and_then(|p| p.file_name())
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "samples".into());
-    Ok(RunRecord {
+    let run = RunRecord {
         scenario: id,
         who,
         kind: samples_kind,
@@ -164,12 +184,14 @@ fn read_one(f: &Path, scenarios: &[LoadedScenario], samples_kind: RunKind) -> Re
         samples,
         steps: Vec::new(),
         planner: None,
-    })
+    };
+    Ok((run, note))
 }
 
 /// Reads runs from paths: `*_run.json` records, `scenario_NN*_samples.csv` sample files
-/// (who = the folder's name, kind = `samples_kind`), or folders searched recursively for
-/// either, with the `participants.json` files of the folders. A sample file whose
+/// and `scenario_NN*_log.csv` vehicle logs (binned to cells, see
+/// `tidepool_core::io::parse_log_csv`; who = the folder's name, kind = `samples_kind`), or
+/// folders searched recursively for them, with the `participants.json` files of the folders. A sample file whose
 /// `_run.json` twin exists is read from the twin; the same file named twice is read once.
 /// Every run is checked against its scenario's grid.
 pub fn load_runs(
@@ -222,7 +244,8 @@ pub fn load_runs(
         set.participants.extend(list);
     }
     for (_, f) in canon {
-        let run = read_one(&f, scenarios, samples_kind)?;
+        let (run, note) = read_one(&f, scenarios, samples_kind)?;
+        set.notes.extend(note);
         let dups = duplicate_cells(&run.samples);
         if !dups.is_empty() {
             set.notes.push(format!(

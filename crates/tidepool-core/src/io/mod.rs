@@ -5,6 +5,7 @@
 mod check;
 mod field_csv;
 mod json;
+mod log_csv;
 mod run_files;
 mod samples_csv;
 mod scenario_set;
@@ -23,6 +24,7 @@ pub use json::{
     field_json, parse_field_json, parse_samples_json, read_field_json, read_samples_json,
     samples_json, write_field_json, write_samples_json,
 };
+pub use log_csv::{BinnedLog, parse_log_csv, read_log_csv};
 pub use run_files::write_run_files;
 pub use samples_csv::{
     SAMPLES_HEADER, duplicate_cells, parse_samples_csv, read_samples_csv, samples_csv,

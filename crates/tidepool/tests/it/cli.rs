@@ -384,3 +384,107 @@ fn reproduce_runs_n_fresh_scenarios_per_family() {
         fs::read(paper.join("scenario_02.csv")).unwrap()
     );
 }
+
+#[test]
+fn a_vehicle_log_off_the_cell_centres_scores_as_its_binned_samples() {
+    let d = tmp("log");
+    let scen = d.join("scenarios");
+    ok(&["scenarios", "--seed", "1", "--out", s(&scen)]);
+    let runs = d.join("runs");
+    ok(&[
+        "simulate",
+        "--planner",
+        "random",
+        "--scenarios",
+        s(&scen),
+        "--scenario",
+        "3",
+        "--budget",
+        "60",
+        "--out",
+        s(&runs),
+    ]);
+    let samples = runs.join("random/scenario_03_samples.csv");
+    // Each sample logged twice, a third of a cell north-east and south-west of its centre,
+    // with times: binned, the same samples (the mean of two equal values).
+    let (dlon, dlat) = (10.0 / 92_287.208 / 3.0, 10.0 / 110_923.991_2 / 3.0);
+    let mut log = String::from("time,lon,lat,chlorophyll\n");
+    for (i, line) in fs::read_to_string(&samples)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .enumerate()
+    {
+        let v: Vec<f64> = line.split(',').map(|x| x.trim().parse().unwrap()).collect();
+        log += &format!("{},{},{},{}\n", 2 * i, v[0] + dlon, v[1] + dlat, v[2]);
+        log += &format!("{},{},{},{}\n", 2 * i + 1, v[0] - dlon, v[1] - dlat, v[2]);
+    }
+    let vehicle = d.join("auv");
+    fs::create_dir_all(&vehicle).unwrap();
+    fs::write(vehicle.join("scenario_03_log.csv"), &log).unwrap();
+    let grid = scen.join("scenario_03.csv");
+    let est = |flag: &str, file: &std::path::Path, out: &str| {
+        let out = d.join(out);
+        let run = ok(&[
+            "reconstruct",
+            "--method",
+            "v4",
+            flag,
+            s(file),
+            "--grid",
+            s(&grid),
+            "--out",
+            s(&out),
+        ]);
+        (
+            fs::read_to_string(&out).unwrap(),
+            String::from_utf8_lossy(&run.stderr).into_owned(),
+        )
+    };
+    let (from_samples, _) = est("--samples", &samples, "a.csv");
+    let (from_log, said) = est("--log", &vehicle.join("scenario_03_log.csv"), "b.csv");
+    assert_eq!(from_log, from_samples);
+    assert!(said.contains("120 rows binned into 60 cells"), "{said}");
+    let bare = d.join("p01");
+    fs::create_dir_all(&bare).unwrap();
+    fs::copy(&samples, bare.join("scenario_03_samples.csv")).unwrap();
+    let scores = |runs: &std::path::Path, out: &str| -> serde_json::Value {
+        ok(&[
+            "evaluate",
+            "--scenarios",
+            s(&scen),
+            "--runs",
+            s(runs),
+            "--out",
+            s(&d.join(out)),
+        ]);
+        let j: serde_json::Value =
+            serde_json::from_str(&fs::read_to_string(d.join(out).join("scores.json")).unwrap())
+                .unwrap();
+        j[0]["scores"].clone()
+    };
+    assert_eq!(scores(&vehicle, "e_log"), scores(&bare, "e_samples"));
+    // A row outside the area is refused, naming its line.
+    fs::write(
+        vehicle.join("scenario_03_log.csv"),
+        log + "999,-118.0,34.0,1\n",
+    )
+    .unwrap();
+    let out = tidepool(&[
+        "reconstruct",
+        "--method",
+        "v4",
+        "--log",
+        s(&vehicle.join("scenario_03_log.csv")),
+        "--grid",
+        s(&grid),
+        "--out",
+        s(&d.join("c.csv")),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("scenario_03_log.csv:122:"),
+        "{err}"
+    );
+    assert!(err.contains("outside the area"), "{err}");
+}

@@ -1,0 +1,271 @@
+//! A vehicle's log: samples anywhere in the area, off the cell centres, at sensor rate. A CSV
+//! with a header naming its columns: `lon` (or `longitude`), `lat` (or `latitude`), the value
+//! (any other name, e.g. `chl`), and optionally `time` (seconds, never going backwards).
+//!
+//! The models work on cells, so a log is **binned**: every row goes to the cell whose centre
+//! is nearest, and each cell visited is one sample, the mean of its rows, in the order the
+//! cells were first visited. [`BinnedLog`] says how many rows went into how many cells and
+//! how far the farthest row lay from its cell's centre, so a caller can say what was done.
+
+use std::path::Path;
+
+use super::text::{numbered_lines, quote, read_text, source_name};
+use crate::{Error, Grid, Result, Sample};
+
+/// A log binned onto a grid's cells.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BinnedLog {
+    /// One sample per cell visited, the mean of its rows, in order of first visit.
+    pub samples: Vec<Sample>,
+    /// Data rows read.
+    pub rows: usize,
+    /// The farthest any row lay from its cell's centre, in cells (at most about 0.71).
+    pub farthest_cells: f64,
+}
+
+/// Which column holds what.
+struct Columns {
+    lon: usize,
+    lat: usize,
+    value: usize,
+    time: Option<usize>,
+    count: usize,
+}
+
+fn columns(header: &str, source: &str, line_no: usize) -> Result<Columns> {
+    let names: Vec<String> = header
+        .split(',')
+        .map(|n| n.trim().to_ascii_lowercase())
+        .collect();
+    let find = |want: &[&str]| names.iter().position(|n| want.contains(&n.as_str()));
+    let (Some(lon), Some(lat)) = (find(&["lon", "longitude"]), find(&["lat", "latitude"])) else {
+        return Err(Error::parse(
+            source,
+            line_no,
+            format!(
+                "expected a header naming lon (or longitude), lat (or latitude), the value and \
+                 optionally time; found {}",
+                quote(header)
+            ),
+        ));
+    };
+    let time = find(&["time", "t", "seconds"]);
+    let others: Vec<usize> = (0..names.len())
+        .filter(|i| ![Some(lon), Some(lat), time].contains(&Some(*i)))
+        .collect();
+    let [value] = others[..] else {
+        return Err(Error::parse(
+            source,
+            line_no,
+            format!(
+                "expected exactly one value column beside lon, lat and time; found {}",
+                quote(header)
+            ),
+        ));
+    };
+    Ok(Columns {
+        lon,
+        lat,
+        value,
+        time,
+        count: names.len(),
+    })
+}
+
+/// Bins the text of a log onto `grid`; errors name `source_name` and the 1-based line: a
+/// row outside the area, a value or position that is not a finite number, a time that goes
+/// backwards.
+pub fn parse_log_csv(text: &str, grid: &Grid, source_name: &str) -> Result<BinnedLog> {
+    let lines = numbered_lines(text);
+    let Some(&(head_no, head)) = lines.first() else {
+        return Err(Error::parse(
+            source_name,
+            1,
+            "empty file: expected a header line",
+        ));
+    };
+    let c = columns(head, source_name, head_no)?;
+    let mut sums: Vec<(f64, usize)> = vec![(0.0, 0); grid.len()];
+    let mut order = Vec::new();
+    let mut farthest: f64 = 0.0;
+    let mut last_time = f64::NEG_INFINITY;
+    for &(no, line) in &lines[1..] {
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != c.count {
+            return Err(Error::parse(
+                source_name,
+                no,
+                format!("expected {} columns, found {}", c.count, fields.len()),
+            ));
+        }
+        let number = |i: usize, what: &str| -> Result<f64> {
+            fields[i]
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    Error::parse(
+                        source_name,
+                        no,
+                        format!(
+                            "{what}: expected a finite number, found {}",
+                            quote(fields[i])
+                        ),
+                    )
+                })
+        };
+        let (lon, lat, value) = (
+            number(c.lon, "lon")?,
+            number(c.lat, "lat")?,
+            number(c.value, "value")?,
+        );
+        if let Some(t) = c.time {
+            let t = number(t, "time")?;
+            if t < last_time {
+                return Err(Error::parse(
+                    source_name,
+                    no,
+                    format!("time {t} goes backwards (the row before: {last_time})"),
+                ));
+            }
+            last_time = t;
+        }
+        let [fc, fr] = grid.fractional_cell(lon, lat);
+        let (col, row) = (fc.round(), fr.round());
+        let cell = grid.checked_cell(col as i64, row as i64).ok_or_else(|| {
+            let [w, s] = grid.lonlat(grid.cell(0));
+            let [e, n] = grid.lonlat(grid.cell(grid.len() - 1));
+            Error::parse(
+                source_name,
+                no,
+                format!(
+                    "longitude {lon}, latitude {lat} lies outside the area (cell centres from \
+                     lon {w}, lat {s} to lon {e}, lat {n})"
+                ),
+            )
+        })?;
+        farthest = farthest.max((fc - col).hypot(fr - row));
+        let i = grid.index(cell);
+        if sums[i].1 == 0 {
+            order.push(cell);
+        }
+        sums[i].0 += value;
+        sums[i].1 += 1;
+    }
+    if order.is_empty() {
+        return Err(Error::parse(
+            source_name,
+            head_no + 1,
+            "no data rows after the header",
+        ));
+    }
+    let samples = order
+        .into_iter()
+        .map(|cell| {
+            let (sum, n) = sums[grid.index(cell)];
+            Sample {
+                cell,
+                value: sum / n as f64,
+            }
+        })
+        .collect();
+    Ok(BinnedLog {
+        samples,
+        rows: lines.len() - 1,
+        farthest_cells: farthest,
+    })
+}
+
+/// Reads a log file and bins it onto `grid`.
+pub fn read_log_csv(path: &Path, grid: &Grid) -> Result<BinnedLog> {
+    parse_log_csv(&read_text(path)?, grid, &source_name(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Cell;
+
+    fn grid() -> Grid {
+        Grid::local(5, 4, [20.0, 10.0], -4.5, 48.3).unwrap()
+    }
+
+    /// The lon/lat `dc`, `dr` cells from cell (`c`, `r`)'s centre.
+    fn at(g: &Grid, c: f64, r: f64) -> (f64, f64) {
+        let m = g.metric();
+        (
+            g.lon0() + c * g.dx_m() / m.lon_deg_m,
+            g.lat0() + r * g.dy_m() / m.lat_deg_m,
+        )
+    }
+
+    #[test]
+    fn rows_off_the_centres_bin_to_the_nearest_cell_as_means_in_order_of_first_visit() {
+        let g = grid();
+        let mut text = String::from("time,Latitude,Longitude,chl\n");
+        for (t, (c, r, v)) in [
+            (1.2, 0.9, 1.0),  // cell (1, 1)
+            (0.8, 1.3, 3.0),  // cell (1, 1)
+            (3.4, 2.6, 10.0), // cell (3, 3)
+            (1.0, 1.0, 5.0),  // cell (1, 1)
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let (lon, lat) = at(&g, c, r);
+            text += &format!("{t},{lat},{lon},{v}\n");
+        }
+        let b = parse_log_csv(&text, &g, "log.csv").unwrap();
+        assert_eq!(b.rows, 4);
+        assert_eq!(
+            b.samples,
+            vec![
+                Sample {
+                    cell: Cell::new(1, 1),
+                    value: 3.0
+                },
+                Sample {
+                    cell: Cell::new(3, 3),
+                    value: 10.0
+                }
+            ]
+        );
+        let far = (0.4f64).hypot(0.4);
+        assert!(
+            (b.farthest_cells - far).abs() < 1e-9,
+            "{}",
+            b.farthest_cells
+        );
+    }
+
+    #[test]
+    fn a_bad_log_names_its_line() {
+        let g = grid();
+        let (lon, lat) = at(&g, 1.0, 1.0);
+        let (out_lon, out_lat) = at(&g, 5.6, 1.0);
+        let err = |text: String| parse_log_csv(&text, &g, "log.csv").unwrap_err().to_string();
+        let e = err(format!("lon,lat,v\n{lon},{lat},1\n{out_lon},{out_lat},2\n"));
+        assert!(
+            e.starts_with("log.csv:3: longitude") && e.contains("outside the area"),
+            "{e}"
+        );
+        let e = err(format!(
+            "lon,lat,v,time\n{lon},{lat},1,5\n{lon},{lat},1,4\n"
+        ));
+        assert!(e.starts_with("log.csv:3: time 4 goes backwards"), "{e}");
+        let e = err(format!("lon,lat,v\n{lon},{lat},NaN\n"));
+        assert!(
+            e.starts_with("log.csv:2: value: expected a finite number"),
+            "{e}"
+        );
+        let e = err(format!("x,y,v\n{lon},{lat},1\n"));
+        assert!(
+            e.starts_with("log.csv:1: expected a header naming lon"),
+            "{e}"
+        );
+        let e = err(format!("lon,lat,a,b\n{lon},{lat},1,2\n"));
+        assert!(e.contains("exactly one value column"), "{e}");
+        let e = err("lon,lat,v\n".into());
+        assert!(e.contains("no data rows"), "{e}");
+    }
+}
