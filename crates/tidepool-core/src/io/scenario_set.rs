@@ -59,7 +59,8 @@ pub struct Manifest {
     pub version: String,
     /// The study's master seed, when the set was generated from one.
     pub master_seed: Option<u64>,
-    /// The grid of every field.
+    /// The first field's grid (each field file carries its own, and readers use that: the
+    /// windows of an import have grids of their own).
     pub grid: Grid,
     /// The scenarios, in order.
     pub scenarios: Vec<ManifestEntry>,
