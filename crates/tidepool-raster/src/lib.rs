@@ -14,70 +14,9 @@ use std::path::Path;
 use gdal::Dataset;
 use gdal::Metadata as _;
 use gdal::spatial_ref::{AxisMappingStrategy, CoordTransform, SpatialRef};
-use tidepool_core::grid::Metric;
+use tidepool_core::grid::CellSize;
+pub use tidepool_core::grid::{Window, WindowError};
 use tidepool_core::{Field, Grid};
-
-/// An area in WGS84 degrees: the centres of the outer cells (west, south, east, north).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Window {
-    /// Longitude of the west column.
-    pub west: f64,
-    /// Latitude of the south row.
-    pub south: f64,
-    /// Longitude of the east column.
-    pub east: f64,
-    /// Latitude of the north row.
-    pub north: f64,
-}
-
-impl std::fmt::Display for Window {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "{},{},{},{}",
-            self.west, self.south, self.east, self.north
-        )
-    }
-}
-
-/// A window written other than `lon0,lat0,lon1,lat1` with west < east and south < north.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{text:?}: {problem}")]
-pub struct WindowError {
-    /// What was written.
-    pub text: String,
-    /// What is wrong with it.
-    pub problem: &'static str,
-}
-
-impl std::str::FromStr for Window {
-    type Err = WindowError;
-
-    /// `lon0,lat0,lon1,lat1`: west, south, east, north.
-    fn from_str(s: &str) -> Result<Window, WindowError> {
-        let bad = |problem| WindowError {
-            text: s.to_string(),
-            problem,
-        };
-        let v: Vec<f64> = s
-            .split(',')
-            .map(|p| p.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|_| bad("expected four numbers lon0,lat0,lon1,lat1"))?;
-        let [west, south, east, north] = v[..] else {
-            return Err(bad("expected four numbers lon0,lat0,lon1,lat1"));
-        };
-        if !(west < east && south < north) || v.iter().any(|x| !x.is_finite()) {
-            return Err(bad("expected west < east and south < north, in degrees"));
-        }
-        Ok(Window {
-            west,
-            south,
-            east,
-            north,
-        })
-    }
-}
 
 /// The cells of the grid an import makes.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -407,9 +346,7 @@ fn pixels(ds: &Dataset, notes: &mut Vec<String>) -> Result<(Pixels, String), Pro
 
 /// The grid of `cells` over `w`.
 fn grid_of(w: &Window, cells: Cells, px: &Pixels) -> Result<Grid, Problem> {
-    let metric =
-        Metric::wgs84_at((w.south + w.north) / 2.0).map_err(|e| Problem::Grid(e.to_string()))?;
-    let (dlon, dlat, west, south, cols, rows) = match cells {
+    let grid = match cells {
         Cells::Native => {
             if !px.geographic {
                 return Err(Problem::NeedsCells);
@@ -435,51 +372,18 @@ fn grid_of(w: &Window, cells: Cells, px: &Pixels) -> Result<Grid, Problem> {
             // West column and south row: the smaller longitude and latitude of the two ends.
             let lon = |c: f64| gt[0] + (c + 0.5) * gt[1];
             let lat = |r: f64| gt[3] + (r + 0.5) * gt[5];
-            (
-                gt[1].abs(),
-                gt[5].abs(),
-                lon(c_lo).min(lon(c_hi)),
-                lat(r_lo).min(lat(r_hi)),
+            Grid::in_degrees(
                 (c_hi - c_lo) as usize + 1,
                 (r_hi - r_lo) as usize + 1,
+                [gt[1].abs(), gt[5].abs()],
+                lon(c_lo).min(lon(c_hi)),
+                lat(r_lo).min(lat(r_hi)),
             )
         }
-        Cells::Count { cols, rows } => {
-            if cols < 2 || rows < 2 {
-                return Err(Problem::Grid(format!(
-                    "{cols} x {rows} cells: at least 2 x 2 to span a window"
-                )));
-            }
-            let dlon = (w.east - w.west) / (cols - 1) as f64;
-            let dlat = (w.north - w.south) / (rows - 1) as f64;
-            (dlon, dlat, w.west, w.south, cols, rows)
-        }
-        Cells::Spacing(m) => {
-            if !(m.is_finite() && m > 0.0) {
-                return Err(Problem::Grid(format!(
-                    "spacing {m} m: expected a number above 0"
-                )));
-            }
-            let cols = ((w.east - w.west) * metric.lon_deg_m / m + 1e-9).floor() as usize + 1;
-            let rows = ((w.north - w.south) * metric.lat_deg_m / m + 1e-9).floor() as usize + 1;
-            if cols < 2 || rows < 2 {
-                return Err(Problem::Grid(format!(
-                    "{m} m cells: the window {w} is narrower than two cells"
-                )));
-            }
-            (
-                m / metric.lon_deg_m,
-                m / metric.lat_deg_m,
-                w.west,
-                w.south,
-                cols,
-                rows,
-            )
-        }
+        Cells::Count { cols, rows } => w.grid(CellSize::Count { cols, rows }),
+        Cells::Spacing(m) => w.grid(CellSize::Spacing(m)),
     };
-    let cell = [dlon * metric.lon_deg_m, dlat * metric.lat_deg_m];
-    Grid::with_metric(cols, rows, cell, west, south, metric)
-        .map_err(|e| Problem::Grid(e.to_string()))
+    grid.map_err(|e| Problem::Grid(e.to_string()))
 }
 
 /// Reads `request` from the raster at `path`.

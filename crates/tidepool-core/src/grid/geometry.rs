@@ -267,6 +267,26 @@ impl Grid {
         Grid::with_metric(cols, rows, cell_m, lon0, lat0, Metric::wgs84_at(mid)?)
     }
 
+    /// A grid of cells `cell_deg` = [longitude, latitude] degrees apart, in the WGS84 metric
+    /// of its middle latitude (a raster's own lon/lat pixels).
+    pub fn in_degrees(
+        cols: usize,
+        rows: usize,
+        cell_deg: [f64; 2],
+        lon0: f64,
+        lat0: f64,
+    ) -> Result<Grid> {
+        if cols == 0 || rows == 0 {
+            return Grid::with_metric(cols, rows, [1.0, 1.0], lon0, lat0, Metric::PAPER);
+        }
+        let metric = Metric::wgs84_at(lat0 + (rows - 1) as f64 * cell_deg[1] / 2.0)?;
+        let cell = [
+            cell_deg[0] * metric.lon_deg_m,
+            cell_deg[1] * metric.lat_deg_m,
+        ];
+        Grid::with_metric(cols, rows, cell, lon0, lat0, metric)
+    }
+
     /// The general grid: `cell_m` = [east-west, north-south] metres, converted to degrees
     /// by `metric`. Errors name the bad value.
     pub fn with_metric(

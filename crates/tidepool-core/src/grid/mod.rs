@@ -5,8 +5,10 @@
 mod field;
 mod geometry;
 pub(crate) mod lattice;
+mod window;
 
 pub use field::{Field, Sample};
 pub use geometry::{
     Cell, CoordFrame, GRID_UNITS_PER_CELL, Grid, LAT_DEG_M, LON_DEG_M, Metric, WGS84_A, WGS84_F,
 };
+pub use window::{CellSize, Window, WindowError};

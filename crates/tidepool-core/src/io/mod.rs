@@ -6,6 +6,7 @@ mod check;
 mod field_csv;
 mod json;
 mod log_csv;
+mod points_csv;
 mod run_files;
 mod samples_csv;
 mod scenario_set;
@@ -25,6 +26,7 @@ pub use json::{
     samples_json, write_field_json, write_samples_json,
 };
 pub use log_csv::{BinnedLog, parse_log_csv, read_log_csv};
+pub use points_csv::{GriddedPoints, grid_points_csv, read_points_csv};
 pub use run_files::write_run_files;
 pub use samples_csv::{
     SAMPLES_HEADER, duplicate_cells, parse_samples_csv, read_samples_csv, samples_csv,

@@ -1,14 +1,21 @@
-//! `tidepool import`: a real raster (a band of a GeoTIFF, a variable of a NetCDF file) to a
-//! scenario folder that every command taking `--scenarios` reads (`tidepool_raster`).
+//! `tidepool import`: a real raster (a band of a GeoTIFF, a variable of a NetCDF file,
+//! through `tidepool_raster`) or a CSV of scattered points (gridded by
+//! `tidepool_core::io::grid_points_csv`) to a scenario folder that every command taking
+//! `--scenarios` reads.
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result, bail};
+use tidepool_core::Field;
+use tidepool_core::grid::{CellSize, Window};
+use tidepool_core::io::{LoadedScenario, read_points_csv, write_scenario_set};
+use tidepool_core::scenario::Family;
 
 /// Arguments of `tidepool import`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The raster: a GeoTIFF, a NetCDF (CF) file, or anything else GDAL reads.
+    /// The raster (a GeoTIFF, a NetCDF (CF) file, or anything else GDAL reads), or a .csv of
+    /// scattered points (lon, lat, value), gridded onto --cells or --spacing in --window.
     file: PathBuf,
     /// The scenario folder to write (fields, manifest, a picture of each).
     #[arg(long)]
@@ -25,7 +32,11 @@ pub struct Args {
     all_bands: bool,
     /// An area in WGS84 degrees, the centres of its outer cells: west,south,east,north.
     /// Repeatable, one scenario each (times each band). Default: the whole raster.
-    #[arg(long = "window", value_name = "LON0,LAT0,LON1,LAT1")]
+    #[arg(
+        long = "window",
+        value_name = "LON0,LAT0,LON1,LAT1",
+        allow_hyphen_values = true
+    )]
     windows: Vec<String>,
     /// Cells across and up, from edge to edge of the window: C,R.
     #[arg(
@@ -41,21 +52,7 @@ pub struct Args {
     spacing: Option<f64>,
 }
 
-#[cfg(feature = "gdal")]
 pub fn run(a: Args) -> Result<()> {
-    use anyhow::bail;
-    use tidepool_core::io::{LoadedScenario, write_scenario_set};
-    use tidepool_core::scenario::Family;
-    use tidepool_raster::{Bands, Cells, Request, Window};
-
-    let cells = match (&a.cells, a.spacing) {
-        (Some(v), _) => match v[..] {
-            [cols, rows] => Cells::Count { cols, rows },
-            _ => bail!("--cells takes two numbers, C,R"),
-        },
-        (None, Some(m)) => Cells::Spacing(m),
-        (None, None) => Cells::Native,
-    };
     let windows = a
         .windows
         .iter()
@@ -64,44 +61,33 @@ pub fn run(a: Args) -> Result<()> {
                 .map_err(|e| anyhow::anyhow!("--window {e}"))
         })
         .collect::<Result<Vec<_>>>()?;
-    let request = Request {
-        variable: a.variable.clone(),
-        bands: if a.all_bands {
-            Bands::All
-        } else {
-            Bands::One(a.band)
+    let cells = match (&a.cells, a.spacing) {
+        (Some(v), _) => match v[..] {
+            [cols, rows] => Some(CellSize::Count { cols, rows }),
+            _ => bail!("--cells takes two numbers, C,R"),
         },
-        windows,
-        cells,
+        (None, Some(m)) => Some(CellSize::Spacing(m)),
+        (None, None) => None,
     };
-    let imported = tidepool_raster::import(&a.file, &request)?;
-    for n in &imported.notes {
-        eprintln!("{}: {n}", a.file.display());
-    }
-    let info = &imported.info;
-    eprintln!(
-        "{}: {} raster, {} x {} pixels, {} band(s), {}, nodata {:?}, scale {} offset {}",
-        a.file.display(),
-        info.driver,
-        info.size.0,
-        info.size.1,
-        info.bands,
-        info.crs,
-        info.nodata,
-        info.scale_offset.0,
-        info.scale_offset.1
-    );
-    let scenarios: Vec<LoadedScenario> = imported
-        .fields
+    let points = a
+        .file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    let fields = if points {
+        from_points(&a, &windows, cells)?
+    } else {
+        from_raster(&a, windows, cells)?
+    };
+    let scenarios: Vec<LoadedScenario> = fields
         .into_iter()
         .enumerate()
-        .map(|(i, f)| LoadedScenario {
+        .map(|(i, field)| LoadedScenario {
             id: i + 1,
             family: Family::Field,
             file: format!("scenario_{:02}.csv", i + 1),
             seed: None,
             spec: None,
-            field: f.field,
+            field,
         })
         .collect();
     write_scenario_set(&a.out, &scenarios, None)?;
@@ -124,12 +110,81 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
+/// Scattered points (lon, lat, value) gridded onto each window's grid.
+fn from_points(a: &Args, windows: &[Window], cells: Option<CellSize>) -> Result<Vec<Field>> {
+    let Some(cells) = cells else {
+        bail!(
+            "{}: points need a grid: give --cells C,R or --spacing M",
+            a.file.display()
+        );
+    };
+    if windows.is_empty() {
+        bail!(
+            "{}: points need the area: give --window LON0,LAT0,LON1,LAT1",
+            a.file.display()
+        );
+    }
+    let mut fields = Vec::new();
+    for w in windows {
+        let grid = w.grid(cells).context("--cells/--spacing")?;
+        let g = read_points_csv(&a.file, &grid)?;
+        eprintln!(
+            "{}: {} points in {} of {} cells (the mean of each cell's points); the other cells \
+             by V4 in grid units",
+            a.file.display(),
+            g.points,
+            g.cells_with_points,
+            grid.len()
+        );
+        fields.push(g.field);
+    }
+    Ok(fields)
+}
+
+#[cfg(feature = "gdal")]
+fn from_raster(a: &Args, windows: Vec<Window>, cells: Option<CellSize>) -> Result<Vec<Field>> {
+    use tidepool_raster::{Bands, Cells, Request};
+
+    let request = Request {
+        variable: a.variable.clone(),
+        bands: if a.all_bands {
+            Bands::All
+        } else {
+            Bands::One(a.band)
+        },
+        windows,
+        cells: match cells {
+            Some(CellSize::Count { cols, rows }) => Cells::Count { cols, rows },
+            Some(CellSize::Spacing(m)) => Cells::Spacing(m),
+            None => Cells::Native,
+        },
+    };
+    let imported = tidepool_raster::import(&a.file, &request)?;
+    for n in &imported.notes {
+        eprintln!("{}: {n}", a.file.display());
+    }
+    let info = &imported.info;
+    eprintln!(
+        "{}: {} raster, {} x {} pixels, {} band(s), {}, nodata {:?}, scale {} offset {}",
+        a.file.display(),
+        info.driver,
+        info.size.0,
+        info.size.1,
+        info.bands,
+        info.crs,
+        info.nodata,
+        info.scale_offset.0,
+        info.scale_offset.1
+    );
+    Ok(imported.fields.into_iter().map(|f| f.field).collect())
+}
+
 #[cfg(not(feature = "gdal"))]
-pub fn run(a: Args) -> Result<()> {
-    anyhow::bail!(
+fn from_raster(a: &Args, _: Vec<Window>, _: Option<CellSize>) -> Result<Vec<Field>> {
+    bail!(
         "{}: this tidepool was built without GDAL, which reads rasters: install it \
          (Debian: apt-get install libgdal-dev) and build with cargo build --release \
-         --features gdal",
+         --features gdal (CSV points need neither)",
         a.file.display()
     )
 }

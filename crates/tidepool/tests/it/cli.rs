@@ -488,3 +488,77 @@ fn a_vehicle_log_off_the_cell_centres_scores_as_its_binned_samples() {
     );
     assert!(err.contains("outside the area"), "{err}");
 }
+
+#[test]
+fn scattered_points_import_to_a_field_folder_that_simulate_runs_on() {
+    let d = tmp("points");
+    // 200 points of a smooth surface scattered over a bay near 48.3 N (a deterministic
+    // spiral, so the test needs no random numbers).
+    let mut csv = String::from("lon,lat,chl\n");
+    for i in 0..200 {
+        let t = i as f64 / 200.0;
+        let (a, r) = (t * 37.0, 0.5 * t.sqrt());
+        let (x, y) = (0.5 + r * a.cos(), 0.5 + r * a.sin());
+        let (lon, lat) = (
+            -4.60 + 0.15 * x.clamp(0.0, 1.0),
+            48.30 + 0.08 * y.clamp(0.0, 1.0),
+        );
+        csv += &format!("{lon},{lat},{}\n", 5.0 + 3.0 * x - 2.0 * y);
+    }
+    let points = d.join("survey.csv");
+    fs::write(&points, csv).unwrap();
+    let out = d.join("bay");
+    let run = ok(&[
+        "import",
+        s(&points),
+        "--window",
+        "-4.60,48.30,-4.45,48.38",
+        "--cells",
+        "12,8",
+        "--out",
+        s(&out),
+    ]);
+    let said = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        said.contains("200 points in ") && said.contains("of 96 cells"),
+        "{said}"
+    );
+    let manifest = fs::read_to_string(out.join("manifest.json")).unwrap();
+    assert!(manifest.contains("\"family\": \"field\""), "{manifest}");
+    ok(&[
+        "simulate",
+        "--scenarios",
+        s(&out),
+        "--planner",
+        "lawnmower",
+        "--budget",
+        "30",
+        "--out",
+        s(&d.join("sim")),
+    ]);
+    // Points need their area and a grid; a point outside the window names its line.
+    let e = tidepool(&[
+        "import",
+        s(&points),
+        "--cells",
+        "12,8",
+        "--out",
+        s(&d.join("x")),
+    ]);
+    assert!(String::from_utf8_lossy(&e.stderr).contains("give --window"));
+    let e = tidepool(&[
+        "import",
+        s(&points),
+        "--window",
+        "-4.60,48.30,-4.50,48.38",
+        "--cells",
+        "12,8",
+        "--out",
+        s(&d.join("y")),
+    ]);
+    let err = String::from_utf8_lossy(&e.stderr);
+    assert!(
+        !e.status.success() && err.contains("survey.csv:") && err.contains("outside the area"),
+        "{err}"
+    );
+}
