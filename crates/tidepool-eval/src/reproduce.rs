@@ -165,14 +165,15 @@ impl Reproduce {
 
     /// Writes the folder `out`: for a single seed `scenarios/` and `runs/<robot>/`; always
     /// `results/` (Table 1, over time, versus entropy, per seed over several seeds),
-    /// `figures/` as chosen and `manifest.json` (with `command` and `compute_seconds`).
+    /// `figures/` as chosen and `manifest.json` (with `command` and `compute_seconds`), which
+    /// it also returns.
     pub fn write(
         &self,
         out: &Path,
         studies: &[Replication],
         command: Vec<String>,
         compute_seconds: f64,
-    ) -> Result<Texts, ReportError> {
+    ) -> Result<(Texts, ReproduceManifest), ReportError> {
         let t = Instant::now();
         let Some(first) = studies.first() else {
             return Err(ReportError::Empty("no replication ran".into()));
@@ -253,6 +254,6 @@ impl Reproduce {
                 .sum(),
         };
         write_json(&out.join("manifest.json"), &manifest)?;
-        Ok(texts)
+        Ok((texts, manifest))
     }
 }

@@ -154,14 +154,7 @@ fn read_one(
     let sc = scenario_of(scenarios, id, f)?;
     let (samples, note) = if file_name(f).ends_with("_log.csv") {
         let log = read_log_csv(f, sc.field.grid())?;
-        let note = format!(
-            "{}: {} log rows binned into {} cells (the mean of each cell's rows; the farthest \
-             row {:.2} cells from its cell's centre)",
-            f.display(),
-            log.rows,
-            log.samples.len(),
-            log.farthest_cells
-        );
+        let note = format!("{}: {}", f.display(), log.summary());
         (log.samples, Some(note))
     } else {
         (read_samples_csv(f, sc.field.grid())?, None)

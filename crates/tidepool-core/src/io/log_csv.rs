@@ -23,6 +23,19 @@ pub struct BinnedLog {
     pub farthest_cells: f64,
 }
 
+impl BinnedLog {
+    /// What the binning did, in a sentence for the output: rows, cells, the farthest row.
+    pub fn summary(&self) -> String {
+        format!(
+            "{} rows binned into {} cells (the mean of each cell's rows; the farthest row {:.2} \
+             cells from its cell's centre)",
+            self.rows,
+            self.samples.len(),
+            self.farthest_cells
+        )
+    }
+}
+
 /// Which column holds what.
 struct Columns {
     lon: usize,

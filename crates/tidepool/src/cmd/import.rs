@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use tidepool_core::Field;
 use tidepool_core::grid::{CellSize, Window};
-use tidepool_core::io::{LoadedScenario, read_points_csv, write_scenario_set};
+use tidepool_core::io::{LoadedScenario, grid_points_csv, write_scenario_set};
 use tidepool_core::scenario::Family;
 
 /// Arguments of `tidepool import`.
@@ -124,10 +124,13 @@ fn from_points(a: &Args, windows: &[Window], cells: Option<CellSize>) -> Result<
             a.file.display()
         );
     }
+    let text = std::fs::read_to_string(&a.file)
+        .with_context(|| format!("reading {}", a.file.display()))?;
+    let source = a.file.display().to_string();
     let mut fields = Vec::new();
     for w in windows {
         let grid = w.grid(cells).context("--cells/--spacing")?;
-        let g = read_points_csv(&a.file, &grid)?;
+        let g = grid_points_csv(&text, &grid, &source)?;
         eprintln!(
             "{}: {} points in {} of {} cells (the mean of each cell's points); the other cells \
              by V4 in grid units",

@@ -70,14 +70,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         (None, Some(path)) => {
             let log = read_log_csv(path, grid)?;
-            eprintln!(
-                "{}: {} rows binned into {} cells (the mean of each cell's rows; the farthest \
-                 row {:.2} cells from its cell's centre)",
-                path.display(),
-                log.rows,
-                log.samples.len(),
-                log.farthest_cells
-            );
+            eprintln!("{}: {}", path.display(), log.summary());
             let note = json!({"rows": log.rows, "cells": log.samples.len(),
                 "farthest_cells": log.farthest_cells, "binning": "nearest cell, mean"});
             (log.samples, Some(note))

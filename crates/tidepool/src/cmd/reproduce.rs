@@ -93,9 +93,8 @@ pub fn run(a: Args) -> Result<()> {
     let studies = with_threads(a.run.threads, || plan.run(&bars))??;
     bars.finish();
     let compute = t0.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let texts = plan.write(&out, &studies, std::env::args().collect(), compute)?;
-    let t_write = t.elapsed().as_secs_f64();
+    let (texts, manifest) = plan.write(&out, &studies, std::env::args().collect(), compute)?;
+    let (fits, t_write) = (manifest.planner_gp_fits, manifest.seconds.writing);
     print!("{}", texts.table1);
     if plan.batch.planners.contains(&Robot::Lattice) {
         println!(
@@ -103,12 +102,6 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     print!("{}{}", texts.versus, texts.per_seed);
-    let fits: usize = studies
-        .iter()
-        .flat_map(|s| &s.runs)
-        .flat_map(|r| &r.steps)
-        .filter(|s| s.fit.is_some())
-        .count();
     let (first, s0) = (&studies[0], studies[0].seconds);
     eprintln!(
         "reproduce: {} seed(s) x {} scenarios x {} planners in {compute:.3} s compute \

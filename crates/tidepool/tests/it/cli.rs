@@ -3,7 +3,7 @@
 use crate::common::*;
 
 use std::fs;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 #[test]
 fn scenarios_writes_twelve_fields_manifest_and_pictures() {
@@ -72,23 +72,22 @@ fn reconstruct_bad_input_names_file_and_line() {
     assert!(!out.status.success());
 }
 
+/// Seed 1's scenarios in `d/scenarios` and the random planner's run on `scenario` (with
+/// `extra` simulate options) in `d/runs`.
+fn random_run(d: &Path, scenario: &str, extra: &[&str]) -> (PathBuf, PathBuf) {
+    let (scen, runs) = (d.join("scenarios"), d.join("runs"));
+    ok(&["scenarios", "--seed", "1", "--out", s(&scen)]);
+    let mut args = vec!["simulate", "--planner", "random", "--scenarios", s(&scen)];
+    args.extend(["--scenario", scenario, "--out", s(&runs)]);
+    args.extend(extra);
+    ok(&args);
+    (scen, runs)
+}
+
 #[test]
 fn simulate_then_reconstruct_and_evaluate() {
     let d = tmp("sim");
-    let scen = d.join("scenarios");
-    ok(&["scenarios", "--seed", "1", "--out", s(&scen)]);
-    let runs = d.join("runs");
-    ok(&[
-        "simulate",
-        "--planner",
-        "random",
-        "--scenarios",
-        s(&scen),
-        "--scenario",
-        "2",
-        "--out",
-        s(&runs),
-    ]);
+    let (scen, runs) = random_run(&d, "2", &[]);
     let samples = runs.join("random/scenario_02_samples.csv");
     let text = fs::read_to_string(&samples).unwrap();
     assert_eq!(
@@ -388,22 +387,7 @@ fn reproduce_runs_n_fresh_scenarios_per_family() {
 #[test]
 fn a_vehicle_log_off_the_cell_centres_scores_as_its_binned_samples() {
     let d = tmp("log");
-    let scen = d.join("scenarios");
-    ok(&["scenarios", "--seed", "1", "--out", s(&scen)]);
-    let runs = d.join("runs");
-    ok(&[
-        "simulate",
-        "--planner",
-        "random",
-        "--scenarios",
-        s(&scen),
-        "--scenario",
-        "3",
-        "--budget",
-        "60",
-        "--out",
-        s(&runs),
-    ]);
+    let (scen, runs) = random_run(&d, "3", &["--budget", "60"]);
     let samples = runs.join("random/scenario_03_samples.csv");
     // Each sample logged twice, a third of a cell north-east and south-west of its centre,
     // with times: binned, the same samples (the mean of two equal values).
