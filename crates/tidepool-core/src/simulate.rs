@@ -114,11 +114,50 @@ pub fn lattice_cells(grid: &Grid, budget: usize) -> Result<Vec<Cell>> {
         .collect())
 }
 
+/// The lattice cells on a field with land: each lattice cell on land moved to the nearest
+/// water cell (in metres) not already taken, so the floor keeps its `budget` samples.
+/// Errors when there are fewer water cells than samples.
+pub fn lattice_cells_over_water(truth: &Field, budget: usize) -> Result<Vec<Cell>> {
+    let grid = truth.grid();
+    let cells = lattice_cells(grid, budget)?;
+    let Some(land) = truth.land() else {
+        return Ok(cells);
+    };
+    if truth.water_count() < budget {
+        return Err(Error::invalid(
+            "budget",
+            format!(
+                "{budget} samples for a field of {} water cells",
+                truth.water_count()
+            ),
+        ));
+    }
+    let mut taken: Vec<bool> = land.to_vec();
+    for &c in &cells {
+        taken[grid.index(c)] = true;
+    }
+    let mut out = Vec::with_capacity(cells.len());
+    for c in cells {
+        if !land[grid.index(c)] {
+            out.push(c);
+            continue;
+        }
+        // Water remains: budget <= water cells, and each placed sample takes one.
+        let w = crate::path::Chart::open(grid)
+            .nearest(c, |i| !taken[i])
+            .ok_or_else(|| Error::invalid("budget", "no water cell left for the lattice"))?;
+        taken[grid.index(w)] = true;
+        out.push(w);
+    }
+    Ok(out)
+}
+
 /// The lattice reference as a run record: [`lattice_cells`] sampled from `truth` in row
-/// order, with no waypoints (no path), who = `lattice`, kind robot.
+/// order (on a field with land, [`lattice_cells_over_water`]), with no waypoints (no
+/// path), who = `lattice`, kind robot.
 pub fn lattice_run(truth: &Field, scenario: usize, budget: usize, seed: u64) -> Result<RunRecord> {
     let grid = truth.grid();
-    let samples: Vec<Sample> = lattice_cells(grid, budget)?
+    let samples: Vec<Sample> = lattice_cells_over_water(truth, budget)?
         .into_iter()
         .map(|cell| Sample {
             cell,

@@ -7,7 +7,8 @@
 //! band's scale and offset (`scale_factor`/`add_offset`), which GDAL reports but does not
 //! apply. Each cell takes the bilinear value of the four pixel centres around it (exactly a
 //! pixel's value where the cell sits on its centre); a cell whose neighbourhood touches a
-//! nodata pixel has no data.
+//! nodata pixel has no data and becomes land (the field's mask: never visited, revealed or
+//! scored).
 
 use std::path::Path;
 
@@ -172,21 +173,6 @@ pub enum Problem {
         band: usize,
         /// The window.
         window: Window,
-    },
-    /// Some cells of a window have no data (land, gaps): not yet supported.
-    #[error(
-        "band {band}, window {window}: {missing} of {cells} cells have no data (land or a \
-         gap); land masks are not supported yet: choose a window over data only"
-    )]
-    SomeNoData {
-        /// The band.
-        band: usize,
-        /// The window.
-        window: Window,
-        /// Cells without data.
-        missing: usize,
-        /// Cells in all.
-        cells: usize,
     },
     /// A projected raster imported at its own pixels.
     #[error("a projected raster has no lon/lat pixels of its own: give --cells or --spacing")]
@@ -480,31 +466,20 @@ fn read(path: &Path, req: &Request) -> Result<Import, Problem> {
                 (!missing).then_some(v * scale + offset)
             };
             let mut values = Vec::with_capacity(grid.len());
-            let mut missing = 0;
+            let mut land = Vec::with_capacity(grid.len());
             for &(pc, pr) in &at {
-                match bilinear(pc, pr, w_px, h_px, &value) {
-                    Some(v) => values.push(v),
-                    None => {
-                        missing += 1;
-                        values.push(f64::NAN);
-                    }
-                }
+                let v = bilinear(pc, pr, w_px, h_px, &value);
+                land.push(v.is_none());
+                values.push(v.unwrap_or(f64::NAN));
             }
-            if missing == grid.len() {
+            if !land.contains(&false) {
                 return Err(Problem::AllNoData {
                     band: b,
                     window: *w,
                 });
             }
-            if missing > 0 {
-                return Err(Problem::SomeNoData {
-                    band: b,
-                    window: *w,
-                    missing,
-                    cells: grid.len(),
-                });
-            }
-            let field = Field::new(grid, values).map_err(|e| Problem::Grid(e.to_string()))?;
+            let field =
+                Field::with_land(grid, values, land).map_err(|e| Problem::Grid(e.to_string()))?;
             fields.push(Imported {
                 field,
                 band: b,

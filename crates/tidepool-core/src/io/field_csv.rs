@@ -18,6 +18,14 @@
 //! (that catches a file cut short at the end of a latitude row). With them, the declared
 //! grid is the grid and every row must sit on its cell.
 //!
+//! Land (no-data) cells have an empty value (an estimate file: empty mean and variance),
+//! and line 2 then says how many there are, `land=N`, so that a blank cell nobody meant as
+//! land is an error rather than a hole:
+//! ```text
+//! cols=3,rows=2,dx_m=1000,dy_m=1000,lon0=-125,lat0=48,lon_deg_m=74600.1,lat_deg_m=111180.3,land=1
+//! -125,48,
+//! ```
+//!
 //! Coordinates and values are written with `{}` (shortest exact f64), so a field reads back
 //! bit-exactly whenever its spacing is a whole number of micrometres (the reader rounds the
 //! inferred spacing to 1e-6 m, which also absorbs the 10-decimal rounding of original files).
@@ -48,18 +56,22 @@ const ESTIMATE_NAMES: [&str; 4] = ["longitude", "latitude", "mean", "variance"];
 
 /// A field from the text of a field file; errors name `source_name` and the 1-based line.
 pub fn parse_field_csv(text: &str, source_name: &str) -> Result<Field> {
-    let (grid, rows) = parse_layout(text, source_name, FIELD_NAMES)?;
+    let (grid, rows, land) = parse_layout(text, source_name, FIELD_NAMES)?;
     let values = rows.iter().map(|r| r[2]).collect();
-    Field::new(grid, values).map_err(|e| Error::parse(source_name, 0, e.to_string()))
+    Field::with_land(grid, values, land).map_err(|e| Error::parse(source_name, 0, e.to_string()))
 }
 
 /// The text of a field file for `field` (values and coordinates round-trip exactly).
 pub fn field_csv(field: &Field) -> String {
-    let mut out = header(FIELD_TITLE, field.grid(), FIELD_COLUMNS);
-    for (cell, v) in field.grid().cells().zip(field.values()) {
+    let mut out = header(FIELD_TITLE, field, FIELD_COLUMNS);
+    for (i, (cell, v)) in field.grid().cells().zip(field.values()).enumerate() {
         let [lon, lat] = field.grid().lonlat(cell);
         // Writing to a String cannot fail.
-        let _ = writeln!(out, "{lon},{lat},{v}");
+        let _ = if field.is_land_index(i) {
+            writeln!(out, "{lon},{lat},")
+        } else {
+            writeln!(out, "{lon},{lat},{v}")
+        };
     }
     out
 }
@@ -76,7 +88,7 @@ pub fn write_field_csv(path: &Path, field: &Field) -> Result<()> {
 
 /// An estimate (mean field and per-cell variance) from the text of an estimate file.
 pub fn parse_field_csv_with_variance(text: &str, source_name: &str) -> Result<(Field, Vec<f64>)> {
-    let (grid, rows) = parse_layout(text, source_name, ESTIMATE_NAMES)?;
+    let (grid, rows, land) = parse_layout(text, source_name, ESTIMATE_NAMES)?;
     if let Some(i) = rows.iter().position(|r| r[3] < 0.0) {
         return Err(Error::parse(
             source_name,
@@ -89,8 +101,8 @@ pub fn parse_field_csv_with_variance(text: &str, source_name: &str) -> Result<(F
     }
     let values = rows.iter().map(|r| r[2]).collect();
     let var = rows.iter().map(|r| r[3]).collect();
-    let field =
-        Field::new(grid, values).map_err(|e| Error::parse(source_name, 0, e.to_string()))?;
+    let field = Field::with_land(grid, values, land)
+        .map_err(|e| Error::parse(source_name, 0, e.to_string()))?;
     Ok((field, var))
 }
 
@@ -107,11 +119,21 @@ pub fn field_csv_with_variance(field: &Field, var: &[f64]) -> Result<String> {
             ),
         ));
     }
-    let mut out = header(ESTIMATE_TITLE, field.grid(), ESTIMATE_COLUMNS);
-    for ((cell, v), s2) in field.grid().cells().zip(field.values()).zip(var) {
+    let mut out = header(ESTIMATE_TITLE, field, ESTIMATE_COLUMNS);
+    for (i, ((cell, v), s2)) in field
+        .grid()
+        .cells()
+        .zip(field.values())
+        .zip(var)
+        .enumerate()
+    {
         let [lon, lat] = field.grid().lonlat(cell);
         // Writing to a String cannot fail.
-        let _ = writeln!(out, "{lon},{lat},{v},{s2}");
+        let _ = if field.is_land_index(i) {
+            writeln!(out, "{lon},{lat},,")
+        } else {
+            writeln!(out, "{lon},{lat},{v},{s2}")
+        };
     }
     Ok(out)
 }
@@ -123,7 +145,9 @@ pub fn read_field_csv_with_variance(path: &Path) -> Result<(Field, Vec<f64>)> {
 
 /// Writes an estimate file; refuses values that could not be read back.
 pub fn write_field_csv_with_variance(path: &Path, field: &Field, var: &[f64]) -> Result<()> {
-    if let Some(i) = var.iter().position(|s2| !(s2.is_finite() && *s2 >= 0.0)) {
+    if let Some(i) =
+        (0..var.len()).find(|&i| !(field.is_land_index(i) || var[i].is_finite() && var[i] >= 0.0))
+    {
         return Err(Error::invalid(
             "variance",
             format!("variance {i} is {}: expected a finite number >= 0", var[i]),
@@ -133,19 +157,26 @@ pub fn write_field_csv_with_variance(path: &Path, field: &Field, var: &[f64]) ->
 }
 
 /// The three header lines: the original world's form for square cells in the paper's
-/// metric, else the cells and the metric declared.
-fn header(title: &str, grid: &Grid, columns: &str) -> String {
+/// metric, else the cells and the metric declared; `land=N` at the end of line 2 when the
+/// field has land.
+fn header(title: &str, field: &Field, columns: &str) -> String {
+    let grid = field.grid();
     let (cols, rows, lon0, lat0) = (grid.cols(), grid.rows(), grid.lon0(), grid.lat0());
+    let land = match field.land() {
+        Some(_) => format!(",land={}", grid.len() - field.water_count()),
+        None => String::new(),
+    };
     if grid.is_square() && grid.metric() == Metric::PAPER {
         let spacing = grid.dx_m();
         return format!(
-            "{title}\ncols={cols},rows={rows},spacing_m={spacing},lon0={lon0},lat0={lat0}\n{columns}\n"
+            "{title}\ncols={cols},rows={rows},spacing_m={spacing},lon0={lon0},lat0={lat0}{land}\n\
+             {columns}\n"
         );
     }
     let m = grid.metric();
     format!(
         "{title}\ncols={cols},rows={rows},dx_m={},dy_m={},lon0={lon0},lat0={lat0},\
-         lon_deg_m={},lat_deg_m={}\n{columns}\n",
+         lon_deg_m={},lat_deg_m={}{land}\n{columns}\n",
         grid.dx_m(),
         grid.dy_m(),
         m.lon_deg_m,
@@ -170,6 +201,7 @@ struct Declared {
     lat0: Option<f64>,
     lon_deg_m: Option<f64>,
     lat_deg_m: Option<f64>,
+    land: Option<usize>,
 }
 
 fn parse_declared(source: &str, line_no: usize, line: &str) -> Result<Declared> {
@@ -193,6 +225,7 @@ fn parse_declared(source: &str, line_no: usize, line: &str) -> Result<Declared> 
         match key {
             "cols" => d.cols = Some(value.parse().map_err(|_| bad("a whole number"))?),
             "rows" => d.rows = Some(value.parse().map_err(|_| bad("a whole number"))?),
+            "land" => d.land = Some(value.parse().map_err(|_| bad("a whole number"))?),
             "spacing_m" | "dx_m" | "dy_m" | "lon0" | "lat0" | "lon_deg_m" | "lat_deg_m" => {
                 let v: f64 = value.parse().map_err(|_| bad("a number"))?;
                 let slot = match key {
@@ -257,12 +290,14 @@ impl Declared {
     }
 }
 
-/// The grid and the data rows of a field-layout file with `N` columns called `names`.
+/// The grid, the data rows and the land flags of a field-layout file with `N` columns
+/// called `names` (a land row has its coordinates and every other column empty; its values
+/// are NaN here).
 fn parse_layout<const N: usize>(
     text: &str,
     source: &str,
     names: [&str; N],
-) -> Result<(Grid, Vec<[f64; N]>)> {
+) -> Result<(Grid, Vec<[f64; N]>, Vec<bool>)> {
     let lines = numbered_lines(text);
     if lines.is_empty() {
         return Err(Error::parse(
@@ -291,10 +326,42 @@ fn parse_layout<const N: usize>(
         ));
     }
     let declared = parse_declared(source, lines[1].0, lines[1].1)?;
+    let mut land = Vec::new();
     let rows = lines[FIELD_HEADER_LINES..]
         .iter()
-        .map(|&(no, line)| parse_row(source, no, line, names))
+        .map(|&(no, line)| {
+            let is_land = is_land_row(line, N);
+            land.push(is_land);
+            if !is_land {
+                return parse_row(source, no, line, names);
+            }
+            if declared.land.is_none() {
+                return Err(Error::parse(
+                    source,
+                    no,
+                    format!(
+                        "column 3 ({}) is empty: a land cell needs land=N (the number of land \
+                         cells) on line 2",
+                        names[2]
+                    ),
+                ));
+            }
+            // The coordinates with placeholders for the empty columns.
+            let head: Vec<&str> = line.split(',').take(2).collect();
+            let filled = format!("{},{}{}", head[0], head[1], ",0".repeat(N - 2));
+            let mut row = parse_row(source, no, &filled, names)?;
+            row[2..].fill(f64::NAN);
+            Ok(row)
+        })
         .collect::<Result<Vec<_>>>()?;
+    let found_land = land.iter().filter(|&&l| l).count();
+    if let Some(want) = declared.land.filter(|&n| n != found_land) {
+        return Err(Error::parse(
+            source,
+            lines[1].0,
+            format!("line 2 says land={want}, but {found_land} rows have no value"),
+        ));
+    }
     let first = [rows[0][0], rows[0][1]];
     let (grid, inferred) = match declared.grid(source, lines[1].0, first)? {
         Some(g) => (g, false),
@@ -372,7 +439,16 @@ fn parse_layout<const N: usize>(
             ),
         ));
     }
-    Ok((grid, rows))
+    Ok((grid, rows, land))
+}
+
+/// True when `line` is a land row: `N` columns, the two coordinates given and the rest empty.
+fn is_land_row(line: &str, n: usize) -> bool {
+    let parts: Vec<&str> = line.split(',').map(str::trim).collect();
+    parts.len() == n
+        && !parts[0].is_empty()
+        && !parts[1].is_empty()
+        && parts[2..].iter().all(|p| p.is_empty())
 }
 
 /// The grid the coordinates describe: origin from the first row, columns from where the

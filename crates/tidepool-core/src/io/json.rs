@@ -1,5 +1,6 @@
 //! A JSON form of fields and samples (the serde derives of `Field` and `Sample`). A field's
-//! deserialiser runs its constructor's checks; samples are checked against their grid here.
+//! deserialiser runs its constructor's checks; a land cell's value is `null`. Samples are
+//! checked against their grid here.
 
 use std::path::Path;
 

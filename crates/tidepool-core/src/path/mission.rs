@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::segment;
+use super::route::{Chart, Routes, nearest_water, reachable_from};
 use crate::{Cell, Error, Field, Grid, Result, Sample};
 
 /// The mission rules of the human study (people in the browser and the agents that rehearse
@@ -22,7 +22,8 @@ pub struct MissionConfig {
     pub budget: usize,
     /// Waypoints that may be set (the paper's robot: 40).
     pub max_waypoints: usize,
-    /// Where the vehicle starts; `None` = the grid's top-left cell (the paper).
+    /// Where the vehicle starts; `None` = the grid's top-left cell (the paper). On a
+    /// field with land the start is the water cell nearest this one.
     pub start: Option<Cell>,
 }
 
@@ -49,6 +50,10 @@ pub struct Reveal {
 #[derive(Debug, Clone)]
 pub struct Mission {
     truth: Field,
+    /// The water reachable from the start, flat-index flags; empty without land.
+    reachable: Vec<bool>,
+    /// The routes from the current position.
+    routes: Routes,
     config: MissionConfig,
     start: Cell,
     position: Cell,
@@ -63,6 +68,10 @@ pub struct Mission {
 pub struct MissionView<'a> {
     /// The grid.
     pub grid: &'a Grid,
+    /// Where the vehicle may go: land, and the water reachable from the start.
+    pub chart: Chart<'a>,
+    /// The routes from the current position.
+    pub routes: &'a Routes,
     /// The start cell.
     pub start: Cell,
     /// The current position (the last waypoint, or the start).
@@ -79,19 +88,18 @@ pub struct MissionView<'a> {
     pub waypoints_left: usize,
 }
 
-/// The cells a segment from `from` to `to` reveals: those not yet `revealed` (flags in
+/// The cells travelling along `path` reveals: those not yet `revealed` (flags in
 /// flat-index order), in travel order, at most `budget_left` of them; and whether the budget
-/// cut the segment short. The one place the budget meets the path rule, shared by
+/// cut the path short. The one place the budget meets the path rule, shared by
 /// [`Mission::tell`] and the planners that look ahead ([`MissionView::would_reveal`]).
 pub fn newly_revealed(
     grid: &Grid,
     revealed: &[bool],
     budget_left: usize,
-    from: Cell,
-    to: Cell,
+    path: &[Cell],
 ) -> (Vec<Cell>, bool) {
     let mut out = Vec::new();
-    for cell in segment(from, to) {
+    for &cell in path {
         if revealed[grid.index(cell)] {
             continue;
         }
@@ -105,16 +113,23 @@ pub fn newly_revealed(
 
 impl MissionView<'_> {
     /// The cells setting `waypoint` next would reveal, in travel order (by the path rule and
-    /// the budget left), without changing anything.
+    /// the budget left), without changing anything; none for a cell that cannot be visited.
     pub fn would_reveal(&self, waypoint: Cell) -> Vec<Cell> {
-        newly_revealed(
-            self.grid,
-            self.revealed,
-            self.budget_left,
-            self.position,
-            waypoint,
-        )
-        .0
+        match self.route(waypoint) {
+            Some(path) => newly_revealed(self.grid, self.revealed, self.budget_left, &path).0,
+            None => Vec::new(),
+        }
+    }
+
+    /// The cells travelled from the position to `waypoint` (see [`Routes::route`]), `None`
+    /// when it is off the grid, land, or cannot be reached.
+    pub fn route(&self, waypoint: Cell) -> Option<Vec<Cell>> {
+        self.routes.route(&self.chart, waypoint)
+    }
+
+    /// True when `cell` may be the next waypoint's target: on the grid, water, reachable.
+    pub fn can_visit(&self, cell: Cell) -> bool {
+        self.chart.can_visit(cell)
     }
 }
 
@@ -122,24 +137,42 @@ impl Mission {
     /// A new mission over `truth`; checks the configuration against its grid.
     pub fn new(truth: Field, config: MissionConfig) -> Result<Self> {
         let grid = truth.grid();
-        let start = config.start.unwrap_or_else(|| grid.top_left());
+        let wanted = config.start.unwrap_or_else(|| grid.top_left());
         if grid.len() < 2 {
             return Err(Error::invalid("grid", "a mission needs at least 2 cells"));
         }
-        if !grid.contains(start) {
-            return Err(Error::invalid("start", format!("{start} is off the grid")));
+        if !grid.contains(wanted) {
+            return Err(Error::invalid("start", format!("{wanted} is off the grid")));
         }
-        if config.budget == 0 || config.budget > grid.len() {
+        let (start, reachable, cells) = match truth.land() {
+            None => (wanted, Vec::new(), grid.len()),
+            Some(land) => {
+                // A field with land has water (Field::with_land checks).
+                let start = nearest_water(grid, land, wanted).unwrap_or(wanted);
+                let reachable = reachable_from(grid, land, start);
+                let n = reachable.iter().filter(|&&r| r).count();
+                (start, reachable, n)
+            }
+        };
+        if config.budget == 0 || config.budget > cells {
+            let what = if truth.land().is_some() {
+                format!(" (the water cells reachable from the start {start})")
+            } else {
+                String::new()
+            };
             return Err(Error::invalid(
                 "budget",
-                format!("{} is not in 1..={}", config.budget, grid.len()),
+                format!("{} is not in 1..={cells}{what}", config.budget),
             ));
         }
         if config.max_waypoints == 0 {
             return Err(Error::invalid("max_waypoints", "must be at least 1"));
         }
+        let routes = chart(&truth, &reachable).routes_from(start);
         Ok(Mission {
             revealed: vec![false; grid.len()],
+            reachable,
+            routes,
             truth,
             config,
             start,
@@ -164,6 +197,8 @@ impl Mission {
     pub fn view(&self) -> MissionView<'_> {
         MissionView {
             grid: self.truth.grid(),
+            chart: self.chart(),
+            routes: &self.routes,
             start: self.start,
             position: self.position,
             samples: &self.samples,
@@ -172,6 +207,11 @@ impl Mission {
             budget_left: self.budget_left(),
             waypoints_left: self.config.max_waypoints - self.waypoints.len(),
         }
+    }
+
+    /// Where the vehicle may go.
+    pub fn chart(&self) -> Chart<'_> {
+        chart(&self.truth, &self.reachable)
     }
 
     /// Cells that may still be revealed.
@@ -211,9 +251,10 @@ impl Mission {
         self.finished = true;
     }
 
-    /// Travels to `waypoint`, revealing the segment's cells not seen before, until the
-    /// budget runs out. Errors (and changes nothing) for a cell off the grid or a mission
-    /// that is done.
+    /// Travels to `waypoint` (the straight segment, or round land by the shortest path over
+    /// water), revealing the cells not seen before, until the budget runs out. Errors (and
+    /// changes nothing) for a cell off the grid, on land or cut off from the start by land,
+    /// or a mission that is done.
     pub fn tell(&mut self, waypoint: Cell) -> Result<Reveal> {
         if !self.truth.grid().contains(waypoint) {
             return Err(Error::invalid(
@@ -221,16 +262,23 @@ impl Mission {
                 format!("{waypoint} is off the grid"),
             ));
         }
+        if self.truth.is_land(waypoint) {
+            return Err(Error::invalid("waypoint", format!("{waypoint} is land")));
+        }
         if self.is_done() {
             return Err(Error::invalid("waypoint", "the mission is finished"));
         }
-        let (cells, truncated) = newly_revealed(
-            self.truth.grid(),
-            &self.revealed,
-            self.budget_left(),
-            self.position,
-            waypoint,
-        );
+        let Some(path) = self.routes.route(&self.chart(), waypoint) else {
+            return Err(Error::invalid(
+                "waypoint",
+                format!(
+                    "{waypoint} cannot be reached over water from the start {}",
+                    self.start
+                ),
+            ));
+        };
+        let (cells, truncated) =
+            newly_revealed(self.truth.grid(), &self.revealed, self.budget_left(), &path);
         let mut revealed = Vec::with_capacity(cells.len());
         for cell in cells {
             let i = self.truth.grid().index(cell);
@@ -243,11 +291,20 @@ impl Mission {
             revealed.push(s);
         }
         self.position = waypoint;
+        self.routes = self.chart().routes_from(waypoint);
         self.waypoints.push(waypoint);
         Ok(Reveal {
             samples: revealed,
             truncated,
         })
+    }
+}
+
+/// The chart of `truth` with its `reachable` water (empty without land).
+fn chart<'a>(truth: &'a Field, reachable: &'a [bool]) -> Chart<'a> {
+    match truth.land() {
+        Some(land) => Chart::with_land(truth.grid(), land, reachable),
+        None => Chart::open(truth.grid()),
     }
 }
 

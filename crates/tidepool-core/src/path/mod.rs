@@ -1,8 +1,10 @@
-//! The path rule (segment rasterisation) and the Mission state machine that people
+//! The path rule (segment rasterisation, and routes round land) and the Mission state machine that people
 //! and planners both drive, so that the budget and the records never differ between them.
 
 mod mission;
+mod route;
 mod segment;
 
 pub use mission::{HUMAN_RULES, Mission, MissionConfig, MissionView, Reveal, newly_revealed};
+pub use route::{Chart, Routes, nearest_water, reachable_from};
 pub use segment::segment;

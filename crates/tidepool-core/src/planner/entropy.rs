@@ -156,12 +156,13 @@ impl Planner for EntropyPlanner {
         let pred = gp.predict(&view.grid.all_coords(CoordFrame::Grid));
         let s = scores(self.acquisition, &pred.mean, &pred.var);
         let here = view.grid.index(view.position);
+        let visit = |i: usize| view.chart.can_visit_index(i);
         let best = match self.candidates {
-            Candidates::Unrevealed => argmax_where(&s, |i| !view.revealed[i]),
+            Candidates::Unrevealed => argmax_where(&s, |i| !view.revealed[i] && visit(i)),
             Candidates::All => None,
         };
         // With every cell revealed (a budget as large as the grid) fall back to any cell.
-        let Some(best) = best.or_else(|| argmax_where(&s, |i| i != here)) else {
+        let Some(best) = best.or_else(|| argmax_where(&s, |i| i != here && visit(i))) else {
             let mut d = Decision::plain(random_cell(view, rng));
             d.note = Some(StepNote::NanPredictions);
             d.fit = Some(gp.report().clone());

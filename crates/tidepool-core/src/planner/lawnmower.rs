@@ -2,7 +2,7 @@
 //! spaced so that the whole pattern fits the budget. The original code also tried it.
 
 use super::{Decision, Planner};
-use crate::path::MissionView;
+use crate::path::{Chart, MissionView};
 use crate::rng::Rng;
 use crate::{Cell, Grid, Result};
 
@@ -45,6 +45,61 @@ impl Lawnmower {
         }
         best
     }
+
+    /// The pattern over water: the same lanes, each cut into its runs of cells that may be
+    /// visited (water reachable from the start), a waypoint at each end of each run, in the
+    /// lane's direction; the mission's routes take the vehicle round land between runs. The
+    /// lanes are the most whose runs and turns fit in `budget` (the detours round land are
+    /// not counted, so a pattern may end early; the edge run below then does not follow).
+    pub fn pattern_over_water(chart: &Chart<'_>, start: Cell, budget: usize) -> Vec<Cell> {
+        let grid = chart.grid();
+        let (cols, rows) = (grid.cols(), grid.rows());
+        let mut best = Vec::new();
+        for lanes in 1..=rows.min(start.row + 1) {
+            let lane_rows: Vec<usize> = if lanes == 1 {
+                vec![start.row]
+            } else {
+                (0..lanes)
+                    .map(|k| start.row - (k * start.row + (lanes - 1) / 2) / (lanes - 1))
+                    .collect()
+            };
+            let turns: usize = lane_rows.windows(2).map(|w| w[0] - w[1] - 1).sum();
+            let mut cells = turns;
+            let mut plan = Vec::new();
+            for (k, &r) in lane_rows.iter().enumerate() {
+                let mut runs: Vec<(usize, usize)> = Vec::new();
+                for c in 0..cols {
+                    if !chart.can_visit(Cell::new(c, r)) {
+                        continue;
+                    }
+                    match runs.last_mut() {
+                        Some(run) if run.1 + 1 == c => run.1 = c,
+                        _ => runs.push((c, c)),
+                    }
+                }
+                if k % 2 == 1 {
+                    runs.reverse();
+                    for run in &mut runs {
+                        *run = (run.1, run.0);
+                    }
+                }
+                for (a, b) in runs {
+                    cells += a.abs_diff(b) + 1;
+                    plan.push(Cell::new(a, r));
+                    if b != a {
+                        plan.push(Cell::new(b, r));
+                    }
+                }
+            }
+            if cells > budget && !best.is_empty() {
+                break;
+            }
+            plan.retain(|&c| c != start);
+            plan.dedup();
+            best = plan;
+        }
+        best
+    }
 }
 
 impl Planner for Lawnmower {
@@ -53,8 +108,21 @@ impl Planner for Lawnmower {
     }
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, _rng: &mut Rng) -> Result<Decision> {
+        let budget = view.budget_left + view.samples.len();
+        if view.chart.land().is_some() {
+            if self.plan.is_empty() {
+                self.plan = Self::pattern_over_water(&view.chart, view.position, budget);
+            }
+            // After the pattern, the nearest water still unseen, until the budget is spent.
+            let wp = self
+                .plan
+                .get(self.next)
+                .copied()
+                .or_else(|| view.chart.nearest(view.position, |i| !view.revealed[i]));
+            self.next += 1;
+            return Ok(Decision::plain(wp.unwrap_or(view.position)));
+        }
         if self.plan.is_empty() {
-            let budget = view.budget_left + view.samples.len();
             self.plan = Self::pattern(view.grid, view.position, budget);
         }
         // After the pattern, run along the edge column between the lanes with what is left.

@@ -1,5 +1,5 @@
 //! `mi`: the waypoint whose segment's new cells share the most information with the rest of
-//! the unrevealed field, per newly revealed cell (the mutual-information criterion of
+//! the unrevealed water, per newly revealed cell (the mutual-information criterion of
 //! Krause, Singh & Guestrin 2008, applied to segments).
 //!
 //! Before each waypoint the planner GP is refitted from the paper's start (as `entropy` and
@@ -142,7 +142,8 @@ impl Precision {
     }
 
     /// P by the grid's structure instead of a Cholesky of order |B|. When the samples are
-    /// exactly the revealed cells (one each, at the cell centres, no jitter in the fit), the
+    /// exactly the revealed cells (one each, at the cell centres, no jitter in the fit) and
+    /// B is every other cell (no land), the
     /// data and B together are the whole grid, so P = (Sigma_BB + sn2 I)^-1, the inverse of
     /// a Schur complement, is the B block of J^-1 with J = sf2 R + sn2 I over the whole grid
     /// ([`GridInverse`]): it does not depend on which cells are revealed. `unrevealed` are
@@ -151,7 +152,9 @@ impl Precision {
     /// points other than the revealed cells) or [`GridInverse::new`] refuses.
     fn on_grid(grid: &Grid, gp: &Gp, unrevealed: &[usize], revealed: &[bool]) -> Option<Precision> {
         let h = gp.hyper();
+        let revealed_count = revealed.iter().filter(|&&r| r).count();
         if gp.kernel != Kernel::Se
+            || unrevealed.len() + revealed_count != grid.len()
             || gp.report().jitter != 0.0
             || !samples_are_the_revealed_cells(grid, &gp.x, revealed)
         {
@@ -252,8 +255,12 @@ impl Planner for Mi {
         };
         let grid = view.grid;
         // Both S and B lie in the unrevealed cells: Sigma over them only (the revealed
-        // cells' rows would never be read), indexed by their place in `unrevealed`.
-        let unrevealed: Vec<usize> = (0..grid.len()).filter(|&i| !view.revealed[i]).collect();
+        // cells' rows would never be read), indexed by their place in `unrevealed`. Land is
+        // never revealed and never scored: no part of B.
+        let land = view.chart.land();
+        let unrevealed: Vec<usize> = (0..grid.len())
+            .filter(|&i| !view.revealed[i] && !land.is_some_and(|l| l[i]))
+            .collect();
         let mut place = vec![usize::MAX; grid.len()];
         for (k, &i) in unrevealed.iter().enumerate() {
             place[i] = k;

@@ -65,11 +65,22 @@ pub trait Planner: Send {
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision>;
 }
 
-/// A uniformly random cell other than the current position: the random planner's rule
-/// and every model-based planner's first waypoint (no data yet).
+/// A uniformly random cell other than the current position (on a field with land, among
+/// the water cells reachable from the start): the random planner's rule and every
+/// model-based planner's first waypoint (no data yet).
 pub fn random_cell(view: &MissionView<'_>, rng: &mut Rng) -> Cell {
     let n = view.grid.len();
     let here = view.grid.index(view.position);
+    if view.chart.land().is_some() {
+        let open: Vec<usize> = (0..n)
+            .filter(|&i| i != here && view.chart.can_visit_index(i))
+            .collect();
+        if open.is_empty() {
+            // Only the start is reachable: staying reveals it.
+            return view.position;
+        }
+        return view.grid.cell(open[rng.random_range(0..open.len())]);
+    }
     // Draw among the n - 1 other cells, then skip over the current one.
     let mut i = rng.random_range(0..n - 1);
     if i >= here {

@@ -33,9 +33,9 @@ use super::algebra::{pair_count, pair_index};
 use super::{Decision, Planner, best_scored, fit_or_fallback};
 use crate::gp::GpConfig;
 use crate::linalg::dot;
-use crate::path::{MissionView, newly_revealed};
+use crate::path::{Chart, MissionView, newly_revealed};
 use crate::rng::Rng;
-use crate::{Cell, CoordFrame, Grid, Result};
+use crate::{Cell, CoordFrame, Result};
 
 /// Plans by variance reduction per newly revealed cell (see the module documentation).
 #[derive(Debug, Clone)]
@@ -346,21 +346,23 @@ impl Node {
 /// would reveal, those that keep the pace (see the module documentation), in cell order.
 /// Shared by the planners that score segments.
 pub(super) fn paced_candidates(view: &MissionView<'_>) -> Vec<(Cell, Vec<usize>)> {
-    expansions(view.grid, &Node::root(view))
+    expansions(&view.chart, &Node::root(view))
 }
 
 /// The next waypoints from `node` with the cells each would reveal, those that keep the pace.
-fn expansions(grid: &Grid, node: &Node) -> Vec<(Cell, Vec<usize>)> {
+fn expansions(chart: &Chart<'_>, node: &Node) -> Vec<(Cell, Vec<usize>)> {
     if node.budget_left == 0 || node.waypoints_left == 0 {
         return Vec::new();
     }
+    let grid = chart.grid();
+    let routes = chart.routes_from(node.position);
     let all: Vec<(Cell, Vec<usize>)> = grid
         .cells()
         .filter(|&c| c != node.position)
-        .map(|c| {
-            let (cells, _) =
-                newly_revealed(grid, &node.revealed, node.budget_left, node.position, c);
-            (c, cells.iter().map(|q| grid.index(*q)).collect())
+        .filter_map(|c| {
+            let path = routes.route(chart, c)?;
+            let (cells, _) = newly_revealed(grid, &node.revealed, node.budget_left, &path);
+            Some((c, cells.iter().map(|q| grid.index(*q)).collect()))
         })
         .collect();
     let pace = node.budget_left.div_ceil(node.waypoints_left);
@@ -371,7 +373,7 @@ fn expansions(grid: &Grid, node: &Node) -> Vec<(Cell, Vec<usize>)> {
 
 /// The scoring of plans at fixed hyperparameters: every sequence's reduction per cell.
 struct Search<'a> {
-    grid: &'a Grid,
+    chart: Chart<'a>,
     sigma: &'a Mat<f64>,
     sn2: f64,
     square: &'a mut SquareCache,
@@ -384,7 +386,7 @@ impl Search<'_> {
     /// `depth` waypoints that starts with it; beyond the first level only the `beam` best
     /// (by their own rate) are looked into, and only they are returned.
     fn scored(&mut self, node: &Node, depth: usize) -> Vec<(Cell, f64)> {
-        let cands = expansions(self.grid, node);
+        let cands = expansions(&self.chart, node);
         let seqs: Vec<Vec<usize>> = cands.iter().map(|(_, s)| s.clone()).collect();
         let base = Posterior {
             sigma: self.sigma,
@@ -485,7 +487,7 @@ impl Planner for VarianceRate {
         let sn2 = gp.hyper().sn2;
         let root = Node::root(view);
         let mut search = Search {
-            grid,
+            chart: view.chart,
             sigma,
             sn2,
             square: &mut self.square,
@@ -700,7 +702,7 @@ mod tests {
         let (mut square, mut grow) = (SquareCache::default(), Growing::default());
         square.reset(sigma.nrows(), None);
         let mut search = Search {
-            grid: &g,
+            chart: Chart::open(&g),
             sigma: &sigma,
             sn2,
             square: &mut square,
@@ -708,7 +710,7 @@ mod tests {
             beam: usize::MAX,
         };
         let scored = search.scored(&root, 2);
-        let firsts = expansions(&g, &root);
+        let firsts = expansions(&Chart::open(&g), &root);
         assert_eq!(scored.len(), firsts.len());
         let mut sq = SquareCache::default();
         sq.reset(sigma.nrows(), None);
@@ -716,7 +718,7 @@ mod tests {
         for ((cell, score), (first, s1)) in scored.iter().zip(&firsts) {
             assert_eq!(cell, first);
             let child = root.after(*first, s1, f64::NAN);
-            let seconds = expansions(&g, &child);
+            let seconds = expansions(&Chart::open(&g), &child);
             seconds_seen += seconds.len();
             let want = seconds
                 .iter()

@@ -4,5 +4,6 @@
 mod geodesy;
 mod gp_golden;
 mod io_files;
+mod land;
 mod unit_free;
 mod v4_golden;

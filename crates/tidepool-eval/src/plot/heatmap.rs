@@ -63,13 +63,22 @@ fn extent(g: &tidepool_core::Grid) -> [f64; 4] {
     [-hx, x1, -hy, y1]
 }
 
+/// The colour of land (no-data) cells: a sand colour outside viridis's range.
+pub const LAND: RGBColor = RGBColor(214, 200, 168);
+
 /// The field as an RGB bitmap of `w` x `h` pixels over its extent (north up), each pixel
-/// the colour of the cell under the pixel's centre.
+/// the colour of the cell under the pixel's centre ([`LAND`] on land).
 pub(crate) fn field_bitmap(field: &Field, vmin: f64, vmax: f64, w: u32, h: u32) -> Vec<u8> {
     let g = field.grid();
     let colours: Vec<RGBColor> = g
         .cells()
-        .map(|c| viridis(field.at(c), vmin, vmax))
+        .map(|c| {
+            if field.is_land(c) {
+                LAND
+            } else {
+                viridis(field.at(c), vmin, vmax)
+            }
+        })
         .collect();
     let mut buf = Vec::with_capacity((w * h * 3) as usize);
     for py in 0..h {

@@ -281,6 +281,45 @@ fn a_cf_netcdf_written_by_netcdf4_is_unpacked_and_its_time_steps_are_bands() {
 }
 
 #[test]
+fn nodata_pixels_of_a_geotiff_written_by_gdal_become_land() {
+    let d = folder("holes");
+    // GDAL's own nodata in column 2 of the second line from the top: grid cell (2, 2).
+    let holes = geotiff(&d, "holes", &asc_lonlat(Some((2, 1))), Some("EPSG:4326"));
+    let Import { fields, .. } = import(&holes, &request(Cells::Native)).unwrap();
+    let f = &fields[0].field;
+    assert_eq!(f.water_count(), 23);
+    assert!(f.is_land(Cell::new(2, 2)));
+    assert_eq!(f.get(Cell::new(2, 2)), None);
+    // Every other cell keeps its pixel's value: 100 + col + 10 * (line from the top).
+    for c in f.grid().cells().filter(|&c| c != Cell::new(2, 2)) {
+        let want = (100 + c.col + 10 * (3 - c.row)) as f64;
+        assert!((f.at(c) - want).abs() < 1e-9, "{c}: {}", f.at(c));
+    }
+    // On cells between the pixels, every cell whose four pixels include the hole is land.
+    let mut req = request(Cells::Count { cols: 11, rows: 7 });
+    req.windows = vec!["-4.495,48.205,-4.445,48.235".parse().unwrap()];
+    let Import { fields, .. } = import(&holes, &req).unwrap();
+    let f = &fields[0].field;
+    let land: Vec<Cell> = f.grid().cells().filter(|&c| f.is_land(c)).collect();
+    // Pixel (2, 2) sits on cell (4, 4); the cells within one half-pixel step of it touch it.
+    assert_eq!(
+        land,
+        [
+            (3, 3),
+            (4, 3),
+            (5, 3),
+            (3, 4),
+            (4, 4),
+            (5, 4),
+            (3, 5),
+            (4, 5),
+            (5, 5)
+        ]
+        .map(|(c, r)| Cell::new(c, r))
+    );
+}
+
+#[test]
 fn bad_rasters_and_requests_are_one_clear_error_naming_the_file() {
     let d = folder("bad");
     let no_crs = geotiff(&d, "nocrs", &asc_lonlat(None), None);
@@ -303,11 +342,6 @@ fn bad_rasters_and_requests_are_one_clear_error_naming_the_file() {
         import(&tif, &req).unwrap_err().problem,
         Problem::NoBand { band: 3, count: 1 }
     ));
-    let holes = geotiff(&d, "holes", &asc_lonlat(Some((2, 1))), Some("EPSG:4326"));
-    match import(&holes, &request(Cells::Native)).unwrap_err().problem {
-        Problem::SomeNoData { missing, cells, .. } => assert_eq!((missing, cells), (1, 24)),
-        other => panic!("{other:?}"),
-    }
     let e = import(&d.join("missing.tif"), &request(Cells::Native)).unwrap_err();
     assert!(matches!(e.problem, Problem::Open(_)), "{e}");
     assert!("1,2,3".parse::<Window>().is_err());

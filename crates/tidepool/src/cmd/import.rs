@@ -50,6 +50,10 @@ pub struct Args {
     /// Without --cells or --spacing: the raster's own pixels (a lon/lat raster only).
     #[arg(long, value_name = "M")]
     spacing: Option<f64>,
+    /// Cells whose value is above this are land too (besides the raster's nodata): 0 for a
+    /// raster of elevation above sea level, such as a topography-and-bathymetry grid.
+    #[arg(long, value_name = "V", allow_hyphen_values = true)]
+    land_above: Option<f64>,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -73,11 +77,24 @@ pub fn run(a: Args) -> Result<()> {
         .file
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    let fields = if points {
+    let mut fields = if points {
         from_points(&a, &windows, cells)?
     } else {
         from_raster(&a, windows, cells)?
     };
+    if let Some(level) = a.land_above {
+        if !level.is_finite() {
+            bail!("--land-above {level}: expected a finite number");
+        }
+        fields = fields
+            .into_iter()
+            .enumerate()
+            .map(|(i, f)| {
+                f.with_land_above(level)
+                    .with_context(|| format!("{}, scenario {}", a.file.display(), i + 1))
+            })
+            .collect::<Result<_>>()?;
+    }
     let scenarios: Vec<LoadedScenario> = fields
         .into_iter()
         .enumerate()
@@ -95,8 +112,10 @@ pub fn run(a: Args) -> Result<()> {
         crate::figures::scenario_picture(&a.out, s, &[])?;
         let g = s.field.grid();
         let (lo, hi) = s.field.range();
+        let land = g.len() - s.field.water_count();
         println!(
-            "scenario {}: {} x {} cells of {:.1} x {:.1} m from lon {}, lat {}; values {lo} to {hi}",
+            "scenario {}: {} x {} cells of {:.1} x {:.1} m from lon {}, lat {}; values {lo} to \
+             {hi}; {land} land cells",
             s.id,
             g.cols(),
             g.rows(),

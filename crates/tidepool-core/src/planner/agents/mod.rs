@@ -22,7 +22,7 @@ pub use plan::{boustrophedon, sawtooth};
 use rand::Rng as _;
 
 use super::{Decision, PlannerKind, StepNote, random_cell};
-use crate::path::{MissionView, segment};
+use crate::path::MissionView;
 use crate::rng::Rng;
 use crate::{Cell, Grid};
 
@@ -90,11 +90,11 @@ fn unrevealed(view: &MissionView<'_>, cell: Cell) -> bool {
     !view.revealed[view.grid.index(cell)]
 }
 
-/// True when travelling from the current position to `to` reveals at least one new cell.
+/// True when travelling from the current position to `to` (round land when it must)
+/// reveals at least one new cell.
 fn reveals_something(view: &MissionView<'_>, to: Cell) -> bool {
-    segment(view.position, to)
-        .into_iter()
-        .any(|c| unrevealed(view, c))
+    view.route(to)
+        .is_some_and(|path| path.into_iter().any(|c| unrevealed(view, c)))
 }
 
 /// Squared distance between two cells, in cells.
@@ -156,7 +156,7 @@ fn random_unrevealed(view: &MissionView<'_>, rng: &mut Rng) -> Cell {
     let open: Vec<Cell> = view
         .grid
         .cells()
-        .filter(|&c| c != view.position && unrevealed(view, c))
+        .filter(|&c| c != view.position && unrevealed(view, c) && view.can_visit(c))
         .collect();
     if open.is_empty() {
         return random_cell(view, rng);
@@ -192,8 +192,14 @@ fn largest_gap(view: &MissionView<'_>, rng: &mut Rng) -> Cell {
 }
 
 /// The decision for `wanted`, or a random unrevealed cell (with a note) when travelling to
-/// `wanted` would reveal nothing: the guard that keeps every agent's mission finite.
+/// `wanted` would reveal nothing: the guard that keeps every agent's mission finite. A
+/// person who wants a cell on land, or on water cut off by land, clicks the nearest water
+/// they can reach instead.
 fn decide(view: &MissionView<'_>, wanted: Option<Cell>, rng: &mut Rng) -> Decision {
+    let wanted = match view.chart.land() {
+        Some(_) => wanted.and_then(|w| view.chart.nearest_visitable(w)),
+        None => wanted,
+    };
     match wanted {
         Some(w) if reveals_something(view, w) => Decision::plain(w),
         _ => {
