@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 use tidepool_core::record::RunRecord;
+use tidepool_core::scenario::Family;
 use tidepool_core::{Cell, Field};
 
 use crate::analysis::{
@@ -29,7 +30,16 @@ pub struct Written {
     pub caption: String,
 }
 
-const RMSE_LABEL: &str = "RMSE (true, ug/L)";
+/// The RMSE axis: the study's stand-in unit on generated fields, the field's own unit
+/// (a depth in metres, say) when every field is one's own.
+fn rmse_label(s: &Scored) -> String {
+    let own = s.fields().iter().all(|(_, f)| *f == Family::Field);
+    if own && !s.runs.is_empty() {
+        "RMSE (true, in the fields' own unit)".into()
+    } else {
+        "RMSE (true, ug/L)".into()
+    }
+}
 
 /// Figs. 3 and 4: per field, the participants' RMSE as boxes and each robot as a point.
 pub fn per_field_boxes(
@@ -81,7 +91,7 @@ pub fn per_field_boxes(
     let labels = ChartLabels {
         title,
         x_label: "field".into(),
-        y_label: RMSE_LABEL.into(),
+        y_label: rmse_label(s),
     };
     grouped_boxplot(&categories, &series, &labels, &out.join(stem))?;
     Ok(Some(Written {
@@ -132,7 +142,7 @@ pub fn family_boxes(
     let labels = ChartLabels {
         title: format!("RMSE per run, {name} reconstruction, by field family"),
         x_label: "field family".into(),
-        y_label: RMSE_LABEL.into(),
+        y_label: rmse_label(s),
     };
     grouped_boxplot(&categories, &series, &labels, &out.join(stem))?;
     Ok(Some(Written {
@@ -201,7 +211,7 @@ pub fn over_time_boxes(
     let labels = ChartLabels {
         title: format!("GP-model RMSE over time, {family} fields"),
         x_label: "samples collected".into(),
-        y_label: RMSE_LABEL.into(),
+        y_label: rmse_label(s),
     };
     grouped_boxplot(&categories, &series, &labels, &out.join(stem))?;
     Ok(Some(Written {
@@ -378,7 +388,7 @@ pub fn field_picture(
     out: &Path,
     stem: &str,
 ) -> Result<Written, PlotError> {
-    let mut fig = FieldFigure::new(title.clone());
+    let mut fig = FieldFigure::for_field(title.clone(), field);
     fig.path = path.to_vec();
     field_figure(field, &fig, &out.join(stem))?;
     Ok(Written {
@@ -399,8 +409,10 @@ pub fn run_maps(
         .filter_map(|r| Some((r, truths.iter().find(|t| t.id == r.scenario)?)))
         .map(|(r, t)| {
             let stem = format!("{dir}/field_{:02}_{}", r.scenario, r.who);
-            let mut fig =
-                FieldFigure::new(format!("Scenario {} ({}): {}", r.scenario, t.family, r.who));
+            let mut fig = FieldFigure::for_field(
+                format!("Scenario {} ({}): {}", r.scenario, t.family, r.who),
+                t.field,
+            );
             fig.path = r.sampled_path();
             fig.samples = r.samples.iter().map(|x| x.cell).collect();
             field_figure(t.field, &fig, &out.join(&stem))?;

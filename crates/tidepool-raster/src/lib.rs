@@ -216,10 +216,24 @@ fn open(path: &Path, variable: Option<&str>) -> Result<Dataset, Problem> {
     match variable {
         Some(v) => match vars.iter().find(|(short, _)| short == v) {
             Some((_, full)) => Dataset::open(full).map_err(|e| Problem::Open(e.to_string())),
-            None if vars.is_empty() && ds.raster_count() > 0 => Err(Problem::NoVariable {
-                name: v.to_string(),
-                known: "one unnamed band set; leave --var out".into(),
-            }),
+            None if vars.is_empty() && ds.raster_count() > 0 => {
+                // A NetCDF file of one variable opens as that variable: its bands say its name.
+                let own = ds
+                    .rasterband(1)
+                    .ok()
+                    .and_then(|b| b.metadata_item("NETCDF_VARNAME", ""));
+                match own {
+                    Some(name) if name == v => Ok(ds),
+                    Some(name) => Err(Problem::NoVariable {
+                        name: v.to_string(),
+                        known: name,
+                    }),
+                    None => Err(Problem::NoVariable {
+                        name: v.to_string(),
+                        known: "one unnamed band set; leave --var out".into(),
+                    }),
+                }
+            }
             None => Err(Problem::NoVariable {
                 name: v.to_string(),
                 known: known(),

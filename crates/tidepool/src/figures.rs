@@ -12,7 +12,10 @@ use crate::cmd::common::LoadedScenario;
 pub fn scenario_picture(dir: &Path, s: &LoadedScenario, path: &[Cell]) -> Result<()> {
     field_picture(
         &s.field,
-        format!("Scenario {} ({} field)", s.id, s.family),
+        match s.family {
+            tidepool_core::scenario::Family::Field => format!("Scenario {} (own field)", s.id),
+            _ => format!("Scenario {} ({} field)", s.id, s.family),
+        },
         path,
         dir,
         &format!("scenario_{:02}", s.id),

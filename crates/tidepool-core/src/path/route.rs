@@ -38,7 +38,7 @@ pub fn nearest_water(grid: &Grid, land: &[bool], cell: Cell) -> Option<Cell> {
 /// The cell nearest `cell` in metres among those `allowed` (by flat index), the lowest flat
 /// index on ties.
 fn nearest_where(grid: &Grid, cell: Cell, allowed: impl Fn(usize) -> bool) -> Option<Cell> {
-    let (dx, dy) = (grid.dx_m(), grid.dy_m());
+    let (dx, dy) = steps(grid);
     (0..grid.len())
         .filter(|&i| allowed(i))
         .map(|i| {
@@ -127,6 +127,13 @@ impl<'a> Chart<'a> {
     }
 }
 
+/// A cell's width and height in units of its width: distances in metres up to one factor,
+/// so that the nearest cells and the shortest paths are exactly the same at any scale (a
+/// field on 10 m cells and on 2 km cells), and depend only on the cells' shape.
+fn steps(grid: &Grid) -> (f64, f64) {
+    (1.0, grid.dy_m() / grid.dx_m())
+}
+
 /// No predecessor: the start itself, or a cell not reached.
 const NONE: u32 = u32::MAX;
 
@@ -200,7 +207,7 @@ impl PartialOrd for Queued {
 /// the queue's order (distance, then flat index) and the neighbours' fixed order.
 fn dijkstra(grid: &Grid, land: &[bool], from: Cell) -> Vec<u32> {
     let n = grid.len();
-    let (dx, dy) = (grid.dx_m(), grid.dy_m());
+    let (dx, dy) = steps(grid);
     let diag = dx.hypot(dy);
     let mut dist = vec![f64::INFINITY; n];
     let mut prev = vec![NONE; n];

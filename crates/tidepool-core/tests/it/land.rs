@@ -1,8 +1,8 @@
 //! Land and no-data cells (issue 26, part 4): on a field with land every planner, every
 //! agent and the lattice floor keep the Mission's rules over water: no waypoint and no
 //! sample on land or on water cut off by land, the whole budget spent, every revealed cell
-//! new; a path round land reveals the cells it travels; land is never scored; a field file
-//! with land reads back as written.
+//! new; the same mission on 1 km and on 10 m cells; a path round land reveals the cells it
+//! travels; land is never scored; a field file with land reads back as written.
 
 use tidepool_core::gp::GpConfig;
 use tidepool_core::io::{field_csv, field_json, parse_field_csv, parse_field_json};
@@ -44,9 +44,17 @@ fn rules() -> MissionConfig {
     }
 }
 
+/// The coast's values and land on the paper's 10 m cells near 34 N.
+fn coast_at_10_m() -> Field {
+    let f = coast();
+    let g = Grid::new(25, 13, 10.0, -118.5, 34.086).unwrap();
+    Field::with_land(g, f.values().to_vec(), f.land().unwrap().to_vec()).unwrap()
+}
+
 #[test]
 fn every_robot_and_agent_keeps_to_reachable_water_and_spends_the_whole_budget() {
     let field = coast();
+    let small = coast_at_10_m();
     let g = *field.grid();
     let lake = Cell::new(20, 2);
     let robots = PlannerKind::ALL
@@ -62,6 +70,11 @@ fn every_robot_and_agent_keeps_to_reachable_water_and_spends_the_whole_budget() 
         };
         let run = run_robot(robot, &PlannerOpts::default(), &field, 1, cfg, 1).unwrap();
         assert_eq!(run.samples.len(), 60, "{robot}: the whole budget");
+        // Routes round land, the nearest water and the models are free of the unit of
+        // length: 10 m cells give the very same mission.
+        let at_10_m = run_robot(robot, &PlannerOpts::default(), &small, 1, cfg, 1).unwrap();
+        assert_eq!(at_10_m.waypoints, run.waypoints, "{robot}: 1 km vs 10 m");
+        assert_eq!(at_10_m.samples, run.samples, "{robot}: 1 km vs 10 m");
         let mut cells: Vec<Cell> = run.samples.iter().map(|s| s.cell).collect();
         cells.sort_by_key(|c| g.index(*c));
         cells.dedup();

@@ -29,6 +29,27 @@ pub struct FieldFigure {
 }
 
 impl FieldFigure {
+    /// A figure of `field` titled `title` with no path: the study's fixed 0..20 scale when
+    /// its values lie in it, else the field's own range labelled `value` (an imported depth).
+    pub fn for_field(title: impl Into<String>, field: &Field) -> Self {
+        let fig = FieldFigure::new(title);
+        let (lo, hi) = field.range();
+        if lo >= fig.vmin && hi <= fig.vmax {
+            return fig;
+        }
+        let (vmin, vmax) = if lo < hi {
+            (lo, hi)
+        } else {
+            (lo - 0.5, lo + 0.5)
+        };
+        FieldFigure {
+            vmin,
+            vmax,
+            colorbar_label: "value".to_string(),
+            ..fig
+        }
+    }
+
     /// A figure titled `title` on the study's fixed 0..20 scale, with no path.
     pub fn new(title: impl Into<String>) -> Self {
         FieldFigure {
@@ -51,6 +72,9 @@ const Y_LABEL_W: u32 = 64;
 const BAR_AREA_W: u32 = 112;
 /// Width of the colour bar's tick labels and title.
 const BAR_LABEL_W: u32 = 66;
+
+/// How an axis writes its ticks.
+type TickLabel<'a> = dyn Fn(&f64) -> String + 'a;
 
 /// The cartesian chart of a map in metres.
 type MapChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
@@ -189,19 +213,34 @@ struct FieldPlot<'a> {
 
 impl FieldPlot<'_> {
     fn draw_map<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
-        let [x0, x1, y0, y1] = extent(self.field.grid());
+        let g = self.field.grid();
+        let [x0, x1, y0, y1] = extent(g);
         let mut chart = ChartBuilder::on(area)
             .margin(MARGIN)
             .x_label_area_size(X_LABEL_H)
             .y_label_area_size(Y_LABEL_W)
             .build_cartesian_2d(x0..x1, y0..y1)?;
+        // The paper's world in metres, as its figures; any other area in its own degrees,
+        // so that a place on the map can be found in the raster it came from.
+        let paper = g.is_square() && g.metric() == tidepool_core::Metric::PAPER;
+        let m = g.metric();
+        let lon = |x: &f64| format!("{:.3}", g.lon0() + x / m.lon_deg_m);
+        let lat = |y: &f64| format!("{:.3}", g.lat0() + y / m.lat_deg_m);
+        let (xf, yf): (&TickLabel<'_>, &TickLabel<'_>) =
+            if paper { (&tick, &tick) } else { (&lon, &lat) };
+        let (xd, yd) = if paper {
+            ("east (m)", "north (m)")
+        } else {
+            ("longitude (deg E)", "latitude (deg N)")
+        };
         chart
             .configure_mesh()
             .disable_mesh()
-            .x_desc("east (m)")
-            .y_desc("north (m)")
-            .x_label_formatter(&tick)
-            .y_label_formatter(&tick)
+            .x_desc(xd)
+            .y_desc(yd)
+            .x_labels(6)
+            .x_label_formatter(xf)
+            .y_label_formatter(yf)
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 17))
             .draw()?;

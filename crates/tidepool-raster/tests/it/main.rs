@@ -391,6 +391,16 @@ fn a_real_field_from_matplotlibs_topobathy_reads_through_its_mercator_grid() {
     let (lo, hi) = f.range();
     assert!(hi < 0.0 && lo > -2500.0, "depths {lo}..{hi}");
     assert_eq!(f.grid().dx_m(), 2000.0);
+    // A file of one variable opens as it, and takes its name too.
+    req.variable = Some("topo".into());
+    assert_eq!(import(&nc, &req).unwrap().fields[0].field, *f);
+    req.variable = Some("depth".into());
+    match import(&nc, &req).unwrap_err().problem {
+        Problem::NoVariable { name, known } => {
+            assert_eq!((name.as_str(), known.as_str()), ("depth", "topo"))
+        }
+        other => panic!("{other:?}"),
+    }
     // At a pixel centre's own lon/lat a cell takes that pixel's value (to the float32
     // rounding of the stored latitudes).
     let points = std::fs::read_to_string(d.join("points.txt")).unwrap();

@@ -32,6 +32,13 @@ pub struct Args {
     /// Waypoint limit.
     #[arg(long, default_value_t = 40)]
     max_waypoints: usize,
+    /// Where the vehicle starts, WGS84 degrees (the cell nearest it, then the water cell
+    /// nearest that on a field with land); default: the top-left cell, as the paper.
+    #[arg(long, value_name = "LON,LAT", allow_hyphen_values = true)]
+    start: Option<String>,
+    /// Also draw each run's path and samples on its field (`maps/field_NN_<planner>`).
+    #[arg(long)]
+    maps: bool,
     #[command(flatten)]
     run: RunOpts,
     #[command(flatten)]
@@ -77,8 +84,30 @@ pub fn run(a: Args) -> Result<()> {
         max_waypoints: a.max_waypoints,
         start: None,
     };
+    let start = a.start.as_deref().map(parse_lonlat).transpose()?;
     let bars = Bars::new();
-    let runs = with_threads(a.run.threads, || run_missions(&truths, &cfg, &bars))??;
+    let runs = match start {
+        None => with_threads(a.run.threads, || run_missions(&truths, &cfg, &bars))??,
+        // Each scenario's own grid has its own cell under the point.
+        Some([lon, lat]) => {
+            let mut runs = Vec::new();
+            for t in &truths {
+                let g = t.field.grid();
+                let [fc, fr] = g.fractional_cell(lon, lat);
+                let cell = g.checked_cell(fc.round() as i64, fr.round() as i64);
+                let Some(cell) = cell.filter(|_| fc.is_finite() && fr.is_finite()) else {
+                    bail!("--start {lon},{lat} is outside scenario {}", t.id);
+                };
+                let mut one = cfg.clone();
+                one.mission.start = Some(cell);
+                let r = with_threads(a.run.threads, || {
+                    run_missions(std::slice::from_ref(t), &one, &bars)
+                })??;
+                runs.extend(r);
+            }
+            runs
+        }
+    };
     bars.finish();
     for r in &runs {
         let grid = truths
@@ -88,6 +117,23 @@ pub fn run(a: Args) -> Result<()> {
             .unwrap_or_default();
         tidepool_core::io::write_run_files(&out.join(&r.who), r, &grid)?;
     }
+    if a.maps {
+        let maps = tidepool_eval::figures::run_maps(&runs, &truths, &out, "maps")?;
+        eprintln!("drew {} maps in {}", maps.len(), out.join("maps").display());
+    }
     eprintln!("wrote {} runs to {}", runs.len(), out.display());
     Ok(())
+}
+
+/// `LON,LAT` in degrees.
+fn parse_lonlat(s: &str) -> Result<[f64; 2]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("--start {s:?}: expected LON,LAT in degrees"))?;
+    match v[..] {
+        [lon, lat] if lon.is_finite() && (-90.0..=90.0).contains(&lat) => Ok([lon, lat]),
+        _ => bail!("--start {s:?}: expected LON,LAT in degrees (latitude -90 to 90)"),
+    }
 }

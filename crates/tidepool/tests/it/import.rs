@@ -21,11 +21,16 @@ fn utm_geotiff(dir: &std::path::Path) -> std::path::PathBuf {
             .collect();
         asc += &(row.join(" ") + "\n");
     }
-    let a = dir.join("depth.asc");
+    geotiff(dir, "depth", &asc, "EPSG:32632")
+}
+
+/// `asc` (an Esri ASCII grid) as `<name>.tif` in `srs`, written by GDAL's gdal_translate.
+fn geotiff(dir: &std::path::Path, name: &str, asc: &str, srs: &str) -> std::path::PathBuf {
+    let a = dir.join(format!("{name}.asc"));
     fs::write(&a, asc).unwrap();
-    let t = dir.join("depth.tif");
+    let t = dir.join(format!("{name}.tif"));
     let out = Command::new("gdal_translate")
-        .args(["-q", "-a_srs", "EPSG:32632"])
+        .args(["-q", "-a_srs", srs])
         .arg(&a)
         .arg(&t)
         .output()
@@ -108,6 +113,115 @@ fn an_imported_geotiff_is_a_scenario_folder_that_simulate_runs_on() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(
         !bad.status.success() && err.contains("depth.tif: the window"),
+        "{err}"
+    );
+}
+
+/// A 24 x 14 lon/lat GeoTIFF (0.01 degree pixels at 48 N) of elevations: GDAL's nodata in
+/// the north-west corner, dry land (elevation above 0) in a block on the south edge, sea
+/// below 0 elsewhere.
+fn coast_geotiff(dir: &std::path::Path) -> std::path::PathBuf {
+    let mut asc = String::from(
+        "ncols 24\nnrows 14\nxllcorner -4.0\nyllcorner 48.0\ncellsize 0.01\nNODATA_value -9999\n",
+    );
+    for r in 0..14 {
+        // r counts lines from the north.
+        let row: Vec<String> = (0..24)
+            .map(|c| {
+                if c < 4 && r < 3 {
+                    "-9999".to_string()
+                } else if (10..14).contains(&c) && r >= 9 {
+                    "12.5".to_string()
+                } else {
+                    format!("{:.2}", -30.0 - 2.0 * c as f64 + r as f64)
+                }
+            })
+            .collect();
+        asc += &(row.join(" ") + "\n");
+    }
+    geotiff(dir, "coast", &asc, "EPSG:4326")
+}
+
+#[test]
+fn nodata_and_dry_land_become_land_that_simulate_and_evaluate_keep_off() {
+    let d = tmp("coast");
+    let tif = coast_geotiff(&d);
+    let area = d.join("area");
+    let import = ok(&[
+        "import",
+        tif.to_str().unwrap(),
+        "--out",
+        area.to_str().unwrap(),
+        "--land-above",
+        "0",
+    ]);
+    let said = String::from_utf8_lossy(&import.stdout);
+    // 12 nodata pixels and 20 dry ones, at the raster's own pixels.
+    assert!(said.contains("; 32 land cells"), "{said}");
+    let text = fs::read_to_string(area.join("scenario_01.csv")).unwrap();
+    assert!(text.lines().nth(1).unwrap().ends_with(",land=32"), "{text}");
+    let sim = d.join("sim");
+    ok(&[
+        "simulate",
+        "--scenarios",
+        area.to_str().unwrap(),
+        "--planner",
+        "mi",
+        "--budget",
+        "60",
+        "--max-waypoints",
+        "8",
+        "--start=-3.995,48.135",
+        "--maps",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(sim.join("maps/field_01_mi.png").exists());
+    let run: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(sim.join("mi/scenario_01_run.json")).unwrap())
+            .unwrap();
+    // The start asked for is nodata (the north-west corner): the nearest water in metres is
+    // 4 pixels east (4 x 744 m at 48 N), not 3 south (3 x 1,112 m).
+    assert_eq!(run["start"], serde_json::json!({"col": 4, "row": 13}));
+    let samples = run["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 60);
+    for s in samples {
+        let (c, r) = (
+            s["cell"]["col"].as_u64().unwrap(),
+            s["cell"]["row"].as_u64().unwrap(),
+        );
+        let nodata = c < 4 && r >= 11;
+        let dry = (10..14).contains(&c) && r <= 4;
+        assert!(!nodata && !dry, "a sample on land at ({c}, {r})");
+    }
+    let eval = d.join("eval");
+    let e = ok(&[
+        "evaluate",
+        "--scenarios",
+        area.to_str().unwrap(),
+        "--runs",
+        sim.to_str().unwrap(),
+        "--coords",
+        "grid",
+        "--no-over-time",
+        "--out",
+        eval.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&e.stderr).contains("scored 1 runs"));
+    // Every cell land is one clear error.
+    let all = tidepool(&[
+        "import",
+        tif.to_str().unwrap(),
+        "--out",
+        d.join("dry").to_str().unwrap(),
+        "--land-above",
+        "-1000",
+    ]);
+    let err = String::from_utf8_lossy(&all.stderr);
+    assert!(
+        !all.status.success()
+            && err.contains("coast.tif, scenario 1")
+            && err.contains("every cell is land"),
         "{err}"
     );
 }
