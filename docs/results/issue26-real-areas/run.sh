@@ -38,8 +38,9 @@ rm -rf real paper10 ./*-runs ./*-eval
 "$T" import topobathy.nc --var topo --out real --spacing 2000 --land-above 0 $windows
 python3 "$HERE/relabel.py" real paper10
 for scale in real paper10; do
+  maps=(); [ "$scale" = real ] && maps=(--maps)
   for p in entropy entropy_mean random lawnmower variance_rate lookahead ucb mi lattice; do
-    "$T" simulate --scenarios "$scale" --planner "$p" --out "$scale-runs" --threads 2
+    "$T" simulate --scenarios "$scale" --planner "$p" --out "$scale-runs" --threads 2 "${maps[@]}"
   done
   "$T" evaluate --scenarios "$scale" --runs "$scale-runs" --coords grid --out "$scale-eval" --threads 2
 done
