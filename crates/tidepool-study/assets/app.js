@@ -16,8 +16,18 @@
     [253, 231, 37]
   ];
 
+  var LAND = "#d6c8a8"; // land (no data): known to the participant, never sampled
+
+  // The colour of a value: on the study's fixed 0..VALUE_MAX, or on the range the server
+  // sends for a field of other values (an imported depth).
   function colour(value) {
-    var t = Number(value) / VALUE_MAX;
+    var lo = 0, hi = VALUE_MAX;
+    if (sc && sc.range) { lo = sc.range[0]; hi = sc.range[1]; }
+    return colourAt(hi > lo ? (Number(value) - lo) / (hi - lo) : 0.5);
+  }
+
+  // The colour at fraction t (0 low, 1 high) of the scale.
+  function colourAt(t) {
     if (!isFinite(t)) t = 0;
     t = Math.min(1, Math.max(0, t));
     var x = t * (VIRIDIS.length - 1);
@@ -325,7 +335,11 @@
       nextSeq: Number(scn.next_seq) || 1,
       done: false,
       assisted: !!scn.assisted,
-      suggestion: null
+      suggestion: null,
+      land: new Set((scn.land || []).map(function (c) { return key(c.col, c.row); })),
+      track: scn.track && scn.track.length ? scn.track.map(function (c) { return { col: c.col, row: c.row }; }) : null,
+      range: Array.isArray(scn.value_range) && scn.value_range.length === 2 &&
+        isFinite(scn.value_range[0]) && isFinite(scn.value_range[1]) ? scn.value_range : null
     };
     setSuggestion(scn.suggestion);
     $("assist-hint").hidden = !sc.assisted;
@@ -339,6 +353,7 @@
     document.title = title + " \u2013 Tidepool study";
     $("grid").setAttribute("data-cols", String(sc.cols));
     $("grid").setAttribute("data-rows", String(sc.rows));
+    $("grid").setAttribute("data-land", String(sc.land.size));
     $("scale-label").textContent = (10 * sc.spacing) + " m";
     if (!sameScenario) setMessage(resumeHint && sc.nextSeq > 1 ? "Welcome back: you continue where you left off." : "");
     resumeHint = false;
@@ -412,6 +427,13 @@
     ctx.fillStyle = "#000";
     ctx.fillRect(0, 0, W, H);
 
+    // land, as a chart shows it
+    ctx.fillStyle = LAND;
+    sc.land.forEach(function (k) {
+      var p = k.split(",");
+      ctx.fillRect(cellX(+p[0]), cellY(+p[1]), cellPx, cellPx);
+    });
+
     // revealed squares
     sc.values.forEach(function (v, k) {
       var p = k.split(",");
@@ -436,8 +458,10 @@
         ctx.strokeStyle = st[0];
         ctx.lineWidth = st[1];
         ctx.beginPath();
-        ctx.moveTo(cellX(sc.start.col) + half, cellY(sc.start.row) + half);
-        sc.waypoints.forEach(function (w) { ctx.lineTo(cellX(w.col) + half, cellY(w.row) + half); });
+        // Round land the way is the track the server sent; else straight to each waypoint.
+        var way = sc.track || [sc.start].concat(sc.waypoints);
+        ctx.moveTo(cellX(way[0].col) + half, cellY(way[0].row) + half);
+        way.slice(1).forEach(function (w) { ctx.lineTo(cellX(w.col) + half, cellY(w.row) + half); });
         ctx.stroke();
       });
       sc.waypoints.forEach(function (w) {
@@ -508,7 +532,7 @@
     var ctx = cb.getContext("2d");
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
     for (var y = 0; y < cssH; y++) {
-      ctx.fillStyle = colour(VALUE_MAX * (1 - y / (cssH - 1))); // high at the top
+      ctx.fillStyle = colourAt(1 - y / (cssH - 1)); // high at the top
       ctx.fillRect(0, y, cssW, 1);
     }
     ctx.strokeStyle = "#666";
@@ -561,6 +585,10 @@
     // double-click) is not a new waypoint and is not sent.
     var at = queued.length ? queued[queued.length - 1] : robotCell();
     if (at && at.col === c.col && at.row === c.row) return;
+    if (sc.land.has(key(c.col, c.row))) {
+      setMessage("That square is land: choose a square in the water.", "error");
+      return;
+    }
     // Every other click is kept, however slow the server: it is sent when its turn comes.
     var scenarioId = sc.id;
     var item = { col: c.col, row: c.row };
@@ -645,6 +673,9 @@
     sc.samples = typeof d.samples === "number" ? d.samples : sc.values.size;
     if (typeof d.budget_left === "number") sc.budgetLeft = d.budget_left;
     if (d.position) sc.waypoints.push({ col: d.position.col, row: d.position.row });
+    if (sc.track && Array.isArray(d.leg)) {
+      d.leg.slice(1).forEach(function (c) { sc.track.push({ col: c.col, row: c.row }); });
+    }
     sc.nextSeq = answeredSeq + 1;
     if (d.done) sc.done = true;
     if (!isExhausted()) setMessage("");

@@ -241,20 +241,18 @@ impl StudyConfig {
             if f.grid().len() < 2 || f.values().len() != f.grid().len() {
                 return bad("every field needs at least 2 cells and one value per cell".into());
             }
-            if f.land().is_some() {
-                // The page draws every cell as water and the path as straight lines.
-                return bad(
-                    "a field with land: the browser study does not draw land yet (simulate, \
-                     evaluate and report take such fields)"
-                        .into(),
-                );
-            }
             if self.budget == 0 || self.budget > f.grid().len() {
                 return bad(format!(
                     "budget {} is not in 1..={}",
                     self.budget,
                     f.grid().len()
                 ));
+            }
+            if f.land().is_some() {
+                // The start moves to water and the budget must fit the water reachable.
+                if let Err(e) = tidepool_core::path::Mission::new(f.clone(), self.mission()) {
+                    return bad(format!("a field with land: {e}"));
+                }
             }
         }
         if self.max_waypoints == 0 {
@@ -456,16 +454,6 @@ mod tests {
         let cb = config(12, Order::Counterbalanced);
         assert_eq!(cb.order_for(0), vec![1, 2, 12, 3, 11, 4, 10, 5, 9, 6, 8, 7]);
         assert_eq!(cb.order_for(12), cb.order_for(0));
-    }
-
-    #[test]
-    fn a_field_with_land_is_refused_until_the_page_draws_land() {
-        let mut c = config(2, Order::Fixed);
-        let g = Grid::paper();
-        let land = (0..g.len()).map(|i| i == 5).collect();
-        c.scenarios[1].field = Field::with_land(g, vec![0.0; g.len()], land).unwrap();
-        let e = c.check().unwrap_err().to_string();
-        assert!(e.contains("does not draw land yet"), "{e}");
     }
 
     #[test]

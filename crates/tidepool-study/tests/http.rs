@@ -242,9 +242,13 @@ fn expected_scenario(id: usize, m: &Mission) -> Value {
         .iter()
         .map(|c| json!({"col": c.col, "row": c.row}))
         .collect();
+    // The harness's values (10000 s + 1000.5 to + 1860.5) leave the study's 0..20 scale: the
+    // page gets the range widened to whole hundreds, never a cell's value.
+    let lo = (10_000 * id + 1000) as f64;
     json!({"id": id, "cols": 41, "rows": 21, "spacing_m": 10.0, "budget": 190,
            "start": {"col": 0, "row": 20}, "samples": samples, "waypoints": waypoints,
-           "budget_left": m.budget_left(), "next_seq": m.waypoints().len() + 1, "done": m.is_done()})
+           "budget_left": m.budget_left(), "next_seq": m.waypoints().len() + 1, "done": m.is_done(),
+           "value_range": [lo, lo + 900.0]})
 }
 
 fn mission(id: usize) -> Mission {
@@ -1978,4 +1982,91 @@ async fn a_method_a_route_lacks_is_answered_405_with_allow() {
     let resp = router.clone().oneshot(req).await.unwrap();
     assert_eq!(resp.status(), StatusCode::UNSUPPORTED_MEDIA_TYPE);
     assert!(state.store().participants().unwrap().is_empty());
+}
+
+/// Scenario 1 with land: the top-left corner (where the paper's start is), a wall at
+/// column 10 from row 0 to row 18 (open at the top), and a one-cell lake ringed by land.
+fn coast_field() -> Field {
+    let f = field(1);
+    let g = *f.grid();
+    let lake = Cell::new(30, 5);
+    let land = g
+        .cells()
+        .map(|c| {
+            let corner = c.col <= 1 && c.row >= 19;
+            let wall = c.col == 10 && c.row <= 18;
+            let ring = c.col.abs_diff(lake.col) <= 1 && c.row.abs_diff(lake.row) <= 1 && c != lake;
+            corner || wall || ring
+        })
+        .collect();
+    Field::with_land(g, f.values().to_vec(), land).unwrap()
+}
+
+#[tokio::test]
+async fn land_is_drawn_refused_and_travelled_round_with_the_missions_rules() {
+    let mut cfg = config(1);
+    cfg.scenarios[0].field = coast_field();
+    let mut h = Harness::new(cfg);
+    let code = "L01";
+    let (st, s) = h
+        .call("POST", "/api/participants", Some(json!({"code": code})))
+        .await;
+    assert_eq!(st, StatusCode::OK, "{s}");
+    let scn = &s["scenario"];
+    let truth = coast_field();
+    let land: Vec<Value> = truth
+        .grid()
+        .cells()
+        .filter(|&c| truth.is_land(c))
+        .map(|c| json!({"col": c.col, "row": c.row}))
+        .collect();
+    assert_eq!(scn["land"], Value::Array(land));
+    // The start (0, 20) is land: the nearest water is two cells away at (0, 18) and at
+    // (2, 20); the lower flat index (738 < 822) wins.
+    let rules = MissionConfig {
+        max_waypoints: 1000,
+        ..MissionConfig::default()
+    };
+    let mut m = Mission::new(truth.clone(), rules).unwrap();
+    assert_eq!(
+        scn["start"],
+        json!({"col": m.start().col, "row": m.start().row})
+    );
+    assert_eq!(m.start(), Cell::new(0, 18));
+    assert_eq!(scn["track"], json!([{"col": 0, "row": 18}]));
+    // Values of 11000.5 to 11860.5 leave the 0..20 scale: drawn on 11000..11900 (whole
+    // hundreds), no cell's value.
+    assert_eq!(scn["value_range"], json!([11000.0, 11900.0]));
+    // A click on land and one on the cut-off lake are refused and change nothing.
+    let u = clicks_uri(code);
+    let conflict = StatusCode::CONFLICT;
+    h.refused(
+        "POST",
+        &u,
+        json_body(click(1, 1, 10, 5)),
+        conflict,
+        "is land",
+    )
+    .await;
+    h.refused(
+        "POST",
+        &u,
+        json_body(click(1, 1, 30, 5)),
+        conflict,
+        "cannot be reached over water",
+    )
+    .await;
+    // East across the wall: the leg goes up round its top, and the state's track follows.
+    let a = click_ok(&mut h, &mut m, code, 1, 1, Cell::new(14, 10)).await;
+    let leg: Vec<Value> = m
+        .leg(0)
+        .iter()
+        .map(|c| json!({"col": c.col, "row": c.row}))
+        .collect();
+    assert_eq!(a["leg"], Value::Array(leg.clone()));
+    assert!(m.leg(0).iter().any(|c| c.row >= 19), "round the wall's top");
+    let (_, s) = h
+        .call("GET", &format!("/api/participants/{code}"), None)
+        .await;
+    assert_eq!(s["scenario"]["track"], Value::Array(leg));
 }

@@ -60,6 +60,10 @@ pub struct Mission {
     revealed: Vec<bool>,
     samples: Vec<Sample>,
     waypoints: Vec<Cell>,
+    /// Where each waypoint's leg ends in `track` (the waypoint's own index there).
+    leg_ends: Vec<usize>,
+    /// Every cell travelled, the start first, revealed or not.
+    track: Vec<Cell>,
     finished: bool,
 }
 
@@ -179,6 +183,8 @@ impl Mission {
             position: start,
             samples: Vec::with_capacity(config.budget),
             waypoints: Vec::new(),
+            leg_ends: Vec::new(),
+            track: vec![start],
             finished: false,
         })
     }
@@ -227,6 +233,24 @@ impl Mission {
     /// Waypoints set so far.
     pub fn waypoints(&self) -> &[Cell] {
         &self.waypoints
+    }
+
+    /// Every cell travelled so far, the start first: the segments, and the paths round land
+    /// (what a map of the mission draws).
+    pub fn track(&self) -> &[Cell] {
+        &self.track
+    }
+
+    /// The cells travelled to waypoint `k` (0-based), from the cell before it, both ends
+    /// included; empty for a waypoint not set.
+    pub fn leg(&self, k: usize) -> &[Cell] {
+        match self.leg_ends.get(k) {
+            Some(&end) => {
+                let from = if k == 0 { 0 } else { self.leg_ends[k - 1] };
+                &self.track[from..=end]
+            }
+            None => &[],
+        }
     }
 
     /// The current position.
@@ -293,6 +317,8 @@ impl Mission {
         self.position = waypoint;
         self.routes = self.chart().routes_from(waypoint);
         self.waypoints.push(waypoint);
+        self.track.extend_from_slice(&path[1..]);
+        self.leg_ends.push(self.track.len() - 1);
         Ok(Reveal {
             samples: revealed,
             truncated,

@@ -123,6 +123,10 @@ fn a_path_round_land_reveals_the_cells_it_travels_and_land_is_never_revealed() {
     for w in path.windows(2) {
         assert!(w[0].col.abs_diff(w[1].col) <= 1 && w[0].row.abs_diff(w[1].row) <= 1);
     }
+    // The mission's track is the path travelled (what maps and the browser draw).
+    assert_eq!(m.track(), &path[..]);
+    assert_eq!(m.leg(0), &path[..]);
+    assert!(m.leg(1).is_empty());
     // The budget is counted along the path travelled: 9 columns of detour, not 6 cells.
     assert_eq!(m.budget_left(), 200 - path.len());
     assert!(path.len() > 6, "{}", path.len());

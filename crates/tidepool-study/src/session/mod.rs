@@ -103,6 +103,18 @@ pub struct ScenarioState {
     /// The suggested next waypoint, in an assisted condition (a cell, never a value).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub suggestion: Option<CellRef>,
+    /// Land cells (known to the participant, as to a robot), in flat order; absent on a
+    /// field without land, so the paper's answers are unchanged.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub land: Vec<CellRef>,
+    /// On a field with land, every cell travelled from the start (paths go round land, so
+    /// the waypoints alone do not show the way); absent otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub track: Vec<CellRef>,
+    /// The colour scale's ends when the field's values leave the study's 0..20 (an imported
+    /// depth, say); absent on the study's own fields.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub value_range: Option<[f64; 2]>,
 }
 
 /// A participant's state: the answer to joining, resuming, finishing and the survey.
@@ -193,10 +205,50 @@ pub fn state(cfg: &StudyConfig, conn: &Connection, p: &ParticipantRow) -> Result
             done: m.is_done(),
             assisted: planner.is_some(),
             suggestion: None,
+            land: land_of(m.chart().land(), grid),
+            track: if m.chart().land().is_some() {
+                m.track().iter().map(|&c| c.into()).collect()
+            } else {
+                Vec::new()
+            },
+            value_range: value_range(cfg, id),
         }),
         assist,
         ..base
     })
+}
+
+/// The land cells of a mask, as the page takes them.
+fn land_of(land: Option<&[bool]>, grid: &tidepool_core::Grid) -> Vec<CellRef> {
+    land.map(|l| {
+        (0..l.len())
+            .filter(|&i| l[i])
+            .map(|i| grid.cell(i).into())
+            .collect()
+    })
+    .unwrap_or_default()
+}
+
+/// The colour scale of scenario `id` when its values leave the study's 0..20: the field's
+/// range widened to whole steps of a power of ten (or half of one), so that no cell's
+/// value travels in it (-415.4..-0.1 is drawn on -450..0).
+fn value_range(cfg: &StudyConfig, id: usize) -> Option<[f64; 2]> {
+    use tidepool_core::scenario::{VALUE_MAX, VALUE_MIN};
+    let field = cfg.field(id)?;
+    let (lo, hi) = field.range();
+    if lo >= VALUE_MIN && hi <= VALUE_MAX {
+        return None;
+    }
+    let span = (hi - lo).max(f64::MIN_POSITIVE);
+    let mut step = 10f64.powf(span.log10().floor());
+    if span / step < 5.0 {
+        step /= 2.0;
+    }
+    let (a, b) = ((lo / step).floor() * step, (hi / step).ceil() * step);
+    // A value on a step would be its own bound: widen by a step.
+    let a = if a == lo { a - step } else { a };
+    let b = if b == hi { b + step } else { b };
+    Some([a, b])
 }
 
 /// The state of participant `code`, for a session of theirs.

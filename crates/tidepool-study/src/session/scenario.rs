@@ -49,6 +49,10 @@ pub struct ClickAnswer {
     /// The suggested next waypoint, in an assisted condition.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub suggestion: Option<CellRef>,
+    /// On a field with land, the cells travelled to this waypoint (from the cell before it;
+    /// a path round land); absent otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub leg: Vec<CellRef>,
     /// The suggestion still to compute (off the writer thread).
     #[serde(skip)]
     pub assist: Option<AssistJob>,
@@ -62,6 +66,10 @@ pub struct FinishRequest {
 }
 
 fn answer(seq: usize, revealed: Vec<CellValue>, m: &Mission) -> ClickAnswer {
+    let leg = match (m.chart().land(), m.waypoints().len().checked_sub(1)) {
+        (Some(_), Some(k)) => m.leg(k).iter().map(|&c| c.into()).collect(),
+        _ => Vec::new(),
+    };
     ClickAnswer {
         seq,
         revealed,
@@ -70,6 +78,7 @@ fn answer(seq: usize, revealed: Vec<CellValue>, m: &Mission) -> ClickAnswer {
         position: m.position().into(),
         done: m.is_done(),
         suggestion: None,
+        leg,
         assist: None,
     }
 }

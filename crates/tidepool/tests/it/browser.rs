@@ -237,6 +237,18 @@ impl World {
     /// A real pointer press and release on the centre of a square; waits for the answer.
     async fn click_cell(&self, col: i64, row: i64) -> Page {
         let before = self.page().await;
+        self.press_cell(&before, col, row).await;
+        let seq = before.next_seq;
+        let what = format!("click {seq} on ({col}, {row})");
+        let p = self.wait(&what, |p| p.next_seq == seq + 1).await;
+        assert!(p.recorded > before.recorded, "{before:?} -> {p:?}");
+        assert_eq!(p.recorded + p.remaining, BUDGET, "{p:?}");
+        assert_eq!((p.revealed, p.low), (p.recorded, p.remaining < 50), "{p:?}");
+        p
+    }
+
+    /// A real pointer press and release on the centre of a square of the page `before`.
+    async fn press_cell(&self, before: &Page, col: i64, row: i64) {
         let grid = self.el("grid").await;
         let (_, _, w, h) = grid.rectangle().await.unwrap();
         let (cw, ch) = (w / before.cols as f64, h / before.rows as f64);
@@ -257,13 +269,6 @@ impl World {
                 button: MOUSE_BUTTON_LEFT,
             });
         self.c.perform_actions(mouse).await.unwrap();
-        let seq = before.next_seq;
-        let what = format!("click {seq} on ({col}, {row})");
-        let p = self.wait(&what, |p| p.next_seq == seq + 1).await;
-        assert!(p.recorded > before.recorded, "{before:?} -> {p:?}");
-        assert_eq!(p.recorded + p.remaining, BUDGET, "{p:?}");
-        assert_eq!((p.revealed, p.low), (p.recorded, p.remaining < 50), "{p:?}");
-        p
     }
 
     /// Presses Finish; when the page asks for confirmation, checks the question and accepts.
@@ -1075,5 +1080,65 @@ async fn a_study_file_participant_consents_meets_both_conditions_answers_and_wit
     assert_eq!(db.finishes(me.id).unwrap(), [], "no finishes left");
     assert_eq!(db.survey(me.id).unwrap(), None, "no survey left");
     drop(db);
+    w.close().await;
+}
+
+/// The colour the canvas shows at the centre of a square, as `[r, g, b]`.
+const PIXEL_AT: &str = r#"
+    const g = document.getElementById('grid'), [col, row] = arguments;
+    const cols = +g.dataset.cols, rows = +g.dataset.rows;
+    const x = Math.floor((col + 0.5) * g.width / cols), y = Math.floor((rows - 1 - row + 0.5) * g.height / rows);
+    const d = g.getContext('2d').getImageData(x, y, 1, 1).data;
+    return [d[0], d[1], d[2]];"#;
+
+#[tokio::test]
+async fn land_is_drawn_a_click_on_it_is_not_sent_and_the_way_goes_round_it() {
+    if !browser_available() {
+        return;
+    }
+    // One scenario on the paper's grid with a wall of land at column 20, open at the top.
+    let dir = fresh_dir("land");
+    let g = tidepool_core::Grid::paper();
+    let values = g.cells().map(|c| (c.col as f64) / 2.0).collect();
+    let land = g.cells().map(|c| c.col == 20 && c.row <= 18).collect();
+    let field = tidepool_core::Field::with_land(g, values, land).unwrap();
+    let scenario = tidepool_core::io::LoadedScenario {
+        id: 1,
+        family: tidepool_core::scenario::Family::Field,
+        file: "scenario_01.csv".into(),
+        seed: None,
+        spec: None,
+        field,
+    };
+    tidepool_core::io::write_scenario_set(&dir.join("scenarios"), &[scenario], None).unwrap();
+    let w = World::in_dir(dir, &[]).await;
+    let p = w.enter("E2E-LAND").await;
+    let land = w.c.execute(
+        "return +document.getElementById('grid').dataset.land",
+        vec![],
+    );
+    assert_eq!(land.await.unwrap(), json!(19));
+    // Land in sand (#d6c8a8), an unrevealed square of water black.
+    let pixel = |c: i64, r: i64| w.c.execute(PIXEL_AT, vec![json!(c), json!(r)]);
+    assert_eq!(pixel(20, 5).await.unwrap(), json!([214, 200, 168]));
+    assert_eq!(pixel(30, 5).await.unwrap(), json!([0, 0, 0]));
+    // A click on land: the page says so and sends nothing.
+    w.press_cell(&p, 20, 5).await;
+    let said = w
+        .wait("the land message", |q| q.message.contains("land"))
+        .await;
+    assert_eq!(said.counts(), p.counts());
+    assert_eq!(w.server_counts("E2E-LAND").await, p.counts());
+    // Across the wall from the start (0, 20): the way goes round its top.
+    let after = w.click_cell(30, 5).await;
+    assert_eq!(w.server_counts("E2E-LAND").await, after.counts());
+    let st = w.server_state("E2E-LAND").await;
+    let track = st["scenario"]["track"].as_array().unwrap().clone();
+    assert!(
+        track.iter().any(|c| c["col"] == 20 && c["row"] == 19),
+        "{track:?}"
+    );
+    // The drawn way passes the gap: the centre of (20, 19) is no longer black.
+    assert_ne!(pixel(20, 19).await.unwrap(), json!([0, 0, 0]));
     w.close().await;
 }
