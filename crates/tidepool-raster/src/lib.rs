@@ -66,6 +66,9 @@ pub struct Imported {
     pub band: usize,
     /// The window it was cut from.
     pub window: Window,
+    /// On a projected raster, each cell centre's x and y in the raster's own CRS (flat
+    /// order), so a sample can be found in the raster it came from; `None` on a lon/lat one.
+    pub projected_xy: Option<Vec<[f64; 2]>>,
 }
 
 /// What a raster is, as GDAL reports it.
@@ -498,6 +501,8 @@ fn read(path: &Path, req: &Request) -> Result<Import, Problem> {
                 field,
                 band: b,
                 window: *w,
+                projected_xy: (!px.geographic)
+                    .then(|| xs.iter().zip(&ys).map(|(&x, &y)| [x, y]).collect()),
             });
         }
     }

@@ -50,7 +50,7 @@ impl Lawnmower {
     /// visited (water reachable from the start), a waypoint at each end of each run, in the
     /// lane's direction; the mission's routes take the vehicle round land between runs. The
     /// lanes are the most whose runs and turns fit in `budget` (the detours round land are
-    /// not counted, so a pattern may end early; the edge run below then does not follow).
+    /// not counted, so the budget may run out before the last lane).
     pub fn pattern_over_water(chart: &Chart<'_>, start: Cell, budget: usize) -> Vec<Cell> {
         let grid = chart.grid();
         let (cols, rows) = (grid.cols(), grid.rows());

@@ -77,8 +77,8 @@ pub fn run(a: Args) -> Result<()> {
         .file
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    let mut fields = if points {
-        from_points(&a, &windows, cells)?
+    let (mut fields, projected) = if points {
+        (from_points(&a, &windows, cells)?, Vec::new())
     } else {
         from_raster(&a, windows, cells)?
     };
@@ -108,6 +108,13 @@ pub fn run(a: Args) -> Result<()> {
         })
         .collect();
     write_scenario_set(&a.out, &scenarios, None)?;
+    for (s, xy) in scenarios.iter().zip(&projected) {
+        if let Some(xy) = xy {
+            let file = a.out.join(format!("scenario_{:02}_xy.csv", s.id));
+            std::fs::write(&file, projected_csv(&s.field, xy))
+                .with_context(|| format!("writing {}", file.display()))?;
+        }
+    }
     for s in &scenarios {
         crate::figures::scenario_picture(&a.out, s, &[])?;
         let g = s.field.grid();
@@ -127,6 +134,17 @@ pub fn run(a: Args) -> Result<()> {
     }
     eprintln!("wrote {} scenarios to {}", scenarios.len(), a.out.display());
     Ok(())
+}
+
+/// Each cell's place in a projected raster's own CRS: `col,row,longitude,latitude,x,y`.
+fn projected_csv(field: &Field, xy: &[[f64; 2]]) -> String {
+    let g = field.grid();
+    let mut out = String::from("col,row,longitude,latitude,x,y\n");
+    for (c, p) in g.cells().zip(xy) {
+        let [lon, lat] = g.lonlat(c);
+        out += &format!("{},{},{lon},{lat},{},{}\n", c.col, c.row, p[0], p[1]);
+    }
+    out
 }
 
 /// Scattered points (lon, lat, value) gridded onto each window's grid.
@@ -163,8 +181,11 @@ fn from_points(a: &Args, windows: &[Window], cells: Option<CellSize>) -> Result<
     Ok(fields)
 }
 
+/// The fields of a raster, with each cell's x/y in the raster's CRS when it is projected.
+type RasterFields = (Vec<Field>, Vec<Option<Vec<[f64; 2]>>>);
+
 #[cfg(feature = "gdal")]
-fn from_raster(a: &Args, windows: Vec<Window>, cells: Option<CellSize>) -> Result<Vec<Field>> {
+fn from_raster(a: &Args, windows: Vec<Window>, cells: Option<CellSize>) -> Result<RasterFields> {
     use tidepool_raster::{Bands, Cells, Request};
 
     let request = Request {
@@ -198,11 +219,15 @@ fn from_raster(a: &Args, windows: Vec<Window>, cells: Option<CellSize>) -> Resul
         info.scale_offset.0,
         info.scale_offset.1
     );
-    Ok(imported.fields.into_iter().map(|f| f.field).collect())
+    Ok(imported
+        .fields
+        .into_iter()
+        .map(|f| (f.field, f.projected_xy))
+        .unzip())
 }
 
 #[cfg(not(feature = "gdal"))]
-fn from_raster(a: &Args, _: Vec<Window>, _: Option<CellSize>) -> Result<Vec<Field>> {
+fn from_raster(a: &Args, _: Vec<Window>, _: Option<CellSize>) -> Result<RasterFields> {
     bail!(
         "{}: this tidepool was built without GDAL, which reads rasters: install it \
          (Debian: apt-get install libgdal-dev) and build with cargo build --release \

@@ -72,6 +72,41 @@ fn an_imported_geotiff_is_a_scenario_folder_that_simulate_runs_on() {
         line2.contains("dx_m=400,dy_m=400,lon0=10.54,lat0=54.145"),
         "{line2}"
     );
+    // Each cell's x/y in the raster's UTM: what gdaltransform makes of the cell's lon/lat.
+    let xy = fs::read_to_string(out.join("scenario_01_xy.csv")).unwrap();
+    let mut lines = xy.lines();
+    assert_eq!(lines.next(), Some("col,row,longitude,latitude,x,y"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let lonlat: String = rows
+        .iter()
+        .map(|r| format!("{} {}\n", r[2], r[3]))
+        .collect();
+    let mut gt = Command::new("gdaltransform")
+        .args(["-s_srs", "EPSG:4326", "-t_srs", "EPSG:32632", "-output_xy"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("gdaltransform: {e}: ./scripts/test installs gdal-bin"));
+    use std::io::Write as _;
+    gt.stdin
+        .take()
+        .unwrap()
+        .write_all(lonlat.as_bytes())
+        .unwrap();
+    let got = String::from_utf8(gt.wait_with_output().unwrap().stdout).unwrap();
+    for (r, line) in rows.iter().zip(got.lines()) {
+        let p: Vec<f64> = line
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert!(
+            (p[0] - r[4]).abs() < 1e-3 && (p[1] - r[5]).abs() < 1e-3,
+            "{r:?} vs {p:?}"
+        );
+    }
+    assert_eq!(rows.len(), got.lines().count());
     let sim = d.join("sim");
     ok(&[
         "simulate",
@@ -160,6 +195,8 @@ fn nodata_and_dry_land_become_land_that_simulate_and_evaluate_keep_off() {
     assert!(said.contains("; 32 land cells"), "{said}");
     let text = fs::read_to_string(area.join("scenario_01.csv")).unwrap();
     assert!(text.lines().nth(1).unwrap().ends_with(",land=32"), "{text}");
+    // A lon/lat raster has no x/y of its own to write.
+    assert!(!area.join("scenario_01_xy.csv").exists());
     let sim = d.join("sim");
     ok(&[
         "simulate",
