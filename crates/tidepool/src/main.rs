@@ -29,6 +29,8 @@ enum Command {
     Evaluate(cmd::evaluate::Args),
     /// Reconstruct a field from one sample file (V4 or GP) on a field file's grid.
     Reconstruct(cmd::reconstruct::Args),
+    /// A run's waypoints for a vehicle: GeoJSON, QGroundControl .plan, QGC WPL 110 or CSV
+    Mission(cmd::mission::Args),
     /// The whole robot study: scenarios, every planner, both reconstructions, Table 1, figures.
     Reproduce(cmd::reproduce::Args),
     /// The human study in the browser, on an embedded SQLite store.
@@ -98,6 +100,7 @@ fn main() {
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Evaluate(a) => cmd::evaluate::run(a),
         Command::Reconstruct(a) => cmd::reconstruct::run(a),
+        Command::Mission(a) => cmd::mission::run(a),
         Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Serve(a) => cmd::serve::run(a),
         Command::Export(a) => cmd::export::run(a),

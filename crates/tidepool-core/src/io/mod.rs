@@ -1,11 +1,12 @@
 //! Reading and writing the study's original file layouts (field and sample CSV files), a
 //! JSON form of fields and samples, and the folders they make up (scenario sets with their
-//! manifest, a run's files). Text in, text out; `read_*`/`write_*`/`load_*` add the files.
+//! manifest, a run's files), and missions in ground stations' formats. Text in, text out; `read_*`/`write_*`/`load_*` add the files.
 
 mod check;
 mod field_csv;
 mod json;
 mod log_csv;
+mod mission_out;
 mod points_csv;
 mod run_files;
 mod samples_csv;
@@ -26,6 +27,10 @@ pub use json::{
     samples_json, write_field_json, write_samples_json,
 };
 pub use log_csv::{BinnedLog, parse_log_csv, read_log_csv};
+pub use mission_out::{
+    Leg, MAV_CMD_DO_CHANGE_SPEED, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT, MissionOut,
+    MissionSettings,
+};
 pub use points_csv::{GriddedPoints, grid_points_csv, read_points_csv};
 pub use run_files::write_run_files;
 pub use samples_csv::{

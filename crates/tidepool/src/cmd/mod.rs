@@ -6,6 +6,7 @@ pub mod evaluate;
 pub mod export;
 pub mod import;
 pub mod loadtest;
+pub mod mission;
 pub mod reconstruct;
 pub mod report;
 pub mod reproduce;

@@ -84,7 +84,11 @@ pub fn run(a: Args) -> Result<()> {
         max_waypoints: a.max_waypoints,
         start: None,
     };
-    let start = a.start.as_deref().map(parse_lonlat).transpose()?;
+    let start = a
+        .start
+        .as_deref()
+        .map(|s| parse_lonlat(s, "--start"))
+        .transpose()?;
     let bars = Bars::new();
     let runs = match start {
         None => with_threads(a.run.threads, || run_missions(&truths, &cfg, &bars))??,
@@ -125,15 +129,15 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// `LON,LAT` in degrees.
-fn parse_lonlat(s: &str) -> Result<[f64; 2]> {
+/// `LON,LAT` in degrees, for the option `flag`.
+pub(crate) fn parse_lonlat(s: &str, flag: &str) -> Result<[f64; 2]> {
     let v: Vec<f64> = s
         .split(',')
         .map(|p| p.trim().parse::<f64>())
         .collect::<std::result::Result<_, _>>()
-        .map_err(|_| anyhow::anyhow!("--start {s:?}: expected LON,LAT in degrees"))?;
+        .map_err(|_| anyhow::anyhow!("{flag} {s:?}: expected LON,LAT in degrees"))?;
     match v[..] {
         [lon, lat] if lon.is_finite() && (-90.0..=90.0).contains(&lat) => Ok([lon, lat]),
-        _ => bail!("--start {s:?}: expected LON,LAT in degrees (latitude -90 to 90)"),
+        _ => bail!("{flag} {s:?}: expected LON,LAT in degrees (latitude -90 to 90)"),
     }
 }

@@ -1098,19 +1098,7 @@ async fn land_is_drawn_a_click_on_it_is_not_sent_and_the_way_goes_round_it() {
     }
     // One scenario on the paper's grid with a wall of land at column 20, open at the top.
     let dir = fresh_dir("land");
-    let g = tidepool_core::Grid::paper();
-    let values = g.cells().map(|c| (c.col as f64) / 2.0).collect();
-    let land = g.cells().map(|c| c.col == 20 && c.row <= 18).collect();
-    let field = tidepool_core::Field::with_land(g, values, land).unwrap();
-    let scenario = tidepool_core::io::LoadedScenario {
-        id: 1,
-        family: tidepool_core::scenario::Family::Field,
-        file: "scenario_01.csv".into(),
-        seed: None,
-        spec: None,
-        field,
-    };
-    tidepool_core::io::write_scenario_set(&dir.join("scenarios"), &[scenario], None).unwrap();
+    crate::common::walled_scenario(&dir.join("scenarios"), |c, _| c as f64 / 2.0);
     let w = World::in_dir(dir, &[]).await;
     let p = w.enter("E2E-LAND").await;
     let land = w.c.execute(

@@ -9,6 +9,7 @@ mod cli;
 mod docs;
 #[cfg(feature = "gdal")]
 mod import;
+mod mission;
 mod online;
 mod report;
 mod slurm;

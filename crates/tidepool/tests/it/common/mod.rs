@@ -7,6 +7,26 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 
+/// The paper's grid with `values(col)` and a wall of land at column 20 from the south edge
+/// to row 18 (open at the top), as the one scenario of a folder `dir`: a way across the
+/// grid must go round the wall.
+pub fn walled_scenario(dir: &Path, values: impl Fn(usize, usize) -> f64) -> tidepool_core::Field {
+    let g = tidepool_core::Grid::paper();
+    let v = g.cells().map(|c| values(c.col, c.row)).collect();
+    let land = g.cells().map(|c| c.col == 20 && c.row <= 18).collect();
+    let field = tidepool_core::Field::with_land(g, v, land).unwrap();
+    let scenario = tidepool_core::io::LoadedScenario {
+        id: 1,
+        family: tidepool_core::scenario::Family::Field,
+        file: "scenario_01.csv".into(),
+        seed: None,
+        spec: None,
+        field: field.clone(),
+    };
+    tidepool_core::io::write_scenario_set(dir, &[scenario], None).unwrap();
+    field
+}
+
 /// Runs the binary with `args`.
 pub fn tidepool(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_tidepool"))
