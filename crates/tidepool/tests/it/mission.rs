@@ -1,7 +1,7 @@
-//! `tidepool mission`: a robot's run on a field with land goes out as GeoJSON, a
-//! QGroundControl `.plan`, a `QGC WPL 110` file and a CSV, and the field's own readers take
-//! them: pymavlink's `mavwp` loads the WPL, `geojson` validates the GeoJSON and `shapely`
-//! finds its track clear of the land; the `.plan` has QGC's documented structure.
+//! `tidepool mission`: a robot's run on a field with land (and a virtual participant's) goes
+//! out as GeoJSON, a QGroundControl `.plan`, a `QGC WPL 110` file and a CSV, and the field's
+//! own readers take them: pymavlink's `mavwp` loads the WPL, `geojson` validates the GeoJSON
+//! and `shapely` finds its track clear of the land; the `.plan` has QGC's documented structure.
 
 use std::fs;
 use std::process::Command;
@@ -128,6 +128,43 @@ fn a_run_round_land_goes_out_in_formats_that_pymavlink_geojson_and_shapely_read(
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("read back"));
+    // A participant's run (a virtual one, in the files `export` writes for people) too.
+    let ag = d.join("agents");
+    ok(&[
+        "agents",
+        "--participants",
+        "1",
+        "--scenarios",
+        s(&area),
+        "--out",
+        s(&ag),
+    ]);
+    let theirs = ag.join("agent-01-coverage/scenario_01_run.json");
+    let rec: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(&theirs).unwrap()).unwrap();
+    let n = rec["waypoints"].as_array().unwrap().len();
+    let wpl = d.join("agent.waypoints");
+    ok(&[
+        "mission",
+        "--run",
+        s(&theirs),
+        "--grid",
+        s(&field),
+        "--out",
+        s(&wpl),
+    ]);
+    let load =
+        "import sys; from pymavlink import mavwp; print(mavwp.MAVWPLoader().load(sys.argv[1]))";
+    let got = Command::new(&py)
+        .args(["-c", load])
+        .arg(&wpl)
+        .output()
+        .unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&got.stdout).trim(),
+        (n + 1).to_string(),
+        "home + {n}"
+    );
     // A run that is no path, and a waypoint on land, are clear errors.
     let lattice = d.join("lattice");
     ok(&[
