@@ -444,27 +444,15 @@ fn read(path: &Path, req: &Request) -> Result<Import, Problem> {
         let at: Vec<(f64, f64)> = xs.iter().zip(&ys).map(|(x, y)| px.pixel(*x, *y)).collect();
         // The pixel block that covers them.
         let (w_px, h_px) = (px.size.0 as i64, px.size.1 as i64);
-        let clamp = |v: f64, n: i64| (v as i64).clamp(0, n - 1);
-        let c0 = at
-            .iter()
-            .map(|p| clamp(p.0.floor(), w_px))
-            .min()
-            .unwrap_or(0);
-        let c1 = at
-            .iter()
-            .map(|p| clamp(p.0.ceil(), w_px))
-            .max()
-            .unwrap_or(0);
-        let r0 = at
-            .iter()
-            .map(|p| clamp(p.1.floor(), h_px))
-            .min()
-            .unwrap_or(0);
-        let r1 = at
-            .iter()
-            .map(|p| clamp(p.1.ceil(), h_px))
-            .max()
-            .unwrap_or(0);
+        // The pixels from the lowest floor to the highest ceiling of `v`, within 0..n.
+        let span = |v: &dyn Fn(&(f64, f64)) -> f64, n: i64| {
+            let clamp = |x: f64| (x as i64).clamp(0, n - 1);
+            let lo = at.iter().map(|p| clamp(v(p).floor())).min().unwrap_or(0);
+            let hi = at.iter().map(|p| clamp(v(p).ceil())).max().unwrap_or(0);
+            (lo, hi)
+        };
+        let (c0, c1) = span(&|p| p.0, w_px);
+        let (r0, r1) = span(&|p| p.1, h_px);
         let (bw, bh) = ((c1 - c0 + 1) as usize, (r1 - r0 + 1) as usize);
         for &b in &bands {
             let band = ds.rasterband(b).map_err(gdal_err)?;

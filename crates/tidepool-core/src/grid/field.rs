@@ -194,6 +194,11 @@ impl Field {
             .is_some_and(|i| self.is_land_index(i))
     }
 
+    /// Cells of land (0 without a mask).
+    pub fn land_count(&self) -> usize {
+        self.values.len() - self.water_count()
+    }
+
     /// Cells of water (every cell when there is no land).
     pub fn water_count(&self) -> usize {
         self.land

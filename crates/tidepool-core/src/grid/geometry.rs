@@ -216,7 +216,7 @@ impl TryFrom<GridParts> for Grid {
 
 impl From<Grid> for GridParts {
     fn from(g: Grid) -> GridParts {
-        let classic = g.is_square() && g.metric == Metric::PAPER;
+        let classic = g.is_paper_kind();
         let metric = (g.metric != Metric::PAPER).then_some(g.metric);
         GridParts {
             cols: g.cols,
@@ -360,6 +360,12 @@ impl Grid {
         self.dx_m == self.dy_m
     }
 
+    /// True for square cells in the paper's metric: the original world's kind of grid, which
+    /// files write in the original form and figures draw in metres.
+    pub fn is_paper_kind(&self) -> bool {
+        self.is_square() && self.metric == Metric::PAPER
+    }
+
     /// The metric that turns metres into degrees.
     pub fn metric(&self) -> Metric {
         self.metric
@@ -486,6 +492,18 @@ impl Grid {
             return None;
         }
         self.checked_cell(c as i64, r as i64)
+    }
+
+    /// The cell whose centre is nearest (`lon`, `lat`) and the distance to that centre in
+    /// cells; `None` for a point more than half a cell beyond the outer centres.
+    pub fn nearest_cell(&self, lon: f64, lat: f64) -> Option<(Cell, f64)> {
+        let [fc, fr] = self.fractional_cell(lon, lat);
+        let (c, r) = (fc.round(), fr.round());
+        if !(c.is_finite() && r.is_finite()) {
+            return None;
+        }
+        let cell = self.checked_cell(c as i64, r as i64)?;
+        Some((cell, (fc - c).hypot(fr - r)))
     }
 
     /// (`lon`, `lat`) in cells east and north of the south-west cell's centre (not rounded):

@@ -163,10 +163,10 @@ fn header(title: &str, field: &Field, columns: &str) -> String {
     let grid = field.grid();
     let (cols, rows, lon0, lat0) = (grid.cols(), grid.rows(), grid.lon0(), grid.lat0());
     let land = match field.land() {
-        Some(_) => format!(",land={}", grid.len() - field.water_count()),
+        Some(_) => format!(",land={}", field.land_count()),
         None => String::new(),
     };
-    if grid.is_square() && grid.metric() == Metric::PAPER {
+    if grid.is_paper_kind() {
         let spacing = grid.dx_m();
         return format!(
             "{title}\ncols={cols},rows={rows},spacing_m={spacing},lon0={lon0},lat0={lat0}{land}\n\

@@ -143,9 +143,7 @@ pub fn parse_log_csv(text: &str, grid: &Grid, source_name: &str) -> Result<Binne
             }
             last_time = t;
         }
-        let [fc, fr] = grid.fractional_cell(lon, lat);
-        let (col, row) = (fc.round(), fr.round());
-        let cell = grid.checked_cell(col as i64, row as i64).ok_or_else(|| {
+        let (cell, off) = grid.nearest_cell(lon, lat).ok_or_else(|| {
             let [w, s] = grid.lonlat(grid.cell(0));
             let [e, n] = grid.lonlat(grid.cell(grid.len() - 1));
             Error::parse(
@@ -157,7 +155,7 @@ pub fn parse_log_csv(text: &str, grid: &Grid, source_name: &str) -> Result<Binne
                 ),
             )
         })?;
-        farthest = farthest.max((fc - col).hypot(fr - row));
+        farthest = farthest.max(off);
         let i = grid.index(cell);
         if sums[i].1 == 0 {
             order.push(cell);

@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 
 use serde_json::{Value, json};
 
-use crate::path::{Chart, reachable_from};
+use crate::path::{Chart, reachable_water};
 use crate::record::RunRecord;
 use crate::{Cell, Error, Field, Result};
 
@@ -103,17 +103,11 @@ impl MissionOut {
                 ));
             }
         }
-        let reachable = field
-            .land()
-            .map(|l| reachable_from(grid, l, run.start))
-            .unwrap_or_default();
-        let chart = match field.land() {
-            Some(l) => Chart::with_land(grid, l, &reachable),
-            None => Chart::open(grid),
-        };
         if field.is_land(run.start) {
             return bad(format!("the start {} is land", run.start));
         }
+        let reachable = reachable_water(field, run.start);
+        let chart = Chart::of(field, &reachable);
         let mut legs = Vec::with_capacity(run.waypoints.len());
         let mut here = run.start;
         for (k, &w) in run.waypoints.iter().enumerate() {

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::route::{Chart, Routes, nearest_water, reachable_from};
+use super::route::{Chart, Routes, nearest_water, reachable_water};
 use crate::{Cell, Error, Field, Grid, Result, Sample};
 
 /// The mission rules of the human study (people in the browser and the agents that rehearse
@@ -148,15 +148,15 @@ impl Mission {
         if !grid.contains(wanted) {
             return Err(Error::invalid("start", format!("{wanted} is off the grid")));
         }
-        let (start, reachable, cells) = match truth.land() {
-            None => (wanted, Vec::new(), grid.len()),
-            Some(land) => {
-                // A field with land has water (Field::with_land checks).
-                let start = nearest_water(grid, land, wanted).unwrap_or(wanted);
-                let reachable = reachable_from(grid, land, start);
-                let n = reachable.iter().filter(|&&r| r).count();
-                (start, reachable, n)
-            }
+        // A field with land has water (Field::with_land checks).
+        let start = match truth.land() {
+            None => wanted,
+            Some(land) => nearest_water(grid, land, wanted).unwrap_or(wanted),
+        };
+        let reachable = reachable_water(&truth, start);
+        let cells = match truth.land() {
+            None => grid.len(),
+            Some(_) => reachable.iter().filter(|&&r| r).count(),
         };
         if config.budget == 0 || config.budget > cells {
             let what = if truth.land().is_some() {
@@ -172,7 +172,7 @@ impl Mission {
         if config.max_waypoints == 0 {
             return Err(Error::invalid("max_waypoints", "must be at least 1"));
         }
-        let routes = chart(&truth, &reachable).routes_from(start);
+        let routes = Chart::of(&truth, &reachable).routes_from(start);
         Ok(Mission {
             revealed: vec![false; grid.len()],
             reachable,
@@ -217,7 +217,7 @@ impl Mission {
 
     /// Where the vehicle may go.
     pub fn chart(&self) -> Chart<'_> {
-        chart(&self.truth, &self.reachable)
+        Chart::of(&self.truth, &self.reachable)
     }
 
     /// Cells that may still be revealed.
@@ -323,14 +323,6 @@ impl Mission {
             samples: revealed,
             truncated,
         })
-    }
-}
-
-/// The chart of `truth` with its `reachable` water (empty without land).
-fn chart<'a>(truth: &'a Field, reachable: &'a [bool]) -> Chart<'a> {
-    match truth.land() {
-        Some(land) => Chart::with_land(truth.grid(), land, reachable),
-        None => Chart::open(truth.grid()),
     }
 }
 

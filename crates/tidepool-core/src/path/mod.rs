@@ -6,5 +6,5 @@ mod route;
 mod segment;
 
 pub use mission::{HUMAN_RULES, Mission, MissionConfig, MissionView, Reveal, newly_revealed};
-pub use route::{Chart, Routes, nearest_water, reachable_from};
+pub use route::{Chart, Routes, nearest_water, reachable_from, reachable_water};
 pub use segment::segment;

@@ -7,7 +7,7 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use super::segment;
-use crate::{Cell, Grid};
+use crate::{Cell, Field, Grid};
 
 /// Where a vehicle may go on a grid: its land cells and the water reachable from the
 /// mission's start. Without land every cell may be visited and every route is the segment.
@@ -27,6 +27,15 @@ pub fn reachable_from(grid: &Grid, land: &[bool], start: Cell) -> Vec<bool> {
     (0..grid.len() as u32)
         .map(|i| i == s || tree[i as usize] != NONE)
         .collect()
+}
+
+/// The water of `field` reachable from `start` (flat-index flags), empty without land: what
+/// [`Chart::of`] takes.
+pub fn reachable_water(field: &Field, start: Cell) -> Vec<bool> {
+    field
+        .land()
+        .map(|land| reachable_from(field.grid(), land, start))
+        .unwrap_or_default()
 }
 
 /// The water cell nearest `cell` in metres (`cell` itself when it is water), the lowest
@@ -58,6 +67,15 @@ impl<'a> Chart<'a> {
             grid,
             land: None,
             reachable: None,
+        }
+    }
+
+    /// The chart of `field` with its `reachable` water (from [`reachable_water`]): open
+    /// without land.
+    pub fn of(field: &'a Field, reachable: &'a [bool]) -> Self {
+        match field.land() {
+            Some(land) => Chart::with_land(field.grid(), land, reachable),
+            None => Chart::open(field.grid()),
         }
     }
 

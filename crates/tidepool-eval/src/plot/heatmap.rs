@@ -222,7 +222,7 @@ impl FieldPlot<'_> {
             .build_cartesian_2d(x0..x1, y0..y1)?;
         // The paper's world in metres, as its figures; any other area in its own degrees,
         // so that a place on the map can be found in the raster it came from.
-        let paper = g.is_square() && g.metric() == tidepool_core::Metric::PAPER;
+        let paper = g.is_paper_kind();
         let m = g.metric();
         let lon = |x: &f64| format!("{:.3}", g.lon0() + x / m.lon_deg_m);
         let lat = |y: &f64| format!("{:.3}", g.lat0() + y / m.lat_deg_m);

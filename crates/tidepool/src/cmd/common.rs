@@ -305,3 +305,16 @@ impl EvalArgs {
         Ok(cfg)
     }
 }
+
+/// `LON,LAT` in degrees, for the option `flag`.
+pub fn parse_lonlat(s: &str, flag: &str) -> Result<[f64; 2]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("{flag} {s:?}: expected LON,LAT in degrees"))?;
+    match v[..] {
+        [lon, lat] if lon.is_finite() && (-90.0..=90.0).contains(&lat) => Ok([lon, lat]),
+        _ => bail!("{flag} {s:?}: expected LON,LAT in degrees (latitude -90 to 90)"),
+    }
+}

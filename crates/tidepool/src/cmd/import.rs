@@ -119,7 +119,7 @@ pub fn run(a: Args) -> Result<()> {
         crate::figures::scenario_picture(&a.out, s, &[])?;
         let g = s.field.grid();
         let (lo, hi) = s.field.range();
-        let land = g.len() - s.field.water_count();
+        let land = s.field.land_count();
         println!(
             "scenario {}: {} x {} cells of {:.1} x {:.1} m from lon {}, lat {}; values {lo} to \
              {hi}; {land} land cells",

@@ -68,7 +68,7 @@ pub fn run(a: Args) -> Result<()> {
     let home = a
         .home
         .as_deref()
-        .map(|h| super::simulate::parse_lonlat(h, "--home"))
+        .map(|h| super::common::parse_lonlat(h, "--home"))
         .transpose()?;
     let settings = MissionSettings {
         altitude_m: a.depth.map_or(a.altitude, |d| -d),

@@ -87,7 +87,7 @@ pub fn run(a: Args) -> Result<()> {
     let start = a
         .start
         .as_deref()
-        .map(|s| parse_lonlat(s, "--start"))
+        .map(|s| super::common::parse_lonlat(s, "--start"))
         .transpose()?;
     let bars = Bars::new();
     let runs = match start {
@@ -96,10 +96,7 @@ pub fn run(a: Args) -> Result<()> {
         Some([lon, lat]) => {
             let mut runs = Vec::new();
             for t in &truths {
-                let g = t.field.grid();
-                let [fc, fr] = g.fractional_cell(lon, lat);
-                let cell = g.checked_cell(fc.round() as i64, fr.round() as i64);
-                let Some(cell) = cell.filter(|_| fc.is_finite() && fr.is_finite()) else {
+                let Some((cell, _)) = t.field.grid().nearest_cell(lon, lat) else {
                     bail!("--start {lon},{lat} is outside scenario {}", t.id);
                 };
                 let mut one = cfg.clone();
@@ -127,17 +124,4 @@ pub fn run(a: Args) -> Result<()> {
     }
     eprintln!("wrote {} runs to {}", runs.len(), out.display());
     Ok(())
-}
-
-/// `LON,LAT` in degrees, for the option `flag`.
-pub(crate) fn parse_lonlat(s: &str, flag: &str) -> Result<[f64; 2]> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|p| p.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| anyhow::anyhow!("{flag} {s:?}: expected LON,LAT in degrees"))?;
-    match v[..] {
-        [lon, lat] if lon.is_finite() && (-90.0..=90.0).contains(&lat) => Ok([lon, lat]),
-        _ => bail!("{flag} {s:?}: expected LON,LAT in degrees (latitude -90 to 90)"),
-    }
 }

@@ -116,6 +116,16 @@ fn a_run_round_land_goes_out_in_formats_that_pymavlink_geojson_and_shapely_read(
     let py = std::env::var("TIDEPOOL_TEST_PYTHON").unwrap_or_else(|_| {
         panic!("TIDEPOOL_TEST_PYTHON is not set: run ./scripts/test, which makes a Python with pymavlink, geojson and shapely")
     });
+    // The readers are the test command's to install; here only checked, by name.
+    let has = Command::new(&py)
+        .args(["-c", "import pymavlink, geojson, shapely"])
+        .output()
+        .unwrap_or_else(|e| panic!("{py}: {e}: run ./scripts/test"));
+    assert!(
+        has.status.success(),
+        "{py} lacks pymavlink, geojson or shapely: run ./scripts/test, which installs them\n{}",
+        String::from_utf8_lossy(&has.stderr)
+    );
     let out = Command::new(&py)
         .arg("-c")
         .arg(READ_BACK)
