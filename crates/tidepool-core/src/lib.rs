@@ -11,6 +11,7 @@ mod linalg;
 pub mod metrics;
 mod note_text;
 pub mod path;
+pub mod pilot;
 pub mod planner;
 pub mod reconstruct;
 pub mod record;

@@ -4,12 +4,13 @@
 //!
 //! The models work on cells, so a log is **binned**: every row goes to the cell whose centre
 //! is nearest, and each cell visited is one sample, the mean of its rows, in the order the
-//! cells were first visited. [`BinnedLog`] says how many rows went into how many cells and
+//! cells were first visited (the binning of a vehicle's batches too, [`crate::path::Bins`]). [`BinnedLog`] says how many rows went into how many cells and
 //! how far the farthest row lay from its cell's centre, so a caller can say what was done.
 
 use std::path::Path;
 
 use super::text::{numbered_lines, quote, read_text, source_name};
+use crate::path::{Bins, Fix, outside_area};
 use crate::{Error, Grid, Result, Sample};
 
 /// A log binned onto a grid's cells.
@@ -42,6 +43,8 @@ struct Columns {
     lat: usize,
     value: usize,
     time: Option<usize>,
+    /// The batch a row was sent in (`seq`, written by `tidepool pilot`).
+    seq: Option<usize>,
     count: usize,
 }
 
@@ -63,15 +66,16 @@ fn columns(header: &str, source: &str, line_no: usize) -> Result<Columns> {
         ));
     };
     let time = find(&["time", "t", "seconds"]);
+    let seq = find(&["seq", "batch"]);
     let others: Vec<usize> = (0..names.len())
-        .filter(|i| ![Some(lon), Some(lat), time].contains(&Some(*i)))
+        .filter(|i| ![Some(lon), Some(lat), time, seq].contains(&Some(*i)))
         .collect();
     let [value] = others[..] else {
         return Err(Error::parse(
             source,
             line_no,
             format!(
-                "expected exactly one value column beside lon, lat and time; found {}",
+                "expected exactly one value column beside lon, lat, time and seq; found {}",
                 quote(header)
             ),
         ));
@@ -81,14 +85,26 @@ fn columns(header: &str, source: &str, line_no: usize) -> Result<Columns> {
         lat,
         value,
         time,
+        seq,
         count: names.len(),
     })
 }
 
-/// Bins the text of a log onto `grid`; errors name `source_name` and the 1-based line: a
-/// row outside the area, a value or position that is not a finite number, a time that goes
-/// backwards.
-pub fn parse_log_csv(text: &str, grid: &Grid, source_name: &str) -> Result<BinnedLog> {
+/// One data row of a log: its 1-based line, its batch (`seq` column) and what it says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogRow {
+    /// The row's 1-based line in the file.
+    pub line: usize,
+    /// Its batch number, when the log has a `seq` column.
+    pub seq: Option<u64>,
+    /// Its time (`NEG_INFINITY` when the log has no time column), position and value.
+    pub fix: Fix,
+}
+
+/// The data rows of a log, checked as numbers: finite positions, values and times, times
+/// never going backwards, batch numbers (`seq`) whole and never going backwards. With
+/// `need_time` a log without a time column is refused. Errors name the file and line.
+pub fn parse_log_rows(text: &str, source_name: &str, need_time: bool) -> Result<Vec<LogRow>> {
     let lines = numbered_lines(text);
     let Some(&(head_no, head)) = lines.first() else {
         return Err(Error::parse(
@@ -98,10 +114,16 @@ pub fn parse_log_csv(text: &str, grid: &Grid, source_name: &str) -> Result<Binne
         ));
     };
     let c = columns(head, source_name, head_no)?;
-    let mut sums: Vec<(f64, usize)> = vec![(0.0, 0); grid.len()];
-    let mut order = Vec::new();
-    let mut farthest: f64 = 0.0;
+    if need_time && c.time.is_none() {
+        return Err(Error::parse(
+            source_name,
+            head_no,
+            format!("expected a time column (seconds); found {}", quote(head)),
+        ));
+    }
+    let mut out = Vec::with_capacity(lines.len() - 1);
     let mut last_time = f64::NEG_INFINITY;
+    let mut last_seq = 0;
     for &(no, line) in &lines[1..] {
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         if fields.len() != c.count {
@@ -127,11 +149,12 @@ pub fn parse_log_csv(text: &str, grid: &Grid, source_name: &str) -> Result<Binne
                     )
                 })
         };
-        let (lon, lat, value) = (
-            number(c.lon, "lon")?,
-            number(c.lat, "lat")?,
-            number(c.value, "value")?,
-        );
+        let mut fix = Fix {
+            t: f64::NEG_INFINITY,
+            lon: number(c.lon, "lon")?,
+            lat: number(c.lat, "lat")?,
+            value: number(c.value, "value")?,
+        };
         if let Some(t) = c.time {
             let t = number(t, "time")?;
             if t < last_time {
@@ -142,47 +165,73 @@ pub fn parse_log_csv(text: &str, grid: &Grid, source_name: &str) -> Result<Binne
                 ));
             }
             last_time = t;
+            fix.t = t;
         }
-        let (cell, off) = grid.nearest_cell(lon, lat).ok_or_else(|| {
-            let [w, s] = grid.lonlat(grid.cell(0));
-            let [e, n] = grid.lonlat(grid.cell(grid.len() - 1));
-            Error::parse(
-                source_name,
-                no,
-                format!(
-                    "longitude {lon}, latitude {lat} lies outside the area (cell centres from \
-                     lon {w}, lat {s} to lon {e}, lat {n})"
-                ),
-            )
-        })?;
-        farthest = farthest.max(off);
-        let i = grid.index(cell);
-        if sums[i].1 == 0 {
-            order.push(cell);
-        }
-        sums[i].0 += value;
-        sums[i].1 += 1;
+        let seq = match c.seq {
+            None => None,
+            Some(i) => {
+                let Some(k) = fields[i].parse::<u64>().ok().filter(|&k| k >= 1) else {
+                    return Err(Error::parse(
+                        source_name,
+                        no,
+                        format!(
+                            "seq: expected a batch number 1, 2, ..., found {}",
+                            quote(fields[i])
+                        ),
+                    ));
+                };
+                if k < last_seq {
+                    return Err(Error::parse(
+                        source_name,
+                        no,
+                        format!("seq {k} goes backwards (the row before: {last_seq})"),
+                    ));
+                }
+                last_seq = k;
+                Some(k)
+            }
+        };
+        out.push(LogRow { line: no, seq, fix });
     }
-    if order.is_empty() {
+    Ok(out)
+}
+
+/// Bins the text of a log onto `grid`; errors name `source_name` and the 1-based line: a
+/// row outside the area, a value or position that is not a finite number, a time that goes
+/// backwards.
+pub fn parse_log_csv(text: &str, grid: &Grid, source_name: &str) -> Result<BinnedLog> {
+    let rows = parse_log_rows(text, source_name, false)?;
+    if rows.is_empty() {
+        let header = numbered_lines(text).first().map_or(1, |&(no, _)| no);
         return Err(Error::parse(
             source_name,
-            head_no + 1,
+            header + 1,
             "no data rows after the header",
         ));
     }
-    let samples = order
-        .into_iter()
-        .map(|cell| {
-            let (sum, n) = sums[grid.index(cell)];
-            Sample {
-                cell,
-                value: sum / n as f64,
-            }
+    let mut bins = Bins::new(grid.len());
+    let mut farthest: f64 = 0.0;
+    for r in &rows {
+        let Fix {
+            lon, lat, value, ..
+        } = r.fix;
+        let (cell, off) = grid
+            .nearest_cell(lon, lat)
+            .ok_or_else(|| Error::parse(source_name, r.line, outside_area(grid, lon, lat)))?;
+        farthest = farthest.max(off);
+        bins.add(grid.index(cell), cell, value);
+    }
+    let samples = bins
+        .order()
+        .iter()
+        .map(|&cell| Sample {
+            cell,
+            value: bins.mean(grid.index(cell)),
         })
         .collect();
     Ok(BinnedLog {
         samples,
-        rows: lines.len() - 1,
+        rows: rows.len(),
         farthest_cells: farthest,
     })
 }

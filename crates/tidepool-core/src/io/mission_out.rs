@@ -24,6 +24,51 @@ const MAV_TYPE_SURFACE_BOAT: u32 = 11;
 /// `MAV_AUTOPILOT_ARDUPILOTMEGA`, the firmware a `.plan` names.
 const MAV_AUTOPILOT_ARDUPILOTMEGA: u32 = 3;
 
+/// The formats a mission is written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum MissionFormat {
+    /// GeoJSON (RFC 7946): the track, the home, the start and each waypoint.
+    Geojson,
+    /// QGroundControl's .plan (JSON mission items; a leg round land gets its corners as items).
+    Plan,
+    /// The plain `QGC WPL 110` waypoint file (Mission Planner, MAVProxy, pymavlink).
+    Wpl,
+    /// step,longitude,latitude,kind: the points to steer by (waypoints, and corners round land).
+    Csv,
+}
+
+impl MissionFormat {
+    /// Every format.
+    pub const ALL: [MissionFormat; 4] = [
+        MissionFormat::Geojson,
+        MissionFormat::Plan,
+        MissionFormat::Wpl,
+        MissionFormat::Csv,
+    ];
+
+    /// The file extension written for it.
+    pub fn extension(self) -> &'static str {
+        match self {
+            MissionFormat::Geojson => "geojson",
+            MissionFormat::Plan => "plan",
+            MissionFormat::Wpl => "waypoints",
+            MissionFormat::Csv => "csv",
+        }
+    }
+
+    /// The format an extension says (`geojson`/`json`, `plan`, `waypoints`/`txt`, `csv`).
+    pub fn from_extension(ext: &str) -> Option<MissionFormat> {
+        match ext.to_ascii_lowercase().as_str() {
+            "geojson" | "json" => Some(MissionFormat::Geojson),
+            "plan" => Some(MissionFormat::Plan),
+            "waypoints" | "txt" => Some(MissionFormat::Wpl),
+            "csv" => Some(MissionFormat::Csv),
+            _ => None,
+        }
+    }
+}
+
 /// How the mission is flown: the settings every format carries.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MissionSettings {
@@ -37,6 +82,18 @@ pub struct MissionSettings {
     pub home: Option<[f64; 2]>,
 }
 
+impl MissionSettings {
+    /// At home's altitude, no speed set, reached within half a cell of `grid`, home at the start.
+    pub fn default_for(grid: &crate::Grid) -> Self {
+        MissionSettings {
+            altitude_m: 0.0,
+            speed_m_s: None,
+            acceptance_m: grid.dx_m().min(grid.dy_m()) / 2.0,
+            home: None,
+        }
+    }
+}
+
 /// One waypoint of the mission and the leg that leads to it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Leg {
@@ -48,6 +105,10 @@ pub struct Leg {
     pub lonlat: [f64; 2],
     /// The cells travelled to it from the cell before, in order (the waypoint last).
     pub cells: Vec<Cell>,
+    /// The points to steer by to it (see [`crate::path::Routes::steer`]): the waypoint
+    /// alone on a clear straight leg, else the corners of the way round land, then it;
+    /// each with its centre, lon/lat.
+    pub steer: Vec<(Cell, [f64; 2])>,
 }
 
 /// A run's waypoints on its field's grid, ready to write in any of the formats.
@@ -111,7 +172,9 @@ impl MissionOut {
         let mut legs = Vec::with_capacity(run.waypoints.len());
         let mut here = run.start;
         for (k, &w) in run.waypoints.iter().enumerate() {
-            let Some(path) = chart.routes_from(here).route(&chart, w) else {
+            let routes = chart.routes_from(here);
+            let (Some(path), Some(steer)) = (routes.route(&chart, w), routes.steer(&chart, w))
+            else {
                 return bad(format!(
                     "waypoint {} {w} is land or cannot be reached over water",
                     k + 1
@@ -122,6 +185,7 @@ impl MissionOut {
                 cell: w,
                 lonlat: grid.lonlat(w),
                 cells: path[1..].to_vec(),
+                steer: steer.into_iter().map(|c| (c, grid.lonlat(c))).collect(),
             });
             here = w;
         }
@@ -132,6 +196,16 @@ impl MissionOut {
             legs,
             settings,
         })
+    }
+
+    /// The mission in `format` (`field`: the run's field, for the GeoJSON track).
+    pub fn render(&self, format: MissionFormat, field: &Field) -> String {
+        match format {
+            MissionFormat::Geojson => self.geojson(field),
+            MissionFormat::Plan => self.qgc_plan(),
+            MissionFormat::Wpl => self.wpl(),
+            MissionFormat::Csv => self.csv(),
+        }
     }
 
     /// The track travelled, lon/lat from the start, the legs' cells in order.
@@ -170,9 +244,23 @@ impl MissionOut {
         pretty(&json!({"type": "FeatureCollection", "features": features}))
     }
 
+    /// The points the vehicle is sent, in order: each leg's corners round land, then its
+    /// waypoint; with the step of the waypoint each leads to and whether it is that waypoint.
+    pub fn steer_points(&self) -> Vec<(usize, [f64; 2], bool)> {
+        self.legs
+            .iter()
+            .flat_map(|l| {
+                l.steer
+                    .iter()
+                    .map(move |&(c, lonlat)| (l.step, lonlat, c == l.cell))
+            })
+            .collect()
+    }
+
     /// QGroundControl's `.plan`: a DO_CHANGE_SPEED item when a speed is set, then one
-    /// NAV_WAYPOINT per waypoint (frame GLOBAL_RELATIVE_ALT, the acceptance radius in
-    /// param 2, lat/lon/alt in params 5-7), and the planned home position.
+    /// NAV_WAYPOINT per point to steer by (each leg's corners round land and its waypoint;
+    /// frame GLOBAL_RELATIVE_ALT, the acceptance radius in param 2, lat/lon/alt in params
+    /// 5-7), and the planned home position.
     pub fn qgc_plan(&self) -> String {
         let alt = self.settings.altitude_m;
         let mut items = Vec::new();
@@ -185,8 +273,7 @@ impl MissionOut {
             );
             id += 1;
         }
-        for l in &self.legs {
-            let [lon, lat] = l.lonlat;
+        for (_, [lon, lat], _) in self.steer_points() {
             items.push(json!({"type": "SimpleItem", "autoContinue": true,
                 "AMSLAltAboveTerrain": null, "Altitude": alt, "AltitudeMode": 1,
                 "command": MAV_CMD_NAV_WAYPOINT, "doJumpId": id,
@@ -208,7 +295,7 @@ impl MissionOut {
     }
 
     /// A `QGC WPL 110` file: item 0 the home (frame GLOBAL, current), then a speed change
-    /// when set, then the waypoints (frame GLOBAL_RELATIVE_ALT), tab-separated.
+    /// when set, then the points to steer by (frame GLOBAL_RELATIVE_ALT), tab-separated.
     pub fn wpl(&self) -> String {
         let mut out = String::from("QGC WPL 110\n");
         let [hlon, hlat] = self.home;
@@ -239,8 +326,7 @@ impl MissionOut {
             );
             i += 1;
         }
-        for l in &self.legs {
-            let [lon, lat] = l.lonlat;
+        for (_, [lon, lat], _) in self.steer_points() {
             let p = [0.0, self.settings.acceptance_m, 0.0, 0.0];
             let xyz = [lat, lon, self.settings.altitude_m];
             row(
@@ -256,11 +342,13 @@ impl MissionOut {
         out
     }
 
-    /// `step,longitude,latitude` per waypoint, for anything else.
+    /// `step,longitude,latitude,kind` per point to steer by (`waypoint`, or `turn` for a
+    /// corner round land on the way to waypoint `step`), for anything else.
     pub fn csv(&self) -> String {
-        let mut out = String::from("step,longitude,latitude\n");
-        for l in &self.legs {
-            let _ = writeln!(out, "{},{},{}", l.step, l.lonlat[0], l.lonlat[1]);
+        let mut out = String::from("step,longitude,latitude,kind\n");
+        for (step, [lon, lat], waypoint) in self.steer_points() {
+            let kind = if waypoint { "waypoint" } else { "turn" };
+            let _ = writeln!(out, "{step},{lon},{lat},{kind}");
         }
         out
     }

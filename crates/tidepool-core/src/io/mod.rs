@@ -26,10 +26,10 @@ pub use json::{
     field_json, parse_field_json, parse_samples_json, read_field_json, read_samples_json,
     samples_json, write_field_json, write_samples_json,
 };
-pub use log_csv::{BinnedLog, parse_log_csv, read_log_csv};
+pub use log_csv::{BinnedLog, LogRow, parse_log_csv, parse_log_rows, read_log_csv};
 pub use mission_out::{
-    Leg, MAV_CMD_DO_CHANGE_SPEED, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT, MissionOut,
-    MissionSettings,
+    Leg, MAV_CMD_DO_CHANGE_SPEED, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    MissionFormat, MissionOut, MissionSettings,
 };
 pub use points_csv::{GriddedPoints, grid_points_csv, read_points_csv};
 pub use run_files::write_run_files;

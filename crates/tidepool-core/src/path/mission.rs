@@ -50,16 +50,7 @@ pub struct Reveal {
 #[derive(Debug, Clone)]
 pub struct Mission {
     truth: Field,
-    /// The water reachable from the start, flat-index flags; empty without land.
-    reachable: Vec<bool>,
-    /// The routes from the current position.
-    routes: Routes,
-    config: MissionConfig,
-    start: Cell,
-    position: Cell,
-    revealed: Vec<bool>,
-    samples: Vec<Sample>,
-    waypoints: Vec<Cell>,
+    state: Progress,
     /// Where each waypoint's leg ends in `track` (the waypoint's own index there).
     leg_ends: Vec<usize>,
     /// Every cell travelled, the start first, revealed or not.
@@ -137,10 +128,29 @@ impl MissionView<'_> {
     }
 }
 
-impl Mission {
-    /// A new mission over `truth`; checks the configuration against its grid.
-    pub fn new(truth: Field, config: MissionConfig) -> Result<Self> {
-        let grid = truth.grid();
+/// What a mission has done so far, whoever senses (the simulated [`Mission`] reading its
+/// field, or a vehicle's log, [`super::VehicleMission`]): the rules, the start (the water
+/// cell nearest the configured one), the water reachable from it, the position and the
+/// routes from it, the samples and the waypoints. The one place a [`MissionView`] is made.
+#[derive(Debug, Clone)]
+pub(super) struct Progress {
+    pub config: MissionConfig,
+    /// The water reachable from the start, flat-index flags; empty without land.
+    pub reachable: Vec<bool>,
+    /// The routes from the current position.
+    pub routes: Routes,
+    pub start: Cell,
+    pub position: Cell,
+    /// Revealed flag per cell, flat-index order.
+    pub revealed: Vec<bool>,
+    pub samples: Vec<Sample>,
+    pub waypoints: Vec<Cell>,
+}
+
+impl Progress {
+    /// The start of a mission over `area` under `config`, after checking the rules against it.
+    pub fn new(area: &Field, config: MissionConfig) -> Result<Progress> {
+        let grid = area.grid();
         let wanted = config.start.unwrap_or_else(|| grid.top_left());
         if grid.len() < 2 {
             return Err(Error::invalid("grid", "a mission needs at least 2 cells"));
@@ -149,17 +159,17 @@ impl Mission {
             return Err(Error::invalid("start", format!("{wanted} is off the grid")));
         }
         // A field with land has water (Field::with_land checks).
-        let start = match truth.land() {
+        let start = match area.land() {
             None => wanted,
             Some(land) => nearest_water(grid, land, wanted).unwrap_or(wanted),
         };
-        let reachable = reachable_water(&truth, start);
-        let cells = match truth.land() {
+        let reachable = reachable_water(area, start);
+        let cells = match area.land() {
             None => grid.len(),
             Some(_) => reachable.iter().filter(|&&r| r).count(),
         };
         if config.budget == 0 || config.budget > cells {
-            let what = if truth.land().is_some() {
+            let what = if area.land().is_some() {
                 format!(" (the water cells reachable from the start {start})")
             } else {
                 String::new()
@@ -172,38 +182,34 @@ impl Mission {
         if config.max_waypoints == 0 {
             return Err(Error::invalid("max_waypoints", "must be at least 1"));
         }
-        let routes = Chart::of(&truth, &reachable).routes_from(start);
-        Ok(Mission {
-            revealed: vec![false; grid.len()],
+        let routes = Chart::of(area, &reachable).routes_from(start);
+        Ok(Progress {
+            config,
             reachable,
             routes,
-            truth,
-            config,
             start,
             position: start,
+            revealed: vec![false; grid.len()],
             samples: Vec::with_capacity(config.budget),
             waypoints: Vec::new(),
-            leg_ends: Vec::new(),
-            track: vec![start],
-            finished: false,
         })
     }
 
-    /// The mission's rules.
-    pub fn config(&self) -> &MissionConfig {
-        &self.config
+    /// Where the vehicle may go on `area` (the mission's own).
+    pub fn chart<'a>(&'a self, area: &'a Field) -> Chart<'a> {
+        Chart::of(area, &self.reachable)
     }
 
-    /// The grid of the field being sampled.
-    pub fn grid(&self) -> &Grid {
-        self.truth.grid()
+    /// Cells that may still be revealed.
+    pub fn budget_left(&self) -> usize {
+        self.config.budget - self.samples.len()
     }
 
-    /// What may be seen now.
-    pub fn view(&self) -> MissionView<'_> {
+    /// What may be seen now, on `area` (the mission's own).
+    pub fn view<'a>(&'a self, area: &'a Field) -> MissionView<'a> {
         MissionView {
-            grid: self.truth.grid(),
-            chart: self.chart(),
+            grid: area.grid(),
+            chart: self.chart(area),
             routes: &self.routes,
             start: self.start,
             position: self.position,
@@ -215,24 +221,65 @@ impl Mission {
         }
     }
 
+    /// Moves to `cell` and makes the routes from it.
+    pub fn move_to(&mut self, area: &Field, cell: Cell) {
+        self.position = cell;
+        self.routes = self.chart(area).routes_from(cell);
+    }
+
+    /// Reveals `cell` (flat index `i`) with `value`.
+    pub fn reveal(&mut self, i: usize, cell: Cell, value: f64) {
+        self.revealed[i] = true;
+        self.samples.push(Sample { cell, value });
+    }
+}
+
+impl Mission {
+    /// A new mission over `truth`; checks the configuration against its grid.
+    pub fn new(truth: Field, config: MissionConfig) -> Result<Self> {
+        let state = Progress::new(&truth, config)?;
+        Ok(Mission {
+            track: vec![state.start],
+            state,
+            truth,
+            leg_ends: Vec::new(),
+            finished: false,
+        })
+    }
+
+    /// The mission's rules.
+    pub fn config(&self) -> &MissionConfig {
+        &self.state.config
+    }
+
+    /// The grid of the field being sampled.
+    pub fn grid(&self) -> &Grid {
+        self.truth.grid()
+    }
+
+    /// What may be seen now.
+    pub fn view(&self) -> MissionView<'_> {
+        self.state.view(&self.truth)
+    }
+
     /// Where the vehicle may go.
     pub fn chart(&self) -> Chart<'_> {
-        Chart::of(&self.truth, &self.reachable)
+        self.state.chart(&self.truth)
     }
 
     /// Cells that may still be revealed.
     pub fn budget_left(&self) -> usize {
-        self.config.budget - self.samples.len()
+        self.state.budget_left()
     }
 
     /// Samples so far, in collection order.
     pub fn samples(&self) -> &[Sample] {
-        &self.samples
+        &self.state.samples
     }
 
     /// Waypoints set so far.
     pub fn waypoints(&self) -> &[Cell] {
-        &self.waypoints
+        &self.state.waypoints
     }
 
     /// Every cell travelled so far, the start first: the segments, and the paths round land
@@ -255,19 +302,19 @@ impl Mission {
 
     /// The current position.
     pub fn position(&self) -> Cell {
-        self.position
+        self.state.position
     }
 
     /// The start cell.
     pub fn start(&self) -> Cell {
-        self.start
+        self.state.start
     }
 
     /// True once the budget or the waypoint limit is used up, or [`Mission::finish`] was called.
     pub fn is_done(&self) -> bool {
         self.finished
             || self.budget_left() == 0
-            || self.waypoints.len() >= self.config.max_waypoints
+            || self.state.waypoints.len() >= self.state.config.max_waypoints
     }
 
     /// Ends the mission early (a participant pressing "finish").
@@ -292,31 +339,30 @@ impl Mission {
         if self.is_done() {
             return Err(Error::invalid("waypoint", "the mission is finished"));
         }
-        let Some(path) = self.routes.route(&self.chart(), waypoint) else {
+        let Some(path) = self.state.routes.route(&self.chart(), waypoint) else {
             return Err(Error::invalid(
                 "waypoint",
                 format!(
                     "{waypoint} cannot be reached over water from the start {}",
-                    self.start
+                    self.state.start
                 ),
             ));
         };
-        let (cells, truncated) =
-            newly_revealed(self.truth.grid(), &self.revealed, self.budget_left(), &path);
+        let (cells, truncated) = newly_revealed(
+            self.truth.grid(),
+            &self.state.revealed,
+            self.budget_left(),
+            &path,
+        );
         let mut revealed = Vec::with_capacity(cells.len());
         for cell in cells {
             let i = self.truth.grid().index(cell);
-            self.revealed[i] = true;
-            let s = Sample {
-                cell,
-                value: self.truth.values()[i],
-            };
-            self.samples.push(s);
-            revealed.push(s);
+            let value = self.truth.values()[i];
+            self.state.reveal(i, cell, value);
+            revealed.push(Sample { cell, value });
         }
-        self.position = waypoint;
-        self.routes = self.chart().routes_from(waypoint);
-        self.waypoints.push(waypoint);
+        self.state.move_to(&self.truth, waypoint);
+        self.state.waypoints.push(waypoint);
         self.track.extend_from_slice(&path[1..]);
         self.leg_ends.push(self.track.len() - 1);
         Ok(Reveal {

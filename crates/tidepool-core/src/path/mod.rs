@@ -4,7 +4,10 @@
 mod mission;
 mod route;
 mod segment;
+mod vehicle;
 
 pub use mission::{HUMAN_RULES, Mission, MissionConfig, MissionView, Reveal, newly_revealed};
-pub use route::{Chart, Routes, nearest_water, reachable_from, reachable_water};
+pub use route::{Chart, Routes, nearest_water, reachable_from, reachable_water, turns};
 pub use segment::segment;
+pub(crate) use vehicle::outside_area;
+pub use vehicle::{Bins, Fix, Logged, VehicleMission};

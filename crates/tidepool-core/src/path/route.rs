@@ -200,6 +200,41 @@ impl Routes {
         path.reverse();
         Some(path)
     }
+
+    /// The points to steer by from [`Routes::from`] to `to`: `[to]` when the straight
+    /// segment is clear of land (the vehicle drives it), else the [`turns`] of the path round
+    /// land; `None` as for [`Routes::route`]. What a ground station is sent, so that no
+    /// straight line between two of its waypoints crosses land.
+    pub fn steer(&self, chart: &Chart<'_>, to: Cell) -> Option<Vec<Cell>> {
+        let path = self.route(chart, to)?;
+        if to == self.from {
+            return Some(vec![to]);
+        }
+        if path == segment(self.from, to) {
+            Some(vec![to])
+        } else {
+            Some(turns(&path))
+        }
+    }
+}
+
+/// The cells a vehicle steers by along `path` (as [`Routes::route`] gives it): where the
+/// step changes direction, then the end. Each run between them is straight along a row, a
+/// column or a diagonal, through the centres of the path's cells. The start is not included.
+pub fn turns(path: &[Cell]) -> Vec<Cell> {
+    let step = |a: Cell, b: Cell| (b.col as i64 - a.col as i64, b.row as i64 - a.row as i64);
+    let mut out = Vec::new();
+    for k in 1..path.len().saturating_sub(1) {
+        if step(path[k - 1], path[k]) != step(path[k], path[k + 1]) {
+            out.push(path[k]);
+        }
+    }
+    if let Some(&last) = path.last()
+        && path.len() > 1
+    {
+        out.push(last);
+    }
+    out
 }
 
 /// A cell waiting in the Dijkstra queue: the smallest distance first, then the lowest index.
@@ -335,6 +370,32 @@ mod tests {
             (length - (6.0 + 2.0 * 2f64.sqrt())).abs() < 1e-12,
             "{length}"
         );
+    }
+
+    #[test]
+    fn the_points_to_steer_by_make_straight_lines_clear_of_land() {
+        let (g, land) = walled();
+        let reach = reachable_from(&g, &land, Cell::new(0, 4));
+        let chart = Chart::with_land(&g, &land, &reach);
+        let from = Cell::new(2, 4);
+        let r = chart.routes_from(from);
+        assert_eq!(
+            r.steer(&chart, Cell::new(0, 0)),
+            Some(vec![Cell::new(0, 0)])
+        );
+        assert_eq!(r.steer(&chart, from), Some(vec![from]));
+        let points = r.steer(&chart, Cell::new(4, 4)).unwrap();
+        assert_eq!(*points.last().unwrap(), Cell::new(4, 4));
+        assert!(points.len() >= 3, "{points:?}");
+        let mut here = from;
+        for &p in &points {
+            let line = segment(here, p);
+            assert!(line.iter().all(|&c| !chart.is_land(c)), "{here} -> {p}");
+            here = p;
+        }
+        assert_eq!(turns(&[from]), Vec::<Cell>::new());
+        let straight = [Cell::new(0, 0), Cell::new(1, 1), Cell::new(2, 2)];
+        assert_eq!(turns(&straight), vec![Cell::new(2, 2)]);
     }
 
     #[test]

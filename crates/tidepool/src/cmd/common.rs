@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use tidepool_core::gp::{GpConfig, Kernel, Tuning, Warp};
 use tidepool_core::io;
+use tidepool_core::path::MissionConfig;
 use tidepool_core::planner::{Candidates, MeanScale, PlannerOpts};
 use tidepool_core::record::RunKind;
 use tidepool_core::scenario::{CountRange, Interval, MixtureOverrides, ScenarioSpec, study_specs};
@@ -206,6 +207,47 @@ impl PlannerArgs {
         };
         opts.check().map_err(|e| anyhow::anyhow!("--{}", e))?;
         Ok(opts)
+    }
+}
+
+/// A mission's rules on the command line: budget, waypoint limit, start.
+#[derive(clap::Args, Debug, Clone)]
+pub struct MissionArgs {
+    /// Budget of revealed cells.
+    #[arg(long, default_value_t = 190)]
+    pub budget: usize,
+    /// Waypoint limit.
+    #[arg(long, default_value_t = 40)]
+    pub max_waypoints: usize,
+    /// Where the vehicle starts, WGS84 degrees (the cell nearest it, then the water cell
+    /// nearest that on a field with land); default: the top-left cell, as the paper.
+    #[arg(long, value_name = "LON,LAT", allow_hyphen_values = true)]
+    pub start: Option<String>,
+}
+
+impl MissionArgs {
+    /// The start given, lon/lat.
+    pub fn start_lonlat(&self) -> Result<Option<[f64; 2]>> {
+        self.start
+            .as_deref()
+            .map(|s| parse_lonlat(s, "--start"))
+            .transpose()
+    }
+
+    /// The rules on `grid` (named `what` in messages): the start's cell, when given.
+    pub fn config_on(&self, grid: &Grid, what: &str) -> Result<MissionConfig> {
+        let start = match self.start_lonlat()? {
+            None => None,
+            Some([lon, lat]) => match grid.nearest_cell(lon, lat) {
+                Some((cell, _)) => Some(cell),
+                None => bail!("--start {lon},{lat} is outside {what}"),
+            },
+        };
+        Ok(MissionConfig {
+            budget: self.budget,
+            max_waypoints: self.max_waypoints,
+            start,
+        })
     }
 }
 

@@ -4,21 +4,9 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use tidepool_core::io::{MissionOut, MissionSettings, read_field_csv};
+use tidepool_core::Grid;
+use tidepool_core::io::{MissionFormat, MissionOut, MissionSettings, read_field_csv};
 use tidepool_core::record::RunRecord;
-
-/// The formats a mission is written in.
-#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-enum Format {
-    /// GeoJSON (RFC 7946): the track, the home, the start and each waypoint.
-    Geojson,
-    /// QGroundControl's .plan (JSON mission items).
-    Plan,
-    /// The plain `QGC WPL 110` waypoint file (Mission Planner, MAVProxy, pymavlink).
-    Wpl,
-    /// step,longitude,latitude.
-    Csv,
-}
 
 /// Arguments of `tidepool mission`.
 #[derive(clap::Args, Debug)]
@@ -35,7 +23,14 @@ pub struct Args {
     /// The format; default: from the output's extension (.geojson, .plan, .waypoints or
     /// .txt for WPL, .csv).
     #[arg(long, value_enum)]
-    format: Option<Format>,
+    format: Option<MissionFormat>,
+    #[command(flatten)]
+    flight: FlightArgs,
+}
+
+/// How the mission is flown: what every mission format carries.
+#[derive(clap::Args, Debug, Clone)]
+pub struct FlightArgs {
     /// Altitude of every waypoint above home, metres.
     #[arg(
         long,
@@ -58,44 +53,41 @@ pub struct Args {
     home: Option<String>,
 }
 
+impl FlightArgs {
+    /// The settings on `grid` (the acceptance radius defaults to half its cell).
+    pub fn settings(&self, grid: &Grid) -> Result<MissionSettings> {
+        let home = self
+            .home
+            .as_deref()
+            .map(|h| super::common::parse_lonlat(h, "--home"))
+            .transpose()?;
+        let d = MissionSettings::default_for(grid);
+        Ok(MissionSettings {
+            altitude_m: self.depth.map_or(self.altitude, |d| -d),
+            speed_m_s: self.speed,
+            acceptance_m: self.acceptance.unwrap_or(d.acceptance_m),
+            home,
+        })
+    }
+}
+
 pub fn run(a: Args) -> Result<()> {
     let text =
         std::fs::read_to_string(&a.run).with_context(|| format!("reading {}", a.run.display()))?;
     let run: RunRecord = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a run record", a.run.display()))?;
     let field = read_field_csv(&a.grid)?;
-    let g = field.grid();
-    let home = a
-        .home
-        .as_deref()
-        .map(|h| super::common::parse_lonlat(h, "--home"))
-        .transpose()?;
-    let settings = MissionSettings {
-        altitude_m: a.depth.map_or(a.altitude, |d| -d),
-        speed_m_s: a.speed,
-        acceptance_m: a.acceptance.unwrap_or(g.dx_m().min(g.dy_m()) / 2.0),
-        home,
-    };
+    let settings = a.flight.settings(field.grid())?;
     let m = MissionOut::from_run(&run, &field, settings)
         .with_context(|| format!("{}", a.run.display()))?;
     let ext = a.out.extension().and_then(|e| e.to_str()).unwrap_or("");
-    let format = match (a.format, ext.to_ascii_lowercase().as_str()) {
-        (Some(f), _) => f,
-        (None, "geojson" | "json") => Format::Geojson,
-        (None, "plan") => Format::Plan,
-        (None, "waypoints" | "txt") => Format::Wpl,
-        (None, "csv") => Format::Csv,
-        (None, _) => bail!(
+    let Some(format) = a.format.or_else(|| MissionFormat::from_extension(ext)) else {
+        bail!(
             "{}: give --format (geojson, plan, wpl or csv) or an extension that says it",
             a.out.display()
-        ),
+        );
     };
-    let body = match format {
-        Format::Geojson => m.geojson(&field),
-        Format::Plan => m.qgc_plan(),
-        Format::Wpl => m.wpl(),
-        Format::Csv => m.csv(),
-    };
+    let body = m.render(format, &field);
     std::fs::write(&a.out, body).with_context(|| format!("writing {}", a.out.display()))?;
     eprintln!(
         "{}: {} waypoints of {} on scenario {} as {format:?}",

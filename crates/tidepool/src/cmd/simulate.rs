@@ -8,7 +8,7 @@ use tidepool_core::planner::{Robot, UnknownPlanner};
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
 
-use super::common::{MixtureOpts, PlannerArgs, scenarios_from, with_threads};
+use super::common::{MissionArgs, MixtureOpts, PlannerArgs, scenarios_from, with_threads};
 use crate::RunOpts;
 use crate::progress::Bars;
 
@@ -26,16 +26,8 @@ pub struct Args {
     scenario: Option<usize>,
     #[command(flatten)]
     planner_args: PlannerArgs,
-    /// Budget of revealed cells.
-    #[arg(long, default_value_t = 190)]
-    budget: usize,
-    /// Waypoint limit.
-    #[arg(long, default_value_t = 40)]
-    max_waypoints: usize,
-    /// Where the vehicle starts, WGS84 degrees (the cell nearest it, then the water cell
-    /// nearest that on a field with land); default: the top-left cell, as the paper.
-    #[arg(long, value_name = "LON,LAT", allow_hyphen_values = true)]
-    start: Option<String>,
+    #[command(flatten)]
+    rules: MissionArgs,
     /// Also draw each run's path and samples on its field (`maps/field_NN_<planner>`).
     #[arg(long)]
     maps: bool,
@@ -80,27 +72,21 @@ pub fn run(a: Args) -> Result<()> {
     }
     cfg.planner = a.planner_args.opts()?;
     cfg.mission = MissionConfig {
-        budget: a.budget,
-        max_waypoints: a.max_waypoints,
+        budget: a.rules.budget,
+        max_waypoints: a.rules.max_waypoints,
         start: None,
     };
-    let start = a
-        .start
-        .as_deref()
-        .map(|s| super::common::parse_lonlat(s, "--start"))
-        .transpose()?;
     let bars = Bars::new();
-    let runs = match start {
+    let runs = match a.rules.start_lonlat()? {
         None => with_threads(a.run.threads, || run_missions(&truths, &cfg, &bars))??,
         // Each scenario's own grid has its own cell under the point.
-        Some([lon, lat]) => {
+        Some(_) => {
             let mut runs = Vec::new();
             for t in &truths {
-                let Some((cell, _)) = t.field.grid().nearest_cell(lon, lat) else {
-                    bail!("--start {lon},{lat} is outside scenario {}", t.id);
-                };
                 let mut one = cfg.clone();
-                one.mission.start = Some(cell);
+                one.mission = a
+                    .rules
+                    .config_on(t.field.grid(), &format!("scenario {}", t.id))?;
                 let r = with_threads(a.run.threads, || {
                     run_missions(std::slice::from_ref(t), &one, &bars)
                 })??;

@@ -17,14 +17,18 @@ from shapely.ops import unary_union
 from pymavlink import mavwp
 
 d = sys.argv[1]
-want = [tuple(map(float, l.split(',')[1:])) for l in open(d + '/m.csv').read().splitlines()[1:]]
+rows = [l.split(',') for l in open(d + '/m.csv').read().splitlines()[1:]]
+steer = [(float(r[1]), float(r[2])) for r in rows]
+want = [(float(r[1]), float(r[2])) for r in rows if r[3] == 'waypoint']
+assert len(steer) > len(want), 'a leg round the wall has corners to steer by'
 land = json.load(open(d + '/land.json'))
+squares = unary_union([box(*b) for b in land])
 
 wp = mavwp.MAVWPLoader()
 n = wp.load(d + '/m.waypoints')
-assert n == len(want) + 2, (n, len(want))  # home, a speed change, the waypoints
+assert n == len(steer) + 2, (n, len(steer))  # home, a speed change, the points to steer by
 assert wp.wp(1).command == 178 and abs(wp.wp(1).param2 - 1.5) < 1e-9
-for i, (lon, lat) in enumerate(want):
+for i, (lon, lat) in enumerate(steer):
     w = wp.wp(i + 2)
     assert w.command == 16 and w.frame == 3, (w.command, w.frame)
     assert abs(w.x - lat) < 1e-7 and abs(w.y - lon) < 1e-7 and abs(w.z + 2.0) < 1e-9, (w, lon, lat)
@@ -40,7 +44,6 @@ for p, (lon, lat) in zip(pts, want):
     assert abs(x - lon) < 1e-6 and abs(y - lat) < 1e-6, (x, y, lon, lat)
 line = shape(track['geometry'])
 assert line.geom_type == 'LineString' and line.is_valid
-squares = unary_union([box(*b) for b in land])
 assert line.intersection(squares).length < 1e-12, line.intersection(squares).length
 # ... while straight lines between the waypoints would cross it: the legs went round.
 start = [f for f in g['features'] if f['properties']['kind'] == 'start'][0]
@@ -48,14 +51,17 @@ straight = LineString([start['geometry']['coordinates']] + [p['geometry']['coord
 assert straight.intersection(squares).length > 0
 for p in pts:
     assert all(len(c) == 2 for c in p['properties']['planned'])
+# The vehicle drives straight from item to item of the WPL (from the start): clear of land.
+driven = LineString([start['geometry']['coordinates']] + [(wp.wp(i).y, wp.wp(i).x) for i in range(2, n)])
+assert driven.intersection(squares).length < 1e-12, driven.intersection(squares).length
 
 plan = json.load(open(d + '/m.plan'))
 assert plan['fileType'] == 'Plan' and plan['version'] == 1
 m = plan['mission']
 assert m['version'] == 2 and len(m['plannedHomePosition']) == 3
 items = [i for i in m['items'] if i['command'] == 16]
-assert len(items) == len(want)
-for i, (lon, lat) in zip(items, want):
+assert len(items) == len(steer)
+for i, (lon, lat) in zip(items, steer):
     assert i['type'] == 'SimpleItem' and len(i['params']) == 7
     assert abs(i['params'][4] - lat) < 1e-9 and abs(i['params'][5] - lon) < 1e-9
 print('read back', n, 'items;', len(line.coords), 'track points clear of', len(land), 'land cells')
@@ -153,16 +159,26 @@ fn a_run_round_land_goes_out_in_formats_that_pymavlink_geojson_and_shapely_read(
     let rec: serde_json::Value =
         serde_json::from_str(&fs::read_to_string(&theirs).unwrap()).unwrap();
     let n = rec["waypoints"].as_array().unwrap().len();
-    let wpl = d.join("agent.waypoints");
-    ok(&[
-        "mission",
-        "--run",
-        s(&theirs),
-        "--grid",
-        s(&field),
-        "--out",
-        s(&wpl),
-    ]);
+    let (wpl, csv) = (d.join("agent.waypoints"), d.join("agent.csv"));
+    for out in [&wpl, &csv] {
+        ok(&[
+            "mission",
+            "--run",
+            s(&theirs),
+            "--grid",
+            s(&field),
+            "--out",
+            s(out),
+        ]);
+    }
+    // Every waypoint, and the corners of any leg round the wall, one item each.
+    let points = fs::read_to_string(&csv).unwrap().lines().count() - 1;
+    let waypoints = fs::read_to_string(&csv)
+        .unwrap()
+        .lines()
+        .filter(|l| l.ends_with(",waypoint"))
+        .count();
+    assert_eq!(waypoints, n);
     let load =
         "import sys; from pymavlink import mavwp; print(mavwp.MAVWPLoader().load(sys.argv[1]))";
     let got = Command::new(&py)
@@ -172,8 +188,8 @@ fn a_run_round_land_goes_out_in_formats_that_pymavlink_geojson_and_shapely_read(
         .unwrap();
     assert_eq!(
         String::from_utf8_lossy(&got.stdout).trim(),
-        (n + 1).to_string(),
-        "home + {n}"
+        (points + 1).to_string(),
+        "home + {points} points for {n} waypoints"
     );
     // A run that is no path, and a waypoint on land, are clear errors.
     let lattice = d.join("lattice");
