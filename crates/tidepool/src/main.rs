@@ -31,6 +31,11 @@ enum Command {
     Reconstruct(cmd::reconstruct::Args),
     /// A run's waypoints for a vehicle: GeoJSON, QGroundControl .plan, QGC WPL 110 or CSV
     Mission(cmd::mission::Args),
+    /// A planner in a vehicle's loop: logged samples in, the next waypoint out (HTTP/JSON or
+    /// one batch per call), the mission's state in SQLite; `pilot replay LOG` scores a log.
+    Pilot(Box<cmd::pilot::Args>),
+    /// A simulated vehicle driving a pilot over HTTP across a true field, with noise.
+    Vehicle(cmd::vehicle::Args),
     /// The whole robot study: scenarios, every planner, both reconstructions, Table 1, figures.
     Reproduce(cmd::reproduce::Args),
     /// The human study in the browser, on an embedded SQLite store.
@@ -101,6 +106,8 @@ fn main() {
         Command::Evaluate(a) => cmd::evaluate::run(a),
         Command::Reconstruct(a) => cmd::reconstruct::run(a),
         Command::Mission(a) => cmd::mission::run(a),
+        Command::Pilot(a) => cmd::pilot::run(*a),
+        Command::Vehicle(a) => cmd::vehicle::run(a),
         Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Serve(a) => cmd::serve::run(a),
         Command::Export(a) => cmd::export::run(a),

@@ -12,12 +12,7 @@ HERE=$(cd "$(dirname "$0")" && pwd)
 ROOT=$(cd "$HERE/../../.." && pwd)
 mkdir -p "$OUT" && cd "$OUT"
 # The CF NetCDF of topobathy.npz that the raster tests write (Mercator grid_mapping).
-python3 - "$ROOT" <<'PY' > topobathy.py
-import re, sys
-s = open(sys.argv[1] + '/crates/tidepool-raster/tests/it/main.rs').read()
-print(re.search(r'const TOPOBATHY: &str = r#"(.*?)"#;', s, re.S).group(1))
-PY
-"$PY" topobathy.py
+"$PY" "$ROOT/crates/tidepool-raster/tests/data/topobathy_nc.py"
 # Windows of 80.5 x 40.5 km from their south-west corners: 41 x 21 cells of 2 km.
 windows=$(python3 - <<'PY'
 import math

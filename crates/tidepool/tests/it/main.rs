@@ -11,6 +11,7 @@ mod docs;
 mod import;
 mod mission;
 mod online;
+mod pilot;
 mod report;
 mod slurm;
 mod snapshot;

@@ -104,17 +104,22 @@ fn spawn_serve(args: &[&std::ffi::OsStr], scheme: &str) -> (Child, String) {
         .stderr(Stdio::null())
         .spawn()
         .expect("tidepool serve starts");
+    let addr = listening_addr(&mut child, scheme);
+    (child, addr)
+}
+
+/// The `host:port` of a server's first line on stdout, `listening on <scheme>://host:port/`
+/// (`serve`, `pilot --listen`).
+pub fn listening_addr(child: &mut Child, scheme: &str) -> String {
     let mut line = String::new();
     BufReader::new(child.stdout.take().unwrap())
         .read_line(&mut line)
         .unwrap();
-    let addr = line
-        .trim()
+    line.trim()
         .strip_prefix(&format!("listening on {scheme}://"))
         .and_then(|s| s.strip_suffix('/'))
         .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-        .to_string();
-    (child, addr)
+        .to_string()
 }
 
 /// The template study (`study init`) on the fields `fields` (e.g. `[1, 2]`) with the

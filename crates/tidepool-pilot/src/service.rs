@@ -1,0 +1,402 @@
+//! One vehicle mission under way: the [`Pilot`] and its [`Store`], the answers as the API
+//! sends them, and the files a field team reads (the run record, the mission in the ground
+//! stations' formats, the log). The HTTP layer and the one-shot command both call this.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde_json::{Value, json};
+use sha2::{Digest, Sha256};
+use tidepool_core::io::{
+    MissionFormat, MissionOut, MissionSettings, field_csv, parse_field_csv, write_run_files,
+};
+use tidepool_core::path::Fix;
+use tidepool_core::pilot::{Answer, Pilot, PilotSetup};
+use tidepool_core::record::RunRecord;
+use tidepool_core::{Cell, Error, Field, Grid};
+
+use crate::store::{BatchRow, MissionRow, Store};
+use crate::{PilotError, Result};
+
+/// The database's file name inside the mission's folder.
+pub const DATABASE: &str = "pilot.sqlite";
+/// The access token's file name inside the mission's folder (owner-only).
+pub const TOKEN_FILE: &str = "token";
+
+/// The answer to a batch as sent, and whether it was a repeat of one applied before.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reply {
+    /// The JSON body.
+    pub body: String,
+    /// True when the batch had been applied already (the stored answer, nothing changed).
+    pub repeated: bool,
+}
+
+/// A mission under way.
+pub struct Service {
+    dir: PathBuf,
+    store: Store,
+    row: MissionRow,
+    area: Field,
+    pilot: Pilot,
+    batches: Vec<BatchRow>,
+    settings: MissionSettings,
+}
+
+fn sha256_hex(text: &str) -> String {
+    Sha256::digest(text.as_bytes())
+        .iter()
+        .fold(String::new(), |mut s, b| {
+            let _ = write!(s, "{b:02x}");
+            s
+        })
+}
+
+fn cell_json(grid: &Grid, c: Cell) -> Value {
+    let [lon, lat] = grid.lonlat(c);
+    json!({"col": c.col, "row": c.row, "lon": lon, "lat": lat})
+}
+
+impl Service {
+    /// Starts a new mission in `dir` (created if missing; refused if it holds one) over
+    /// `area` planned as `setup`; returns the service and the access token, which is also
+    /// written to `dir/token`, readable by its owner only.
+    pub fn create(
+        dir: &Path,
+        area: Field,
+        area_name: &str,
+        setup: PilotSetup,
+    ) -> Result<(Service, String)> {
+        let pilot = Pilot::new(&area, setup.clone()).map_err(PilotError::Bad)?;
+        fs::create_dir_all(dir).map_err(|e| PilotError::io(dir, e))?;
+        let db = dir.join(DATABASE);
+        if db.exists() {
+            return Err(PilotError::Bad(Error::invalid(
+                "state",
+                format!("{} holds a mission already", dir.display()),
+            )));
+        }
+        let mut bytes = [0u8; 24];
+        getrandom::fill(&mut bytes).map_err(|e| PilotError::Internal(e.to_string()))?;
+        let token = bytes.iter().fold(String::new(), |mut s, b| {
+            let _ = write!(s, "{b:02x}");
+            s
+        });
+        let row = MissionRow {
+            setup,
+            area_name: area_name.to_string(),
+            area_csv: field_csv(&area),
+            token_sha256: sha256_hex(&token),
+        };
+        let store = Store::create(&db, &row)?;
+        let path = dir.join(TOKEN_FILE);
+        let mut f = {
+            use std::os::unix::fs::OpenOptionsExt as _;
+            fs::OpenOptions::new()
+                .write(true)
+                .create(true)
+                .truncate(true)
+                .mode(0o600)
+                .open(&path)
+                .map_err(|e| PilotError::io(&path, e))?
+        };
+        writeln!(f, "{token}").map_err(|e| PilotError::io(&path, e))?;
+        let settings = MissionSettings::default_for(area.grid());
+        let s = Service {
+            dir: dir.to_path_buf(),
+            store,
+            row,
+            area,
+            pilot,
+            batches: Vec::new(),
+            settings,
+        };
+        Ok((s, token))
+    }
+
+    /// True when `dir` holds a mission.
+    pub fn exists(dir: &Path) -> bool {
+        dir.join(DATABASE).exists()
+    }
+
+    /// Resumes the mission in `dir`: feeds its batches to a fresh pilot and checks that
+    /// every answer is the one sent then (an error if not: the planner has changed).
+    pub fn open(dir: &Path) -> Result<Service> {
+        let db = dir.join(DATABASE);
+        let (store, row, batches) = Store::open(&db)?;
+        let area = parse_field_csv(&row.area_csv, &row.area_name)
+            .map_err(|e| PilotError::Internal(format!("{}: the area: {e}", db.display())))?;
+        let mut pilot = Pilot::new(&area, row.setup.clone()).map_err(PilotError::Bad)?;
+        for b in &batches {
+            let a = pilot
+                .step(&b.rows)
+                .map_err(|e| PilotError::Internal(format!("replaying batch {}: {e}", b.seq)))?;
+            let again = answer_json(&pilot, &a);
+            if again != b.answer {
+                return Err(PilotError::Internal(format!(
+                    "replaying batch {} of {} gave another answer than the one sent (this \
+                     tidepool plans differently from the one that ran the mission):\nsent  {}\n\
+                     now   {again}",
+                    b.seq,
+                    db.display(),
+                    b.answer
+                )));
+            }
+        }
+        let settings = MissionSettings::default_for(area.grid());
+        Ok(Service {
+            dir: dir.to_path_buf(),
+            store,
+            row,
+            area,
+            pilot,
+            batches,
+            settings,
+        })
+    }
+
+    /// How the mission files are flown (altitude, speed, acceptance, home; at first
+    /// [`MissionSettings::default_for`] the area), and writes the mission's files with them.
+    pub fn set_settings(&mut self, settings: MissionSettings) -> Result<()> {
+        self.settings = settings;
+        self.write_files()
+    }
+
+    /// The setup the mission was started with.
+    pub fn setup(&self) -> &PilotSetup {
+        &self.row.setup
+    }
+
+    /// The area's name (where it was read from).
+    pub fn area_name(&self) -> &str {
+        &self.row.area_name
+    }
+
+    /// The area.
+    pub fn area(&self) -> &Field {
+        &self.area
+    }
+
+    /// The mission's folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Batches applied.
+    pub fn batches(&self) -> usize {
+        self.batches.len()
+    }
+
+    /// The SHA-256 of the mission's access token, hex (see [`token_matches`]).
+    pub fn token_sha256(&self) -> &str {
+        &self.row.token_sha256
+    }
+
+    /// Applies batch `seq` (1, 2, ... in order) of `rows`; `error` names a refused row. A
+    /// batch applied before gets its stored answer again (`repeated`) when its rows are the
+    /// same, and a conflict when they differ; a batch out of order is a conflict; a refused
+    /// batch changes nothing. The answer is sent only after the batch is committed.
+    pub fn apply(
+        &mut self,
+        seq: u64,
+        rows: Vec<Fix>,
+        error: &dyn Fn(usize, String) -> Error,
+    ) -> Result<Reply> {
+        let next = self.batches.len() as u64 + 1;
+        if seq == 0 {
+            return Err(PilotError::Conflict(format!(
+                "seq 0: batches are numbered from 1; the next is {next}"
+            )));
+        }
+        if seq < next {
+            let stored = &self.batches[seq as usize - 1];
+            if stored.rows == rows {
+                return Ok(Reply {
+                    body: stored.answer.clone(),
+                    repeated: true,
+                });
+            }
+            return Err(PilotError::Conflict(format!(
+                "batch {seq} was applied already, with other rows; the next is {next}"
+            )));
+        }
+        if seq > next {
+            return Err(PilotError::Conflict(format!(
+                "batch {seq} sent before batch {next}: batches are applied once, in order"
+            )));
+        }
+        self.pilot
+            .check_with(&rows, error)
+            .map_err(PilotError::Bad)?;
+        let answer = match self.pilot.step(&rows) {
+            Ok(a) => a,
+            Err(e) => {
+                self.rebuild()?;
+                return Err(PilotError::Internal(format!("the planner failed: {e}")));
+            }
+        };
+        let body = answer_json(&self.pilot, &answer);
+        if let Err(e) = self.store.append(seq, &rows, &body) {
+            self.rebuild()?;
+            return Err(e);
+        }
+        self.batches.push(BatchRow {
+            seq,
+            rows,
+            answer: body.clone(),
+        });
+        if let Err(e) = self.write_files() {
+            // The batch is committed and answered; the files are made again next time.
+            tracing::warn!(error = %e, "writing the mission's files");
+        }
+        Ok(Reply {
+            body,
+            repeated: false,
+        })
+    }
+
+    /// A fresh pilot fed the stored batches (after a failure left the live one ahead).
+    fn rebuild(&mut self) -> Result<()> {
+        let mut pilot = Pilot::new(&self.area, self.row.setup.clone()).map_err(PilotError::Bad)?;
+        for b in &self.batches {
+            pilot
+                .step(&b.rows)
+                .map_err(|e| PilotError::Internal(format!("replaying batch {}: {e}", b.seq)))?;
+        }
+        self.pilot = pilot;
+        Ok(())
+    }
+
+    /// The mission's state: setup, grid, progress and the waypoints sent.
+    pub fn status(&self) -> Value {
+        let m = self.pilot.mission();
+        let g = m.grid();
+        let s = &self.row.setup;
+        let waypoints: Vec<Value> = m
+            .waypoints()
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| {
+                let mut v = cell_json(g, c);
+                v["step"] = json!(k + 1);
+                v
+            })
+            .collect();
+        json!({
+            "planner": s.planner.name(),
+            "scenario": s.scenario,
+            "seed": s.seed,
+            "area": self.row.area_name,
+            "budget": s.mission.budget,
+            "max_waypoints": s.mission.max_waypoints,
+            "max_speed_m_s": s.max_speed_m_s,
+            "grid": {"cols": g.cols(), "rows": g.rows(), "dx_m": g.dx_m(), "dy_m": g.dy_m(),
+                "lon0": g.lon0(), "lat0": g.lat0(), "land_cells": self.area.land_count()},
+            "start": cell_json(g, m.start()),
+            "batches": self.batches.len(),
+            "next_seq": self.batches.len() + 1,
+            "samples": m.samples().len(),
+            "budget_left": m.budget_left(),
+            "position": cell_json(g, m.position()),
+            "waypoints": waypoints,
+            "done": m.is_done(),
+        })
+    }
+
+    /// The run so far as a run record (what `evaluate` and `report` read).
+    pub fn run_record(&self) -> RunRecord {
+        self.pilot.run_record()
+    }
+
+    /// The waypoints sent so far in `format`; an error before the first.
+    pub fn mission_file(&self, format: MissionFormat) -> Result<String> {
+        let m = MissionOut::from_run(&self.run_record(), &self.area, self.settings)
+            .map_err(PilotError::Bad)?;
+        Ok(m.render(format, &self.area))
+    }
+
+    /// Every row received, `seq,time,lon,lat,value`: what `tidepool pilot replay` reads.
+    pub fn log_csv(&self) -> String {
+        let mut out = String::from("seq,time,lon,lat,value\n");
+        for b in &self.batches {
+            for f in &b.rows {
+                let _ = writeln!(out, "{},{},{},{},{}", b.seq, f.t, f.lon, f.lat, f.value);
+            }
+        }
+        out
+    }
+
+    /// Writes the run record (`run/<planner>/scenario_NN_*`), the mission in every format
+    /// (`mission.*`, once a waypoint is set) and `log.csv` into the mission's folder.
+    pub fn write_files(&self) -> Result<()> {
+        let run = self.run_record();
+        let dir = self.dir.join("run").join(&run.who);
+        write_run_files(&dir, &run, self.area.grid()).map_err(PilotError::Bad)?;
+        if !run.waypoints.is_empty() {
+            for format in MissionFormat::ALL {
+                let path = self.dir.join(format!("mission.{}", format.extension()));
+                write_atomic(&path, &self.mission_file(format)?)?;
+            }
+        }
+        write_atomic(&self.dir.join("log.csv"), &self.log_csv())
+    }
+}
+
+/// True when `presented` is the token whose SHA-256 is `sha256_hex` (compared as digests,
+/// in time independent of where they differ).
+pub fn token_matches(sha256_hex_of_token: &str, presented: &str) -> bool {
+    let a = sha256_hex(presented);
+    let b = sha256_hex_of_token;
+    a.len() == b.len() && a.bytes().zip(b.bytes()).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
+}
+
+/// Writes `text` to a temporary file beside `path`, then renames it over `path`: a reader
+/// (or a kill) never sees half a file.
+fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    fs::write(&tmp, text).map_err(|e| PilotError::io(&tmp, e))?;
+    fs::rename(&tmp, path).map_err(|e| PilotError::io(path, e))
+}
+
+/// The answer to a batch as the API sends it (no timings: replaying a mission gives the
+/// same bytes).
+fn answer_json(pilot: &Pilot, a: &Answer) -> String {
+    let m = pilot.mission();
+    let g = m.grid();
+    let waypoint = a.next.map(|(step, c)| {
+        let view = m.view();
+        let steer: Vec<[f64; 2]> = view
+            .routes
+            .steer(&view.chart, c)
+            .unwrap_or_else(|| vec![c])
+            .into_iter()
+            .map(|p| g.lonlat(p))
+            .collect();
+        let cells: Vec<[usize; 2]> = view
+            .route(c)
+            .unwrap_or_default()
+            .into_iter()
+            .map(|p| [p.col, p.row])
+            .collect();
+        let mut v = cell_json(g, c);
+        v["step"] = json!(step);
+        v["steer"] = json!(steer);
+        v["cells"] = json!(cells);
+        v
+    });
+    json!({
+        "seq": a.batch,
+        "rows": a.logged.rows,
+        "new_cells": a.logged.new_cells.len(),
+        "over_budget": a.logged.over_budget,
+        "farthest_cells": a.logged.farthest_cells,
+        "samples": a.samples,
+        "budget_left": a.budget_left,
+        "position": cell_json(g, m.position()),
+        "waypoint": waypoint,
+        "done": a.done,
+    })
+    .to_string()
+}
