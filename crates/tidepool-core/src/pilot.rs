@@ -44,6 +44,9 @@ pub struct Answer {
     pub budget_left: usize,
     /// The next waypoint (1-based step, cell), `None` when no waypoint is left to set.
     pub next: Option<(usize, Cell)>,
+    /// Under a budget in metres, when the leg to it would spend the budget: the metres
+    /// after which the vehicle stops on its way there.
+    pub stop_after_m: Option<f64>,
     /// True when the mission is over: budget spent, or the last waypoint's leg logged.
     pub done: bool,
 }
@@ -115,24 +118,26 @@ impl Pilot {
             s.truncated |= logged.over_budget > 0;
         }
         let mut next = None;
+        let mut stop_after_m = None;
         if !self.mission.waypoints_spent() {
             let t0 = Instant::now();
             let decision = self
                 .planner
                 .next_waypoint(&self.mission.view(), &mut self.rng)?;
             let seconds = t0.elapsed().as_secs_f64();
-            self.mission.set_waypoint(decision.waypoint)?;
+            let waypoint = decision.waypoint;
+            stop_after_m = self.mission.set_waypoint(waypoint)?;
             self.steps.push(StepRecord {
-                waypoint: decision.waypoint,
+                waypoint,
                 revealed: 0,
                 samples_after: samples,
-                truncated: false,
+                truncated: stop_after_m.is_some(),
                 fit: decision.fit,
                 note: decision.note,
                 seconds,
                 suggestion: decision.suggestion,
             });
-            next = Some((self.steps.len(), decision.waypoint));
+            next = Some((self.steps.len(), waypoint));
         }
         Ok(Answer {
             batch: self.batches,
@@ -140,6 +145,7 @@ impl Pilot {
             samples,
             budget_left: self.mission.budget_left(),
             next,
+            stop_after_m,
             done: self.mission.is_done(),
         })
     }
@@ -162,6 +168,9 @@ impl Pilot {
             samples: self.mission.samples().to_vec(),
             steps: self.steps.clone(),
             planner: (!kind.is_agent()).then(|| self.setup.opts.clone()),
+            measured: true,
+            rules: Some(*self.mission.config()),
+            travelled_m: Some(self.mission.travelled_m()),
         }
     }
 }
@@ -192,6 +201,7 @@ mod tests {
                 budget: 60,
                 max_waypoints: 12,
                 start: None,
+                budget_m: None,
             },
             seed: 7,
             max_speed_m_s: 2.0,
@@ -219,43 +229,77 @@ mod tests {
             .collect()
     }
 
+    /// The pilot's run of `s` with a vehicle on the cell centres, and simulate's.
+    fn both(truth: &Field, s: PilotSetup) -> (RunRecord, RunRecord) {
+        let sim = run_robot(
+            Robot::Planner(s.planner),
+            &s.opts,
+            truth,
+            s.scenario,
+            s.mission,
+            s.seed,
+        )
+        .unwrap();
+        let mut p = Pilot::new(truth, s).unwrap();
+        let mut t = 0.0;
+        let mut a = p.step(&[]).unwrap();
+        while let Some((_, w)) = a.next {
+            let mut rows = leg(truth, &p.mission().view(), w, &mut t);
+            if let Some(m) = a.stop_after_m {
+                // The vehicle stops where the metres run out: the cells within reach.
+                let g = truth.grid();
+                let path = p.mission().view().route(w).unwrap();
+                let (reached, _) = crate::path::within(g, &path, Some(m));
+                let skip = path.len() - rows.len();
+                rows.truncate(reached - skip);
+            }
+            a = p.step(&rows).unwrap();
+        }
+        assert!(a.done);
+        (p.run_record(), sim)
+    }
+
+    fn counts(r: &RunRecord) -> Vec<(usize, usize, bool)> {
+        r.steps
+            .iter()
+            .map(|s| (s.revealed, s.samples_after, s.truncated))
+            .collect()
+    }
+
     #[test]
     fn on_the_centres_without_noise_a_pilot_run_equals_the_simulated_run() {
         let truth = field();
         for kind in [PlannerKind::Mi, PlannerKind::Lawnmower, PlannerKind::Random] {
-            let s = setup(kind);
-            let sim = run_robot(
-                Robot::Planner(kind),
-                &s.opts,
-                &truth,
-                s.scenario,
-                s.mission,
-                s.seed,
-            )
-            .unwrap();
-            let mut p = Pilot::new(&truth, s).unwrap();
-            let mut t = 0.0;
-            let mut a = p.step(&[]).unwrap();
-            while let Some((_, w)) = a.next {
-                let rows = leg(&truth, &p.mission().view(), w, &mut t);
-                // The waypoint was set; the view's route is from the position to it.
-                a = p.step(&rows).unwrap();
-            }
-            assert!(a.done, "{kind}");
-            let run = p.run_record();
-            for (k, (a, b)) in run.samples.iter().zip(&sim.samples).enumerate() {
-                assert_eq!(a, b, "{kind} sample {k}");
-            }
+            let (run, sim) = both(&truth, setup(kind));
             assert_eq!(run.waypoints, sim.waypoints, "{kind}");
             assert_eq!(run.samples, sim.samples, "{kind}");
-            let counts = |r: &RunRecord| {
-                r.steps
-                    .iter()
-                    .map(|s| (s.revealed, s.samples_after, s.truncated))
-                    .collect::<Vec<_>>()
-            };
             assert_eq!(counts(&run), counts(&sim), "{kind}");
+            assert_eq!(run.travelled_m, sim.travelled_m, "{kind}");
         }
+    }
+
+    #[test]
+    fn under_a_budget_in_metres_the_pilot_stops_where_simulate_stops() {
+        let truth = field();
+        let mut cut = 0;
+        for kind in [PlannerKind::VarianceRate, PlannerKind::Lawnmower] {
+            for budget_m in [255.0, 333.3, 412.5, 517.0] {
+                let mut s = setup(kind);
+                s.mission.budget = usize::MAX;
+                s.mission.budget_m = Some(budget_m);
+                let (run, sim) = both(&truth, s);
+                assert_eq!(run.rules.unwrap().budget, 861);
+                assert_eq!(run.waypoints, sim.waypoints, "{kind} {budget_m}");
+                assert_eq!(run.samples, sim.samples, "{kind} {budget_m}");
+                assert_eq!(counts(&run), counts(&sim), "{kind} {budget_m}");
+                assert_eq!(run.travelled_m, sim.travelled_m, "{kind} {budget_m}");
+                // Spent: less than a step (10 m) of it left, or all of it by a leg cut short.
+                let t = sim.travelled_m.unwrap();
+                assert!(t <= budget_m && budget_m - t < 10.0, "{kind}: {t}");
+                cut += usize::from(sim.steps.last().unwrap().truncated && t == budget_m);
+            }
+        }
+        assert!(cut > 0, "some last leg was cut by the metres");
     }
 
     #[test]

@@ -85,6 +85,17 @@ pub struct RunRecord {
     /// so that a run folder says what made it; absent for people and agents.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planner: Option<crate::planner::PlannerOpts>,
+    /// True when the samples are measurements (a vehicle's log, `tidepool pilot`), not
+    /// the field's own values: scored against a truth without requiring them to equal it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub measured: bool,
+    /// The mission's rules (budget of cells or metres, waypoints, start), when the run
+    /// came through a Mission; absent in older records and for bare sample files.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rules: Option<crate::path::MissionConfig>,
+    /// Track length travelled, metres (each leg as driven, see `path::along_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub travelled_m: Option<f64>,
 }
 
 impl RunRecord {
@@ -244,6 +255,9 @@ mod tests {
                 .collect(),
             steps: vec![step(c(10, 20), 10, false), step(c(10, 0), 2, true)],
             planner: None,
+            measured: false,
+            rules: None,
+            travelled_m: None,
         };
         assert_eq!(run.sampled_path(), [c(0, 20), c(10, 20), c(10, 18)]);
         run.steps[1].truncated = false;

@@ -58,6 +58,9 @@ pub fn run_mission(
         samples: mission.samples().to_vec(),
         steps,
         planner: None,
+        measured: false,
+        rules: Some(*mission.config()),
+        travelled_m: Some(mission.travelled_m()),
     })
 }
 
@@ -174,6 +177,9 @@ pub fn lattice_run(truth: &Field, scenario: usize, budget: usize, seed: u64) -> 
         samples,
         steps: Vec::new(),
         planner: None,
+        measured: false,
+        rules: None,
+        travelled_m: None,
     })
 }
 

@@ -162,6 +162,12 @@ pub struct RunScores {
     pub kind: RunKind,
     /// Samples collected.
     pub samples: usize,
+    /// The run's budget (`190 cells`, `5000 m`; empty when its record does not say).
+    #[serde(default)]
+    pub budget: String,
+    /// Track length travelled, metres, when its record says.
+    #[serde(default)]
+    pub travelled_m: Option<f64>,
     /// Final reconstructions: V4 in each frame, then GP.
     pub scores: Vec<Score>,
     /// GP error over time (empty unless asked for).
@@ -271,9 +277,9 @@ pub fn evaluate_samples(
     Ok((scores, over_time))
 }
 
-/// Checks that a run was taken on `truth`: every sampled cell lies on its grid and
-/// carries the field's value there. Catches a run scored against another seed's field.
-pub fn check_run_against(samples: &[Sample], truth: &Field) -> Result<()> {
+/// Checks that measured samples (a vehicle's) can be scored against `truth`: every cell on
+/// its grid and on its water.
+pub fn check_cells_on(samples: &[Sample], truth: &Field) -> Result<()> {
     for (i, s) in samples.iter().enumerate() {
         if !truth.grid().contains(s.cell) {
             return Err(Error::invalid(
@@ -281,6 +287,21 @@ pub fn check_run_against(samples: &[Sample], truth: &Field) -> Result<()> {
                 format!("sample {} at {} is off the field's grid", i + 1, s.cell),
             ));
         }
+        if truth.is_land(s.cell) {
+            return Err(Error::invalid(
+                "samples",
+                format!("sample {} at {} is on the field's land", i + 1, s.cell),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks that a run was taken on `truth`: every sampled cell lies on its grid and
+/// carries the field's value there. Catches a run scored against another seed's field.
+pub fn check_run_against(samples: &[Sample], truth: &Field) -> Result<()> {
+    check_cells_on(samples, truth)?;
+    for (i, s) in samples.iter().enumerate() {
         let t = truth.at(s.cell);
         if (s.value - t).abs() > 1e-9 * t.abs().max(1.0) {
             return Err(Error::invalid(
@@ -325,13 +346,19 @@ impl RunError {
     }
 }
 
-/// The truth of `run`, checked: a field of its number whose values its samples carry.
+/// The truth of `run`, checked: a field of its number whose values its samples carry (or,
+/// for measured samples, a vehicle's, whose grid holds them).
 fn truth_of<'t, 'a>(run: &RunRecord, truths: &'t [Truth<'a>]) -> Result<&'t Truth<'a>, RunError> {
     let truth = truths
         .iter()
         .find(|t| t.id == run.scenario)
         .ok_or_else(|| RunError::of(run, Error::invalid("scenario", "no field has this number")))?;
-    check_run_against(&run.samples, truth.field).map_err(|e| RunError::of(run, e))?;
+    let checked = if run.measured {
+        check_cells_on(&run.samples, truth.field)
+    } else {
+        check_run_against(&run.samples, truth.field)
+    };
+    checked.map_err(|e| RunError::of(run, e))?;
     Ok(truth)
 }
 
@@ -351,6 +378,8 @@ pub fn evaluate_run(
         who: run.who.clone(),
         kind: run.kind,
         samples: run.samples.len(),
+        budget: run.rules.map(|r| r.budget_name()).unwrap_or_default(),
+        travelled_m: run.travelled_m,
         scores,
         over_time,
         suggestions: suggestion_steps(run, truth.field.grid()),

@@ -152,7 +152,8 @@ fn read_one(
         )
     })?;
     let sc = scenario_of(scenarios, id, f)?;
-    let (samples, note) = if file_name(f).ends_with("_log.csv") {
+    let measured = file_name(f).ends_with("_log.csv");
+    let (samples, note) = if measured {
         let log = read_log_csv(f, sc.field.grid())?;
         let note = format!("{}: {}", f.display(), log.summary());
         (log.samples, Some(note))
@@ -177,6 +178,9 @@ fn read_one(
         samples,
         steps: Vec::new(),
         planner: None,
+        measured,
+        rules: None,
+        travelled_m: None,
     };
     Ok((run, note))
 }

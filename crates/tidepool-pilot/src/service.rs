@@ -12,7 +12,7 @@ use sha2::{Digest, Sha256};
 use tidepool_core::io::{
     MissionFormat, MissionOut, MissionSettings, field_csv, parse_field_csv, write_run_files,
 };
-use tidepool_core::path::Fix;
+use tidepool_core::path::{Fix, within};
 use tidepool_core::pilot::{Answer, Pilot, PilotSetup};
 use tidepool_core::record::RunRecord;
 use tidepool_core::{Cell, Error, Field, Grid};
@@ -374,16 +374,18 @@ fn answer_json(pilot: &Pilot, a: &Answer) -> String {
             .into_iter()
             .map(|p| g.lonlat(p))
             .collect();
-        let cells: Vec<[usize; 2]> = view
-            .route(c)
-            .unwrap_or_default()
-            .into_iter()
+        // The planned cells, up to where the vehicle is to stop under a budget in metres.
+        let route = view.route(c).unwrap_or_default();
+        let (reached, _) = within(g, &route, a.stop_after_m);
+        let cells: Vec<[usize; 2]> = route[..reached.min(route.len())]
+            .iter()
             .map(|p| [p.col, p.row])
             .collect();
         let mut v = cell_json(g, c);
         v["step"] = json!(step);
         v["steer"] = json!(steer);
         v["cells"] = json!(cells);
+        v["stop_after_m"] = json!(a.stop_after_m);
         v
     });
     json!({

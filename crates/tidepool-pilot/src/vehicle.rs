@@ -47,8 +47,11 @@ pub struct Waypoint {
     pub cell: Cell,
     /// The points to drive through to it, lon/lat, the waypoint last.
     pub steer: Vec<[f64; 2]>,
-    /// The planned route's cells from the position, both ends included.
+    /// The planned route's cells from the position, both ends included (up to where the
+    /// vehicle is to stop).
     pub cells: Vec<Cell>,
+    /// Under a budget in metres: where on the way to stop, metres along the steer points.
+    pub stop_after_m: Option<f64>,
 }
 
 impl Waypoint {
@@ -81,6 +84,7 @@ impl Waypoint {
             cell: Cell::new(num(&w["col"])?, num(&w["row"])?),
             steer,
             cells,
+            stop_after_m: w["stop_after_m"].as_f64(),
         }))
     }
 }
@@ -202,11 +206,19 @@ impl Vehicle {
             rows.extend(self.sense(self.xy, true));
             self.logged_any = true;
         }
-        // Distance still to go before the next row, carried from segment to segment.
+        // Distance still to go before the next row, carried from segment to segment; and
+        // what is left of the leg under a budget in metres.
         let mut to_next = step;
-        for p in points {
-            let (dx, dy) = (p[0] - self.xy[0], p[1] - self.xy[1]);
-            let len = dx.hypot(dy);
+        let mut left = w.stop_after_m.unwrap_or(f64::INFINITY);
+        for mut p in points {
+            let (mut dx, mut dy) = (p[0] - self.xy[0], p[1] - self.xy[1]);
+            let mut len = dx.hypot(dy);
+            if len > left {
+                // Stop short, where the budget runs out.
+                p = [self.xy[0] + dx * left / len, self.xy[1] + dy * left / len];
+                (dx, dy, len) = (p[0] - self.xy[0], p[1] - self.xy[1], left);
+            }
+            left -= len;
             let mut along = 0.0;
             while along + to_next <= len {
                 along += to_next;
@@ -217,6 +229,9 @@ impl Vehicle {
             }
             to_next -= len - along;
             self.xy = p;
+            if left <= 0.0 {
+                break;
+            }
         }
         // A row on arrival, so the pilot knows where the vehicle stopped.
         self.t += (step - to_next) / self.cfg.speed_m_s;
@@ -401,6 +416,7 @@ mod tests {
             cell: Cell::new(5, 0),
             steer: vec![g.lonlat(Cell::new(5, 0))],
             cells: vec![],
+            stop_after_m: None,
         };
         let rows = v.drive(&w);
         // 50 m at 2 m/s, a row every 0.25 s (0.5 m): the start, 100 rows on the way (the
@@ -427,6 +443,7 @@ mod tests {
             cell: Cell::new(3, 3),
             steer: vec![],
             cells: cells.clone(),
+            stop_after_m: None,
         };
         let rows = v.drive(&w);
         assert_eq!(rows.len(), 4);

@@ -302,6 +302,7 @@ impl StudyConfig {
             budget: self.budget,
             max_waypoints: self.max_waypoints,
             start: None,
+            budget_m: None,
         }
     }
 

@@ -247,6 +247,9 @@ fn run_record(
         samples: m.samples().to_vec(),
         steps,
         planner: None,
+        measured: false,
+        rules: Some(*m.config()),
+        travelled_m: Some(m.travelled_m()),
     })
 }
 
@@ -810,6 +813,9 @@ mod tests {
                 step(Cell::new(5, 10), 5, 16, 3.5),
             ],
             planner: None,
+            measured: false,
+            rules: Some(*m.config()),
+            travelled_m: Some(m.travelled_m()),
         };
         assert_eq!(run, want);
         let run2: RunRecord = serde_json::from_str(

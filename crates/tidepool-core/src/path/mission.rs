@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::route::{Chart, Routes, nearest_water, reachable_water};
+use super::route::{Chart, Routes, nearest_water, reachable_water, within};
 use crate::{Cell, Error, Field, Grid, Result, Sample};
 
 /// The mission rules of the human study (people in the browser and the agents that rehearse
@@ -13,6 +13,7 @@ pub const HUMAN_RULES: MissionConfig = MissionConfig {
     budget: 190,
     max_waypoints: 1000,
     start: None,
+    budget_m: None,
 };
 
 /// The rules of a mission: budget of revealed cells, waypoint limit and start cell.
@@ -25,6 +26,21 @@ pub struct MissionConfig {
     /// Where the vehicle starts; `None` = the grid's top-left cell (the paper). On a
     /// field with land the start is the water cell nearest this one.
     pub start: Option<Cell>,
+    /// A budget of track length, metres, besides the cells (`None`: cells only). The leg
+    /// that spends it ends at the last cell it reaches; with it, a cell budget above the
+    /// water reachable is all of that water.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub budget_m: Option<f64>,
+}
+
+impl MissionConfig {
+    /// The budget as the tables name it: `190 cells`, or `5000 m` for a track length.
+    pub fn budget_name(&self) -> String {
+        match self.budget_m {
+            Some(m) => format!("{m} m"),
+            None => format!("{} cells", self.budget),
+        }
+    }
 }
 
 impl Default for MissionConfig {
@@ -33,6 +49,7 @@ impl Default for MissionConfig {
             budget: 190,
             max_waypoints: 40,
             start: None,
+            budget_m: None,
         }
     }
 }
@@ -81,6 +98,8 @@ pub struct MissionView<'a> {
     pub budget_left: usize,
     /// Waypoints that may still be set.
     pub waypoints_left: usize,
+    /// Track length that may still be travelled, metres, under a budget in metres.
+    pub metres_left: Option<f64>,
 }
 
 /// The cells travelling along `path` reveals: those not yet `revealed` (flags in
@@ -111,7 +130,10 @@ impl MissionView<'_> {
     /// the budget left), without changing anything; none for a cell that cannot be visited.
     pub fn would_reveal(&self, waypoint: Cell) -> Vec<Cell> {
         match self.route(waypoint) {
-            Some(path) => newly_revealed(self.grid, self.revealed, self.budget_left, &path).0,
+            Some(path) => {
+                let (reached, _) = within(self.grid, &path, self.metres_left);
+                newly_revealed(self.grid, self.revealed, self.budget_left, &path[..reached]).0
+            }
             None => Vec::new(),
         }
     }
@@ -145,12 +167,22 @@ pub(super) struct Progress {
     pub revealed: Vec<bool>,
     pub samples: Vec<Sample>,
     pub waypoints: Vec<Cell>,
+    /// Track length travelled, metres.
+    pub travelled_m: f64,
 }
 
 impl Progress {
     /// The start of a mission over `area` under `config`, after checking the rules against it.
-    pub fn new(area: &Field, config: MissionConfig) -> Result<Progress> {
+    pub fn new(area: &Field, mut config: MissionConfig) -> Result<Progress> {
         let grid = area.grid();
+        if let Some(m) = config.budget_m
+            && !(m.is_finite() && m > 0.0)
+        {
+            return Err(Error::invalid(
+                "budget_m",
+                format!("{m} m: must be above 0"),
+            ));
+        }
         let wanted = config.start.unwrap_or_else(|| grid.top_left());
         if grid.len() < 2 {
             return Err(Error::invalid("grid", "a mission needs at least 2 cells"));
@@ -168,6 +200,9 @@ impl Progress {
             None => grid.len(),
             Some(_) => reachable.iter().filter(|&&r| r).count(),
         };
+        if config.budget_m.is_some() {
+            config.budget = config.budget.min(cells);
+        }
         if config.budget == 0 || config.budget > cells {
             let what = if area.land().is_some() {
                 format!(" (the water cells reachable from the start {start})")
@@ -192,7 +227,20 @@ impl Progress {
             revealed: vec![false; grid.len()],
             samples: Vec::with_capacity(config.budget),
             waypoints: Vec::new(),
+            travelled_m: 0.0,
         })
+    }
+
+    /// Track length left under a budget in metres.
+    pub fn metres_left(&self) -> Option<f64> {
+        self.config
+            .budget_m
+            .map(|b| (b - self.travelled_m).max(0.0))
+    }
+
+    /// True when a budget in metres is spent: less is left than the step to a neighbour.
+    pub fn out_of_metres(&self, grid: &crate::Grid) -> bool {
+        super::route::out_of_metres(grid, self.metres_left())
     }
 
     /// Where the vehicle may go on `area` (the mission's own).
@@ -218,6 +266,7 @@ impl Progress {
             waypoints: &self.waypoints,
             budget_left: self.budget_left(),
             waypoints_left: self.config.max_waypoints - self.waypoints.len(),
+            metres_left: self.metres_left(),
         }
     }
 
@@ -310,11 +359,18 @@ impl Mission {
         self.state.start
     }
 
-    /// True once the budget or the waypoint limit is used up, or [`Mission::finish`] was called.
+    /// Track length travelled so far, metres (each leg's, see [`super::along_m`]).
+    pub fn travelled_m(&self) -> f64 {
+        self.state.travelled_m
+    }
+
+    /// True once the budget (cells, or metres) or the waypoint limit is used up, or
+    /// [`Mission::finish`] was called.
     pub fn is_done(&self) -> bool {
         self.finished
             || self.budget_left() == 0
             || self.state.waypoints.len() >= self.state.config.max_waypoints
+            || self.state.out_of_metres(self.truth.grid())
     }
 
     /// Ends the mission early (a participant pressing "finish").
@@ -348,12 +404,12 @@ impl Mission {
                 ),
             ));
         };
-        let (cells, truncated) = newly_revealed(
-            self.truth.grid(),
-            &self.state.revealed,
-            self.budget_left(),
-            &path,
-        );
+        let grid = *self.truth.grid();
+        let (reached, along) = within(&grid, &path, self.state.metres_left());
+        let cut = reached < path.len();
+        let path = &path[..reached];
+        let (cells, truncated) =
+            newly_revealed(&grid, &self.state.revealed, self.budget_left(), path);
         let mut revealed = Vec::with_capacity(cells.len());
         for cell in cells {
             let i = self.truth.grid().index(cell);
@@ -361,13 +417,18 @@ impl Mission {
             self.state.reveal(i, cell, value);
             revealed.push(Sample { cell, value });
         }
-        self.state.move_to(&self.truth, waypoint);
+        // A leg cut by a budget in metres stops at the last cell reached, the budget spent.
+        self.state.travelled_m = match (cut, self.state.config.budget_m) {
+            (true, Some(b)) => b,
+            _ => self.state.travelled_m + along,
+        };
+        self.state.move_to(&self.truth, path[path.len() - 1]);
         self.state.waypoints.push(waypoint);
         self.track.extend_from_slice(&path[1..]);
         self.leg_ends.push(self.track.len() - 1);
         Ok(Reveal {
             samples: revealed,
-            truncated,
+            truncated: truncated || cut,
         })
     }
 }
@@ -424,6 +485,40 @@ mod tests {
     }
 
     #[test]
+    fn a_budget_in_metres_adds_the_legs_and_stops_the_last_at_the_last_cell_within_reach() {
+        let cfg = MissionConfig {
+            budget: usize::MAX,
+            budget_m: Some(345.0),
+            ..MissionConfig::default()
+        };
+        let mut m = Mission::new(ramp(), cfg).unwrap();
+        assert_eq!(m.config().budget, 861, "the cell budget is all the water");
+        m.tell(Cell::new(0, 10)).unwrap();
+        assert_eq!(m.travelled_m(), 100.0);
+        m.tell(Cell::new(3, 6)).unwrap();
+        assert!(
+            (m.travelled_m() - 150.0).abs() < 1e-9,
+            "{}",
+            m.travelled_m()
+        );
+        assert_eq!(m.view().metres_left, Some(195.0));
+        // 195 m left of a 300 m leg east: 19 more cells (190 m), then the budget is spent.
+        assert_eq!(m.view().would_reveal(Cell::new(33, 6)).len(), 19);
+        let r = m.tell(Cell::new(33, 6)).unwrap();
+        assert_eq!(r.samples.len(), 19);
+        assert!(r.truncated);
+        assert_eq!(m.position(), Cell::new(22, 6));
+        assert_eq!(m.travelled_m(), 345.0);
+        assert!(m.is_done());
+        assert_eq!(m.samples().len(), 11 + 4 + 19);
+        let bad = MissionConfig {
+            budget_m: Some(-1.0),
+            ..MissionConfig::default()
+        };
+        assert!(Mission::new(ramp(), bad).is_err());
+    }
+
+    #[test]
     fn waypoint_limit_ends_the_mission() {
         let cfg = MissionConfig {
             max_waypoints: 2,
@@ -442,7 +537,7 @@ mod tests {
             wps in proptest::collection::vec((0usize..41, 0usize..21), 1..60),
             budget in 1usize..300,
         ) {
-            let cfg = MissionConfig { budget, max_waypoints: 40, start: None };
+            let cfg = MissionConfig { budget, max_waypoints: 40, start: None, budget_m: None };
             let mut m = Mission::new(ramp(), cfg).unwrap();
             for (c, r) in wps {
                 if m.is_done() { break; }

@@ -7,7 +7,10 @@ mod segment;
 mod vehicle;
 
 pub use mission::{HUMAN_RULES, Mission, MissionConfig, MissionView, Reveal, newly_revealed};
-pub use route::{Chart, Routes, nearest_water, reachable_from, reachable_water, turns};
+pub use route::{
+    Chart, Routes, along_m, nearest_water, out_of_metres, reachable_from, reachable_water, turns,
+    within,
+};
 pub use segment::segment;
 pub(crate) use vehicle::outside_area;
 pub use vehicle::{Bins, Fix, Logged, VehicleMission};

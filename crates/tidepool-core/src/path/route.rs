@@ -218,6 +218,67 @@ impl Routes {
     }
 }
 
+/// The distance in metres from the start of `path` (as [`Routes::route`] gives it) to each
+/// of its cells, as the vehicle drives it: along the straight line when the path is the
+/// straight segment (each cell's centre projected on it), else along the runs between its
+/// corners (step by step). The last is the leg's length.
+pub fn along_m(grid: &Grid, path: &[Cell]) -> Vec<f64> {
+    let xy = |c: Cell| grid.xy_m(c);
+    let (Some(&first), Some(&last)) = (path.first(), path.last()) else {
+        return Vec::new();
+    };
+    if path.len() > 1 && path == segment(first, last).as_slice() {
+        let ([x0, y0], [x1, y1]) = (xy(first), xy(last));
+        let len = (x1 - x0).hypot(y1 - y0);
+        let (ux, uy) = ((x1 - x0) / len, (y1 - y0) / len);
+        return path
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| {
+                if k + 1 == path.len() {
+                    return len;
+                }
+                let [x, y] = xy(c);
+                ((x - x0) * ux + (y - y0) * uy).clamp(0.0, len)
+            })
+            .collect();
+    }
+    let mut d = 0.0;
+    let mut out = Vec::with_capacity(path.len());
+    for (k, &c) in path.iter().enumerate() {
+        if k > 0 {
+            let ([a, b], [x, y]) = (xy(path[k - 1]), xy(c));
+            d += (x - a).hypot(y - b);
+        }
+        out.push(d);
+    }
+    out
+}
+
+/// True when `metres` of track left (under a budget in metres) reach no other cell: less
+/// than the step to a neighbour.
+pub fn out_of_metres(grid: &Grid, metres: Option<f64>) -> bool {
+    let step = grid.dx_m().min(grid.dy_m());
+    metres.is_some_and(|left| left < step * (1.0 - 1e-9))
+}
+
+/// How much of `path` a vehicle with `metres` of track left reaches: the number of its
+/// leading cells whose distance ([`along_m`]) is within it (all of them without a budget in
+/// metres), and the distance to the last of those.
+pub fn within(grid: &Grid, path: &[Cell], metres: Option<f64>) -> (usize, f64) {
+    let along = along_m(grid, path);
+    let Some(left) = metres else {
+        return (path.len(), along.last().copied().unwrap_or(0.0));
+    };
+    let slack = 1e-9 * grid.dx_m().max(grid.dy_m());
+    let n = along
+        .iter()
+        .take_while(|&&d| d <= left + slack)
+        .count()
+        .max(1);
+    (n, along[n - 1])
+}
+
 /// The cells a vehicle steers by along `path` (as [`Routes::route`] gives it): where the
 /// step changes direction, then the end. Each run between them is straight along a row, a
 /// column or a diagonal, through the centres of the path's cells. The start is not included.
@@ -396,6 +457,32 @@ mod tests {
         assert_eq!(turns(&[from]), Vec::<Cell>::new());
         let straight = [Cell::new(0, 0), Cell::new(1, 1), Cell::new(2, 2)];
         assert_eq!(turns(&straight), vec![Cell::new(2, 2)]);
+    }
+
+    #[test]
+    fn a_straight_leg_is_measured_along_its_line_and_a_way_round_land_step_by_step() {
+        let (g, land) = walled();
+        let line = segment(Cell::new(0, 0), Cell::new(4, 2));
+        let along = along_m(&g, &line);
+        let len = 40f64.hypot(20.0);
+        assert!((along[4] - len).abs() < 1e-12);
+        // Cell (1, 1) (the minor axis rounds half up) projects to (10 * 2 + 10 * 1) / |(2, 1)|.
+        assert_eq!(line[1], Cell::new(1, 1));
+        assert!((along[1] - 30.0 / 5f64.sqrt()).abs() < 1e-12, "{along:?}");
+        assert!(along.windows(2).all(|w| w[0] <= w[1]));
+        let reach = reachable_from(&g, &land, Cell::new(2, 4));
+        let chart = Chart::with_land(&g, &land, &reach);
+        let path = chart
+            .routes_from(Cell::new(2, 4))
+            .route(&chart, Cell::new(4, 4))
+            .unwrap();
+        let round = along_m(&g, &path);
+        let want = 10.0 * (6.0 + 2.0 * 2f64.sqrt());
+        assert!((round[path.len() - 1] - want).abs() < 1e-9);
+        // 35 m reach the first three steps up the wall (30 m), not the corner beyond.
+        assert_eq!(within(&g, &path, Some(35.0)), (4, 30.0));
+        assert_eq!(within(&g, &path, None).0, path.len());
+        assert!(out_of_metres(&g, Some(9.9)) && !out_of_metres(&g, Some(10.0)));
     }
 
     #[test]

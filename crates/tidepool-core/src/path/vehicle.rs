@@ -11,7 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::mission::Progress;
-use super::route::Chart;
+use super::route::{Chart, within};
 use super::{MissionConfig, MissionView};
 use crate::{Cell, Error, Field, Grid, Result, Sample};
 
@@ -199,14 +199,22 @@ impl VehicleMission {
     /// True once the budget or the waypoint limit is used up (the last waypoint's rows
     /// logged), or [`VehicleMission::finish`] was called.
     pub fn is_done(&self) -> bool {
-        self.finished
-            || self.budget_left() == 0
-            || (self.state.waypoints.len() >= self.state.config.max_waypoints && self.leg_logged)
+        self.finished || self.budget_left() == 0 || (self.waypoints_spent() && self.leg_logged)
     }
 
-    /// True when no waypoint may be set: done, or every waypoint set.
+    /// True when no waypoint may be set: every waypoint set, a budget in metres spent by
+    /// the legs sent, or the mission over.
     pub fn waypoints_spent(&self) -> bool {
-        self.is_done() || self.state.waypoints.len() >= self.state.config.max_waypoints
+        self.finished
+            || self.budget_left() == 0
+            || self.state.waypoints.len() >= self.state.config.max_waypoints
+            || self.state.out_of_metres(self.area.grid())
+    }
+
+    /// Track length of the legs sent so far, metres (each planned leg from where the vehicle
+    /// was, see [`super::along_m`]).
+    pub fn travelled_m(&self) -> f64 {
+        self.state.travelled_m
     }
 
     /// Ends the mission (the vehicle called home).
@@ -325,9 +333,11 @@ impl VehicleMission {
         Ok(out)
     }
 
-    /// Sets the next waypoint; errors (and changes nothing) for a cell off the grid, on
-    /// land or cut off from the start, or when no waypoint may be set.
-    pub fn set_waypoint(&mut self, waypoint: Cell) -> Result<()> {
+    /// Sets the next waypoint; errors (and changes nothing) for a cell off the grid, on land
+    /// or cut off from the start, or when no waypoint may be set. Under a budget in metres
+    /// a leg longer than what is left spends it: the vehicle is to stop after the metres
+    /// returned (`Some`), as a simulated leg stops at the last cell it reaches.
+    pub fn set_waypoint(&mut self, waypoint: Cell) -> Result<Option<f64>> {
         if self.waypoints_spent() {
             return Err(Error::invalid("waypoint", "the mission is finished"));
         }
@@ -346,9 +356,22 @@ impl VehicleMission {
                 ),
             ));
         }
+        let grid = *self.area.grid();
+        let path = self
+            .state
+            .routes
+            .route(&self.chart(), waypoint)
+            .unwrap_or_else(|| vec![waypoint]);
+        let left = self.state.metres_left();
+        let (reached, along) = within(&grid, &path, left);
+        let stop = match (reached < path.len(), left) {
+            (true, Some(m)) => Some(m),
+            _ => None,
+        };
+        self.state.travelled_m += stop.unwrap_or(along);
         self.state.waypoints.push(waypoint);
         self.leg_logged = false;
-        Ok(())
+        Ok(stop)
     }
 }
 
@@ -385,6 +408,7 @@ mod tests {
             budget,
             max_waypoints: 10,
             start: Some(Cell::new(0, 0)),
+            budget_m: None,
         }
     }
 

@@ -292,6 +292,7 @@ pub(crate) fn small_mission() -> (crate::Field, crate::path::MissionConfig) {
         budget: 30,
         max_waypoints: 10,
         start: None,
+        budget_m: None,
     };
     (crate::Field::new(g, values).unwrap(), cfg)
 }

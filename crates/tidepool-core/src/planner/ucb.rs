@@ -88,6 +88,7 @@ mod tests {
             budget: 40,
             max_waypoints: 10,
             start: None,
+            budget_m: None,
         };
         let mut p = Ucb::new(GpConfig::planner(), 1.0);
         let run = crate::simulate::run_planner(&field, 1, &mut p, cfg, 2).unwrap();

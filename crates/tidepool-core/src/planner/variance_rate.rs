@@ -33,7 +33,7 @@ use super::algebra::{pair_count, pair_index};
 use super::{Decision, Planner, best_scored, fit_or_fallback};
 use crate::gp::GpConfig;
 use crate::linalg::dot;
-use crate::path::{Chart, MissionView, newly_revealed};
+use crate::path::{Chart, MissionView, newly_revealed, out_of_metres, within};
 use crate::rng::Rng;
 use crate::{Cell, CoordFrame, Result};
 
@@ -308,6 +308,8 @@ struct Node {
     revealed: Vec<bool>,
     budget_left: usize,
     waypoints_left: usize,
+    /// Track length left under a budget in metres.
+    metres_left: Option<f64>,
     seq: Vec<usize>,
     /// Delta(seq).
     delta: f64,
@@ -321,6 +323,7 @@ impl Node {
             revealed: view.revealed.to_vec(),
             budget_left: view.budget_left,
             waypoints_left: view.waypoints_left,
+            metres_left: view.metres_left,
             seq: Vec::new(),
             delta: 0.0,
         }
@@ -328,8 +331,21 @@ impl Node {
 
     /// The state after the next waypoint `cell`, which reveals `new`, the whole plan then
     /// removing `delta`.
-    fn after(&self, cell: Cell, new: &[usize], delta: f64) -> Node {
+    fn after(&self, chart: &Chart<'_>, cell: Cell, new: &[usize], delta: f64) -> Node {
         let mut child = self.clone();
+        if let Some(left) = self.metres_left {
+            // The leg as the Mission will drive it, cut where the metres run out.
+            let path = chart
+                .routes_from(self.position)
+                .route(chart, cell)
+                .unwrap_or_else(|| vec![cell]);
+            let (reached, along) = within(chart.grid(), &path, Some(left));
+            child.metres_left = Some(if reached < path.len() {
+                0.0
+            } else {
+                left - along
+            });
+        }
         for &q in new {
             child.revealed[q] = true;
         }
@@ -351,7 +367,10 @@ pub(super) fn paced_candidates(view: &MissionView<'_>) -> Vec<(Cell, Vec<usize>)
 
 /// The next waypoints from `node` with the cells each would reveal, those that keep the pace.
 fn expansions(chart: &Chart<'_>, node: &Node) -> Vec<(Cell, Vec<usize>)> {
-    if node.budget_left == 0 || node.waypoints_left == 0 {
+    if node.budget_left == 0
+        || node.waypoints_left == 0
+        || out_of_metres(chart.grid(), node.metres_left)
+    {
         return Vec::new();
     }
     let grid = chart.grid();
@@ -361,7 +380,9 @@ fn expansions(chart: &Chart<'_>, node: &Node) -> Vec<(Cell, Vec<usize>)> {
         .filter(|&c| c != node.position)
         .filter_map(|c| {
             let path = routes.route(chart, c)?;
-            let (cells, _) = newly_revealed(grid, &node.revealed, node.budget_left, &path);
+            let (reached, _) = within(grid, &path, node.metres_left);
+            let (cells, _) =
+                newly_revealed(grid, &node.revealed, node.budget_left, &path[..reached]);
             Some((c, cells.iter().map(|q| grid.index(*q)).collect()))
         })
         .collect();
@@ -425,7 +446,12 @@ impl Search<'_> {
             .into_iter()
             .map(|(i, own)| {
                 let (cell, s) = &cands[i];
-                let child = node.after(*cell, s, node.delta + deltas[i].unwrap_or(f64::NAN));
+                let child = node.after(
+                    &self.chart,
+                    *cell,
+                    s,
+                    node.delta + deltas[i].unwrap_or(f64::NAN),
+                );
                 // The plan's score is that of its best continuation; a step after which
                 // nothing is left to plan is scored alone.
                 let deeper = self
@@ -651,6 +677,7 @@ mod tests {
             budget: 24,
             max_waypoints: 8,
             start: None,
+            budget_m: None,
         };
         let run =
             |p: &mut VarianceRate| crate::simulate::run_planner(&field, 1, p, cfg, 5).unwrap();
@@ -696,6 +723,7 @@ mod tests {
             revealed,
             budget_left: 9,
             waypoints_left: 4,
+            metres_left: None,
             seq: Vec::new(),
             delta: 0.0,
         };
@@ -717,7 +745,7 @@ mod tests {
         let mut seconds_seen = 0;
         for ((cell, score), (first, s1)) in scored.iter().zip(&firsts) {
             assert_eq!(cell, first);
-            let child = root.after(*first, s1, f64::NAN);
+            let child = root.after(&Chart::open(&g), *first, s1, f64::NAN);
             let seconds = expansions(&Chart::open(&g), &child);
             seconds_seen += seconds.len();
             let want = seconds

@@ -41,6 +41,7 @@ fn rules() -> MissionConfig {
         budget: 60,
         max_waypoints: 12,
         start: None,
+        budget_m: None,
     }
 }
 
@@ -110,6 +111,7 @@ fn a_path_round_land_reveals_the_cells_it_travels_and_land_is_never_revealed() {
         budget: 200,
         max_waypoints: 10,
         start: Some(Cell::new(9, 10)),
+        budget_m: None,
     };
     let mut m = Mission::new(field.clone(), cfg).unwrap();
     // Straight east across the peninsula (columns 11-12, rows 4-12) is blocked: the route
@@ -147,6 +149,7 @@ fn a_budget_beyond_the_reachable_water_is_refused() {
         budget,
         max_waypoints: 10,
         start: None,
+        budget_m: None,
     };
     assert!(Mission::new(field.clone(), cfg(reachable)).is_ok());
     let e = Mission::new(field, cfg(reachable + 1))

@@ -33,6 +33,7 @@ fn mission() -> MissionConfig {
         budget: 40,
         max_waypoints: 8,
         start: None,
+        budget_m: None,
     }
 }
 

@@ -370,6 +370,10 @@ pub struct RunRow {
     pub reconstruction: Reconstruction,
     /// Samples collected.
     pub samples: usize,
+    /// The run's budget (`190 cells`, `5000 m`; empty when its record does not say).
+    pub budget: String,
+    /// Track length travelled, metres (empty when its record does not say).
+    pub travelled_m: Option<f64>,
     /// True RMSE.
     pub rmse: f64,
     /// The paper's unit, sqrt(SSE)/N.
@@ -391,6 +395,8 @@ pub fn run_rows(s: &Scored) -> Vec<RunRow> {
                 seed: r.seed,
                 reconstruction: sc.reconstruction,
                 samples: r.samples,
+                budget: r.budget.clone(),
+                travelled_m: r.travelled_m,
                 rmse: sc.rmse,
                 paper_unit: sc.paper_unit,
             })

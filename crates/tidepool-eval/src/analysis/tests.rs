@@ -23,6 +23,8 @@ fn run(who: &str, kind: RunKind, scenario: usize, gp: f64) -> RunScores {
         who: who.into(),
         kind,
         samples: 190,
+        budget: "190 cells".into(),
+        travelled_m: None,
         // V4 twice the GP, so both reconstructions are checked apart.
         scores: vec![score(V4Deg, 2.0 * gp), score(Gp, gp)],
         over_time: Vec::new(),

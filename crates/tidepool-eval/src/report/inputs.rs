@@ -203,6 +203,9 @@ mod tests {
             samples: Vec::new(),
             steps: Vec::new(),
             planner: None,
+            measured: false,
+            rules: None,
+            travelled_m: None,
         }
     }
 

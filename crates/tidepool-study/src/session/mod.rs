@@ -282,6 +282,7 @@ fn assist_due(
             budget: p.budget,
             max_waypoints: p.max_waypoints,
             start: None,
+            budget_m: None,
         },
         waypoints: m.waypoints().to_vec(),
     })

@@ -80,6 +80,7 @@ pub fn replay(
         budget: p.budget,
         max_waypoints: p.max_waypoints,
         start: None,
+        budget_m: None,
     };
     let mut m = Mission::new(field.clone(), rules)?;
     for c in clicks {

@@ -213,9 +213,20 @@ impl PlannerArgs {
 /// A mission's rules on the command line: budget, waypoint limit, start.
 #[derive(clap::Args, Debug, Clone)]
 pub struct MissionArgs {
-    /// Budget of revealed cells.
-    #[arg(long, default_value_t = 190)]
-    pub budget: usize,
+    /// Budget of revealed cells (default 190; with --budget-m or --budget-s, all the water
+    /// reachable unless given).
+    #[arg(long)]
+    pub budget: Option<usize>,
+    /// A budget of track length, metres: the leg that spends it stops at the last cell it
+    /// reaches (the path rule's cells stay the sensing model).
+    #[arg(long, value_name = "METRES", conflicts_with = "budget_s")]
+    pub budget_m: Option<f64>,
+    /// A budget of time, seconds, at --at-speed: a track length of their product.
+    #[arg(long, value_name = "SECONDS", requires = "at_speed")]
+    pub budget_s: Option<f64>,
+    /// The speed of --budget-s, m/s.
+    #[arg(long, value_name = "M/S", requires = "budget_s")]
+    pub at_speed: Option<f64>,
     /// Waypoint limit.
     #[arg(long, default_value_t = 40)]
     pub max_waypoints: usize,
@@ -234,6 +245,33 @@ impl MissionArgs {
             .transpose()
     }
 
+    /// The rules without a start: the budgets (a time at a speed as its track length) and
+    /// the waypoint limit.
+    pub fn config(&self) -> Result<MissionConfig> {
+        let budget_m = match (self.budget_m, self.budget_s, self.at_speed) {
+            (Some(m), _, _) => Some(m),
+            (None, Some(s), Some(v)) => {
+                if !(s.is_finite() && v.is_finite() && s > 0.0 && v > 0.0) {
+                    bail!("--budget-s {s} at --at-speed {v}: both must be above 0");
+                }
+                Some(s * v)
+            }
+            _ => None,
+        };
+        let budget = match (self.budget, budget_m) {
+            (Some(b), _) => b,
+            // Capped at the reachable water by the Mission.
+            (None, Some(_)) => usize::MAX,
+            (None, None) => 190,
+        };
+        Ok(MissionConfig {
+            budget,
+            max_waypoints: self.max_waypoints,
+            start: None,
+            budget_m,
+        })
+    }
+
     /// The rules on `grid` (named `what` in messages): the start's cell, when given.
     pub fn config_on(&self, grid: &Grid, what: &str) -> Result<MissionConfig> {
         let start = match self.start_lonlat()? {
@@ -244,9 +282,8 @@ impl MissionArgs {
             },
         };
         Ok(MissionConfig {
-            budget: self.budget,
-            max_waypoints: self.max_waypoints,
             start,
+            ..self.config()?
         })
     }
 }

@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
-use tidepool_core::path::MissionConfig;
 use tidepool_core::planner::{Robot, UnknownPlanner};
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
@@ -71,11 +70,7 @@ pub fn run(a: Args) -> Result<()> {
         cfg.planners = vec![robot];
     }
     cfg.planner = a.planner_args.opts()?;
-    cfg.mission = MissionConfig {
-        budget: a.rules.budget,
-        max_waypoints: a.rules.max_waypoints,
-        start: None,
-    };
+    cfg.mission = a.rules.config()?;
     let bars = Bars::new();
     let runs = match a.rules.start_lonlat()? {
         None => with_threads(a.run.threads, || run_missions(&truths, &cfg, &bars))??,

@@ -546,3 +546,57 @@ fn scattered_points_import_to_a_field_folder_that_simulate_runs_on() {
         "{err}"
     );
 }
+
+#[test]
+fn a_time_budget_at_a_speed_ends_runs_at_its_track_length_and_the_tables_say_so() {
+    let d = tmp("metres");
+    let scen = d.join("scen");
+    ok(&["scenarios", "--seed", "2", "--out", s(&scen)]);
+    let runs = d.join("runs");
+    // 400 s at 1.5 m/s: 600 m of track on the paper's 10 m cells.
+    ok(&[
+        "simulate",
+        "--scenarios",
+        s(&scen),
+        "--scenario",
+        "4",
+        "--planner",
+        "mi",
+        "--budget-s",
+        "400",
+        "--at-speed",
+        "1.5",
+        "--out",
+        s(&runs),
+    ]);
+    let run: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(runs.join("mi/scenario_04_run.json")).unwrap())
+            .unwrap();
+    assert_eq!(run["rules"]["budget_m"], 600.0);
+    let travelled = run["travelled_m"].as_f64().unwrap();
+    assert!(
+        (travelled - 600.0).abs() < 1e-6,
+        "the last leg spends the budget: {travelled}"
+    );
+    let samples = run["samples"].as_array().unwrap().len();
+    assert!(samples > 20 && samples < 190, "{samples} cells in 600 m");
+    let out = d.join("eval");
+    ok(&[
+        "evaluate",
+        "--scenarios",
+        s(&scen),
+        "--runs",
+        s(&runs),
+        "--out",
+        s(&out),
+    ]);
+    let table = fs::read_to_string(out.join("runs.csv")).unwrap();
+    let header: Vec<&str> = table.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let first: Vec<&str> = table.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(first[col("budget")], "600 m");
+    assert_eq!(first[col("travelled_m")].parse::<f64>().unwrap(), 600.0);
+    let e = tidepool(&["simulate", "--budget-s", "400", "--out", s(&d.join("x"))]);
+    let err = String::from_utf8_lossy(&e.stderr);
+    assert!(!e.status.success() && err.contains("--at-speed"), "{err}");
+}
