@@ -90,6 +90,14 @@ impl Pilot {
         self.batches
     }
 
+    /// The waypoint sent whose leg has not been reported yet, if any.
+    pub fn waiting(&self) -> Option<Cell> {
+        let m = &self.mission;
+        (!m.is_done() && !m.leg_logged())
+            .then(|| m.waypoints().last().copied())
+            .flatten()
+    }
+
     /// Checks a batch without applying it (see [`VehicleMission::check`]).
     pub fn check(&self, rows: &[Fix]) -> Result<()> {
         self.check_with(rows, &|i, m| Error::invalid(&format!("samples[{i}]"), m))

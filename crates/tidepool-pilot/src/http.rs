@@ -10,8 +10,9 @@
 //!   carries the next waypoint (`step`, `col`, `row`, `lon`, `lat`, and `steer`, the points
 //!   to drive through to it, round land) or `null`, and `done`.
 //! - `GET /v1/files/{name}`: `mission.geojson`, `mission.plan`, `mission.waypoints`,
-//!   `mission.csv` (the waypoints sent, in the ground stations' formats), `run.json` (the
-//!   run record) and `log.csv` (every row received, for `tidepool pilot replay`).
+//!   `mission.csv` (the waypoints sent, in the ground stations' formats), `next.*` (the
+//!   next leg alone, in the same formats), `run.json` (the run record) and `log.csv` (every
+//!   row received, for `tidepool pilot replay`).
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -142,10 +143,11 @@ async fn file(
     }): State<Api>,
     Path(name): Path<String>,
 ) -> Result<Response, ApiError> {
-    let format = name
-        .strip_prefix("mission.")
-        .and_then(MissionFormat::from_extension)
-        .filter(|f| name == format!("mission.{}", f.extension()));
+    // mission.<ext>: the waypoints sent; next.<ext>: the next leg alone.
+    let (stem, ext) = name.split_once('.').unwrap_or((name.as_str(), ""));
+    let next = stem == "next";
+    let format = MissionFormat::from_extension(ext)
+        .filter(|f| matches!(stem, "mission" | "next") && ext == f.extension());
     let content_type = match (format, name.as_str()) {
         (Some(MissionFormat::Geojson), _) => "application/geo+json",
         (Some(MissionFormat::Plan), _) | (None, "run.json") => "application/json",
@@ -154,6 +156,7 @@ async fn file(
         _ => return Err(not_found_error()),
     };
     let body = with_service(shared, move |s| match (format, name.as_str()) {
+        (Some(f), _) if next => Ok(s.next_file(f)?),
         (Some(f), _) => Ok(s.mission_file(f)?),
         (None, "run.json") => serde_json::to_string_pretty(&s.run_record())
             .map_err(|e| ApiError(StatusCode::INTERNAL_SERVER_ERROR, e.to_string())),

@@ -317,6 +317,33 @@ impl Service {
         Ok(m.render(format, &self.area))
     }
 
+    /// The next waypoint alone, the leg from where the vehicle is (its corners round land,
+    /// then the waypoint; home the mission's start unless set), in `format`: what a ground
+    /// station uploads as the vehicle's next mission. An error when no waypoint is waiting.
+    pub fn next_file(&self, format: MissionFormat) -> Result<String> {
+        let m = self.pilot.mission();
+        let waiting = self.pilot.waiting();
+        let Some(w) = waiting else {
+            return Err(PilotError::Bad(Error::invalid(
+                "next",
+                "no waypoint is waiting: none sent yet, or the mission is finished",
+            )));
+        };
+        let mut run = self.run_record();
+        run.start = m.position();
+        run.waypoints = vec![w];
+        let settings = MissionSettings {
+            home: Some(
+                self.settings
+                    .home
+                    .unwrap_or_else(|| m.grid().lonlat(m.start())),
+            ),
+            ..self.settings
+        };
+        let out = MissionOut::from_run(&run, &self.area, settings).map_err(PilotError::Bad)?;
+        Ok(out.render(format, &self.area))
+    }
+
     /// Every row received, `seq,time,lon,lat,value`: what `tidepool pilot replay` reads.
     pub fn log_csv(&self) -> String {
         let mut out = String::from("seq,time,lon,lat,value\n");
@@ -338,6 +365,16 @@ impl Service {
             for format in MissionFormat::ALL {
                 let path = self.dir.join(format!("mission.{}", format.extension()));
                 write_atomic(&path, &self.mission_file(format)?)?;
+            }
+        }
+        for format in MissionFormat::ALL {
+            let path = self.dir.join(format!("next.{}", format.extension()));
+            match self.next_file(format) {
+                Ok(text) => write_atomic(&path, &text)?,
+                // Nothing waiting: no stale next leg left behind.
+                Err(_) => {
+                    let _ = fs::remove_file(&path);
+                }
             }
         }
         write_atomic(&self.dir.join("log.csv"), &self.log_csv())

@@ -217,6 +217,11 @@ impl VehicleMission {
         self.state.travelled_m
     }
 
+    /// True when rows came in after the last waypoint was set (its leg was reported).
+    pub fn leg_logged(&self) -> bool {
+        self.leg_logged
+    }
+
     /// Ends the mission (the vehicle called home).
     pub fn finish(&mut self) {
         self.finished = true;

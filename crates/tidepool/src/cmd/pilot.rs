@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result, anyhow, bail};
-use tidepool_core::io::{LogRow, parse_log_rows, read_field_csv, write_run_files};
+use tidepool_core::io::{LogRow, MissionFormat, parse_log_rows, read_field_csv, write_run_files};
 use tidepool_core::path::Fix;
 use tidepool_core::pilot::{Pilot, PilotSetup};
 use tidepool_core::planner::PlannerKind;
@@ -56,6 +56,10 @@ struct LiveArgs {
     /// The batch's number for --samples (1, 2, ...); default: the next.
     #[arg(long, requires = "samples")]
     seq: Option<u64>,
+    /// Also write the next leg alone to this file, in the format its extension says
+    /// (.plan, .waypoints, .geojson, .csv): the vehicle's next mission to upload.
+    #[arg(long, value_name = "FILE", requires = "samples")]
+    next_out: Option<PathBuf>,
     #[command(flatten)]
     flight: FlightArgs,
 }
@@ -216,6 +220,17 @@ fn live(a: LiveArgs) -> Result<()> {
         println!("{}", reply.body);
         if reply.repeated {
             eprintln!("batch {seq} was applied before: its answer again, nothing changed");
+        }
+        if let Some(out) = &a.next_out {
+            let ext = out.extension().and_then(|e| e.to_str()).unwrap_or("");
+            let Some(format) = MissionFormat::from_extension(ext) else {
+                bail!(
+                    "{}: name it .plan, .waypoints, .geojson or .csv",
+                    out.display()
+                );
+            };
+            std::fs::write(out, service.next_file(format)?)
+                .with_context(|| format!("writing {}", out.display()))?;
         }
         return Ok(());
     }

@@ -139,6 +139,32 @@ fn a_vehicle_on_the_cell_centres_gets_simulates_run_through_a_kill_of_the_pilot(
     let (code, body) = client.send(seq + 2, &[]).unwrap();
     assert_eq!(code, 409, "{body}");
     assert_eq!(client.mission().unwrap()["batches"], 4);
+    // The next leg alone, as a ground station uploads it: its last point is the waypoint.
+    let (code, next) = client
+        .request("GET", "/v1/files/next.csv", String::new())
+        .unwrap();
+    assert_eq!(code, 200, "{next}");
+    let last: Vec<f64> = next
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .skip(1)
+        .take(2)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(
+        last,
+        [
+            again["waypoint"]["lon"].as_f64().unwrap(),
+            again["waypoint"]["lat"].as_f64().unwrap()
+        ]
+    );
+    let (code, wpl) = client
+        .request("GET", "/v1/files/next.waypoints", String::new())
+        .unwrap();
+    assert_eq!(code, 200, "{wpl}");
+    fs::write(d.join("next.waypoints"), &wpl).unwrap();
     let rest = drive(&client, &mut vehicle, again, seq, None, &mut quiet).unwrap();
     assert_eq!(rest.last["done"], true, "{}", rest.last);
     child.kill().unwrap();
@@ -198,7 +224,25 @@ fn a_vehicle_on_the_cell_centres_gets_simulates_run_through_a_kill_of_the_pilot(
     for key in ["start", "waypoints", "samples"] {
         assert_eq!(again[key], got[key], "{key}");
     }
-    read_mission_files(&python(), &state);
+    let py = python();
+    read_mission_files(&py, &state);
+    // pymavlink loads the next leg that was waiting, home and every point of its CSV.
+    let out = Command::new(&py)
+        .args([
+            "-c",
+            "import sys; from pymavlink import mavwp; print(mavwp.MAVWPLoader().load(sys.argv[1]))",
+        ])
+        .arg(d.join("next.waypoints"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        (next.lines().count() - 1 + 1).to_string()
+    );
+    assert!(
+        !state.join("next.csv").exists(),
+        "nothing waits once the mission is done"
+    );
 }
 
 #[test]
