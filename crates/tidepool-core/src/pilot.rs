@@ -45,7 +45,7 @@ pub struct Answer {
     /// The next waypoint (1-based step, cell), `None` when no waypoint is left to set.
     pub next: Option<(usize, Cell)>,
     /// Under a budget in metres, when the leg to it would spend the budget: the metres
-    /// after which the vehicle stops on its way there.
+    /// after which the vehicle stops on its way there (at the last cell within reach).
     pub stop_after_m: Option<f64>,
     /// True when the mission is over: budget spent, or the last waypoint's leg logged.
     pub done: bool,

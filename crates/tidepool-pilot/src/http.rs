@@ -253,7 +253,7 @@ mod tests {
     use tidepool_core::{Field, Grid};
     use tower::ServiceExt as _;
 
-    fn api(tag: &str) -> (Router, String) {
+    fn api(tag: &str) -> (Router, String, std::path::PathBuf) {
         let dir =
             std::env::temp_dir().join(format!("tidepool-pilot-http-{tag}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
@@ -268,7 +268,7 @@ mod tests {
             max_speed_m_s: 2.0,
         };
         let (service, token) = Service::create(&dir, area, "area.csv", setup).unwrap();
-        (app(Arc::new(Mutex::new(service))), token)
+        (app(Arc::new(Mutex::new(service))), token, dir)
     }
 
     async fn call(app: &Router, req: Request<Body>) -> (StatusCode, String) {
@@ -282,7 +282,17 @@ mod tests {
 
     #[tokio::test]
     async fn only_the_missions_token_opens_the_api_and_bodies_are_bounded() {
-        let (app, token) = api("token");
+        let (app, token, dir) = api("token");
+        // One pilot per folder: a second is refused while this one runs.
+        let Err(e) = Service::open(&dir) else {
+            panic!("a second pilot opened the folder");
+        };
+        assert!(e.to_string().contains("another pilot"), "{e}");
+        let meta = std::fs::metadata(dir.join("token")).unwrap();
+        assert_eq!(
+            std::os::unix::fs::PermissionsExt::mode(&meta.permissions()) & 0o777,
+            0o600
+        );
         let get = |auth: Option<String>| {
             let mut b = Request::get("/v1/mission");
             if let Some(a) = auth {

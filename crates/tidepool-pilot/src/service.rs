@@ -34,8 +34,54 @@ pub struct Reply {
     pub repeated: bool,
 }
 
+/// The lock file's name inside the mission's folder: one pilot per folder at a time.
+pub const LOCK_FILE: &str = "lock";
+
+/// Takes the folder's lock for the life of the returned file; an error naming the folder
+/// when another pilot holds it.
+fn lock(dir: &Path) -> Result<fs::File> {
+    let path = dir.join(LOCK_FILE);
+    let f = fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| PilotError::io(&path, e))?;
+    match f.try_lock() {
+        Ok(()) => Ok(f),
+        Err(fs::TryLockError::WouldBlock) => Err(PilotError::Bad(Error::invalid(
+            "state",
+            format!(
+                "another pilot is running on {} (it holds {LOCK_FILE})",
+                dir.display()
+            ),
+        ))),
+        Err(fs::TryLockError::Error(e)) => Err(PilotError::io(&path, e)),
+    }
+}
+
+/// Writes `text` to `path` readable by its owner only, through a temporary file renamed
+/// over it.
+fn write_private(path: &Path, text: &str) -> Result<()> {
+    use std::os::unix::fs::OpenOptionsExt as _;
+    let tmp = path.with_extension("tmp");
+    let _ = fs::remove_file(&tmp);
+    let mut f = fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .open(&tmp)
+        .map_err(|e| PilotError::io(&tmp, e))?;
+    f.write_all(text.as_bytes())
+        .and_then(|()| f.sync_all())
+        .map_err(|e| PilotError::io(&tmp, e))?;
+    fs::rename(&tmp, path).map_err(|e| PilotError::io(path, e))
+}
+
 /// A mission under way.
 pub struct Service {
+    /// Held for the service's life: no second pilot on the folder.
+    _lock: fs::File,
     dir: PathBuf,
     store: Store,
     row: MissionRow,
@@ -71,6 +117,7 @@ impl Service {
     ) -> Result<(Service, String)> {
         let pilot = Pilot::new(&area, setup.clone()).map_err(PilotError::Bad)?;
         fs::create_dir_all(dir).map_err(|e| PilotError::io(dir, e))?;
+        let held = lock(dir)?;
         let db = dir.join(DATABASE);
         if db.exists() {
             return Err(PilotError::Bad(Error::invalid(
@@ -90,21 +137,14 @@ impl Service {
             area_csv: field_csv(&area),
             token_sha256: sha256_hex(&token),
         };
-        let store = Store::create(&db, &row)?;
-        let path = dir.join(TOKEN_FILE);
-        let mut f = {
-            use std::os::unix::fs::OpenOptionsExt as _;
-            fs::OpenOptions::new()
-                .write(true)
-                .create(true)
-                .truncate(true)
-                .mode(0o600)
-                .open(&path)
-                .map_err(|e| PilotError::io(&path, e))?
-        };
-        writeln!(f, "{token}").map_err(|e| PilotError::io(&path, e))?;
+        // The token first: a database is never without the token that opens it.
+        write_private(&dir.join(TOKEN_FILE), &format!("{token}\n"))?;
+        let store = Store::create(&db, &row).inspect_err(|_| {
+            let _ = fs::remove_file(&db);
+        })?;
         let settings = MissionSettings::default_for(area.grid());
         let s = Service {
+            _lock: held,
             dir: dir.to_path_buf(),
             store,
             row,
@@ -124,6 +164,7 @@ impl Service {
     /// Resumes the mission in `dir`: feeds its batches to a fresh pilot and checks that
     /// every answer is the one sent then (an error if not: the planner has changed).
     pub fn open(dir: &Path) -> Result<Service> {
+        let held = lock(dir)?;
         let db = dir.join(DATABASE);
         let (store, row, batches) = Store::open(&db)?;
         let area = parse_field_csv(&row.area_csv, &row.area_name)
@@ -147,6 +188,7 @@ impl Service {
         }
         let settings = MissionSettings::default_for(area.grid());
         Ok(Service {
+            _lock: held,
             dir: dir.to_path_buf(),
             store,
             row,
@@ -289,7 +331,10 @@ impl Service {
             "scenario": s.scenario,
             "seed": s.seed,
             "area": self.row.area_name,
-            "budget": s.mission.budget,
+            "budget": m.config().budget,
+            "budget_m": m.config().budget_m,
+            "travelled_m": m.travelled_m(),
+            "metres_left": m.view().metres_left,
             "max_waypoints": s.mission.max_waypoints,
             "max_speed_m_s": s.max_speed_m_s,
             "grid": {"cols": g.cols(), "rows": g.rows(), "dx_m": g.dx_m(), "dy_m": g.dy_m(),
@@ -412,7 +457,7 @@ fn answer_json(pilot: &Pilot, a: &Answer) -> String {
             .map(|p| g.lonlat(p))
             .collect();
         // The planned cells, up to where the vehicle is to stop under a budget in metres.
-        let route = view.route(c).unwrap_or_default();
+        let route = view.route(c).unwrap_or_else(|| vec![c]);
         let (reached, _) = within(g, &route, a.stop_after_m);
         let cells: Vec<[usize; 2]> = route[..reached.min(route.len())]
             .iter()

@@ -267,6 +267,9 @@ pub fn out_of_metres(grid: &Grid, metres: Option<f64>) -> bool {
 /// metres), and the distance to the last of those.
 pub fn within(grid: &Grid, path: &[Cell], metres: Option<f64>) -> (usize, f64) {
     let along = along_m(grid, path);
+    if along.is_empty() {
+        return (0, 0.0);
+    }
     let Some(left) = metres else {
         return (path.len(), along.last().copied().unwrap_or(0.0));
     };

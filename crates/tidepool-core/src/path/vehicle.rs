@@ -341,7 +341,8 @@ impl VehicleMission {
     /// Sets the next waypoint; errors (and changes nothing) for a cell off the grid, on land
     /// or cut off from the start, or when no waypoint may be set. Under a budget in metres
     /// a leg longer than what is left spends it: the vehicle is to stop after the metres
-    /// returned (`Some`), as a simulated leg stops at the last cell it reaches.
+    /// returned (`Some`), at the last cell of its route within reach, where a simulated leg
+    /// stops.
     pub fn set_waypoint(&mut self, waypoint: Cell) -> Result<Option<f64>> {
         if self.waypoints_spent() {
             return Err(Error::invalid("waypoint", "the mission is finished"));
@@ -369,11 +370,14 @@ impl VehicleMission {
             .unwrap_or_else(|| vec![waypoint]);
         let left = self.state.metres_left();
         let (reached, along) = within(&grid, &path, left);
-        let stop = match (reached < path.len(), left) {
-            (true, Some(m)) => Some(m),
-            _ => None,
+        // A cut leg: the vehicle stops at the last cell within reach, as a simulated one
+        // does, and the budget is spent.
+        let (stop, budget_m) = (reached < path.len(), self.state.config.budget_m);
+        self.state.travelled_m = match (stop, budget_m) {
+            (true, Some(b)) => b,
+            _ => self.state.travelled_m + along,
         };
-        self.state.travelled_m += stop.unwrap_or(along);
+        let stop = (stop && left.is_some()).then_some(along);
         self.state.waypoints.push(waypoint);
         self.leg_logged = false;
         Ok(stop)

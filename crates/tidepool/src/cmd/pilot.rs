@@ -51,9 +51,10 @@ struct LiveArgs {
     listen: Option<String>,
     /// Apply one batch: a CSV of time, lon, lat and the value (one column of any name);
     /// prints the answer (JSON) on stdout.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", requires = "seq")]
     samples: Option<PathBuf>,
-    /// The batch's number for --samples (1, 2, ...); default: the next.
+    /// The batch's number for --samples (1, 2, ...): a call repeated with the same number
+    /// and file gets the same answer and changes nothing.
     #[arg(long, requires = "samples")]
     seq: Option<u64>,
     /// Also write the next leg alone to this file, in the format its extension says
@@ -114,11 +115,8 @@ impl PlanArgs {
                 None => all.into_iter().next(),
             };
             let Some(s) = chosen else {
-                bail!(
-                    "{}: no scenario numbered {:?}",
-                    path.display(),
-                    self.scenario
-                );
+                let which = self.scenario.map_or("any".to_string(), |k| k.to_string());
+                bail!("{}: no scenario numbered {which}", path.display());
             };
             let name = path.join(&s.file).display().to_string();
             (s.field, s.id, name)
@@ -186,12 +184,11 @@ fn live(a: LiveArgs) -> Result<()> {
             );
         }
         eprintln!(
-            "resumed the mission in {}: {} batches, {} of {} planned by {}",
+            "resumed the mission in {} on {}, planned by {}: {} batches applied",
             dir.display(),
-            s.batches(),
             s.area_name(),
-            s.setup().mission.budget,
-            s.setup().planner
+            s.setup().planner,
+            s.batches()
         );
         s
     } else {
@@ -214,7 +211,9 @@ fn live(a: LiveArgs) -> Result<()> {
     service.set_settings(settings)?;
     if let Some(path) = &a.samples {
         let (name, rows) = read_rows(path)?;
-        let seq = a.seq.unwrap_or(service.batches() as u64 + 1);
+        let Some(seq) = a.seq else {
+            bail!("--samples needs --seq N, the batch's number");
+        };
         let fixes: Vec<Fix> = rows.iter().map(|r| r.fix).collect();
         let reply = service.apply(seq, fixes, &line_errors(&name, &rows))?;
         println!("{}", reply.body);

@@ -3,7 +3,7 @@
 //! pilot's answers (`tidepool_pilot::vehicle`).
 
 use std::fmt::Write as _;
-use std::net::SocketAddr;
+use std::net::ToSocketAddrs as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
@@ -16,7 +16,7 @@ use tidepool_pilot::vehicle::{PilotClient, Vehicle, VehicleConfig, drive_from_st
 pub struct Args {
     /// The pilot's address (`tidepool pilot --listen`), HOST:PORT.
     #[arg(long, value_name = "ADDR")]
-    pilot: SocketAddr,
+    pilot: String,
     /// The mission's token file (`token` in the pilot's --state folder).
     #[arg(long, value_name = "FILE")]
     token: PathBuf,
@@ -57,7 +57,15 @@ pub fn run(a: Args) -> Result<()> {
     let token = std::fs::read_to_string(&a.token)
         .with_context(|| format!("reading the token {}", a.token.display()))?;
     let truth = read_field_csv(&a.truth)?;
-    let client = PilotClient::new(a.pilot, &token)?;
+    let Some(addr) = a
+        .pilot
+        .to_socket_addrs()
+        .with_context(|| format!("--pilot {}", a.pilot))?
+        .next()
+    else {
+        bail!("--pilot {}: no address", a.pilot);
+    };
+    let client = PilotClient::new(addr, &token)?;
     let status = client.mission()?;
     if status["next_seq"] != 1 {
         bail!(
