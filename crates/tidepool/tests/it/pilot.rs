@@ -325,43 +325,35 @@ fn bad_batches_are_refused_with_the_reason_and_change_nothing() {
         format!("time,lon,lat,chl\n30,{lon},{lat},2.5\n20,{lon},{lat},2.0\n"),
     )
     .unwrap();
-    let out = tidepool(&[
-        "pilot",
-        "--state",
-        s(&state),
-        "--samples",
-        s(&batch),
-        "--seq",
-        "3",
-    ]);
+    let one_shot = || {
+        tidepool(&[
+            "pilot",
+            "--state",
+            s(&state),
+            "--samples",
+            s(&batch),
+            "--seq",
+            "3",
+        ])
+    };
+    let out = one_shot();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && err.contains("batch.csv:3: time 20 goes backwards"),
         "{err}"
     );
     fs::write(&batch, format!("time,lon,lat,chl\n30,{lon},{lat},2.5\n")).unwrap();
-    let out = ok(&[
-        "pilot",
-        "--state",
-        s(&state),
-        "--samples",
-        s(&batch),
-        "--seq",
-        "3",
-    ]);
+    let out = one_shot();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let answer: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(answer["seq"], 3);
     assert_eq!(answer["samples"], 3, "{answer}");
     // The same call again is applied once: the same answer.
-    let again = ok(&[
-        "pilot",
-        "--state",
-        s(&state),
-        "--samples",
-        s(&batch),
-        "--seq",
-        "3",
-    ]);
+    let again = one_shot();
     assert_eq!(again.stdout, out.stdout);
     let e = tidepool(&["pilot", "--state", s(&state), "--samples", s(&batch)]);
     assert!(!e.status.success(), "--samples needs --seq");
