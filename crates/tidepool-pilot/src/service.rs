@@ -169,23 +169,10 @@ impl Service {
         let (store, row, batches) = Store::open(&db)?;
         let area = parse_field_csv(&row.area_csv, &row.area_name)
             .map_err(|e| PilotError::Internal(format!("{}: the area: {e}", db.display())))?;
-        let mut pilot = Pilot::new(&area, row.setup.clone()).map_err(PilotError::Bad)?;
-        for b in &batches {
-            let a = pilot
-                .step(&b.rows)
-                .map_err(|e| PilotError::Internal(format!("replaying batch {}: {e}", b.seq)))?;
-            let again = answer_json(&pilot, &a);
-            if again != b.answer {
-                return Err(PilotError::Internal(format!(
-                    "replaying batch {} of {} gave another answer than the one sent (this \
-                     tidepool plans differently from the one that ran the mission):\nsent  {}\n\
-                     now   {again}",
-                    b.seq,
-                    db.display(),
-                    b.answer
-                )));
-            }
-        }
+        let pilot = replay(&area, &row.setup, &batches).map_err(|e| match e {
+            PilotError::Internal(m) => PilotError::Internal(format!("{}: {m}", db.display())),
+            e => e,
+        })?;
         let settings = MissionSettings::default_for(area.grid());
         Ok(Service {
             _lock: held,
@@ -203,7 +190,7 @@ impl Service {
     /// [`MissionSettings::default_for`] the area), and writes the mission's files with them.
     pub fn set_settings(&mut self, settings: MissionSettings) -> Result<()> {
         self.settings = settings;
-        self.write_files()
+        self.write_files(true)
     }
 
     /// The setup the mission was started with.
@@ -289,7 +276,7 @@ impl Service {
             rows,
             answer: body.clone(),
         });
-        if let Err(e) = self.write_files() {
+        if let Err(e) = self.append_log().and_then(|()| self.write_files(false)) {
             // The batch is committed and answered; the files are made again next time.
             tracing::warn!(error = %e, "writing the mission's files");
         }
@@ -301,13 +288,7 @@ impl Service {
 
     /// A fresh pilot fed the stored batches (after a failure left the live one ahead).
     fn rebuild(&mut self) -> Result<()> {
-        let mut pilot = Pilot::new(&self.area, self.row.setup.clone()).map_err(PilotError::Bad)?;
-        for b in &self.batches {
-            pilot
-                .step(&b.rows)
-                .map_err(|e| PilotError::Internal(format!("replaying batch {}: {e}", b.seq)))?;
-        }
-        self.pilot = pilot;
+        self.pilot = replay(&self.area, &self.row.setup, &self.batches)?;
         Ok(())
     }
 
@@ -357,15 +338,21 @@ impl Service {
 
     /// The waypoints sent so far in `format`; an error before the first.
     pub fn mission_file(&self, format: MissionFormat) -> Result<String> {
-        let m = MissionOut::from_run(&self.run_record(), &self.area, self.settings)
-            .map_err(PilotError::Bad)?;
-        Ok(m.render(format, &self.area))
+        Ok(self.mission_out()?.render(format, &self.area))
+    }
+
+    fn mission_out(&self) -> Result<MissionOut> {
+        MissionOut::from_run(&self.run_record(), &self.area, self.settings).map_err(PilotError::Bad)
     }
 
     /// The next waypoint alone, the leg from where the vehicle is (its corners round land,
     /// then the waypoint; home the mission's start unless set), in `format`: what a ground
     /// station uploads as the vehicle's next mission. An error when no waypoint is waiting.
     pub fn next_file(&self, format: MissionFormat) -> Result<String> {
+        Ok(self.next_out()?.render(format, &self.area))
+    }
+
+    fn next_out(&self) -> Result<MissionOut> {
         let m = self.pilot.mission();
         let waiting = self.pilot.waiting();
         let Some(w) = waiting else {
@@ -385,45 +372,87 @@ impl Service {
             ),
             ..self.settings
         };
-        let out = MissionOut::from_run(&run, &self.area, settings).map_err(PilotError::Bad)?;
-        Ok(out.render(format, &self.area))
+        MissionOut::from_run(&run, &self.area, settings).map_err(PilotError::Bad)
     }
 
     /// Every row received, `seq,time,lon,lat,value`: what `tidepool pilot replay` reads.
     pub fn log_csv(&self) -> String {
-        let mut out = String::from("seq,time,lon,lat,value\n");
+        let mut out = String::from(LOG_HEADER);
         for b in &self.batches {
-            for f in &b.rows {
-                let _ = writeln!(out, "{},{},{},{},{}", b.seq, f.t, f.lon, f.lat, f.value);
-            }
+            log_rows(&mut out, b);
         }
         out
     }
 
     /// Writes the run record (`run/<planner>/scenario_NN_*`), the mission in every format
-    /// (`mission.*`, once a waypoint is set) and `log.csv` into the mission's folder.
-    pub fn write_files(&self) -> Result<()> {
+    /// (`mission.*`, once a waypoint is set) and the next leg (`next.*`, while one waits)
+    /// into the mission's folder; with `whole_log`, `log.csv` from every batch (else the
+    /// caller appends the last batch's rows).
+    fn write_files(&self, whole_log: bool) -> Result<()> {
         let run = self.run_record();
         let dir = self.dir.join("run").join(&run.who);
         write_run_files(&dir, &run, self.area.grid()).map_err(PilotError::Bad)?;
-        if !run.waypoints.is_empty() {
+        let mission = if run.waypoints.is_empty() {
+            None
+        } else {
+            Some(self.mission_out()?)
+        };
+        // Nothing waiting: no stale next leg left behind.
+        let next = self.next_out().ok();
+        for (stem, out) in [("mission", mission), ("next", next)] {
             for format in MissionFormat::ALL {
-                let path = self.dir.join(format!("mission.{}", format.extension()));
-                write_atomic(&path, &self.mission_file(format)?)?;
-            }
-        }
-        for format in MissionFormat::ALL {
-            let path = self.dir.join(format!("next.{}", format.extension()));
-            match self.next_file(format) {
-                Ok(text) => write_atomic(&path, &text)?,
-                // Nothing waiting: no stale next leg left behind.
-                Err(_) => {
-                    let _ = fs::remove_file(&path);
+                let path = self.dir.join(format!("{stem}.{}", format.extension()));
+                match &out {
+                    Some(m) => write_atomic(&path, &m.render(format, &self.area))?,
+                    None => {
+                        let _ = fs::remove_file(&path);
+                    }
                 }
             }
         }
-        write_atomic(&self.dir.join("log.csv"), &self.log_csv())
+        if whole_log {
+            write_atomic(&self.dir.join("log.csv"), &self.log_csv())?;
+        }
+        Ok(())
     }
+
+    /// Appends the last batch's rows to `log.csv` (written whole when the service opened).
+    fn append_log(&self) -> Result<()> {
+        let Some(b) = self.batches.last() else {
+            return Ok(());
+        };
+        let path = self.dir.join("log.csv");
+        if !path.exists() {
+            return write_atomic(&path, &self.log_csv());
+        }
+        let mut text = String::new();
+        log_rows(&mut text, b);
+        fs::OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .and_then(|mut f| f.write_all(text.as_bytes()))
+            .map_err(|e| PilotError::io(&path, e))
+    }
+}
+
+/// A fresh pilot over `area` fed `batches`, each answer checked against the one sent then
+/// (an error if one differs: a planner that changed since the mission ran).
+fn replay(area: &Field, setup: &PilotSetup, batches: &[BatchRow]) -> Result<Pilot> {
+    let mut pilot = Pilot::new(area, setup.clone()).map_err(PilotError::Bad)?;
+    for b in batches {
+        let a = pilot
+            .step(&b.rows)
+            .map_err(|e| PilotError::Internal(format!("replaying batch {}: {e}", b.seq)))?;
+        let again = answer_json(&pilot, &a);
+        if again != b.answer {
+            return Err(PilotError::Internal(format!(
+                "replaying batch {} gave another answer than the one sent (this tidepool \
+                 plans differently from the one that ran the mission):\nsent  {}\nnow   {again}",
+                b.seq, b.answer
+            )));
+        }
+    }
+    Ok(pilot)
 }
 
 /// True when `presented` is the token whose SHA-256 is `sha256_hex` (compared as digests,
@@ -432,6 +461,16 @@ pub fn token_matches(sha256_hex_of_token: &str, presented: &str) -> bool {
     let a = sha256_hex(presented);
     let b = sha256_hex_of_token;
     a.len() == b.len() && a.bytes().zip(b.bytes()).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
+}
+
+/// The header of `log.csv`.
+const LOG_HEADER: &str = "seq,time,lon,lat,value\n";
+
+/// A batch's rows as lines of `log.csv`.
+fn log_rows(out: &mut String, b: &BatchRow) {
+    for f in &b.rows {
+        let _ = writeln!(out, "{},{},{},{},{}", b.seq, f.t, f.lon, f.lat, f.value);
+    }
 }
 
 /// Writes `text` to a temporary file beside `path`, then renames it over `path`: a reader

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::route::{Chart, Routes, nearest_water, reachable_water, within};
+use super::route::{Chart, Routes, nearest_water, reach, reachable_water, within};
 use crate::{Cell, Error, Field, Grid, Result, Sample};
 
 /// The mission rules of the human study (people in the browser and the agents that rehearse
@@ -131,7 +131,7 @@ impl MissionView<'_> {
     pub fn would_reveal(&self, waypoint: Cell) -> Vec<Cell> {
         match self.route(waypoint) {
             Some(path) => {
-                let (reached, _) = within(self.grid, &path, self.metres_left);
+                let reached = reach(self.grid, &path, self.metres_left);
                 newly_revealed(self.grid, self.revealed, self.budget_left, &path[..reached]).0
             }
             None => Vec::new(),
@@ -270,6 +270,45 @@ impl Progress {
         }
     }
 
+    /// The cells travelled from the position to `waypoint` ([`Routes::route`]); errors for a
+    /// cell off the grid, on land, or cut off from the start by land.
+    pub fn leg(&self, area: &Field, waypoint: Cell) -> Result<Vec<Cell>> {
+        if !area.grid().contains(waypoint) {
+            return Err(Error::invalid(
+                "waypoint",
+                format!("{waypoint} is off the grid"),
+            ));
+        }
+        if area.is_land(waypoint) {
+            return Err(Error::invalid("waypoint", format!("{waypoint} is land")));
+        }
+        self.routes
+            .route(&self.chart(area), waypoint)
+            .ok_or_else(|| {
+                Error::invalid(
+                    "waypoint",
+                    format!(
+                        "{waypoint} cannot be reached over water from the start {}",
+                        self.start
+                    ),
+                )
+            })
+    }
+
+    /// Travels along `path` as far as a budget in metres allows: adds the distance to the
+    /// track length (all of the budget when the leg is cut) and returns the leading cells
+    /// reached and, for a cut leg, the distance to the last of them.
+    pub fn travel(&mut self, grid: &crate::Grid, path: &[Cell]) -> (usize, Option<f64>) {
+        let left = self.metres_left();
+        let (reached, along) = within(grid, path, left);
+        let cut = reached < path.len();
+        self.travelled_m = match (cut, self.config.budget_m) {
+            (true, Some(b)) => b,
+            _ => self.travelled_m + along,
+        };
+        (reached, (cut && left.is_some()).then_some(along))
+    }
+
     /// Moves to `cell` and makes the routes from it.
     pub fn move_to(&mut self, area: &Field, cell: Cell) {
         self.position = cell;
@@ -383,30 +422,13 @@ impl Mission {
     /// changes nothing) for a cell off the grid, on land or cut off from the start by land,
     /// or a mission that is done.
     pub fn tell(&mut self, waypoint: Cell) -> Result<Reveal> {
-        if !self.truth.grid().contains(waypoint) {
-            return Err(Error::invalid(
-                "waypoint",
-                format!("{waypoint} is off the grid"),
-            ));
-        }
-        if self.truth.is_land(waypoint) {
-            return Err(Error::invalid("waypoint", format!("{waypoint} is land")));
-        }
+        let path = self.state.leg(&self.truth, waypoint)?;
         if self.is_done() {
             return Err(Error::invalid("waypoint", "the mission is finished"));
         }
-        let Some(path) = self.state.routes.route(&self.chart(), waypoint) else {
-            return Err(Error::invalid(
-                "waypoint",
-                format!(
-                    "{waypoint} cannot be reached over water from the start {}",
-                    self.state.start
-                ),
-            ));
-        };
         let grid = *self.truth.grid();
-        let (reached, along) = within(&grid, &path, self.state.metres_left());
-        let cut = reached < path.len();
+        let (reached, stop) = self.state.travel(&grid, &path);
+        let cut = stop.is_some();
         let path = &path[..reached];
         let (cells, truncated) =
             newly_revealed(&grid, &self.state.revealed, self.budget_left(), path);
@@ -417,11 +439,7 @@ impl Mission {
             self.state.reveal(i, cell, value);
             revealed.push(Sample { cell, value });
         }
-        // A leg cut by a budget in metres stops at the last cell reached, the budget spent.
-        self.state.travelled_m = match (cut, self.state.config.budget_m) {
-            (true, Some(b)) => b,
-            _ => self.state.travelled_m + along,
-        };
+        // A leg cut by a budget in metres stops at the last cell reached.
         self.state.move_to(&self.truth, path[path.len() - 1]);
         self.state.waypoints.push(waypoint);
         self.track.extend_from_slice(&path[1..]);

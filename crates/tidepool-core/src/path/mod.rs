@@ -8,8 +8,8 @@ mod vehicle;
 
 pub use mission::{HUMAN_RULES, Mission, MissionConfig, MissionView, Reveal, newly_revealed};
 pub use route::{
-    Chart, Routes, along_m, nearest_water, out_of_metres, reachable_from, reachable_water, turns,
-    within,
+    Chart, Routes, along_m, nearest_water, out_of_metres, reach, reachable_from, reachable_water,
+    turns, within,
 };
 pub use segment::segment;
 pub(crate) use vehicle::outside_area;

@@ -210,7 +210,7 @@ impl Routes {
         if to == self.from {
             return Some(vec![to]);
         }
-        if path == segment(self.from, to) {
+        if is_straight(&path) {
             Some(vec![to])
         } else {
             Some(turns(&path))
@@ -227,7 +227,7 @@ pub fn along_m(grid: &Grid, path: &[Cell]) -> Vec<f64> {
     let (Some(&first), Some(&last)) = (path.first(), path.last()) else {
         return Vec::new();
     };
-    if path.len() > 1 && path == segment(first, last).as_slice() {
+    if is_straight(path) {
         let ([x0, y0], [x1, y1]) = (xy(first), xy(last));
         let len = (x1 - x0).hypot(y1 - y0);
         let (ux, uy) = ((x1 - x0) / len, (y1 - y0) / len);
@@ -253,6 +253,24 @@ pub fn along_m(grid: &Grid, path: &[Cell]) -> Vec<f64> {
         out.push(d);
     }
     out
+}
+
+/// True when `path` (of two cells or more) is the straight segment between its ends: the
+/// vehicle drives it as one line.
+fn is_straight(path: &[Cell]) -> bool {
+    match (path.first(), path.last()) {
+        (Some(&a), Some(&b)) if path.len() > 1 => path == segment(a, b).as_slice(),
+        _ => false,
+    }
+}
+
+/// The leading cells of `path` within `metres` of track left (see [`within`]); all of
+/// them, with no work, without a budget in metres: what planners scoring candidates call.
+pub fn reach(grid: &Grid, path: &[Cell], metres: Option<f64>) -> usize {
+    match metres {
+        None => path.len(),
+        Some(_) => within(grid, path, metres).0,
+    }
 }
 
 /// True when `metres` of track left (under a budget in metres) reach no other cell: less

@@ -11,7 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::mission::Progress;
-use super::route::{Chart, within};
+use super::route::Chart;
 use super::{MissionConfig, MissionView};
 use crate::{Cell, Error, Field, Grid, Result, Sample};
 
@@ -347,37 +347,9 @@ impl VehicleMission {
         if self.waypoints_spent() {
             return Err(Error::invalid("waypoint", "the mission is finished"));
         }
-        if !self.area.grid().contains(waypoint) {
-            return Err(Error::invalid(
-                "waypoint",
-                format!("{waypoint} is off the grid"),
-            ));
-        }
-        if !self.chart().can_visit(waypoint) {
-            return Err(Error::invalid(
-                "waypoint",
-                format!(
-                    "{waypoint} is land or cut off from the start {}",
-                    self.state.start
-                ),
-            ));
-        }
-        let grid = *self.area.grid();
-        let path = self
-            .state
-            .routes
-            .route(&self.chart(), waypoint)
-            .unwrap_or_else(|| vec![waypoint]);
-        let left = self.state.metres_left();
-        let (reached, along) = within(&grid, &path, left);
-        // A cut leg: the vehicle stops at the last cell within reach, as a simulated one
-        // does, and the budget is spent.
-        let (stop, budget_m) = (reached < path.len(), self.state.config.budget_m);
-        self.state.travelled_m = match (stop, budget_m) {
-            (true, Some(b)) => b,
-            _ => self.state.travelled_m + along,
-        };
-        let stop = (stop && left.is_some()).then_some(along);
+        let path = self.state.leg(&self.area, waypoint)?;
+        // A cut leg: the vehicle stops at the last cell within reach, as a simulated one does.
+        let (_, stop) = self.state.travel(self.area.grid(), &path);
         self.state.waypoints.push(waypoint);
         self.leg_logged = false;
         Ok(stop)

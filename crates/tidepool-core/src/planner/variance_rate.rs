@@ -33,7 +33,7 @@ use super::algebra::{pair_count, pair_index};
 use super::{Decision, Planner, best_scored, fit_or_fallback};
 use crate::gp::GpConfig;
 use crate::linalg::dot;
-use crate::path::{Chart, MissionView, newly_revealed, out_of_metres, within};
+use crate::path::{Chart, MissionView, newly_revealed, out_of_metres, reach, within};
 use crate::rng::Rng;
 use crate::{Cell, CoordFrame, Result};
 
@@ -380,7 +380,7 @@ fn expansions(chart: &Chart<'_>, node: &Node) -> Vec<(Cell, Vec<usize>)> {
         .filter(|&c| c != node.position)
         .filter_map(|c| {
             let path = routes.route(chart, c)?;
-            let (reached, _) = within(grid, &path, node.metres_left);
+            let reached = reach(grid, &path, node.metres_left);
             let (cells, _) =
                 newly_revealed(grid, &node.revealed, node.budget_left, &path[..reached]);
             Some((c, cells.iter().map(|q| grid.index(*q)).collect()))
