@@ -335,6 +335,19 @@ impl Grid {
         })
     }
 
+    /// This grid with `cols` x `rows` cells: the same origin, spacing and metric (the
+    /// paper's grid grown to a larger area of its 10 m cells, say).
+    pub fn with_size(&self, cols: usize, rows: usize) -> Result<Grid> {
+        Grid::with_metric(
+            cols,
+            rows,
+            [self.dx_m, self.dy_m],
+            self.lon0,
+            self.lat0,
+            self.metric,
+        )
+    }
+
     /// Number of columns (east-west).
     pub fn cols(&self) -> usize {
         self.cols

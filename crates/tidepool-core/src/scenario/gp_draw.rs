@@ -94,10 +94,17 @@ impl GpDrawSpec {
         check_noise_frac("gp.noise_frac", self.noise_frac)
     }
 
-    /// Builds the kernel matrix on `grid` and factorises it, escalating the jitter
-    /// tenfold from `1e-12 sigma_f^2` until the Cholesky succeeds (up to `1e-4 sigma_f^2`).
+    /// Factorises the kernel on `grid`: as one matrix of order |grid| up to
+    /// [`DENSE_MAX_CELLS`] cells (the paper's grid and every grid drawn before larger ones
+    /// could be), else as the Kronecker product of its two axes' factors (the kernel is
+    /// separable: a dense factor of 20,301 cells would be 3.3 GB). Jitter escalates tenfold
+    /// from `1e-12 sigma_f^2` until the Cholesky succeeds (up to `1e-4 sigma_f^2`).
     pub fn sampler(&self, grid: &Grid) -> Result<GpSampler> {
-        self.sampler_from(grid, JITTER_START_REL)
+        if grid.len() > DENSE_MAX_CELLS {
+            self.axis_sampler(grid, JITTER_START_REL)
+        } else {
+            self.sampler_from(grid, JITTER_START_REL)
+        }
     }
 
     fn sampler_from(&self, grid: &Grid, start_rel: f64) -> Result<GpSampler> {
@@ -107,73 +114,135 @@ impl GpDrawSpec {
             return Err(Error::invalid("grid", "has no cells"));
         }
         let xy = grid.all_coords(crate::CoordFrame::M);
-        let mut k = Mat::<f64>::zeros(n, n);
-        for j in 0..n {
-            for i in j..n {
-                k[(i, j)] = self.kernel(xy[i], xy[j]);
-            }
-        }
-        let sf2 = self.sf2();
-        let mut mem = MemBuffer::new(cholesky_in_place_scratch::<f64>(
-            n,
-            Par::Seq,
-            Default::default(),
-        ));
-        let (mut rel, mut tried, mut pivot) = (start_rel, Vec::new(), None);
-        while rel <= JITTER_MAX_REL * (1.0 + 1e-9) {
-            tried.push(rel);
-            let jitter = rel * sf2;
-            let mut l = k.clone();
-            for i in 0..n {
-                l[(i, i)] += jitter;
-            }
-            let stack = MemStack::new(&mut mem);
-            let ok = cholesky_in_place(
-                l.as_mut(),
-                LltRegularization::default(),
-                Par::Seq,
-                stack,
-                Default::default(),
-            );
-            if let Err(LltError::NonPositivePivot { index }) = ok {
-                pivot = Some(index);
+        let k = Mat::from_fn(n, n, |i, j| {
+            if i >= j {
+                self.kernel(xy[i], xy[j])
             } else {
-                // The factorisation leaves the strict upper triangle untouched; zero it
-                // so that a plain product with L is the triangular one.
-                for j in 1..n {
-                    for i in 0..j {
-                        l[(i, j)] = 0.0;
-                    }
-                }
-                return Ok(GpSampler { l, jitter });
+                0.0
             }
-            rel *= 10.0;
-        }
-        Err(Error::NotPositiveDefinite {
-            matrix: "scenario GP kernel matrix K",
-            size: n,
-            jitter_tried: tried,
-            pivot,
+        });
+        let (l, rel) =
+            factor_with_jitter(&k, self.sf2(), start_rel, "scenario GP kernel matrix K")?;
+        Ok(GpSampler {
+            factor: Factor::Dense(l),
+            jitter: rel * self.sf2(),
         })
     }
+
+    /// The factor as Lx (x) Ly: K = sf2 R_rows (x) R_cols, each axis's correlation
+    /// factorised with the same jitter ladder (the draw's covariance is then
+    /// sf2 (R_rows + j I) (x) (R_cols + j I), within j of K's entries).
+    fn axis_sampler(&self, grid: &Grid, start_rel: f64) -> Result<GpSampler> {
+        self.validate()?;
+        let [lx, ly] = self.ell_m();
+        let axis = |n: usize, spacing: f64, ell: f64| {
+            Mat::from_fn(n, n, |i, j| {
+                let d = (i as f64 - j as f64) * spacing / ell;
+                if i >= j { (-0.5 * d * d).exp() } else { 0.0 }
+            })
+        };
+        let rc = axis(grid.cols(), grid.dx_m(), lx);
+        let rr = axis(grid.rows(), grid.dy_m(), ly);
+        // One jitter for both axes: the larger of the two each needs.
+        let (_, jc) = factor_with_jitter(&rc, 1.0, start_rel, "scenario GP kernel, columns")?;
+        let (_, jr) = factor_with_jitter(&rr, 1.0, start_rel, "scenario GP kernel, rows")?;
+        let rel = jc.max(jr);
+        let (cols, _) = factor_with_jitter(&rc, 1.0, rel, "scenario GP kernel, columns")?;
+        let (rows, _) = factor_with_jitter(&rr, 1.0, rel, "scenario GP kernel, rows")?;
+        Ok(GpSampler {
+            factor: Factor::Axes {
+                cols: cols * faer::Scale(self.sf2().sqrt()),
+                rows,
+            },
+            jitter: rel * self.sf2(),
+        })
+    }
+}
+
+/// Grids up to this many cells are drawn with one dense factor of the kernel (861 cells:
+/// the paper's), larger ones by the Kronecker product of the axes' factors.
+pub const DENSE_MAX_CELLS: usize = 5000;
+
+/// The Cholesky factor (strict upper triangle zero) of `k + rel scale I` (`k`'s lower
+/// triangle is read) for the first `rel` of the tenfold ladder from `start_rel` that
+/// succeeds, with that `rel`.
+fn factor_with_jitter(
+    k: &Mat<f64>,
+    scale: f64,
+    start_rel: f64,
+    matrix: &'static str,
+) -> Result<(Mat<f64>, f64)> {
+    let n = k.nrows();
+    let mut mem = MemBuffer::new(cholesky_in_place_scratch::<f64>(
+        n,
+        Par::Seq,
+        Default::default(),
+    ));
+    let (mut rel, mut tried, mut pivot) = (start_rel, Vec::new(), None);
+    while rel <= JITTER_MAX_REL * (1.0 + 1e-9) {
+        tried.push(rel);
+        let jitter = rel * scale;
+        let mut l = k.clone();
+        for i in 0..n {
+            l[(i, i)] += jitter;
+        }
+        let stack = MemStack::new(&mut mem);
+        let ok = cholesky_in_place(
+            l.as_mut(),
+            LltRegularization::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        );
+        if let Err(LltError::NonPositivePivot { index }) = ok {
+            pivot = Some(index);
+        } else {
+            // The factorisation leaves the strict upper triangle untouched; zero it
+            // so that a plain product with L is the triangular one.
+            for j in 1..n {
+                for i in 0..j {
+                    l[(i, j)] = 0.0;
+                }
+            }
+            return Ok((l, rel));
+        }
+        rel *= 10.0;
+    }
+    Err(Error::NotPositiveDefinite {
+        matrix,
+        size: n,
+        jitter_tried: tried,
+        pivot,
+    })
+}
+
+/// The kernel's factor: one matrix, or the two axes' (the draw is L_cols Z L_rows^T).
+#[derive(Clone, Debug)]
+enum Factor {
+    Dense(Mat<f64>),
+    Axes { cols: Mat<f64>, rows: Mat<f64> },
 }
 
 /// A factorised kernel matrix that turns standard-normal vectors into GP draws.
 #[derive(Clone, Debug)]
 pub struct GpSampler {
-    l: Mat<f64>,
+    factor: Factor,
     jitter: f64,
 }
 
 impl GpSampler {
-    /// The jitter that was added to the kernel's diagonal (absolute, not relative).
+    /// The jitter that was added to the kernel's diagonal (absolute, not relative; for a
+    /// large grid, to each axis's correlation times sigma_f^2).
     pub fn jitter(&self) -> f64 {
         self.jitter
     }
 
     /// Number of cells of a draw.
     pub fn len(&self) -> usize {
-        self.l.nrows()
+        match &self.factor {
+            Factor::Dense(l) => l.nrows(),
+            Factor::Axes { cols, rows } => cols.nrows() * rows.nrows(),
+        }
     }
 
     /// True for a sampler over no cells (never built by [`GpDrawSpec::sampler`]).
@@ -185,17 +254,47 @@ impl GpSampler {
     /// standard normals from `rng`.
     pub fn draw(&self, rng: &mut Rng) -> Vec<f64> {
         let n = self.len();
-        let z = Mat::<f64>::from_fn(n, 1, |_, _| StandardNormal.sample(rng));
-        let mut f = Mat::<f64>::zeros(n, 1);
-        faer::linalg::matmul::matmul(
-            f.as_mut(),
-            faer::Accum::Replace,
-            self.l.as_ref(),
-            z.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        (0..n).map(|i| f[(i, 0)]).collect()
+        let mut z = Mat::<f64>::from_fn(n, 1, |_, _| StandardNormal.sample(rng));
+        let matmul = faer::linalg::matmul::matmul;
+        match &self.factor {
+            Factor::Dense(l) => {
+                let mut f = Mat::<f64>::zeros(n, 1);
+                matmul(
+                    f.as_mut(),
+                    faer::Accum::Replace,
+                    l.as_ref(),
+                    z.as_ref(),
+                    1.0,
+                    Par::Seq,
+                );
+                (0..n).map(|i| f[(i, 0)]).collect()
+            }
+            Factor::Axes { cols, rows } => {
+                // Cell (c, r) is flat index c + r cols: z as a cols x rows matrix Z, and
+                // (L_rows (x) L_cols) vec(Z) = vec(L_cols Z L_rows^T).
+                let (nc, nr) = (cols.nrows(), rows.nrows());
+                let zm = faer::MatMut::from_column_major_slice_mut(z.col_as_slice_mut(0), nc, nr);
+                let mut lz = Mat::<f64>::zeros(nc, nr);
+                matmul(
+                    lz.as_mut(),
+                    faer::Accum::Replace,
+                    cols.as_ref(),
+                    zm.as_ref(),
+                    1.0,
+                    Par::Seq,
+                );
+                let mut f = Mat::<f64>::zeros(nc, nr);
+                matmul(
+                    f.as_mut(),
+                    faer::Accum::Replace,
+                    lz.as_ref(),
+                    rows.transpose(),
+                    1.0,
+                    Par::Seq,
+                );
+                (0..n).map(|i| f[(i % nc, i / nc)]).collect()
+            }
+        }
     }
 }
 
@@ -288,6 +387,54 @@ mod tests {
             "scenario GP kernel matrix K (861x861) is not positive definite: \
              no jitter in range was tried"
         );
+    }
+
+    /// On a grid small enough for both, the axes' factor gives the kernel's covariance
+    /// (L L^T = K within the jitter) and a draw is that factor times the stream's normals.
+    #[test]
+    fn the_axes_factor_is_the_kernels_and_draws_by_it() {
+        let spec = GpDrawSpec::default();
+        let grid = Grid::new(13, 7, 10.0, -118.5, 34.086).unwrap();
+        let s = spec.axis_sampler(&grid, JITTER_START_REL).unwrap();
+        let Factor::Axes { cols, rows } = &s.factor else {
+            panic!("not the axes' factor")
+        };
+        let n = grid.len();
+        let nc = grid.cols();
+        let l = Mat::from_fn(n, n, |i, j| rows[(i / nc, j / nc)] * cols[(i % nc, j % nc)]);
+        let cov = &l * l.transpose();
+        let xy = grid.all_coords(crate::CoordFrame::M);
+        let sf2 = spec.sf2();
+        for i in 0..n {
+            for j in 0..n {
+                let k = spec.kernel(xy[i], xy[j]);
+                assert!(
+                    (cov[(i, j)] - k).abs() <= 4.0 * s.jitter() + 1e-12 * sf2,
+                    "({i}, {j}): {} vs {k}",
+                    cov[(i, j)]
+                );
+            }
+        }
+        let draw = s.draw(&mut stream(5, "axes", 0));
+        let mut rng = stream(5, "axes", 0);
+        let z: Vec<f64> = (0..n).map(|_| StandardNormal.sample(&mut rng)).collect();
+        for (i, d) in draw.iter().enumerate() {
+            let want: f64 = (0..n).map(|j| l[(i, j)] * z[j]).sum();
+            assert!(
+                (d - want).abs() <= 1e-12 * want.abs().max(1.0),
+                "{i}: {d} vs {want}"
+            );
+        }
+        // Grids above the dense limit take this factor; the paper's keeps the dense one.
+        let big = Grid::new(101, 51, 10.0, -118.5, 34.086).unwrap();
+        assert!(matches!(
+            spec.sampler(&big).unwrap().factor,
+            Factor::Axes { .. }
+        ));
+        assert!(matches!(
+            spec.sampler(&Grid::paper()).unwrap().factor,
+            Factor::Dense(_)
+        ));
     }
 
     #[test]

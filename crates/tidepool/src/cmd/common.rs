@@ -66,21 +66,63 @@ impl MixtureOpts {
 
 pub use tidepool_core::scenario::PAPER_PER_FAMILY;
 
-/// The paper's 12 scenarios generated from `seed`, with `mix`'s mixture parameters.
-pub fn generate_scenarios(seed: u64, mix: &MixtureOpts) -> Result<Vec<LoadedScenario>> {
-    generate_scenario_set(seed, mix, PAPER_PER_FAMILY)
+/// The grid of generated scenarios: the paper's 10 m cells from its south-west corner, any
+/// number of them.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct GridOpts {
+    /// Columns of generated scenarios (10 m cells, east); the paper's grid has 41.
+    #[arg(long, default_value_t = 41, value_name = "C")]
+    pub cols: usize,
+    /// Rows of generated scenarios (10 m cells, north); the paper's grid has 21.
+    #[arg(long, default_value_t = 21, value_name = "R")]
+    pub rows: usize,
+}
+
+impl Default for GridOpts {
+    fn default() -> Self {
+        let g = Grid::paper();
+        GridOpts {
+            cols: g.cols(),
+            rows: g.rows(),
+        }
+    }
+}
+
+impl GridOpts {
+    /// The grid, or an error naming the option out of range.
+    pub fn grid(&self) -> Result<Grid> {
+        for (name, n) in [("--cols", self.cols), ("--rows", self.rows)] {
+            if !(2..=MAX_GRID_SIDE).contains(&n) {
+                bail!("{name} {n}: must be from 2 to {MAX_GRID_SIDE}");
+            }
+        }
+        Ok(Grid::paper().with_size(self.cols, self.rows)?)
+    }
+}
+
+/// The longest side of a generated grid (cells).
+const MAX_GRID_SIDE: usize = 2000;
+
+/// The paper's 12 scenarios generated from `seed` on `grid`, with `mix`'s mixture parameters.
+pub fn generate_scenarios(
+    seed: u64,
+    mix: &MixtureOpts,
+    grid: &GridOpts,
+) -> Result<Vec<LoadedScenario>> {
+    generate_scenario_set(seed, mix, grid, PAPER_PER_FAMILY)
 }
 
 /// `per_family` GP fields (ids 1..=n) then `per_family` mixtures (n+1..=2n) from `seed`.
 pub fn generate_scenario_set(
     seed: u64,
     mix: &MixtureOpts,
+    grid: &GridOpts,
     per_family: usize,
 ) -> Result<Vec<LoadedScenario>> {
     Ok(io::generate_scenario_set(
         &mix.specs_per_family(per_family)?,
         seed,
-        &Grid::paper(),
+        &grid.grid()?,
     )?)
 }
 
@@ -98,10 +140,11 @@ pub fn scenarios_from(
     dir: Option<&Path>,
     seed: u64,
     mix: &MixtureOpts,
+    grid: &GridOpts,
 ) -> Result<Vec<LoadedScenario>> {
     match dir {
         Some(d) => load_scenarios(d),
-        None => generate_scenarios(seed, mix),
+        None => generate_scenarios(seed, mix, grid),
     }
 }
 

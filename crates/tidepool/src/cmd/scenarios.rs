@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-use super::common::{MixtureOpts, generate_scenarios};
+use super::common::{GridOpts, MixtureOpts, generate_scenarios};
 use crate::figures;
 
 /// Arguments of `tidepool scenarios`.
@@ -18,10 +18,12 @@ pub struct Args {
     out: PathBuf,
     #[command(flatten)]
     mixture: MixtureOpts,
+    #[command(flatten)]
+    grid: GridOpts,
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let scenarios = generate_scenarios(a.seed, &a.mixture)?;
+    let scenarios = generate_scenarios(a.seed, &a.mixture, &a.grid)?;
     tidepool_core::io::write_scenario_set(&a.out, &scenarios, Some(a.seed))?;
     for s in &scenarios {
         figures::scenario_picture(&a.out, s, &[])?;

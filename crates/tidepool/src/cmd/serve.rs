@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use tidepool_study::source::{LoadedStudy, to_study};
 use tidepool_study::{AppState, Limits, Order, Roster, ServeOptions, Store, StudyConfig};
 
-use super::common::{LoadedScenario, MixtureOpts, generate_scenarios};
+use super::common::{GridOpts, LoadedScenario, MixtureOpts, generate_scenarios};
 
 /// Where a study keeps its data: shared by `serve` and `export`.
 #[derive(clap::Args, Debug)]
@@ -199,7 +199,8 @@ pub fn run(a: Args) -> Result<()> {
     }
     if practice {
         // A fresh field of the same kind as the study's first, never one of the twelve.
-        let practice = generate_scenarios(0xBAD5EED, &MixtureOpts::default())?;
+        let practice =
+            generate_scenarios(0xBAD5EED, &MixtureOpts::default(), &GridOpts::default())?;
         cfg.practice = Some(practice[0].field.clone());
     }
     let db = &a.files.db;

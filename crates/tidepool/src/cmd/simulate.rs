@@ -7,7 +7,9 @@ use tidepool_core::planner::{Robot, UnknownPlanner};
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
 
-use super::common::{MissionArgs, MixtureOpts, PlannerArgs, scenarios_from, with_threads};
+use super::common::{
+    GridOpts, MissionArgs, MixtureOpts, PlannerArgs, scenarios_from, with_threads,
+};
 use crate::RunOpts;
 use crate::progress::Bars;
 
@@ -34,6 +36,8 @@ pub struct Args {
     run: RunOpts,
     #[command(flatten)]
     mixture: MixtureOpts,
+    #[command(flatten)]
+    grid: GridOpts,
 }
 
 /// `--planner`: one robot, or the batch's default set.
@@ -56,7 +60,12 @@ pub fn run(a: Args) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/runs"));
-    let scenarios = scenarios_from(a.scenarios.as_deref(), a.run.seed, &a.mixture)?;
+    if a.scenarios.is_some()
+        && (a.grid.cols, a.grid.rows) != (GridOpts::default().cols, GridOpts::default().rows)
+    {
+        bail!("--cols and --rows size generated scenarios; a --scenarios folder has its own grid");
+    }
+    let scenarios = scenarios_from(a.scenarios.as_deref(), a.run.seed, &a.mixture, &a.grid)?;
     let chosen: Vec<_> = scenarios
         .iter()
         .filter(|s| a.scenario.is_none_or(|k| k == s.id))
