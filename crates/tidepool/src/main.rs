@@ -55,6 +55,9 @@ enum Command {
     Sweep(cmd::sweep::Args),
     /// A study file for your own study: `study init` writes the template, `study check` checks one.
     Study(cmd::study::Args),
+    /// Whole missions at any grid size, one process each: seconds per mission and peak
+    /// memory per planner (`bench missions`).
+    Bench(cmd::bench::Args),
 }
 
 /// Options shared by commands that run many missions.
@@ -117,6 +120,7 @@ fn main() {
         Command::Report(a) => cmd::report::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Study(a) => cmd::study::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -1,6 +1,7 @@
 //! One module per subcommand, plus what they share.
 
 pub mod agents;
+pub mod bench;
 pub mod common;
 pub mod evaluate;
 pub mod export;
