@@ -56,6 +56,7 @@ mod predict;
 mod warp;
 
 pub use fit::{DEFAULT_MAX_EVALS, DEFAULT_NOISE_FLOOR, FitReport, Gp, GpConfig, Tuning};
+pub(crate) use kernel::sq_dist;
 pub use kernel::{Hyper, Kernel};
 pub use lml::log_marginal_likelihood;
 pub use note::{FitNote, StopReason};

@@ -27,11 +27,28 @@
 //! mutual information, and the decision's note says so; if no jitter helps, the waypoint is
 //! random, with the reason.
 //!
-//! P is formed once per waypoint. When the samples are exactly the revealed cells (the
-//! missions' rule), P is the unrevealed block of the inverse of the noisy prior covariance
-//! over the whole grid, which the SE kernel's Kronecker structure gives from two small
-//! eigendecompositions ([`GridInverse`]); otherwise by one Cholesky and one inverse of order
-//! |B| <= 861 (faer). Each candidate then needs only two |S| x |S| log-determinants.
+//! Nothing of order |B|^2 is formed where the grid's structure allows (what makes 20,301
+//! cells affordable). Per waypoint: V = L^-1 C(x, B), one column per unrevealed cell
+//! (n |B| numbers), so that Sigma_ij = sf2 (R_ij - V_i . V_j) costs n; and, when the samples
+//! are exactly the revealed cells and there is no land (the missions' rule), P is the B
+//! block of the inverse of the noisy prior covariance over the whole grid, which the SE
+//! kernel's Kronecker structure gives entry by entry from two small eigendecompositions
+//! ([`GridInverse`], [`InverseEntries`]: cols multiply-adds an entry). Otherwise (land, a
+//! Matern kernel, jitter in the fit) P is formed by one Cholesky and one inverse of order
+//! |B|, refused above [`DENSE_MAX_CELLS`].
+//!
+//! Each candidate's score needs the |S| x |S| blocks of both; with five thousand to twenty
+//! thousand candidates of up to a hundred cells and more, scoring all of them exactly is
+//! most of a decision. So the planner bounds them first ([`bounds`]): the chain rule writes
+//! each log-determinant as a sum over S's cells of log conditional variances given the
+//! cells before them, and given only the few cells before each (a window) every term is
+//! at least the exact one. The candidates are then scored exactly in the order of their
+//! bounds until no bound can reach the best score found, each bounded again with a wider
+//! window first and given up, cell by cell, as soon as its exact terms so far plus the
+//! bounds of the rest fall below the best ([`contenders`]). The choice is exactly the
+//! argmax over every candidate (tested against the direct form on every state of several
+//! missions, land included).
+//!
 //! Candidates keep `variance_rate`'s pace (at least ceil(budget left / waypoints left) new
 //! cells), ties go to the first candidate in cell order, and the first waypoint (no data
 //! yet) is random.
@@ -40,15 +57,18 @@ use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt;
 use faer::{Mat, MatRef, Par};
 
+use super::algebra::cholesky::forward_row;
+#[cfg(test)]
 use super::algebra::cholesky::logdet_spd;
-use super::algebra::kronecker::{AxisCorrelations, GridInverse};
-use super::algebra::pair_index;
+use super::algebra::kronecker::{AxisCorrelations, GridInverse, InverseEntries};
 use super::variance_rate::paced_candidates;
 use super::{Decision, Planner, StepNote, best_scored, fit_or_fallback, random_cell};
+use crate::gp::sq_dist;
 use crate::gp::{Gp, GpConfig, Kernel};
+use crate::linalg::dot;
 use crate::path::MissionView;
 use crate::rng::Rng;
-use crate::{CoordFrame, Grid, Result};
+use crate::{Cell, CoordFrame, Grid, Result};
 
 /// Plans by mutual information with the unrevealed cells per newly revealed cell (see the
 /// module documentation).
@@ -83,6 +103,7 @@ const JITTERS: [f64; 6] = [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2];
 #[derive(Debug, Clone)]
 struct Precision {
     /// Position of each grid cell in B (`usize::MAX` for a revealed cell).
+    #[cfg(test)]
     pos: Vec<usize>,
     /// P, lower triangle (faer's inverse writes only it).
     p: Mat<f64>,
@@ -97,7 +118,9 @@ impl Precision {
     /// first of [`JITTERS`] that lets the Cholesky succeed; `None` if none does.
     fn new(sigma: MatRef<'_, f64>, b: &[usize], sn2: f64) -> Option<Precision> {
         let nb = b.len();
+        #[cfg(test)]
         let mut pos = vec![usize::MAX; sigma.nrows()];
+        #[cfg(test)]
         for (k, &i) in b.iter().enumerate() {
             pos[i] = k;
         }
@@ -131,6 +154,7 @@ impl Precision {
                 let mut p = Mat::<f64>::zeros(nb, nb);
                 llt::inverse::inverse(p.as_mut(), chol.as_ref(), Par::Seq, MemStack::new(&mut buf));
                 return Some(Precision {
+                    #[cfg(test)]
                     pos,
                     p,
                     noise,
@@ -141,57 +165,10 @@ impl Precision {
         None
     }
 
-    /// P by the grid's structure instead of a Cholesky of order |B|. When the samples are
-    /// exactly the revealed cells (one each, at the cell centres, no jitter in the fit) and
-    /// B is every other cell (no land), the
-    /// data and B together are the whole grid, so P = (Sigma_BB + sn2 I)^-1, the inverse of
-    /// a Schur complement, is the B block of J^-1 with J = sf2 R + sn2 I over the whole grid
-    /// ([`GridInverse`]): it does not depend on which cells are revealed. `unrevealed` are
-    /// B's cells (flat indices, in flat order) and `gp` the fit on the samples; `None` when
-    /// the identity does not apply (a kernel other than SE, jitter in the fit, training
-    /// points other than the revealed cells) or [`GridInverse::new`] refuses.
-    fn on_grid(grid: &Grid, gp: &Gp, unrevealed: &[usize], revealed: &[bool]) -> Option<Precision> {
-        let h = gp.hyper();
-        let revealed_count = revealed.iter().filter(|&&r| r).count();
-        if gp.kernel != Kernel::Se
-            || unrevealed.len() + revealed_count != grid.len()
-            || gp.report().jitter != 0.0
-            || !samples_are_the_revealed_cells(grid, &gp.x, revealed)
-        {
-            return None;
-        }
-        let inverse = GridInverse::new(&AxisCorrelations::se(grid, h.ell), h.sf2, h.sn2)?;
-        let nb = unrevealed.len();
-        let (cols, rows) = (grid.cols(), grid.rows());
-        // B's cells of each row: (place in B, column).
-        let mut by_row: Vec<Vec<(usize, usize)>> = vec![Vec::new(); rows];
-        for (k, &i) in unrevealed.iter().enumerate() {
-            by_row[i / cols].push((k, i % cols));
-        }
-        let mut p = Mat::<f64>::zeros(nb, nb);
-        let blocks = inverse.row_blocks();
-        for r1 in 0..rows {
-            for r2 in 0..=r1 {
-                let m = blocks.col_as_slice(pair_index(r1, r2));
-                for &(k1, c1) in &by_row[r1] {
-                    for &(k2, c2) in &by_row[r2] {
-                        if k2 <= k1 {
-                            p[(k1, k2)] = m[c1 + c2 * cols];
-                        }
-                    }
-                }
-            }
-        }
-        Some(Precision {
-            pos: (0..nb).collect(),
-            p,
-            noise: gp.hyper().sn2,
-            jitter: 0.0,
-        })
-    }
-
     /// I(y_S; y_{B\S} | data) for the cells `s` (flat indices, all in B, distinct);
-    /// `None` if a cell is not in B or a small factorisation fails.
+    /// `None` if a cell is not in B or a small factorisation fails. The direct form from a
+    /// whole Sigma, against which the planner's is checked.
+    #[cfg(test)]
     fn mutual_information(&self, sigma: MatRef<'_, f64>, s: &[usize]) -> Option<f64> {
         let at: Vec<usize> = s.iter().map(|&i| self.pos[i]).collect();
         if at.contains(&usize::MAX) {
@@ -215,6 +192,7 @@ impl Precision {
     }
 
     /// The score: the mutual information per new cell (`None` for no cells).
+    #[cfg(test)]
     fn score(&self, sigma: MatRef<'_, f64>, s: &[usize]) -> Option<f64> {
         if s.is_empty() {
             return None;
@@ -243,6 +221,411 @@ fn samples_are_the_revealed_cells(grid: &Grid, x: &[[f64; 2]], revealed: &[bool]
     x.len() == revealed.iter().filter(|&&r| r).count()
 }
 
+/// Unrevealed cells up to which `mi` may form P by a Cholesky of order |B| when the grid's
+/// structure does not give it (land, a Matern kernel, jitter in the fit, samples off the
+/// revealed cells): Sigma_BB and its inverse are then 2 x 8 |B|^2 bytes (0.6 GB here)
+/// and the factorisation |B|^3 / 3 multiply-adds per waypoint.
+pub const DENSE_MAX_CELLS: usize = 6000;
+
+/// The precision P of the unrevealed cells' noisy observations given the data, entry by
+/// entry, indexed by place in B.
+enum Prec {
+    /// The B block of J^-1 over the whole grid (see [`grid_precision`]); B's cells' flat
+    /// indices to look it up.
+    Grid(InverseEntries, Vec<usize>),
+    /// Formed by a Cholesky of order |B| ([`Precision::new`]).
+    Dense(Precision),
+}
+
+impl Prec {
+    #[inline]
+    fn get(&self, k1: usize, k2: usize) -> f64 {
+        match self {
+            Prec::Grid(e, cells) => e.get(cells[k1], cells[k2]),
+            Prec::Dense(p) => p.p[(k1.max(k2), k1.min(k2))],
+        }
+    }
+}
+
+/// P by the grid's structure instead of a Cholesky of order |B|. When the samples are
+/// exactly the revealed cells (one each, at the cell centres, no jitter in the fit) and B
+/// is every other cell (no land), the data and B together are the whole grid, so
+/// P = (Sigma_BB + sn2 I)^-1, the inverse of a Schur complement, is the B block of J^-1
+/// with J = sf2 R + sn2 I over the whole grid ([`GridInverse`]): it does not depend on
+/// which cells are revealed. `None` when the identity does not apply (a kernel other than
+/// SE, jitter in the fit, training points other than the revealed cells, land) or
+/// [`GridInverse::new`] refuses.
+fn grid_precision(
+    grid: &Grid,
+    gp: &Gp,
+    unrevealed: &[usize],
+    revealed: &[bool],
+) -> Option<InverseEntries> {
+    let h = gp.hyper();
+    let revealed_count = revealed.iter().filter(|&&r| r).count();
+    if gp.kernel != Kernel::Se
+        || unrevealed.len() + revealed_count != grid.len()
+        || gp.report().jitter != 0.0
+        || !samples_are_the_revealed_cells(grid, &gp.x, revealed)
+    {
+        return None;
+    }
+    Some(GridInverse::new(&AxisCorrelations::se(grid, h.ell), h.sf2, h.sn2)?.entries())
+}
+
+/// What a candidate's MI is computed from at one waypoint: the posterior covariance of the
+/// unrevealed cells B as sf2 (R - V^T V) (V = L^-1 C(x, B), one column per cell of B, in
+/// B's order) and P, entry by entry; nothing of order |B|^2 is formed on a grid where P
+/// has its structure.
+struct Model {
+    /// Grid coordinates of B's cells.
+    coords: Vec<[f64; 2]>,
+    v: Mat<f64>,
+    kernel: Kernel,
+    ell: f64,
+    sf2: f64,
+    /// The jitter P needed on top of sn2 (in both terms).
+    jitter: f64,
+    prec: Prec,
+    /// A_kk = Sigma_kk + noise and P_kk for every cell of B.
+    diag_a: Vec<f64>,
+    diag_p: Vec<f64>,
+}
+
+impl Model {
+    /// The model of B's cells at `coords` under `gp`, with the noise (sn2 and any jitter)
+    /// and P of both terms.
+    fn new(gp: &Gp, coords: Vec<[f64; 2]>, noise: f64, jitter: f64, prec: Prec) -> Model {
+        let h = gp.hyper();
+        let mut m = Model {
+            v: gp.posterior_factor(&coords),
+            coords,
+            kernel: gp.kernel,
+            ell: h.ell,
+            sf2: h.sf2,
+            jitter,
+            prec,
+            diag_a: Vec::new(),
+            diag_p: Vec::new(),
+        };
+        m.diag_a = (0..m.coords.len()).map(|k| m.sigma(k, k) + noise).collect();
+        m.diag_p = (0..m.coords.len()).map(|k| m.prec.get(k, k)).collect();
+        m
+    }
+
+    /// Sigma between B's cells `k1` and `k2`.
+    #[inline]
+    fn sigma(&self, k1: usize, k2: usize) -> f64 {
+        let r = self
+            .kernel
+            .corr(sq_dist(self.coords[k1], self.coords[k2]), self.ell);
+        self.sf2 * (r - dot(self.v.col_as_slice(k1), self.v.col_as_slice(k2)))
+    }
+
+    /// I(y_S; y_{B\S} | data) / |S| for B's cells `s` (distinct), exactly: the two
+    /// |S| x |S| log-determinants by Cholesky factors grown a cell at a time; `None` for no
+    /// cells or a failed factorisation.
+    #[cfg(test)]
+    fn score(&self, s: &[usize], buf: &mut Exact) -> Option<f64> {
+        match self.exact(s, None, buf) {
+            Outcome::Score(v) => Some(v),
+            Outcome::Below | Outcome::Failed => None,
+        }
+    }
+
+    /// [`Model::score`], given up as soon as it cannot reach `floor.1`: `floor.0` holds the
+    /// terms of [`bounds`] for each cell of `s`, and after each cell the exact terms so far
+    /// plus the bounds of the rest bound the score from above.
+    fn exact(&self, s: &[usize], floor: Option<(&[f64], f64)>, buf: &mut Exact) -> Outcome {
+        let k = s.len();
+        if k == 0 {
+            return Outcome::Failed;
+        }
+        buf.la.clear();
+        buf.la.resize(k * k, 0.0);
+        buf.lp.clear();
+        buf.lp.resize(k * k, 0.0);
+        let mut rest: f64 = floor.map_or(0.0, |(t, _)| t.iter().sum());
+        let mut sum = 0.0;
+        for j in 0..k {
+            // Row j of both factors: L_j,<j = (L_<j^-1 m_<j)^T, pivot m_jj - |L_j,<j|^2.
+            for i in 0..j {
+                buf.la[j * k + i] = self.sigma(s[j], s[i]);
+                buf.lp[j * k + i] = self.prec.get(s[j], s[i]);
+            }
+            let pa = forward_row(&mut buf.la, k, j, self.diag_a[s[j]]);
+            let pp = forward_row(&mut buf.lp, k, j, self.diag_p[s[j]]);
+            if !(pa > 0.0 && pp > 0.0) {
+                return Outcome::Failed;
+            }
+            sum += pa.ln() + pp.ln();
+            if let Some((terms, best)) = floor {
+                rest -= terms[j];
+                let bound = 0.5 * (sum + rest) / k as f64;
+                if bound + BOUND_SLACK * (1.0 + bound.abs()) < best {
+                    return Outcome::Below;
+                }
+            }
+        }
+        Outcome::Score(0.5 * sum / k as f64)
+    }
+}
+
+/// Buffers of [`Model::exact`]: the two factors, row-major k x k.
+#[derive(Debug, Default)]
+struct Exact {
+    la: Vec<f64>,
+    lp: Vec<f64>,
+}
+
+/// What [`Model::exact`] found.
+enum Outcome {
+    Score(f64),
+    /// Below the floor: it cannot win.
+    Below,
+    /// A factorisation failed.
+    Failed,
+}
+
+/// Cells before it that each cell of a candidate is conditioned on in [`bounds`]: on the
+/// paper's smooth fields four leave one to twenty candidates per waypoint to score exactly
+/// out of five thousand on a 101 x 51 grid (two leave a thousand).
+const WINDOW: usize = 4;
+
+/// The window of the second, tighter bound of a candidate that the first leaves in
+/// contention ([`contenders`]): long segments late in a mission on a 201 x 101 grid come
+/// within 0.03 of the best score by the first bound and end 0.1 below it.
+const FINE_WINDOW: usize = 12;
+
+/// Entries (A, P) between pairs of B's cells, each computed once per waypoint (the
+/// candidates' windows meet the same pairs again and again: the cells on a ray from the
+/// vehicle). A pair lives in a block of [`MEMO_SLOTS`] slots of its first cell, so that a
+/// cell's pairs share a few cache lines; a pair that finds its block full is computed
+/// again each time it is asked for.
+struct PairMemo {
+    /// (other cell + 1, A, P); 0: empty.
+    slots: Vec<(u32, f64, f64)>,
+}
+
+/// Slots per cell of [`PairMemo`]: the cells a few places before a cell on the paths
+/// through it (from one vehicle position, all in about one direction).
+const MEMO_SLOTS: usize = 16;
+
+impl PairMemo {
+    fn new(cells: usize) -> PairMemo {
+        PairMemo {
+            slots: vec![(0, 0.0, 0.0); cells * MEMO_SLOTS],
+        }
+    }
+
+    /// (A, P) between B's cells `home` and `other`.
+    #[inline]
+    fn get(&mut self, model: &Model, home: usize, other: usize) -> (f64, f64) {
+        let block = &mut self.slots[home * MEMO_SLOTS..][..MEMO_SLOTS];
+        let tag = other as u32 + 1;
+        let start = (other.wrapping_mul(0x9E37_79B9) >> 7) % MEMO_SLOTS;
+        for t in 0..MEMO_SLOTS {
+            let slot = &mut block[(start + t) % MEMO_SLOTS];
+            if slot.0 == tag {
+                return (slot.1, slot.2);
+            }
+            if slot.0 == 0 {
+                let (a, p) = (model.sigma(home, other), model.prec.get(home, other));
+                *slot = (tag, a, p);
+                return (a, p);
+            }
+        }
+        (model.sigma(home, other), model.prec.get(home, other))
+    }
+}
+
+/// The last pivot of the Cholesky of the small k x k matrix `m` (row-major, lower
+/// triangle read), overwritten: the conditional variance of the last variable given the
+/// others, or NaN when a pivot is not positive. Plain loops: k is at most
+/// [`FINE_WINDOW`] + 1.
+fn last_pivot(m: &mut [f64], k: usize) -> f64 {
+    let mut last = f64::NAN;
+    for i in 0..k {
+        for j in 0..=i {
+            let mut v = m[i * k + j];
+            for q in 0..j {
+                v -= m[i * k + q] * m[j * k + q];
+            }
+            if i == j {
+                if v.is_nan() || v <= 0.0 {
+                    return f64::NAN;
+                }
+                last = v;
+                m[i * k + i] = v.sqrt();
+            } else {
+                m[i * k + j] = v / m[j * k + j];
+            }
+        }
+    }
+    last
+}
+
+/// Each cell's term of the bounds: its log conditional variances (under A and under P)
+/// given the few cells before it on its path, from entries computed once each. The cells
+/// of the current path are pushed one at a time, each with its entries to the cells
+/// before it ([`Windows::push`]), so that a window's matrix is read from its rows.
+struct Windows {
+    memo: PairMemo,
+    /// Per cell of the current path: (A, P) with the cell q + 1 places before it at q.
+    rows: Vec<[(f64, f64); FINE_WINDOW]>,
+    ma: Vec<f64>,
+    mp: Vec<f64>,
+}
+
+impl Windows {
+    fn new(cells: usize) -> Windows {
+        let w = FINE_WINDOW + 1;
+        Windows {
+            memo: PairMemo::new(cells),
+            rows: Vec::new(),
+            ma: vec![0.0; w * w],
+            mp: vec![0.0; w * w],
+        }
+    }
+
+    /// Keeps the first `k` cells of the current path.
+    fn truncate(&mut self, k: usize) {
+        self.rows.truncate(k);
+    }
+
+    /// Appends the last cell of `path` (whose other cells are the current path) and
+    /// returns its term given up to `window` (at most [`FINE_WINDOW`], the same for every
+    /// cell of the path) cells before it: +inf when a conditional variance is not a
+    /// positive number (a candidate through it is then scored exactly).
+    fn push(&mut self, model: &Model, path: &[usize], window: usize) -> f64 {
+        let j = path.len() - 1;
+        debug_assert_eq!(self.rows.len(), j);
+        let w = window.min(j);
+        let c = path[j];
+        let mut row = [(0.0, 0.0); FINE_WINDOW];
+        for (q, r) in row.iter_mut().enumerate().take(w) {
+            *r = self.memo.get(model, c, path[j - 1 - q]);
+        }
+        self.rows.push(row);
+        // The window's cells are path[j - w..=j]; entry (r, q), r > q, is row r's at r - q.
+        let k = w + 1;
+        for r in 0..k {
+            let at = j - w + r;
+            for q in 0..r {
+                let (a, p) = self.rows[at][r - q - 1];
+                self.ma[r * k + q] = a;
+                self.mp[r * k + q] = p;
+            }
+            self.ma[r * k + r] = model.diag_a[path[at]];
+            self.mp[r * k + r] = model.diag_p[path[at]];
+        }
+        let (a, p) = (last_pivot(&mut self.ma, k), last_pivot(&mut self.mp, k));
+        if a.is_finite() && p.is_finite() {
+            a.ln() + p.ln()
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// An upper bound on every candidate's score (B's cells `seqs`, each in path order; -inf
+/// for a sequence with a cell outside B, which is never scored). A log-determinant is the
+/// sum of each cell's log conditional variance given the cells before it
+/// (log det M_SS = sum_j log(M_jj - M_j,<j M_<j,<j^-1 M_<j,j)), and conditioning on fewer
+/// cells never lowers a variance: given only the [`WINDOW`] cells before it, each term is
+/// at least the exact one, for A = Sigma + noise I and P alike, so score(S) <= bound(S).
+/// The candidates are walked in lexicographic order so that those sharing a prefix share
+/// its terms.
+fn bounds(model: &Model, seqs: &[&[usize]], windows: &mut Windows) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..seqs.len()).collect();
+    order.sort_by(|&a, &b| seqs[a].cmp(seqs[b]));
+    // Along the current path: its cells and the running sum of terms (index j: the first j).
+    let mut path: Vec<usize> = Vec::new();
+    let mut sums: Vec<f64> = vec![0.0];
+    let mut out = vec![f64::NEG_INFINITY; seqs.len()];
+    for i in order {
+        let seq = seqs[i];
+        if seq.is_empty() || seq.contains(&usize::MAX) {
+            continue;
+        }
+        let common = path.iter().zip(seq).take_while(|(a, b)| a == b).count();
+        path.truncate(common);
+        sums.truncate(common + 1);
+        windows.truncate(common);
+        for &c in &seq[common..] {
+            path.push(c);
+            let term = windows.push(model, &path, WINDOW);
+            sums.push(sums[path.len() - 1] + term);
+        }
+        out[i] = 0.5 * sums[seq.len()] / seq.len() as f64;
+    }
+    out
+}
+
+/// The candidates' exact scores that can be the best (the rest are left out): in the
+/// order of their bounds `ub`, until no bound is left within reach of the best score so
+/// far; each is bounded again with [`FINE_WINDOW`] cells and, if still in reach, scored
+/// exactly, given up as soon as it cannot reach the best ([`Model::exact`]).
+fn contenders(
+    model: &Model,
+    seqs: &[&[usize]],
+    ub: &[f64],
+    windows: &mut Windows,
+) -> Vec<(usize, f64)> {
+    let mut order: Vec<usize> = (0..seqs.len()).collect();
+    order.sort_by(|&a, &b| ub[b].total_cmp(&ub[a]));
+    let mut out: Vec<(usize, f64)> = Vec::new();
+    let mut best = f64::NEG_INFINITY;
+    let (mut buf, mut terms) = (Exact::default(), Vec::new());
+    for i in order {
+        if ub[i] == f64::NEG_INFINITY || ub[i] + BOUND_SLACK * (1.0 + ub[i].abs()) < best {
+            break;
+        }
+        let s = seqs[i];
+        terms.clear();
+        windows.truncate(0);
+        terms.extend((1..=s.len()).map(|j| windows.push(model, &s[..j], FINE_WINDOW)));
+        let fine = 0.5 * terms.iter().sum::<f64>() / s.len() as f64;
+        if fine + BOUND_SLACK * (1.0 + fine.abs()) < best {
+            continue;
+        }
+        // Without a finite best nothing is given up (a term of +inf gives no floor).
+        let floor = (best.is_finite() && terms.iter().all(|t| t.is_finite()))
+            .then_some((terms.as_slice(), best));
+        match model.exact(s, floor, &mut buf) {
+            Outcome::Score(v) => {
+                best = best.max(v);
+                out.push((i, v));
+            }
+            Outcome::Below => {}
+            Outcome::Failed => out.push((i, f64::NAN)),
+        }
+    }
+    out
+}
+
+/// How far above a candidate's bound its exact score may come by rounding (the bound and
+/// the Cholesky round differently), relative to the bound's size.
+const BOUND_SLACK: f64 = 1e-9;
+
+/// B, the cells both S and B lie in: the unrevealed water (land is never revealed and
+/// never scored), as flat indices; each grid cell's place in B (`usize::MAX` outside it);
+/// B's grid coordinates.
+fn unrevealed_water(view: &MissionView<'_>) -> (Vec<usize>, Vec<usize>, Vec<[f64; 2]>) {
+    let grid = view.grid;
+    let land = view.chart.land();
+    let cells: Vec<usize> = (0..grid.len())
+        .filter(|&i| !view.revealed[i] && !land.is_some_and(|l| l[i]))
+        .collect();
+    let mut place = vec![usize::MAX; grid.len()];
+    for (k, &i) in cells.iter().enumerate() {
+        place[i] = k;
+    }
+    let all = grid.all_coords(CoordFrame::Grid);
+    let coords = cells.iter().map(|&i| all[i]).collect();
+    (cells, place, coords)
+}
+
 impl Planner for Mi {
     fn name(&self) -> &str {
         "mi"
@@ -254,48 +637,57 @@ impl Planner for Mi {
             Err(d) => return Ok(*d),
         };
         let grid = view.grid;
-        // Both S and B lie in the unrevealed cells: Sigma over them only (the revealed
-        // cells' rows would never be read), indexed by their place in `unrevealed`. Land is
-        // never revealed and never scored: no part of B.
-        let land = view.chart.land();
-        let unrevealed: Vec<usize> = (0..grid.len())
-            .filter(|&i| !view.revealed[i] && !land.is_some_and(|l| l[i]))
-            .collect();
-        let mut place = vec![usize::MAX; grid.len()];
-        for (k, &i) in unrevealed.iter().enumerate() {
-            place[i] = k;
-        }
-        let all = grid.all_coords(CoordFrame::Grid);
-        let coords: Vec<[f64; 2]> = unrevealed.iter().map(|&i| all[i]).collect();
-        gp.posterior_covariance_into(&coords, &mut self.sigma);
-        let sigma = self.sigma.as_ref();
+        let (unrevealed, place, coords) = unrevealed_water(view);
         let sn2 = gp.hyper().sn2;
-        let b: Vec<usize> = (0..unrevealed.len()).collect();
-        let prec = Precision::on_grid(grid, &gp, &unrevealed, view.revealed)
-            .or_else(|| Precision::new(sigma, &b, sn2));
-        let Some(prec) = prec else {
-            return Ok(Decision {
-                waypoint: random_cell(view, rng),
-                fit: Some(gp.report().clone()),
-                suggestion: None,
-                note: Some(StepNote::PrecisionFailed {
-                    cells: unrevealed.len(),
-                    jitter: JITTERS[JITTERS.len() - 1],
-                }),
-            });
+        let (prec, noise, jitter) = match grid_precision(grid, &gp, &unrevealed, view.revealed) {
+            Some(e) => (Prec::Grid(e, unrevealed.clone()), sn2, 0.0),
+            None => {
+                if unrevealed.len() > DENSE_MAX_CELLS {
+                    return Err(crate::Error::invalid(
+                        "mi",
+                        format!(
+                            "{} unrevealed cells need P by a Cholesky of that order \
+                                 (land, a Matern kernel, jitter in the fit or samples off \
+                                 the revealed cells), refused above {DENSE_MAX_CELLS}",
+                            unrevealed.len()
+                        ),
+                    ));
+                }
+                gp.posterior_covariance_into(&coords, &mut self.sigma);
+                let b: Vec<usize> = (0..unrevealed.len()).collect();
+                let Some(p) = Precision::new(self.sigma.as_ref(), &b, sn2) else {
+                    return Ok(Decision {
+                        waypoint: random_cell(view, rng),
+                        fit: Some(gp.report().clone()),
+                        suggestion: None,
+                        note: Some(StepNote::PrecisionFailed {
+                            cells: unrevealed.len(),
+                            jitter: JITTERS[JITTERS.len() - 1],
+                        }),
+                    });
+                };
+                let (noise, jitter) = (p.noise, p.jitter);
+                (Prec::Dense(p), noise, jitter)
+            }
         };
-        let scored = paced_candidates(view).into_iter().map(|(cell, s)| {
-            let local: Option<Vec<usize>> = s
-                .iter()
-                .map(|&i| Some(place[i]).filter(|&k| k != usize::MAX))
-                .collect();
-            let score = local.and_then(|s| prec.score(sigma, &s));
-            (cell, score.unwrap_or(f64::NAN))
-        });
+        let model = Model::new(&gp, coords, noise, jitter, prec);
+        let cands: Vec<(Cell, Vec<usize>)> = paced_candidates(view)
+            .into_iter()
+            .map(|(cell, s)| (cell, s.iter().map(|&i| place[i]).collect()))
+            .collect();
+        let seqs: Vec<&[usize]> = cands.iter().map(|(_, s)| s.as_slice()).collect();
+        let mut windows = Windows::new(model.coords.len());
+        let ub = bounds(&model, &seqs, &mut windows);
+
+        let mut exact = contenders(&model, &seqs, &ub, &mut windows);
+        // The first in cell order of the best, as over every candidate: none left out can
+        // reach it.
+        exact.sort_by_key(|&(i, _)| i);
+        let scored = exact.into_iter().map(|(i, score)| (cands[i].0, score));
         let mut d = best_scored(scored, &gp, view, rng);
-        if prec.jitter > 0.0 {
+        if model.jitter > 0.0 {
             d.note = Some(StepNote::PrecisionJitter {
-                jitter: prec.jitter,
+                jitter: model.jitter,
                 sn2,
                 then: d.note.take().map(Box::new),
             });
@@ -493,20 +885,21 @@ mod tests {
             let sigma = gp.posterior_covariance(&coords);
             let local: Vec<usize> = (0..b.len()).collect();
             let direct = Precision::new(sigma.as_ref(), &local, h.sn2).unwrap();
-            let grid = Precision::on_grid(&g, &gp, &b, &revealed).expect("grid form applies");
+            let grid = grid_precision(&g, &gp, &b, &revealed).expect("grid form applies");
             let scale = (0..b.len()).map(|k| direct.p[(k, k)]).fold(0.0, f64::max);
             for k2 in 0..b.len() {
                 for k1 in k2..b.len() {
-                    let (a, d) = (grid.p[(k1, k2)], direct.p[(k1, k2)]);
+                    let (a, d) = (grid.get(b[k1], b[k2]), direct.p[(k1, k2)]);
                     assert!(
                         (a - d).abs() <= 1e-8 * scale,
                         "{h:?} ({k1}, {k2}): grid {a} vs direct {d}"
                     );
                 }
             }
+            let model = Model::new(&gp, coords.clone(), h.sn2, 0.0, Prec::Grid(grid, b.clone()));
             for s in [vec![0], vec![3, 4, 5], vec![10, 20, 30, 40]] {
                 let (a, d) = (
-                    grid.score(sigma.as_ref(), &s).unwrap(),
+                    model.score(&s, &mut Exact::default()).unwrap(),
                     direct.score(sigma.as_ref(), &s).unwrap(),
                 );
                 assert!(
@@ -530,35 +923,35 @@ mod tests {
         let (g, revealed, x, y, cfg) = grid_case(&seen, h);
         let b: Vec<usize> = (0..g.len()).filter(|&i| !revealed[i]).collect();
         let gp = Gp::fit(&x, &y, &cfg).unwrap();
-        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_some());
+        assert!(grid_precision(&g, &gp, &b, &revealed).is_some());
         // A cell sampled twice.
         let (mut x2, mut y2) = (x.clone(), y.clone());
         x2.push(x[1]);
         y2.push(0.5);
         let gp = Gp::fit(&x2, &y2, &cfg).unwrap();
-        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_none());
+        assert!(grid_precision(&g, &gp, &b, &revealed).is_none());
         // A revealed cell without its sample.
         let gp = Gp::fit(&x[..3], &y[..3], &cfg).unwrap();
-        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_none());
+        assert!(grid_precision(&g, &gp, &b, &revealed).is_none());
         // A sample off the cell centres.
         let mut x3 = x.clone();
         x3[2][0] += 0.5;
         let gp = Gp::fit(&x3, &y, &cfg).unwrap();
-        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_none());
+        assert!(grid_precision(&g, &gp, &b, &revealed).is_none());
         // A Matern kernel does not factorise over the axes.
         let matern = GpConfig {
             kernel: Kernel::Matern52,
             ..cfg
         };
         let gp = Gp::fit(&x, &y, &matern).unwrap();
-        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_none());
+        assert!(grid_precision(&g, &gp, &b, &revealed).is_none());
         // Noise too small beside the signal for the eigenvalues' rounding.
         let tiny = GpConfig {
             init: crate::gp::Hyper { sn2: 1e-7, ..h },
             ..cfg
         };
         let gp = Gp::fit(&x, &y, &tiny).unwrap();
-        assert!(Precision::on_grid(&g, &gp, &b, &revealed).is_none());
+        assert!(grid_precision(&g, &gp, &b, &revealed).is_none());
     }
 
     #[test]
@@ -631,29 +1024,107 @@ mod tests {
         assert_eq!(run.who, "mi");
     }
 
-    /// The planner forms Sigma over the unrevealed cells only; every waypoint of a mission
-    /// is still the one the scores over the whole grid's Sigma choose.
+    /// Missions on three fields: the small smooth one, a wavier one on a 17 x 9 grid, and
+    /// that grid with a wall of land (P then by a Cholesky: no grid form).
+    fn brute_force_cases() -> Vec<(crate::Field, crate::path::MissionConfig)> {
+        let (smooth, cfg) = crate::planner::small_mission();
+        let g = crate::Grid::new(17, 9, 10.0, -118.5, 34.086).unwrap();
+        let wavy: Vec<f64> = g
+            .cells()
+            .map(|c| (c.col as f64 * 0.9).sin() * (c.row as f64 * 0.7).cos() + 0.1 * c.col as f64)
+            .collect();
+        let land: Vec<bool> = g.cells().map(|c| c.col == 8 && c.row < 6).collect();
+        let cfg2 = crate::path::MissionConfig {
+            budget: 45,
+            max_waypoints: 9,
+            ..cfg
+        };
+        vec![
+            (smooth, cfg),
+            (crate::Field::new(g, wavy.clone()).unwrap(), cfg2),
+            (crate::Field::with_land(g, wavy, land).unwrap(), cfg2),
+        ]
+    }
+
+    /// Every waypoint of a mission is the argmax over every candidate of the direct form's
+    /// score (Sigma over the whole grid, P by a Cholesky over the unrevealed water): the
+    /// bounds leave out only candidates that cannot win, and Sigma and P entry by entry
+    /// are the direct form's.
     #[test]
-    fn each_waypoint_is_the_argmax_of_the_scores_over_the_whole_grid() {
-        let run = crate::planner::small_mission_keeps_the_rules(&mut Mi::default());
-        let (field, cfg) = crate::planner::small_mission();
-        let g = *field.grid();
-        let mut m = crate::path::Mission::new(field, cfg).unwrap();
-        let mut rng = crate::rng::stream(0, "unused", 0);
-        m.tell(run.waypoints[0]).unwrap();
-        for &next in &run.waypoints[1..] {
-            let view = m.view();
-            let gp = fit_or_fallback(&view, &GpConfig::planner(), &mut rng).unwrap();
-            let full = gp.posterior_covariance(&g.all_coords(CoordFrame::Grid));
-            let b: Vec<usize> = (0..g.len()).filter(|&i| !view.revealed[i]).collect();
-            let prec = Precision::new(full.as_ref(), &b, gp.hyper().sn2).unwrap();
-            let scored = paced_candidates(&view)
-                .into_iter()
-                .map(|(cell, s)| (cell, prec.score(full.as_ref(), &s).unwrap_or(f64::NAN)));
-            let want = best_scored(scored, &gp, &view, &mut rng).waypoint;
-            assert_eq!(next, want, "after {} waypoints", view.waypoints.len());
-            m.tell(next).unwrap();
+    fn each_waypoint_is_the_argmax_of_the_direct_scores_of_every_candidate() {
+        for (case, (field, cfg)) in brute_force_cases().into_iter().enumerate() {
+            let g = *field.grid();
+            let run = crate::simulate::run_planner(&field, 1, &mut Mi::default(), cfg, 3).unwrap();
+            let mut m = crate::path::Mission::new(field, cfg).unwrap();
+            let mut rng = crate::rng::stream(0, "unused", 0);
+            m.tell(run.waypoints[0]).unwrap();
+            for &next in &run.waypoints[1..] {
+                let view = m.view();
+                let gp = fit_or_fallback(&view, &GpConfig::planner(), &mut rng).unwrap();
+                let full = gp.posterior_covariance(&g.all_coords(CoordFrame::Grid));
+                let land = view.chart.land();
+                let b: Vec<usize> = (0..g.len())
+                    .filter(|&i| !view.revealed[i] && !land.is_some_and(|l| l[i]))
+                    .collect();
+                let prec = Precision::new(full.as_ref(), &b, gp.hyper().sn2).unwrap();
+                let scored = paced_candidates(&view)
+                    .into_iter()
+                    .map(|(cell, s)| (cell, prec.score(full.as_ref(), &s).unwrap_or(f64::NAN)));
+                let want = best_scored(scored, &gp, &view, &mut rng).waypoint;
+                assert_eq!(
+                    next,
+                    want,
+                    "case {case}, after {} waypoints",
+                    view.waypoints.len()
+                );
+                m.tell(next).unwrap();
+            }
+            assert!(run.waypoints.len() >= 3, "{:?}", run.waypoints);
         }
-        assert!(run.waypoints.len() >= 3, "{:?}", run.waypoints);
+    }
+
+    /// Both bounds are at least every candidate's exact score, and the fine one is no
+    /// looser than the coarse one, at every state of the missions above.
+    #[test]
+    fn the_bounds_are_never_below_the_exact_score() {
+        let mut checked = 0;
+        for (field, cfg) in brute_force_cases() {
+            let run = crate::simulate::run_planner(&field, 1, &mut Mi::default(), cfg, 3).unwrap();
+            let mut m = crate::path::Mission::new(field, cfg).unwrap();
+            let mut rng = crate::rng::stream(0, "unused", 0);
+            for &next in &run.waypoints {
+                let view = m.view();
+                if let Ok(gp) = fit_or_fallback(&view, &GpConfig::planner(), &mut rng) {
+                    let (cells, place, coords) = unrevealed_water(&view);
+                    let sigma = gp.posterior_covariance(&coords);
+                    let b: Vec<usize> = (0..cells.len()).collect();
+                    let p = Precision::new(sigma.as_ref(), &b, gp.hyper().sn2).unwrap();
+                    let noise = p.noise;
+                    let model = Model::new(&gp, coords, noise, 0.0, Prec::Dense(p));
+                    let seqs: Vec<Vec<usize>> = paced_candidates(&view)
+                        .into_iter()
+                        .map(|(_, s)| s.iter().map(|&i| place[i]).collect())
+                        .collect();
+                    let refs: Vec<&[usize]> = seqs.iter().map(Vec::as_slice).collect();
+                    let mut windows = Windows::new(cells.len());
+                    let coarse = bounds(&model, &refs, &mut windows);
+                    for (s, &ub) in refs.iter().zip(&coarse) {
+                        let exact = model.score(s, &mut Exact::default()).unwrap();
+                        windows.truncate(0);
+                        let fine = 0.5
+                            * (1..=s.len())
+                                .map(|j| windows.push(&model, &s[..j], FINE_WINDOW))
+                                .sum::<f64>()
+                            / s.len() as f64;
+                        let slack = 1e-9 * (1.0 + exact.abs());
+                        assert!(ub + slack >= fine, "coarse {ub} < fine {fine}");
+                        assert!(fine + slack >= exact, "fine {fine} < exact {exact}");
+                        checked += 1;
+                    }
+                }
+                m.tell(next).unwrap();
+            }
+        }
+        assert!(checked > 500, "{checked} candidates");
     }
 }

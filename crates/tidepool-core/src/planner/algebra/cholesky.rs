@@ -16,8 +16,25 @@ pub(crate) fn forward(l: &[f64], k: usize, x: &mut [f64]) {
     }
 }
 
+/// Completes row j of a Cholesky factor whose rows before it are done (row-major, stride
+/// `k`, row j holding m_j,<j): L_j,<j by forward substitution, then L_jj from the diagonal
+/// entry `d`; returns the pivot d - |L_j,<j|^2 (not positive: the factorisation failed).
+#[inline]
+pub(crate) fn forward_row(l: &mut [f64], k: usize, j: usize, d: f64) -> f64 {
+    let (done, row) = l.split_at_mut(j * k);
+    let row = &mut row[..j + 1];
+    for i in 0..j {
+        let li = &done[i * k..i * k + i + 1];
+        row[i] = (row[i] - dot(&li[..i], &row[..i])) / li[i];
+    }
+    let pivot = d - dot(&row[..j], &row[..j]);
+    row[j] = pivot.max(0.0).sqrt();
+    pivot
+}
+
 /// log det of the k x k symmetric positive definite matrix with entries `a(i, j)` (only
 /// i >= j asked), by a Cholesky in `work`; `None` if it is not numerically positive definite.
+#[cfg(test)]
 pub(crate) fn logdet_spd(
     k: usize,
     a: impl Fn(usize, usize) -> f64,
@@ -25,23 +42,16 @@ pub(crate) fn logdet_spd(
 ) -> Option<f64> {
     work.clear();
     work.resize(k * k, 0.0);
-    let l = work;
     let mut logdet = 0.0;
     for i in 0..k {
-        for j in 0..=i {
-            let sum: f64 = (0..j).map(|m| l[i * k + m] * l[j * k + m]).sum();
-            let v = a(i, j) - sum;
-            if i == j {
-                if v.is_nan() || v <= 0.0 {
-                    return None;
-                }
-                let d = v.sqrt();
-                l[i * k + i] = d;
-                logdet += 2.0 * d.ln();
-            } else {
-                l[i * k + j] = v / l[j * k + j];
-            }
+        for j in 0..i {
+            work[i * k + j] = a(i, j);
         }
+        let pivot = forward_row(work, k, i, a(i, i));
+        if pivot.is_nan() || pivot <= 0.0 {
+            return None;
+        }
+        logdet += pivot.ln();
     }
     Some(logdet)
 }

@@ -162,24 +162,12 @@ impl GridInverse {
         Some(GridInverse { qc, qr, inv_d })
     }
 
-    /// The blocks J^-1[(., r1), (., r2)] for r1 >= r2, each column-major cols x cols in the
-    /// column [`pair_index`]`(r1, r2)`, as two products: N = X inv_d, with X's row
-    /// (c1, c2) holding Qc[c1, p] Qc[c2, p] (so N's column q is N_q), then N times the row
-    /// weights Qr[r1, q] Qr[r2, q].
-    pub(crate) fn row_blocks(&self) -> Mat<f64> {
+    /// Entries of J^-1 on demand ([`InverseEntries`]): the row pairs' weights
+    /// T_{r1 r2}[p] = sum_q Qr[r1, q] Qr[r2, q] / (sf2 mu_p lam_q + sn2) in one product
+    /// (cols x rows x rows(rows + 1)/2 multiply-adds: 1e8 on a 201 x 101 grid), after which
+    /// an entry is a sum over the columns' eigenvectors.
+    pub(crate) fn entries(&self) -> InverseEntries {
         let (cols, rows) = (self.qc.nrows(), self.qr.nrows());
-        let x = Mat::from_fn(cols * cols, cols, |k, p| {
-            self.qc[(k % cols, p)] * self.qc[(k / cols, p)]
-        });
-        let mut n = Mat::<f64>::zeros(cols * cols, rows);
-        matmul(
-            n.as_mut(),
-            Accum::Replace,
-            x.as_ref(),
-            self.inv_d.as_ref(),
-            1.0,
-            Par::Seq,
-        );
         let pairs = pair_count(rows);
         let mut w = Mat::<f64>::zeros(rows, pairs);
         for r1 in 0..rows {
@@ -190,16 +178,54 @@ impl GridInverse {
                 }
             }
         }
-        let mut blocks = Mat::<f64>::zeros(cols * cols, pairs);
+        let mut t = Mat::<f64>::zeros(cols, pairs);
         matmul(
-            blocks.as_mut(),
+            t.as_mut(),
             Accum::Replace,
-            n.as_ref(),
+            self.inv_d.as_ref(),
             w.as_ref(),
             1.0,
             Par::Seq,
         );
-        blocks
+        // Qc by rows, each row contiguous.
+        let qc_rows = (0..cols)
+            .flat_map(|c| (0..cols).map(move |p| (c, p)))
+            .map(|(c, p)| self.qc[(c, p)])
+            .collect();
+        InverseEntries { cols, qc_rows, t }
+    }
+}
+
+/// J^-1 of [`GridInverse`], entry by entry:
+/// J^-1[(c1, r1), (c2, r2)] = sum_p Qc[c1, p] Qc[c2, p] T_{r1 r2}[p], `cols` multiply-adds
+/// each, for planners that read a few of its entries rather than all |grid|^2 of them.
+#[derive(Debug, Clone)]
+pub(crate) struct InverseEntries {
+    cols: usize,
+    /// Qc, row-major.
+    qc_rows: Vec<f64>,
+    /// T_{r1 r2} in column [`pair_index`]`(r1, r2)`, r1 >= r2.
+    t: Mat<f64>,
+}
+
+impl InverseEntries {
+    /// J^-1 between the grid cells of flat indices `a` and `b` (cell i = row cols + col).
+    #[inline]
+    pub(crate) fn get(&self, a: usize, b: usize) -> f64 {
+        let n = self.cols;
+        let ((r1, c1), (r2, c2)) = ((a / n, a % n), (b / n, b % n));
+        let pair = if r1 >= r2 {
+            pair_index(r1, r2)
+        } else {
+            pair_index(r2, r1)
+        };
+        let t = self.t.col_as_slice(pair);
+        let (x, y) = (&self.qc_rows[c1 * n..][..n], &self.qc_rows[c2 * n..][..n]);
+        let mut sum = 0.0;
+        for p in 0..n {
+            sum += x[p] * y[p] * t[p];
+        }
+        sum
     }
 }
 
@@ -257,10 +283,10 @@ mod tests {
         }
     }
 
-    /// The row blocks are the inverse of sf2 R + sn2 I formed in full on a small grid of
+    /// The entries are the inverse of sf2 R + sn2 I formed in full on a small grid of
     /// unequal sides, R the Kronecker product of the axes' correlations.
     #[test]
-    fn the_row_blocks_are_the_inverse_of_the_noisy_correlation() {
+    fn the_entries_are_the_inverse_of_the_noisy_correlation() {
         let g = Grid::new(5, 3, 10.0, -118.5, 34.086).unwrap();
         let (sf2, sn2) = (2.0, 0.1);
         let axes = AxisCorrelations::se(&g, 18.0);
@@ -269,17 +295,9 @@ mod tests {
             let r = axes.rows[(a / cols, b / cols)] * axes.cols[(a % cols, b % cols)];
             sf2 * r + if a == b { sn2 } else { 0.0 }
         });
-        let blocks = GridInverse::new(&axes, sf2, sn2).unwrap().row_blocks();
+        let entries = GridInverse::new(&axes, sf2, sn2).unwrap().entries();
         // J J^-1 = I, with J^-1's entries read from the blocks.
-        let inv = Mat::from_fn(m, m, |a, b| {
-            let ((r1, c1), (r2, c2)) = ((a / cols, a % cols), (b / cols, b % cols));
-            let (hi, lo, ch, cl) = if r1 >= r2 {
-                (r1, r2, c1, c2)
-            } else {
-                (r2, r1, c2, c1)
-            };
-            blocks.col_as_slice(pair_index(hi, lo))[ch + cl * cols]
-        });
+        let inv = Mat::from_fn(m, m, |a, b| entries.get(a, b));
         let product = &j * &inv;
         for a in 0..m {
             for b in 0..m {
