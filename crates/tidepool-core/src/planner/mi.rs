@@ -471,11 +471,19 @@ fn last_pivot(m: &mut [f64], k: usize) -> f64 {
 /// before it ([`Windows::push`]), so that a window's matrix is read from its rows.
 struct Windows {
     memo: PairMemo,
-    /// Per cell of the current path: (A, P) with the cell q + 1 places before it at q.
-    rows: Vec<[(f64, f64); FINE_WINDOW]>,
+    /// Per cell of the current path, once asked for: (A, P) with the cell q + 1 places
+    /// before it at q.
+    rows: Vec<Option<[(f64, f64); FINE_WINDOW]>>,
+    /// The terms of [`WINDOW`]-cell windows met before, [`TERM_SLOTS`] per cell: the cells
+    /// before it (`u32::MAX` for none) and the term. The paths through a cell all come from
+    /// the vehicle's position, so most meet it after the same few cells.
+    terms: Vec<Option<([u32; WINDOW], f64)>>,
     ma: Vec<f64>,
     mp: Vec<f64>,
 }
+
+/// Slots per cell of [`Windows`]' terms.
+const TERM_SLOTS: usize = 8;
 
 impl Windows {
     fn new(cells: usize) -> Windows {
@@ -483,6 +491,7 @@ impl Windows {
         Windows {
             memo: PairMemo::new(cells),
             rows: Vec::new(),
+            terms: vec![None; cells * TERM_SLOTS],
             ma: vec![0.0; w * w],
             mp: vec![0.0; w * w],
         }
@@ -500,19 +509,57 @@ impl Windows {
     fn push(&mut self, model: &Model, path: &[usize], window: usize) -> f64 {
         let j = path.len() - 1;
         debug_assert_eq!(self.rows.len(), j);
+        self.rows.push(None);
         let w = window.min(j);
         let c = path[j];
-        let mut row = [(0.0, 0.0); FINE_WINDOW];
-        for (q, r) in row.iter_mut().enumerate().take(w) {
-            *r = self.memo.get(model, c, path[j - 1 - q]);
+        if window != WINDOW {
+            return self.term(model, path, w);
         }
-        self.rows.push(row);
-        // The window's cells are path[j - w..=j]; entry (r, q), r > q, is row r's at r - q.
+        let mut before = [u32::MAX; WINDOW];
+        for (q, b) in before.iter_mut().enumerate().take(w) {
+            *b = path[j - 1 - q] as u32;
+        }
+        let block = c * TERM_SLOTS;
+        let start = (before[0] as usize).wrapping_mul(0x9E37_79B9) >> 7;
+        let mut free = None;
+        for t in 0..TERM_SLOTS {
+            let at = block + (start + t) % TERM_SLOTS;
+            match self.terms[at] {
+                Some((b, term)) if b == before => return term,
+                Some(_) => {}
+                None => {
+                    free = Some(at);
+                    break;
+                }
+            }
+        }
+        let term = self.term(model, path, w);
+        if let Some(at) = free {
+            self.terms[at] = Some((before, term));
+        }
+        term
+    }
+
+    /// The term of the last cell of the current path given the `w` cells before it.
+    fn term(&mut self, model: &Model, path: &[usize], w: usize) -> f64 {
+        let j = path.len() - 1;
+        // The window's cells are path[j - w..=j]; entry (r, q), r > q, is row r's at r - q
+        // (a row holds its cell's entries with up to w cells before it).
+        for at in j - w..=j {
+            if self.rows[at].is_none() {
+                let mut row = [(0.0, 0.0); FINE_WINDOW];
+                for (q, r) in row.iter_mut().enumerate().take(w.min(at)) {
+                    *r = self.memo.get(model, path[at], path[at - 1 - q]);
+                }
+                self.rows[at] = Some(row);
+            }
+        }
         let k = w + 1;
         for r in 0..k {
             let at = j - w + r;
+            let row = self.rows[at].as_ref().expect("formed above");
             for q in 0..r {
-                let (a, p) = self.rows[at][r - q - 1];
+                let (a, p) = row[r - q - 1];
                 self.ma[r * k + q] = a;
                 self.mp[r * k + q] = p;
             }
