@@ -31,6 +31,76 @@ fn scenarios_writes_twelve_fields_manifest_and_pictures() {
     );
 }
 
+/// `--cols`/`--rows` generate the scenarios on that many of the paper's 10 m cells from its
+/// south-west corner; a size out of range names the option, and a folder of scenarios
+/// keeps its own grid.
+#[test]
+fn scenarios_on_a_grid_of_any_size_keep_the_papers_cells() {
+    let d = tmp("grid");
+    ok(&["scenarios", "--cols", "13", "--rows", "7", "--out", s(&d)]);
+    let paper = tidepool_core::Grid::paper();
+    for i in [1, 7] {
+        let f = tidepool_core::io::read_field_csv(&d.join(format!("scenario_{i:02}.csv"))).unwrap();
+        let g = f.grid();
+        assert_eq!((g.cols(), g.rows()), (13, 7));
+        assert_eq!((g.dx_m(), g.dy_m()), (paper.dx_m(), paper.dy_m()));
+        assert!((g.lon0() - paper.lon0()).abs() < 1e-9 && (g.lat0() - paper.lat0()).abs() < 1e-9);
+    }
+    let out = tidepool(&["scenarios", "--cols", "1", "--out", s(&d)]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--cols 1"));
+    let out = tidepool(&[
+        "simulate",
+        "--scenarios",
+        s(&d),
+        "--rows",
+        "9",
+        "--out",
+        s(&d),
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--scenarios folder"));
+}
+
+/// `bench missions` runs each planner on each scenario in its own process and writes one
+/// row per mission: the mission's rules kept, a time and a peak memory.
+#[test]
+fn bench_missions_writes_a_row_per_planner_and_scenario() {
+    let d = tmp("bench");
+    let csv = d.join("bench.csv");
+    #[rustfmt::skip]
+    let out = ok(&[
+        "bench", "missions", "--planners", "mi,entropy", "--scenarios", "1,7", "--cols", "15",
+        "--rows", "9", "--budget", "24", "--max-waypoints", "6", "--out", s(&csv),
+    ]);
+    let text = fs::read_to_string(&csv).unwrap();
+    let mut r = csv::Reader::from_reader(text.as_bytes());
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    let h = r.headers().unwrap().clone();
+    let col = |row: &csv::StringRecord, name: &str| {
+        row[h.iter().position(|x| x == name).unwrap()].to_string()
+    };
+    for row in &rows {
+        assert_eq!(
+            (col(row, "cols"), col(row, "rows")),
+            ("15".into(), "9".into())
+        );
+        assert_eq!(col(row, "samples"), "24");
+        assert!(col(row, "waypoints").parse::<usize>().unwrap() <= 6);
+        assert!(col(row, "seconds").parse::<f64>().unwrap() > 0.0);
+        assert!(col(row, "peak_mb").parse::<f64>().unwrap() > 1.0);
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(csv.with_extension("json")).unwrap()).unwrap();
+    assert_eq!(json.as_array().unwrap().len(), 4);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("mi,2,") && stdout.contains("entropy,2,"),
+        "{stdout}"
+    );
+}
+
 #[test]
 fn reconstruct_bad_input_names_file_and_line() {
     let d = tmp("bad");
