@@ -37,17 +37,18 @@ pub struct Replication {
     pub seconds: [f64; 3],
 }
 
-/// The robot study under `seed`: scenarios from `specs` on the paper's grid, the missions of
+/// The robot study under `seed`: scenarios from `specs` on `grid`, the missions of
 /// `cfg` (its seed replaced by `seed`), scored with `eval`.
 pub fn replicate(
     seed: u64,
     specs: &[ScenarioSpec],
+    grid: &Grid,
     cfg: &BatchConfig,
     eval: &EvalConfig,
     progress: &dyn Observer,
 ) -> Result<Replication, ReportError> {
     let t = Instant::now();
-    let scenarios = io::generate_scenario_set(specs, seed, &Grid::paper())?;
+    let scenarios = io::generate_scenario_set(specs, seed, grid)?;
     let t_scen = t.elapsed().as_secs_f64();
     let truths: Vec<Truth<'_>> = scenarios.iter().map(Truth::from).collect();
     let cfg = BatchConfig {
@@ -103,6 +104,10 @@ pub struct ReproduceManifest {
     pub mission: MissionConfig,
     /// The scoring.
     pub evaluation: EvalConfig,
+    /// The grid the scenarios were generated on (the paper's unless `--cols`/`--rows`;
+    /// manifests from before it was recorded were all the paper's).
+    #[serde(default = "Grid::paper")]
+    pub grid: Grid,
     /// The intervals' settings, when intervals were computed.
     pub intervals: Option<StatsConfig>,
     /// Time spent.
@@ -131,6 +136,8 @@ pub struct Reproduce {
     pub seeds: Vec<u64>,
     /// The scenarios' generator settings.
     pub specs: Vec<ScenarioSpec>,
+    /// The grid they are generated on.
+    pub grid: Grid,
     /// Scenarios per family (recorded in the manifest).
     pub per_family: usize,
     /// The robots, their settings and the mission rules.
@@ -159,7 +166,16 @@ impl Reproduce {
     pub fn run(&self, progress: &dyn Observer) -> Result<Vec<Replication>, ReportError> {
         self.seeds
             .iter()
-            .map(|&s| replicate(s, &self.specs, &self.batch, &self.eval, progress))
+            .map(|&s| {
+                replicate(
+                    s,
+                    &self.specs,
+                    &self.grid,
+                    &self.batch,
+                    &self.eval,
+                    progress,
+                )
+            })
             .collect()
     }
 
@@ -242,6 +258,7 @@ impl Reproduce {
             planner: self.batch.planner.clone(),
             mission: self.batch.mission,
             evaluation: self.eval.clone(),
+            grid: self.grid,
             intervals: self.intervals,
             seconds: Seconds {
                 per_seed_scenarios_missions_evaluation: studies.iter().map(|s| s.seconds).collect(),

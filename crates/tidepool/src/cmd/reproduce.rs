@@ -9,7 +9,8 @@ use tidepool_eval::batch::BatchConfig;
 use tidepool_eval::reproduce::{Figures, Reproduce};
 
 use super::common::{
-    EvalArgs, MixtureOpts, PAPER_PER_FAMILY, PlannerArgs, StatsArgs, with_threads,
+    EvalArgs, GridOpts, MissionArgs, MixtureOpts, PAPER_PER_FAMILY, PlannerArgs, StatsArgs,
+    with_threads,
 };
 use crate::RunOpts;
 use crate::progress::Bars;
@@ -42,6 +43,10 @@ pub struct Args {
     summary_figures: bool,
     #[command(flatten)]
     mixture: MixtureOpts,
+    #[command(flatten)]
+    grid: GridOpts,
+    #[command(flatten)]
+    rules: MissionArgs,
     /// Fresh scenarios per family (GP fields 1..=N, mixtures N+1..=2N); the paper has 6.
     #[arg(long, value_name = "N", default_value_t = PAPER_PER_FAMILY)]
     scenarios: usize,
@@ -66,6 +71,8 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     cfg.planner = a.planner_args.opts()?;
+    let grid = a.grid.grid()?;
+    cfg.mission = a.rules.config_on(&grid, "the generated grid")?;
     let Some(end) = a.run.seed.checked_add(a.repeats) else {
         bail!(
             "--seed {} with --repeats {} runs past the largest seed",
@@ -76,6 +83,7 @@ pub fn run(a: Args) -> Result<()> {
     let plan = Reproduce {
         seeds: (a.run.seed..end).collect(),
         specs: a.mixture.specs_per_family(a.scenarios)?,
+        grid,
         per_family: a.scenarios,
         batch: cfg,
         eval: a.eval.config()?,
@@ -97,8 +105,18 @@ pub fn run(a: Args) -> Result<()> {
     let (fits, t_write) = (manifest.planner_gp_fits, manifest.seconds.writing);
     print!("{}", texts.table1);
     if plan.batch.planners.contains(&Robot::Lattice) {
+        let budget = plan.batch.mission.budget;
+        let cells = tidepool_core::simulate::lattice_cells(&plan.grid, budget)?;
+        let count = |f: fn(&tidepool_core::Cell) -> usize| {
+            let mut v: Vec<usize> = cells.iter().map(f).collect();
+            v.sort_unstable();
+            v.dedup();
+            v.len()
+        };
         println!(
-            "lattice: 190 cells on a 19 x 10 lattice revealed without a path (unreachable; a floor)"
+            "lattice: {budget} cells on a {} x {} lattice revealed without a path (unreachable; a floor)",
+            count(|c| c.col),
+            count(|c| c.row)
         );
     }
     print!("{}{}", texts.versus, texts.per_seed);

@@ -454,6 +454,51 @@ fn reproduce_runs_n_fresh_scenarios_per_family() {
     );
 }
 
+/// `reproduce --cols --rows` runs the study on a larger area of the paper's cells, with
+/// the budget and waypoints given: the manifest names the grid and the rules, every field
+/// is that grid, every run keeps the rules, and the lattice floor has the budget's cells.
+#[test]
+fn reproduce_on_a_larger_grid_keeps_its_size_and_rules() {
+    let d = tmp("larger");
+    #[rustfmt::skip]
+    let out = ok(&[
+        "reproduce", "--cols", "45", "--rows", "23", "--budget", "60", "--max-waypoints", "12",
+        "--planners", "entropy,mi,lattice", "--scenarios", "1", "--resamples", "0",
+        "--no-figures", "--out", s(&d),
+    ]);
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("lattice: 60 cells on a 10 x 6 lattice"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(d.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(
+        (m["grid"]["cols"].as_u64(), m["grid"]["rows"].as_u64()),
+        (Some(45), Some(23))
+    );
+    assert_eq!(m["mission"]["budget"], 60);
+    assert_eq!(m["mission"]["max_waypoints"], 12);
+    for i in [1, 2] {
+        let f =
+            tidepool_core::io::read_field_csv(&d.join(format!("scenarios/scenario_{i:02}.csv")))
+                .unwrap();
+        assert_eq!((f.grid().cols(), f.grid().rows()), (45, 23));
+        for who in ["entropy", "mi"] {
+            let run: serde_json::Value = serde_json::from_str(
+                &fs::read_to_string(d.join(format!("runs/{who}/scenario_{i:02}_run.json")))
+                    .unwrap(),
+            )
+            .unwrap();
+            assert_eq!(run["samples"].as_array().unwrap().len(), 60, "{who} {i}");
+            assert!(
+                run["waypoints"].as_array().unwrap().len() <= 12,
+                "{who} {i}"
+            );
+        }
+    }
+}
+
 #[test]
 fn a_vehicle_log_off_the_cell_centres_scores_as_its_binned_samples() {
     let d = tmp("log");
