@@ -224,12 +224,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     std::fs::rename(&tmp, path)
 }
 
+/// A GP draw's factor is the spec's kernel on one grid.
+type SamplerKey = (GpDrawSpec, Grid);
+
 /// The fields a process has drawn, by (setting, seed, scenario), so every planner of a
 /// scenario runs on the same one, and the GP-draw factorisations behind them (one per
-/// distinct spec).
+/// distinct spec and grid).
 #[derive(Default)]
 struct Fields {
-    samplers: Mutex<Vec<(GpDrawSpec, Arc<GpSampler>)>>,
+    samplers: Mutex<Vec<(SamplerKey, Arc<GpSampler>)>>,
     scenarios: Mutex<HashMap<(usize, u64, usize), Arc<Scenario>>>,
 }
 
@@ -262,19 +265,19 @@ impl Fields {
 
     fn sampler(&self, spec: &GpDrawSpec, grid: &Grid) -> tidepool_core::Result<Arc<GpSampler>> {
         let mut v = self.samplers.lock().expect("sampler cache");
-        if let Some((_, s)) = v.iter().find(|(k, _)| k == spec) {
+        if let Some((_, s)) = v.iter().find(|((k, g), _)| k == spec && g == grid) {
             return Ok(s.clone());
         }
         let s = Arc::new(spec.sampler(grid)?);
-        v.push((spec.clone(), s.clone()));
+        v.push(((spec.clone(), *grid), s.clone()));
         Ok(s)
     }
 }
 
 /// Runs one unit: its scenario generated from (seed, id), the planner's mission, the scores.
 fn run_unit(plan: &Plan, unit: &Unit, fields: &Fields) -> Result<UnitResult, SweepError> {
-    let grid = Grid::paper();
     let setting = &plan.settings[unit.setting];
+    let grid = setting.grid()?;
     let family = family_of(plan, unit.scenario);
     let sc = fields.scenario(plan, unit, &grid)?;
     let (robot, mut opts) = match plan.variants.iter().find(|v| v.name == unit.planner) {

@@ -2,7 +2,6 @@
 //! naming the key and its line.
 
 use serde::{Deserialize, Serialize};
-use tidepool_core::CoordFrame;
 use tidepool_core::error::FileError;
 use tidepool_core::gp::{Kernel, Warp};
 use tidepool_core::path::MissionConfig;
@@ -12,6 +11,7 @@ use tidepool_core::scenario::{
     CountRange, GpDrawSpec, Interval, MixtureSpec, PAPER_LOG_ELL_DEG, PAPER_NOISE_FRAC,
     ScenarioSpec,
 };
+use tidepool_core::{CoordFrame, Grid};
 use toml::Spanned;
 
 use crate::evaluation::EvalConfig;
@@ -95,6 +95,7 @@ struct GridSection {
     kernel: Option<Spanned<Vec<Kernel>>>,
     warp: Option<Spanned<Vec<String>>>,
     eval_kernel: Option<Spanned<Vec<Kernel>>>,
+    size: Option<Spanned<Vec<[usize; 2]>>>,
 }
 
 /// One point of the sweep's grid: the generator settings and the planners' model.
@@ -118,9 +119,23 @@ pub struct Setting {
     pub warp: Warp,
     /// The reconstruction GP's kernel.
     pub eval_kernel: Kernel,
+    /// Columns and rows of the fields: the paper's 10 m cells from its south-west corner
+    /// (sweeps written before this axis were all the paper's 41 x 21).
+    #[serde(default = "paper_size")]
+    pub size: [usize; 2],
+}
+
+fn paper_size() -> [usize; 2] {
+    let g = Grid::paper();
+    [g.cols(), g.rows()]
 }
 
 impl Setting {
+    /// The grid of the setting's fields.
+    pub fn grid(&self) -> tidepool_core::Result<Grid> {
+        Grid::paper().with_size(self.size[0], self.size[1])
+    }
+
     /// A short label for tables and folders, e.g. `s000`.
     pub fn label(&self) -> String {
         format!("s{:03}", self.index)
@@ -129,7 +144,7 @@ impl Setting {
     /// What the setting changes, readable (`sd 8-30 m, 3-8 blobs, ...`).
     pub fn describe(&self) -> String {
         format!(
-            "sd {}-{} m, {}-{} blobs, elongation {}-{}, noise {}, gp ln ell {}, kernel {}, warp {}, reconstruction kernel {}",
+            "sd {}-{} m, {}-{} blobs, elongation {}-{}, noise {}, gp ln ell {}, kernel {}, warp {}, reconstruction kernel {}, {} x {} cells",
             self.mixture_sd[0],
             self.mixture_sd[1],
             self.mixture_components[0],
@@ -140,7 +155,9 @@ impl Setting {
             self.gp_log_ell_deg,
             self.kernel.name(),
             self.warp.name(),
-            self.eval_kernel.name()
+            self.eval_kernel.name(),
+            self.size[0],
+            self.size[1],
         )
     }
 
@@ -499,6 +516,16 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, FileError> {
         evaluation.gp.config.kernel,
         &err,
     )?;
+    let size_span = g.size.as_ref().map_or(0..0, |v| v.span());
+    let sizes = axis(g.size, "grid.size", paper_size(), &err)?;
+    if let Some(bad) = sizes.iter().find(|[c, r]| *c < 2 || *r < 2) {
+        let span = size_span;
+        return Err(err(
+            span,
+            "grid.size",
+            &format!("{} x {}: at least 2 x 2 cells", bad[0], bad[1]),
+        ));
+    }
     // The product of the axes, the first one outermost: each axis multiplies the list.
     fn times<T: Copy>(v: Vec<Setting>, axis: &[T], set: fn(&mut Setting, T)) -> Vec<Setting> {
         v.into_iter()
@@ -521,6 +548,7 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, FileError> {
         kernel: kernels[0],
         warp: warps[0],
         eval_kernel: eval_kernels[0],
+        size: sizes[0],
     };
     let mut settings = times(vec![base], &sds, |s, v| s.mixture_sd = v);
     settings = times(settings, &comps, |s, v| s.mixture_components = v);
@@ -530,10 +558,13 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, FileError> {
     settings = times(settings, &kernels, |s, v| s.kernel = v);
     settings = times(settings, &warps, |s, v| s.warp = v);
     settings = times(settings, &eval_kernels, |s, v| s.eval_kernel = v);
+    settings = times(settings, &sizes, |s, v| s.size = v);
     for (i, s) in settings.iter_mut().enumerate() {
         s.index = i;
     }
     for s in &settings {
+        s.grid()
+            .map_err(|e| FileError::key(file, "grid.size", format!("{}: {e}", s.describe())))?;
         for spec in families.iter().filter_map(|f| s.spec(*f)) {
             spec.validate()
                 .map_err(|e| FileError::key(file, "grid", format!("{}: {e}", s.describe())))?;
@@ -599,6 +630,7 @@ mixture_sd = [[8.0, 30.0], [20.0, 80.0]]   # blob size ranges, metres
 # kernel = ["se"]                          # planners' GP kernel: se, matern32, matern52
 # warp = ["none"]                          # planners' GP warp: none, log
 # eval_kernel = ["se"]                     # reconstruction GP kernel (default: [evaluation] kernel)
+# size = [[41, 21]]                        # columns x rows of 10 m cells (the paper's: 41 x 21)
 "#;
 
 #[cfg(test)]

@@ -277,3 +277,43 @@ fn a_depth_one_lookahead_variant_runs_under_its_name_and_equals_variance_rate() 
     assert_eq!(vr.scores.scores, la1.scores.scores);
     let _ = std::fs::remove_dir_all(d);
 }
+
+/// A `size` axis runs each setting's units on its own grid of the paper's cells (GP draws
+/// on each from their own factor), and a size below 2 x 2 is refused naming the key.
+#[test]
+fn a_size_axis_runs_each_setting_on_its_own_grid() {
+    let text = "scenarios = 1\nplanners = [\"random\"]\n[mission]\nbudget = 20\n\
+                [evaluation]\ncoords = [\"m\"]\n[grid]\nsize = [[41, 21], [23, 12]]\n";
+    let plan = parse_plan("p", text).unwrap();
+    assert_eq!(
+        plan.settings.iter().map(|s| s.size).collect::<Vec<_>>(),
+        [[41, 21], [23, 12]]
+    );
+    let d = tmp("size");
+    claim_folder(&d, &plan).unwrap();
+    let all = units(&plan);
+    let s = run_units(&plan, &d, &all, &Silent);
+    assert_eq!((s.ran, s.failed.len()), (4, 0), "{s:?}");
+    for u in &all {
+        let UnitState::Done(r, _) = read_unit(&d, u) else {
+            panic!("{u:?} not done")
+        };
+        let [cols, rows] = plan.settings[u.setting].size;
+        assert!(
+            r.run
+                .samples
+                .iter()
+                .all(|x| x.cell.col < cols && x.cell.row < rows),
+            "{u:?}"
+        );
+        assert_eq!(r.run.samples.len(), 20);
+    }
+    let _ = std::fs::remove_dir_all(d);
+    let bad = parse_plan(
+        "p",
+        "scenarios = 1\nplanners = [\"random\"]\n[grid]\nsize = [[1, 9]]\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(bad.contains("grid.size") && bad.contains("1 x 9"), "{bad}");
+}
