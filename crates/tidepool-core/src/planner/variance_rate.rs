@@ -125,6 +125,10 @@ impl SquareCache {
     }
 }
 
+/// Grid cells up to which `variance_rate` and `lookahead` run: they form Sigma over every
+/// cell (8 |grid|^2 bytes, 0.8 GB at this size) and, early in a mission, Sigma^2 beside it.
+pub const DENSE_MAX_CELLS: usize = 10_000;
+
 /// Samples up to which [`square_on_grid`] forms all of Sigma^2: its cost grows with n, the
 /// on-demand dot products' with the budget left (longer plans need more entries), so the
 /// full square pays early in a mission and not late. The crossover was measured
@@ -497,11 +501,23 @@ impl Planner for VarianceRate {
     }
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
+        let grid = view.grid;
+        if grid.len() > DENSE_MAX_CELLS {
+            return Err(crate::Error::invalid(
+                self.name(),
+                format!(
+                    "forms the posterior covariance over all {} cells ({:.1} GB, and as much \
+                     again for its square early in a mission); refused above {DENSE_MAX_CELLS} \
+                     cells until it reads Sigma entry by entry as `mi` does",
+                    grid.len(),
+                    (grid.len() * grid.len() * 8) as f64 / 1e9
+                ),
+            ));
+        }
         let gp = match fit_or_fallback(view, &self.gp, rng) {
             Ok(gp) => gp,
             Err(d) => return Ok(*d),
         };
-        let grid = view.grid;
         let coords = grid.all_coords(CoordFrame::Grid);
         let v = gp.posterior_factor(&coords);
         gp.posterior_covariance_from_factor(&coords, &v, &mut self.sigma);
@@ -533,6 +549,31 @@ mod tests {
     use super::*;
     use crate::Grid;
     use crate::gp::{Gp, Hyper, Tuning};
+
+    /// Above [`DENSE_MAX_CELLS`] the planner refuses at its first waypoint, naming the
+    /// size, instead of allocating gigabytes.
+    #[test]
+    fn a_grid_too_large_for_the_dense_posterior_is_refused_by_name() {
+        let g = Grid::new(101, 100, 10.0, -118.5, 34.086).unwrap();
+        let field = crate::Field::new(g, vec![1.0; g.len()]).unwrap();
+        let cfg = crate::path::MissionConfig {
+            budget: 20,
+            max_waypoints: 4,
+            start: None,
+            budget_m: None,
+        };
+        for mut p in [
+            VarianceRate::default(),
+            VarianceRate::lookahead(GpConfig::planner(), 2, 5),
+        ] {
+            let err = crate::simulate::run_planner(&field, 1, &mut p, cfg, 1).unwrap_err();
+            let text = err.to_string();
+            assert!(
+                text.contains("10100 cells") && text.contains("refused above 10000"),
+                "{text}"
+            );
+        }
+    }
 
     /// The batch form of the reduction (the reference the incremental one is checked against):
     /// tr((Sigma_SS + sn2 I)^-1 (Sigma^2)_SS) from one k x k Cholesky.
