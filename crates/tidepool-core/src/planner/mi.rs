@@ -33,9 +33,10 @@
 //! are exactly the revealed cells and there is no land (the missions' rule), P is the B
 //! block of the inverse of the noisy prior covariance over the whole grid, which the SE
 //! kernel's Kronecker structure gives entry by entry from two small eigendecompositions
-//! ([`GridInverse`], [`InverseEntries`]: cols multiply-adds an entry). Otherwise (land, a
-//! Matern kernel, jitter in the fit) P is formed by one Cholesky and one inverse of order
-//! |B|, refused above [`DENSE_MAX_CELLS`].
+//! ([`GridInverse`], [`InverseEntries`]: cols multiply-adds an entry); with land, less a
+//! correction of rank |L| when there is less land than unrevealed water. Otherwise (more
+//! land than water left, a Matern kernel, jitter in the fit) P is formed by one Cholesky and
+//! one inverse of order |B|, refused above [`DENSE_MAX_CELLS`].
 //!
 //! Each candidate's score needs the |S| x |S| blocks of both; with five thousand to twenty
 //! thousand candidates of up to a hundred cells and more, scoring all of them exactly is
@@ -222,8 +223,8 @@ fn samples_are_the_revealed_cells(grid: &Grid, x: &[[f64; 2]], revealed: &[bool]
 }
 
 /// Unrevealed cells up to which `mi` may form P by a Cholesky of order |B| when the grid's
-/// structure does not give it (land, a Matern kernel, jitter in the fit, samples off the
-/// revealed cells): Sigma_BB and its inverse are then 2 x 8 |B|^2 bytes (0.6 GB here)
+/// structure does not give it (more land than unrevealed water, a Matern kernel, jitter in
+/// the fit, samples off the revealed cells): Sigma_BB and its inverse are then 2 x 8 |B|^2 bytes (0.6 GB here)
 /// and the factorisation |B|^3 / 3 multiply-adds per waypoint.
 pub const DENSE_MAX_CELLS: usize = 6000;
 
@@ -233,6 +234,9 @@ enum Prec {
     /// The B block of J^-1 over the whole grid (see [`grid_precision`]); B's cells' flat
     /// indices to look it up.
     Grid(InverseEntries, Vec<usize>),
+    /// With land L: that block less the land's Schur correction, W_i . W_j with
+    /// W = chol(Q_LL)^-1 Q_LB (one column per cell of B).
+    GridLand(InverseEntries, Vec<usize>, Mat<f64>),
     /// Formed by a Cholesky of order |B| ([`Precision::new`]).
     Dense(Precision),
 }
@@ -242,35 +246,62 @@ impl Prec {
     fn get(&self, k1: usize, k2: usize) -> f64 {
         match self {
             Prec::Grid(e, cells) => e.get(cells[k1], cells[k2]),
+            Prec::GridLand(e, cells, w) => {
+                e.get(cells[k1], cells[k2]) - dot(w.col_as_slice(k1), w.col_as_slice(k2))
+            }
             Prec::Dense(p) => p.p[(k1.max(k2), k1.min(k2))],
         }
     }
 }
 
 /// P by the grid's structure instead of a Cholesky of order |B|. When the samples are
-/// exactly the revealed cells (one each, at the cell centres, no jitter in the fit) and B
-/// is every other cell (no land), the data and B together are the whole grid, so
-/// P = (Sigma_BB + sn2 I)^-1, the inverse of a Schur complement, is the B block of J^-1
-/// with J = sf2 R + sn2 I over the whole grid ([`GridInverse`]): it does not depend on
-/// which cells are revealed. `None` when the identity does not apply (a kernel other than
-/// SE, jitter in the fit, training points other than the revealed cells, land) or
-/// [`GridInverse::new`] refuses.
+/// exactly the revealed cells (one each, at the cell centres, no jitter in the fit), the
+/// data D and B are the water W, and P = (Sigma_BB + sn2 I)^-1, the inverse of a Schur
+/// complement, is the B block of J_WW^-1, J = sf2 R + sn2 I over the whole grid. Without
+/// land that is the B block of Q = J^-1 ([`GridInverse`]), which does not depend on which
+/// cells are revealed; with land L (whose fictitious observations J's marginal over W
+/// leaves out), J_WW^-1 = Q_WW - Q_WL Q_LL^-1 Q_LW, whose correction costs |L|^2 |B|: taken
+/// when |L| < |B| (else the Cholesky of order |B| is cheaper). `None` when the identity
+/// does not apply (a kernel other than SE, jitter in the fit, training points other than
+/// the revealed cells), there is more land than unrevealed water, or a factorisation
+/// refuses.
 fn grid_precision(
     grid: &Grid,
     gp: &Gp,
     unrevealed: &[usize],
     revealed: &[bool],
-) -> Option<InverseEntries> {
+    land: Option<&[bool]>,
+) -> Option<Prec> {
     let h = gp.hyper();
     let revealed_count = revealed.iter().filter(|&&r| r).count();
+    let land_cells: Vec<usize> =
+        land.map_or_else(Vec::new, |l| (0..grid.len()).filter(|&i| l[i]).collect());
     if gp.kernel != Kernel::Se
-        || unrevealed.len() + revealed_count != grid.len()
+        || unrevealed.len() + revealed_count + land_cells.len() != grid.len()
+        || land_cells.len() >= unrevealed.len().max(1)
         || gp.report().jitter != 0.0
         || !samples_are_the_revealed_cells(grid, &gp.x, revealed)
     {
         return None;
     }
-    Some(GridInverse::new(&AxisCorrelations::se(grid, h.ell), h.sf2, h.sn2)?.entries())
+    let e = GridInverse::new(&AxisCorrelations::se(grid, h.ell), h.sf2, h.sn2)?.entries();
+    if land_cells.is_empty() {
+        return Some(Prec::Grid(e, unrevealed.to_vec()));
+    }
+    let nl = land_cells.len();
+    let qll = Mat::from_fn(nl, nl, |i, j| {
+        if i >= j {
+            e.get(land_cells[i], land_cells[j])
+        } else {
+            0.0
+        }
+    });
+    let chol = qll.llt(faer::Side::Lower).ok()?;
+    let mut w = Mat::from_fn(nl, unrevealed.len(), |i, k| {
+        e.get(land_cells[i], unrevealed[k])
+    });
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(chol.L(), w.as_mut(), Par::Seq);
+    Some(Prec::GridLand(e, unrevealed.to_vec(), w))
 }
 
 /// What a candidate's MI is computed from at one waypoint: the posterior covariance of the
@@ -686,37 +717,39 @@ impl Planner for Mi {
         let grid = view.grid;
         let (unrevealed, place, coords) = unrevealed_water(view);
         let sn2 = gp.hyper().sn2;
-        let (prec, noise, jitter) = match grid_precision(grid, &gp, &unrevealed, view.revealed) {
-            Some(e) => (Prec::Grid(e, unrevealed.clone()), sn2, 0.0),
-            None => {
-                if unrevealed.len() > DENSE_MAX_CELLS {
-                    return Err(crate::Error::invalid(
-                        "mi",
-                        format!(
-                            "{} unrevealed cells need P by a Cholesky of that order \
+        let land = view.chart.land();
+        let (prec, noise, jitter) =
+            match grid_precision(grid, &gp, &unrevealed, view.revealed, land) {
+                Some(p) => (p, sn2, 0.0),
+                None => {
+                    if unrevealed.len() > DENSE_MAX_CELLS {
+                        return Err(crate::Error::invalid(
+                            "mi",
+                            format!(
+                                "{} unrevealed cells need P by a Cholesky of that order \
                                  (land, a Matern kernel, jitter in the fit or samples off \
                                  the revealed cells), refused above {DENSE_MAX_CELLS}",
-                            unrevealed.len()
-                        ),
-                    ));
+                                unrevealed.len()
+                            ),
+                        ));
+                    }
+                    gp.posterior_covariance_into(&coords, &mut self.sigma);
+                    let b: Vec<usize> = (0..unrevealed.len()).collect();
+                    let Some(p) = Precision::new(self.sigma.as_ref(), &b, sn2) else {
+                        return Ok(Decision {
+                            waypoint: random_cell(view, rng),
+                            fit: Some(gp.report().clone()),
+                            suggestion: None,
+                            note: Some(StepNote::PrecisionFailed {
+                                cells: unrevealed.len(),
+                                jitter: JITTERS[JITTERS.len() - 1],
+                            }),
+                        });
+                    };
+                    let (noise, jitter) = (p.noise, p.jitter);
+                    (Prec::Dense(p), noise, jitter)
                 }
-                gp.posterior_covariance_into(&coords, &mut self.sigma);
-                let b: Vec<usize> = (0..unrevealed.len()).collect();
-                let Some(p) = Precision::new(self.sigma.as_ref(), &b, sn2) else {
-                    return Ok(Decision {
-                        waypoint: random_cell(view, rng),
-                        fit: Some(gp.report().clone()),
-                        suggestion: None,
-                        note: Some(StepNote::PrecisionFailed {
-                            cells: unrevealed.len(),
-                            jitter: JITTERS[JITTERS.len() - 1],
-                        }),
-                    });
-                };
-                let (noise, jitter) = (p.noise, p.jitter);
-                (Prec::Dense(p), noise, jitter)
-            }
-        };
+            };
         let model = Model::new(&gp, coords, noise, jitter, prec);
         let cands: Vec<(Cell, Vec<usize>)> = paced_candidates(view)
             .into_iter()
@@ -932,18 +965,18 @@ mod tests {
             let sigma = gp.posterior_covariance(&coords);
             let local: Vec<usize> = (0..b.len()).collect();
             let direct = Precision::new(sigma.as_ref(), &local, h.sn2).unwrap();
-            let grid = grid_precision(&g, &gp, &b, &revealed).expect("grid form applies");
+            let grid = grid_precision(&g, &gp, &b, &revealed, None).expect("grid form applies");
             let scale = (0..b.len()).map(|k| direct.p[(k, k)]).fold(0.0, f64::max);
             for k2 in 0..b.len() {
                 for k1 in k2..b.len() {
-                    let (a, d) = (grid.get(b[k1], b[k2]), direct.p[(k1, k2)]);
+                    let (a, d) = (grid.get(k1, k2), direct.p[(k1, k2)]);
                     assert!(
                         (a - d).abs() <= 1e-8 * scale,
                         "{h:?} ({k1}, {k2}): grid {a} vs direct {d}"
                     );
                 }
             }
-            let model = Model::new(&gp, coords.clone(), h.sn2, 0.0, Prec::Grid(grid, b.clone()));
+            let model = Model::new(&gp, coords.clone(), h.sn2, 0.0, grid);
             for s in [vec![0], vec![3, 4, 5], vec![10, 20, 30, 40]] {
                 let (a, d) = (
                     model.score(&s, &mut Exact::default()).unwrap(),
@@ -955,6 +988,46 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// With land, P from Q less the land's Schur correction equals the inverse of the
+    /// noisy posterior covariance over the unrevealed water formed by a Cholesky; with more
+    /// land than unrevealed water the grid form stands aside.
+    #[test]
+    fn the_grid_form_with_land_equals_the_inverse_over_the_water() {
+        let seen = [(0, 5), (1, 4), (2, 3), (6, 1), (8, 0), (4, 4), (5, 2)];
+        let h = crate::gp::Hyper {
+            ell: 25.0,
+            sf2: 4.0,
+            sn2: 0.05,
+        };
+        let (g, revealed, x, y, cfg) = grid_case(&seen, h);
+        let land: Vec<bool> = (0..g.len())
+            .map(|i| !revealed[i] && (i % g.cols() == 3 && i / g.cols() < 4 || i == 50))
+            .collect();
+        let gp = Gp::fit(&x, &y, &cfg).unwrap();
+        let b: Vec<usize> = (0..g.len()).filter(|&i| !revealed[i] && !land[i]).collect();
+        let coords: Vec<[f64; 2]> = b.iter().map(|&i| g.xy_grid(g.cell(i))).collect();
+        let sigma = gp.posterior_covariance(&coords);
+        let local: Vec<usize> = (0..b.len()).collect();
+        let direct = Precision::new(sigma.as_ref(), &local, h.sn2).unwrap();
+        let grid = grid_precision(&g, &gp, &b, &revealed, Some(&land)).expect("grid form applies");
+        assert!(matches!(grid, Prec::GridLand(..)));
+        let scale = (0..b.len()).map(|k| direct.p[(k, k)]).fold(0.0, f64::max);
+        for k2 in 0..b.len() {
+            for k1 in k2..b.len() {
+                let (a, d) = (grid.get(k1, k2), direct.p[(k1, k2)]);
+                assert!(
+                    (a - d).abs() <= 1e-8 * scale,
+                    "({k1}, {k2}): grid {a} vs direct {d}"
+                );
+            }
+        }
+        let mostly_land: Vec<bool> = (0..g.len()).map(|i| !revealed[i] && i % 5 != 0).collect();
+        let b2: Vec<usize> = (0..g.len())
+            .filter(|&i| !revealed[i] && !mostly_land[i])
+            .collect();
+        assert!(grid_precision(&g, &gp, &b2, &revealed, Some(&mostly_land)).is_none());
     }
 
     /// The identity needs the samples to be the revealed cells, once each, under SE and
@@ -970,35 +1043,35 @@ mod tests {
         let (g, revealed, x, y, cfg) = grid_case(&seen, h);
         let b: Vec<usize> = (0..g.len()).filter(|&i| !revealed[i]).collect();
         let gp = Gp::fit(&x, &y, &cfg).unwrap();
-        assert!(grid_precision(&g, &gp, &b, &revealed).is_some());
+        assert!(grid_precision(&g, &gp, &b, &revealed, None).is_some());
         // A cell sampled twice.
         let (mut x2, mut y2) = (x.clone(), y.clone());
         x2.push(x[1]);
         y2.push(0.5);
         let gp = Gp::fit(&x2, &y2, &cfg).unwrap();
-        assert!(grid_precision(&g, &gp, &b, &revealed).is_none());
+        assert!(grid_precision(&g, &gp, &b, &revealed, None).is_none());
         // A revealed cell without its sample.
         let gp = Gp::fit(&x[..3], &y[..3], &cfg).unwrap();
-        assert!(grid_precision(&g, &gp, &b, &revealed).is_none());
+        assert!(grid_precision(&g, &gp, &b, &revealed, None).is_none());
         // A sample off the cell centres.
         let mut x3 = x.clone();
         x3[2][0] += 0.5;
         let gp = Gp::fit(&x3, &y, &cfg).unwrap();
-        assert!(grid_precision(&g, &gp, &b, &revealed).is_none());
+        assert!(grid_precision(&g, &gp, &b, &revealed, None).is_none());
         // A Matern kernel does not factorise over the axes.
         let matern = GpConfig {
             kernel: Kernel::Matern52,
             ..cfg
         };
         let gp = Gp::fit(&x, &y, &matern).unwrap();
-        assert!(grid_precision(&g, &gp, &b, &revealed).is_none());
+        assert!(grid_precision(&g, &gp, &b, &revealed, None).is_none());
         // Noise too small beside the signal for the eigenvalues' rounding.
         let tiny = GpConfig {
             init: crate::gp::Hyper { sn2: 1e-7, ..h },
             ..cfg
         };
         let gp = Gp::fit(&x, &y, &tiny).unwrap();
-        assert!(grid_precision(&g, &gp, &b, &revealed).is_none());
+        assert!(grid_precision(&g, &gp, &b, &revealed, None).is_none());
     }
 
     #[test]

@@ -221,11 +221,22 @@ impl InverseEntries {
         };
         let t = self.t.col_as_slice(pair);
         let (x, y) = (&self.qc_rows[c1 * n..][..n], &self.qc_rows[c2 * n..][..n]);
-        let mut sum = 0.0;
-        for p in 0..n {
-            sum += x[p] * y[p] * t[p];
+        // Eight partial sums, so that the multiply-adds do not wait on one another.
+        let mut acc = [0.0; 8];
+        let (cx, cy, ct) = (x.chunks_exact(8), y.chunks_exact(8), t.chunks_exact(8));
+        let tail: f64 = (cx
+            .remainder()
+            .iter()
+            .zip(cy.remainder())
+            .zip(ct.remainder()))
+        .map(|((a, b), c)| a * b * c)
+        .sum();
+        for ((a, b), c) in cx.zip(cy).zip(ct) {
+            for l in 0..8 {
+                acc[l] += a[l] * b[l] * c[l];
+            }
         }
-        sum
+        acc.iter().sum::<f64>() + tail
     }
 }
 
