@@ -936,6 +936,22 @@ mod tests {
         (g, revealed, x, y, fixed)
     }
 
+    /// Every entry of P by the grid's structure equals the direct form's, to 1e-8 of its
+    /// largest diagonal entry.
+    fn assert_same_precision(grid: &Prec, direct: &Precision, case: &str) {
+        let n = direct.p.nrows();
+        let scale = (0..n).map(|k| direct.p[(k, k)]).fold(0.0, f64::max);
+        for k2 in 0..n {
+            for k1 in k2..n {
+                let (a, d) = (grid.get(k1, k2), direct.p[(k1, k2)]);
+                assert!(
+                    (a - d).abs() <= 1e-8 * scale,
+                    "{case} ({k1}, {k2}): grid {a} vs direct {d}"
+                );
+            }
+        }
+    }
+
     /// The grid form's P (the B block of J^-1 over the whole grid, by Kronecker eigenvectors)
     /// equals the inverse of Sigma_BB + sn2 I formed from the posterior by a Cholesky.
     #[test]
@@ -966,16 +982,7 @@ mod tests {
             let local: Vec<usize> = (0..b.len()).collect();
             let direct = Precision::new(sigma.as_ref(), &local, h.sn2).unwrap();
             let grid = grid_precision(&g, &gp, &b, &revealed, None).expect("grid form applies");
-            let scale = (0..b.len()).map(|k| direct.p[(k, k)]).fold(0.0, f64::max);
-            for k2 in 0..b.len() {
-                for k1 in k2..b.len() {
-                    let (a, d) = (grid.get(k1, k2), direct.p[(k1, k2)]);
-                    assert!(
-                        (a - d).abs() <= 1e-8 * scale,
-                        "{h:?} ({k1}, {k2}): grid {a} vs direct {d}"
-                    );
-                }
-            }
+            assert_same_precision(&grid, &direct, &format!("{h:?}"));
             let model = Model::new(&gp, coords.clone(), h.sn2, 0.0, grid);
             for s in [vec![0], vec![3, 4, 5], vec![10, 20, 30, 40]] {
                 let (a, d) = (
@@ -1013,16 +1020,7 @@ mod tests {
         let direct = Precision::new(sigma.as_ref(), &local, h.sn2).unwrap();
         let grid = grid_precision(&g, &gp, &b, &revealed, Some(&land)).expect("grid form applies");
         assert!(matches!(grid, Prec::GridLand(..)));
-        let scale = (0..b.len()).map(|k| direct.p[(k, k)]).fold(0.0, f64::max);
-        for k2 in 0..b.len() {
-            for k1 in k2..b.len() {
-                let (a, d) = (grid.get(k1, k2), direct.p[(k1, k2)]);
-                assert!(
-                    (a - d).abs() <= 1e-8 * scale,
-                    "({k1}, {k2}): grid {a} vs direct {d}"
-                );
-            }
-        }
+        assert_same_precision(&grid, &direct, "land");
         let mostly_land: Vec<bool> = (0..g.len()).map(|i| !revealed[i] && i % 5 != 0).collect();
         let b2: Vec<usize> = (0..g.len())
             .filter(|&i| !revealed[i] && !mostly_land[i])
