@@ -228,6 +228,11 @@ fn samples_are_the_revealed_cells(grid: &Grid, x: &[[f64; 2]], revealed: &[bool]
 /// and the factorisation |B|^3 / 3 multiply-adds per waypoint.
 pub const DENSE_MAX_CELLS: usize = 6000;
 
+/// Land cells up to which P keeps the grid's structure with land: its correction is
+/// |L| x |B| numbers (0.5 GB at this many land cells beside 16,000 of water) and a Cholesky
+/// of order |L| per waypoint.
+pub const LAND_MAX_CELLS: usize = 4000;
+
 /// The precision P of the unrevealed cells' noisy observations given the data, entry by
 /// entry, indexed by place in B.
 enum Prec {
@@ -261,7 +266,8 @@ impl Prec {
 /// land that is the B block of Q = J^-1 ([`GridInverse`]), which does not depend on which
 /// cells are revealed; with land L (whose fictitious observations J's marginal over W
 /// leaves out), J_WW^-1 = Q_WW - Q_WL Q_LL^-1 Q_LW, whose correction costs |L|^2 |B|: taken
-/// when |L| < |B| (else the Cholesky of order |B| is cheaper). `None` when the identity
+/// when |L| < |B| (else the Cholesky of order |B| is cheaper) and |L| is at most
+/// [`LAND_MAX_CELLS`]. `None` when the identity
 /// does not apply (a kernel other than SE, jitter in the fit, training points other than
 /// the revealed cells), there is more land than unrevealed water, or a factorisation
 /// refuses.
@@ -279,6 +285,7 @@ fn grid_precision(
     if gp.kernel != Kernel::Se
         || unrevealed.len() + revealed_count + land_cells.len() != grid.len()
         || land_cells.len() >= unrevealed.len().max(1)
+        || land_cells.len() > LAND_MAX_CELLS
         || gp.report().jitter != 0.0
         || !samples_are_the_revealed_cells(grid, &gp.x, revealed)
     {
@@ -727,8 +734,9 @@ impl Planner for Mi {
                             "mi",
                             format!(
                                 "{} unrevealed cells need P by a Cholesky of that order \
-                                 (land, a Matern kernel, jitter in the fit or samples off \
-                                 the revealed cells), refused above {DENSE_MAX_CELLS}",
+                                 (more land than water left or than {LAND_MAX_CELLS} cells, \
+                                 a Matern kernel, jitter in the fit or samples off the \
+                                 revealed cells), refused above {DENSE_MAX_CELLS}",
                                 unrevealed.len()
                             ),
                         ));
