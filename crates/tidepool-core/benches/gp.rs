@@ -1,5 +1,6 @@
 //! GP cost on the paper grid (fixed seeds): one fit + prediction (mean and variance) on
-//! all 861 cells at n = 20, 80, 190, and the pieces (one likelihood evaluation, predict).
+//! all 861 cells at n = 20, 80, 190, and the pieces (one likelihood evaluation, predict);
+//! and on a 201 x 101 grid (20,301 cells) at n = 1,000 and 2,000, a larger area's mission.
 
 use std::hint::black_box;
 
@@ -9,32 +10,46 @@ use rand_distr::StandardNormal;
 use tidepool_core::gp::{Gp, GpConfig, Hyper, Kernel, Tuning, log_marginal_likelihood};
 use tidepool_core::rng::stream;
 
-fn grid() -> Vec<[f64; 2]> {
-    (0..861)
-        .map(|i| [(i % 41) as f64 * 10.0, (i / 41) as f64 * 10.0])
+/// The cells of a `cols` x `rows` grid of 10 m cells.
+fn cells(cols: usize, rows: usize) -> Vec<[f64; 2]> {
+    (0..cols * rows)
+        .map(|i| [(i % cols) as f64 * 10.0, (i / cols) as f64 * 10.0])
         .collect()
 }
 
-/// `n` distinct random cells with a smooth field (a few bumps) plus noise, seeded.
+fn grid() -> Vec<[f64; 2]> {
+    cells(41, 21)
+}
+
+/// `n` distinct random cells of the paper's grid with a smooth field (a few bumps) plus
+/// noise, seeded.
 fn data(n: usize, seed: u64) -> (Vec<[f64; 2]>, Vec<f64>) {
+    data_on(&grid(), n, seed)
+}
+
+/// `n` distinct random cells of `g` with bumps across its extent plus noise, seeded.
+fn data_on(g: &[[f64; 2]], n: usize, seed: u64) -> (Vec<[f64; 2]>, Vec<f64>) {
     let mut rng = stream(seed, "bench-gp", n as u64);
+    let (w, h) = (
+        g.iter().map(|p| p[0]).fold(0.0, f64::max),
+        g.iter().map(|p| p[1]).fold(0.0, f64::max),
+    );
     let bumps: Vec<[f64; 4]> = (0..4)
         .map(|_| {
             [
-                rng.random_range(0.0..400.0),
-                rng.random_range(0.0..200.0),
+                rng.random_range(0.0..w),
+                rng.random_range(0.0..h),
                 rng.random_range(40.0..90.0),
                 rng.random_range(4.0..12.0),
             ]
         })
         .collect();
-    let g = grid();
-    let mut cells: Vec<usize> = (0..g.len()).collect();
+    let mut order: Vec<usize> = (0..g.len()).collect();
     for i in 0..n {
         let j = rng.random_range(i..g.len());
-        cells.swap(i, j);
+        order.swap(i, j);
     }
-    let x: Vec<[f64; 2]> = cells[..n].iter().map(|&c| g[c]).collect();
+    let x: Vec<[f64; 2]> = order[..n].iter().map(|&c| g[c]).collect();
     let y = x
         .iter()
         .map(|p| {
@@ -99,5 +114,26 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// One planner fit + prediction on all 20,301 cells of a 201 x 101 grid: what a refit at
+/// every waypoint costs late in a 1,000- or 2,000-sample mission.
+fn large(c: &mut Criterion) {
+    let g = cells(201, 101);
+    let mut group = c.benchmark_group("gp_201x101");
+    group.sample_size(10);
+    for n in [1000, 2000] {
+        let (x, y) = data_on(&g, n, 7);
+        let cfg = GpConfig::planner();
+        let r = Gp::fit(&x, &y, &cfg).unwrap().report().clone();
+        eprintln!("n={n}: {} evaluations, {:?}", r.evaluations, r.hyper);
+        group.bench_function(format!("fit_predict_planner/{n}"), |b| {
+            b.iter(|| {
+                let gp = Gp::fit(black_box(&x), black_box(&y), &cfg).unwrap();
+                black_box(gp.predict(&g))
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, large);
 criterion_main!(benches);
