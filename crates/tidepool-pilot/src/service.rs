@@ -142,23 +142,37 @@ impl Service {
         let store = Store::create(&db, &row).inspect_err(|_| {
             let _ = fs::remove_file(&db);
         })?;
-        let settings = MissionSettings::default_for(area.grid());
-        let s = Service {
-            _lock: held,
-            dir: dir.to_path_buf(),
-            store,
-            row,
-            area,
-            pilot,
-            batches: Vec::new(),
-            settings,
-        };
+        let s = Service::with(held, dir, store, row, area, pilot, Vec::new());
         Ok((s, token))
     }
 
     /// True when `dir` holds a mission.
     pub fn exists(dir: &Path) -> bool {
         dir.join(DATABASE).exists()
+    }
+
+    /// The service over a mission's parts, its files flown at the area's defaults
+    /// ([`MissionSettings::default_for`]).
+    fn with(
+        lock: fs::File,
+        dir: &Path,
+        store: Store,
+        row: MissionRow,
+        area: Field,
+        pilot: Pilot,
+        batches: Vec<BatchRow>,
+    ) -> Service {
+        let settings = MissionSettings::default_for(area.grid());
+        Service {
+            _lock: lock,
+            dir: dir.to_path_buf(),
+            store,
+            row,
+            area,
+            pilot,
+            batches,
+            settings,
+        }
     }
 
     /// Resumes the mission in `dir`: feeds its batches to a fresh pilot and checks that
@@ -173,17 +187,7 @@ impl Service {
             PilotError::Internal(m) => PilotError::Internal(format!("{}: {m}", db.display())),
             e => e,
         })?;
-        let settings = MissionSettings::default_for(area.grid());
-        Ok(Service {
-            _lock: held,
-            dir: dir.to_path_buf(),
-            store,
-            row,
-            area,
-            pilot,
-            batches,
-            settings,
-        })
+        Ok(Service::with(held, dir, store, row, area, pilot, batches))
     }
 
     /// How the mission files are flown (altitude, speed, acceptance, home; at first

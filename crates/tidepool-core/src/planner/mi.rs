@@ -331,12 +331,19 @@ struct Model {
 }
 
 impl Model {
-    /// The model of B's cells at `coords` under `gp`, with the noise (sn2 and any jitter)
-    /// and P of both terms.
-    fn new(gp: &Gp, coords: Vec<[f64; 2]>, noise: f64, jitter: f64, prec: Prec) -> Model {
+    /// The model of B's cells at `coords` under `gp` (`v` its posterior factor there),
+    /// with the noise (sn2 and any jitter) and P of both terms.
+    fn new(
+        gp: &Gp,
+        coords: Vec<[f64; 2]>,
+        v: Mat<f64>,
+        noise: f64,
+        jitter: f64,
+        prec: Prec,
+    ) -> Model {
         let h = gp.hyper();
         let mut m = Model {
-            v: gp.posterior_factor(&coords),
+            v,
             coords,
             kernel: gp.kernel,
             ell: h.ell,
@@ -725,6 +732,7 @@ impl Planner for Mi {
         let (unrevealed, place, coords) = unrevealed_water(view);
         let sn2 = gp.hyper().sn2;
         let land = view.chart.land();
+        let v = gp.posterior_factor(&coords);
         let (prec, noise, jitter) =
             match grid_precision(grid, &gp, &unrevealed, view.revealed, land) {
                 Some(p) => (p, sn2, 0.0),
@@ -741,7 +749,7 @@ impl Planner for Mi {
                             ),
                         ));
                     }
-                    gp.posterior_covariance_into(&coords, &mut self.sigma);
+                    gp.posterior_covariance_from_factor(&coords, &v, &mut self.sigma);
                     let b: Vec<usize> = (0..unrevealed.len()).collect();
                     let Some(p) = Precision::new(self.sigma.as_ref(), &b, sn2) else {
                         return Ok(Decision {
@@ -758,7 +766,7 @@ impl Planner for Mi {
                     (Prec::Dense(p), noise, jitter)
                 }
             };
-        let model = Model::new(&gp, coords, noise, jitter, prec);
+        let model = Model::new(&gp, coords, v, noise, jitter, prec);
         let cands: Vec<(Cell, Vec<usize>)> = paced_candidates(view)
             .into_iter()
             .map(|(cell, s)| (cell, s.iter().map(|&i| place[i]).collect()))
@@ -991,7 +999,8 @@ mod tests {
             let direct = Precision::new(sigma.as_ref(), &local, h.sn2).unwrap();
             let grid = grid_precision(&g, &gp, &b, &revealed, None).expect("grid form applies");
             assert_same_precision(&grid, &direct, &format!("{h:?}"));
-            let model = Model::new(&gp, coords.clone(), h.sn2, 0.0, grid);
+            let v = gp.posterior_factor(&coords);
+            let model = Model::new(&gp, coords.clone(), v, h.sn2, 0.0, grid);
             for s in [vec![0], vec![3, 4, 5], vec![10, 20, 30, 40]] {
                 let (a, d) = (
                     model.score(&s, &mut Exact::default()).unwrap(),
@@ -1226,7 +1235,8 @@ mod tests {
                     let b: Vec<usize> = (0..cells.len()).collect();
                     let p = Precision::new(sigma.as_ref(), &b, gp.hyper().sn2).unwrap();
                     let noise = p.noise;
-                    let model = Model::new(&gp, coords, noise, 0.0, Prec::Dense(p));
+                    let v = gp.posterior_factor(&coords);
+                    let model = Model::new(&gp, coords, v, noise, 0.0, Prec::Dense(p));
                     let seqs: Vec<Vec<usize>> = paced_candidates(&view)
                         .into_iter()
                         .map(|(_, s)| s.iter().map(|&i| place[i]).collect())

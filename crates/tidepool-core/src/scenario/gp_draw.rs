@@ -143,12 +143,21 @@ impl GpDrawSpec {
         };
         let rc = axis(grid.cols(), grid.dx_m(), lx);
         let rr = axis(grid.rows(), grid.dy_m(), ly);
-        // One jitter for both axes: the larger of the two each needs.
-        let (_, jc) = factor_with_jitter(&rc, 1.0, start_rel, "scenario GP kernel, columns")?;
-        let (_, jr) = factor_with_jitter(&rr, 1.0, start_rel, "scenario GP kernel, rows")?;
+        // One jitter for both axes: the larger of the two each needs (the axis that needed
+        // less is factorised again at it).
+        let (cols, jc) = factor_with_jitter(&rc, 1.0, start_rel, "scenario GP kernel, columns")?;
+        let (rows, jr) = factor_with_jitter(&rr, 1.0, start_rel, "scenario GP kernel, rows")?;
         let rel = jc.max(jr);
-        let (cols, _) = factor_with_jitter(&rc, 1.0, rel, "scenario GP kernel, columns")?;
-        let (rows, _) = factor_with_jitter(&rr, 1.0, rel, "scenario GP kernel, rows")?;
+        let cols = if jc < rel {
+            factor_with_jitter(&rc, 1.0, rel, "scenario GP kernel, columns")?.0
+        } else {
+            cols
+        };
+        let rows = if jr < rel {
+            factor_with_jitter(&rr, 1.0, rel, "scenario GP kernel, rows")?.0
+        } else {
+            rows
+        };
         Ok(GpSampler {
             factor: Factor::Axes {
                 cols: cols * faer::Scale(self.sf2().sqrt()),

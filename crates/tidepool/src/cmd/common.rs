@@ -68,7 +68,7 @@ pub use tidepool_core::scenario::PAPER_PER_FAMILY;
 
 /// The grid of generated scenarios: the paper's 10 m cells from its south-west corner, any
 /// number of them.
-#[derive(clap::Args, Debug, Clone, Copy)]
+#[derive(clap::Args, Debug, Clone, Copy, PartialEq, Eq)]
 pub struct GridOpts {
     /// Columns of generated scenarios (10 m cells, east); the paper's grid has 41.
     #[arg(long, default_value_t = 41, value_name = "C")]
@@ -135,7 +135,8 @@ pub fn load_scenarios(dir: &Path) -> Result<Vec<LoadedScenario>> {
     Ok(set.scenarios)
 }
 
-/// Scenarios from `dir` if given, else generated from `seed`.
+/// Scenarios from `dir` if given (where a grid other than the default is an error: the
+/// folder has its own), else generated from `seed` on `grid`.
 pub fn scenarios_from(
     dir: Option<&Path>,
     seed: u64,
@@ -143,6 +144,11 @@ pub fn scenarios_from(
     grid: &GridOpts,
 ) -> Result<Vec<LoadedScenario>> {
     match dir {
+        Some(_) if *grid != GridOpts::default() => {
+            bail!(
+                "--cols and --rows size generated scenarios; a --scenarios folder has its own grid"
+            )
+        }
         Some(d) => load_scenarios(d),
         None => generate_scenarios(seed, mix, grid),
     }

@@ -60,11 +60,6 @@ pub fn run(a: Args) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out/runs"));
-    if a.scenarios.is_some()
-        && (a.grid.cols, a.grid.rows) != (GridOpts::default().cols, GridOpts::default().rows)
-    {
-        bail!("--cols and --rows size generated scenarios; a --scenarios folder has its own grid");
-    }
     let scenarios = scenarios_from(a.scenarios.as_deref(), a.run.seed, &a.mixture, &a.grid)?;
     let chosen: Vec<_> = scenarios
         .iter()
