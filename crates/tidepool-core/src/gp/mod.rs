@@ -60,7 +60,7 @@ pub(crate) use kernel::sq_dist;
 pub use kernel::{Hyper, Kernel};
 pub use lml::log_marginal_likelihood;
 pub use note::{FitNote, StopReason};
-pub use predict::Prediction;
+pub use predict::{FactorCache, Prediction};
 pub use warp::Warp;
 
 /// Points in metres on the paper grid's 10 m cells moved to the same cells' lon/lat

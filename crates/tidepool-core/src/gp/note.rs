@@ -113,6 +113,14 @@ pub enum FitNote {
         /// The variance added.
         jitter: f64,
     },
+    /// The hyperparameters were not optimised but held from the fit `after` waypoints
+    /// before (a planner refitting every `every` waypoints, not the paper's protocol).
+    Held {
+        /// Waypoints since the fit that chose them.
+        after: usize,
+        /// The planner's refit interval.
+        every: usize,
+    },
     /// A note of no known form (a record written by another version), as written.
     Other(String),
 }
@@ -188,6 +196,15 @@ impl FitNote {
             }
         } else if let Some(h) = of(&["used jitter ", " on the diagonal of K"]) {
             FitNote::Jitter { jitter: num(h[0])? }
+        } else if let Some(h) = of(&[
+            "hyperparameters held from the fit ",
+            " waypoints before (refit every ",
+            " waypoints)",
+        ]) {
+            FitNote::Held {
+                after: int(h[0])?,
+                every: int(h[1])?,
+            }
         } else if let Some(h) = of(&["", " is not positive definite: ", ""]) {
             let size = gp_matrix_size(h[0])?;
             let (pivot, jitter) = match holes(h[1], &["Cholesky pivot ", " not positive ", ""]) {
@@ -311,6 +328,11 @@ impl fmt::Display for FitNote {
             FitNote::Jitter { jitter } => {
                 write!(f, "used jitter {jitter:.3e} on the diagonal of K")
             }
+            FitNote::Held { after, every } => write!(
+                f,
+                "hyperparameters held from the fit {after} waypoints before (refit every \
+                 {every} waypoints)"
+            ),
             FitNote::Other(text) => f.write_str(text),
         }
     }
@@ -411,6 +433,11 @@ mod tests {
             (
                 N::Jitter { jitter: 2e-10 },
                 "used jitter 2.000e-10 on the diagonal of K",
+            ),
+            (
+                N::Held { after: 3, every: 5 },
+                "hyperparameters held from the fit 3 waypoints before (refit every 5 \
+                 waypoints)",
             ),
         ]
     }

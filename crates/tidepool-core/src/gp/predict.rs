@@ -2,8 +2,9 @@
 
 use std::collections::HashMap;
 
+use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
-use faer::{Mat, Par};
+use faer::{Accum, Mat, Par};
 
 use super::fit::Gp;
 use super::kernel::{Kernel, Lattice, OffsetTable, PointTables, se_corrected, sq_dist};
@@ -47,6 +48,29 @@ impl Prediction {
             .zip(&self.var)
             .map(|(&m, &v)| self.warp.shifted(m, beta * v.sqrt()))
             .collect()
+    }
+}
+
+/// The posterior factor V of the last GP and queries it was solved for, kept to extend by
+/// the rows of new samples ([`Gp::posterior_factor_cached`]).
+#[derive(Debug, Clone)]
+pub struct FactorCache {
+    /// Kernel, coincident noise, length scale and ratio bits of the GP that solved V.
+    key: Option<(Kernel, bool, u64, u64)>,
+    /// Its training points, in order.
+    x: Vec<[f64; 2]>,
+    xq: Vec<[f64; 2]>,
+    v: Mat<f64>,
+}
+
+impl Default for FactorCache {
+    fn default() -> Self {
+        FactorCache {
+            key: None,
+            x: Vec::new(),
+            xq: Vec::new(),
+            v: Mat::zeros(0, 0),
+        }
     }
 }
 
@@ -228,6 +252,105 @@ impl Gp {
         }
         solve_lower_triangular_in_place(self.chol.as_ref(), v.as_mut(), Par::Seq);
         v
+    }
+
+    /// [`Gp::predict`] from the factor `v` of the same `xq` ([`Gp::posterior_factor`] or
+    /// its cached form): mean = V^T L^-1 y, var = prior - sf2 |V e_j|^2, O(n |xq|) beside
+    /// V. A query at a training point gets this form too, not [`Gp::predict`]'s closed one
+    /// (the same value up to rounding).
+    pub fn predict_from_factor(&self, xq: &[[f64; 2]], v: &Mat<f64>) -> Prediction {
+        let h = self.report.hyper;
+        let n = self.x.len();
+        assert_eq!(
+            (v.nrows(), v.ncols()),
+            (n, xq.len()),
+            "the factor is not of this GP and these queries"
+        );
+        let prior = if self.coincident_noise {
+            h.sf2 + h.sn2
+        } else {
+            h.sf2
+        };
+        let mut w = Mat::<f64>::from_fn(n, 1, |i, _| self.y[i]);
+        solve_lower_triangular_in_place(self.chol.as_ref(), w.as_mut(), Par::Seq);
+        let w = w.col_as_slice(0);
+        let (mut mean, mut var) = (Vec::with_capacity(xq.len()), Vec::with_capacity(xq.len()));
+        for (j, q) in xq.iter().enumerate() {
+            if !(q[0].is_finite() && q[1].is_finite()) {
+                mean.push(f64::NAN);
+                var.push(f64::NAN);
+                continue;
+            }
+            let col = v.col_as_slice(j);
+            mean.push(self.warp.back(dot(col, w)));
+            var.push(non_negative(prior - h.sf2 * dot(col, col)));
+        }
+        Prediction {
+            mean,
+            var,
+            sn2: if self.coincident_noise { 0.0 } else { h.sn2 },
+            warp: self.warp,
+        }
+    }
+
+    /// [`Gp::posterior_factor`] at `xq` through `cache`: when this GP has the kernel,
+    /// length scale and noise ratio of the one before and its samples extend that one's
+    /// (a planner holding its hyperparameters between refits, [`Refit`]), only the new
+    /// samples' rows are solved, V_2 = L_22^-1 (C_2 - L_21 V_1): O(m n |xq|) for m new
+    /// samples instead of O(n^2 |xq|); otherwise V is solved whole.
+    ///
+    /// [`Refit`]: crate::planner::Refit
+    pub fn posterior_factor_cached<'c>(
+        &self,
+        xq: &[[f64; 2]],
+        cache: &'c mut FactorCache,
+    ) -> &'c Mat<f64> {
+        let key = (
+            self.kernel,
+            self.coincident_noise,
+            self.report.hyper.ell.to_bits(),
+            self.ratio.to_bits(),
+        );
+        let (n0, n) = (cache.x.len(), self.x.len());
+        let extends =
+            cache.key == Some(key) && cache.xq == xq && n >= n0 && self.x[..n0] == cache.x[..];
+        if !extends {
+            cache.v = self.posterior_factor(xq);
+            cache.key = Some(key);
+            cache.x = self.x.clone();
+            cache.xq = xq.to_vec();
+            return &cache.v;
+        }
+        let (m, q) = (n - n0, xq.len());
+        if m == 0 {
+            return &cache.v;
+        }
+        let ell = self.report.hyper.ell;
+        let mut c2 = Mat::<f64>::from_fn(m, q, |i, j| {
+            let d2 = sq_dist(self.x[n0 + i], xq[j]);
+            let c = self.kernel.corr(d2, ell);
+            if self.coincident_noise && d2 < COINCIDE_D2 {
+                c + self.ratio
+            } else {
+                c
+            }
+        });
+        let l = self.chol.as_ref();
+        matmul(
+            c2.as_mut(),
+            Accum::Add,
+            l.submatrix(n0, 0, m, n0),
+            cache.v.as_ref(),
+            -1.0,
+            Par::Seq,
+        );
+        solve_lower_triangular_in_place(l.submatrix(n0, n0, m, m), c2.as_mut(), Par::Seq);
+        // Rows are appended in place: room for twice as many, so that the old rows move
+        // only when the capacity doubles.
+        cache.v.reserve(n.next_power_of_two().max(64), q);
+        cache.v.resize_with(n, q, |i, j| c2[(i - n0, j)]);
+        cache.x.extend_from_slice(&self.x[n0..]);
+        &cache.v
     }
 
     /// [`Gp::posterior_covariance_into`] from the factor `v` that
@@ -445,6 +568,99 @@ mod tests {
             .map(|p| 5.0 + 3.0 * (p[0] / 70.0).sin() - 2.0 * (p[1] / 50.0).cos())
             .collect();
         (x, y)
+    }
+
+    /// Queries on the grid in metres, some at training points.
+    fn grid_queries() -> Vec<[f64; 2]> {
+        (0..80)
+            .map(|i| [((i * 7) % 41) as f64 * 10.0, ((i * 3) % 21) as f64 * 10.0])
+            .collect()
+    }
+
+    fn max_diff(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
+        assert_eq!((a.nrows(), a.ncols()), (b.nrows(), b.ncols()));
+        let mut d: f64 = 0.0;
+        for j in 0..a.ncols() {
+            for i in 0..a.nrows() {
+                d = d.max((a[(i, j)] - b[(i, j)]).abs());
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn a_kept_factor_extended_by_new_samples_equals_the_factor_solved_whole() {
+        let (x, y) = train();
+        let xq = grid_queries();
+        for coincident_noise in [false, true] {
+            let h = Hyper {
+                ell: 45.0,
+                sf2: 2.0,
+                sn2: 0.05,
+            };
+            let cfg = GpConfig {
+                coincident_noise,
+                ..GpConfig::fixed(h)
+            };
+            let mut cache = FactorCache::default();
+            // Prefixes of the samples at held hyperparameters extend the factor; a new
+            // length scale solves it whole again, and so does a sample set that is not an
+            // extension (the first 12 after the first 20).
+            let steps: [(usize, f64); 6] = [
+                (5, 45.0),
+                (6, 45.0),
+                (12, 45.0),
+                (20, 45.0),
+                (30, 60.0),
+                (12, 60.0),
+            ];
+            for (n, ell) in steps {
+                let cfg = GpConfig {
+                    init: Hyper { ell, ..h },
+                    ..cfg
+                };
+                let gp = Gp::fit(&x[..n], &y[..n], &cfg).unwrap();
+                let whole = gp.posterior_factor(&xq);
+                let kept = gp.posterior_factor_cached(&xq, &mut cache);
+                let d = max_diff(kept, &whole);
+                assert!(
+                    d <= 1e-10,
+                    "n {n} ell {ell} noise {coincident_noise}: {d:e}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn predictions_from_the_factor_equal_predict() {
+        let (x, y) = train();
+        let mut xq = grid_queries();
+        xq.push([f64::NAN, 3.0]);
+        for (coincident_noise, warp) in [
+            (false, Warp::None),
+            (true, Warp::None),
+            (false, Warp::Log { offset: 1.0 }),
+        ] {
+            let cfg = GpConfig {
+                coincident_noise,
+                warp,
+                ..GpConfig::planner()
+            };
+            let gp = Gp::fit(&x, &y, &cfg).unwrap();
+            let v = gp.posterior_factor(&xq);
+            let (a, b) = (gp.predict_from_factor(&xq, &v), gp.predict(&xq));
+            assert_eq!((a.sn2, a.warp), (b.sn2, b.warp));
+            for j in 0..xq.len() - 1 {
+                let tol = 1e-9 * (1.0 + b.mean[j].abs());
+                assert!((a.mean[j] - b.mean[j]).abs() <= tol, "{j}");
+                assert!(
+                    (a.var[j] - b.var[j]).abs() <= 1e-9 * (1.0 + b.var[j]),
+                    "{j}"
+                );
+            }
+            let last = xq.len() - 1;
+            assert!(a.mean[last].is_nan() && a.var[last].is_nan());
+        }
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Decision, Planner, StepNote, fit_or_fallback, random_cell};
+use super::{Decision, Planner, Refit, StepNote, random_cell};
 use crate::gp::GpConfig;
 use crate::path::MissionView;
 use crate::rng::Rng;
@@ -52,6 +52,8 @@ pub struct EntropyPlanner {
     pub gp: GpConfig,
     /// Cells it may choose.
     pub candidates: Candidates,
+    /// When its GP's hyperparameters are optimised (every waypoint unless set).
+    pub refit: Refit,
     name: &'static str,
 }
 
@@ -71,6 +73,7 @@ impl EntropyPlanner {
             acquisition,
             gp,
             candidates: Candidates::All,
+            refit: Refit::default(),
             name,
         }
     }
@@ -149,11 +152,13 @@ impl Planner for EntropyPlanner {
     }
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
-        let gp = match fit_or_fallback(view, &self.gp, rng) {
+        let gp = match self.refit.fit(view, &self.gp, rng) {
             Ok(gp) => gp,
             Err(d) => return Ok(*d),
         };
-        let pred = gp.predict(&view.grid.all_coords(CoordFrame::Grid));
+        let pred = self
+            .refit
+            .predict(&gp, &view.grid.all_coords(CoordFrame::Grid));
         let s = scores(self.acquisition, &pred.mean, &pred.var);
         let here = view.grid.index(view.position);
         let visit = |i: usize| view.chart.can_visit_index(i);

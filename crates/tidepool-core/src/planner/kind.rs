@@ -8,7 +8,7 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    Acquisition, EntropyPlanner, Lawnmower, Mi, Planner, PlannerOpts, RandomPlanner, Ucb,
+    Acquisition, EntropyPlanner, Lawnmower, Mi, Planner, PlannerOpts, RandomPlanner, Refit, Ucb,
     VarianceRate, agents,
 };
 
@@ -103,9 +103,11 @@ impl PlannerKind {
 
     /// A fresh planner of this kind with `opts` (each kind reads the settings it has).
     pub fn build(self, opts: &PlannerOpts) -> Box<dyn Planner> {
+        let refit = || Refit::every(opts.refit_every);
         let gp_planner = |acquisition| {
             let mut p = EntropyPlanner::with_gp(acquisition, opts.gp);
             p.candidates = opts.candidates;
+            p.refit = refit();
             Box::new(p)
         };
         match self {
@@ -116,12 +118,25 @@ impl PlannerKind {
                 scale: opts.mean_scale,
             }),
             PlannerKind::Lawnmower => Box::new(Lawnmower::default()),
-            PlannerKind::VarianceRate => Box::new(VarianceRate::new(opts.gp)),
-            PlannerKind::Lookahead => {
-                Box::new(VarianceRate::lookahead(opts.gp, opts.depth, opts.beam))
+            PlannerKind::VarianceRate => {
+                let mut p = VarianceRate::new(opts.gp);
+                p.refit = refit();
+                Box::new(p)
             }
-            PlannerKind::Ucb => Box::new(Ucb::new(opts.gp, opts.beta)),
-            PlannerKind::Mi => Box::new(Mi::new(opts.gp)),
+            PlannerKind::Lookahead => {
+                let mut p = VarianceRate::lookahead(opts.gp, opts.depth, opts.beam);
+                p.refit = refit();
+                Box::new(p)
+            }
+            PlannerKind::Ucb => Box::new(Ucb {
+                refit: refit(),
+                ..Ucb::new(opts.gp, opts.beta)
+            }),
+            PlannerKind::Mi => {
+                let mut p = Mi::new(opts.gp);
+                p.refit = refit();
+                Box::new(p)
+            }
             PlannerKind::AgentCoverage => Box::new(agents::CoverageAgent::default()),
             PlannerKind::AgentMaxima => Box::new(agents::MaximaAgent::default()),
             PlannerKind::AgentBoundaries => Box::new(agents::BoundaryAgent),

@@ -63,7 +63,7 @@ use super::algebra::cholesky::forward_row;
 use super::algebra::cholesky::logdet_spd;
 use super::algebra::kronecker::{AxisCorrelations, GridInverse, InverseEntries};
 use super::variance_rate::paced_candidates;
-use super::{Decision, Planner, StepNote, best_scored, fit_or_fallback, random_cell};
+use super::{Decision, Planner, Refit, StepNote, best_scored, random_cell};
 use crate::gp::sq_dist;
 use crate::gp::{Gp, GpConfig, Kernel};
 use crate::linalg::dot;
@@ -77,6 +77,8 @@ use crate::{Cell, CoordFrame, Grid, Result};
 pub struct Mi {
     /// The planner's GP (the paper's planner GP, refitted before every waypoint).
     pub gp: GpConfig,
+    /// When its GP's hyperparameters are optimised (every waypoint unless set).
+    pub refit: Refit,
     sigma: Mat<f64>,
 }
 
@@ -85,6 +87,7 @@ impl Mi {
     pub fn new(gp: GpConfig) -> Self {
         Mi {
             gp,
+            refit: Refit::default(),
             sigma: Mat::zeros(0, 0),
         }
     }
@@ -315,10 +318,12 @@ fn grid_precision(
 /// unrevealed cells B as sf2 (R - V^T V) (V = L^-1 C(x, B), one column per cell of B, in
 /// B's order) and P, entry by entry; nothing of order |B|^2 is formed on a grid where P
 /// has its structure.
-struct Model {
+struct Model<'a> {
     /// Grid coordinates of B's cells.
     coords: Vec<[f64; 2]>,
-    v: Mat<f64>,
+    v: &'a Mat<f64>,
+    /// The column of `v` of each of B's cells.
+    col: Vec<usize>,
     kernel: Kernel,
     ell: f64,
     sf2: f64,
@@ -330,20 +335,22 @@ struct Model {
     diag_p: Vec<f64>,
 }
 
-impl Model {
-    /// The model of B's cells at `coords` under `gp` (`v` its posterior factor there),
-    /// with the noise (sn2 and any jitter) and P of both terms.
+impl<'a> Model<'a> {
+    /// The model of B's cells at `coords` under `gp` (column `col[k]` of `v`, its
+    /// posterior factor, is cell k's), with the noise (sn2 and any jitter) and P of both
+    /// terms.
     fn new(
         gp: &Gp,
         coords: Vec<[f64; 2]>,
-        v: Mat<f64>,
+        (v, col): (&'a Mat<f64>, Vec<usize>),
         noise: f64,
         jitter: f64,
         prec: Prec,
-    ) -> Model {
+    ) -> Model<'a> {
         let h = gp.hyper();
         let mut m = Model {
             v,
+            col,
             coords,
             kernel: gp.kernel,
             ell: h.ell,
@@ -364,7 +371,8 @@ impl Model {
         let r = self
             .kernel
             .corr(sq_dist(self.coords[k1], self.coords[k2]), self.ell);
-        self.sf2 * (r - dot(self.v.col_as_slice(k1), self.v.col_as_slice(k2)))
+        let (a, b) = (self.col[k1], self.col[k2]);
+        self.sf2 * (r - dot(self.v.col_as_slice(a), self.v.col_as_slice(b)))
     }
 
     /// I(y_S; y_{B\S} | data) / |S| for B's cells `s` (distinct), exactly: the two
@@ -724,7 +732,7 @@ impl Planner for Mi {
     }
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
-        let gp = match fit_or_fallback(view, &self.gp, rng) {
+        let gp = match self.refit.fit(view, &self.gp, rng) {
             Ok(gp) => gp,
             Err(d) => return Ok(*d),
         };
@@ -732,7 +740,27 @@ impl Planner for Mi {
         let (unrevealed, place, coords) = unrevealed_water(view);
         let sn2 = gp.hyper().sn2;
         let land = view.chart.land();
-        let v = gp.posterior_factor(&coords);
+        // V over B; or, while the hyperparameters are held between refits, over all the
+        // water, kept and extended by the new samples' rows.
+        let water: Vec<usize> = (0..grid.len())
+            .filter(|&i| !land.is_some_and(|l| l[i]))
+            .collect();
+        let all = grid.all_coords(CoordFrame::Grid);
+        let xq: Vec<[f64; 2]> = water.iter().map(|&i| all[i]).collect();
+        let owned;
+        let (v, col) = match self.refit.factor(&gp, &xq) {
+            Some(v) => {
+                let mut at = vec![usize::MAX; grid.len()];
+                for (k, &i) in water.iter().enumerate() {
+                    at[i] = k;
+                }
+                (v, unrevealed.iter().map(|&i| at[i]).collect::<Vec<_>>())
+            }
+            None => {
+                owned = gp.posterior_factor(&coords);
+                (&owned, (0..unrevealed.len()).collect())
+            }
+        };
         let (prec, noise, jitter) =
             match grid_precision(grid, &gp, &unrevealed, view.revealed, land) {
                 Some(p) => (p, sn2, 0.0),
@@ -749,7 +777,8 @@ impl Planner for Mi {
                             ),
                         ));
                     }
-                    gp.posterior_covariance_from_factor(&coords, &v, &mut self.sigma);
+                    let vb = Mat::from_fn(v.nrows(), col.len(), |i, k| v[(i, col[k])]);
+                    gp.posterior_covariance_from_factor(&coords, &vb, &mut self.sigma);
                     let b: Vec<usize> = (0..unrevealed.len()).collect();
                     let Some(p) = Precision::new(self.sigma.as_ref(), &b, sn2) else {
                         return Ok(Decision {
@@ -766,7 +795,7 @@ impl Planner for Mi {
                     (Prec::Dense(p), noise, jitter)
                 }
             };
-        let model = Model::new(&gp, coords, v, noise, jitter, prec);
+        let model = Model::new(&gp, coords, (v, col), noise, jitter, prec);
         let cands: Vec<(Cell, Vec<usize>)> = paced_candidates(view)
             .into_iter()
             .map(|(cell, s)| (cell, s.iter().map(|&i| place[i]).collect()))
@@ -795,6 +824,7 @@ impl Planner for Mi {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::planner::fit_or_fallback;
 
     /// A covariance matrix from its lower triangle, by rows.
     fn sym(n: usize, lower: &[f64]) -> Mat<f64> {
@@ -1000,7 +1030,8 @@ mod tests {
             let grid = grid_precision(&g, &gp, &b, &revealed, None).expect("grid form applies");
             assert_same_precision(&grid, &direct, &format!("{h:?}"));
             let v = gp.posterior_factor(&coords);
-            let model = Model::new(&gp, coords.clone(), v, h.sn2, 0.0, grid);
+            let all: Vec<usize> = (0..coords.len()).collect();
+            let model = Model::new(&gp, coords.clone(), (&v, all), h.sn2, 0.0, grid);
             for s in [vec![0], vec![3, 4, 5], vec![10, 20, 30, 40]] {
                 let (a, d) = (
                     model.score(&s, &mut Exact::default()).unwrap(),
@@ -1236,7 +1267,7 @@ mod tests {
                     let p = Precision::new(sigma.as_ref(), &b, gp.hyper().sn2).unwrap();
                     let noise = p.noise;
                     let v = gp.posterior_factor(&coords);
-                    let model = Model::new(&gp, coords, v, noise, 0.0, Prec::Dense(p));
+                    let model = Model::new(&gp, coords, (&v, b), noise, 0.0, Prec::Dense(p));
                     let seqs: Vec<Vec<usize>> = paced_candidates(&view)
                         .into_iter()
                         .map(|(_, s)| s.iter().map(|&i| place[i]).collect())

@@ -26,7 +26,9 @@ pub use variance_rate::VarianceRate;
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
 
-use crate::gp::{FitReport, Gp, GpConfig};
+use faer::Mat;
+
+use crate::gp::{FactorCache, FitNote, FitReport, Gp, GpConfig, Hyper, Prediction, Tuning};
 use crate::path::MissionView;
 use crate::rng::Rng;
 use crate::{Cell, Result};
@@ -100,12 +102,7 @@ pub fn fit_or_fallback(
     if view.samples.is_empty() {
         return Err(Box::new(Decision::plain(random_cell(view, rng))));
     }
-    let x: Vec<[f64; 2]> = view
-        .samples
-        .iter()
-        .map(|s| view.grid.xy_grid(s.cell))
-        .collect();
-    let y: Vec<f64> = view.samples.iter().map(|s| s.value).collect();
+    let (x, y) = training(view);
     Gp::fit(&x, &y, cfg).map_err(|e| {
         let mut d = Decision::plain(random_cell(view, rng));
         d.note = Some(StepNote::FitFailed {
@@ -113,6 +110,115 @@ pub fn fit_or_fallback(
         });
         Box::new(d)
     })
+}
+
+/// The samples seen, as the GP's training points (grid coordinates) and targets.
+fn training(view: &MissionView<'_>) -> (Vec<[f64; 2]>, Vec<f64>) {
+    let x = view
+        .samples
+        .iter()
+        .map(|s| view.grid.xy_grid(s.cell))
+        .collect();
+    let y = view.samples.iter().map(|s| s.value).collect();
+    (x, y)
+}
+
+/// When a model-based planner optimises its GP's hyperparameters: before every waypoint
+/// (`every` 1, the paper's protocol and the default), or every `every` waypoints, the GP
+/// conditioned on all samples at the hyperparameters held in between (each such fit says
+/// so in its report, [`FitNote::Held`]). On a large area the optimisation is most of a
+/// waypoint's cost; its effect on RMSE is measured in docs/results/issue28.
+#[derive(Debug, Clone)]
+pub struct Refit {
+    every: usize,
+    /// The last optimised hyperparameters and the waypoints since that fit.
+    held: Option<(Hyper, usize)>,
+    /// The posterior factor over the queries, extended between refits.
+    factor: FactorCache,
+}
+
+impl Default for Refit {
+    fn default() -> Self {
+        Refit::every(1)
+    }
+}
+
+impl Refit {
+    /// Optimise before every `every`-th waypoint (1: every waypoint; 0 reads as 1).
+    pub fn every(every: usize) -> Self {
+        Refit {
+            every: every.max(1),
+            held: None,
+            factor: FactorCache::default(),
+        }
+    }
+
+    /// Drops the kept factor, so that the next waypoint solves V whole.
+    #[cfg(test)]
+    fn forget_factor(&mut self) {
+        self.factor = FactorCache::default();
+    }
+
+    /// The posterior factor V at `xq` under this waypoint's `gp`, kept and extended by the
+    /// new samples' rows while the hyperparameters are held ([`Gp::posterior_factor_cached`]);
+    /// `None` at interval 1, whose planners solve their own.
+    pub(crate) fn factor(&mut self, gp: &Gp, xq: &[[f64; 2]]) -> Option<&Mat<f64>> {
+        (self.every > 1).then(|| gp.posterior_factor_cached(xq, &mut self.factor))
+    }
+
+    /// The posterior at `xq` under this waypoint's `gp`: [`Gp::predict`] at interval 1,
+    /// else from the kept factor ([`Gp::predict_from_factor`]).
+    pub fn predict(&mut self, gp: &Gp, xq: &[[f64; 2]]) -> Prediction {
+        match self.factor(gp, xq) {
+            Some(v) => gp.predict_from_factor(xq, v),
+            None => gp.predict(xq),
+        }
+    }
+
+    /// The refit interval.
+    pub fn interval(&self) -> usize {
+        self.every
+    }
+
+    /// The planner GP for this waypoint (as [`fit_or_fallback`], which it is at `every`
+    /// 1): optimised when the interval has passed, else fitted at the held
+    /// hyperparameters; a held fit that fails is followed by an optimised one.
+    pub fn fit(
+        &mut self,
+        view: &MissionView<'_>,
+        cfg: &GpConfig,
+        rng: &mut Rng,
+    ) -> std::result::Result<Gp, Box<Decision>> {
+        if view.samples.is_empty() {
+            // A new mission.
+            self.held = None;
+        }
+        if let Some((hyper, after)) = self.held
+            && after < self.every
+            && !view.samples.is_empty()
+        {
+            let (x, y) = training(view);
+            let fixed = GpConfig {
+                init: hyper,
+                tuning: Tuning::Fixed,
+                ..*cfg
+            };
+            if let Ok(mut gp) = Gp::fit(&x, &y, &fixed) {
+                gp.report.notes.push(FitNote::Held {
+                    after,
+                    every: self.every,
+                });
+                self.held = Some((hyper, after + 1));
+                return Ok(gp);
+            }
+        }
+        self.held = None;
+        let gp = fit_or_fallback(view, cfg, rng)?;
+        if self.every > 1 {
+            self.held = Some((gp.hyper(), 1));
+        }
+        Ok(gp)
+    }
 }
 
 /// The decision of a segment-scoring planner: the candidate with the highest finite score
@@ -166,6 +272,18 @@ pub struct PlannerOpts {
     /// Weight of the standard deviation in `ucb`'s mu + beta sd.
     #[serde(default = "default_beta")]
     pub beta: f64,
+    /// Waypoints between optimisations of the planner GP's hyperparameters ([`Refit`]; 1,
+    /// the paper's protocol, is the default and is not written).
+    #[serde(default = "default_refit", skip_serializing_if = "is_default_refit")]
+    pub refit_every: usize,
+}
+
+fn default_refit() -> usize {
+    1
+}
+
+fn is_default_refit(k: &usize) -> bool {
+    *k == 1
 }
 
 fn default_beta() -> f64 {
@@ -190,6 +308,7 @@ impl Default for PlannerOpts {
             depth: default_depth(),
             beam: default_beam(),
             beta: default_beta(),
+            refit_every: default_refit(),
         }
     }
 }
@@ -205,6 +324,8 @@ pub enum PlannerOption {
     Depth,
     /// `lookahead`'s beam.
     Beam,
+    /// The planner GP's refit interval.
+    RefitEvery,
 }
 
 impl PlannerOption {
@@ -215,6 +336,7 @@ impl PlannerOption {
             PlannerOption::Beta => "beta",
             PlannerOption::Depth => "depth",
             PlannerOption::Beam => "beam",
+            PlannerOption::RefitEvery => "refit-every",
         }
     }
 }
@@ -276,6 +398,13 @@ impl PlannerOpts {
                 self.beam.to_string(),
             );
         }
+        if self.refit_every == 0 {
+            return bad(
+                PlannerOption::RefitEvery,
+                "must be at least 1",
+                self.refit_every.to_string(),
+            );
+        }
         Ok(())
     }
 }
@@ -321,12 +450,13 @@ mod opts_tests {
     fn check_names_the_first_setting_that_breaks_its_rule() {
         assert_eq!(PlannerOpts::default().check(), Ok(()));
         type Spoil = fn(&mut PlannerOpts);
-        let cases: [(Spoil, PlannerOption); 5] = [
+        let cases: [(Spoil, PlannerOption); 6] = [
             (|o| o.alpha = f64::NAN, PlannerOption::Alpha),
             (|o| o.beta = -0.5, PlannerOption::Beta),
             (|o| o.beta = f64::INFINITY, PlannerOption::Beta),
             (|o| o.depth = 0, PlannerOption::Depth),
             (|o| o.beam = 0, PlannerOption::Beam),
+            (|o| o.refit_every = 0, PlannerOption::RefitEvery),
         ];
         for (spoil, option) in cases {
             let mut o = PlannerOpts::default();
@@ -370,5 +500,87 @@ mod note_tests {
         let d = best_scored([(Cell::new(0, 0), f64::NAN)], &gp, &m.view(), &mut rng);
         assert!(matches!(d.note, Some(StepNote::NoFiniteCandidate)), "{d:?}");
         assert_eq!(d.fit.as_ref(), Some(gp.report()));
+    }
+}
+
+#[cfg(test)]
+mod refit_tests {
+    use super::*;
+
+    /// `P` with its kept posterior factor dropped before every waypoint.
+    struct Fresh<P>(P, fn(&mut P) -> &mut Refit);
+
+    impl<P: Planner> Planner for Fresh<P> {
+        fn name(&self) -> &str {
+            self.0.name()
+        }
+        fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
+            (self.1)(&mut self.0).forget_factor();
+            self.0.next_waypoint(view, rng)
+        }
+    }
+
+    fn mission(planner: &mut dyn Planner) -> crate::record::RunRecord {
+        let (field, cfg) = small_mission();
+        crate::simulate::run_planner(&field, 1, planner, cfg, 3).unwrap()
+    }
+
+    #[test]
+    fn refit_every_3_optimises_every_third_fit_and_holds_its_hyperparameters_between() {
+        let mut p = Mi::default();
+        p.refit = Refit::every(3);
+        let run = mission(&mut p);
+        let fits: Vec<&FitReport> = run.steps.iter().filter_map(|s| s.fit.as_ref()).collect();
+        assert!(fits.len() >= 7, "{}", fits.len());
+        let mut held_from = None;
+        for (i, f) in fits.iter().enumerate() {
+            let held = f.notes.iter().find_map(|n| match n {
+                FitNote::Held { after, every } => Some((*after, *every)),
+                _ => None,
+            });
+            if i % 3 == 0 {
+                assert_eq!(held, None, "fit {i} is optimised");
+                assert!(f.evaluations > 0, "fit {i}");
+                held_from = Some(f.hyper);
+            } else {
+                assert_eq!(held, Some((i % 3, 3)), "fit {i}");
+                assert_eq!(f.evaluations, 0, "fit {i}");
+                assert_eq!(
+                    Some(f.hyper),
+                    held_from,
+                    "fit {i} keeps the hyperparameters"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn refit_every_1_is_the_papers_protocol() {
+        let plain = mission(&mut Mi::default());
+        let mut p = Mi::default();
+        p.refit = Refit::every(1);
+        let one = mission(&mut p);
+        assert_eq!(one.waypoints, plain.waypoints);
+        assert_eq!(one.samples, plain.samples);
+        assert!(one.steps.iter().filter_map(|s| s.fit.as_ref()).all(|f| {
+            f.evaluations > 0 && !f.notes.iter().any(|n| matches!(n, FitNote::Held { .. }))
+        }));
+    }
+
+    /// The kept factor, extended by each waypoint's samples, chooses as V solved whole does,
+    /// for each planner that keeps one.
+    #[test]
+    fn a_kept_posterior_factor_chooses_the_waypoints_a_fresh_one_does() {
+        fn both<P: Planner + Clone>(p: P, refit: fn(&mut P) -> &mut Refit) {
+            let mut kept = p.clone();
+            *refit(&mut kept) = Refit::every(4);
+            let mut fresh = Fresh(kept.clone(), refit);
+            let (a, b) = (mission(&mut kept), mission(&mut fresh));
+            assert_eq!(a.waypoints, b.waypoints, "{}", p.name());
+            assert_eq!(a.samples, b.samples, "{}", p.name());
+        }
+        both(Mi::default(), |p| &mut p.refit);
+        both(EntropyPlanner::new(Acquisition::Entropy), |p| &mut p.refit);
+        both(Ucb::new(GpConfig::planner(), 2.0), |p| &mut p.refit);
     }
 }

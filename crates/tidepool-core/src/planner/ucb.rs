@@ -7,7 +7,7 @@
 //! [`Prediction::upper`]: crate::gp::Prediction::upper
 
 use super::variance_rate::paced_candidates;
-use super::{Decision, Planner, best_scored, fit_or_fallback};
+use super::{Decision, Planner, Refit, best_scored};
 use crate::gp::GpConfig;
 use crate::path::MissionView;
 use crate::rng::Rng;
@@ -20,12 +20,18 @@ pub struct Ucb {
     pub gp: GpConfig,
     /// Weight of the posterior standard deviation.
     pub beta: f64,
+    /// When its GP's hyperparameters are optimised (every waypoint unless set).
+    pub refit: Refit,
 }
 
 impl Ucb {
     /// A UCB planner with GP configuration `gp` and weight `beta`.
     pub fn new(gp: GpConfig, beta: f64) -> Self {
-        Ucb { gp, beta }
+        Ucb {
+            gp,
+            beta,
+            refit: Refit::default(),
+        }
     }
 }
 
@@ -41,12 +47,13 @@ impl Planner for Ucb {
     }
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
-        let gp = match fit_or_fallback(view, &self.gp, rng) {
+        let gp = match self.refit.fit(view, &self.gp, rng) {
             Ok(gp) => gp,
             Err(d) => return Ok(*d),
         };
-        let upper = gp
-            .predict(&view.grid.all_coords(CoordFrame::Grid))
+        let upper = self
+            .refit
+            .predict(&gp, &view.grid.all_coords(CoordFrame::Grid))
             .upper(self.beta);
         let scored = paced_candidates(view)
             .into_iter()

@@ -30,7 +30,7 @@ use faer::Mat;
 use super::algebra::cholesky::{Entries, Growing, forward, reductions};
 use super::algebra::kronecker::square_on_grid;
 use super::algebra::{pair_count, pair_index};
-use super::{Decision, Planner, best_scored, fit_or_fallback};
+use super::{Decision, Planner, Refit, best_scored};
 use crate::gp::GpConfig;
 use crate::linalg::dot;
 use crate::path::{Chart, MissionView, newly_revealed, out_of_metres, reach, within};
@@ -46,6 +46,8 @@ pub struct VarianceRate {
     pub depth: usize,
     /// First steps (and, deeper, steps) looked into beyond the first level.
     pub beam: usize,
+    /// When its GP's hyperparameters are optimised (every waypoint unless set).
+    pub refit: Refit,
     sigma: Mat<f64>,
     square: SquareCache,
     grow: Growing,
@@ -64,6 +66,7 @@ impl VarianceRate {
             gp,
             depth: depth.max(1),
             beam: beam.max(1),
+            refit: Refit::default(),
             sigma: Mat::zeros(0, 0),
             square: SquareCache::default(),
             grow: Growing::default(),
@@ -514,7 +517,7 @@ impl Planner for VarianceRate {
                 ),
             ));
         }
-        let gp = match fit_or_fallback(view, &self.gp, rng) {
+        let gp = match self.refit.fit(view, &self.gp, rng) {
             Ok(gp) => gp,
             Err(d) => return Ok(*d),
         };

@@ -43,6 +43,7 @@ struct PlannerSection {
     beta: Option<Spanned<f64>>,
     depth: Option<Spanned<usize>>,
     beam: Option<Spanned<usize>>,
+    refit_every: Option<Spanned<usize>>,
     candidates: Option<Candidates>,
     mean_scale: Option<MeanScale>,
     warp_offset: Option<Spanned<f64>>,
@@ -237,6 +238,9 @@ fn apply_options(
     if let Some(b) = &p.beam {
         opts.beam = *b.get_ref();
     }
+    if let Some(k) = &p.refit_every {
+        opts.refit_every = *k.get_ref();
+    }
     if let Err(e) = opts.check() {
         // Only a value this table sets can break a rule (the rest were checked where set).
         let span = match e.option {
@@ -244,10 +248,11 @@ fn apply_options(
             PlannerOption::Beta => p.beta.as_ref().map(Spanned::span),
             PlannerOption::Depth => p.depth.as_ref().map(Spanned::span),
             PlannerOption::Beam => p.beam.as_ref().map(Spanned::span),
+            PlannerOption::RefitEvery => p.refit_every.as_ref().map(Spanned::span),
         };
         return Err(err(
             span.unwrap_or_default(),
-            &format!("{table}.{}", e.option),
+            &format!("{table}.{}", e.option.name().replace('-', "_")),
             e.rule,
         ));
     }
@@ -603,6 +608,7 @@ planners = ["entropy", "random", "mi"]
 # beta = 2.0          # ucb's sd weight
 # depth = 2           # lookahead's plan length
 # beam = 5            # lookahead's beam
+# refit_every = 1     # waypoints between GP hyperparameter optimisations (1: the paper's)
 # warp_offset = 1.0   # c of the log warp, when grid.warp has "log"
 
 # A planner under a name of its own with options of its own; list the name in `planners`.
@@ -761,6 +767,12 @@ mod tests {
                 "scenarios = 2\nplanners = [\"random\"]\n[planner]\ndepth = 0\n",
                 4,
                 Some("planner.depth"),
+                "at least 1",
+            ),
+            (
+                "scenarios = 2\nplanners = [\"random\"]\n[planner]\nrefit_every = 0\n",
+                4,
+                Some("planner.refit_every"),
                 "at least 1",
             ),
             (

@@ -71,6 +71,8 @@ struct Row {
     rows: usize,
     budget: usize,
     max_waypoints: usize,
+    /// Waypoints between the planner GP's optimisations (1: the paper's protocol).
+    refit_every: usize,
     seconds: f64,
     waypoints: usize,
     samples: usize,
@@ -213,6 +215,7 @@ fn one(a: &MissionsArgs) -> Result<Row> {
         rows: grid.rows(),
         budget: config.budget,
         max_waypoints: config.max_waypoints,
+        refit_every: opts.refit_every,
         seconds,
         waypoints: run.waypoints.len(),
         samples: run.samples.len(),

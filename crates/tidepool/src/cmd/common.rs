@@ -205,6 +205,11 @@ pub struct PlannerArgs {
     /// Weight of the posterior standard deviation in ucb's mu + beta sd.
     #[arg(long, default_value_t = 2.0)]
     pub beta: f64,
+    /// Optimise the planner GP's hyperparameters every K waypoints, holding them in
+    /// between (each step's fit says so); 1, before every waypoint, is the paper's
+    /// protocol. For large areas: the effect on RMSE is in docs/guide/performance.md.
+    #[arg(long, value_name = "K", default_value_t = 1)]
+    pub refit_every: usize,
     /// Kernel of the planners' GP: se (the paper's), matern32 or matern52.
     #[arg(long, value_enum, default_value_t = Kernel::Se)]
     pub kernel: Kernel,
@@ -253,6 +258,7 @@ impl PlannerArgs {
             depth: self.depth,
             beam: self.beam,
             beta: self.beta,
+            refit_every: self.refit_every,
         };
         opts.check().map_err(|e| anyhow::anyhow!("--{}", e))?;
         Ok(opts)

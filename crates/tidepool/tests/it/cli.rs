@@ -315,6 +315,38 @@ fn field_folder_without_manifest_is_numbered_by_file_name() {
 }
 
 #[test]
+fn refit_every_k_is_recorded_with_the_run_and_each_held_fit_says_so() {
+    let d = tmp("refit");
+    #[rustfmt::skip]
+    ok(&[
+        "simulate", "--planner", "mi", "--cols", "15", "--rows", "9", "--budget", "30",
+        "--max-waypoints", "8", "--refit-every", "3", "--out", s(&d),
+    ]);
+    let run: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(d.join("mi/scenario_01_run.json")).unwrap())
+            .unwrap();
+    assert_eq!(run["planner"]["refit_every"], 3);
+    let notes: Vec<String> = run["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|st| !st["fit"].is_null())
+        .map(|st| st["fit"]["notes"].to_string())
+        .collect();
+    assert!(notes.len() >= 4, "{notes:?}");
+    for (i, n) in notes.iter().enumerate() {
+        let held = n.contains("hyperparameters held from the fit");
+        assert_eq!(held, i % 3 != 0, "fit {i}: {n}");
+    }
+    let out = tidepool(&["simulate", "--planner", "mi", "--refit-every", "0"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("--refit-every must be at least 1"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_arguments_are_errors_not_panics() {
     for args in [
         &[
