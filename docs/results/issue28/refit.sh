@@ -8,7 +8,7 @@ T=$(realpath "$1"); OUT=$(realpath -m "$2"); HERE=$(cd "$(dirname "$0")" && pwd)
 mkdir -p "$OUT"
 for g in 41x21 101x51 201x101; do
   "$T" sweep --plan "$HERE/refit_$g.toml" --out "$OUT/sweep_$g"
-  (cd "$OUT" && python3 "$HERE/refit.py" "sweep_$g" "$g")
+  (cd "$OUT" && python3 "$HERE/variants.py" "sweep_$g" "$g" refit)
 done
 for k in 5 10; do
   "$T" bench missions --planners mi,entropy,ucb --scenarios 1,7 --cols 201 --rows 101 \

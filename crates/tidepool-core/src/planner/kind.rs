@@ -121,11 +121,13 @@ impl PlannerKind {
             PlannerKind::VarianceRate => {
                 let mut p = VarianceRate::new(opts.gp);
                 p.refit = refit();
+                p.segment_cap = opts.segment_cap;
                 Box::new(p)
             }
             PlannerKind::Lookahead => {
                 let mut p = VarianceRate::lookahead(opts.gp, opts.depth, opts.beam);
                 p.refit = refit();
+                p.segment_cap = opts.segment_cap;
                 Box::new(p)
             }
             PlannerKind::Ucb => Box::new(Ucb {

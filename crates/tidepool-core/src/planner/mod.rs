@@ -276,6 +276,10 @@ pub struct PlannerOpts {
     /// the paper's protocol, is the default and is not written).
     #[serde(default = "default_refit", skip_serializing_if = "is_default_refit")]
     pub refit_every: usize,
+    /// `variance_rate` and `lookahead` score only the candidates that reveal at most this
+    /// many times the pace (an approximation for large areas; `None`, every candidate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub segment_cap: Option<usize>,
 }
 
 fn default_refit() -> usize {
@@ -309,6 +313,7 @@ impl Default for PlannerOpts {
             beam: default_beam(),
             beta: default_beta(),
             refit_every: default_refit(),
+            segment_cap: None,
         }
     }
 }
@@ -326,6 +331,8 @@ pub enum PlannerOption {
     Beam,
     /// The planner GP's refit interval.
     RefitEvery,
+    /// `variance_rate`'s and `lookahead`'s longest segment, in paces.
+    SegmentCap,
 }
 
 impl PlannerOption {
@@ -337,6 +344,7 @@ impl PlannerOption {
             PlannerOption::Depth => "depth",
             PlannerOption::Beam => "beam",
             PlannerOption::RefitEvery => "refit-every",
+            PlannerOption::SegmentCap => "segment-cap",
         }
     }
 }
@@ -398,6 +406,9 @@ impl PlannerOpts {
                 self.beam.to_string(),
             );
         }
+        if self.segment_cap == Some(0) {
+            return bad(PlannerOption::SegmentCap, "must be at least 1", "0".into());
+        }
         if self.refit_every == 0 {
             return bad(
                 PlannerOption::RefitEvery,
@@ -450,13 +461,14 @@ mod opts_tests {
     fn check_names_the_first_setting_that_breaks_its_rule() {
         assert_eq!(PlannerOpts::default().check(), Ok(()));
         type Spoil = fn(&mut PlannerOpts);
-        let cases: [(Spoil, PlannerOption); 6] = [
+        let cases: [(Spoil, PlannerOption); 7] = [
             (|o| o.alpha = f64::NAN, PlannerOption::Alpha),
             (|o| o.beta = -0.5, PlannerOption::Beta),
             (|o| o.beta = f64::INFINITY, PlannerOption::Beta),
             (|o| o.depth = 0, PlannerOption::Depth),
             (|o| o.beam = 0, PlannerOption::Beam),
             (|o| o.refit_every = 0, PlannerOption::RefitEvery),
+            (|o| o.segment_cap = Some(0), PlannerOption::SegmentCap),
         ];
         for (spoil, option) in cases {
             let mut o = PlannerOpts::default();

@@ -28,10 +28,11 @@
 use faer::Mat;
 
 use super::algebra::cholesky::{Entries, Growing, forward, reductions};
+use super::algebra::factored::Local;
 use super::algebra::kronecker::square_on_grid;
 use super::algebra::{pair_count, pair_index};
 use super::{Decision, Planner, Refit, best_scored};
-use crate::gp::GpConfig;
+use crate::gp::{GpConfig, Kernel};
 use crate::linalg::dot;
 use crate::path::{Chart, MissionView, newly_revealed, out_of_metres, reach, within};
 use crate::rng::Rng;
@@ -48,6 +49,12 @@ pub struct VarianceRate {
     pub beam: usize,
     /// When its GP's hyperparameters are optimised (every waypoint unless set).
     pub refit: Refit,
+    /// Score only the candidates that reveal at most this many times the pace (see the
+    /// module documentation); `None` scores every candidate, exactly.
+    pub segment_cap: Option<usize>,
+    /// Grid cells above which Sigma is read entry by entry from its factors instead of
+    /// formed ([`DENSE_MAX_CELLS`]; lower in tests, to compare the two).
+    dense_max_cells: usize,
     sigma: Mat<f64>,
     square: SquareCache,
     grow: Growing,
@@ -67,6 +74,8 @@ impl VarianceRate {
             depth: depth.max(1),
             beam: beam.max(1),
             refit: Refit::default(),
+            segment_cap: None,
+            dense_max_cells: DENSE_MAX_CELLS,
             sigma: Mat::zeros(0, 0),
             square: SquareCache::default(),
             grow: Growing::default(),
@@ -128,9 +137,16 @@ impl SquareCache {
     }
 }
 
-/// Grid cells up to which `variance_rate` and `lookahead` run: they form Sigma over every
-/// cell (8 |grid|^2 bytes, 0.8 GB at this size) and, early in a mission, Sigma^2 beside it.
-pub const DENSE_MAX_CELLS: usize = 10_000;
+/// Grid cells up to which `variance_rate` and `lookahead` form Sigma over every cell (and,
+/// early in a mission, Sigma^2 beside it); above it they read both entry by entry from the
+/// samples' vectors of the cells their candidates touch ([`Local`]), which at 101 x 51
+/// cells is 2.3 times faster and a quarter of the memory (docs/results/issue28). The
+/// paper's grid stays below it, so its runs are unchanged.
+pub const DENSE_MAX_CELLS: usize = 2_000;
+
+/// Grid cells up to which Sigma may still be formed whole when it cannot be read from the
+/// grid's axes (a Matern kernel, GPML's coincident noise): 0.8 GB at this size.
+pub const DENSE_LIMIT: usize = 10_000;
 
 /// Samples up to which [`square_on_grid`] forms all of Sigma^2: its cost grows with n, the
 /// on-demand dot products' with the budget left (longer plans need more entries), so the
@@ -169,6 +185,72 @@ impl Entries for Posterior<'_> {
     }
 }
 
+impl Entries for &Local {
+    #[inline(always)]
+    fn prepare(&mut self, _c: usize) {}
+
+    #[inline(always)]
+    fn cov(&mut self, p: usize, c: usize) -> f64 {
+        Local::cov(self, p, c)
+    }
+
+    #[inline(always)]
+    fn square(&mut self, p: usize, c: usize) -> f64 {
+        Local::square(self, p, c)
+    }
+
+    #[inline(always)]
+    fn column(&mut self, path: &[usize], c: usize, cov: &mut Vec<f64>, sq: &mut Vec<f64>) {
+        cov.clear();
+        sq.clear();
+        for &p in path {
+            cov.push(Local::cov(self, p, c));
+            sq.push(Local::square(self, p, c));
+        }
+    }
+}
+
+/// The present posterior: formed (small grids) or entry by entry from the samples'
+/// vectors of the cells touched (large ones, [`Local`]).
+enum Base<'a> {
+    Dense(Posterior<'a>),
+    Factored(&'a Local),
+}
+
+impl Entries for Base<'_> {
+    #[inline(always)]
+    fn prepare(&mut self, c: usize) {
+        match self {
+            Base::Dense(e) => e.prepare(c),
+            Base::Factored(e) => Entries::prepare(e, c),
+        }
+    }
+
+    #[inline(always)]
+    fn cov(&mut self, p: usize, c: usize) -> f64 {
+        match self {
+            Base::Dense(e) => e.cov(p, c),
+            Base::Factored(e) => Entries::cov(e, p, c),
+        }
+    }
+
+    #[inline(always)]
+    fn square(&mut self, p: usize, c: usize) -> f64 {
+        match self {
+            Base::Dense(e) => e.square(p, c),
+            Base::Factored(e) => Entries::square(e, p, c),
+        }
+    }
+
+    #[inline(always)]
+    fn column(&mut self, path: &[usize], c: usize, cov: &mut Vec<f64>, sq: &mut Vec<f64>) {
+        match self {
+            Base::Dense(e) => e.column(path, c, cov, sq),
+            Base::Factored(e) => Entries::column(e, path, c, cov, sq),
+        }
+    }
+}
+
 /// The posterior once a plan's earlier cells S are observed too (noise sn2 each), so that
 /// a plan's later steps are scored at the order of their own cells, not of all the plan's:
 /// with A = Sigma_SS + sn2 I = L L^T, Z = L^-1 Sigma_{S,.}, R = Z Sigma = L^-1 (Sigma^2)_{S,.}
@@ -178,7 +260,7 @@ impl Entries for Posterior<'_> {
 /// and Delta(S + X) = Delta(S) + Delta'(X), Delta' the reduction under Sigma'.
 /// A cell's columns are formed when it is first appended (O(k^2), k = |S|).
 struct Conditioned<'a> {
-    base: Posterior<'a>,
+    base: Base<'a>,
     /// S.
     cells: Vec<usize>,
     /// L, row-major k x k.
@@ -199,11 +281,10 @@ struct Conditioned<'a> {
 impl<'a> Conditioned<'a> {
     /// `base` given the cells `cells` observed, or `None` if Sigma_SS + sn2 I is not
     /// positive definite.
-    fn new(mut base: Posterior<'a>, cells: &[usize], sn2: f64) -> Option<Conditioned<'a>> {
+    fn new(mut base: Base<'a>, order: usize, cells: &[usize], sn2: f64) -> Option<Conditioned<'a>> {
         let k = cells.len();
-        let order = base.sigma.nrows();
         let a = Mat::from_fn(k, k, |i, j| {
-            base.sigma[(cells[i], cells[j])] + if i == j { sn2 } else { 0.0 }
+            base.cov(cells[i], cells[j]) + if i == j { sn2 } else { 0.0 }
         });
         let factor = a.llt(faer::Side::Lower).ok()?;
         let lower = factor.L();
@@ -369,11 +450,12 @@ impl Node {
 /// would reveal, those that keep the pace (see the module documentation), in cell order.
 /// Shared by the planners that score segments.
 pub(super) fn paced_candidates(view: &MissionView<'_>) -> Vec<(Cell, Vec<usize>)> {
-    expansions(&view.chart, &Node::root(view))
+    expansions(&view.chart, &Node::root(view), None)
 }
 
-/// The next waypoints from `node` with the cells each would reveal, those that keep the pace.
-fn expansions(chart: &Chart<'_>, node: &Node) -> Vec<(Cell, Vec<usize>)> {
+/// The next waypoints from `node` with the cells each would reveal, those that keep the
+/// pace and, under a `cap`, reveal at most `cap` times it.
+fn expansions(chart: &Chart<'_>, node: &Node, cap: Option<usize>) -> Vec<(Cell, Vec<usize>)> {
     if node.budget_left == 0
         || node.waypoints_left == 0
         || out_of_metres(chart.grid(), node.metres_left)
@@ -396,17 +478,38 @@ fn expansions(chart: &Chart<'_>, node: &Node) -> Vec<(Cell, Vec<usize>)> {
     let pace = node.budget_left.div_ceil(node.waypoints_left);
     let most = all.iter().map(|(_, s)| s.len()).max().unwrap_or(0);
     let least = pace.min(most).max(1);
-    all.into_iter().filter(|(_, s)| s.len() >= least).collect()
+    let longest = cap.map_or(usize::MAX, |k| k.saturating_mul(least));
+    all.into_iter()
+        .filter(|(_, s)| s.len() >= least && s.len() <= longest)
+        .collect()
 }
 
 /// The scoring of plans at fixed hyperparameters: every sequence's reduction per cell.
 struct Search<'a> {
     chart: Chart<'a>,
-    sigma: &'a Mat<f64>,
+    posterior: Source<'a>,
     sn2: f64,
-    square: &'a mut SquareCache,
     grow: &'a mut Growing,
     beam: usize,
+    cap: Option<usize>,
+}
+
+/// Where a search reads the present posterior from.
+enum Source<'a> {
+    Dense {
+        sigma: &'a Mat<f64>,
+        square: &'a mut SquareCache,
+    },
+    Factored(Box<Local>),
+}
+
+impl Source<'_> {
+    fn base(&mut self) -> Base<'_> {
+        match self {
+            Source::Dense { sigma, square } => Base::Dense(Posterior { sigma, square }),
+            Source::Factored(local) => Base::Factored(local),
+        }
+    }
 }
 
 impl Search<'_> {
@@ -414,17 +517,18 @@ impl Search<'_> {
     /// `depth` waypoints that starts with it; beyond the first level only the `beam` best
     /// (by their own rate) are looked into, and only they are returned.
     fn scored(&mut self, node: &Node, depth: usize) -> Vec<(Cell, f64)> {
-        let cands = expansions(&self.chart, node);
+        let cands = expansions(&self.chart, node, self.cap);
         let seqs: Vec<Vec<usize>> = cands.iter().map(|(_, s)| s.clone()).collect();
-        let base = Posterior {
-            sigma: self.sigma,
-            square: self.square,
-        };
+        let order = self.chart.grid().len();
+        if let Source::Factored(local) = &mut self.posterior {
+            local.ensure(seqs.iter().flatten().chain(&node.seq).copied());
+        }
+        let base = self.posterior.base();
         // The new cells' reductions given the plan's earlier cells, Delta(seq + s) - Delta(seq).
         let deltas = if node.seq.is_empty() {
             reductions(&mut { base }, self.grow, &seqs, self.sn2)
         } else {
-            match Conditioned::new(base, &node.seq, self.sn2) {
+            match Conditioned::new(base, order, &node.seq, self.sn2) {
                 Some(mut given) => reductions(&mut given, self.grow, &seqs, self.sn2),
                 None => vec![None; seqs.len()],
             }
@@ -505,13 +609,15 @@ impl Planner for VarianceRate {
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
         let grid = view.grid;
-        if grid.len() > DENSE_MAX_CELLS {
+        let separable = self.gp.kernel == Kernel::Se && !self.gp.coincident_noise;
+        let large = grid.len() > self.dense_max_cells && separable;
+        if !large && grid.len() > DENSE_LIMIT {
             return Err(crate::Error::invalid(
                 self.name(),
                 format!(
-                    "forms the posterior covariance over all {} cells ({:.1} GB, and as much \
-                     again for its square early in a mission); refused above {DENSE_MAX_CELLS} \
-                     cells until it reads Sigma entry by entry as `mi` does",
+                    "reads Sigma from the grid's axes above {DENSE_LIMIT} cells, which needs \
+                     the SE kernel and scikit-learn's latent posterior (not \
+                     --coincident-noise); formed whole, {} cells would take {:.1} GB",
                     grid.len(),
                     (grid.len() * grid.len() * 8) as f64 / 1e9
                 ),
@@ -521,23 +627,30 @@ impl Planner for VarianceRate {
             Ok(gp) => gp,
             Err(d) => return Ok(*d),
         };
-        let coords = grid.all_coords(CoordFrame::Grid);
-        let v = gp.posterior_factor(&coords);
-        gp.posterior_covariance_from_factor(&coords, &v, &mut self.sigma);
-        let full = (view.samples.len() <= FULL_SQUARE_MAX_SAMPLES)
-            .then(|| square_on_grid(grid, &gp, &v, &self.sigma))
-            .flatten();
-        self.square.reset(self.sigma.nrows(), full);
-        let sigma = &self.sigma;
-        let sn2 = gp.hyper().sn2;
+        let h = gp.hyper();
+        let posterior = if large {
+            Source::Factored(Box::new(Local::new(grid, &gp)))
+        } else {
+            let coords = grid.all_coords(CoordFrame::Grid);
+            let v = gp.posterior_factor(&coords);
+            gp.posterior_covariance_from_factor(&coords, &v, &mut self.sigma);
+            let full = (view.samples.len() <= FULL_SQUARE_MAX_SAMPLES)
+                .then(|| square_on_grid(grid, &gp, &v, &self.sigma))
+                .flatten();
+            self.square.reset(self.sigma.nrows(), full);
+            Source::Dense {
+                sigma: &self.sigma,
+                square: &mut self.square,
+            }
+        };
         let root = Node::root(view);
         let mut search = Search {
             chart: view.chart,
-            sigma,
-            sn2,
-            square: &mut self.square,
+            posterior,
+            sn2: h.sn2,
             grow: &mut self.grow,
             beam: self.beam,
+            cap: self.segment_cap,
         };
         let mut scored = search.scored(&root, self.depth.max(1));
         if self.depth > 1 {
@@ -553,29 +666,150 @@ mod tests {
     use crate::Grid;
     use crate::gp::{Gp, Hyper, Tuning};
 
-    /// Above [`DENSE_MAX_CELLS`] the planner refuses at its first waypoint, naming the
-    /// size, instead of allocating gigabytes.
+    /// Sigma read entry by entry (as above [`DENSE_MAX_CELLS`]) scores every plan as Sigma
+    /// formed whole does, to rounding, at every state of a mission, one waypoint deep and
+    /// two, with and without a cap; and `variance_rate` so chooses the same waypoints, at
+    /// the paper's refits and with the hyperparameters held. (`lookahead`'s ties between
+    /// two first steps leading to the same plan can fall either way at this rounding.)
     #[test]
-    fn a_grid_too_large_for_the_dense_posterior_is_refused_by_name() {
+    fn sigma_read_entry_by_entry_scores_as_sigma_formed_whole() {
+        let (field, cfg) = crate::planner::small_mission();
+        let run =
+            crate::simulate::run_planner(&field, 1, &mut VarianceRate::default(), cfg, 3).unwrap();
+        let mut m = crate::path::Mission::new(field.clone(), cfg).unwrap();
+        let mut rng = crate::rng::stream(0, "unused", 0);
+        let grid = *field.grid();
+        let coords = grid.all_coords(CoordFrame::Grid);
+        for &next in &run.waypoints {
+            let view = m.view();
+            if let Ok(gp) = crate::planner::fit_or_fallback(&view, &GpConfig::planner(), &mut rng) {
+                let v = gp.posterior_factor(&coords);
+                let sigma = gp.posterior_covariance(&coords);
+                let sn2 = gp.hyper().sn2;
+                // Both forms cancel terms as large as sf2^2 (R^2)_ii to reach Sigma^2, and the
+                // score multiplies their rounding by (Sigma_SS + sn2 I)^-1, up to 1 / sn2.
+                let axes =
+                    crate::planner::algebra::kronecker::AxisCorrelations::se(&grid, gp.hyper().ell);
+                let r2 = (&axes.rows * &axes.rows)[(0, 0)] * (&axes.cols * &axes.cols)[(0, 0)];
+                let h = gp.hyper();
+                let tol = 1e-12 * h.sf2.powi(2) * r2 * (1.0 + h.sf2 / h.sn2);
+                for (depth, cap) in [(1, None), (2, None), (2, Some(2))] {
+                    let (mut square, mut grow) = (SquareCache::default(), Growing::default());
+                    let full = square_on_grid(&grid, &gp, &v, &sigma);
+                    square.reset(sigma.nrows(), full);
+                    let mut search = |posterior| {
+                        let mut s = Search {
+                            chart: view.chart,
+                            posterior,
+                            sn2,
+                            grow: &mut grow,
+                            beam: 3,
+                            cap,
+                        };
+                        s.scored(&Node::root(&view), depth)
+                    };
+                    let dense = search(Source::Dense {
+                        sigma: &sigma,
+                        square: &mut square,
+                    });
+                    let local = search(Source::Factored(Box::new(Local::new(&grid, &gp))));
+                    assert_eq!(dense.len(), local.len());
+                    for ((c1, a), (c2, b)) in dense.iter().zip(&local) {
+                        assert_eq!(c1, c2);
+                        assert!(
+                            (a - b).abs() <= tol,
+                            "depth {depth} cap {cap:?} at {c1}: {a} {b} (tolerance {tol:e})"
+                        );
+                    }
+                }
+            }
+            m.tell(next).unwrap();
+        }
+        for (every, cap) in [(1, None), (3, None), (3, Some(2))] {
+            let mut dense = VarianceRate {
+                refit: Refit::every(every),
+                segment_cap: cap,
+                ..VarianceRate::default()
+            };
+            let mut factored = VarianceRate {
+                dense_max_cells: 0,
+                ..dense.clone()
+            };
+            let a = crate::simulate::run_planner(&field, 1, &mut dense, cfg, 3).unwrap();
+            let b = crate::simulate::run_planner(&field, 1, &mut factored, cfg, 3).unwrap();
+            assert_eq!(a.waypoints, b.waypoints, "every {every} cap {cap:?}");
+            assert_eq!(a.samples, b.samples, "every {every} cap {cap:?}");
+        }
+    }
+
+    /// Under a cap of k, every segment the planner chooses reveals at most k times the pace
+    /// (the budget left over the waypoints left) and at least the pace; a cap no candidate
+    /// reaches changes nothing.
+    #[test]
+    fn a_segment_cap_of_k_keeps_every_chosen_segment_within_k_paces() {
+        let (field, cfg) = crate::planner::small_mission();
+        let exact =
+            crate::simulate::run_planner(&field, 1, &mut VarianceRate::default(), cfg, 3).unwrap();
+        let mut wide = VarianceRate {
+            segment_cap: Some(1000),
+            ..VarianceRate::default()
+        };
+        let same = crate::simulate::run_planner(&field, 1, &mut wide, cfg, 3).unwrap();
+        assert_eq!(same.waypoints, exact.waypoints);
+        for k in [1, 2] {
+            let mut p = VarianceRate {
+                segment_cap: Some(k),
+                ..VarianceRate::default()
+            };
+            let run = crate::simulate::run_planner(&field, 1, &mut p, cfg, 3).unwrap();
+            let mut seen = 0;
+            for (i, st) in run.steps.iter().enumerate() {
+                let pace = (cfg.budget - seen).div_ceil(cfg.max_waypoints - i);
+                if st.fit.is_some() && !st.truncated && st.note.is_none() {
+                    assert!(
+                        st.revealed >= pace && st.revealed <= k * pace,
+                        "cap {k}, step {i}: {} cells at pace {pace}",
+                        st.revealed
+                    );
+                }
+                seen = st.samples_after;
+            }
+        }
+    }
+
+    /// Above [`DENSE_LIMIT`] the planners run from Sigma's entries; a kernel the axes do not
+    /// factor is refused by name at the first waypoint.
+    #[test]
+    fn a_large_grid_runs_from_the_factors_and_refuses_a_kernel_they_cannot_read() {
         let g = Grid::new(101, 100, 10.0, -118.5, 34.086).unwrap();
-        let field = crate::Field::new(g, vec![1.0; g.len()]).unwrap();
+        let values = g
+            .cells()
+            .map(|c| (c.col as f64 / 9.0).sin() + (c.row as f64 / 13.0).cos())
+            .collect();
+        let field = crate::Field::new(g, values).unwrap();
         let cfg = crate::path::MissionConfig {
             budget: 20,
             max_waypoints: 4,
             start: None,
             budget_m: None,
         };
-        for mut p in [
-            VarianceRate::default(),
-            VarianceRate::lookahead(GpConfig::planner(), 2, 5),
-        ] {
-            let err = crate::simulate::run_planner(&field, 1, &mut p, cfg, 1).unwrap_err();
-            let text = err.to_string();
-            assert!(
-                text.contains("10100 cells") && text.contains("refused above 10000"),
-                "{text}"
-            );
-        }
+        let mut p = VarianceRate {
+            segment_cap: Some(2),
+            ..VarianceRate::default()
+        };
+        let run = crate::simulate::run_planner(&field, 1, &mut p, cfg, 1).unwrap();
+        assert_eq!(run.samples.len(), 20);
+        let matern = GpConfig {
+            kernel: Kernel::Matern52,
+            ..GpConfig::planner()
+        };
+        let err = crate::simulate::run_planner(&field, 1, &mut VarianceRate::new(matern), cfg, 1)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("above 10000 cells") && err.contains("SE kernel"),
+            "{err}"
+        );
     }
 
     /// The batch form of the reduction (the reference the incremental one is checked against):
@@ -680,7 +914,8 @@ mod tests {
                 sigma: &sigma,
                 square: &mut sq,
             };
-            let mut given = Conditioned::new(post, &s[..half], h.sn2).unwrap();
+            let order = sigma.nrows();
+            let mut given = Conditioned::new(Base::Dense(post), order, &s[..half], h.sn2).unwrap();
             let rest = reductions(&mut given, &mut grow, &[s[half..].to_vec()], h.sn2)[0];
             if s.len() > half {
                 let rest = rest.unwrap();
@@ -775,14 +1010,17 @@ mod tests {
         square.reset(sigma.nrows(), None);
         let mut search = Search {
             chart: Chart::open(&g),
-            sigma: &sigma,
+            posterior: Source::Dense {
+                sigma: &sigma,
+                square: &mut square,
+            },
             sn2,
-            square: &mut square,
             grow: &mut grow,
             beam: usize::MAX,
+            cap: None,
         };
         let scored = search.scored(&root, 2);
-        let firsts = expansions(&Chart::open(&g), &root);
+        let firsts = expansions(&Chart::open(&g), &root, None);
         assert_eq!(scored.len(), firsts.len());
         let mut sq = SquareCache::default();
         sq.reset(sigma.nrows(), None);
@@ -790,7 +1028,7 @@ mod tests {
         for ((cell, score), (first, s1)) in scored.iter().zip(&firsts) {
             assert_eq!(cell, first);
             let child = root.after(&Chart::open(&g), *first, s1, f64::NAN);
-            let seconds = expansions(&Chart::open(&g), &child);
+            let seconds = expansions(&Chart::open(&g), &child, None);
             seconds_seen += seconds.len();
             let want = seconds
                 .iter()

@@ -44,6 +44,7 @@ struct PlannerSection {
     depth: Option<Spanned<usize>>,
     beam: Option<Spanned<usize>>,
     refit_every: Option<Spanned<usize>>,
+    segment_cap: Option<Spanned<usize>>,
     candidates: Option<Candidates>,
     mean_scale: Option<MeanScale>,
     warp_offset: Option<Spanned<f64>>,
@@ -241,6 +242,9 @@ fn apply_options(
     if let Some(k) = &p.refit_every {
         opts.refit_every = *k.get_ref();
     }
+    if let Some(k) = &p.segment_cap {
+        opts.segment_cap = Some(*k.get_ref());
+    }
     if let Err(e) = opts.check() {
         // Only a value this table sets can break a rule (the rest were checked where set).
         let span = match e.option {
@@ -249,6 +253,7 @@ fn apply_options(
             PlannerOption::Depth => p.depth.as_ref().map(Spanned::span),
             PlannerOption::Beam => p.beam.as_ref().map(Spanned::span),
             PlannerOption::RefitEvery => p.refit_every.as_ref().map(Spanned::span),
+            PlannerOption::SegmentCap => p.segment_cap.as_ref().map(Spanned::span),
         };
         return Err(err(
             span.unwrap_or_default(),
@@ -609,6 +614,7 @@ planners = ["entropy", "random", "mi"]
 # depth = 2           # lookahead's plan length
 # beam = 5            # lookahead's beam
 # refit_every = 1     # waypoints between GP hyperparameter optimisations (1: the paper's)
+# segment_cap = 4     # variance_rate/lookahead: segments of at most 4 paces (approximate)
 # warp_offset = 1.0   # c of the log warp, when grid.warp has "log"
 
 # A planner under a name of its own with options of its own; list the name in `planners`.

@@ -210,6 +210,11 @@ pub struct PlannerArgs {
     /// protocol. For large areas: the effect on RMSE is in docs/guide/performance.md.
     #[arg(long, value_name = "K", default_value_t = 1)]
     pub refit_every: usize,
+    /// variance_rate and lookahead score only the segments that reveal at most K times the
+    /// pace (budget left / waypoints left): an approximation for large areas, recorded in
+    /// each run; default every segment, exactly.
+    #[arg(long, value_name = "K")]
+    pub segment_cap: Option<usize>,
     /// Kernel of the planners' GP: se (the paper's), matern32 or matern52.
     #[arg(long, value_enum, default_value_t = Kernel::Se)]
     pub kernel: Kernel,
@@ -259,6 +264,7 @@ impl PlannerArgs {
             beam: self.beam,
             beta: self.beta,
             refit_every: self.refit_every,
+            segment_cap: self.segment_cap,
         };
         opts.check().map_err(|e| anyhow::anyhow!("--{}", e))?;
         Ok(opts)

@@ -4,6 +4,7 @@
 //! covariance ([`cholesky`]).
 
 pub(crate) mod cholesky;
+pub(crate) mod factored;
 pub(crate) mod kronecker;
 
 /// The place of entry (i, j), i >= j, of a symmetric matrix stored as its lower triangle by

@@ -1,11 +1,13 @@
-"""The effect of --refit-every k on RMSE: each planner's k-variant against the same
-planner refitted before every waypoint, paired by field (same scenario, seed and
-reconstruction), from a sweep's merged/runs.csv. Writes refit_<name>.csv and .svg.
-Usage: refit.py SWEEP_DIR NAME   (NAME labels the grid, e.g. 41x21)"""
-import csv, random, statistics, sys
+"""The effect of a planner option on RMSE: each variant `<planner>_<tag>` of a sweep
+(`_k10`: --refit-every 10, `_c4`: --segment-cap 4) against `<planner>` itself, paired by
+field (same scenario, seed and reconstruction), from the sweep's merged/runs.csv, and how
+many of the paired missions chose the very same waypoints (from its units). Writes
+<prefix>_<name>.csv and .svg.
+Usage: variants.py SWEEP_DIR NAME PREFIX   (NAME labels the grid, e.g. 41x21)"""
+import csv, glob, json, os, random, statistics, sys
 from collections import defaultdict
 
-sweep, name = sys.argv[1], sys.argv[2]
+sweep, name, prefix = sys.argv[1], sys.argv[2], sys.argv[3]
 rmse = defaultdict(dict)  # (who) -> (scenario, seed, reconstruction) -> rmse
 families = {}
 for r in csv.DictReader(open(f"{sweep}/merged/runs.csv")):
@@ -24,11 +26,21 @@ def interval(xs, level=0.95, resamples=10000, seed=28):
     return lo, hi
 
 
+# Each unit's waypoints, by planner and (scenario, seed).
+waypoints = {}
+for path in glob.glob(f"{sweep}/units/*/*/*.json"):
+    u = json.load(open(path))
+    waypoints[(u["unit"]["planner"], str(u["unit"]["scenario"]), str(u["unit"]["seed"]))] = u[
+        "result"
+    ]["run"]["waypoints"]
+
+TAGS = {"k": "refit_every", "c": "segment_cap"}
 rows = []
 for who in sorted(rmse):
-    if "_k" not in who:
+    base, _, tag = who.rpartition("_")
+    if base not in rmse or tag[:1] not in TAGS or not tag[1:].isdigit():
         continue
-    base, k = who.rsplit("_k", 1)
+    option, k = TAGS[tag[0]], int(tag[1:])
     for rec in ["gp", "v4_m", "v4_deg"]:
         for fam in ["all", "GP", "GMM"]:
             keys = [
@@ -38,27 +50,33 @@ for who in sorted(rmse):
             ]
             if not keys:
                 continue
-            # Relative difference per field: (k-variant - every waypoint) / every waypoint.
+            # Relative difference per field: (variant - planner) / planner.
             rel = [rmse[who][key] / rmse[base][key] - 1 for key in keys]
             lo, hi = interval(rel)
+            same = sum(
+                waypoints.get((who, q[0], q[1])) == waypoints.get((base, q[0], q[1]))
+                for q in keys
+            )
             rows.append(
                 {
                     "grid": name,
                     "planner": base,
-                    "refit_every": int(k),
+                    "option": option,
+                    "value": k,
                     "reconstruction": rec,
                     "family": fam,
                     "fields": len(keys),
-                    "mean_rmse_every_waypoint": statistics.fmean(rmse[base][q] for q in keys),
-                    "mean_rmse_refit_k": statistics.fmean(rmse[who][q] for q in keys),
+                    "mean_rmse_planner": statistics.fmean(rmse[base][q] for q in keys),
+                    "mean_rmse_variant": statistics.fmean(rmse[who][q] for q in keys),
                     "mean_relative_difference": statistics.fmean(rel),
                     "ci95_lo": lo,
                     "ci95_hi": hi,
                     "fields_worse": sum(r > 0 for r in rel),
+                    "same_waypoints": same,
                 }
             )
 
-with open(f"refit_{name}.csv", "w", newline="") as f:
+with open(f"{prefix}_{name}.csv", "w", newline="") as f:
     w = csv.DictWriter(f, fieldnames=list(rows[0]))
     w.writeheader()
     w.writerows(rows)
@@ -72,12 +90,12 @@ hi = max(max(r["ci95_hi"] for r in pts), 0.05)
 x = lambda v: left + (v - lo) / (hi - lo) * (W - left - 30)
 svg = [
     f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="sans-serif" font-size="13">',
-    f'<text x="10" y="22">{name}: RMSE of the GP reconstruction, refit every k against every waypoint (mean over {pts[0]["fields"]} fields, 95% interval)</text>',
+    f'<text x="10" y="22">{name}: RMSE of the GP reconstruction, each variant against its planner (mean over {pts[0]["fields"]} fields, 95% interval)</text>',
     f'<line x1="{x(0):.1f}" y1="{top}" x2="{x(0):.1f}" y2="{H - 30}" stroke="#888"/>',
 ]
 for i, r in enumerate(pts):
     y = top + 14 + i * rowh
-    svg.append(f'<text x="10" y="{y + 4}">{r["planner"]}, k = {r["refit_every"]}</text>')
+    svg.append(f'<text x="10" y="{y + 4}">{r["planner"]}, {r["option"]} {r["value"]}</text>')
     svg.append(
         f'<line x1="{x(r["ci95_lo"]):.1f}" y1="{y}" x2="{x(r["ci95_hi"]):.1f}" y2="{y}" stroke="#246" stroke-width="2"/>'
     )
@@ -88,11 +106,12 @@ for i, r in enumerate(pts):
 for v in [lo, 0, hi]:
     svg.append(f'<text x="{x(v):.1f}" y="{H - 12}" text-anchor="middle">{100 * v:+.0f}%</text>')
 svg.append("</svg>")
-open(f"refit_{name}.svg", "w").write("\n".join(svg) + "\n")
+open(f"{prefix}_{name}.svg", "w").write("\n".join(svg) + "\n")
 
 for r in pts:
     print(
-        f'{r["grid"]:>8} {r["planner"]:>8} k={r["refit_every"]:<3} gp RMSE {r["mean_rmse_every_waypoint"]:.4f} -> '
-        f'{r["mean_rmse_refit_k"]:.4f} ({100 * r["mean_relative_difference"]:+.1f}%, '
-        f'95% [{100 * r["ci95_lo"]:+.1f}%, {100 * r["ci95_hi"]:+.1f}%]), worse on {r["fields_worse"]}/{r["fields"]}'
+        f'{r["grid"]:>8} {r["planner"]:>13} {r["option"]}={r["value"]:<3} gp RMSE {r["mean_rmse_planner"]:.4f} -> '
+        f'{r["mean_rmse_variant"]:.4f} ({100 * r["mean_relative_difference"]:+.1f}%, '
+        f'95% [{100 * r["ci95_lo"]:+.1f}%, {100 * r["ci95_hi"]:+.1f}%]), worse on {r["fields_worse"]}/{r["fields"]}, '
+        f'same waypoints {r["same_waypoints"]}/{r["fields"]}'
     )
