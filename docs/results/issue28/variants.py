@@ -84,10 +84,10 @@ with open(f"{prefix}_{name}.csv", "w", newline="") as f:
 # The picture: per planner and k, the mean relative RMSE difference of the GP
 # reconstruction over all fields, with its interval.
 pts = [r for r in rows if r["reconstruction"] == "gp" and r["family"] == "all"]
-W, H, left, top, rowh = 640, 60 + 34 * len(pts), 170, 40, 34
+W, H, left, top, rowh = 700, 60 + 34 * len(pts), 200, 40, 34
 lo = min(min(r["ci95_lo"] for r in pts), -0.05)
 hi = max(max(r["ci95_hi"] for r in pts), 0.05)
-x = lambda v: left + (v - lo) / (hi - lo) * (W - left - 30)
+x = lambda v: left + (v - lo) / (hi - lo) * (W - left - 80)
 svg = [
     f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="sans-serif" font-size="13">',
     f'<text x="10" y="22">{name}: RMSE of the GP reconstruction, each variant against its planner (mean over {pts[0]["fields"]} fields, 95% interval)</text>',
