@@ -776,6 +776,12 @@ mod tests {
                 "at least 1",
             ),
             (
+                "scenarios = 2\nplanners = [\"random\"]\n[planner]\n\nsegment_cap = 0\n",
+                5,
+                Some("planner.segment_cap"),
+                "at least 1",
+            ),
+            (
                 "scenarios = 2\nplanners = [\"random\"]\n[planner]\nrefit_every = 0\n",
                 4,
                 Some("planner.refit_every"),

@@ -315,7 +315,7 @@ fn field_folder_without_manifest_is_numbered_by_file_name() {
 }
 
 #[test]
-fn refit_every_k_is_recorded_with_the_run_and_each_held_fit_says_so() {
+fn refit_every_and_segment_cap_are_recorded_with_the_run_and_each_held_fit_says_so() {
     let d = tmp("refit");
     #[rustfmt::skip]
     ok(&[
@@ -338,6 +338,22 @@ fn refit_every_k_is_recorded_with_the_run_and_each_held_fit_says_so() {
         let held = n.contains("hyperparameters held from the fit");
         assert_eq!(held, i % 3 != 0, "fit {i}: {n}");
     }
+    // A segment cap is recorded with the run as well.
+    let capped = d.join("capped");
+    #[rustfmt::skip]
+    ok(&[
+        "simulate", "--planner", "variance_rate", "--cols", "15", "--rows", "9", "--budget",
+        "30", "--max-waypoints", "8", "--segment-cap", "2", "--out", s(&capped),
+    ]);
+    let run: serde_json::Value = serde_json::from_str(
+        &fs::read_to_string(capped.join("variance_rate/scenario_01_run.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(run["planner"]["segment_cap"], 2);
+    assert!(
+        run["planner"].get("refit_every").is_none(),
+        "the default is not written"
+    );
     let out = tidepool(&["simulate", "--planner", "mi", "--refit-every", "0"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
