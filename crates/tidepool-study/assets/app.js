@@ -400,8 +400,11 @@
     var availH = window.innerHeight - top - belowH;
     var byW = Math.floor(availW / sc.cols);
     var byH = Math.floor(availH / sc.rows);
-    // fit the width; also fit the height unless the window is very low (then scroll)
-    cellPx = Math.max(6, Math.min(byW, Math.max(byH, 12)));
+    // fit the width; also fit the height unless the window is very low (then scroll).
+    // Squares of at least 6 px where the width allows; a wide area (201 columns) goes
+    // down to 2 px rather than push squares out of sight.
+    var least = Math.min(6, Math.max(2, byW));
+    cellPx = Math.max(least, Math.min(byW, Math.max(byH, 12)));
     var cssW = cellPx * sc.cols, cssH = cellPx * sc.rows;
     var dpr = window.devicePixelRatio || 1;
     wrap.style.width = cssW + "px";

@@ -48,7 +48,7 @@ pub enum Acquisition {
 pub struct EntropyPlanner {
     /// The acquisition function.
     pub acquisition: Acquisition,
-    /// The planner's GP (the paper's: SE + white noise, refitted each time).
+    /// The planner's GP (the paper's: SE + white noise), refitted as `refit` says.
     pub gp: GpConfig,
     /// Cells it may choose.
     pub candidates: Candidates,

@@ -75,7 +75,7 @@ use crate::{Cell, CoordFrame, Grid, Result};
 /// module documentation).
 #[derive(Debug, Clone)]
 pub struct Mi {
-    /// The planner's GP (the paper's planner GP, refitted before every waypoint).
+    /// The planner's GP (the paper's planner GP), refitted as `refit` says.
     pub gp: GpConfig,
     /// When its GP's hyperparameters are optimised (every waypoint unless set).
     pub refit: Refit,

@@ -133,6 +133,8 @@ pub struct Refit {
     every: usize,
     /// The last optimised hyperparameters and the waypoints since that fit.
     held: Option<(Hyper, usize)>,
+    /// Samples at the last call: fewer now means another mission.
+    seen: usize,
     /// The posterior factor over the queries, extended between refits.
     factor: FactorCache,
 }
@@ -149,6 +151,7 @@ impl Refit {
         Refit {
             every: every.max(1),
             held: None,
+            seen: 0,
             factor: FactorCache::default(),
         }
     }
@@ -189,10 +192,11 @@ impl Refit {
         cfg: &GpConfig,
         rng: &mut Rng,
     ) -> std::result::Result<Gp, Box<Decision>> {
-        if view.samples.is_empty() {
-            // A new mission.
+        if view.samples.len() < self.seen || view.samples.is_empty() {
+            // Another mission: nothing held carries over.
             self.held = None;
         }
+        self.seen = view.samples.len();
         if let Some((hyper, after)) = self.held
             && after < self.every
             && !view.samples.is_empty()

@@ -16,7 +16,7 @@ use crate::{CoordFrame, Result};
 /// Plans by the mean of mu + beta sd over a segment's new cells.
 #[derive(Debug, Clone)]
 pub struct Ucb {
-    /// The planner's GP (refitted before every waypoint).
+    /// The planner's GP, refitted as `refit` says.
     pub gp: GpConfig,
     /// Weight of the posterior standard deviation.
     pub beta: f64,

@@ -13,11 +13,17 @@
 //! cells (5 at the start of the paper's mission), the pace at which the budget is spent by
 //! the last waypoint. When no candidate reveals that many, those revealing the most compete.
 //!
-//! Sigma is formed once per waypoint. Early in a mission all of Sigma^2 is formed too, from
-//! the grid's Kronecker structure ([`square_on_grid`]); later, the entries of Sigma^2 a
-//! candidate needs are dot products of Sigma's columns, each computed once per waypoint.
-//! Candidates are scored incrementally, cell by cell, sharing the work of common prefixes
-//! ([`Growing`]).
+//! On a grid of up to [`DENSE_MAX_CELLS`] Sigma is formed once per waypoint. Early in a
+//! mission all of Sigma^2 is formed too, from the grid's Kronecker structure
+//! ([`square_on_grid`]); later, the entries of Sigma^2 a candidate needs are dot products of
+//! Sigma's columns, each computed once per waypoint. On a larger grid both are read entry by
+//! entry for the cells the candidates touch ([`Local`]). Candidates are scored
+//! incrementally, cell by cell, sharing the work of common prefixes ([`Growing`]).
+//!
+//! A `segment_cap` of k scores only the candidates that reveal at most k times the pace: an
+//! approximation for large areas, where the longest of up to 20,000 candidates cost most
+//! (their Sigma^2 blocks grow with the square of their cells) and the score has no bound to
+//! prune them with; it is recorded in the run's planner options.
 //!
 //! `lookahead` is the same planner scoring plans of several waypoints: a plan's score is
 //! the reduction of all the cells it reveals over their number, the planner follows the
@@ -41,7 +47,7 @@ use crate::{Cell, CoordFrame, Result};
 /// Plans by variance reduction per newly revealed cell (see the module documentation).
 #[derive(Debug, Clone)]
 pub struct VarianceRate {
-    /// The planner's GP (the paper's planner GP, refitted before every waypoint).
+    /// The planner's GP (the paper's planner GP), refitted as `refit` says.
     pub gp: GpConfig,
     /// Waypoints per plan scored (1: `variance_rate`; more: `lookahead`).
     pub depth: usize,
@@ -52,8 +58,8 @@ pub struct VarianceRate {
     /// Score only the candidates that reveal at most this many times the pace (see the
     /// module documentation); `None` scores every candidate, exactly.
     pub segment_cap: Option<usize>,
-    /// Grid cells above which Sigma is read entry by entry from its factors instead of
-    /// formed ([`DENSE_MAX_CELLS`]; lower in tests, to compare the two).
+    /// Grid cells above which Sigma is read entry by entry instead of formed
+    /// ([`DENSE_MAX_CELLS`]; lower in tests, to compare the two).
     dense_max_cells: usize,
     sigma: Mat<f64>,
     square: SquareCache,

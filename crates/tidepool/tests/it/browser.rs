@@ -324,6 +324,18 @@ impl World {
         assert_eq!(status, 200, "{body}");
         serde_json::from_str(&body).unwrap_or_else(|e| panic!("{e}: {body}"))
     }
+
+    /// The waypoints the server holds for `code`'s present scenario, in order.
+    async fn server_waypoints(&self, code: &str) -> Vec<(i64, i64)> {
+        let st = self.server_state(code).await;
+        let to_cell = |c: &Value| (c["col"].as_i64().unwrap(), c["row"].as_i64().unwrap());
+        st["scenario"]["waypoints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(to_cell)
+            .collect()
+    }
 }
 
 /// A GET over a bare HTTP/1.1 connection to `base` (`http://host:port/`): status and body.
@@ -412,17 +424,53 @@ async fn welcome_then_three_clicks_on_the_canvas_match_the_server() {
     }
     let p = w.page().await;
     assert_eq!(w.server_counts("E2E-CLICKS").await, p.counts());
-    let st = w.server_state("E2E-CLICKS").await;
-    let sc = &st["scenario"];
     // The server got exactly the squares under the pointer: the canvas maps rows bottom-up.
-    let to_cell = |c: &Value| (c["col"].as_i64().unwrap(), c["row"].as_i64().unwrap());
-    let wps: Vec<_> = sc["waypoints"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(to_cell)
-        .collect();
-    assert_eq!(wps, cells);
+    assert_eq!(w.server_waypoints("E2E-CLICKS").await, cells);
+    w.close().await;
+}
+
+/// A study on a 201 x 101 area (20,301 cells, the size of a 2 km x 1 km bay at 10 m): the
+/// canvas takes every square under the pointer, corners and middle, as on the paper's grid.
+#[tokio::test]
+async fn on_a_201_by_101_area_each_click_takes_the_square_under_the_pointer() {
+    if !browser_available() {
+        return;
+    }
+    let dir = fresh_dir("large");
+    let made = Command::new(env!("CARGO_BIN_EXE_tidepool"))
+        .args(["scenarios", "--cols", "201", "--rows", "101", "--out"])
+        .arg(dir.join("scenarios"))
+        .output()
+        .unwrap();
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    let w = World::in_dir(dir, &[]).await;
+    let p = w.enter("E2E-LARGE").await;
+    assert_eq!((p.cols, p.rows), (201, 101));
+    // Two short hops from the start, then the corner farthest from it (the canvas's far
+    // edge; the budget of 190 cells ends on the way).
+    let st = w.server_state("E2E-LARGE").await;
+    let start = &st["scenario"]["start"];
+    let (c0, r0) = (
+        start["col"].as_i64().unwrap(),
+        start["row"].as_i64().unwrap(),
+    );
+    let step = |d: i64, lim: i64, v: i64| if v + d < lim { v + d } else { v - d };
+    let (c1, r1) = (step(3, 201, c0), step(2, 101, r0));
+    let (c2, r2) = (step(4, 201, c1), step(5, 101, r1));
+    let far = (
+        if c0 < 100 { 200 } else { 0 },
+        if r0 < 50 { 100 } else { 0 },
+    );
+    let cells = [(c1, r1), (c2, r2), far];
+    for (col, row) in cells {
+        w.click_cell(col, row).await;
+    }
+    assert_eq!(w.server_waypoints("E2E-LARGE").await, cells);
+    assert_eq!(w.server_counts("E2E-LARGE").await, w.page().await.counts());
     w.close().await;
 }
 
@@ -791,14 +839,7 @@ async fn quick_clicks_are_all_kept_and_a_double_click_is_one_waypoint() {
         assert!(t0.elapsed() < TIMEOUT, "clicks still queued: {q:?}");
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
-    let st = w.server_state("e2e-queue").await;
-    let to_cell = |c: &Value| (c["col"].as_i64().unwrap(), c["row"].as_i64().unwrap());
-    let wps: Vec<_> = st["scenario"]["waypoints"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(to_cell)
-        .collect();
+    let wps = w.server_waypoints("e2e-queue").await;
     assert_eq!(wps, cells, "every click kept once, in order");
     assert_eq!(w.server_counts("e2e-queue").await, done.counts());
     w.close().await;
@@ -994,15 +1035,7 @@ async fn a_study_file_participant_consents_meets_both_conditions_answers_and_wit
         .find(|&c| c != first && c != second)
         .unwrap();
     w.click_cell(other.0, other.1).await;
-    let st = w.server_state("e2e-study").await;
-    let to_cell = |c: &Value| (c["col"].as_i64().unwrap(), c["row"].as_i64().unwrap());
-    let wps: Vec<_> = st["scenario"]["waypoints"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(to_cell)
-        .collect();
-    assert_eq!(wps, [first, other]);
+    assert_eq!(w.server_waypoints("e2e-study").await, [first, other]);
     w.finish(true).await;
 
     // The file's survey.
