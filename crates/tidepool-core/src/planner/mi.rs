@@ -742,24 +742,22 @@ impl Planner for Mi {
         let land = view.chart.land();
         // V over B; or, while the hyperparameters are held between refits, over all the
         // water, kept and extended by the new samples' rows.
-        let water: Vec<usize> = (0..grid.len())
-            .filter(|&i| !land.is_some_and(|l| l[i]))
-            .collect();
-        let all = grid.all_coords(CoordFrame::Grid);
-        let xq: Vec<[f64; 2]> = water.iter().map(|&i| all[i]).collect();
         let owned;
-        let (v, col) = match self.refit.factor(&gp, &xq) {
-            Some(v) => {
-                let mut at = vec![usize::MAX; grid.len()];
-                for (k, &i) in water.iter().enumerate() {
-                    at[i] = k;
-                }
-                (v, unrevealed.iter().map(|&i| at[i]).collect::<Vec<_>>())
+        let (v, col) = if self.refit.interval() > 1 {
+            let water: Vec<usize> = (0..grid.len())
+                .filter(|&i| !land.is_some_and(|l| l[i]))
+                .collect();
+            let all = grid.all_coords(CoordFrame::Grid);
+            let xq: Vec<[f64; 2]> = water.iter().map(|&i| all[i]).collect();
+            let mut at = vec![usize::MAX; grid.len()];
+            for (k, &i) in water.iter().enumerate() {
+                at[i] = k;
             }
-            None => {
-                owned = gp.posterior_factor(&coords);
-                (&owned, (0..unrevealed.len()).collect())
-            }
+            let col: Vec<usize> = unrevealed.iter().map(|&i| at[i]).collect();
+            (self.refit.kept_factor(&gp, &xq), col)
+        } else {
+            owned = gp.posterior_factor(&coords);
+            (&owned, (0..unrevealed.len()).collect())
         };
         let (prec, noise, jitter) =
             match grid_precision(grid, &gp, &unrevealed, view.revealed, land) {

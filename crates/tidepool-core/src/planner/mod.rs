@@ -166,7 +166,13 @@ impl Refit {
     /// new samples' rows while the hyperparameters are held ([`Gp::posterior_factor_cached`]);
     /// `None` at interval 1, whose planners solve their own.
     pub(crate) fn factor(&mut self, gp: &Gp, xq: &[[f64; 2]]) -> Option<&Mat<f64>> {
-        (self.every > 1).then(|| gp.posterior_factor_cached(xq, &mut self.factor))
+        (self.every > 1).then(|| self.kept_factor(gp, xq))
+    }
+
+    /// The posterior factor V at `xq` through the kept one, whatever the interval (a
+    /// planner that checked [`interval`](Self::interval) itself).
+    pub(crate) fn kept_factor(&mut self, gp: &Gp, xq: &[[f64; 2]]) -> &Mat<f64> {
+        gp.posterior_factor_cached(xq, &mut self.factor)
     }
 
     /// The posterior at `xq` under this waypoint's `gp`: [`Gp::predict`] at interval 1,
@@ -340,7 +346,7 @@ pub enum PlannerOption {
 }
 
 impl PlannerOption {
-    /// The option's name, as the command line (`--alpha`) and the sweep plan spell it.
+    /// The option's name, as the command line spells it (`--alpha`, `--refit-every`).
     pub fn name(self) -> &'static str {
         match self {
             PlannerOption::Alpha => "alpha",
@@ -349,6 +355,15 @@ impl PlannerOption {
             PlannerOption::Beam => "beam",
             PlannerOption::RefitEvery => "refit-every",
             PlannerOption::SegmentCap => "segment-cap",
+        }
+    }
+
+    /// The option's key in a sweep plan's `[planner]` table (`refit_every`).
+    pub fn key(self) -> &'static str {
+        match self {
+            PlannerOption::RefitEvery => "refit_every",
+            PlannerOption::SegmentCap => "segment_cap",
+            other => other.name(),
         }
     }
 }

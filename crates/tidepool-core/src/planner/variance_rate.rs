@@ -191,7 +191,7 @@ impl Entries for Posterior<'_> {
     }
 }
 
-impl Entries for &Local {
+impl Entries for &Local<'_> {
     #[inline(always)]
     fn prepare(&mut self, _c: usize) {}
 
@@ -220,7 +220,7 @@ impl Entries for &Local {
 /// vectors of the cells touched (large ones, [`Local`]).
 enum Base<'a> {
     Dense(Posterior<'a>),
-    Factored(&'a Local),
+    Factored(&'a Local<'a>),
 }
 
 impl Entries for Base<'_> {
@@ -506,7 +506,7 @@ enum Source<'a> {
         sigma: &'a Mat<f64>,
         square: &'a mut SquareCache,
     },
-    Factored(Box<Local>),
+    Factored(Box<Local<'a>>),
 }
 
 impl Source<'_> {

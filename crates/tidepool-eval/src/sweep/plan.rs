@@ -257,7 +257,7 @@ fn apply_options(
         };
         return Err(err(
             span.unwrap_or_default(),
-            &format!("{table}.{}", e.option.name().replace('-', "_")),
+            &format!("{table}.{}", e.option.key()),
             e.rule,
         ));
     }

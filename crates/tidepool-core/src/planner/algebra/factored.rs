@@ -16,7 +16,7 @@ use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::{
     solve_lower_triangular_in_place, solve_upper_triangular_in_place,
 };
-use faer::{Accum, Mat, Par};
+use faer::{Accum, Mat, MatRef, Par};
 
 use super::kronecker::AxisCorrelations;
 use crate::gp::{Gp, Kernel};
@@ -25,7 +25,7 @@ use crate::{GRID_UNITS_PER_CELL, Grid};
 
 /// The vectors of the cells touched so far at one waypoint (see the module documentation).
 #[derive(Debug, Clone)]
-pub(crate) struct Local {
+pub(crate) struct Local<'g> {
     cols: usize,
     sf2: f64,
     axes: AxisCorrelations,
@@ -38,7 +38,8 @@ pub(crate) struct Local {
     bx: Mat<f64>,
     /// W = (R^2)(x, x).
     w: Mat<f64>,
-    l: Mat<f64>,
+    /// The GP's Cholesky factor L.
+    l: MatRef<'g, f64>,
     /// Each grid cell's column in `v`, `p` and `u` (`u32::MAX`: not formed).
     slot: Vec<u32>,
     v: Vec<f64>,
@@ -46,9 +47,9 @@ pub(crate) struct Local {
     u: Vec<f64>,
 }
 
-impl Local {
+impl<'g> Local<'g> {
     /// Nothing formed yet, for `gp` (the SE kernel, samples anywhere) on `grid`.
-    pub(crate) fn new(grid: &Grid, gp: &Gp) -> Local {
+    pub(crate) fn new(grid: &Grid, gp: &'g Gp) -> Local<'g> {
         debug_assert_eq!(gp.kernel, Kernel::Se);
         let h = gp.hyper();
         let axes = AxisCorrelations::se(grid, h.ell);
@@ -77,7 +78,7 @@ impl Local {
             by,
             bx,
             w,
-            l: gp.chol.clone(),
+            l: gp.chol.as_ref(),
             slot: vec![u32::MAX; grid.len()],
             v: Vec::new(),
             p: Vec::new(),
@@ -111,7 +112,7 @@ impl Local {
             let (r, c) = at(new[t]);
             self.by[(x, r)] * self.bx[(x, c)]
         });
-        let l = self.l.as_ref();
+        let l = self.l;
         solve_lower_triangular_in_place(l, v.as_mut(), Par::Seq);
         solve_lower_triangular_in_place(l, p.as_mut(), Par::Seq);
         // u = L^-1 W L^-T v.
