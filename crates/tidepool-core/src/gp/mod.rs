@@ -47,6 +47,7 @@
 //!   triangular solve. All linear algebra is faer in sequential mode (parallelise across
 //!   fits, not inside one).
 
+mod axes;
 mod fit;
 mod kernel;
 mod lml;

@@ -4,8 +4,9 @@ use std::collections::HashMap;
 
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
-use faer::{Accum, Mat, Par};
+use faer::{Accum, Mat, MatRef, Par};
 
+use super::axes::{AXES_MIN_QUERIES, Axes};
 use super::fit::Gp;
 use super::kernel::{Kernel, Lattice, OffsetTable, PointTables, se_corrected, sq_dist};
 use super::warp::Warp;
@@ -90,7 +91,25 @@ enum CrossPlan {
     Direct,
 }
 
+/// Column `m` of a block that [`Axes::blocks`] hands over (contiguous by construction).
+fn block_col<'m>(cols: &MatRef<'m, f64>, m: usize) -> &'m [f64] {
+    cols.col(m)
+        .try_as_col_major()
+        .expect("a block of V is column-major")
+        .as_slice()
+}
+
 impl Gp {
+    /// The axes' form of V for `plan`'s queries ([`Axes`]), where it applies and pays.
+    fn axes<'a>(&'a self, plan: &'a CrossPlan) -> Option<Axes<'a>> {
+        match plan {
+            CrossPlan::Lattice(_, lat, q) if !self.coincident_noise => {
+                Axes::plan(self.chol.as_ref(), lat, &lat.idx, q, self.report.hyper.ell)
+            }
+            _ => None,
+        }
+    }
+
     fn plan(&self, xq: &[[f64; 2]]) -> CrossPlan {
         let n = self.x.len();
         let mut all = Vec::with_capacity(n + xq.len());
@@ -199,6 +218,24 @@ impl Gp {
             }
         }
         let plan = self.plan(xq);
+        if let Some(axes) = self.axes(&plan).filter(|_| rest.len() >= AXES_MIN_QUERIES) {
+            let mut col = vec![0.0; n];
+            let mut solved = vec![false; xq.len()];
+            for &j in &rest {
+                self.cross_column(&plan, xq, j, &mut col);
+                mean[j] = dot(&col, &self.alpha);
+                solved[j] = true;
+            }
+            axes.blocks(|js, cols| {
+                for (m, &j) in js.iter().enumerate() {
+                    if solved[j] {
+                        let v: f64 = block_col(&cols, m).iter().map(|a| a * a).sum();
+                        var[j] = non_negative(prior - h.sf2 * v);
+                    }
+                }
+            });
+            rest.clear();
+        }
         let mut c = Mat::<f64>::zeros(n, BLOCK.min(rest.len()));
         for block in rest.chunks(BLOCK) {
             for (k, &j) in block.iter().enumerate() {
@@ -245,13 +282,36 @@ impl Gp {
     /// A planner that needs more than the covariance itself (its square, say) uses this
     /// rank-n form beside it.
     pub fn posterior_factor(&self, xq: &[[f64; 2]]) -> Mat<f64> {
+        let mut v = Mat::<f64>::zeros(0, 0);
+        self.posterior_factor_into(xq, &mut v);
+        v
+    }
+
+    /// [`Gp::posterior_factor`] into `v`, resized in place (rows reserved to the next power
+    /// of two), so that a planner asking at every waypoint of a mission reuses one
+    /// allocation of n |xq| numbers instead of faulting in a new one.
+    pub fn posterior_factor_into(&self, xq: &[[f64; 2]], v: &mut Mat<f64>) {
+        let (n, q) = (self.x.len(), xq.len());
+        v.reserve(n.next_power_of_two(), q);
+        v.resize_with(n, q, |_, _| 0.0);
         let plan = self.plan(xq);
-        let mut v = Mat::<f64>::zeros(self.x.len(), xq.len());
+        match self.axes(&plan) {
+            Some(axes) => axes.blocks(|js, cols| {
+                for (m, &j) in js.iter().enumerate() {
+                    v.col_as_slice_mut(j).copy_from_slice(block_col(&cols, m));
+                }
+            }),
+            None => self.solve_factor(&plan, xq, v),
+        }
+    }
+
+    /// [`Gp::posterior_factor_into`] by the triangular solve, whatever the points (`v` is
+    /// n x |xq|).
+    fn solve_factor(&self, plan: &CrossPlan, xq: &[[f64; 2]], v: &mut Mat<f64>) {
         for j in 0..xq.len() {
-            self.cross_column(&plan, xq, j, v.col_as_slice_mut(j));
+            self.cross_column(plan, xq, j, v.col_as_slice_mut(j));
         }
         solve_lower_triangular_in_place(self.chol.as_ref(), v.as_mut(), Par::Seq);
-        v
     }
 
     /// [`Gp::predict`] from the factor `v` of the same `xq` ([`Gp::posterior_factor`] or
@@ -315,7 +375,7 @@ impl Gp {
         let extends =
             cache.key == Some(key) && cache.xq == xq && n >= n0 && self.x[..n0] == cache.x[..];
         if !extends {
-            cache.v = self.posterior_factor(xq);
+            self.posterior_factor_into(xq, &mut cache.v);
             cache.key = Some(key);
             cache.x = self.x.clone();
             cache.xq = xq.to_vec();
@@ -586,6 +646,88 @@ mod tests {
             }
         }
         d
+    }
+
+    /// A mission-like case above [`AXES_MIN_QUERIES`]: `n` samples on a 61 x 41 grid of
+    /// 10 m cells, clustered on a few rows and columns as along a vehicle's segments, and
+    /// every cell as a query.
+    fn axes_case(n: usize) -> (Gp, Vec<[f64; 2]>) {
+        let (cols, rows) = (61usize, 41usize);
+        let x: Vec<[f64; 2]> = (0..n)
+            .map(|i| {
+                let (c, r) = match i % 3 {
+                    0 => ((i * 7) % cols, 5),
+                    1 => (17, (i * 11) % rows),
+                    _ => ((i * 29) % cols, (i * 13) % rows),
+                };
+                [c as f64 * 10.0, r as f64 * 10.0]
+            })
+            .collect();
+        let y: Vec<f64> = x
+            .iter()
+            .map(|p| (p[0] / 90.0).sin() + 0.5 * (p[1] / 40.0).cos())
+            .collect();
+        let h = Hyper {
+            ell: 55.0,
+            sf2: 2.0,
+            sn2: 2e-4,
+        };
+        let gp = Gp::fit(&x, &y, &GpConfig::fixed(h)).unwrap();
+        let xq = (0..rows)
+            .flat_map(|r| (0..cols).map(move |c| [c as f64 * 10.0, r as f64 * 10.0]))
+            .collect();
+        (gp, xq)
+    }
+
+    #[test]
+    fn the_factor_by_the_axes_equals_the_triangular_solve() {
+        for n in [40, 300] {
+            let (gp, xq) = axes_case(n);
+            let plan = gp.plan(&xq);
+            assert!(
+                gp.axes(&plan).is_some(),
+                "n {n}: the axes' form is not taken"
+            );
+            let mut solved = Mat::zeros(gp.x.len(), xq.len());
+            gp.solve_factor(&plan, &xq, &mut solved);
+            let d = max_diff(&gp.posterior_factor(&xq), &solved);
+            assert!(d <= 1e-9, "n {n}: {d:e}");
+            // Into a matrix of another shape (a waypoint before, with fewer samples).
+            let mut v = Mat::from_fn(n / 2, xq.len() + 9, |i, j| (i + j) as f64);
+            gp.posterior_factor_into(&xq, &mut v);
+            assert_eq!(max_diff(&v, &gp.posterior_factor(&xq)), 0.0, "n {n}");
+            let (a, b) = (gp.predict(&xq), gp.predict_from_factor(&xq, &solved));
+            for j in 0..xq.len() {
+                assert!((a.mean[j] - b.mean[j]).abs() <= 1e-9, "n {n} query {j}");
+                assert!((a.var[j] - b.var[j]).abs() <= 1e-9, "n {n} query {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_axes_form_is_left_to_the_solve_where_it_does_not_hold_or_pay() {
+        let (gp, xq) = axes_case(300);
+        // Too few queries (the paper's grid keeps the solve), queries off the lattice,
+        // GPML's coincident noise, a Matern kernel.
+        assert!(gp.axes(&gp.plan(&xq[..AXES_MIN_QUERIES - 1])).is_none());
+        let mut off = xq.clone();
+        off[7][0] += 0.25;
+        assert!(gp.axes(&gp.plan(&off)).is_none());
+        let (x, y) = (gp.x.clone(), gp.y.clone());
+        let h = gp.hyper();
+        for cfg in [
+            GpConfig {
+                coincident_noise: true,
+                ..GpConfig::fixed(h)
+            },
+            GpConfig {
+                kernel: Kernel::Matern32,
+                ..GpConfig::fixed(h)
+            },
+        ] {
+            let other = Gp::fit(&x, &y, &cfg).unwrap();
+            assert!(other.axes(&other.plan(&xq)).is_none(), "{cfg:?}");
+        }
     }
 
     #[test]

@@ -80,6 +80,8 @@ pub struct Mi {
     /// When its GP's hyperparameters are optimised (every waypoint unless set).
     pub refit: Refit,
     sigma: Mat<f64>,
+    /// V over B at the paper's protocol, kept for its allocation.
+    factor: Mat<f64>,
 }
 
 impl Mi {
@@ -89,6 +91,7 @@ impl Mi {
             gp,
             refit: Refit::default(),
             sigma: Mat::zeros(0, 0),
+            factor: Mat::zeros(0, 0),
         }
     }
 }
@@ -742,7 +745,6 @@ impl Planner for Mi {
         let land = view.chart.land();
         // V over B; or, while the hyperparameters are held between refits, over all the
         // water, kept and extended by the new samples' rows.
-        let owned;
         let (v, col) = if self.refit.interval() > 1 {
             let water: Vec<usize> = (0..grid.len())
                 .filter(|&i| !land.is_some_and(|l| l[i]))
@@ -756,8 +758,8 @@ impl Planner for Mi {
             let col: Vec<usize> = unrevealed.iter().map(|&i| at[i]).collect();
             (self.refit.kept_factor(&gp, &xq), col)
         } else {
-            owned = gp.posterior_factor(&coords);
-            (&owned, (0..unrevealed.len()).collect())
+            gp.posterior_factor_into(&coords, &mut self.factor);
+            (&self.factor, (0..unrevealed.len()).collect())
         };
         let (prec, noise, jitter) =
             match grid_precision(grid, &gp, &unrevealed, view.revealed, land) {
