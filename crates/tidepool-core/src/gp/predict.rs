@@ -6,9 +6,9 @@ use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Accum, Mat, MatRef, Par};
 
-use super::axes::{AXES_MIN_QUERIES, Axes};
+use super::axes::{AXES_MIN_QUERIES, Axes, block_col, lower_inverse};
 use super::fit::Gp;
-use super::kernel::{Kernel, Lattice, OffsetTable, PointTables, se_corrected, sq_dist};
+use super::kernel::{Kernel, Lattice, OffsetTable, PointTables, SeTables, se_corrected, sq_dist};
 use super::warp::Warp;
 use crate::linalg::dot;
 
@@ -91,23 +91,42 @@ enum CrossPlan {
     Direct,
 }
 
-/// Column `m` of a block that [`Axes::blocks`] hands over (contiguous by construction).
-fn block_col<'m>(cols: &MatRef<'m, f64>, m: usize) -> &'m [f64] {
-    cols.col(m)
-        .try_as_col_major()
-        .expect("a block of V is column-major")
-        .as_slice()
+/// The axes' form of one GP's factor: the order of the sums, T = L^-1, and the SE kernel's
+/// table on each axis of the lattice.
+struct AxesFactor<'a> {
+    axes: Axes<'a>,
+    t: Mat<f64>,
+    tables: [Mat<f64>; 2],
+}
+
+impl AxesFactor<'_> {
+    /// Hands every query's column of V to `sink` ([`Axes::blocks`]).
+    fn blocks(&self, sink: impl FnMut(&[usize], MatRef<'_, f64>)) {
+        let tables = [self.tables[0].as_ref(), self.tables[1].as_ref()];
+        self.axes.blocks(self.t.as_ref(), tables, sink);
+    }
 }
 
 impl Gp {
     /// The axes' form of V for `plan`'s queries ([`Axes`]), where it applies and pays.
-    fn axes<'a>(&'a self, plan: &'a CrossPlan) -> Option<Axes<'a>> {
-        match plan {
-            CrossPlan::Lattice(_, lat, q) if !self.coincident_noise => {
-                Axes::plan(self.chol.as_ref(), lat, &lat.idx, q, self.report.hyper.ell)
-            }
-            _ => None,
+    fn axes<'a>(&'a self, plan: &'a CrossPlan) -> Option<AxesFactor<'a>> {
+        let CrossPlan::Lattice(_, lat, q) = plan else {
+            return None;
+        };
+        if self.coincident_noise || !lat.exact || q.len() < AXES_MIN_QUERIES {
+            return None;
         }
+        let n = self.x.len() as f64;
+        let axes =
+            Axes::plan(&lat.idx, q, lat.span).filter(|a| a.cost() < n * n * q.len() as f64)?;
+        let mut se = SeTables::default();
+        se.fill(lat, self.report.hyper.ell);
+        let table = |t: &[f64]| Mat::from_fn(t.len(), t.len(), |a, b| t[a.abs_diff(b)]);
+        Some(AxesFactor {
+            axes,
+            t: lower_inverse(self.chol.as_ref()),
+            tables: [table(&se.tx), table(&se.ty)],
+        })
     }
 
     fn plan(&self, xq: &[[f64; 2]]) -> CrossPlan {
