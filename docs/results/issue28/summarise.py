@@ -1,19 +1,25 @@
 """Joins bench.sh's grid_*.csv into summary.csv/json (median seconds per mission and peak
-memory per planner and grid, against issue 28's targets) and seconds.svg (log scale)."""
+memory per planner and grid, against issue 28's targets) and seconds.svg (log scale).
+With a second argument PREFIX (axes.sh's `axes_`), joins PREFIX*.csv into PREFIXsummary.csv/json
+and PREFIXseconds.svg, a group per file: its grid and options (`201x101_c4_k10`)."""
 import csv, glob, json, math, os, statistics, sys
 
 os.chdir(sys.argv[1])
+prefix = sys.argv[2] if len(sys.argv) > 2 else "grid_"
+out = "" if prefix == "grid_" else prefix
 # Issue 28's targets, seconds per mission (the paper's grid: mi at most 0.3 s).
 targets = {("41x21", "mi"): 0.3, ("101x51", "mi"): 5.0, ("101x51", "entropy"): 1.0,
            ("201x101", "mi"): 60.0, ("201x101", "entropy"): 30.0,
            ("201x101", "variance_rate"): 30.0}
 rows = []
-for path in sorted(glob.glob("grid_*.csv"), key=lambda p: int(p[5:].split("x")[0])):
-    rows += list(csv.DictReader(open(path)))
+paths = [p for p in glob.glob(prefix + "*.csv") if p != out + "summary.csv"]
+for path in sorted(paths, key=lambda p: (int(p[len(prefix):].split("x")[0]), p)):
+    group = path[len(prefix):-len(".csv")]
+    rows += [dict(r, group=group) for r in csv.DictReader(open(path))]
 summary = []
-for grid in dict.fromkeys(f"{r['cols']}x{r['rows']}" for r in rows):
+for grid in dict.fromkeys(r["group"] for r in rows):
     for planner in dict.fromkeys(r["planner"] for r in rows):
-        mine = [r for r in rows if f"{r['cols']}x{r['rows']}" == grid and r["planner"] == planner]
+        mine = [r for r in rows if r["group"] == grid and r["planner"] == planner]
         if not mine:
             continue
         summary.append({
@@ -23,18 +29,18 @@ for grid in dict.fromkeys(f"{r['cols']}x{r['rows']}" for r in rows):
             "max_seconds": max(float(r["seconds"]) for r in mine),
             "max_peak_mb": max(float(r["peak_mb"]) for r in mine),
             "median_waypoints": statistics.median(int(r["waypoints"]) for r in mine),
-            "target_seconds": targets.get((grid, planner)),
+            "target_seconds": targets.get((grid.split("_")[0], planner)),
         })
-with open("summary.csv", "w", newline="") as f:
+with open(out + "summary.csv", "w", newline="") as f:
     w = csv.DictWriter(f, fieldnames=list(summary[0]))
     w.writeheader()
     w.writerows(summary)
-json.dump(summary, open("summary.json", "w"), indent=1)
+json.dump(summary, open(out + "summary.json", "w"), indent=1)
 # Bars of median seconds per mission, grouped by grid, log scale; targets as ticks.
 planners = list(dict.fromkeys(s["planner"] for s in summary))
 grids = list(dict.fromkeys(s["grid"] for s in summary))
 colours = ["#3a7ca5", "#d1495b", "#edae49", "#00798c", "#66a182"]
-W, H, pad, bw = 720, 360, 60, 22
+W, H, pad, bw = max(720, 130 * len(grids) + 120), 360, 60, 22
 lo, hi = 1e-2, 1e3
 y = lambda v: H - pad - (H - 2 * pad) * (math.log10(max(v, lo)) - math.log10(lo)) / (math.log10(hi) - math.log10(lo))
 gw = (W - 2 * pad) / len(grids)
@@ -59,13 +65,14 @@ for gi, grid in enumerate(grids):
             t = s["target_seconds"]
             svg.append('<line x1="%.1f" x2="%.1f" y1="%.1f" y2="%.1f" stroke="black" stroke-width="2"/>'
                        % (x - 2, x + bw - 1, y(t), y(t)))
-    svg.append('<text x="%.1f" y="%d" text-anchor="middle">%s cells</text>' % (pad + gi * gw + gw / 2, H - pad + 18, grid))
+    label = grid.replace("_", " ")
+    svg.append('<text x="%.1f" y="%d" text-anchor="middle">%s</text>' % (pad + gi * gw + gw / 2, H - pad + 18, label))
 for pi, planner in enumerate(planners):
     svg.append('<rect x="%d" y="%d" width="10" height="10" fill="%s"/><text x="%d" y="%d">%s</text>'
                % (pad + 10 + pi * 120, 18, colours[pi % len(colours)], pad + 24 + pi * 120, 27, planner))
 svg.append('<text x="%d" y="%d">black ticks: issue 28 targets</text>' % (W - pad - 190, 27))
 svg.append('<text x="16" y="%d" transform="rotate(-90 16 %d)" text-anchor="middle">seconds per mission (median)</text>' % (H // 2, H // 2))
 svg.append("</svg>")
-open("seconds.svg", "w").write("\n".join(svg) + "\n")
+open(out + "seconds.svg", "w").write("\n".join(svg) + "\n")
 for s in summary:
     print(s)

@@ -186,6 +186,23 @@ impl World {
         }
     }
 
+    /// A world whose study's scenarios are generated on a `cols` x `rows` area.
+    async fn on_area(name: &str, cols: i64, rows: i64) -> World {
+        let dir = fresh_dir(name);
+        let made = Command::new(env!("CARGO_BIN_EXE_tidepool"))
+            .args(["scenarios", "--cols", &cols.to_string()])
+            .args(["--rows", &rows.to_string(), "--out"])
+            .arg(dir.join("scenarios"))
+            .output()
+            .unwrap();
+        assert!(
+            made.status.success(),
+            "{}",
+            String::from_utf8_lossy(&made.stderr)
+        );
+        World::in_dir(dir, &[]).await
+    }
+
     /// A second browser (another profile: no cookies, no storage) on the same study, as a
     /// World of its own that shares this one's server and driver.
     async fn second_browser(&self) -> Client {
@@ -436,18 +453,7 @@ async fn on_a_201_by_101_area_each_click_takes_the_square_under_the_pointer() {
     if !browser_available() {
         return;
     }
-    let dir = fresh_dir("large");
-    let made = Command::new(env!("CARGO_BIN_EXE_tidepool"))
-        .args(["scenarios", "--cols", "201", "--rows", "101", "--out"])
-        .arg(dir.join("scenarios"))
-        .output()
-        .unwrap();
-    assert!(
-        made.status.success(),
-        "{}",
-        String::from_utf8_lossy(&made.stderr)
-    );
-    let w = World::in_dir(dir, &[]).await;
+    let w = World::on_area("large", 201, 101).await;
     let p = w.enter("E2E-LARGE").await;
     assert_eq!((p.cols, p.rows), (201, 101));
     // Two short hops from the start, then the corner farthest from it (the canvas's far
@@ -472,6 +478,96 @@ async fn on_a_201_by_101_area_each_click_takes_the_square_under_the_pointer() {
     assert_eq!(w.server_waypoints("E2E-LARGE").await, cells);
     assert_eq!(w.server_counts("E2E-LARGE").await, w.page().await.counts());
     w.close().await;
+}
+
+/// Each animation frame moves the pointer to another square (every move redraws the
+/// canvas, as a participant's hover does) and keeps the frame's interval and the redraw's
+/// script time; ends after `arguments[0]` frames.
+const FRAME_TIMES: &str = r#"
+const frames = arguments[0], done = arguments[arguments.length - 1];
+const g = document.getElementById("grid"), r = g.getBoundingClientRect();
+const cols = arguments[1], rows = arguments[2];
+const interval = [], script = [];
+let last = null, i = 0;
+function frame(t) {
+  if (last !== null) interval.push(t - last);
+  last = t;
+  const x = r.left + (((i * 37) % cols) + 0.5) * r.width / cols;
+  const y = r.top + (((i * 13) % rows) + 0.5) * r.height / rows;
+  const t0 = performance.now();
+  g.dispatchEvent(new PointerEvent("pointermove", { clientX: x, clientY: y, bubbles: true, pointerType: "mouse" }));
+  script.push(performance.now() - t0);
+  if (++i < frames) requestAnimationFrame(frame); else done({ interval, script });
+}
+requestAnimationFrame(frame);
+"#;
+
+/// A measurement, not a check of speed (run by hand, see docs/results/issue28): the frame
+/// intervals and redraw times while the pointer moves over a 201 x 101 study with its budget
+/// spent, beside the paper's 41 x 21, printed as one JSON line per grid.
+#[tokio::test]
+#[ignore = "a measurement: cargo test -p tidepool --test it -- --ignored frame_times --nocapture"]
+async fn frame_times_of_the_canvas_on_a_201_by_101_area_and_the_papers_grid() {
+    assert!(
+        browser_available(),
+        "no Chromium and chromedriver: ./scripts/test installs them"
+    );
+    for (cols, rows) in [(41i64, 21i64), (201, 101)] {
+        let w = World::on_area(&format!("frames-{cols}"), cols, rows).await;
+        let p = w.enter("E2E-FRAMES").await;
+        assert_eq!((p.cols, p.rows), (cols, rows));
+        // Hops of about 12 squares spend most of the budget (all of it would move the page
+        // to the next scenario): the canvas then holds some 160 revealed squares.
+        let st = w.server_state("E2E-FRAMES").await;
+        let start = &st["scenario"]["start"];
+        let (mut col, r0) = (
+            start["col"].as_i64().unwrap(),
+            start["row"].as_i64().unwrap(),
+        );
+        // Rows three apart, up from the start's and then down from it: each hop is new water.
+        let mut lines = (r0..rows)
+            .step_by(3)
+            .chain((0..(r0 - 2).max(0)).rev().step_by(3));
+        let mut row = lines.next().unwrap();
+        let mut dc = if col < cols / 2 { 12 } else { -12 };
+        while w.page().await.remaining > 30 {
+            if (0..cols).contains(&(col + dc)) {
+                col += dc;
+            } else {
+                dc = -dc;
+                row = lines.next().expect("rows left for the budget");
+            }
+            w.click_cell(col, row).await;
+        }
+        let frames = 240;
+        let v =
+            w.c.execute_async(FRAME_TIMES, vec![json!(frames), json!(cols), json!(rows)])
+                .await
+                .expect("timing the frames");
+        let times = |k: &str| -> Vec<f64> {
+            let mut t: Vec<f64> = v[k]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            t.sort_by(f64::total_cmp);
+            t
+        };
+        let (interval, script) = (times("interval"), times("script"));
+        assert_eq!((interval.len(), script.len()), (frames - 1, frames));
+        let q = |t: &[f64], f: f64| t[((t.len() - 1) as f64 * f).round() as usize];
+        println!(
+            "{}",
+            json!({
+                "cols": cols, "rows": rows, "revealed": w.page().await.revealed, "frames": frames,
+                "frame_ms_median": q(&interval, 0.5), "frame_ms_p95": q(&interval, 0.95),
+                "frame_ms_max": q(&interval, 1.0),
+                "redraw_ms_median": q(&script, 0.5), "redraw_ms_p95": q(&script, 0.95),
+            })
+        );
+        w.close().await;
+    }
 }
 
 #[tokio::test]
