@@ -31,6 +31,15 @@ pub enum Error {
         /// The path given.
         path: PathBuf,
     },
+    /// A planner outside Tidepool (another process) failed a decision: it crashed, hung,
+    /// broke the protocol or chose a cell it cannot go to.
+    #[error("planner {planner}: {message}")]
+    ExternalPlanner {
+        /// The planner as it was named (`exec:CMD`).
+        planner: String,
+        /// What it did.
+        message: String,
+    },
     /// A parameter or argument is out of its allowed range.
     #[error("invalid {field}: {message}")]
     Invalid {
