@@ -28,7 +28,7 @@ fn mission(cols: usize, rows: usize, samples: usize) -> Mission {
     let mut m = Mission::new(truth, config).unwrap();
     let mut row = rows - 1;
     while m.samples().len() < samples {
-        let col = if (rows - 1 - row) % 2 == 0 {
+        let col = if (rows - 1 - row).is_multiple_of(2) {
             cols - 1
         } else {
             0
