@@ -116,9 +116,10 @@ impl Gp {
         if self.coincident_noise || !lat.exact || q.len() < AXES_MIN_QUERIES {
             return None;
         }
+        // Against the solve's n^2 per query, the products and T = L^-1 (n^3 / 3).
         let n = self.x.len() as f64;
-        let axes =
-            Axes::plan(&lat.idx, q, lat.span).filter(|a| a.cost() < n * n * q.len() as f64)?;
+        let axes = Axes::plan(&lat.idx, q, lat.span)
+            .filter(|a| a.cost() + n * n * n / 3.0 < n * n * q.len() as f64)?;
         let mut se = SeTables::default();
         se.fill(lat, self.report.hyper.ell);
         let table = |t: &[f64]| Mat::from_fn(t.len(), t.len(), |a, b| t[a.abs_diff(b)]);
@@ -237,7 +238,10 @@ impl Gp {
             }
         }
         let plan = self.plan(xq);
-        if let Some(axes) = self.axes(&plan).filter(|_| rest.len() >= AXES_MIN_QUERIES) {
+        let axes = (rest.len() >= AXES_MIN_QUERIES)
+            .then(|| self.axes(&plan))
+            .flatten();
+        if let Some(axes) = axes {
             let mut col = vec![0.0; n];
             let mut solved = vec![false; xq.len()];
             for &j in &rest {
