@@ -196,6 +196,16 @@ pub fn run_robot(
     let kind = match robot {
         Robot::Lattice => return lattice_run(truth, scenario, config.budget, seed),
         Robot::Planner(kind) => kind,
+        Robot::External(e) => {
+            return Err(Error::invalid(
+                "planner",
+                format!(
+                    "{}: a planner in another process runs in simulate, bench and \
+                     reproduce (tidepool-eval's batch), not yet in sweeps",
+                    e.name()
+                ),
+            ));
+        }
     };
     let mut p = kind.build(opts);
     let mut run = run_planner(truth, scenario, p.as_mut(), config, seed)?;

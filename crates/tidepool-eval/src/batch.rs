@@ -3,11 +3,12 @@
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use tidepool_core::Result;
 use tidepool_core::path::MissionConfig;
 use tidepool_core::planner::{PlannerKind, PlannerOpts, Robot};
 use tidepool_core::record::RunRecord;
-use tidepool_core::simulate::run_robot;
+use tidepool_core::simulate::{run_planner, run_robot};
+use tidepool_core::{Field, Result};
+use tidepool_external::ExecPlanner;
 
 use crate::evaluation::Truth;
 use crate::progress::Observer;
@@ -47,16 +48,36 @@ pub fn run_missions(
     cfg: &BatchConfig,
     progress: &dyn Observer,
 ) -> Result<Vec<RunRecord>> {
-    let jobs: Vec<(&Truth<'_>, Robot)> = truths
+    let jobs: Vec<(&Truth<'_>, &Robot)> = truths
         .iter()
-        .flat_map(|s| cfg.planners.iter().map(move |p| (s, *p)))
+        .flat_map(|s| cfg.planners.iter().map(move |p| (s, p)))
         .collect();
     progress.phase("missions", jobs.len());
     jobs.par_iter()
         .map(|&(s, robot)| {
-            let run = run_robot(robot, &cfg.planner, s.field, s.id, cfg.mission, cfg.seed);
+            let run = run_any(robot, &cfg.planner, s.field, s.id, cfg.mission, cfg.seed);
             progress.tick();
             run
         })
         .collect()
+}
+
+/// [`run_robot`] for every robot, a planner in another process (`exec:CMD`) included: that
+/// one is started for the run and stopped after it, its answers allowed
+/// [`tidepool_external::DEFAULT_TIMEOUT`] each.
+pub fn run_any(
+    robot: &Robot,
+    opts: &PlannerOpts,
+    truth: &Field,
+    scenario: usize,
+    config: MissionConfig,
+    seed: u64,
+) -> Result<RunRecord> {
+    match robot {
+        Robot::External(e) => {
+            let mut p = ExecPlanner::new(e.command(), tidepool_external::DEFAULT_TIMEOUT);
+            run_planner(truth, scenario, &mut p, config, seed)
+        }
+        _ => run_robot(robot.clone(), opts, truth, scenario, config, seed),
+    }
 }

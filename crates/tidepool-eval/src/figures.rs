@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
+use tidepool_core::io::who_file_name;
 use tidepool_core::record::RunRecord;
 use tidepool_core::scenario::Family;
 use tidepool_core::{Cell, Field};
@@ -408,7 +409,7 @@ pub fn run_maps(
     runs.par_iter()
         .filter_map(|r| Some((r, truths.iter().find(|t| t.id == r.scenario)?)))
         .map(|(r, t)| {
-            let stem = format!("{dir}/field_{:02}_{}", r.scenario, r.who);
+            let stem = format!("{dir}/field_{:02}_{}", r.scenario, who_file_name(&r.who));
             let mut fig = FieldFigure::for_field(
                 format!("Scenario {} ({}): {}", r.scenario, t.family, r.who),
                 t.field,

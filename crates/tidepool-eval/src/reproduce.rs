@@ -203,7 +203,7 @@ impl Reproduce {
             )?;
             for r in &first.runs {
                 io::write_run_files(
-                    &out.join("runs").join(&r.who),
+                    &out.join("runs").join(io::who_file_name(&r.who)),
                     r,
                     first.scenarios[0].field.grid(),
                 )?;

@@ -394,7 +394,10 @@ impl Service {
     /// caller appends the last batch's rows).
     fn write_files(&self, whole_log: bool) -> Result<()> {
         let run = self.run_record();
-        let dir = self.dir.join("run").join(&run.who);
+        let dir = self
+            .dir
+            .join("run")
+            .join(tidepool_core::io::who_file_name(&run.who));
         write_run_files(&dir, &run, self.area.grid()).map_err(PilotError::Bad)?;
         let mission = if run.waypoints.is_empty() {
             None

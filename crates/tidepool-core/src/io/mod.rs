@@ -32,7 +32,7 @@ pub use mission_out::{
     MissionFormat, MissionOut, MissionSettings,
 };
 pub use points_csv::{GriddedPoints, grid_points_csv, read_points_csv};
-pub use run_files::write_run_files;
+pub use run_files::{who_file_name, write_run_files};
 pub use samples_csv::{
     SAMPLES_HEADER, duplicate_cells, parse_samples_csv, read_samples_csv, samples_csv,
     write_samples_csv,

@@ -169,6 +169,7 @@ fn known(robot: bool) -> String {
     let mut names: Vec<&str> = PlannerKind::ALL.iter().map(|k| k.name()).collect();
     if robot {
         names.push(Robot::LATTICE_NAME);
+        names.push("exec:CMD");
     }
     names.join(", ")
 }
@@ -187,16 +188,42 @@ impl FromStr for PlannerKind {
     }
 }
 
-/// What a robot run follows: a planner through the mission, or the lattice floor (an even
-/// spread of the budget's cells, no path; see [`crate::simulate::lattice_run`]).
-/// Serialised and parsed by name (`mi`, `lattice`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+/// What a robot run follows: a planner through the mission, the lattice floor (an even
+/// spread of the budget's cells, no path; see [`crate::simulate::lattice_run`]), or a
+/// planner in another process. Serialised and parsed by name (`mi`, `lattice`,
+/// `exec:CMD`).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(try_from = "String", into = "String")]
 pub enum Robot {
     /// A built-in planner.
     Planner(PlannerKind),
     /// The unreachable lattice reference.
     Lattice,
+    /// A planner outside Tidepool.
+    External(External),
+}
+
+/// A planner outside Tidepool, `exec:CMD`: a program that speaks the JSON-lines protocol of
+/// the `tidepool-external` crate, which runs it (core names it and does no process I/O).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct External {
+    /// The whole name, `exec:` and the command.
+    name: String,
+}
+
+impl External {
+    /// The name's prefix.
+    pub const EXEC: &'static str = "exec:";
+
+    /// The shell command line that starts it.
+    pub fn command(&self) -> &str {
+        &self.name[Self::EXEC.len()..]
+    }
+
+    /// `exec:CMD`, its name in records and tables.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
 }
 
 impl Robot {
@@ -204,18 +231,19 @@ impl Robot {
     pub const LATTICE_NAME: &'static str = "lattice";
 
     /// The name in records, tables and plans.
-    pub fn name(self) -> &'static str {
+    pub fn name(&self) -> &str {
         match self {
             Robot::Planner(k) => k.name(),
             Robot::Lattice => Self::LATTICE_NAME,
+            Robot::External(e) => e.name(),
         }
     }
 
-    /// The planner, when the robot follows one.
-    pub fn planner(self) -> Option<PlannerKind> {
+    /// The built-in planner, when the robot follows one.
+    pub fn planner(&self) -> Option<PlannerKind> {
         match self {
-            Robot::Planner(k) => Some(k),
-            Robot::Lattice => None,
+            Robot::Planner(k) => Some(*k),
+            Robot::Lattice | Robot::External(_) => None,
         }
     }
 }
@@ -238,6 +266,13 @@ impl FromStr for Robot {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         if s == Self::LATTICE_NAME {
             return Ok(Robot::Lattice);
+        }
+        if let Some(cmd) = s.strip_prefix(External::EXEC)
+            && !cmd.trim().is_empty()
+        {
+            return Ok(Robot::External(External {
+                name: s.to_string(),
+            }));
         }
         s.parse::<PlannerKind>()
             .map(Robot::Planner)
@@ -292,9 +327,26 @@ mod tests {
         assert_eq!(e.name, "agent_zigzag");
         assert!(
             e.to_string()
-                .ends_with("agent_coverage_boundaries, lattice)")
+                .ends_with("agent_coverage_boundaries, lattice, exec:CMD)")
         );
         assert!(serde_json::from_str::<Robot>("\"Entropy\"").is_err());
+    }
+
+    #[test]
+    fn an_exec_name_is_a_planner_in_another_process_with_its_command() {
+        let r: Robot = "exec:python3 my planner.py --fast".parse().unwrap();
+        let Robot::External(e) = &r else {
+            panic!("{r:?}")
+        };
+        assert_eq!(e.command(), "python3 my planner.py --fast");
+        assert_eq!(r.name(), "exec:python3 my planner.py --fast");
+        assert_eq!(r.planner(), None);
+        let json = serde_json::to_string(&r).unwrap();
+        assert_eq!(serde_json::from_str::<Robot>(&json).unwrap(), r);
+        for empty in ["exec:", "exec:  "] {
+            assert!(empty.parse::<Robot>().is_err(), "{empty:?}");
+        }
+        assert!("exec:x".parse::<PlannerKind>().is_err());
     }
 
     #[test]

@@ -15,7 +15,7 @@ mod ucb;
 mod variance_rate;
 
 pub use entropy::{Acquisition, Candidates, EntropyPlanner, MeanScale};
-pub use kind::{PlannerKind, Robot, UnknownPlanner};
+pub use kind::{External, PlannerKind, Robot, UnknownPlanner};
 pub use lawnmower::Lawnmower;
 pub use mi::Mi;
 pub use note::StepNote;

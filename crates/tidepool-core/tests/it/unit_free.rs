@@ -66,7 +66,7 @@ fn every_robot_takes_the_same_waypoints_and_scores_the_same_whatever_the_cell_si
     let fields = paper_fields();
     for robot in robots {
         for (k, paper) in fields.iter().enumerate() {
-            let base = run_robot(robot, &opts, paper, k + 1, mission(), 1).unwrap();
+            let base = run_robot(robot.clone(), &opts, paper, k + 1, mission(), 1).unwrap();
             let base_scores: Vec<f64> = reconstructions
                 .iter()
                 .map(|r| {
@@ -76,7 +76,7 @@ fn every_robot_takes_the_same_waypoints_and_scores_the_same_whatever_the_cell_si
                 .collect();
             for grid in other_grids() {
                 let field = on(paper, grid);
-                let run = run_robot(robot, &opts, &field, k + 1, mission(), 1).unwrap();
+                let run = run_robot(robot.clone(), &opts, &field, k + 1, mission(), 1).unwrap();
                 assert_eq!(
                     run.waypoints,
                     base.waypoints,

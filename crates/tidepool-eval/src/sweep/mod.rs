@@ -281,7 +281,7 @@ fn run_unit(plan: &Plan, unit: &Unit, fields: &Fields) -> Result<UnitResult, Swe
     let family = family_of(plan, unit.scenario);
     let sc = fields.scenario(plan, unit, &grid)?;
     let (robot, mut opts) = match plan.variants.iter().find(|v| v.name == unit.planner) {
-        Some(v) => (v.planner, v.options.clone()),
+        Some(v) => (v.planner.clone(), v.options.clone()),
         None => (unit.planner.parse()?, plan.planner.clone()),
     };
     opts.gp.kernel = setting.kernel;

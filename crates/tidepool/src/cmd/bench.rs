@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use tidepool_core::planner::Robot;
-use tidepool_core::simulate::run_robot;
+use tidepool_eval::batch::run_any;
 
 use super::common::{GridOpts, MissionArgs, MixtureOpts, PlannerArgs, scenarios_from};
 
@@ -100,7 +100,7 @@ fn missions(a: MissionsArgs) -> Result<()> {
         "{:>14} {:>8} {:>9} {:>10} {:>9} {:>8} {:>9}",
         "planner", "scenario", "grid", "seconds", "waypoints", "samples", "peak MB"
     );
-    for &p in &a.planners {
+    for p in &a.planners {
         for &s in &a.scenarios {
             let out = Command::new(&exe)
                 .args(&keep)
@@ -136,7 +136,7 @@ fn missions(a: MissionsArgs) -> Result<()> {
         }
     }
     println!("planner,missions,median_seconds,max_peak_mb");
-    for &p in &a.planners {
+    for p in &a.planners {
         let mine: Vec<&Row> = rows.iter().filter(|r| r.planner == p.name()).collect();
         let mut secs: Vec<f64> = mine.iter().map(|r| r.seconds).collect();
         let peak = mine.iter().map(|r| r.peak_mb).fold(0.0, f64::max);
@@ -206,7 +206,7 @@ fn one(a: &MissionsArgs) -> Result<Row> {
     };
     let opts = a.planner_args.opts()?;
     let t0 = Instant::now();
-    let run = run_robot(*planner, &opts, &s.field, *scenario, config, a.seed)?;
+    let run = run_any(planner, &opts, &s.field, *scenario, config, a.seed)?;
     let seconds = t0.elapsed().as_secs_f64();
     Ok(Row {
         planner: planner.name().to_string(),

@@ -278,7 +278,7 @@ fn replay(a: ReplayArgs) -> Result<()> {
         pilot.step(&fixes)?;
     }
     let run = pilot.run_record();
-    let dir = a.out.join(&run.who);
+    let dir = a.out.join(tidepool_core::io::who_file_name(&run.who));
     write_run_files(&dir, &run, field.grid())?;
     eprintln!(
         "replayed {last} batches of {source}: {} samples, {} waypoints; wrote {}",

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
+use tidepool_core::io::who_file_name;
 use tidepool_core::planner::{Robot, UnknownPlanner};
 use tidepool_eval::batch::{BatchConfig, run_missions};
 use tidepool_eval::evaluation::Truth;
@@ -41,7 +42,7 @@ pub struct Args {
 }
 
 /// `--planner`: one robot, or the batch's default set.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 enum Choice {
     All,
     One(Robot),
@@ -70,8 +71,8 @@ pub fn run(a: Args) -> Result<()> {
     }
     let truths: Vec<Truth<'_>> = chosen.iter().map(|s| Truth::from(*s)).collect();
     let mut cfg = BatchConfig::paper(a.run.seed);
-    if let Choice::One(robot) = a.planner {
-        cfg.planners = vec![robot];
+    if let Choice::One(robot) = &a.planner {
+        cfg.planners = vec![robot.clone()];
     }
     cfg.planner = a.planner_args.opts()?;
     cfg.mission = a.rules.config()?;
@@ -101,7 +102,7 @@ pub fn run(a: Args) -> Result<()> {
             .find(|t| t.id == r.scenario)
             .map(|t| *t.field.grid())
             .unwrap_or_default();
-        tidepool_core::io::write_run_files(&out.join(&r.who), r, &grid)?;
+        tidepool_core::io::write_run_files(&out.join(who_file_name(&r.who)), r, &grid)?;
     }
     if a.maps {
         let maps = tidepool_eval::figures::run_maps(&runs, &truths, &out, "maps")?;

@@ -363,6 +363,60 @@ fn refit_every_and_segment_cap_are_recorded_with_the_run_and_each_held_fit_says_
 }
 
 #[test]
+fn simulate_runs_a_planner_in_another_process_and_a_failing_one_is_named() {
+    let py = std::env::var("TIDEPOOL_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tidepool-external/tests/planners/first_unsampled.py");
+    let planner = format!("exec:{py} {}", script.display());
+    let d = tmp("exec");
+    #[rustfmt::skip]
+    ok(&[
+        "simulate", "--planner", &planner, "--scenario", "2", "--budget", "40",
+        "--max-waypoints", "10", "--out", s(&d),
+    ]);
+    // Its folder is a safe name for the command; its record names the command itself.
+    let folders: Vec<PathBuf> = fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(folders.len(), 1, "{folders:?}");
+    let name = folders[0]
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .to_string();
+    assert!(name.starts_with("exec_") && !name.contains(' '), "{name}");
+    let run: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(folders[0].join("scenario_02_run.json")).unwrap())
+            .unwrap();
+    assert_eq!(run["who"], planner.as_str());
+    // The planner's rule, the first cell not yet sampled: from the start in the north-west
+    // corner down column 0 (21 cells), then one cell east at a time along row 0.
+    let waypoints: Vec<(u64, u64)> = run["waypoints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| (w["col"].as_u64().unwrap(), w["row"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(waypoints, (0..10).map(|c| (c, 0)).collect::<Vec<_>>());
+    assert_eq!(run["samples"].as_array().unwrap().len(), 21 + 9);
+    let out = tidepool(&[
+        "simulate",
+        "--planner",
+        "exec:sh -c 'exit 3'",
+        "--scenario",
+        "1",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && err.contains("planner exec:sh -c 'exit 3': ended")
+            && err.contains("exit status: 3"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_arguments_are_errors_not_panics() {
     for args in [
         &[
