@@ -179,6 +179,7 @@ impl Pilot {
             measured: true,
             rules: Some(*self.mission.config()),
             travelled_m: Some(self.mission.travelled_m()),
+            external: None,
         }
     }
 }

@@ -96,6 +96,23 @@ pub struct RunRecord {
     /// Track length travelled, metres (each leg as driven, see `path::along_m`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub travelled_m: Option<f64>,
+    /// What a planner outside Tidepool said it was; absent for every other run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external: Option<ExternalPlanner>,
+}
+
+/// A planner in another process as its run records it: the command that started it and
+/// the name and version it gave in its hello.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ExternalPlanner {
+    /// The shell command line.
+    pub command: String,
+    /// The name it gave.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// The version it gave.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub version: Option<String>,
 }
 
 impl RunRecord {
@@ -258,6 +275,7 @@ mod tests {
             measured: false,
             rules: None,
             travelled_m: None,
+            external: None,
         };
         assert_eq!(run.sampled_path(), [c(0, 20), c(10, 20), c(10, 18)]);
         run.steps[1].truncated = false;

@@ -61,6 +61,7 @@ pub fn run_mission(
         measured: false,
         rules: Some(*mission.config()),
         travelled_m: Some(mission.travelled_m()),
+        external: None,
     })
 }
 
@@ -180,6 +181,7 @@ pub fn lattice_run(truth: &Field, scenario: usize, budget: usize, seed: u64) -> 
         measured: false,
         rules: None,
         travelled_m: None,
+        external: None,
     })
 }
 

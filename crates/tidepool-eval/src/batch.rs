@@ -5,7 +5,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tidepool_core::path::MissionConfig;
 use tidepool_core::planner::{PlannerKind, PlannerOpts, Robot};
-use tidepool_core::record::RunRecord;
+use tidepool_core::record::{ExternalPlanner, RunRecord};
 use tidepool_core::simulate::{run_planner, run_robot};
 use tidepool_core::{Field, Result};
 use tidepool_external::ExecPlanner;
@@ -64,7 +64,7 @@ pub fn run_missions(
 
 /// [`run_robot`] for every robot, a planner in another process (`exec:CMD`) included: that
 /// one is started for the run and stopped after it, its answers allowed
-/// [`tidepool_external::DEFAULT_TIMEOUT`] each.
+/// [`tidepool_external::DEFAULT_TIMEOUT`] each, and its record says what it was.
 pub fn run_any(
     robot: &Robot,
     opts: &PlannerOpts,
@@ -76,7 +76,14 @@ pub fn run_any(
     match robot {
         Robot::External(e) => {
             let mut p = ExecPlanner::new(e.command(), tidepool_external::DEFAULT_TIMEOUT);
-            run_planner(truth, scenario, &mut p, config, seed)
+            let mut run = run_planner(truth, scenario, &mut p, config, seed)?;
+            let (name, version) = p.hello().unwrap_or_default();
+            run.external = Some(ExternalPlanner {
+                command: e.command().to_string(),
+                name: name.map(str::to_string),
+                version: version.map(str::to_string),
+            });
+            Ok(run)
         }
         _ => run_robot(robot.clone(), opts, truth, scenario, config, seed),
     }

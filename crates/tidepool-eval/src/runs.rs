@@ -181,6 +181,7 @@ fn read_one(
         measured,
         rules: None,
         travelled_m: None,
+        external: None,
     };
     Ok((run, note))
 }

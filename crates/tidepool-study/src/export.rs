@@ -250,6 +250,7 @@ fn run_record(
         measured: false,
         rules: Some(*m.config()),
         travelled_m: Some(m.travelled_m()),
+        external: None,
     })
 }
 
@@ -816,6 +817,7 @@ mod tests {
             measured: false,
             rules: Some(*m.config()),
             travelled_m: Some(m.travelled_m()),
+            external: None,
         };
         assert_eq!(run, want);
         let run2: RunRecord = serde_json::from_str(

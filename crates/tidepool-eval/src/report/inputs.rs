@@ -206,6 +206,7 @@ mod tests {
             measured: false,
             rules: None,
             travelled_m: None,
+            external: None,
         }
     }
 

@@ -390,6 +390,11 @@ fn simulate_runs_a_planner_in_another_process_and_a_failing_one_is_named() {
         serde_json::from_str(&fs::read_to_string(folders[0].join("scenario_02_run.json")).unwrap())
             .unwrap();
     assert_eq!(run["who"], planner.as_str());
+    let command = &planner["exec:".len()..];
+    assert_eq!(
+        run["external"],
+        serde_json::json!({"command": command, "name": "first_unsampled", "version": "1.0"})
+    );
     // The planner's rule, the first cell not yet sampled: from the start in the north-west
     // corner down column 0 (21 cells), then one cell east at a time along row 0.
     let waypoints: Vec<(u64, u64)> = run["waypoints"]
