@@ -60,12 +60,12 @@ impl<'a> Axes<'a> {
 
     /// Hands every query's column of `left` C to `sink`, a block at a time: the block's
     /// query indices (into `q`) and their columns (n x block). `left` is n x n (its columns
-    /// the samples'); `tables[axis][(a, b)]` is C's factor on that axis between a sample at
-    /// index a and a query at b.
+    /// the samples'); `tables[axis][k]` is C's factor on that axis between a sample and a
+    /// query k lattice steps apart.
     pub fn blocks(
         &self,
         left: MatRef<'_, f64>,
-        tables: [MatRef<'_, f64>; 2],
+        tables: [&[f64]; 2],
         mut sink: impl FnMut(&[usize], MatRef<'_, f64>),
     ) {
         let (l, g) = (self.l, 1 - self.l);
@@ -86,7 +86,9 @@ impl<'a> Axes<'a> {
         let a = groups.len();
         let grouped = Mat::<f64>::from_fn(n, n, |i, j| left[(i, order[j])]);
         let lines = self.span[l] + 1;
-        let ml = Mat::<f64>::from_fn(n, lines, |i, b| tl[(self.x[order[i]][l] as usize, b)]);
+        let ml = Mat::<f64>::from_fn(n, lines, |i, b| {
+            tl[self.x[order[i]][l].abs_diff(b as u32) as usize]
+        });
         // The queries by their index on l.
         let mut by_line: Vec<Vec<usize>> = vec![Vec::new(); lines];
         for (j, p) in self.q.iter().enumerate() {
@@ -128,7 +130,7 @@ impl<'a> Axes<'a> {
                 }
                 let wb = MatRef::from_column_major_slice(&w[n * a * (b - b0)..][..n * a], n, a);
                 let gq = Mat::<f64>::from_fn(a, js.len(), |k, m| {
-                    tg[(groups[k] as usize, self.q[js[m]][g] as usize)]
+                    tg[groups[k].abs_diff(self.q[js[m]][g]) as usize]
                 });
                 if out.nrows() != n || out.ncols() < js.len() {
                     out = Mat::zeros(n, js.len());

@@ -92,17 +92,17 @@ enum CrossPlan {
 }
 
 /// The axes' form of one GP's factor: the order of the sums, T = L^-1, and the SE kernel's
-/// table on each axis of the lattice.
+/// table by offset on each axis of the lattice.
 struct AxesFactor<'a> {
     axes: Axes<'a>,
     t: Mat<f64>,
-    tables: [Mat<f64>; 2],
+    se: SeTables,
 }
 
 impl AxesFactor<'_> {
     /// Hands every query's column of V to `sink` ([`Axes::blocks`]).
     fn blocks(&self, sink: impl FnMut(&[usize], MatRef<'_, f64>)) {
-        let tables = [self.tables[0].as_ref(), self.tables[1].as_ref()];
+        let tables = [self.se.tx.as_slice(), self.se.ty.as_slice()];
         self.axes.blocks(self.t.as_ref(), tables, sink);
     }
 }
@@ -122,11 +122,10 @@ impl Gp {
             .filter(|a| a.cost() + n * n * n / 3.0 < n * n * q.len() as f64)?;
         let mut se = SeTables::default();
         se.fill(lat, self.report.hyper.ell);
-        let table = |t: &[f64]| Mat::from_fn(t.len(), t.len(), |a, b| t[a.abs_diff(b)]);
         Some(AxesFactor {
             axes,
             t: lower_inverse(self.chol.as_ref()),
-            tables: [table(&se.tx), table(&se.ty)],
+            se,
         })
     }
 
