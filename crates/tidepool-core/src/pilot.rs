@@ -9,7 +9,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use crate::path::{Fix, Logged, MissionConfig, VehicleMission};
-use crate::planner::{Planner, PlannerKind, PlannerOpts};
+use crate::planner::{Planner, PlannerOpts, Robot};
 use crate::record::{RunKind, RunRecord, StepRecord};
 use crate::rng::{self, Rng};
 use crate::{Cell, Error, Field, Result};
@@ -19,8 +19,9 @@ use crate::{Cell, Error, Field, Result};
 pub struct PilotSetup {
     /// The area's scenario number (its random stream, as `simulate`'s).
     pub scenario: usize,
-    /// The planner choosing the waypoints.
-    pub planner: PlannerKind,
+    /// The planner choosing the waypoints: a built-in one or one in another process
+    /// (`exec:CMD`); not the lattice, which has no path.
+    pub planner: Robot,
     /// Its settings.
     pub opts: PlannerOpts,
     /// Budget of revealed cells, waypoint limit, start.
@@ -62,11 +63,40 @@ pub struct Pilot {
 }
 
 impl Pilot {
-    /// A new mission over `area` (grid and land) planned as `setup` says.
+    /// A new mission over `area` (grid and land) planned by the built-in planner `setup`
+    /// names; a planner from outside (`exec:`) is built by its runner and given to
+    /// [`Pilot::with_planner`].
     pub fn new(area: &Field, setup: PilotSetup) -> Result<Self> {
+        let planner = match &setup.planner {
+            Robot::Planner(kind) => kind.build(&setup.opts),
+            other => {
+                return Err(Error::invalid(
+                    "planner",
+                    format!(
+                        "{other}: a pilot's planner is a built-in planner or one given to                          Pilot::with_planner (the lattice has no path)"
+                    ),
+                ));
+            }
+        };
+        Self::with_planner(area, setup, planner)
+    }
+
+    /// A new mission over `area` planned as `setup` says, by `planner` (the planner `setup`
+    /// names, built by its caller: a planner in another process, say).
+    pub fn with_planner(
+        area: &Field,
+        setup: PilotSetup,
+        planner: Box<dyn Planner>,
+    ) -> Result<Self> {
+        if setup.planner == Robot::Lattice {
+            return Err(Error::invalid(
+                "planner",
+                "lattice: the lattice floor has no path for a vehicle to follow",
+            ));
+        }
         let mission = VehicleMission::new(area, setup.mission, setup.max_speed_m_s)?;
         Ok(Pilot {
-            planner: setup.planner.build(&setup.opts),
+            planner,
             rng: rng::stream(setup.seed, "mission", setup.scenario as u64),
             setup,
             mission,
@@ -161,11 +191,12 @@ impl Pilot {
     /// The run so far as a run record, like `simulate`'s: each step's revealed cells are
     /// those of the batch that reported its leg (0 for a waypoint not yet reported).
     pub fn run_record(&self) -> RunRecord {
-        let kind = self.setup.planner;
+        let agent = self.setup.planner.planner().is_some_and(|k| k.is_agent());
+        let built_in = self.setup.planner.planner().is_some();
         RunRecord {
             scenario: self.setup.scenario,
-            who: kind.name().to_string(),
-            kind: if kind.is_agent() {
+            who: self.setup.planner.name().to_string(),
+            kind: if agent {
                 RunKind::Agent
             } else {
                 RunKind::Robot
@@ -175,11 +206,11 @@ impl Pilot {
             waypoints: self.mission.waypoints().to_vec(),
             samples: self.mission.samples().to_vec(),
             steps: self.steps.clone(),
-            planner: (!kind.is_agent()).then(|| self.setup.opts.clone()),
+            planner: (built_in && !agent).then(|| self.setup.opts.clone()),
             measured: true,
             rules: Some(*self.mission.config()),
             travelled_m: Some(self.mission.travelled_m()),
-            external: None,
+            external: self.planner.external(),
         }
     }
 }
@@ -187,10 +218,11 @@ impl Pilot {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Grid;
     use crate::path::MissionView;
+    use crate::planner::PlannerKind;
     use crate::planner::PlannerOpts;
     use crate::simulate::run_robot;
-    use crate::{Grid, planner::Robot};
 
     fn field() -> Field {
         let g = Grid::paper();
@@ -204,7 +236,7 @@ mod tests {
     fn setup(planner: PlannerKind) -> PilotSetup {
         PilotSetup {
             scenario: 3,
-            planner,
+            planner: planner.into(),
             opts: PlannerOpts::default(),
             mission: MissionConfig {
                 budget: 60,
@@ -241,7 +273,7 @@ mod tests {
     /// The pilot's run of `s` with a vehicle on the cell centres, and simulate's.
     fn both(truth: &Field, s: PilotSetup) -> (RunRecord, RunRecord) {
         let sim = run_robot(
-            Robot::Planner(s.planner),
+            s.planner.clone(),
             &s.opts,
             truth,
             s.scenario,

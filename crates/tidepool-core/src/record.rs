@@ -101,11 +101,12 @@ pub struct RunRecord {
     pub external: Option<ExternalPlanner>,
 }
 
-/// A planner in another process as its run records it: the command that started it and
-/// the name and version it gave in its hello.
+/// A planner from outside Tidepool as its run records it: what started it (the command line
+/// of an `exec:` planner, `py:module:Class` for a Python class) and the name, version and
+/// options it gave.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ExternalPlanner {
-    /// The shell command line.
+    /// The shell command line, or `py:module:Class`.
     pub command: String,
     /// The name it gave.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -113,6 +114,9 @@ pub struct ExternalPlanner {
     /// The version it gave.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub version: Option<String>,
+    /// The options it ran with, as it gave them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub options: Option<serde_json::Value>,
 }
 
 impl RunRecord {

@@ -61,7 +61,7 @@ pub fn run_mission(
         measured: false,
         rules: Some(*mission.config()),
         travelled_m: Some(mission.travelled_m()),
-        external: None,
+        external: planner.external(),
     })
 }
 

@@ -5,10 +5,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tidepool_core::path::MissionConfig;
 use tidepool_core::planner::{PlannerKind, PlannerOpts, Robot};
-use tidepool_core::record::{ExternalPlanner, RunRecord};
+use tidepool_core::record::RunRecord;
 use tidepool_core::simulate::{run_planner, run_robot};
 use tidepool_core::{Field, Result};
-use tidepool_external::ExecPlanner;
+use tidepool_external::build_planner;
 
 use crate::evaluation::Truth;
 use crate::progress::Observer;
@@ -64,7 +64,7 @@ pub fn run_missions(
 
 /// [`run_robot`] for every robot, a planner in another process (`exec:CMD`) included: that
 /// one is started for the run and stopped after it, its answers allowed
-/// [`tidepool_external::DEFAULT_TIMEOUT`] each, and its record says what it was.
+/// `opts.exec_timeout` seconds each, and its record says what it was.
 pub fn run_any(
     robot: &Robot,
     opts: &PlannerOpts,
@@ -74,16 +74,9 @@ pub fn run_any(
     seed: u64,
 ) -> Result<RunRecord> {
     match robot {
-        Robot::External(e) => {
-            let mut p = ExecPlanner::new(e.command(), tidepool_external::DEFAULT_TIMEOUT);
-            let mut run = run_planner(truth, scenario, &mut p, config, seed)?;
-            let (name, version) = p.hello().unwrap_or_default();
-            run.external = Some(ExternalPlanner {
-                command: e.command().to_string(),
-                name: name.map(str::to_string),
-                version: version.map(str::to_string),
-            });
-            Ok(run)
+        Robot::External(_) => {
+            let mut p = build_planner(robot, opts)?;
+            run_planner(truth, scenario, p.as_mut(), config, seed)
         }
         _ => run_robot(robot.clone(), opts, truth, scenario, config, seed),
     }

@@ -11,13 +11,11 @@ use std::time::Duration;
 
 use tidepool_core::path::MissionView;
 use tidepool_core::planner::{Decision, Planner};
+use tidepool_core::record::ExternalPlanner;
 use tidepool_core::rng::Rng;
 use tidepool_core::{Cell, Error, Result};
 
 use crate::protocol::{FromPlanner, PROTOCOL, ToPlanner, View};
-
-/// How long a planner may take over one answer unless told otherwise.
-pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// Lines of the planner's standard error kept to quote when it fails.
 const STDERR_LINES: usize = 8;
@@ -26,12 +24,22 @@ const STDERR_LINES: usize = 8;
 /// dropped (its standard input closed, then killed).
 pub struct ExecPlanner {
     command: String,
-    /// `exec:CMD`, the name in records and errors.
+    /// `exec:CMD` or `py:MODULE:CLASS`, the name in records and errors.
     name: String,
+    /// What the run record says started it: the command line, or the `py:` name.
+    started_by: String,
     timeout: Duration,
     running: Option<Running>,
-    /// What the planner called itself in its hello: name and version.
-    hello: Option<(Option<String>, Option<String>)>,
+    /// What the planner said of itself in its hello: name, version, options.
+    hello: Option<Hello>,
+}
+
+/// A planner's hello, as it gave it.
+#[derive(Debug, Clone, Default)]
+struct Hello {
+    name: Option<String>,
+    version: Option<String>,
+    options: Option<serde_json::Value>,
 }
 
 struct Running {
@@ -48,17 +56,30 @@ impl ExecPlanner {
         ExecPlanner {
             command: command.to_string(),
             name: format!("exec:{command}"),
+            started_by: command.to_string(),
             timeout,
             running: None,
             hello: None,
         }
     }
 
-    /// The name and version the planner gave in its hello, once it has started.
-    pub fn hello(&self) -> Option<(Option<&str>, Option<&str>)> {
-        self.hello
-            .as_ref()
-            .map(|(n, v)| (n.as_deref(), v.as_deref()))
+    /// The Python class `class` (`MODULE:CLASS`) with keyword `options` (a JSON object's
+    /// text, or empty), served over the protocol by `python -m tidepool.serve` under the
+    /// interpreter `python`, named `py:MODULE:CLASS` in records and errors.
+    pub fn python(python: &str, class: &str, options: &str, timeout: Duration) -> ExecPlanner {
+        let name = format!("py:{class}{options}");
+        let mut command = format!("{} -m tidepool.serve {}", quote(python), quote(class));
+        if !options.is_empty() {
+            command = format!("{command} {}", quote(options));
+        }
+        ExecPlanner {
+            command,
+            started_by: name.clone(),
+            name,
+            timeout,
+            running: None,
+            hello: None,
+        }
     }
 
     fn fail(&self, message: impl Into<String>) -> Error {
@@ -117,8 +138,16 @@ impl ExecPlanner {
             stderr: kept,
         });
         match self.ask(&ToPlanner::Hello { protocol: PROTOCOL }, "hello")? {
-            FromPlanner::Hello { name, version } => {
-                self.hello = Some((name, version));
+            FromPlanner::Hello {
+                name,
+                version,
+                options,
+            } => {
+                self.hello = Some(Hello {
+                    name,
+                    version,
+                    options,
+                });
                 Ok(())
             }
             other => Err(self.fail(format!("answered the hello with {other:?}"))),
@@ -166,6 +195,16 @@ impl Planner for ExecPlanner {
         &self.name
     }
 
+    fn external(&self) -> Option<ExternalPlanner> {
+        let said = self.hello.clone().unwrap_or_default();
+        Some(ExternalPlanner {
+            command: self.started_by.clone(),
+            name: said.name,
+            version: said.version,
+            options: said.options,
+        })
+    }
+
     fn next_waypoint(&mut self, view: &MissionView<'_>, _rng: &mut Rng) -> Result<Decision> {
         if self.running.is_none() {
             self.start()?;
@@ -194,6 +233,11 @@ impl Planner for ExecPlanner {
             }
         }
     }
+}
+
+/// `s` as one word of a POSIX shell command line, single-quoted.
+fn quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', "'\\''"))
 }
 
 /// How a child that closed its output ended, waiting for it up to half a second (then

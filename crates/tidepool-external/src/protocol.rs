@@ -7,8 +7,9 @@
 //! {"type":"hello","protocol":1}
 //! ```
 //!
-//! and the planner answers `{"type":"hello","name":"my_planner","version":"0.3"}` (both
-//! fields optional; they go into the run's record). Then, once per decision:
+//! and the planner answers `{"type":"hello","name":"my_planner","version":"0.3",
+//! "options":{"radius":3}}` (all three optional, `options` any JSON; they go into the run's
+//! record). Then, once per decision:
 //!
 //! ```json
 //! {"type":"view","protocol":1,"grid":{"cols":41,"rows":21,"dx_m":10.0,"dy_m":10.0},
@@ -138,6 +139,9 @@ pub enum FromPlanner {
         /// Its version.
         #[serde(default)]
         version: Option<String>,
+        /// The options it runs with (any JSON), for its run record.
+        #[serde(default)]
+        options: Option<serde_json::Value>,
     },
     /// The next waypoint.
     Waypoint {

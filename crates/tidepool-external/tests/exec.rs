@@ -94,7 +94,16 @@ fn a_python_planner_over_the_pipe_sets_the_waypoints_of_its_rule() {
         let mut p = ExecPlanner::new(&cmd, Duration::from_secs(20));
         let got = waypoints(&mut p, &truth, config).unwrap();
         assert_eq!(got, first_unsampled(&truth, config), "land {land}");
-        assert_eq!(p.hello(), Some((Some("first_unsampled"), Some("1.0"))));
+        let said = p.external().expect("an exec planner says what it is");
+        assert_eq!(said.command, cmd);
+        assert_eq!(
+            (said.name.as_deref(), said.version.as_deref()),
+            (Some("first_unsampled"), Some("1.0"))
+        );
+        assert_eq!(
+            said.options,
+            Some(serde_json::json!({"order": "row-major"}))
+        );
         assert_eq!(p.name(), format!("exec:{cmd}"));
     }
 }
@@ -118,7 +127,11 @@ fn a_planner_in_sh_and_awk_passes_the_protocol() {
         Cell::new(0, 20),
     ];
     assert_eq!(got, expect);
-    assert_eq!(p.hello(), Some((Some("corners"), Some("1"))));
+    let said = p.external().expect("an exec planner says what it is");
+    assert_eq!(
+        (said.name.as_deref(), said.version.as_deref(), said.options),
+        (Some("corners"), Some("1"), None)
+    );
 }
 
 /// The error a planner given by the shell command `script` ends its run with.

@@ -261,7 +261,7 @@ mod tests {
         let area = Field::new(g, vec![0.0; g.len()]).unwrap();
         let setup = PilotSetup {
             scenario: 1,
-            planner: PlannerKind::Random,
+            planner: PlannerKind::Random.into(),
             opts: PlannerOpts::default(),
             mission: MissionConfig::default(),
             seed: 1,
@@ -284,7 +284,7 @@ mod tests {
     async fn only_the_missions_token_opens_the_api_and_bodies_are_bounded() {
         let (app, token, dir) = api("token");
         // One pilot per folder: a second is refused while this one runs.
-        let Err(e) = Service::open(&dir) else {
+        let Err(e) = Service::open(&dir, None) else {
             panic!("a second pilot opened the folder");
         };
         assert!(e.to_string().contains("another pilot"), "{e}");

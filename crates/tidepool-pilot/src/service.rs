@@ -14,8 +14,11 @@ use tidepool_core::io::{
 };
 use tidepool_core::path::{Fix, within};
 use tidepool_core::pilot::{Answer, Pilot, PilotSetup};
+use tidepool_core::planner::Robot;
 use tidepool_core::record::RunRecord;
 use tidepool_core::{Cell, Error, Field, Grid};
+
+use tidepool_external::build_planner;
 
 use crate::store::{BatchRow, MissionRow, Store};
 use crate::{PilotError, Result};
@@ -115,7 +118,7 @@ impl Service {
         area_name: &str,
         setup: PilotSetup,
     ) -> Result<(Service, String)> {
-        let pilot = Pilot::new(&area, setup.clone()).map_err(PilotError::Bad)?;
+        let pilot = new_pilot(&area, &setup).map_err(PilotError::Bad)?;
         fs::create_dir_all(dir).map_err(|e| PilotError::io(dir, e))?;
         let held = lock(dir)?;
         let db = dir.join(DATABASE);
@@ -176,11 +179,26 @@ impl Service {
     }
 
     /// Resumes the mission in `dir`: feeds its batches to a fresh pilot and checks that
-    /// every answer is the one sent then (an error if not: the planner has changed).
-    pub fn open(dir: &Path) -> Result<Service> {
+    /// every answer is the one sent then (an error if not: the planner has changed). A
+    /// mission planned by a command (`exec:CMD`) resumes only when `asked` names that
+    /// planner: a folder from elsewhere never starts a command its user did not give.
+    pub fn open(dir: &Path, asked: Option<&Robot>) -> Result<Service> {
         let held = lock(dir)?;
         let db = dir.join(DATABASE);
         let (store, row, batches) = Store::open(&db)?;
+        let stored = &row.setup.planner;
+        if matches!(stored, Robot::External(_)) && asked != Some(stored) {
+            return Err(PilotError::Bad(Error::invalid(
+                "planner",
+                format!(
+                    "{} holds a mission planned by the command {:?}, which runs as you; \
+                     to resume it give --planner {:?}",
+                    dir.display(),
+                    stored.name(),
+                    stored.name()
+                ),
+            )));
+        }
         let area = parse_field_csv(&row.area_csv, &row.area_name)
             .map_err(|e| PilotError::Internal(format!("{}: the area: {e}", db.display())))?;
         let pilot = replay(&area, &row.setup, &batches).map_err(|e| match e {
@@ -442,10 +460,17 @@ impl Service {
     }
 }
 
+/// A fresh pilot over `area` with the planner `setup` names, one in another process
+/// (`exec:CMD`) too: what `tidepool pilot` and its replay start from.
+pub fn new_pilot(area: &Field, setup: &PilotSetup) -> tidepool_core::Result<Pilot> {
+    let planner = build_planner(&setup.planner, &setup.opts)?;
+    Pilot::with_planner(area, setup.clone(), planner)
+}
+
 /// A fresh pilot over `area` fed `batches`, each answer checked against the one sent then
 /// (an error if one differs: a planner that changed since the mission ran).
 fn replay(area: &Field, setup: &PilotSetup, batches: &[BatchRow]) -> Result<Pilot> {
-    let mut pilot = Pilot::new(area, setup.clone()).map_err(PilotError::Bad)?;
+    let mut pilot = new_pilot(area, setup).map_err(PilotError::Bad)?;
     for b in batches {
         let a = pilot
             .step(&b.rows)

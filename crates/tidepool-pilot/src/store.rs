@@ -195,7 +195,7 @@ mod tests {
         let mission = MissionRow {
             setup: PilotSetup {
                 scenario: 2,
-                planner: PlannerKind::Mi,
+                planner: PlannerKind::Mi.into(),
                 opts: PlannerOpts::default(),
                 mission: MissionConfig::default(),
                 seed: 9,

@@ -155,14 +155,30 @@ impl fmt::Display for PlannerKind {
     }
 }
 
-/// A name that is no built-in planner (nor, for [`Robot`], the lattice floor).
+/// A name that is no built-in planner (nor, for [`Robot`], the lattice floor or a planner
+/// from outside), or an outside planner's name written wrong (`problem` says how).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown planner {name:?} (one of {})", known(*.robot))]
+#[error("{}", self.message())]
 pub struct UnknownPlanner {
     /// The name given.
     pub name: String,
     /// Whether `lattice` would have been accepted (a robot, not only a planner).
     pub robot: bool,
+    /// What is wrong with an `exec:` or `py:` name.
+    pub problem: Option<String>,
+}
+
+impl UnknownPlanner {
+    fn message(&self) -> String {
+        match &self.problem {
+            Some(p) => format!("planner {:?}: {p}", self.name),
+            None => format!(
+                "unknown planner {:?} (one of {})",
+                self.name,
+                known(self.robot)
+            ),
+        }
+    }
 }
 
 fn known(robot: bool) -> String {
@@ -170,6 +186,7 @@ fn known(robot: bool) -> String {
     if robot {
         names.push(Robot::LATTICE_NAME);
         names.push("exec:CMD");
+        names.push("py:MODULE:CLASS");
     }
     names.join(", ")
 }
@@ -184,6 +201,7 @@ impl FromStr for PlannerKind {
             .ok_or_else(|| UnknownPlanner {
                 name: s.to_string(),
                 robot: false,
+                problem: None,
             })
     }
 }
@@ -203,26 +221,84 @@ pub enum Robot {
     External(External),
 }
 
-/// A planner outside Tidepool, `exec:CMD`: a program that speaks the JSON-lines protocol of
-/// the `tidepool-external` crate, which runs it (core names it and does no process I/O).
+/// A planner outside Tidepool: `exec:CMD`, a program that speaks the JSON-lines protocol of
+/// the `tidepool-external` crate, or `py:MODULE:CLASS` (optionally followed by a JSON object
+/// of keyword options), a Python class served over the same protocol by the `tidepool`
+/// Python package. The `tidepool-external` crate runs both (core names them and does no
+/// process I/O).
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct External {
-    /// The whole name, `exec:` and the command.
+    /// The whole name, with its prefix.
     name: String,
 }
 
-impl External {
-    /// The name's prefix.
-    pub const EXEC: &'static str = "exec:";
+/// What starts a planner from outside.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Launch<'a> {
+    /// A shell command line.
+    Command(&'a str),
+    /// A Python class: `MODULE:CLASS` and the options' JSON text (empty when none).
+    Python {
+        /// `MODULE:CLASS`.
+        class: &'a str,
+        /// A JSON object of keyword options, or empty.
+        options: &'a str,
+    },
+}
 
-    /// The shell command line that starts it.
-    pub fn command(&self) -> &str {
-        &self.name[Self::EXEC.len()..]
+impl External {
+    /// The prefix of a command line.
+    pub const EXEC: &'static str = "exec:";
+    /// The prefix of a Python class.
+    pub const PYTHON: &'static str = "py:";
+
+    /// What starts it.
+    pub fn launch(&self) -> Launch<'_> {
+        match self.name.strip_prefix(Self::PYTHON) {
+            Some(spec) => {
+                let at = spec.find('{').unwrap_or(spec.len());
+                Launch::Python {
+                    class: spec[..at].trim(),
+                    options: &spec[at..],
+                }
+            }
+            None => Launch::Command(&self.name[Self::EXEC.len()..]),
+        }
     }
 
-    /// `exec:CMD`, its name in records and tables.
+    /// `exec:CMD` or `py:MODULE:CLASS`, its name in records and tables.
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Checks a `py:` spec: `MODULE:CLASS` (a dotted module path and a class name, Python
+    /// identifiers) and, if anything follows, one JSON object.
+    fn check_python(spec: &str) -> std::result::Result<(), String> {
+        let at = spec.find('{').unwrap_or(spec.len());
+        let (class, options) = (spec[..at].trim(), &spec[at..]);
+        let ident = |s: &str| {
+            s.chars()
+                .next()
+                .is_some_and(|c| c.is_alphabetic() || c == '_')
+                && s.chars().all(|c| c.is_alphanumeric() || c == '_')
+        };
+        let Some((module, name)) = class.split_once(':') else {
+            return Err("expected py:MODULE:CLASS, e.g. py:my_planners:Greedy".into());
+        };
+        if !module.split('.').all(ident) {
+            return Err(format!("{module:?} is not a Python module path"));
+        }
+        if !ident(name) {
+            return Err(format!("{name:?} is not a Python class name"));
+        }
+        if !options.is_empty() {
+            match serde_json::from_str::<serde_json::Value>(options) {
+                Ok(serde_json::Value::Object(_)) => {}
+                Ok(_) => return Err("the options after the class are not a JSON object".into()),
+                Err(e) => return Err(format!("the options after the class: {e}")),
+            }
+        }
+        Ok(())
     }
 }
 
@@ -267,9 +343,21 @@ impl FromStr for Robot {
         if s == Self::LATTICE_NAME {
             return Ok(Robot::Lattice);
         }
-        if let Some(cmd) = s.strip_prefix(External::EXEC)
-            && !cmd.trim().is_empty()
-        {
+        let refused = |problem: String| UnknownPlanner {
+            name: s.to_string(),
+            robot: true,
+            problem: Some(problem),
+        };
+        if let Some(cmd) = s.strip_prefix(External::EXEC) {
+            if cmd.trim().is_empty() {
+                return Err(refused("an exec: planner needs a command".into()));
+            }
+            return Ok(Robot::External(External {
+                name: s.to_string(),
+            }));
+        }
+        if let Some(spec) = s.strip_prefix(External::PYTHON) {
+            External::check_python(spec).map_err(refused)?;
             return Ok(Robot::External(External {
                 name: s.to_string(),
             }));
@@ -327,7 +415,7 @@ mod tests {
         assert_eq!(e.name, "agent_zigzag");
         assert!(
             e.to_string()
-                .ends_with("agent_coverage_boundaries, lattice, exec:CMD)")
+                .ends_with("agent_coverage_boundaries, lattice, exec:CMD, py:MODULE:CLASS)")
         );
         assert!(serde_json::from_str::<Robot>("\"Entropy\"").is_err());
     }
@@ -338,7 +426,7 @@ mod tests {
         let Robot::External(e) = &r else {
             panic!("{r:?}")
         };
-        assert_eq!(e.command(), "python3 my planner.py --fast");
+        assert_eq!(e.launch(), Launch::Command("python3 my planner.py --fast"));
         assert_eq!(r.name(), "exec:python3 my planner.py --fast");
         assert_eq!(r.planner(), None);
         let json = serde_json::to_string(&r).unwrap();
@@ -347,6 +435,45 @@ mod tests {
             assert!(empty.parse::<Robot>().is_err(), "{empty:?}");
         }
         assert!("exec:x".parse::<PlannerKind>().is_err());
+    }
+
+    #[test]
+    fn a_py_name_is_a_python_class_with_optional_json_options_and_bad_ones_say_why() {
+        let r: Robot = r#"py:lab.planners:Greedy{"radius": 3}"#.parse().unwrap();
+        let Robot::External(e) = &r else {
+            panic!("{r:?}")
+        };
+        assert_eq!(
+            e.launch(),
+            Launch::Python {
+                class: "lab.planners:Greedy",
+                options: r#"{"radius": 3}"#
+            }
+        );
+        let json = serde_json::to_string(&r).unwrap();
+        assert_eq!(serde_json::from_str::<Robot>(&json).unwrap(), r);
+        let plain: Robot = "py:mine:P".parse().unwrap();
+        let Robot::External(p) = &plain else {
+            panic!("{plain:?}")
+        };
+        assert_eq!(
+            p.launch(),
+            Launch::Python {
+                class: "mine:P",
+                options: ""
+            }
+        );
+        for (bad, why) in [
+            ("py:mine", "expected py:MODULE:CLASS"),
+            ("py:mi ne:P", "is not a Python module path"),
+            ("py:mine:P;rm", "is not a Python class name"),
+            ("py:mine:P[1]", "is not a Python class name"),
+            (r#"py:mine:P{"a": }"#, "the options after the class"),
+            ("py:mine:P{}x", "the options after the class"),
+        ] {
+            let e = bad.parse::<Robot>().unwrap_err();
+            assert!(e.to_string().contains(why), "{bad}: {e}");
+        }
     }
 
     #[test]

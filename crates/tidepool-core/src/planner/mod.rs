@@ -15,7 +15,7 @@ mod ucb;
 mod variance_rate;
 
 pub use entropy::{Acquisition, Candidates, EntropyPlanner, MeanScale};
-pub use kind::{External, PlannerKind, Robot, UnknownPlanner};
+pub use kind::{External, Launch, PlannerKind, Robot, UnknownPlanner};
 pub use lawnmower::Lawnmower;
 pub use mi::Mi;
 pub use note::StepNote;
@@ -65,6 +65,11 @@ pub trait Planner: Send {
     fn name(&self) -> &str;
     /// The next waypoint given what has been seen so far.
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision>;
+    /// What a planner from outside Tidepool was (another process, a Python class), for its
+    /// run record; `None` for the built-in planners.
+    fn external(&self) -> Option<crate::record::ExternalPlanner> {
+        None
+    }
 }
 
 /// A uniformly random cell other than the current position (on a field with land, among
@@ -290,6 +295,27 @@ pub struct PlannerOpts {
     /// many times the pace (an approximation for large areas; `None`, every candidate).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub segment_cap: Option<usize>,
+    /// Seconds a planner in another process (`exec:`) may take over each answer before its
+    /// run fails (10 by default, not written then).
+    #[serde(
+        default = "default_exec_timeout",
+        skip_serializing_if = "is_default_exec_timeout"
+    )]
+    pub exec_timeout: f64,
+}
+
+/// The default of [`PlannerOpts::exec_timeout`], in seconds.
+pub const DEFAULT_EXEC_TIMEOUT: f64 = 10.0;
+
+/// The longest [`PlannerOpts::exec_timeout`] taken, a day: a bound for a typo's sake.
+pub const MAX_EXEC_TIMEOUT: f64 = 86_400.0;
+
+fn default_exec_timeout() -> f64 {
+    DEFAULT_EXEC_TIMEOUT
+}
+
+fn is_default_exec_timeout(s: &f64) -> bool {
+    *s == DEFAULT_EXEC_TIMEOUT
 }
 
 fn default_refit() -> usize {
@@ -324,6 +350,7 @@ impl Default for PlannerOpts {
             beta: default_beta(),
             refit_every: default_refit(),
             segment_cap: None,
+            exec_timeout: DEFAULT_EXEC_TIMEOUT,
         }
     }
 }
@@ -343,6 +370,8 @@ pub enum PlannerOption {
     RefitEvery,
     /// `variance_rate`'s and `lookahead`'s longest segment, in paces.
     SegmentCap,
+    /// Seconds an `exec:` planner may take per answer.
+    ExecTimeout,
 }
 
 impl PlannerOption {
@@ -355,6 +384,7 @@ impl PlannerOption {
             PlannerOption::Beam => "beam",
             PlannerOption::RefitEvery => "refit-every",
             PlannerOption::SegmentCap => "segment-cap",
+            PlannerOption::ExecTimeout => "exec-timeout",
         }
     }
 
@@ -363,6 +393,7 @@ impl PlannerOption {
         match self {
             PlannerOption::RefitEvery => "refit_every",
             PlannerOption::SegmentCap => "segment_cap",
+            PlannerOption::ExecTimeout => "exec_timeout",
             other => other.name(),
         }
     }
@@ -435,6 +466,13 @@ impl PlannerOpts {
                 self.refit_every.to_string(),
             );
         }
+        if !(self.exec_timeout > 0.0 && self.exec_timeout <= MAX_EXEC_TIMEOUT) {
+            return bad(
+                PlannerOption::ExecTimeout,
+                "must be a number of seconds > 0 and at most 86400",
+                self.exec_timeout.to_string(),
+            );
+        }
         Ok(())
     }
 }
@@ -480,7 +518,7 @@ mod opts_tests {
     fn check_names_the_first_setting_that_breaks_its_rule() {
         assert_eq!(PlannerOpts::default().check(), Ok(()));
         type Spoil = fn(&mut PlannerOpts);
-        let cases: [(Spoil, PlannerOption); 7] = [
+        let cases: [(Spoil, PlannerOption); 10] = [
             (|o| o.alpha = f64::NAN, PlannerOption::Alpha),
             (|o| o.beta = -0.5, PlannerOption::Beta),
             (|o| o.beta = f64::INFINITY, PlannerOption::Beta),
@@ -488,6 +526,9 @@ mod opts_tests {
             (|o| o.beam = 0, PlannerOption::Beam),
             (|o| o.refit_every = 0, PlannerOption::RefitEvery),
             (|o| o.segment_cap = Some(0), PlannerOption::SegmentCap),
+            (|o| o.exec_timeout = 0.0, PlannerOption::ExecTimeout),
+            (|o| o.exec_timeout = f64::NAN, PlannerOption::ExecTimeout),
+            (|o| o.exec_timeout = 1e9, PlannerOption::ExecTimeout),
         ];
         for (spoil, option) in cases {
             let mut o = PlannerOpts::default();

@@ -27,14 +27,15 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use tidepool_core::Grid;
+use tidepool_core::io::who_file_name;
 use tidepool_core::planner::{PlannerKind, Robot};
 use tidepool_core::record::RunRecord;
 use tidepool_core::scenario::{
     Family, GpDrawSpec, GpSampler, Scenario, ScenarioSpec, generate_scenario,
 };
-use tidepool_core::simulate::run_robot;
 
 use crate::analysis::{Group, Scored, StatsConfig, run_rows, table1, versus};
+use crate::batch::run_any;
 use crate::evaluation::{RunScores, Truth, evaluate_run};
 use crate::progress::Observer;
 
@@ -56,11 +57,12 @@ pub struct Unit {
 }
 
 impl Unit {
-    /// Where the unit's file lives under the sweep folder.
+    /// Where the unit's file lives under the sweep folder (the planner's folder named
+    /// through [`who_file_name`], so an `exec:` command line never leaves it).
     pub fn path(&self, dir: &Path) -> PathBuf {
         dir.join("units")
             .join(format!("s{:03}", self.setting))
-            .join(&self.planner)
+            .join(who_file_name(&self.planner))
             .join(format!("seed{}_sc{:04}.json", self.seed, self.scenario))
     }
 }
@@ -286,7 +288,7 @@ fn run_unit(plan: &Plan, unit: &Unit, fields: &Fields) -> Result<UnitResult, Swe
     };
     opts.gp.kernel = setting.kernel;
     opts.gp.warp = setting.warp;
-    let mut run = run_robot(robot, &opts, &sc.field, sc.id, plan.mission, unit.seed)?;
+    let mut run = run_any(&robot, &opts, &sc.field, sc.id, plan.mission, unit.seed)?;
     // A variant's runs carry its own name, so tables keep it apart from its planner.
     run.who.clone_from(&unit.planner);
     for s in &mut run.steps {

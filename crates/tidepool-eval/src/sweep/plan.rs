@@ -45,6 +45,7 @@ struct PlannerSection {
     beam: Option<Spanned<usize>>,
     refit_every: Option<Spanned<usize>>,
     segment_cap: Option<Spanned<usize>>,
+    exec_timeout: Option<Spanned<f64>>,
     candidates: Option<Candidates>,
     mean_scale: Option<MeanScale>,
     warp_offset: Option<Spanned<f64>>,
@@ -245,6 +246,9 @@ fn apply_options(
     if let Some(k) = &p.segment_cap {
         opts.segment_cap = Some(*k.get_ref());
     }
+    if let Some(s) = &p.exec_timeout {
+        opts.exec_timeout = *s.get_ref();
+    }
     if let Err(e) = opts.check() {
         // Only a value this table sets can break a rule (the rest were checked where set).
         let span = match e.option {
@@ -254,6 +258,7 @@ fn apply_options(
             PlannerOption::Beam => p.beam.as_ref().map(Spanned::span),
             PlannerOption::RefitEvery => p.refit_every.as_ref().map(Spanned::span),
             PlannerOption::SegmentCap => p.segment_cap.as_ref().map(Spanned::span),
+            PlannerOption::ExecTimeout => p.exec_timeout.as_ref().map(Spanned::span),
         };
         return Err(err(
             span.unwrap_or_default(),
@@ -604,7 +609,9 @@ seeds = [1]
 scenarios = 4
 # Field families: "gp" (draws from the paper's GP) and "mixture" (Gaussian blobs).
 families = ["gp", "mixture"]
-# Planners (tidepool reproduce --help lists them); "lattice" is the unreachable floor.
+# Planners (tidepool reproduce --help lists them); "lattice" is the unreachable floor;
+# "exec:CMD" runs the command CMD as a planner (docs/guide/own-planner.md): a plan that names
+# one runs that command as you, so read a plan from someone else before you run it.
 planners = ["entropy", "random", "mi"]
 
 [planner]
@@ -615,6 +622,7 @@ planners = ["entropy", "random", "mi"]
 # beam = 5            # lookahead's beam
 # refit_every = 1     # waypoints between GP hyperparameter optimisations (1: the paper's)
 # segment_cap = 4     # variance_rate/lookahead: segments of at most 4 paces (approximate)
+# exec_timeout = 10.0 # seconds an "exec:CMD" planner may take per answer
 # warp_offset = 1.0   # c of the log warp, when grid.warp has "log"
 
 # A planner under a name of its own with options of its own; list the name in `planners`.

@@ -317,3 +317,65 @@ fn a_size_axis_runs_each_setting_on_its_own_grid() {
     .to_string();
     assert!(bad.contains("grid.size") && bad.contains("1 x 9"), "{bad}");
 }
+
+/// A plan may name planners in other processes: each `exec:` unit starts its command, its
+/// file lands in a safe folder of its own and its record says what it was; a command that
+/// fails or outlasts the plan's `exec_timeout` fails its own units only (named, left to redo),
+/// never the rest of the sweep.
+#[test]
+fn exec_planners_run_in_a_sweep_and_a_failing_one_fails_only_its_units() {
+    let py = std::env::var("TIDEPOOL_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tidepool-external/tests/planners/first_unsampled.py");
+    let good = format!("exec:{py} {}", script.display());
+    let crash = "exec:sh -c 'exit 3'";
+    let hang = "exec:sleep 30";
+    let text = format!(
+        "scenarios = 1\nplanners = ['random', '{good}', \"{crash}\", '{hang}']\n\
+         [planner]\nexec_timeout = 0.5\n[evaluation]\ncoords = [\"m\"]\n"
+    );
+    let plan = parse_plan("p", &text).unwrap();
+    assert_eq!(plan.planner.exec_timeout, 0.5);
+    let d = tmp("exec");
+    claim_folder(&d, &plan).unwrap();
+    let all = units(&plan);
+    let s = run_units(&plan, &d, &all, &Silent);
+    // 2 scenarios (one per family) x 4 planners: random and the Python planner run.
+    assert_eq!((s.ran, s.failed.len()), (4, 4), "{s:?}");
+    for (u, e) in &s.failed {
+        assert!(u.planner == crash || u.planner == hang, "{u:?}");
+        let why = if u.planner == crash {
+            "exit status: 3"
+        } else {
+            "within 0.5 s"
+        };
+        assert!(e.contains(&u.planner) && e.contains(why), "{e}");
+    }
+    let unit = all.iter().find(|u| u.planner == good).unwrap();
+    let file = unit.path(&d);
+    assert_eq!(
+        file.parent().unwrap().parent().unwrap(),
+        d.join("units/s000")
+    );
+    let UnitState::Done(r, _) = read_unit(&d, unit) else {
+        panic!("{file:?}");
+    };
+    assert_eq!(r.run.who, good);
+    let ext = r
+        .run
+        .external
+        .as_ref()
+        .expect("the record names the command");
+    assert_eq!(ext.command, &good["exec:".len()..]);
+    // Its rule: the first cell in row-major order from the south-west that is not taken.
+    assert_eq!(r.run.waypoints[0], tidepool_core::Cell::new(0, 0));
+    assert_eq!(r.run.waypoints.len(), plan.mission.max_waypoints);
+    // The failed units are missing, so a rerun tries them again and the merge names them.
+    let again = run_units(&plan, &d, &all, &Silent);
+    assert_eq!((again.skipped, again.failed.len()), (4, 4), "{again:?}");
+    let SweepError::Incomplete { missing, .. } = merge(&plan, &d, &stats()).unwrap_err() else {
+        panic!("the merge should name the failed units");
+    };
+    assert_eq!(missing.len(), 4);
+    let _ = std::fs::remove_dir_all(d);
+}

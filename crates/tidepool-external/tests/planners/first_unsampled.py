@@ -7,7 +7,9 @@ import sys
 for line in sys.stdin:
     msg = json.loads(line)
     if msg["type"] == "hello":
-        print(json.dumps({"type": "hello", "name": "first_unsampled", "version": "1.0"}), flush=True)
+        hello = {"type": "hello", "name": "first_unsampled", "version": "1.0",
+                 "options": {"order": "row-major"}}
+        print(json.dumps(hello), flush=True)
         continue
     cols, rows = msg["grid"]["cols"], msg["grid"]["rows"]
     taken = {(c, r) for c, r, _ in msg["samples"]}

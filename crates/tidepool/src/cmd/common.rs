@@ -215,6 +215,10 @@ pub struct PlannerArgs {
     /// each run; default every segment, exactly.
     #[arg(long, value_name = "K")]
     pub segment_cap: Option<usize>,
+    /// Seconds a planner in another process (--planner exec:CMD) may take over each
+    /// answer before its run fails.
+    #[arg(long, value_name = "SECONDS", default_value_t = tidepool_core::planner::DEFAULT_EXEC_TIMEOUT)]
+    pub exec_timeout: f64,
     /// Kernel of the planners' GP: se (the paper's), matern32 or matern52.
     #[arg(long, value_enum, default_value_t = Kernel::Se)]
     pub kernel: Kernel,
@@ -265,6 +269,7 @@ impl PlannerArgs {
             beta: self.beta,
             refit_every: self.refit_every,
             segment_cap: self.segment_cap,
+            exec_timeout: self.exec_timeout,
         };
         opts.check().map_err(|e| anyhow::anyhow!("--{}", e))?;
         Ok(opts)

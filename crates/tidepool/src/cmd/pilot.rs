@@ -11,10 +11,11 @@ use std::sync::{Arc, Mutex};
 use anyhow::{Context, Result, anyhow, bail};
 use tidepool_core::io::{LogRow, MissionFormat, parse_log_rows, read_field_csv, write_run_files};
 use tidepool_core::path::Fix;
-use tidepool_core::pilot::{Pilot, PilotSetup};
-use tidepool_core::planner::PlannerKind;
+use tidepool_core::pilot::PilotSetup;
+use tidepool_core::planner::{PlannerKind, Robot};
 use tidepool_core::{Error, Field};
 use tidepool_pilot::Service;
+use tidepool_pilot::service::new_pilot;
 
 use super::common::{MissionArgs, PlannerArgs, load_scenarios};
 use super::mission::FlightArgs;
@@ -75,9 +76,11 @@ struct PlanArgs {
     /// The scenario of the area's folder; default: its first.
     #[arg(long)]
     scenario: Option<usize>,
-    /// The planner.
-    #[arg(long, value_enum, default_value_t = PlannerKind::Mi)]
-    planner: PlannerKind,
+    /// The planner (default mi when starting a mission): a built-in one, or `exec:CMD`, a
+    /// program that speaks the planner protocol (docs/guide/own-planner.md). Resuming a
+    /// mission planned by a command needs the same --planner again.
+    #[arg(long)]
+    planner: Option<Robot>,
     #[command(flatten)]
     planner_args: PlannerArgs,
     #[command(flatten)]
@@ -130,7 +133,10 @@ impl PlanArgs {
         };
         let setup = PilotSetup {
             scenario,
-            planner: self.planner,
+            planner: self
+                .planner
+                .clone()
+                .unwrap_or(Robot::Planner(PlannerKind::Mi)),
             opts: self.planner_args.opts()?,
             mission: self
                 .rules
@@ -170,7 +176,7 @@ fn live(a: LiveArgs) -> Result<()> {
     };
     let wanted = a.plan.resolve()?;
     let mut service = if Service::exists(dir) {
-        let s = Service::open(dir)?;
+        let s = Service::open(dir, a.plan.planner.as_ref())?;
         if let Some((field, name, setup)) = &wanted
             && (s.setup() != setup || s.area() != field)
         {
@@ -270,7 +276,7 @@ fn replay(a: ReplayArgs) -> Result<()> {
         batches.entry(seq).or_default().push(r);
     }
     let last = batches.keys().next_back().copied().unwrap_or(1);
-    let mut pilot = Pilot::new(&field, setup).map_err(|e| anyhow!("{name}: {e}"))?;
+    let mut pilot = new_pilot(&field, &setup).map_err(|e| anyhow!("{name}: {e}"))?;
     for seq in 1..=last {
         let rows = batches.remove(&seq).unwrap_or_default();
         let fixes: Vec<Fix> = rows.iter().map(|r| r.fix).collect();

@@ -393,7 +393,8 @@ fn simulate_runs_a_planner_in_another_process_and_a_failing_one_is_named() {
     let command = &planner["exec:".len()..];
     assert_eq!(
         run["external"],
-        serde_json::json!({"command": command, "name": "first_unsampled", "version": "1.0"})
+        serde_json::json!({"command": command, "name": "first_unsampled", "version": "1.0",
+                           "options": {"order": "row-major"}})
     );
     // The planner's rule, the first cell not yet sampled: from the start in the north-west
     // corner down column 0 (21 cells), then one cell east at a time along row 0.

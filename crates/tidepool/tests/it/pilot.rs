@@ -467,3 +467,55 @@ fn a_noisy_vehicle_drives_a_whole_mission_on_a_real_imported_coast() {
     }
     read_mission_files(&py, &state);
 }
+
+/// A planner in another process flies a vehicle mission as it does a simulated one, and a
+/// mission folder whose planner is a command resumes only when its user names that command
+/// again: a folder from elsewhere never starts one by itself.
+#[test]
+fn a_pilot_runs_an_exec_planner_and_resumes_it_only_when_it_is_named_again() {
+    let d = tmp("exec");
+    let area = d.join("area");
+    crate::common::walled_scenario(&area, |c, _| c as f64);
+    let script = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tidepool-external/tests/planners/first_unsampled.py");
+    let py = std::env::var("TIDEPOOL_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
+    let planner = format!("exec:{py} {}", script.display());
+    let state = d.join("mission");
+    let batch = d.join("none.csv");
+    fs::write(&batch, "time,lon,lat,chl\n").unwrap();
+    let first = |extra: &[&str]| {
+        let mut args = vec!["pilot", "--state", s(&state)];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--samples", s(&batch), "--seq", "1"]);
+        tidepool(&args)
+    };
+    let out = first(&["--area", s(&area), "--planner", &planner]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let answer: Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The planner's rule: the first cell from the south-west that is not taken.
+    assert_eq!(
+        (
+            answer["waypoint"]["col"].clone(),
+            answer["waypoint"]["row"].clone()
+        ),
+        (0.into(), 0.into()),
+        "{answer}"
+    );
+    let refused = first(&[]);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && err.contains("runs as you") && err.contains(&planner),
+        "{err}"
+    );
+    let again = first(&["--planner", &planner]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert_eq!(again.stdout, out.stdout);
+}
