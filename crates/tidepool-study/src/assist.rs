@@ -10,7 +10,8 @@ use std::time::Instant;
 
 use tidepool_core::Cell;
 use tidepool_core::path::{Mission, MissionConfig};
-use tidepool_core::planner::assisted::suggest;
+use tidepool_core::planner::assisted::Assistant as Suggester;
+use tidepool_external::build_planner;
 
 use crate::StudyConfig;
 use crate::error::{Result, StudyError};
@@ -19,7 +20,7 @@ use crate::error::{Result, StudyError};
 #[derive(Debug, Clone, PartialEq)]
 pub struct AssistJob {
     /// The planner of the participant's condition.
-    pub planner: tidepool_core::planner::PlannerKind,
+    pub planner: tidepool_core::planner::Robot,
     /// The participant's row id.
     pub participant: i64,
     /// The scenario.
@@ -135,6 +136,10 @@ pub fn suggestion(config: &StudyConfig, job: &AssistJob) -> Result<Option<Cell>>
     if m.is_done() || m.budget_left() == 0 {
         return Ok(None);
     }
-    let cell = suggest(job.planner, &m.view(), job.participant as u64, job.scenario)?;
+    let assistant = Suggester {
+        robot: job.planner.clone(),
+        build: build_planner,
+    };
+    let cell = assistant.suggest(&m.view(), job.participant as u64, job.scenario)?;
     Ok(Some(cell))
 }

@@ -342,7 +342,7 @@ impl StudyConfig {
         &self,
         p: &crate::store::ParticipantRow,
         scenario: usize,
-    ) -> Option<tidepool_core::planner::PlannerKind> {
+    ) -> Option<&tidepool_core::planner::Robot> {
         self.design.assist(p.condition(scenario))
     }
 

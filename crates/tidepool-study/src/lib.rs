@@ -124,7 +124,7 @@ impl AppState {
     /// The suggestion for `job`, from the planner pool (`None` when the mission is over).
     /// A failing planner is logged and gives no suggestion: the click it follows is stored.
     pub async fn suggest(&self, job: assist::AssistJob) -> Option<tidepool_core::Cell> {
-        let (planner, scenario) = (job.planner, job.scenario);
+        let (planner, scenario) = (job.planner.clone(), job.scenario);
         match self
             .inner
             .assistant

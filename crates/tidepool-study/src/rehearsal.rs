@@ -9,12 +9,13 @@ use std::path::Path;
 use serde::Serialize;
 use serde_json::{Value, json};
 use tidepool_core::planner::agents::{AGENTS, AgentInfo, agent_info};
-use tidepool_core::planner::assisted::Assisted;
+use tidepool_core::planner::assisted::{Assistant, Assisted};
 use tidepool_core::planner::{Planner, PlannerOpts};
 use tidepool_core::record::{
     PARTICIPANTS_FILE, ParticipantRecord, RunKind, RunRecord, SurveyAnswers,
 };
 use tidepool_core::simulate::run_agent;
+use tidepool_external::build_planner;
 
 use crate::config::StudyConfig;
 use crate::error::{Result, StudyError};
@@ -178,9 +179,12 @@ pub fn play(cfg: &StudyConfig, cast: &Cast, i: usize, survey: bool) -> Result<Pl
         let own = info.kind.build(&PlannerOpts::default());
         // The server numbers participants from 1 in joining order: the same suggestions.
         let mut planner: Box<dyn Planner> = match cfg.design.assist(&conditions[&id]) {
-            Some(assistant) => Box::new(Assisted::new(
+            Some(robot) => Box::new(Assisted::new(
                 own,
-                assistant,
+                Assistant {
+                    robot: robot.clone(),
+                    build: build_planner,
+                },
                 cast.accept[k],
                 i as u64 + 1,
                 id,

@@ -7,7 +7,7 @@
 
 use serde::{Deserialize, Serialize};
 use tidepool_core::error::FileError;
-use tidepool_core::planner::PlannerKind;
+use tidepool_core::planner::Robot;
 use toml::Spanned;
 
 use crate::config::Order;
@@ -167,8 +167,9 @@ pub use tidepool_core::record::UNASSISTED;
 pub struct Condition {
     /// Its name in the export and the report.
     pub name: String,
-    /// The planner whose suggested next waypoint the page shows, if any.
-    pub assist: Option<PlannerKind>,
+    /// The planner whose suggested next waypoint the page shows, if any: a built-in one,
+    /// `exec:CMD` or `py:MODULE:CLASS` (started afresh for each suggestion).
+    pub assist: Option<Robot>,
     /// Relative share of participants, when assignment is between participants.
     pub share: u32,
 }
@@ -261,10 +262,10 @@ impl Design {
 
     /// The assisted conditions and their planners, by condition name (the report compares
     /// each with its planner alone).
-    pub fn assists(&self) -> std::collections::BTreeMap<String, PlannerKind> {
+    pub fn assists(&self) -> std::collections::BTreeMap<String, Robot> {
         self.conditions
             .iter()
-            .filter_map(|c| Some((c.name.clone(), c.assist?)))
+            .filter_map(|c| Some((c.name.clone(), c.assist.clone()?)))
             .collect()
     }
 
@@ -292,11 +293,11 @@ impl Design {
     }
 
     /// The planner that assists in the condition called `name`, if it is an assisted one.
-    pub fn assist(&self, name: &str) -> Option<PlannerKind> {
+    pub fn assist(&self, name: &str) -> Option<&Robot> {
         self.conditions
             .iter()
             .find(|c| c.name == name)
-            .and_then(|c| c.assist)
+            .and_then(|c| c.assist.as_ref())
     }
 
     /// Checks a participant's survey answers against the questions: every id known, every
@@ -558,11 +559,14 @@ pub fn parse_study_file(file: &str, text: &str) -> Result<StudyFile, FileError> 
             "name",
         )?;
         let assist = match &c.assist {
-            Some(a) => Some(
-                a.get_ref()
-                    .parse::<PlannerKind>()
-                    .map_err(|e| err(a.span(), "condition.assist", &e.to_string()))?,
-            ),
+            Some(a) => match a.get_ref().parse::<Robot>() {
+                Ok(Robot::Lattice) => {
+                    let why = "the lattice floor cannot assist: it is no planner";
+                    return Err(err(a.span(), "condition.assist", why));
+                }
+                Ok(robot) => Some(robot),
+                Err(e) => return Err(err(a.span(), "condition.assist", &e.to_string())),
+            },
             None => None,
         };
         let share = c.share.as_ref().map_or(1, |s| *s.get_ref());
@@ -737,7 +741,9 @@ min = 0
 max = 80
 
 # Conditions: leave them out for one unassisted condition (the paper). An assisted condition
-# shows the named planner's suggested next waypoint.
+# shows the named planner's suggested next waypoint: a built-in planner, or your own as
+# "exec:CMD" or "py:MODULE:CLASS" (docs/guide/own-planner.md; started for each suggestion,
+# as the user who runs the server).
 # [[condition]]
 # name = "unassisted"
 # [[condition]]
@@ -798,7 +804,8 @@ mod tests {
         )
         .unwrap();
         assert_eq!(s.design.conditions.len(), 2);
-        assert_eq!(s.design.conditions[1].assist, Some(PlannerKind::Mi));
+        let mi = tidepool_core::planner::PlannerKind::Mi;
+        assert_eq!(s.design.conditions[1].assist, Some(mi.into()));
         assert_eq!(s.design.assignment, Assignment::Within);
     }
 

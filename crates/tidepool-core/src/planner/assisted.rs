@@ -1,11 +1,11 @@
 //! The assisted condition's one rule: what the assistant suggests in a mission state, and an
-//! agent that works with such an assistant. The study server shows [`suggest`]'s cell to a
-//! person; [`Assisted`] lets a scripted agent take the same suggestion with probability
+//! agent that works with such an assistant. The study server shows [`Assistant::suggest`]'s
+//! cell to a person; [`Assisted`] lets a scripted agent take the same suggestion with probability
 //! `accept`, so a study with an assisted condition can be rehearsed end to end.
 
 use rand::Rng as _;
 
-use super::{Decision, Planner, PlannerKind, PlannerOpts};
+use super::{Decision, Planner, PlannerKind, PlannerOpts, Robot};
 use crate::path::MissionView;
 use crate::record::Suggested;
 use crate::rng::{Rng, stream};
@@ -22,25 +22,48 @@ pub fn assist_stream(participant: u64, scenario: usize, clicks: usize) -> Rng {
     )
 }
 
-/// The next waypoint the planner `assistant` (with default options)
-/// suggests in `view`, for `participant` on `scenario`. A fresh planner each time, so the
-/// suggestion depends on the state only, never on what was suggested before.
-pub fn suggest(
-    assistant: PlannerKind,
-    view: &MissionView<'_>,
-    participant: u64,
-    scenario: usize,
-) -> Result<Cell> {
-    let mut planner = assistant.build(&PlannerOpts::default());
-    let mut rng = assist_stream(participant, scenario, view.waypoints.len());
-    Ok(planner.next_waypoint(view, &mut rng)?.waypoint)
+/// Builds a fresh planner for a robot's name with options: [`Robot::build_built_in`] in the
+/// core, `tidepool_external::build_planner` where planners in another process may assist.
+pub type BuildPlanner = fn(&Robot, &PlannerOpts) -> Result<Box<dyn Planner>>;
+
+/// The planner that assists: its name, and how a fresh one is built.
+#[derive(Debug, Clone)]
+pub struct Assistant {
+    /// The planner's name (a built-in planner, `exec:CMD` or `py:MODULE:CLASS`).
+    pub robot: Robot,
+    /// How a fresh one is built.
+    pub build: BuildPlanner,
+}
+
+impl Assistant {
+    /// A built-in planner as the assistant.
+    pub fn built_in(kind: PlannerKind) -> Assistant {
+        Assistant {
+            robot: Robot::Planner(kind),
+            build: Robot::build_built_in,
+        }
+    }
+
+    /// The next waypoint the assistant (with default options) suggests in `view`, for
+    /// `participant` on `scenario`. A fresh planner each time, so the suggestion depends on
+    /// the state only, never on what was suggested before.
+    pub fn suggest(
+        &self,
+        view: &MissionView<'_>,
+        participant: u64,
+        scenario: usize,
+    ) -> Result<Cell> {
+        let mut planner = (self.build)(&self.robot, &PlannerOpts::default())?;
+        let mut rng = assist_stream(participant, scenario, view.waypoints.len());
+        Ok(planner.next_waypoint(view, &mut rng)?.waypoint)
+    }
 }
 
 /// A scripted participant in an assisted condition: at each step it is shown the assistant's
 /// suggestion and takes it with probability `accept`; otherwise its own strategy decides.
 pub struct Assisted {
     agent: Box<dyn Planner>,
-    assistant: PlannerKind,
+    assistant: Assistant,
     accept: f64,
     participant: u64,
     scenario: usize,
@@ -52,7 +75,7 @@ impl Assisted {
     /// on `scenario`.
     pub fn new(
         agent: Box<dyn Planner>,
-        assistant: PlannerKind,
+        assistant: Assistant,
         accept: f64,
         participant: u64,
         scenario: usize,
@@ -79,7 +102,9 @@ impl Planner for Assisted {
     }
 
     fn next_waypoint(&mut self, view: &MissionView<'_>, rng: &mut Rng) -> Result<Decision> {
-        let cell = suggest(self.assistant, view, self.participant, self.scenario)?;
+        let cell = self
+            .assistant
+            .suggest(view, self.participant, self.scenario)?;
         // The draw comes from the agent's own stream, so the agent's choices stay repeatable.
         if rng.random::<f64>() < self.accept {
             let mut d = Decision::plain(cell);
@@ -118,12 +143,13 @@ mod tests {
         let mut m = Mission::new(field(), rules).unwrap();
         // A cheap assistant keeps this test quick in the debug profile too; the rule is the
         // same for every planner (the server's test checks a GP planner's suggestions).
+        let assistant = Assistant::built_in(PlannerKind::Random);
         let mut p =
-            Assisted::new(Box::new(RandomPlanner), PlannerKind::Random, accept, 3, 2).unwrap();
+            Assisted::new(Box::new(RandomPlanner), assistant.clone(), accept, 3, 2).unwrap();
         let mut rng = stream(1, "test", 0);
         let mut out = Vec::new();
         while !m.is_done() {
-            let want = suggest(PlannerKind::Random, &m.view(), 3, 2).unwrap();
+            let want = assistant.suggest(&m.view(), 3, 2).unwrap();
             let d = p.next_waypoint(&m.view(), &mut rng).unwrap();
             let s = d.suggestion.unwrap();
             assert_eq!(s.cell, want, "the suggestion is the server's rule");
@@ -150,7 +176,8 @@ mod tests {
     fn a_probability_outside_0_1_is_refused() {
         let e = |r: Result<Assisted>| r.err().unwrap().to_string();
         for bad in [1.5, -0.1, f64::NAN] {
-            let r = Assisted::new(Box::new(RandomPlanner), PlannerKind::Mi, bad, 1, 1);
+            let mi = Assistant::built_in(PlannerKind::Mi);
+            let r = Assisted::new(Box::new(RandomPlanner), mi, bad, 1, 1);
             assert!(e(r).contains("not in [0, 1]"));
         }
     }

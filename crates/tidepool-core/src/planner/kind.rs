@@ -315,6 +315,20 @@ impl Robot {
         }
     }
 
+    /// A fresh built-in planner with `opts`; an error for the lattice (no planner) and for a
+    /// planner from outside, which `tidepool_external::build_planner` builds.
+    pub fn build_built_in(&self, opts: &PlannerOpts) -> crate::Result<Box<dyn Planner>> {
+        match self {
+            Robot::Planner(k) => Ok(k.build(opts)),
+            other => Err(crate::Error::invalid(
+                "planner",
+                format!(
+                    "{other}: not a built-in planner (tidepool-external builds those from outside)"
+                ),
+            )),
+        }
+    }
+
     /// The built-in planner, when the robot follows one.
     pub fn planner(&self) -> Option<PlannerKind> {
         match self {

@@ -12,7 +12,7 @@ use super::{MeanRow, Scored, StatsConfig, reconstructions, rmse_of};
 use crate::evaluation::Reconstruction;
 use crate::stats::{bootstrap_mean_ci, kruskal_wallis, mann_whitney_u, mean, wilcoxon_signed_rank};
 
-use tidepool_core::planner::PlannerKind;
+use tidepool_core::planner::Robot;
 use tidepool_core::record::UNASSISTED;
 
 /// The condition of participant `who`'s run on `scenario`, from their participant record.
@@ -399,7 +399,7 @@ pub struct PlannerAloneRow {
     /// The participants' condition.
     pub condition: String,
     /// The planner alone (a robot run of it on each field).
-    pub planner: PlannerKind,
+    pub planner: Robot,
     /// Fields with both.
     pub fields: usize,
     /// The condition's runs on those fields.
@@ -425,18 +425,18 @@ pub struct PlannerAloneRow {
 /// that beat the planner.
 pub fn planner_alone(
     s: &Scored,
-    assists: &BTreeMap<String, PlannerKind>,
+    assists: &BTreeMap<String, Robot>,
     cfg: &StatsConfig,
 ) -> Vec<PlannerAloneRow> {
     let paired = super::paired_tests(s, cfg);
-    let mut planners: Vec<PlannerKind> = assists.values().copied().collect();
+    let mut planners: Vec<Robot> = assists.values().cloned().collect();
     // By name, as the rows were ordered when planners were named by strings.
-    planners.sort_unstable_by_key(|k| k.name());
+    planners.sort_unstable_by(|a, b| a.name().cmp(b.name()));
     planners.dedup();
     let mut rows = Vec::new();
     for rec in reconstructions(s) {
-        for &planner in &planners {
-            let robot = super::Group::from(planner);
+        for planner in &planners {
+            let robot = super::Group::from(planner.clone());
             let alone: BTreeMap<usize, f64> = s
                 .fields()
                 .into_iter()
@@ -478,7 +478,7 @@ pub fn planner_alone(
                 let mut row = PlannerAloneRow {
                     reconstruction: rec,
                     condition: condition.to_string(),
-                    planner,
+                    planner: planner.clone(),
                     fields: test.map_or(0, |t| t.fields),
                     runs: mine.len(),
                     runs_better,

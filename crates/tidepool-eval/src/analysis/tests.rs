@@ -548,7 +548,7 @@ fn participants_are_compared_with_the_planner_alone_on_the_same_fields() {
         run("mi", RunKind::Robot, 1, 1.0),
         run("mi", RunKind::Robot, 2, 2.0),
     ]);
-    let assists = [("assisted".to_string(), PlannerKind::Mi)].into();
+    let assists = [("assisted".to_string(), PlannerKind::Mi.into())].into();
     let rows = planner_alone(&by_condition(&s), &assists, &StatsConfig::default());
     let gp = |c: &str| {
         rows.iter()

@@ -76,7 +76,7 @@ pub struct ReportConfig {
     pub group_by: Option<String>,
     /// The study's assisted conditions and their planners (a study file's conditions), for
     /// the comparison with the planner alone.
-    pub assists: BTreeMap<String, tidepool_core::planner::PlannerKind>,
+    pub assists: BTreeMap<String, tidepool_core::planner::Robot>,
 }
 
 /// What can go wrong while making a report; each names its file or input.

@@ -270,7 +270,7 @@ fn assist_due(
     scenario: usize,
     m: &Mission,
 ) -> Option<AssistJob> {
-    let planner = cfg.assist_for(p, scenario)?;
+    let planner = cfg.assist_for(p, scenario)?.clone();
     if m.is_done() || m.budget_left() == 0 {
         return None;
     }

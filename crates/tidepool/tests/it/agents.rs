@@ -520,3 +520,56 @@ fn report_shows_conditions_and_groups(d: &Path, study: &Path, ag: &Path, ps: &[P
         assert!(rep.join(format!("figures/{fig}.svg")).exists(), "{fig}");
     }
 }
+
+/// A planner in another process assists as a built-in one does: an agent that takes every
+/// suggestion follows its rule (the first cell from the south-west that is not taken), one
+/// process started afresh for each suggestion.
+#[test]
+fn an_exec_planner_assists_a_rehearsed_study_and_an_agent_taking_it_follows_its_rule() {
+    let d = tmp("agents-exec");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tidepool-external/tests/planners/first_unsampled.py");
+    let py = std::env::var("TIDEPOOL_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
+    let assist = format!("exec:{py} {}", script.display());
+    let study = d.join("study.toml");
+    let text = template_study("[1]", &[("assisted", Some(&assist))])
+        .replace("budget = 190", "budget = 20");
+    fs::write(&study, text).unwrap();
+    let ag = d.join("ag");
+    ok(&[
+        "agents",
+        "--study",
+        s(&study),
+        "--participants",
+        "1",
+        "--strategies",
+        "coverage",
+        "--accept",
+        "1",
+        "--out",
+        s(&ag),
+    ]);
+    let p = &participants(&ag)[0];
+    let run: RunRecord = serde_json::from_str(
+        &fs::read_to_string(ag.join(&p.folder).join("scenario_01_run.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(run.samples.len(), 20);
+    let (mut before, mut position) = (0, run.start);
+    for step in &run.steps {
+        let s = step.suggestion.expect("every step was shown a suggestion");
+        assert!(s.taken && s.cell == step.waypoint, "{s:?}");
+        // The rule over what was sampled before this step, and where the vehicle was.
+        let taken: Vec<_> = run.samples[..before]
+            .iter()
+            .map(|x| x.cell)
+            .chain([position])
+            .collect();
+        let rule = (0..21)
+            .flat_map(|r| (0..41).map(move |c| tidepool_core::Cell::new(c, r)))
+            .find(|c| !taken.contains(c))
+            .unwrap();
+        assert_eq!(step.waypoint, rule);
+        (before, position) = (step.samples_after, step.waypoint);
+    }
+}
