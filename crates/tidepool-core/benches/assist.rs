@@ -1,4 +1,4 @@
-//! One assisted-condition suggestion (`planner::assisted::suggest`: a fresh planner, its GP
+//! One assisted-condition suggestion (`planner::assisted::Assistant::suggest`: a fresh planner, its GP
 //! fit and its choice) late in a participant's mission, at 170-odd of 190 samples, for
 //! each planner a study may name as the assistant (lookahead at its defaults, depth 2 and
 //! beam 5); and lookahead earlier in the same mission (the first states past 12, 85 and
@@ -11,7 +11,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rand::Rng as _;
 use tidepool_core::path::{HUMAN_RULES, Mission};
 use tidepool_core::planner::PlannerKind;
-use tidepool_core::planner::assisted::suggest;
+use tidepool_core::planner::assisted::Assistant;
 use tidepool_core::rng::stream;
 use tidepool_core::{Cell, Field, Grid};
 
@@ -55,7 +55,8 @@ fn bench(c: &mut Criterion) {
         };
         for &planner in planners {
             group.bench_function(format!("{planner}/{}", view.samples.len()), |b| {
-                b.iter(|| black_box(suggest(planner, &view, 1, 1).unwrap()))
+                let assistant = Assistant::built_in(planner);
+                b.iter(|| black_box(assistant.suggest(&view, 1, 1).unwrap()))
             });
         }
     }
