@@ -13,7 +13,7 @@ use tidepool_core::path::MissionView;
 use tidepool_core::planner::{Decision, Planner};
 use tidepool_core::record::ExternalPlanner;
 use tidepool_core::rng::Rng;
-use tidepool_core::{Cell, Error, Result};
+use tidepool_core::{Error, Result};
 
 use crate::protocol::{FromPlanner, PROTOCOL, ToPlanner, View};
 
@@ -211,20 +211,10 @@ impl Planner for ExecPlanner {
         }
         match self.ask(&ToPlanner::View(View::of(view)), "view")? {
             FromPlanner::Waypoint { col, row } => {
-                let cell = Cell::new(col, row);
-                let grid = view.grid;
-                if !grid.contains(cell) {
-                    return Err(self.fail(format!(
-                        "chose {cell}, off the {} x {} grid",
-                        grid.cols(),
-                        grid.rows()
-                    )));
-                }
-                if !view.chart.can_visit(cell) {
-                    return Err(self.fail(format!(
-                        "chose {cell}, land or water not reachable from the start"
-                    )));
-                }
+                let wide = |i: usize| i64::try_from(i).unwrap_or(i64::MAX);
+                let cell = view
+                    .check_choice(wide(col), wide(row))
+                    .map_err(|why| self.fail(why))?;
                 Ok(Decision::plain(cell))
             }
             FromPlanner::Error { message } => Err(self.fail(format!("gave up: {message}"))),

@@ -148,6 +148,25 @@ impl MissionView<'_> {
     pub fn can_visit(&self, cell: Cell) -> bool {
         self.chart.can_visit(cell)
     }
+
+    /// The cell a planner from outside chose, `(col, row)`, if it may be the next waypoint;
+    /// otherwise why not (off the grid, land or unreachable water), for its error.
+    pub fn check_choice(&self, col: i64, row: i64) -> std::result::Result<Cell, String> {
+        let grid = self.grid;
+        let Some(cell) = grid.checked_cell(col, row) else {
+            return Err(format!(
+                "chose (col {col}, row {row}), off the {} x {} grid",
+                grid.cols(),
+                grid.rows()
+            ));
+        };
+        if !self.can_visit(cell) {
+            return Err(format!(
+                "chose {cell}, land or water not reachable from the start"
+            ));
+        }
+        Ok(cell)
+    }
 }
 
 /// What a mission has done so far, whoever senses (the simulated [`Mission`] reading its
