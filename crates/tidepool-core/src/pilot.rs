@@ -67,17 +67,7 @@ impl Pilot {
     /// names; a planner from outside (`exec:`) is built by its runner and given to
     /// [`Pilot::with_planner`].
     pub fn new(area: &Field, setup: PilotSetup) -> Result<Self> {
-        let planner = match &setup.planner {
-            Robot::Planner(kind) => kind.build(&setup.opts),
-            other => {
-                return Err(Error::invalid(
-                    "planner",
-                    format!(
-                        "{other}: a pilot's planner is a built-in planner or one given to                          Pilot::with_planner (the lattice has no path)"
-                    ),
-                ));
-            }
-        };
+        let planner = setup.planner.build_built_in(&setup.opts)?;
         Self::with_planner(area, setup, planner)
     }
 
