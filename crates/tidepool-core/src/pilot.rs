@@ -269,6 +269,7 @@ mod tests {
             s.scenario,
             s.mission,
             s.seed,
+            Robot::build_built_in,
         )
         .unwrap();
         let mut p = Pilot::new(truth, s).unwrap();

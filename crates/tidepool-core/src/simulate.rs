@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use crate::path::{Mission, MissionConfig};
-use crate::planner::{Planner, PlannerOpts, Robot};
+use crate::planner::{BuildPlanner, Planner, PlannerOpts, Robot};
 use crate::record::{RunKind, RunRecord, StepRecord};
 use crate::rng::{self, Rng};
 use crate::{Cell, Error, Field, Grid, Result, Sample};
@@ -185,8 +185,10 @@ pub fn lattice_run(truth: &Field, scenario: usize, budget: usize, seed: u64) -> 
     })
 }
 
-/// The run of `robot` on `truth`: its planner through the mission ([`run_planner`]), the
-/// options recorded in the run, or the lattice reference ([`lattice_run`]).
+/// The run of `robot` on `truth`: the lattice reference ([`lattice_run`]), or the planner
+/// `build` makes for it through the mission ([`run_planner`]), a built-in one's options
+/// recorded in the run. `build` is [`Robot::build_built_in`] in the core;
+/// `tidepool_external::build_planner` runs planners from outside as well.
 pub fn run_robot(
     robot: Robot,
     opts: &PlannerOpts,
@@ -194,24 +196,16 @@ pub fn run_robot(
     scenario: usize,
     config: MissionConfig,
     seed: u64,
+    build: BuildPlanner,
 ) -> Result<RunRecord> {
-    let kind = match robot {
-        Robot::Lattice => return lattice_run(truth, scenario, config.budget, seed),
-        Robot::Planner(kind) => kind,
-        Robot::External(e) => {
-            return Err(Error::invalid(
-                "planner",
-                format!(
-                    "{}: a planner in another process runs in simulate, bench and \
-                     reproduce (tidepool-eval's batch), not yet in sweeps",
-                    e.name()
-                ),
-            ));
-        }
-    };
-    let mut p = kind.build(opts);
+    if robot == Robot::Lattice {
+        return lattice_run(truth, scenario, config.budget, seed);
+    }
+    let mut p = build(&robot, opts)?;
     let mut run = run_planner(truth, scenario, p.as_mut(), config, seed)?;
-    run.planner = Some(opts.clone());
+    if robot.planner().is_some() {
+        run.planner = Some(opts.clone());
+    }
     Ok(run)
 }
 

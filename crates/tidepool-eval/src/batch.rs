@@ -6,9 +6,12 @@ use serde::{Deserialize, Serialize};
 use tidepool_core::path::MissionConfig;
 use tidepool_core::planner::{PlannerKind, PlannerOpts, Robot};
 use tidepool_core::record::RunRecord;
-use tidepool_core::simulate::{run_planner, run_robot};
-use tidepool_core::{Field, Result};
-use tidepool_external::build_planner;
+use tidepool_core::simulate::run_robot;
+use tidepool_core::Result;
+
+/// Every robot's planner, those from outside (`exec:`, `py:`) too: what batches and sweeps
+/// give [`run_robot`].
+pub use tidepool_external::build_planner;
 
 use crate::evaluation::Truth;
 use crate::progress::Observer;
@@ -55,29 +58,18 @@ pub fn run_missions(
     progress.phase("missions", jobs.len());
     jobs.par_iter()
         .map(|&(s, robot)| {
-            let run = run_any(robot, &cfg.planner, s.field, s.id, cfg.mission, cfg.seed);
+            let (opts, mission) = (&cfg.planner, cfg.mission);
+            let run = run_robot(
+                robot.clone(),
+                opts,
+                s.field,
+                s.id,
+                mission,
+                cfg.seed,
+                build_planner,
+            );
             progress.tick();
             run
         })
         .collect()
-}
-
-/// [`run_robot`] for every robot, a planner in another process (`exec:CMD`) included: that
-/// one is started for the run and stopped after it, its answers allowed
-/// `opts.exec_timeout` seconds each, and its record says what it was.
-pub fn run_any(
-    robot: &Robot,
-    opts: &PlannerOpts,
-    truth: &Field,
-    scenario: usize,
-    config: MissionConfig,
-    seed: u64,
-) -> Result<RunRecord> {
-    match robot {
-        Robot::External(_) => {
-            let mut p = build_planner(robot, opts)?;
-            run_planner(truth, scenario, p.as_mut(), config, seed)
-        }
-        _ => run_robot(robot.clone(), opts, truth, scenario, config, seed),
-    }
 }

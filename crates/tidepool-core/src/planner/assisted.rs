@@ -5,7 +5,7 @@
 
 use rand::Rng as _;
 
-use super::{Decision, Planner, PlannerKind, PlannerOpts, Robot};
+use super::{BuildPlanner, Decision, Planner, PlannerKind, PlannerOpts, Robot};
 use crate::path::MissionView;
 use crate::record::Suggested;
 use crate::rng::{Rng, stream};
@@ -21,10 +21,6 @@ pub fn assist_stream(participant: u64, scenario: usize, clicks: usize) -> Rng {
         ((scenario as u64) << 32) | clicks as u64,
     )
 }
-
-/// Builds a fresh planner for a robot's name with options: [`Robot::build_built_in`] in the
-/// core, `tidepool_external::build_planner` where planners in another process may assist.
-pub type BuildPlanner = fn(&Robot, &PlannerOpts) -> Result<Box<dyn Planner>>;
 
 /// The planner that assists: its name, and how a fresh one is built.
 #[derive(Debug, Clone)]

@@ -59,6 +59,10 @@ impl Decision {
     }
 }
 
+/// Builds a fresh planner for a robot's name with options: [`Robot::build_built_in`] in the
+/// core, `tidepool_external::build_planner` where planners from outside may run too.
+pub type BuildPlanner = fn(&Robot, &PlannerOpts) -> Result<Box<dyn Planner>>;
+
 /// Chooses the next waypoint of a mission.
 pub trait Planner: Send {
     /// A short stable name used in records and tables (e.g. `entropy`).

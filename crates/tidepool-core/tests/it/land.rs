@@ -69,11 +69,29 @@ fn every_robot_and_agent_keeps_to_reachable_water_and_spends_the_whole_budget() 
             max_waypoints: if agent { 1000 } else { 12 },
             ..rules()
         };
-        let run = run_robot(robot.clone(), &PlannerOpts::default(), &field, 1, cfg, 1).unwrap();
+        let run = run_robot(
+            robot.clone(),
+            &PlannerOpts::default(),
+            &field,
+            1,
+            cfg,
+            1,
+            Robot::build_built_in,
+        )
+        .unwrap();
         assert_eq!(run.samples.len(), 60, "{robot}: the whole budget");
         // Routes round land, the nearest water and the models are free of the unit of
         // length: 10 m cells give the very same mission.
-        let at_10_m = run_robot(robot.clone(), &PlannerOpts::default(), &small, 1, cfg, 1).unwrap();
+        let at_10_m = run_robot(
+            robot.clone(),
+            &PlannerOpts::default(),
+            &small,
+            1,
+            cfg,
+            1,
+            Robot::build_built_in,
+        )
+        .unwrap();
         assert_eq!(at_10_m.waypoints, run.waypoints, "{robot}: 1 km vs 10 m");
         assert_eq!(at_10_m.samples, run.samples, "{robot}: 1 km vs 10 m");
         let mut cells: Vec<Cell> = run.samples.iter().map(|s| s.cell).collect();
@@ -173,6 +191,7 @@ fn land_is_never_scored_and_estimates_take_the_truths_land() {
         1,
         rules(),
         1,
+        Robot::build_built_in,
     )
     .unwrap();
     let methods: [&dyn Reconstructor; 2] = [

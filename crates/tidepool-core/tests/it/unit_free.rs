@@ -66,7 +66,16 @@ fn every_robot_takes_the_same_waypoints_and_scores_the_same_whatever_the_cell_si
     let fields = paper_fields();
     for robot in robots {
         for (k, paper) in fields.iter().enumerate() {
-            let base = run_robot(robot.clone(), &opts, paper, k + 1, mission(), 1).unwrap();
+            let base = run_robot(
+                robot.clone(),
+                &opts,
+                paper,
+                k + 1,
+                mission(),
+                1,
+                Robot::build_built_in,
+            )
+            .unwrap();
             let base_scores: Vec<f64> = reconstructions
                 .iter()
                 .map(|r| {
@@ -76,7 +85,16 @@ fn every_robot_takes_the_same_waypoints_and_scores_the_same_whatever_the_cell_si
                 .collect();
             for grid in other_grids() {
                 let field = on(paper, grid);
-                let run = run_robot(robot.clone(), &opts, &field, k + 1, mission(), 1).unwrap();
+                let run = run_robot(
+                    robot.clone(),
+                    &opts,
+                    &field,
+                    k + 1,
+                    mission(),
+                    1,
+                    Robot::build_built_in,
+                )
+                .unwrap();
                 assert_eq!(
                     run.waypoints,
                     base.waypoints,
@@ -120,6 +138,7 @@ fn v4_in_metres_depends_on_the_cell_size_and_in_grid_units_does_not() {
         1,
         mission(),
         1,
+        Robot::build_built_in,
     )
     .unwrap();
     let grid = other_grids()[0];

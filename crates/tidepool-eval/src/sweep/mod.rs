@@ -35,9 +35,10 @@ use tidepool_core::scenario::{
 };
 
 use crate::analysis::{Group, Scored, StatsConfig, run_rows, table1, versus};
-use crate::batch::run_any;
+use crate::batch::build_planner;
 use crate::evaluation::{RunScores, Truth, evaluate_run};
 use crate::progress::Observer;
+use tidepool_core::simulate::run_robot;
 
 /// Format version of unit files and of `sweep.json` (2: run scores list the steps shown a
 /// suggestion instead of counting them, so version-1 units are redone, not misread).
@@ -288,7 +289,15 @@ fn run_unit(plan: &Plan, unit: &Unit, fields: &Fields) -> Result<UnitResult, Swe
     };
     opts.gp.kernel = setting.kernel;
     opts.gp.warp = setting.warp;
-    let mut run = run_any(&robot, &opts, &sc.field, sc.id, plan.mission, unit.seed)?;
+    let mut run = run_robot(
+        robot,
+        &opts,
+        &sc.field,
+        sc.id,
+        plan.mission,
+        unit.seed,
+        build_planner,
+    )?;
     // A variant's runs carry its own name, so tables keep it apart from its planner.
     run.who.clone_from(&unit.planner);
     for s in &mut run.steps {

@@ -72,7 +72,8 @@ def serve(spec: str, options: dict, lines=sys.stdin, out=sys.stdout) -> None:
         out.flush()
 
     for line in lines:
-        kind = json.loads(line).get("type")
+        # A view line is parsed once, by View.from_json (Tidepool writes its type first).
+        kind = "view" if line.startswith('{"type":"view"') else json.loads(line).get("type")
         if kind == "hello":
             send(
                 {

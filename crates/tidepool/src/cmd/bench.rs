@@ -10,7 +10,8 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use tidepool_core::planner::Robot;
-use tidepool_eval::batch::run_any;
+use tidepool_core::simulate::run_robot;
+use tidepool_eval::batch::build_planner;
 
 use super::common::{GridOpts, MissionArgs, MixtureOpts, PlannerArgs, scenarios_from};
 
@@ -206,7 +207,15 @@ fn one(a: &MissionsArgs) -> Result<Row> {
     };
     let opts = a.planner_args.opts()?;
     let t0 = Instant::now();
-    let run = run_any(planner, &opts, &s.field, *scenario, config, a.seed)?;
+    let run = run_robot(
+        planner.clone(),
+        &opts,
+        &s.field,
+        *scenario,
+        config,
+        a.seed,
+        build_planner,
+    )?;
     let seconds = t0.elapsed().as_secs_f64();
     Ok(Row {
         planner: planner.name().to_string(),
