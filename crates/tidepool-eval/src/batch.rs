@@ -3,11 +3,11 @@
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use tidepool_core::Result;
 use tidepool_core::path::MissionConfig;
 use tidepool_core::planner::{PlannerKind, PlannerOpts, Robot};
 use tidepool_core::record::RunRecord;
 use tidepool_core::simulate::run_robot;
-use tidepool_core::Result;
 
 /// Every robot's planner, those from outside (`exec:`, `py:`) too: what batches and sweeps
 /// give [`run_robot`].
