@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use crate::path::{Mission, MissionConfig};
 use crate::planner::{BuildPlanner, Planner, PlannerOpts, Robot};
-use crate::record::{RunKind, RunRecord, StepRecord};
+use crate::record::{ExternalPlanner, RunKind, RunRecord, StepRecord};
 use crate::rng::{self, Rng};
 use crate::{Cell, Error, Field, Grid, Result, Sample};
 
@@ -48,7 +48,26 @@ pub fn run_mission(
             suggestion: decision.suggestion,
         });
     }
-    Ok(RunRecord {
+    Ok(mission_record(
+        &mission,
+        steps,
+        scenario,
+        id,
+        planner.external(),
+    ))
+}
+
+/// The record of `mission` as driven so far, `steps` one per waypoint: how [`run_mission`]
+/// ends, and how a mission driven step by step from outside (the Python package's) is
+/// recorded the same way.
+pub fn mission_record(
+    mission: &Mission,
+    steps: Vec<StepRecord>,
+    scenario: usize,
+    id: RunIdentity,
+    external: Option<ExternalPlanner>,
+) -> RunRecord {
+    RunRecord {
         scenario,
         who: id.who,
         kind: id.kind,
@@ -61,8 +80,8 @@ pub fn run_mission(
         measured: false,
         rules: Some(*mission.config()),
         travelled_m: Some(mission.travelled_m()),
-        external: planner.external(),
-    })
+        external,
+    }
 }
 
 /// Runs `planner` over `truth` until the mission is done. The planner's stream is

@@ -2,18 +2,23 @@
 //! planner is given, built in-process from a mission or from one `view` line of the exec
 //! protocol, so a Python planner sees the same object either way.
 
+use std::time::Instant;
+
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use serde::Deserialize;
 use tidepool_core::grid::{Cell, Grid, Metric};
 use tidepool_core::path::{Chart, Mission, MissionConfig, MissionView, Routes, reachable_from};
+use tidepool_core::record::StepRecord;
+use tidepool_core::simulate::{RunIdentity, mission_record};
 use tidepool_core::{Error, Sample};
 use tidepool_external::protocol::{self, ToPlanner};
 
 use crate::arrays::{self, checked_cell};
 use crate::error::{IntoPy, invalid, to_py};
 use crate::field::PyField;
+use crate::records::{self, PyRunRecord};
 
 /// What a planner may see before choosing the next waypoint: the grid's size, the start
 /// and position, what is left of the budget, the waypoints and samples so far and the
@@ -477,6 +482,10 @@ fn samples_list(s: &[Sample]) -> Vec<(usize, usize, f64)> {
 #[pyclass(module = "tidepool", name = "Mission")]
 pub struct PyMission {
     inner: Mission,
+    /// One record per waypoint told, for [`PyMission::record`].
+    steps: Vec<StepRecord>,
+    /// When the mission was made or last told a waypoint: a step's decision time.
+    since: Instant,
 }
 
 /// A mission's rules from the keyword arguments shared by `Mission` and `simulate`.
@@ -525,6 +534,8 @@ impl PyMission {
         let cfg = config(truth.grid(), budget, max_waypoints, start, budget_m)?;
         Ok(PyMission {
             inner: Mission::new(truth, cfg).py_err()?,
+            steps: Vec::new(),
+            since: Instant::now(),
         })
     }
 
@@ -539,7 +550,19 @@ impl PyMission {
     fn tell(&mut self, waypoint: &Bound<'_, PyAny>) -> PyResult<PyReveal> {
         let (c, r) = arrays::pair(waypoint, "waypoint")?;
         let cell = checked_cell(self.inner.grid(), c, r, "waypoint")?;
+        let seconds = self.since.elapsed().as_secs_f64();
         let rev = self.inner.tell(cell).map_err(to_py)?;
+        self.since = Instant::now();
+        self.steps.push(StepRecord {
+            waypoint: cell,
+            revealed: rev.samples.len(),
+            samples_after: self.inner.samples().len(),
+            truncated: rev.truncated,
+            fit: None,
+            note: None,
+            seconds,
+            suggestion: None,
+        });
         Ok(PyReveal {
             samples: rev.samples,
             truncated: rev.truncated,
@@ -555,6 +578,35 @@ impl PyMission {
     /// Ends the mission early.
     fn finish(&mut self) {
         self.inner.finish();
+    }
+
+    /// The finished mission as a run record, the same as `simulate` writes (one step per
+    /// waypoint, its decision time the time since the previous `tell`), for `write_runs`,
+    /// `evaluate` and `report`. `scenario` is the field's number in the scenario set the
+    /// run is scored against. An error while the mission is not done (`finish()` ends it).
+    #[pyo3(signature = (*, scenario, who, kind = "robot", seed = 0))]
+    fn record(&self, scenario: usize, who: String, kind: &str, seed: u64) -> PyResult<PyRunRecord> {
+        if !self.inner.is_done() {
+            return Err(invalid(
+                "mission",
+                "not done: tell waypoints until the budget or the waypoint limit is spent, or call finish()",
+            ));
+        }
+        if scenario == 0 {
+            return Err(invalid("scenario", "0: scenarios are numbered from 1"));
+        }
+        if who.trim().is_empty() {
+            return Err(invalid(
+                "who",
+                "empty: the run's planner or participant name",
+            ));
+        }
+        let id = RunIdentity {
+            who,
+            kind: records::kind("kind", kind)?,
+            seed,
+        };
+        Ok(mission_record(&self.inner, self.steps.clone(), scenario, id, None).into())
     }
 
     /// Samples so far as `(col, row, value)` tuples, in collection order.

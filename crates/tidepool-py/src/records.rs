@@ -207,13 +207,10 @@ pub fn write_runs(
     Ok(())
 }
 
-fn kind(name: &str) -> PyResult<RunKind> {
-    serde_json::from_value(serde_json::Value::String(name.into())).map_err(|_| {
-        invalid(
-            "samples_kind",
-            format!("{name:?}: one of robot, human, agent"),
-        )
-    })
+/// The run kind named `name` (`robot`, `human`, `agent`), given as argument `field`.
+pub fn kind(field: &str, name: &str) -> PyResult<RunKind> {
+    serde_json::from_value(serde_json::Value::String(name.into()))
+        .map_err(|_| invalid(field, format!("{name:?}: one of robot, human, agent")))
 }
 
 fn loaded(scenarios: &[Py<PyScenario>]) -> Vec<LoadedScenario> {
@@ -230,7 +227,7 @@ pub fn read_runs(
     scenarios: Vec<Py<PyScenario>>,
     samples_kind: &str,
 ) -> PyResult<Vec<PyRunRecord>> {
-    let k = kind(samples_kind)?;
+    let k = kind("samples_kind", samples_kind)?;
     let sc = loaded(&scenarios);
     let set = py
         .detach(|| tidepool_eval::runs::load_runs(&paths, &sc, k))
@@ -268,7 +265,7 @@ pub fn evaluate(
     bootstrap_seed: u64,
     samples_kind: &str,
 ) -> PyResult<String> {
-    let k = kind(samples_kind)?;
+    let k = kind("samples_kind", samples_kind)?;
     let (text, notes) = py
         .detach(|| -> Result<(String, Vec<String>), String> {
             let set =

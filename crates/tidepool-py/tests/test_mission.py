@@ -1,6 +1,7 @@
 """The Mission follows core's path rule and budget; the View is the same in-process and
 over the exec protocol."""
 
+import csv
 import json
 
 import numpy as np
@@ -104,3 +105,47 @@ def test_a_budget_in_metres_is_the_cores(ramp):
     assert m.budget == 861
     m.tell((0, 10))
     assert m.travelled_m == 100.0 and m.view().metres_left == pytest.approx(245.0)
+
+
+def test_a_mission_driven_by_hand_records_the_run_simulate_records(scenarios, tmp_path):
+    run = tidepool.simulate("mi", scenarios[0], seed=1)
+    m = tidepool.Mission(scenarios[0].field)
+    for col, row in run.waypoints:
+        m.tell((int(col), int(row)))
+    assert m.done
+    mine = m.record(scenario=run.scenario, who="by-hand", seed=1)
+    assert (mine.scenario, mine.who, mine.kind, mine.seed) == (1, "by-hand", "robot", 1)
+    np.testing.assert_array_equal(mine.waypoints, run.waypoints)
+    np.testing.assert_array_equal(mine.sample_cells, run.sample_cells)
+    np.testing.assert_array_equal(mine.sample_values, run.sample_values)
+    assert mine.rules == run.rules and mine.travelled_m == run.travelled_m
+    theirs = [{k: v for k, v in s.items() if k not in ("fit", "note", "seconds")} for s in run.steps]
+    ours = [{k: v for k, v in s.items() if k not in ("fit", "note", "seconds")} for s in mine.steps]
+    assert ours == theirs
+    # Scored as the same run: the evaluation's rows (but `who` and `group`) agree.
+    chosen = scenarios[:1]
+    tidepool.write_scenarios(tmp_path / "scen", chosen, master_seed=1)
+    tidepool.write_runs([run, mine], tmp_path / "runs", chosen)
+    tidepool.evaluate(tmp_path / "scen", [tmp_path / "runs"], tmp_path / "eval", over_time=False, resamples=0)
+    with open(tmp_path / "eval" / "runs.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    scored = {}
+    for r in rows:
+        scored.setdefault(r.pop("who"), []).append({k: v for k, v in r.items() if k != "group"})
+    assert set(scored) == {"by-hand", "mi"}
+    assert scored["by-hand"] == scored["mi"] and len(scored["mi"]) >= 2
+
+
+def test_an_unfinished_mission_has_no_record_and_a_finished_one_is_checked(ramp):
+    m = tidepool.Mission(ramp)
+    m.tell((10, 0))
+    with pytest.raises(tidepool.InvalidInputError, match="not done"):
+        m.record(scenario=1, who="me")
+    m.finish()
+    with pytest.raises(tidepool.InvalidInputError, match="kind"):
+        m.record(scenario=1, who="me", kind="robott")
+    with pytest.raises(tidepool.InvalidInputError, match="scenario"):
+        m.record(scenario=0, who="me")
+    r = m.record(scenario=1, who="me", kind="human")
+    assert r.kind == "human" and len(r.steps) == 1
+    assert r.steps[0]["revealed"] == len(m.samples) == len(r.sample_cells) > 0

@@ -234,6 +234,8 @@ class Mission:
         """True once the budget or the waypoint limit is used up."""
     def finish(self) -> None:
         """Ends the mission early."""
+    def record(self, *, scenario: int, who: str, kind: str = "robot", seed: int = 0) -> RunRecord:
+        """The finished mission as a run record, as simulate writes it."""
     @property
     def samples(self) -> list[Tuple[int, int, float]]:
         """Samples so far as (col, row, value)."""
